@@ -1,0 +1,161 @@
+"""Admissible lower bounds on the time still needed to reach the goal (A* and keepExploring).
+
+**Automatic bound** (derived from the model). Take a goal atom ``P.g`` and a clock ``x`` that only
+``P`` resets (or nobody does). Every clock runs at rate 0 or 1, so the global time that elapses
+is at least the total *increase* of ``x``. Track a *high-water mark* ``m``, a lower bound on the
+current value of ``x`` (it is exact right after a reset ``x := r``). Along any run of ``P`` to
+``g``, an edge whose guard needs ``x >= c`` (or ``x == c``) with ``c > m`` forces ``x`` to grow by
+at least ``c - m`` before it fires, and raises ``m`` to ``c``; a guard ``x <= c`` (or ``x == c``) with
+``c < m`` can never fire again before a reset. A reset sets ``m := r`` at no cost. Summing these
+increases along a path is a lower bound on the time the path takes: between two resets the
+increases telescope to (largest lower bound reached) - (value after the reset), which the clock
+must really climb. The minimum over the paths of ``P``'s graph from its current location is found
+by Dijkstra on the finite graph of ``(location, m)`` with ``m`` among the constants of ``x``; a
+current value between two constants is rounded *up* to the next one (a higher start never
+costs more, so the bound stays below the truth). A location from which ``g`` is unreachable in
+``P``'s graph gets an infinite bound: the state is pruned. Handshakes, channels and other
+processes only remove runs, so the bound holds for the network. The bound of a state is the
+maximum over goal atoms and their clocks.
+
+**Declared bound** (``remaining >= max(c_i - x_i, ...)`` in the model) is trusted; the search
+uses the larger of the two.
+"""
+
+from __future__ import annotations
+
+import heapq
+from bisect import bisect_left
+from collections.abc import Callable
+
+from swa.semantics import Semantics, State
+
+INF = float("inf")
+Bound = Callable[[State], float]
+
+
+def _clock_table(sem: Semantics, p: int, goal_loc: int, x: int | None) -> tuple[list[int], list[list[float]]]:
+    """Dijkstra from the goal backwards over ``(location, m)``; returns (marks, cost[loc][mark])."""
+    proc = sem.processes[p]
+    n_loc = len(proc.locations)
+    edges = [e for es in sem.local_edges[p] for e in es] + [e for es in sem.sync_edges[p] for e in es]
+    source_of = {}
+    for li, es in enumerate(sem.local_edges[p]):
+        for e in es:
+            source_of[id(e)] = li
+    for li, es in enumerate(sem.sync_edges[p]):
+        for e in es:
+            source_of[id(e)] = li
+    marks = {0}
+    if x is not None:
+        for e in edges:
+            for cx, lo, hi in e.guard:
+                if cx == x:
+                    if lo >= 0:
+                        marks.add(lo)
+                    if hi < (1 << 61):
+                        marks.add(hi)
+            for cx, r in e.resets:
+                if cx == x:
+                    marks.add(r)
+    marks_sorted = sorted(marks) + [1 << 62]  # last mark: above every constant
+    mi = {m: i for i, m in enumerate(marks_sorted)}
+    # reverse graph over (loc, mark index)
+    rev: dict[tuple[int, int], list[tuple[tuple[int, int], int]]] = {}
+    for e in edges:
+        src = source_of[id(e)]
+        lo_need, hi_allow = -1, 1 << 62
+        if x is not None:
+            for cx, lo, hi in e.guard:
+                if cx == x:
+                    lo_need = max(lo_need, lo)
+                    hi_allow = min(hi_allow, hi)
+        reset = next((r for cx, r in e.resets if cx == x), None) if x is not None else None
+        for k, m in enumerate(marks_sorted):
+            m2 = max(m, lo_need)
+            if m2 > hi_allow:
+                continue
+            cost = m2 - m if m2 > m else 0
+            after = mi[reset] if reset is not None else mi[m2]
+            rev.setdefault((e.target, after), []).append(((src, k), cost))
+    dist = [[INF] * len(marks_sorted) for _ in range(n_loc)]
+    heap = [(0, goal_loc, k) for k in range(len(marks_sorted))]
+    for k in range(len(marks_sorted)):
+        dist[goal_loc][k] = 0
+    while heap:
+        d, loc, k = heapq.heappop(heap)
+        if d > dist[loc][k]:
+            continue
+        for (sl, sk), c in rev.get((loc, k), ()):
+            nd = d + c
+            if nd < dist[sl][sk]:
+                dist[sl][sk] = nd
+                heapq.heappush(heap, (nd, sl, sk))
+    return marks_sorted, dist
+
+
+def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
+    """The automatic admissible bound (module docstring), in scaled time units."""
+    resetters: dict[int, set[int]] = {}
+    for p in range(len(sem.processes)):
+        for es in list(sem.local_edges[p]) + list(sem.sync_edges[p]):
+            for e in es:
+                for x, _ in e.resets:
+                    resetters.setdefault(x, set()).add(p)
+    tables: list[tuple[int, int | None, list[int], list[list[float]]]] = []
+    for p, g in goal:
+        used = set()
+        for es in list(sem.local_edges[p]) + list(sem.sync_edges[p]):
+            for e in es:
+                used.update(cx for cx, _, _ in e.guard)
+        owned = sorted(x for x in used if resetters.get(x, set()) <= {p})
+        tables.append((p, None, *_clock_table(sem, p, g, None)))
+        for x in owned:
+            tables.append((p, x, *_clock_table(sem, p, g, x)))
+
+    def bound(state: State) -> float:
+        locs, vals, _ = state
+        best = 0
+        for p, x, marks, dist in tables:
+            k = 0 if x is None else bisect_left(marks, vals[x])
+            d = dist[locs[p]][k]
+            if d > best:
+                best = d
+        return best
+
+    return bound
+
+
+def declared_bound(sem: Semantics) -> Bound | None:
+    """The model's ``remaining >= max(...)`` as a function of the state (scaled units)."""
+    terms = [
+        (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock])
+        for t in sem.model.remaining
+    ]
+    if not terms:
+        return None
+
+    def bound(state: State) -> float:
+        vals = state[1]
+        best = 0
+        for c, x in terms:
+            v = c - (0 if x is None else vals[x])
+            if v > best:
+                best = v
+        return best
+
+    return bound
+
+
+def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
+    """The larger of the automatic and the declared bound."""
+    parts = [b for b in (automatic_bound(sem, goal) if use_automatic else None, declared_bound(sem)) if b]
+    if not parts:
+        return lambda state: 0
+    if len(parts) == 1:
+        return parts[0]
+    a, b = parts
+
+    def bound(state: State) -> float:
+        return max(a(state), b(state))
+
+    return bound

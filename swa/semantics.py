@@ -1,0 +1,300 @@
+"""The semantics layer: a model compiled to integer tables, and its successor function.
+
+Every constant is scaled by the common denominator of all constants of the model, so valuations
+and global time are plain integers (exact arithmetic, no floats).
+
+Time is **non-lazy** (event-driven, DESIGN.md and the paper's appendix B): from a state the
+successors are every discrete transition enabled now, plus ONE delay to the next *event point*,
+the smallest positive delay at which some atom of a current location (outgoing guard or
+invariant) changes truth value. A location of any process marked urgent forbids the delay.
+
+A state is ``(locations, valuation, channels)``; global time is carried beside it, because two
+states that differ only in global time are the same state, the later one being dominated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from math import lcm
+
+from swa.model import Atom, Model
+
+State = tuple[tuple[int, ...], tuple[int, ...], tuple[tuple[int, ...], ...]]
+Action = tuple[tuple[int, int], ...] | None
+"""A discrete action: ``((process, edge index), ...)`` (two pairs for a handshake); None is a delay."""
+
+_INF = 1 << 62
+
+
+@dataclass(frozen=True)
+class CEdge:
+    """A compiled edge; ``guard`` holds ``(clock, low, high)`` triples meaning low <= v <= high."""
+
+    index: int
+    target: int
+    guard: tuple[tuple[int, int, int], ...]
+    ops: tuple[tuple[int, bool, int], ...]
+    resets: tuple[tuple[int, int], ...]
+    label: int
+    send: bool
+    resets_shared: bool
+
+
+def _scale_of(model: Model) -> int:
+    dens = [1]
+    for proc in model.processes:
+        for loc in proc.locations:
+            dens += [a.const.denominator for a in loc.invariant]
+        for e in proc.edges:
+            dens += [a.const.denominator for a in e.guard]
+            dens += [r.value.denominator for r in e.resets]
+    dens += [t.const.denominator for t in model.remaining]
+    return lcm(*dens)
+
+
+class Semantics:
+    """A model compiled for fast exploration. Pure: it never mutates a state."""
+
+    def __init__(self, model: Model, extrapolate: bool = True) -> None:
+        self.model = model
+        self.scale = _scale_of(model)
+        self.clocks = model.all_clocks
+        cidx = {c: i for i, c in enumerate(self.clocks)}
+        self.clock_index = cidx
+        self.channels = model.channels
+        self.capacity = tuple(ch.capacity for ch in model.channels)
+        chidx = {ch.name: i for i, ch in enumerate(model.channels)}
+        self.symbols = tuple(ch.symbols for ch in model.channels)
+        symidx = [{s: i for i, s in enumerate(ch.symbols)} for ch in model.channels]
+        self.events = model.events
+        evidx = {e: i for i, e in enumerate(model.events)}
+        self.processes = model.processes
+        self.location_names = tuple(tuple(loc.name for loc in p.locations) for p in model.processes)
+        self.location_index = [{n: i for i, n in enumerate(names)} for names in self.location_names]
+        self.max_const = self._max_constants(cidx) if extrapolate else (_INF,) * len(self.clocks)
+        sc = self.scale
+
+        inv_users: dict[int, set[int]] = {}
+        for pi, proc in enumerate(model.processes):
+            for loc in proc.locations:
+                for a in loc.invariant:
+                    inv_users.setdefault(cidx[a.clock], set()).add(pi)
+
+        self.stopped: list[tuple[tuple[int, ...], ...]] = []
+        self.invariant: list[tuple[tuple[tuple[int, int], ...], ...]] = []
+        self.urgent: list[tuple[bool, ...]] = []
+        self.local_edges: list[tuple[tuple[CEdge, ...], ...]] = []
+        self.sync_edges: list[tuple[tuple[CEdge, ...], ...]] = []
+        self.atoms: list[tuple[tuple[tuple[int, int], ...], ...]] = []
+        for pi, proc in enumerate(model.processes):
+            lidx = self.location_index[pi]
+            self.stopped.append(tuple(tuple(cidx[c] for c in loc.stopped) for loc in proc.locations))
+            self.invariant.append(
+                tuple(tuple((cidx[a.clock], int(a.const * sc)) for a in loc.invariant) for loc in proc.locations)
+            )
+            self.urgent.append(tuple(loc.urgent for loc in proc.locations))
+            local: list[list[CEdge]] = [[] for _ in proc.locations]
+            synced: list[list[CEdge]] = [[] for _ in proc.locations]
+            atoms: list[set[tuple[int, int]]] = [
+                {(cidx[a.clock], int(a.const * sc)) for a in loc.invariant} for loc in proc.locations
+            ]
+            for ei, e in enumerate(proc.edges):
+                src = lidx[e.source]
+                resets = tuple((cidx[r.clock], self._cap(cidx[r.clock], int(r.value * sc))) for r in e.resets)
+                # a reset of a clock that another process's invariants read must re-check those
+                shared = any(inv_users.get(x, set()) - {pi} for x, _ in resets)
+                ce = CEdge(
+                    index=ei,
+                    target=lidx[e.target],
+                    guard=tuple(_interval(cidx[a.clock], a, sc) for a in e.guard),
+                    ops=tuple((chidx[o.channel], o.push, symidx[chidx[o.channel]][o.symbol]) for o in e.channel_ops),
+                    resets=resets,
+                    label=evidx[e.sync.label] if e.sync else -1,
+                    send=bool(e.sync and e.sync.send),
+                    resets_shared=shared,
+                )
+                (synced if e.sync else local)[src].append(ce)
+                atoms[src].update((cidx[a.clock], int(a.const * sc)) for a in e.guard)
+            self.local_edges.append(tuple(tuple(es) for es in local))
+            self.sync_edges.append(tuple(tuple(es) for es in synced))
+            self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
+        self.n_events = len(model.events)
+
+    # -- extrapolation -------------------------------------------------------------------
+    def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
+        """Largest constant each clock is compared with (guards, invariants, declared bound)."""
+        best = [0] * len(self.clocks)
+        sc = self.scale
+
+        def see(clock: str, const: Fraction) -> None:
+            i = cidx[clock]
+            best[i] = max(best[i], int(const * sc))
+
+        for proc in self.model.processes:
+            for loc in proc.locations:
+                for a in loc.invariant:
+                    see(a.clock, a.const)
+            for e in proc.edges:
+                for a in e.guard:
+                    see(a.clock, a.const)
+        for t in self.model.remaining:
+            if t.clock is not None:
+                see(t.clock, t.const)
+        return tuple(best)
+
+    def _cap(self, x: int, v: int) -> int:
+        """Extrapolation above the largest constant (soundness: see :meth:`delay`)."""
+        m = self.max_const[x]
+        return m + 1 if v > m else v
+
+    # -- states --------------------------------------------------------------------------
+    def initial(self) -> State:
+        locs = tuple(next(i for i, loc in enumerate(p.locations) if loc.initial) for p in self.processes)
+        return (locs, (0,) * len(self.clocks), tuple(() for _ in self.channels))
+
+    def invariants_hold(self, locs: tuple[int, ...], vals: tuple[int, ...], procs=None) -> bool:
+        inv = self.invariant
+        for p in range(len(locs)) if procs is None else procs:
+            for x, c in inv[p][locs[p]]:
+                if vals[x] > c:
+                    return False
+        return True
+
+    def successors(self, state: State) -> list[tuple[Action, State, int]]:
+        """Every successor as ``(action, state, delay)``: discrete ones first, then the delay."""
+        locs, vals, chans = state
+        out: list[tuple[Action, State, int]] = []
+        n = len(locs)
+        local_edges = self.local_edges
+        for p in range(n):
+            for e in local_edges[p][locs[p]]:
+                if not _guard_ok(e.guard, vals):
+                    continue
+                nxt = self._fire(state, ((p, e),))
+                if nxt is not None:
+                    out.append((((p, e.index),), nxt, 0))
+        if self.n_events:
+            self._sync_successors(state, out)
+        delayed = self.delay(state)
+        if delayed is not None:
+            out.append((None, delayed[0], delayed[1]))
+        return out
+
+    def _sync_successors(self, state: State, out: list) -> None:
+        locs, vals, _ = state
+        senders: dict[int, list[tuple[int, CEdge]]] = {}
+        receivers: dict[int, list[tuple[int, CEdge]]] = {}
+        for p in range(len(locs)):
+            for e in self.sync_edges[p][locs[p]]:
+                if _guard_ok(e.guard, vals):
+                    (senders if e.send else receivers).setdefault(e.label, []).append((p, e))
+        for label, snd in senders.items():
+            rcv = receivers.get(label)
+            if not rcv:
+                continue
+            for p, es in snd:
+                for q, er in rcv:
+                    if p == q:
+                        continue
+                    nxt = self._fire(state, ((p, es), (q, er)))
+                    if nxt is not None:
+                        out.append((((p, es.index), (q, er.index)), nxt, 0))
+
+    def _fire(self, state: State, moves: tuple[tuple[int, CEdge], ...]) -> State | None:
+        locs, vals, chans = state
+        newlocs = list(locs)
+        newvals = None
+        newchans = None
+        shared = False
+        for p, e in moves:
+            if e.ops:
+                if newchans is None:
+                    newchans = list(chans)
+                for ch, push, sym in e.ops:
+                    q = newchans[ch]
+                    if push:
+                        if len(q) >= self.capacity[ch]:
+                            return None
+                        newchans[ch] = q + (sym,)
+                    else:
+                        if not q or q[0] != sym:
+                            return None
+                        newchans[ch] = q[1:]
+            if e.resets:
+                if newvals is None:
+                    newvals = list(vals)
+                for x, r in e.resets:
+                    newvals[x] = r
+                shared = shared or e.resets_shared
+            newlocs[p] = e.target
+        tl = tuple(newlocs)
+        tv = vals if newvals is None else tuple(newvals)
+        if not self.invariants_hold(tl, tv, None if shared else [p for p, _ in moves]):
+            return None
+        return (tl, tv, chans if newchans is None else tuple(newchans))
+
+    def delay(self, state: State) -> tuple[State, int] | None:
+        """The delay to the next event point, or None when no positive delay is possible.
+
+        Extrapolation (soundness): a clock value above the largest constant M that the clock is
+        ever compared with is replaced by M + 1 (in scaled units). Every guard or invariant atom
+        on that clock, and every term ``c - x`` of the declared bound, has the same truth value
+        (or, for the bound, a non-positive value) for all values above M, and keeps it while the
+        clock grows; a reset overwrites the value. The capped clock yields no event point either
+        way (``c - v < 0``), so the successors of both states are the same up to this clock.
+        """
+        locs, vals, chans = state
+        stopped: set[int] = set()
+        for p, loc in enumerate(locs):
+            if self.urgent[p][loc]:
+                return None
+            s = self.stopped[p][loc]
+            if s:
+                stopped.update(s)
+        best = _INF
+        for p, loc in enumerate(locs):
+            for x, c in self.atoms[p][loc]:
+                if x in stopped:
+                    continue
+                d = c - vals[x]
+                if 0 < d < best:
+                    best = d
+            for x, c in self.invariant[p][loc]:
+                if vals[x] >= c and x not in stopped:
+                    return None
+        if best == _INF:
+            return None
+        mc = self.max_const
+        newvals = tuple(
+            v if x in stopped else (v + best if v + best <= mc[x] else mc[x] + 1) for x, v in enumerate(vals)
+        )
+        return (locs, newvals, chans), best
+
+    def is_goal(self, locs: tuple[int, ...], goal: tuple[tuple[int, int], ...]) -> bool:
+        return all(locs[p] == loc for p, loc in goal)
+
+    def compile_goal(self, goal) -> tuple[tuple[int, int], ...]:
+        pidx = {p.name: i for i, p in enumerate(self.processes)}
+        return tuple((pidx[g.process], self.location_index[pidx[g.process]][g.location]) for g in goal)
+
+    # -- decoding ------------------------------------------------------------------------
+    def fraction(self, v: int) -> Fraction:
+        return Fraction(v, self.scale)
+
+
+def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:
+    c = int(atom.const * sc)
+    if atom.op == "==":
+        return (x, c, c)
+    if atom.op == "<=":
+        return (x, -1, c)
+    return (x, c, _INF)
+
+
+def _guard_ok(guard: tuple[tuple[int, int, int], ...], vals: tuple[int, ...]) -> bool:
+    for x, lo, hi in guard:
+        v = vals[x]
+        if v < lo or v > hi:
+            return False
+    return True
