@@ -1,0 +1,91 @@
+"""Job-shop scheduling as a network of stopwatch automata.
+
+A job is a sequence of operations ``(machine, duration)`` done in order, each on its machine,
+with no two operations on one machine at the same time. The makespan (time when every job is
+done) is minimised by ``swa check --optimal`` on the goal "every job is in ``done``".
+
+The network has one process per job and one per machine (``J1..Jn``, ``M1..Mm``):
+
+* job ``Ji`` has a clock ``Ji.x`` and locations ``wait<k>`` (before operation ``k``; ``x`` is
+  stopped at 0), ``run<k>`` (operation ``k`` on its machine; invariant ``x <= d``) and ``done``;
+  ``wait<k> -> run<k>`` synchronises ``take_<m>!`` and resets ``x``, ``run<k> -> wait<k+1>``
+  (or ``done``) has guard ``x >= d``, synchronises ``release_<m>!`` and resets ``x``;
+* machine ``Mm`` alternates ``free -[take_<m>?]-> busy -[release_<m>?]-> free``.
+
+The non-lazy (event-driven) semantics is exact here: some optimal schedule is semi-active
+(every operation starts when its job's previous operation or its machine's previous operation
+ends), and those instants are event points.
+
+``preemptive=True`` adds locations ``pre<k>`` where the job holds no machine and its clock is
+stopped, so an operation may be interrupted and resumed later with its progress kept. Every
+edge where ``x`` switches between running and stopped pins it with an equality (``x == c`` for
+``c = 1 .. d-1``), as the initialised-stopwatch condition demands; with integer durations all
+event points are integers, so this allows preemption at every integer instant.
+"""
+
+from __future__ import annotations
+
+import random
+from fractions import Fraction
+
+from swa.model import Atom, Edge, GoalAtom, Location, Model, Process, Reset, Sync
+
+Job = list[tuple[int, int]]
+"""A job: its operations as ``(machine index, duration)``, machines numbered from 0."""
+
+
+def jobshop_model(jobs: list[Job], preemptive: bool = False, name: str = "jobshop") -> Model:
+    """The stopwatch-automata model of a job-shop instance (durations: positive integers)."""
+    machines = sorted({m for job in jobs for m, _ in job})
+    events = tuple(f"{kind}_M{m + 1}" for m in machines for kind in ("take", "release"))
+    processes = [_job_process(f"J{i + 1}", job, preemptive) for i, job in enumerate(jobs)]
+    processes += [_machine_process(f"M{m + 1}") for m in machines]
+    goal = tuple(GoalAtom(f"J{i + 1}", "done") for i in range(len(jobs)))
+    return Model(name=name, events=events, processes=tuple(processes), goal=goal)
+
+
+def _job_process(name: str, job: Job, preemptive: bool) -> Process:
+    x = f"{name}.x"
+    zero = (Reset(x, Fraction(0)),)
+    locations: list[Location] = []
+    edges: list[Edge] = []
+    for k, (m, d) in enumerate(job):
+        machine, dur = f"M{m + 1}", Fraction(d)
+        after = f"wait{k + 1}" if k + 1 < len(job) else "done"
+        locations.append(Location(f"wait{k}", initial=k == 0, stopped=(x,)))
+        locations.append(Location(f"run{k}", invariant=(Atom(x, "<=", dur),)))
+        edges.append(Edge(f"wait{k}", f"run{k}", sync=Sync(f"take_{machine}", True), resets=zero))
+        edges.append(
+            Edge(f"run{k}", after, guard=(Atom(x, ">=", dur),), sync=Sync(f"release_{machine}", True),
+                 resets=zero)
+        )
+        if preemptive and d > 1:
+            locations.append(Location(f"pre{k}", stopped=(x,)))
+            for c in range(1, d):
+                pin = (Atom(x, "==", Fraction(c)),)
+                edges.append(Edge(f"run{k}", f"pre{k}", guard=pin, sync=Sync(f"release_{machine}", True)))
+                edges.append(Edge(f"pre{k}", f"run{k}", guard=pin, sync=Sync(f"take_{machine}", True)))
+    locations.append(Location("done", stopped=(x,)))
+    return Process(name, clocks=(x,), locations=tuple(locations), edges=tuple(edges))
+
+
+def _machine_process(name: str) -> Process:
+    return Process(
+        name,
+        locations=(Location("free", initial=True), Location("busy")),
+        edges=(
+            Edge("free", "busy", sync=Sync(f"take_{name}", False)),
+            Edge("busy", "free", sync=Sync(f"release_{name}", False)),
+        ),
+    )
+
+
+def random_jobshop(n_jobs: int, n_machines: int, seed: int, max_duration: int = 9) -> list[Job]:
+    """A random instance: every job visits every machine once, in a random order."""
+    rng = random.Random(seed)
+    jobs = []
+    for _ in range(n_jobs):
+        order = list(range(n_machines))
+        rng.shuffle(order)
+        jobs.append([(m, rng.randint(1, max_duration)) for m in order])
+    return jobs
