@@ -51,15 +51,17 @@ class _Report:
         self.add(pos, message, "warning")
 
 
-def _line(pos: Pos) -> str:
-    return f" (first at line {pos.line})" if pos.line else ""
+def _line(pos: Pos, what: str = "first declared at") -> str:
+    return f" ({what} {pos.line}:{pos.column})" if pos.line else ""
 
 
-def _duplicates(report: _Report, names: Iterable[str], positions: list[Pos], what: str) -> None:
+def _duplicates(
+    report: _Report, names: Iterable[str], positions: list[Pos], what: str, scope: str = ""
+) -> None:
     first: dict[str, Pos] = {}
     for name, pos in zip(names, positions, strict=True):
         if name in first:
-            report.add(pos, f"duplicate {what} '{name}'{_line(first[name])}")
+            report.add(pos, f"duplicate {what} '{name}'{scope}{_line(first[name])}")
         else:
             first[name] = pos
 
@@ -105,7 +107,7 @@ class _Checker:
         _duplicates(report, (p.name for p in model.processes), [p.pos for p in model.processes], "process")
         for index, channel in enumerate(model.channels):
             symbols = self.positions(("symbol", index), len(channel.symbols))
-            _duplicates(report, channel.symbols, symbols, f"symbol of channel '{channel.name}'")
+            _duplicates(report, channel.symbols, symbols, "symbol", f" in channel '{channel.name}'")
             if channel.capacity < 1:
                 report.add(
                     channel.pos,
@@ -116,7 +118,8 @@ class _Checker:
                 report.add(channel.pos, f"channel '{channel.name}' has no symbols")
         for proc in model.processes:
             positions = self.positions(("clock", proc.name), len(proc.clocks))
-            _duplicates(report, proc.clocks, positions, f"clock of process {proc.name}")
+            short_names = [_show(c, proc) for c in proc.clocks]
+            _duplicates(report, short_names, positions, "local clock", f" in process {proc.name}")
             for clock, pos in zip(proc.clocks, positions, strict=True):
                 short = clock.removeprefix(proc.name + ".")
                 if short == clock:
@@ -173,14 +176,14 @@ class _Checker:
     def process(self, proc: Process) -> None:
         report = self.report
         _duplicates(report, (loc.name for loc in proc.locations), [loc.pos for loc in proc.locations],
-                    f"location of process {proc.name}")
+                    "location", f" in process {proc.name}")
         initials = [loc for loc in proc.locations if loc.initial]
         if not initials:
             report.add(proc.pos, f"process {proc.name} has no initial location "
                                  "(mark exactly one with 'location NAME initial')")
         for extra in initials[1:]:
             report.add(extra.pos, f"process {proc.name} has several initial locations: "
-                                  f"'{initials[0].name}'{_line(initials[0].pos)} and '{extra.name}'; "
+                                  f"'{initials[0].name}'{_line(initials[0].pos, 'at')} and '{extra.name}'; "
                                   "exactly one is allowed")
         for index, loc in enumerate(proc.locations):
             self.location(proc, index, loc)
@@ -240,11 +243,12 @@ class _Checker:
             if (clock in source.stopped) == (clock in target.stopped) or clock in reset | pinned:
                 continue
             name = _show(clock, proc)
-            stopped, running = (source, target) if clock in source.stopped else (target, source)
+            change = (f"is stopped in {source.name} but runs in {target.name}" if clock in source.stopped
+                      else f"runs in {source.name} but is stopped in {target.name}")
             self.report.add(
                 edge.pos,
                 f"ISWA condition violated on edge {source.name} -> {target.name} of process {proc.name}: "
-                f"clock '{name}' is stopped in {stopped.name} but runs in {running.name}, so this edge "
+                f"clock '{name}' {change}, so this edge "
                 f"must reset it ('reset {name} := c;') or pin it with an equality guard "
                 f"('guard {name} == c;'). A clock may only start or stop when its value is known: "
                 "otherwise the model is not an initialized stopwatch automaton and reachability "

@@ -68,9 +68,8 @@ def keywords() -> frozenset[str]:
 
 
 def is_name(text: str) -> bool:
-    """Whether ``text`` can be written as a NAME in the language."""
-    name = re.compile(_lark().get_terminal("NAME").pattern.to_regexp())
-    return bool(name.fullmatch(text)) and text not in keywords()
+    """Whether ``text`` can be written as a NAME (keywords can: the lexer is contextual)."""
+    return bool(re.fullmatch(_lark().get_terminal("NAME").pattern.to_regexp(), text))
 
 
 # --- syntax errors ---------------------------------------------------------------------------
@@ -93,21 +92,22 @@ def _expected(exc: UnexpectedInput) -> str:
 
 
 def _syntax_diagnostic(exc: UnexpectedInput, text: str, filename: str) -> Diagnostic:
-    if isinstance(exc, UnexpectedCharacters):
-        line, column = exc.line, exc.column
-        if text.startswith("/*", exc.pos_in_stream):
-            what = "unterminated comment '/*' (comments do not nest)"
-        else:
-            what = f"unexpected character {exc.char!r}"
-    elif isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
-        line, column = exc.token.line, exc.token.column
-        kind = "name" if exc.token.type == "NAME" else "keyword" if exc.token in keywords() else "symbol"
-        what = f"unexpected {kind} '{exc.token}'"
-    else:
-        token = getattr(exc, "token", None)
-        line = getattr(token, "end_line", None) or 1
-        column = getattr(token, "end_column", None) or 1
+    token = getattr(exc, "token", None)
+    if isinstance(exc, UnexpectedToken) and exc.token.type == "$END":
+        line, column = exc.token.end_line or 1, exc.token.end_column or 1
         what = "unexpected end of file"
+    else:
+        line, column, offset = exc.line, exc.column, exc.pos_in_stream
+        if isinstance(exc, UnexpectedCharacters):
+            what = f"unexpected character {exc.char!r}"
+        else:
+            line, column, offset = token.line, token.column, token.start_pos
+            kind = "name" if token.type == "NAME" else "keyword" if token in keywords() else "symbol"
+            what = f"unexpected {kind} '{token}'"
+        if text.startswith("/*", offset):
+            return Diagnostic(filename, line, column, "syntax error: unterminated comment '/*'")
+        if text.startswith("*/", offset):
+            what = "'*/' without a matching '/*' (block comments do not nest)"
     return Diagnostic(filename, line, column, f"syntax error: {what}{_expected(exc)}")
 
 
