@@ -1,0 +1,132 @@
+"""Job-shop models against independent brute-force solvers written in plain Python (no swa).
+
+* non-preemptive: enumerate every ordering of the operations on every machine; the makespan
+  of an ordering is the longest path of the precedence graph (job order + machine order); the
+  optimum is the shortest of those over the acyclic orderings;
+* preemptive: a breadth-first search over unit time slots, where in each slot every machine
+  processes one unit of at most one job whose current operation is on that machine.
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import pytest
+
+from swa.check import check
+from swa.jobshop import jobshop_model, random_jobshop
+from swa.parser import load
+
+MODELS = Path(__file__).resolve().parent.parent / "models" / "jobshop"
+
+FT3 = [[(0, 3), (1, 2), (2, 2)], [(0, 2), (2, 1), (1, 4)], [(1, 4), (2, 3), (0, 1)]]
+
+
+def longest_path(jobs, machine_orders) -> int | None:
+    """Makespan of the semi-active schedule with these machine orders; None if they form a cycle."""
+    preds = {(j, k): [(j, k - 1)] if k else [] for j, job in enumerate(jobs) for k in range(len(job))}
+    for order in machine_orders:
+        for a, b in zip(order, order[1:], strict=False):
+            preds[b].append(a)
+    finish: dict[tuple[int, int], int] = {}
+    pending = dict(preds)
+    while pending:
+        ready = [op for op, ps in pending.items() if all(p in finish for p in ps)]
+        if not ready:
+            return None
+        for op in ready:
+            j, k = op
+            finish[op] = max((finish[p] for p in preds[op]), default=0) + jobs[j][k][1]
+            del pending[op]
+    return max(finish.values())
+
+
+def brute_force_makespan(jobs) -> int:
+    on_machine: dict[int, list[tuple[int, int]]] = {}
+    for j, job in enumerate(jobs):
+        for k, (m, _) in enumerate(job):
+            on_machine.setdefault(m, []).append((j, k))
+    spans = (
+        longest_path(jobs, orders)
+        for orders in itertools.product(*(itertools.permutations(ops) for ops in on_machine.values()))
+    )
+    return min(s for s in spans if s is not None)
+
+
+def brute_force_preemptive(jobs) -> int:
+    """Optimal makespan when operations may be interrupted at integer instants."""
+    level = {tuple((0, 0) for _ in jobs)}  # per job: (current operation, units of it done)
+    t = 0
+    while not any(all(k == len(jobs[j]) for j, (k, _) in enumerate(s)) for s in level):
+        following = set()
+        for s in level:
+            active = [j for j, (k, _) in enumerate(s) if k < len(jobs[j])]
+            for r in range(len(active) + 1):
+                for chosen in itertools.combinations(active, r):
+                    machines = [jobs[j][s[j][0]][0] for j in chosen]
+                    if len(set(machines)) < len(machines):
+                        continue
+                    nxt = list(s)
+                    for j in chosen:
+                        k, u = s[j]
+                        nxt[j] = (k + 1, 0) if u + 1 == jobs[j][k][1] else (k, u + 1)
+                    following.add(tuple(nxt))
+        level, t = following, t + 1
+    return t
+
+
+def test_brute_force_on_ft3():
+    assert brute_force_makespan(FT3) == 11
+    assert brute_force_preemptive(FT3) == 10
+
+
+def test_shipped_files_are_the_generator_models():
+    assert load(MODELS / "ft3.swa") == jobshop_model(FT3, name="ft3")
+    assert load(MODELS / "preemptive.swa") == jobshop_model(FT3, preemptive=True, name="preemptive")
+
+
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_ft3_optimum_matches_brute_force(algorithm):
+    expected_by_file = {"ft3.swa": brute_force_makespan(FT3), "preemptive.swa": brute_force_preemptive(FT3)}
+    for name, expected in expected_by_file.items():
+        result = check(load(MODELS / name), optimal=True, algorithm=algorithm)
+        assert (result.status, result.optimal, result.time) == ("reached", True, expected)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_instances_match_brute_force(seed):
+    jobs = random_jobshop(3, 3, seed, max_duration=5)
+    expected = brute_force_makespan(jobs)
+    for algorithm in ("dfs", "astar"):
+        result = check(jobshop_model(jobs), optimal=True, algorithm=algorithm)
+        assert (result.optimal, result.time) == (True, expected), (jobs, algorithm)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_random_preemptive_instances_match_brute_force(seed):
+    jobs = random_jobshop(3, 2, seed, max_duration=3)
+    expected = brute_force_preemptive(jobs)
+    assert expected <= brute_force_makespan(jobs)
+    result = check(jobshop_model(jobs, preemptive=True), optimal=True)
+    assert (result.optimal, result.time) == (True, expected), jobs
+
+
+def test_random_jobshop_is_seeded_and_visits_every_machine_once():
+    jobs = random_jobshop(4, 3, seed=7)
+    assert jobs == random_jobshop(4, 3, seed=7)
+    assert jobs != random_jobshop(4, 3, seed=8)
+    assert len(jobs) == 4
+    for job in jobs:
+        assert sorted(m for m, _ in job) == [0, 1, 2]
+        assert all(1 <= d <= 9 for _, d in job)
+
+
+def test_model_shape():
+    model = jobshop_model([[(0, 2), (1, 1)], [(1, 3)]])
+    assert [p.name for p in model.processes] == ["J1", "J2", "M1", "M2"]
+    assert model.events == ("take_M1", "release_M1", "take_M2", "release_M2")
+    assert [(g.process, g.location) for g in model.goal] == [("J1", "done"), ("J2", "done")]
+    j1 = model.process("J1")
+    assert [loc.name for loc in j1.locations] == ["wait0", "run0", "wait1", "run1", "done"]
+    assert check(model, optimal=True).time == 4
