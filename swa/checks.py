@@ -80,8 +80,8 @@ class _Checker:
         self.report = _Report(filename)
         self.globals = set(model.clocks)
         self.all_clocks = set(model.all_clocks)
-        self.processes = {p.name: p for p in model.processes}
-        self.channels = {c.name: c for c in model.channels}
+        self.processes = {p.name: p for p in reversed(model.processes)}  # the first declaration wins
+        self.channels = {c.name: c for c in reversed(model.channels)}
 
     def run(self) -> list[Diagnostic]:
         model = self.model
@@ -293,7 +293,7 @@ def check_model(model: Model, filename: str = "<model>", source: SourceMap | Non
 def check_goal(goal: Iterable[GoalAtom], model: Model, filename: str = "<goal>") -> list[Diagnostic]:
     """Check that the goal's processes and locations exist and can hold together."""
     report = _Report(filename)
-    processes = {p.name: p for p in model.processes}
+    processes = {p.name: p for p in reversed(model.processes)}
     wanted: dict[str, GoalAtom] = {}
     for atom in goal:
         proc = processes.get(atom.process)
