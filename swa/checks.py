@@ -298,7 +298,7 @@ def check_goal(goal: Iterable[GoalAtom], model: Model, filename: str = "<goal>")
     for atom in goal:
         proc = processes.get(atom.process)
         if proc is None:
-            known = ", ".join(processes) or "none"
+            known = ", ".join(dict.fromkeys(p.name for p in model.processes)) or "none"
             report.add(atom.pos, f"unknown process '{atom.process}' in the goal (processes: {known})")
         elif atom.location not in {loc.name for loc in proc.locations}:
             report.add(atom.pos, f"process {atom.process} has no location '{atom.location}'")
