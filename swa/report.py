@@ -105,9 +105,9 @@ def trace_lines(result: Result) -> list[str]:
     rows = [(exact(s.time), exact(s.delay), _move(s), _valuation(s)) for s in result.trace]
     tw = max([len("time")] + [len(r[0]) for r in rows])
     dw = max([len("delay")] + [len(r[1]) for r in rows])
-    mw = max([len("move")] + [len(r[2]) for r in rows])
+    mw = max([len("(initial)")] + [len(r[2]) for r in rows])
     lines = [f"  {'time':>{tw}}  {'delay':>{dw}}  {'move':<{mw}}  clocks/channels after"]
-    lines.append(f"  {'0':>{tw}}  {'':>{dw}}  {'(initial)':<{mw}}  {_valuation(result.initial)}")
+    lines.append(f"  {'0':>{tw}}  {'':>{dw}}  {'(initial)':<{mw}}  {_valuation(result.initial)}".rstrip())
     lines += [f"  {t:>{tw}}  {d:>{dw}}  {m:<{mw}}  {v}".rstrip() for t, d, m, v in rows]
     return lines
 
@@ -124,7 +124,8 @@ def to_text(result: Result) -> str:
     """The human report: verdict, trace (when there is one), statistics."""
     lines = [f"model {result.model.name}, goal {goal_text(result.goal)}", verdict(result)]
     if result.trace or result.status == "reached" or result.time is not None:
-        lines.append(f"trace ({len(result.trace)} steps):")
+        n = len(result.trace)
+        lines.append(f"trace ({n} step{'' if n == 1 else 's'}):")
         lines += trace_lines(result)
     lines.append(f"stats: {stats_line(result.stats)}")
     return "\n".join(lines) + "\n"

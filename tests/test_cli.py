@@ -1,0 +1,231 @@
+"""The `swa` command: exit codes, the pinned --json contract, human output, bad input, --trace-out."""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+import subprocess
+import sys
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+
+from swa import cli
+from swa.check import Stats
+from swa.parser import load, parse
+
+ROOT = Path(__file__).resolve().parent.parent
+FT3 = "models/jobshop/ft3.swa"
+MUTEX = "models/protocol/mutex.swa"
+DIAGNOSTIC = re.compile(r"^\S+:\d+:\d+: error: .+", re.MULTILINE)
+
+RATIONAL = """system rational;
+process P {
+  clock x;
+  location a initial { invariant x <= 42.4; }
+  location b;
+  edge a -> b { guard x >= 42.4; reset x := 0; }
+}
+goal P.b;
+"""
+
+
+def swa(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    done = subprocess.run([sys.executable, "-m", "swa.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+    assert "Traceback" not in done.stderr, done.stderr
+    return done
+
+
+def write(tmp_path: Path, name: str, text: str) -> str:
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+# --- exit codes -------------------------------------------------------------------------------
+
+def test_exit_codes():
+    assert swa("check", FT3, "--optimal").returncode == 0
+    assert swa("check", FT3).returncode == 0
+    assert swa("check", MUTEX).returncode == 1
+    assert swa("check", "models/jobshop/preemptive.swa", "--optimal", "--max-states", "50").returncode == 3
+    assert swa("check", MUTEX, "--goal", "P1.crit && P2.want").returncode == 0
+
+
+# --- the --json contract (docs/json.md) ---------------------------------------------------------
+
+def test_json_contract_keys_and_values():
+    done = swa("check", FT3, "--optimal", "--json")
+    assert done.returncode == 0
+    doc = json.loads(done.stdout)
+    assert set(doc) == {"model", "goal", "status", "reachable", "optimal", "time", "time_float", "limit",
+                        "initial", "trace", "stats"}
+    assert doc["model"] == "ft3"
+    assert doc["goal"] == "J1.done && J2.done && J3.done"
+    assert (doc["status"], doc["reachable"], doc["optimal"], doc["limit"]) == ("reached", True, True, None)
+    assert (doc["time"], doc["time_float"]) == ("11", 11.0)
+    assert set(doc["initial"]) == {"locations", "clocks", "channels"}
+    assert doc["initial"]["locations"] == {"J1": "wait0", "J2": "wait0", "J3": "wait0", "M1": "free",
+                                           "M2": "free", "M3": "free"}
+    assert doc["initial"]["clocks"] == {"J1.x": "0", "J2.x": "0", "J3.x": "0"}
+    assert doc["initial"]["channels"] == {}
+    assert set(doc["stats"]) == {"algorithm", "states_explored", "states_stored", "seconds"}
+    assert doc["stats"]["algorithm"] == "astar"
+    assert doc["stats"]["states_explored"] > 0 and doc["stats"]["states_stored"] > 0
+    steps = doc["trace"]
+    assert steps
+    for step in steps:
+        assert set(step) == {"delay", "time", "transition", "locations", "clocks", "channels"}
+        assert isinstance(step["delay"], str) and isinstance(step["time"], str)
+        assert 1 <= len(step["transition"]) <= 2
+        for move in step["transition"]:
+            assert set(move) == {"process", "source", "target", "label"}
+            assert step["locations"][move["process"]] == move["target"]
+    assert steps[-1]["time"] == "11"
+    assert sum(Fraction(s["delay"]) for s in steps) == 11
+    sender, receiver = steps[0]["transition"]
+    assert re.fullmatch(r"take_M\d!", sender["label"]) and receiver["label"] == sender["label"][:-1] + "?"
+    assert all(steps[-1]["locations"][job] == "done" for job in ("J1", "J2", "J3"))
+
+
+def test_json_rational_time(tmp_path):
+    doc = json.loads(swa("check", write(tmp_path, "r.swa", RATIONAL), "--optimal", "--json").stdout)
+    assert (doc["time"], doc["time_float"]) == ("212/5", 42.4)
+    assert doc["trace"][0]["delay"] == "212/5"
+    assert doc["trace"][0]["clocks"] == {"P.x": "0"}
+
+
+def test_json_channels_and_unreachable():
+    doc = json.loads(swa("check", "models/fifo/order.swa", "--optimal", "--json").stdout)
+    assert doc["initial"]["channels"] == {"q": []}
+    contents = [s["channels"]["q"] for s in doc["trace"]]
+    assert ["a", "b"] in contents
+    doc = json.loads(swa("check", MUTEX, "--json").stdout)
+    assert (doc["status"], doc["reachable"], doc["optimal"], doc["time"], doc["time_float"]) == (
+        "unreachable", False, False, None, None)
+    assert doc["trace"] == []
+
+
+def test_json_limit():
+    done = swa("check", "models/jobshop/preemptive.swa", "--optimal", "--max-states", "50", "--json")
+    doc = json.loads(done.stdout)
+    assert (done.returncode, doc["status"], doc["limit"], doc["optimal"]) == (3, "limit", "max-states", False)
+
+
+# --- human output -------------------------------------------------------------------------------
+
+def test_human_output():
+    out = swa("check", FT3, "--optimal").stdout
+    assert "REACHED at time 11, proven optimal" in out
+    assert "trace (" in out
+    assert re.search(r"^\s+0\s+0\s+J\d: wait0 -> run0 \[take_M\d!\], M\d: free -> busy \[take_M\d\?\]", out,
+                     re.MULTILINE)
+    assert re.search(r"^\s+11\s+\d+\s+J\d: run2 -> done \[release_M\d!\]", out, re.MULTILINE)
+    assert re.search(r"stats: astar: [\d,]+ states explored, [\d,]+ stored, [\d.]+ s, [\d,]+ states/s", out)
+
+
+def test_human_output_rational_unreachable_and_limit(tmp_path):
+    assert "REACHED at time 212/5 (42.4), proven optimal" in swa(
+        "check", write(tmp_path, "r.swa", RATIONAL), "--optimal").stdout
+    out = swa("check", MUTEX).stdout
+    assert "UNREACHABLE (proved" in out and "trace" not in out
+    out = swa("check", "models/jobshop/preemptive.swa", "--optimal", "--algorithm", "bfs", "--max-states",
+              "20").stdout
+    assert "LIMIT (max-states)" in out
+
+
+def test_algorithm_flag():
+    for algorithm in ("bfs", "dfs", "astar"):
+        doc = json.loads(swa("check", FT3, "--optimal", "--algorithm", algorithm, "--json").stdout)
+        assert doc["stats"]["algorithm"] == algorithm
+    assert json.loads(swa("check", FT3, "--optimal", "--algorithm", "dfs", "--json").stdout)["time"] == "11"
+
+
+def test_warnings_go_to_stderr(tmp_path):
+    text = ("system w;\nevent go;\nprocess P { location a initial; location b; edge a -> b { sync go!; } }\n"
+            "goal P.a;\n")
+    done = swa("check", write(tmp_path, "w.swa", text))
+    assert done.returncode == 0
+    assert re.search(r"w\.swa:3:\d+: warning: .*go", done.stderr)
+    assert "warning" not in done.stdout
+
+
+# --- bad input: file:line:col, exit 2, never a traceback ---------------------------------------
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ("system x;\nprocess P { location a initial location b; }\n", "syntax error"),
+        ("system x;\nprocess P { location a initial; edge a -> b; }\ngoal P.a;\n", "b"),
+        ("system x;\nprocess P { clock x; location a initial; location b; edge a -> b { guard x < 3; } }\n"
+         "goal P.b;\n", "strict"),
+    ],
+)
+def test_bad_model(tmp_path, text, needle):
+    path = write(tmp_path, "bad.swa", text)
+    done = swa("check", path)
+    assert done.returncode == 2
+    assert DIAGNOSTIC.search(done.stderr), done.stderr
+    assert done.stderr.startswith(path + ":")
+    assert needle in done.stderr
+    assert done.stdout == ""
+
+
+def test_bad_goal_missing_file_missing_goal_and_flags(tmp_path):
+    done = swa("check", FT3, "--goal", "J1.done && J9.done")
+    assert done.returncode == 2 and DIAGNOSTIC.search(done.stderr) and "J9" in done.stderr
+    done = swa("check", FT3, "--goal", "J1.")
+    assert done.returncode == 2 and DIAGNOSTIC.search(done.stderr)
+    done = swa("check", str(tmp_path / "missing.swa"))
+    assert done.returncode == 2 and "missing.swa" in done.stderr and "error" in done.stderr
+    done = swa("check", write(tmp_path, "nogoal.swa", "system n;\nprocess P { location a initial; }\n"))
+    assert done.returncode == 2 and "no goal" in done.stderr
+    for flags in (["--algorithm", "magic"], ["--timeout", "-1"], ["--max-states", "many"], ["--bogus"]):
+        done = swa("check", FT3, *flags)
+        assert done.returncode == 2 and "usage:" in done.stderr
+    assert swa().returncode == 2
+
+
+# --- --trace-out ------------------------------------------------------------------------------
+
+def test_trace_out(tmp_path):
+    out = tmp_path / "trace.json"
+    out.write_text("old content")
+    done = swa("check", FT3, "--optimal", "--json", "--trace-out", str(out))
+    assert done.returncode == 0
+    assert json.loads(out.read_text()) == json.loads(done.stdout)
+    assert [p.name for p in tmp_path.iterdir()] == ["trace.json"]
+    human = swa("check", MUTEX, "--trace-out", str(tmp_path / "mutex.json"))
+    assert "UNREACHABLE" in human.stdout
+    assert json.loads((tmp_path / "mutex.json").read_text())["status"] == "unreachable"
+    done = swa("check", FT3, "--trace-out", str(tmp_path / "no" / "such" / "dir.json"))
+    assert done.returncode == 2 and "dir.json" in done.stderr
+
+
+# --- fmt and the live progress line --------------------------------------------------------------
+
+def test_fmt_round_trips():
+    done = swa("fmt", FT3)
+    assert done.returncode == 0
+    assert parse(done.stdout) == load(ROOT / FT3)
+
+
+def test_progress_line_only_on_a_terminal_after_two_seconds(monkeypatch):
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    term = Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    show, erase = cli._progress_printer()
+    show(Stats("astar", 10, 12, 0.5))
+    assert term.getvalue() == ""
+    show(Stats("astar", 50_000, 60_000, 2.5))
+    assert "astar: 50,000 states explored, 60,000 stored, 2.5 s, 20,000 states/s" in term.getvalue()
+    erase()
+    assert term.getvalue().endswith("\r\x1b[K")
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert cli._progress_printer()[0] is None
