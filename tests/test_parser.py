@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from fractions import Fraction
 from pathlib import Path
 
@@ -145,3 +146,11 @@ def test_parse_goal() -> None:
     ]
     with pytest.raises(ModelError, match=r"<goal>:1:3: error: syntax error: unexpected end of file"):
         parse_goal("P.", model)
+
+
+DOCS = Path(__file__).parent.parent / "docs" / "language.md"
+
+
+@pytest.mark.parametrize("block", re.findall(r"```swa\n(.*?)```", DOCS.read_text(encoding="utf-8"), re.S))
+def test_examples_in_the_language_docs_parse(block: str) -> None:
+    parse(block, "docs/language.md")
