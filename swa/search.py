@@ -76,8 +76,9 @@ def _path(parents: dict, key: State) -> tuple[Action, ...]:
 
 def bfs(sem: Semantics, goal, limits: Limits, c: Counters) -> Found:
     """Plain breadth-first reachability: the first goal state found, with its time."""
+    is_goal = sem.goal_test(goal)
     s0 = sem.initial()
-    if sem.is_goal(s0[0], goal):
+    if is_goal(s0[0]):
         return Found(0, (), True, None)
     parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
     times = {s0: 0}
@@ -95,7 +96,7 @@ def bfs(sem: Semantics, goal, limits: Limits, c: Counters) -> Found:
             parents[nxt] = (s, action)
             times[nxt] = t + d
             c.stored += 1
-            if sem.is_goal(nxt[0], goal):
+            if is_goal(nxt[0]):
                 return Found(t + d, _path(parents, nxt), True, None)
             queue.append(nxt)
     return Found(None, (), True, None)
@@ -107,6 +108,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
     States are re-opened when reached earlier than before, so an admissible (not necessarily
     consistent) bound suffices: the first goal state popped is time-optimal.
     """
+    is_goal = sem.goal_test(goal)
     s0 = sem.initial()
     h0 = bound(s0)
     if h0 == INF:
@@ -122,7 +124,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
         _, t, _, s = heapq.heappop(heap)
         if t > best[s]:
             continue
-        if sem.is_goal(s[0], goal):
+        if is_goal(s[0]):
             return Found(t, _path(parents, s), True, None)
         c.explored += 1
         for action, nxt, d in sem.successors(s):
@@ -130,7 +132,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
             old = best.get(nxt)
             if old is not None and old <= nt:
                 continue
-            h = 0 if sem.is_goal(nxt[0], goal) else bound(nxt)
+            h = 0 if is_goal(nxt[0]) else bound(nxt)
             if h == INF:
                 continue
             if old is None:
@@ -150,8 +152,9 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Foun
     cannot beat the best solution so far is cut. Children are tried in order of time + bound,
     so good solutions come early and the cut bites sooner.
     """
+    is_goal = sem.goal_test(goal)
     s0 = sem.initial()
-    if sem.is_goal(s0[0], goal):
+    if is_goal(s0[0]):
         return Found(0, (), True, None)
     if bound(s0) == INF:
         return Found(None, (), True, None)
@@ -160,7 +163,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Foun
     explored: dict[State, int] = {s0: 0}
     c.stored = 1
     # stack frames: [state, time, children, next index, action that led here]
-    stack: list[list] = [[s0, 0, _ordered(sem, goal, s0, 0, bound), 0, None]]
+    stack: list[list] = [[s0, 0, _ordered(sem, is_goal, s0, 0, bound), 0, None]]
     while stack:
         if limits.exceeded(c):
             return Found(None if best_time == INF else int(best_time), best_actions, False, limits.hit)
@@ -174,7 +177,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Foun
         if f >= best_time:
             stack.pop()  # children are sorted by f: none of the rest can do better
             continue
-        if sem.is_goal(nxt[0], goal):
+        if is_goal(nxt[0]):
             best_time = nt
             best_actions = tuple(fr[4] for fr in stack[1:]) + (action,)
             continue
@@ -185,16 +188,16 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Foun
             c.stored += 1
         explored[nxt] = nt
         c.explored += 1
-        stack.append([nxt, nt, _ordered(sem, goal, nxt, nt, bound), 0, action])
+        stack.append([nxt, nt, _ordered(sem, is_goal, nxt, nt, bound), 0, action])
     return Found(None if best_time == INF else int(best_time), best_actions, True, None)
 
 
-def _ordered(sem: Semantics, goal, s: State, t: int, bound: Bound) -> list[tuple[float, int, Action, State]]:
-    """Successors with their time + bound, best first; those with an infinite bound are dropped."""
+def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound) -> list[tuple]:
+    """Successors as ``(time + bound, time, action, state)``, best first; infinite bounds dropped."""
     out = []
     for i, (action, nxt, d) in enumerate(sem.successors(s)):
         nt = t + d
-        h = 0 if sem.is_goal(nxt[0], goal) else bound(nxt)
+        h = 0 if is_goal(nxt[0]) else bound(nxt)
         if h == INF:
             continue
         out.append((nt + h, nt, i, action, nxt))

@@ -14,9 +14,11 @@ states that differ only in global time are the same state, the later one being d
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from math import lcm
+from operator import itemgetter
 
 from swa.model import Atom, Model
 
@@ -25,6 +27,18 @@ Action = tuple[tuple[int, int], ...] | None
 """A discrete action: ``((process, edge index), ...)`` (two pairs for a handshake); None is a delay."""
 
 _INF = 1 << 62
+
+
+@dataclass(frozen=True)
+class _Config:
+    """Per location vector: enabled-candidate edges and handshake pairs, and what a delay needs."""
+
+    local: tuple
+    pairs: tuple
+    urgent: bool
+    atoms: tuple[tuple[int, int], ...]
+    invariants: tuple[tuple[int, int], ...]
+    running: tuple[bool, ...]
 
 
 @dataclass(frozen=True)
@@ -119,7 +133,7 @@ class Semantics:
             self.local_edges.append(tuple(tuple(es) for es in local))
             self.sync_edges.append(tuple(tuple(es) for es in synced))
             self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
-        self.n_events = len(model.events)
+        self._configs: dict[tuple[int, ...], _Config] = {}
 
     # -- extrapolation -------------------------------------------------------------------
     def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
@@ -161,45 +175,44 @@ class Semantics:
                     return False
         return True
 
+    def _config(self, locs: tuple[int, ...]) -> _Config:
+        """What depends on the locations only, computed once per location vector."""
+        cfg = self._configs.get(locs)
+        if cfg is None:
+            cfg = self._configs[locs] = self._build_config(locs)
+        return cfg
+
+    def _build_config(self, locs: tuple[int, ...]) -> _Config:
+        local = tuple((p, e) for p, loc in enumerate(locs) for e in self.local_edges[p][loc])
+        senders = [(p, e) for p, loc in enumerate(locs) for e in self.sync_edges[p][loc] if e.send]
+        receivers = [(p, e) for p, loc in enumerate(locs) for e in self.sync_edges[p][loc] if not e.send]
+        pairs = tuple((p, es, q, er) for p, es in senders for q, er in receivers if p != q and es.label == er.label)
+        urgent = any(self.urgent[p][loc] for p, loc in enumerate(locs))
+        stopped = {x for p, loc in enumerate(locs) for x in self.stopped[p][loc]}
+        atoms = tuple(sorted({(x, c) for p, loc in enumerate(locs) for x, c in self.atoms[p][loc] if x not in stopped}))
+        invariants = tuple((x, c) for p, loc in enumerate(locs) for x, c in self.invariant[p][loc] if x not in stopped)
+        running = tuple(x not in stopped for x in range(len(self.clocks)))
+        return _Config(local, pairs, urgent, atoms, invariants, running)
+
     def successors(self, state: State) -> list[tuple[Action, State, int]]:
         """Every successor as ``(action, state, delay)``: discrete ones first, then the delay."""
-        locs, vals, chans = state
+        vals = state[1]
+        cfg = self._config(state[0])
         out: list[tuple[Action, State, int]] = []
-        n = len(locs)
-        local_edges = self.local_edges
-        for p in range(n):
-            for e in local_edges[p][locs[p]]:
-                if not _guard_ok(e.guard, vals):
-                    continue
+        for p, e in cfg.local:
+            if _guard_ok(e.guard, vals):
                 nxt = self._fire(state, ((p, e),))
                 if nxt is not None:
                     out.append((((p, e.index),), nxt, 0))
-        if self.n_events:
-            self._sync_successors(state, out)
-        delayed = self.delay(state)
+        for p, es, q, er in cfg.pairs:
+            if _guard_ok(es.guard, vals) and _guard_ok(er.guard, vals):
+                nxt = self._fire(state, ((p, es), (q, er)))
+                if nxt is not None:
+                    out.append((((p, es.index), (q, er.index)), nxt, 0))
+        delayed = self._delay(state, cfg)
         if delayed is not None:
             out.append((None, delayed[0], delayed[1]))
         return out
-
-    def _sync_successors(self, state: State, out: list) -> None:
-        locs, vals, _ = state
-        senders: dict[int, list[tuple[int, CEdge]]] = {}
-        receivers: dict[int, list[tuple[int, CEdge]]] = {}
-        for p in range(len(locs)):
-            for e in self.sync_edges[p][locs[p]]:
-                if _guard_ok(e.guard, vals):
-                    (senders if e.send else receivers).setdefault(e.label, []).append((p, e))
-        for label, snd in senders.items():
-            rcv = receivers.get(label)
-            if not rcv:
-                continue
-            for p, es in snd:
-                for q, er in rcv:
-                    if p == q:
-                        continue
-                    nxt = self._fire(state, ((p, es), (q, er)))
-                    if nxt is not None:
-                        out.append((((p, es.index), (q, er.index)), nxt, 0))
 
     def _fire(self, state: State, moves: tuple[tuple[int, CEdge], ...]) -> State | None:
         locs, vals, chans = state
@@ -230,11 +243,11 @@ class Semantics:
             newlocs[p] = e.target
         tl = tuple(newlocs)
         tv = vals if newvals is None else tuple(newvals)
-        if not self.invariants_hold(tl, tv, None if shared else [p for p, _ in moves]):
+        if not self.invariants_hold(tl, tv, None if shared else (p for p, _ in moves)):
             return None
         return (tl, tv, chans if newchans is None else tuple(newchans))
 
-    def delay(self, state: State) -> tuple[State, int] | None:
+    def _delay(self, state: State, cfg: _Config) -> tuple[State, int] | None:
         """The delay to the next event point, or None when no positive delay is possible.
 
         Extrapolation (soundness): a clock value above the largest constant M that the clock is
@@ -244,35 +257,33 @@ class Semantics:
         clock grows; a reset overwrites the value. The capped clock yields no event point either
         way (``c - v < 0``), so the successors of both states are the same up to this clock.
         """
+        if cfg.urgent:
+            return None
         locs, vals, chans = state
-        stopped: set[int] = set()
-        for p, loc in enumerate(locs):
-            if self.urgent[p][loc]:
+        for x, c in cfg.invariants:
+            if vals[x] >= c:
                 return None
-            s = self.stopped[p][loc]
-            if s:
-                stopped.update(s)
         best = _INF
-        for p, loc in enumerate(locs):
-            for x, c in self.atoms[p][loc]:
-                if x in stopped:
-                    continue
-                d = c - vals[x]
-                if 0 < d < best:
-                    best = d
-            for x, c in self.invariant[p][loc]:
-                if vals[x] >= c and x not in stopped:
-                    return None
+        for x, c in cfg.atoms:
+            d = c - vals[x]
+            if 0 < d < best:
+                best = d
         if best == _INF:
             return None
         mc = self.max_const
         newvals = tuple(
-            v if x in stopped else (v + best if v + best <= mc[x] else mc[x] + 1) for x, v in enumerate(vals)
+            (v + best if v + best <= m else m + 1) if run else v
+            for v, run, m in zip(vals, cfg.running, mc, strict=True)
         )
         return (locs, newvals, chans), best
 
-    def is_goal(self, locs: tuple[int, ...], goal: tuple[tuple[int, int], ...]) -> bool:
-        return all(locs[p] == loc for p, loc in goal)
+    def goal_test(self, goal: tuple[tuple[int, int], ...]) -> Callable[[tuple[int, ...]], bool]:
+        """A fast predicate on location vectors for a compiled goal."""
+        if not goal:
+            return lambda locs: True
+        get = itemgetter(*(p for p, _ in goal))
+        want = tuple(loc for _, loc in goal) if len(goal) > 1 else goal[0][1]
+        return lambda locs: get(locs) == want
 
     def compile_goal(self, goal) -> tuple[tuple[int, int], ...]:
         pidx = {p.name: i for i, p in enumerate(self.processes)}

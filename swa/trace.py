@@ -45,7 +45,7 @@ def _decode(sem: Semantics, state, t: int, delay: int, moves: tuple[Move, ...]) 
         delay=sem.fraction(delay),
         time=sem.fraction(t),
         moves=moves,
-        locations={p.name: sem.location_names[i][l] for i, (p, l) in enumerate(zip(sem.processes, locs))},
+        locations={p.name: names[li] for p, names, li in zip(sem.processes, sem.location_names, locs, strict=True)},
         clocks={c: sem.fraction(v) for c, v in zip(sem.clocks, vals, strict=True)},
         channels={ch.name: tuple(ch.symbols[s] for s in q) for ch, q in zip(sem.channels, chans, strict=True)},
     )

@@ -1,0 +1,102 @@
+"""Random small networks of stopwatch automata (hypothesis strategies) and hand-built models."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+from hypothesis import strategies as st
+
+from swa.model import (
+    Atom,
+    Channel,
+    ChannelOp,
+    Edge,
+    GoalAtom,
+    Location,
+    Model,
+    Process,
+    Reset,
+    Sync,
+)
+
+EVENTS = ("a", "b")
+CHANNEL = Channel("q", 2, ("s", "t"))
+
+
+@st.composite
+def atoms(draw, clocks, ops=("==", "<=", ">=")):
+    clock = draw(st.sampled_from(clocks))
+    op = draw(st.sampled_from(ops))
+    low = 0 if op == "<=" else 1
+    return Atom(clock, op, Fraction(draw(st.integers(low, 4)), draw(st.sampled_from([1, 2]))))
+
+
+@st.composite
+def processes(draw, name: str, global_clocks: tuple[str, ...]):
+    local = tuple(f"{name}.x{i}" for i in range(draw(st.integers(1, 2))))
+    clocks = local + global_clocks
+    n = draw(st.integers(2, 4))
+    names = [f"l{i}" for i in range(n)]
+    locations = tuple(
+        Location(
+            names[i],
+            initial=i == 0,
+            urgent=draw(st.booleans()) and draw(st.booleans()) and draw(st.booleans()),
+            invariant=(draw(atoms(clocks, ops=("<=",))),) if draw(st.integers(0, 3)) == 0 else (),
+            stopped=(draw(st.sampled_from(clocks)),) if i and draw(st.integers(0, 2)) == 0 else (),
+        )
+        for i in range(n)
+    )
+    # a chain l0 -> l1 -> ... keeps the goal (a late location) often reachable; extra edges add choice
+    pairs = [(names[i], names[i + 1]) for i in range(n - 1)]
+    pairs += [(draw(st.sampled_from(names)), draw(st.sampled_from(names))) for _ in range(draw(st.integers(0, 4)))]
+    edges = []
+    for source, target in pairs:
+        sync = None
+        if draw(st.integers(0, 4)) == 0:
+            sync = Sync(draw(st.sampled_from(EVENTS)), draw(st.booleans()))
+        ops = ()
+        if draw(st.integers(0, 4)) == 0:
+            ops = (ChannelOp("q", draw(st.booleans()), draw(st.sampled_from(CHANNEL.symbols))),)
+        resets = tuple(
+            Reset(c, Fraction(draw(st.integers(0, 2))))
+            for c in sorted(set(draw(st.lists(st.sampled_from(local), max_size=2))))
+        )
+        guard = tuple(draw(st.lists(atoms(clocks, ops=("==", ">=", ">=", "<=")), min_size=1, max_size=2)))
+        edges.append(Edge(source, target, guard=guard, sync=sync, channel_ops=ops, resets=resets))
+    return Process(name, clocks=local, locations=locations, edges=tuple(edges))
+
+
+@st.composite
+def models(draw):
+    global_clocks = ("g",) if draw(st.booleans()) else ()
+    procs = tuple(draw(processes(f"P{i}", global_clocks)) for i in range(draw(st.integers(1, 3))))
+    goal = []
+    for p in procs:
+        if not goal or draw(st.booleans()):
+            goal.append(GoalAtom(p.name, draw(st.sampled_from([loc.name for loc in p.locations[1:]][-2:]))))
+    return Model("random", clocks=global_clocks, events=EVENTS, channels=(CHANNEL,), processes=procs,
+                 goal=tuple(goal))
+
+
+def jobshop_model(jobs: list[list[tuple[int, int]]]) -> Model:
+    """A non-preemptive job shop built directly as a model (machines taken by handshakes)."""
+    procs, goal, machines = [], [], sorted({m for ops in jobs for m, _ in ops})
+    for j, ops in enumerate(jobs):
+        name, x = f"J{j}", f"J{j}.x"
+        locs, edges, prev = [Location("start", initial=True)], [], "start"
+        for i, (m, d) in enumerate(ops):
+            locs += [Location(f"op{i}", invariant=(Atom(x, "<=", Fraction(d)),)), Location(f"done{i}")]
+            edges += [
+                Edge(prev, f"op{i}", sync=Sync(f"take{m}", True), resets=(Reset(x, Fraction(0)),)),
+                Edge(f"op{i}", f"done{i}", guard=(Atom(x, ">=", Fraction(d)),), sync=Sync(f"free{m}", True)),
+            ]
+            prev = f"done{i}"
+        procs.append(Process(name, clocks=(x,), locations=tuple(locs), edges=tuple(edges)))
+        goal.append(GoalAtom(name, prev))
+    for m in machines:
+        procs.append(Process(f"M{m}", locations=(Location("idle", initial=True), Location("busy")),
+                             edges=(Edge("idle", "busy", sync=Sync(f"take{m}", False)),
+                                    Edge("busy", "idle", sync=Sync(f"free{m}", False)))))
+    events = tuple(f"{k}{m}" for m in machines for k in ("take", "free"))
+    return Model("jobshop", events=events, processes=tuple(procs), goal=tuple(goal))
