@@ -8,13 +8,14 @@ no other error (or, for a file that parses, no other warning) is reported.
 from __future__ import annotations
 
 import re
+from fractions import Fraction
 from pathlib import Path
 
 import pytest
 
 from swa.checks import check_model
 from swa.errors import Diagnostic, ModelError
-from swa.model import Edge, Location, Model, Process
+from swa.model import Atom, Channel, Edge, Location, Model, Process
 from swa.parser import load, load_with_warnings, parse, parse_with_warnings
 
 BROKEN = Path(__file__).parent / "broken"
@@ -116,3 +117,15 @@ def test_checks_work_on_models_built_in_python() -> None:
     messages = [d.message for d in check_model(model)]
     assert "process P has no initial location (mark exactly one with 'location NAME initial')" in messages
     assert "process P has no location 'z'" in messages
+
+
+def test_negative_constants_and_empty_channels_of_models_built_in_python() -> None:
+    location = Location("l", initial=True, invariant=(Atom("x", "<=", Fraction(-1)),))
+    model = Model(
+        "m", clocks=("x",), channels=(Channel("q", 1, ()),), processes=(Process("P", locations=(location,)),)
+    )
+    messages = [d.message for d in check_model(model)]
+    assert messages == [
+        "channel 'q' has no symbols",
+        "negative constant -1: clock constraints use constants >= 0",
+    ]
