@@ -58,7 +58,7 @@ def _lark() -> Lark:
 
 @cache
 def keywords() -> frozenset[str]:
-    """The reserved words of the language (they cannot be used as names)."""
+    """The keywords of the language (contextual: where only a name may follow, they are names)."""
     name = re.compile(_lark().get_terminal("NAME").pattern.to_regexp())
     return frozenset(
         t.pattern.value
@@ -91,23 +91,29 @@ def _expected(exc: UnexpectedInput) -> str:
     return "; expected " + (words[0] if len(words) == 1 else "one of: " + ", ".join(words))
 
 
+def _end_of(text: str) -> tuple[int, int]:
+    """Line and column just after the last character that is not white space."""
+    body = text.rstrip()
+    return body.count("\n") + 1, len(body) - (body.rfind("\n") + 1) + 1
+
+
 def _syntax_diagnostic(exc: UnexpectedInput, text: str, filename: str) -> Diagnostic:
-    token = getattr(exc, "token", None)
-    if isinstance(exc, UnexpectedToken) and exc.token.type == "$END":
-        line, column = exc.token.end_line or 1, exc.token.end_column or 1
-        what = "unexpected end of file"
-    else:
+    if isinstance(exc, UnexpectedCharacters):
         line, column, offset = exc.line, exc.column, exc.pos_in_stream
-        if isinstance(exc, UnexpectedCharacters):
-            what = f"unexpected character {exc.char!r}"
-        else:
-            line, column, offset = token.line, token.column, token.start_pos
-            kind = "name" if token.type == "NAME" else "keyword" if token in keywords() else "symbol"
-            what = f"unexpected {kind} '{token}'"
-        if text.startswith("/*", offset):
-            return Diagnostic(filename, line, column, "syntax error: unterminated comment '/*'")
-        if text.startswith("*/", offset):
-            what = "'*/' without a matching '/*' (block comments do not nest)"
+        what = f"unexpected character {exc.char!r}"
+    elif isinstance(exc, UnexpectedToken) and exc.token.type != "$END":
+        token = exc.token
+        line, column, offset = token.line, token.column, token.start_pos
+        kind = "name" if token.type == "NAME" else "keyword" if token in keywords() else "symbol"
+        what = f"unexpected {kind} '{token}'"
+    else:
+        token = getattr(exc, "token", None)
+        line, column = (token.end_line, token.end_column) if token and token.end_line else _end_of(text)
+        return Diagnostic(filename, line, column, f"syntax error: unexpected end of file{_expected(exc)}")
+    if text.startswith("/*", offset):
+        return Diagnostic(filename, line, column, "syntax error: unterminated comment '/*'")
+    if text.startswith("*/", offset):
+        what = "'*/' without a matching '/*' (block comments do not nest)"
     return Diagnostic(filename, line, column, f"syntax error: {what}{_expected(exc)}")
 
 
