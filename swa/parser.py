@@ -155,10 +155,11 @@ class _Builder(Transformer):
         self.diagnostics.append(Diagnostic(self.filename, pos.line, pos.column, message))
 
     # numbers
-    def _int(self, token: Token) -> int:
+    def _int(self, token: Token) -> int | None:
+        """The integer, or None (reported) when it has too many digits."""
         if len(token) > MAX_DIGITS:
             self._error(_pos(token), f"constant too long: {len(token)} digits (at most {MAX_DIGITS})")
-            return 0
+            return None
         return int(token)
 
     def decimal(self, meta, children) -> Fraction:
@@ -171,13 +172,15 @@ class _Builder(Transformer):
 
     def rational(self, meta, children) -> Fraction:
         num, den = (self._int(t) for t in children)
+        if num is None or den is None:
+            return Fraction(0)
         if den == 0:
             self._error(_pos(children[1]), "denominator is zero")
             return Fraction(0)
         return Fraction(num, den)
 
     def integer(self, meta, children) -> Fraction:
-        return Fraction(self._int(children[0]))
+        return Fraction(self._int(children[0]) or 0)
 
     # constraints
     def clock_ref(self, meta, children) -> _Ref:
@@ -311,7 +314,8 @@ class _Builder(Transformer):
 
     def channel_decl(self, meta, children) -> _Item:
         name, capacity, symbols = children
-        channel = Channel(str(name), self._int(capacity), tuple(str(s) for s in symbols), _pos(name))
+        size = self._int(capacity)
+        channel = Channel(str(name), 1 if size is None else size, tuple(str(s) for s in symbols), _pos(name))
         return _Item("channel", (channel, symbols), _pos(meta))
 
     # goal and declared bound

@@ -129,3 +129,16 @@ def test_negative_constants_and_empty_channels_of_models_built_in_python() -> No
         "channel 'q' has no symbols",
         "negative constant -1: clock constraints use constants >= 0",
     ]
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "clock x; process P { location l initial { invariant x <= 1/" + "7" * 60 + "; } }",
+        "channel q capacity " + "7" * 60 + " symbols a; process P { location l initial; }",
+    ],
+)
+def test_a_too_long_constant_is_reported_once(text: str) -> None:
+    with pytest.raises(ModelError) as info:
+        parse(text)
+    assert [d.message for d in info.value.diagnostics] == ["constant too long: 60 digits (at most 50)"]
