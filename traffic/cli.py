@@ -1,0 +1,78 @@
+"""``traffic compile NET.yaml [-o NET.swa]`` and ``traffic plan NET.yaml [--json] ...``.
+
+Exit codes (DESIGN.md): 0 plan found / model written, 1 no collision-free plan, 2 bad input or
+usage, 3 a resource limit was hit; 70 if a plan fails the independent plan checker (a bug).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from swa import format_model
+from traffic.compile import compile_scenario
+from traffic.network import subdivide
+from traffic.plan import solve, to_json, to_text
+from traffic.plan_check import check_plan
+from traffic.scenario import Scenario, ScenarioError, load
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="traffic", description="Traffic scenarios to stopwatch automata and plans.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    comp = sub.add_parser("compile", help="write the .swa model of a scenario")
+    comp.add_argument("scenario")
+    comp.add_argument("-o", "--output", help="output file (default: standard output)")
+    plan = sub.add_parser("plan", help="the time-optimal high-level plan")
+    plan.add_argument("scenario")
+    plan.add_argument("--json", action="store_true", help="print the JSON contract of docs/traffic.md")
+    plan.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs")
+    plan.add_argument("--timeout", type=float, help="seconds before giving up (exit 3)")
+    plan.add_argument("--max-states", type=int, help="states before giving up (exit 3)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        scenario = load(args.scenario)
+    except ScenarioError as exc:
+        for diagnostic in exc.diagnostics:
+            print(diagnostic, file=sys.stderr)
+        return 2
+    if args.command == "compile":
+        return _compile(scenario, args.output)
+    return _plan(scenario, args)
+
+
+def _compile(scenario: Scenario, output: str | None) -> int:
+    text = format_model(compile_scenario(scenario))
+    if output is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        Path(output).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        print(f"{output}: cannot write: {exc.strerror}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
+    plan = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states)
+    document = to_json(plan)
+    if plan.status == "reached":
+        behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
+        e = scenario.params.security_distance / scenario.params.nominal_speed
+        problems = check_plan(document, e, behind)
+        if problems:
+            print("internal error: the plan fails the plan checker:", *problems, sep="\n  ", file=sys.stderr)
+            return 70
+    sys.stdout.write(json.dumps(document, indent=2) + "\n" if args.json else to_text(plan))
+    return plan.exit_code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

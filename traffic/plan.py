@@ -1,0 +1,149 @@
+"""The high-level plan (section 4): solve the compiled model time-optimally and read, per car,
+when it enters and leaves each piece and where it waits. The JSON form is a documented
+contract (docs/traffic.md, "Plan JSON").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import swa
+from swa.check import Stats
+from traffic.compile import car_process, compile_scenario
+from traffic.network import Network, subdivide
+from traffic.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Event:
+    section: str
+    direction: str
+    """``fwd`` (from the section's ``from`` node to its ``to`` node) or ``bwd``."""
+    enter: Fraction
+    leave: Fraction
+
+
+@dataclass(frozen=True)
+class Wait:
+    section: str
+    """The piece the car waits to enter, standing at its entry node."""
+    start: Fraction
+    end: Fraction
+
+
+@dataclass(frozen=True)
+class CarPlan:
+    id: str
+    path: tuple[str, ...]
+    events: tuple[Event, ...]
+    waits: tuple[Wait, ...]
+    done: Fraction
+    """When the car is at its goal and clear of the cars ahead (``done`` location)."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    status: str
+    """``reached``, ``unreachable`` (no collision-free plan) or ``limit``."""
+    time: Fraction | None
+    proven_optimal: bool
+    cars: tuple[CarPlan, ...]
+    stats: Stats
+
+    @property
+    def exit_code(self) -> int:
+        return {"reached": 0, "unreachable": 1, "limit": 3}[self.status]
+
+
+def solve(
+    scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None
+) -> Plan:
+    """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*."""
+    network = subdivide(scenario)
+    model = compile_scenario(scenario, network)
+    result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states)
+    cars = plan_cars(network, result.trace) if result.status == "reached" else ()
+    return Plan(result.status, result.time, result.optimal, cars, result.stats)
+
+
+def plan_cars(network: Network, trace: tuple[swa.Step, ...]) -> tuple[CarPlan, ...]:
+    """Entry and exit times of every car from the moves of a trace."""
+    enter: dict[tuple[str, str], Fraction] = {}
+    leave: dict[tuple[str, str], Fraction] = {}
+    done: dict[str, Fraction] = {}
+    for step in trace:
+        for move in step.moves:
+            if move.target.startswith("on_"):
+                enter[move.process, move.target[3:]] = step.time
+            if move.source.startswith("on_"):
+                leave[move.process, move.source[3:]] = step.time
+            if move.target == "done":
+                done[move.process] = step.time
+    out = []
+    for car_id, legs in network.routes.items():
+        proc = car_process(car_id)
+        events = tuple(
+            Event(leg.piece, leg.direction, enter[proc, leg.piece], leave[proc, leg.piece]) for leg in legs
+        )
+        arrivals = [Fraction(0)] + [ev.leave for ev in events[:-1]]
+        waits = tuple(
+            Wait(ev.section, arrived, ev.enter) for ev, arrived in zip(events, arrivals, strict=True)
+            if ev.enter > arrived
+        )
+        out.append(CarPlan(car_id, tuple(leg.piece for leg in legs), events, waits, done[proc]))
+    return tuple(out)
+
+
+def exact(value: Fraction) -> str:
+    return str(value)
+
+
+def to_json(plan: Plan) -> dict[str, Any]:
+    """The documented JSON contract; times are exact rationals as strings (``"191783/1250"``)."""
+    return {
+        "status": plan.status,
+        "optimal_time": None if plan.time is None else exact(plan.time),
+        "proven_optimal": plan.proven_optimal,
+        "cars": [
+            {
+                "id": car.id,
+                "path": list(car.path),
+                "events": [
+                    {"section": e.section, "direction": e.direction, "enter": exact(e.enter), "leave": exact(e.leave)}
+                    for e in car.events
+                ],
+                "waits": [{"section": w.section, "from": exact(w.start), "to": exact(w.end)} for w in car.waits],
+                "done": exact(car.done),
+            }
+            for car in plan.cars
+        ],
+        "stats": {
+            "algorithm": plan.stats.algorithm,
+            "states_explored": plan.stats.states_explored,
+            "states_stored": plan.stats.states_stored,
+            "seconds": round(plan.stats.seconds, 6),
+        },
+    }
+
+
+def _t(value: Fraction) -> str:
+    return str(value) if value.denominator == 1 else f"{float(value):.4f}"
+
+
+def to_text(plan: Plan) -> str:
+    """Per car: entry and exit time of each piece, then its waits (times rounded to 4 places)."""
+    if plan.status != "reached":
+        verdict = "no collision-free plan exists" if plan.status == "unreachable" else "search limit hit"
+        return f"{verdict} ({plan.stats.states_explored} states, {plan.stats.seconds:.2f} s)\n"
+    proven = "proven optimal" if plan.proven_optimal else "not proven optimal"
+    lines = [f"optimal time {_t(plan.time)} ({plan.time}), {proven};"
+             f" {plan.stats.states_explored} states, {plan.stats.seconds:.2f} s ({plan.stats.algorithm})"]
+    for car in plan.cars:
+        lines.append(f"car {car.id}: done at {_t(car.done)}")
+        for e in car.events:
+            lines.append(f"  {e.section:<14} {e.direction}  enter {_t(e.enter):>9}  leave {_t(e.leave):>9}")
+        for w in car.waits:
+            lines.append(f"  waits before {w.section} from {_t(w.start)} to {_t(w.end)} ({_t(w.end - w.start)})")
+    return "\n".join(lines) + "\n"
