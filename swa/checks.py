@@ -22,9 +22,9 @@ Key = tuple[object, ...]
 class SourceMap:
     """Positions of names stored as strings, per key, in the order of the model's tuples.
 
-    Keys: ``("clock",)`` global clocks, ``("clock", P)`` local clocks, ``("event",)``,
-    ``("symbol", channel_index)``, ``("stop", P, location_index)`` and
-    ``("edge", P, edge_index)`` (source then target).
+    Keys: ``("clock",)`` global clocks, ``("clock", k)`` local clocks of the k-th process,
+    ``("event",)``, ``("symbol", channel_index)``, ``("stop", k, location_index)`` and
+    ``("edge", k, edge_index)`` (source then target).
     """
 
     positions: dict[Key, list[Pos]] = field(default_factory=dict)
@@ -88,8 +88,8 @@ class _Checker:
         if not model.processes:
             self.report.add(model.pos, "the model declares no process (expected 'process NAME { ... }')")
         self.declarations()
-        for proc in model.processes:
-            self.process(proc)
+        for number, proc in enumerate(model.processes):
+            self.process(number, proc)
         self.handshakes()
         self.report.items.extend(check_goal(model.goal, model, self.report.filename))
         for term in model.remaining:
@@ -116,8 +116,8 @@ class _Checker:
                 )
             if not channel.symbols:
                 report.add(channel.pos, f"channel '{channel.name}' has no symbols")
-        for proc in model.processes:
-            positions = self.positions(("clock", proc.name), len(proc.clocks))
+        for number, proc in enumerate(model.processes):
+            positions = self.positions(("clock", number), len(proc.clocks))
             short_names = [_show(c, proc) for c in proc.clocks]
             _duplicates(report, short_names, positions, "local clock", f" in process {proc.name}")
             for clock, pos in zip(proc.clocks, positions, strict=True):
@@ -173,7 +173,7 @@ class _Checker:
             self.constant(atom.const, atom.pos)
 
     # processes
-    def process(self, proc: Process) -> None:
+    def process(self, number: int, proc: Process) -> None:
         report = self.report
         _duplicates(report, (loc.name for loc in proc.locations), [loc.pos for loc in proc.locations],
                     "location", f" in process {proc.name}")
@@ -186,12 +186,12 @@ class _Checker:
                                   f"'{initials[0].name}'{_line(initials[0].pos, 'at')} and '{extra.name}'; "
                                   "exactly one is allowed")
         for index, loc in enumerate(proc.locations):
-            self.location(proc, index, loc)
+            self.location(number, proc, index, loc)
         names = {loc.name: loc for loc in reversed(proc.locations)}
         for index, edge in enumerate(proc.edges):
-            self.edge(proc, index, edge, names)
+            self.edge(number, proc, index, edge, names)
 
-    def location(self, proc: Process, index: int, loc: Location) -> None:
+    def location(self, number: int, proc: Process, index: int, loc: Location) -> None:
         self.atoms(loc.invariant, proc)
         for atom in loc.invariant:
             if atom.op != "<=":
@@ -202,17 +202,17 @@ class _Checker:
                     "of outgoing edges)",
                 )
         for i, clock in enumerate(loc.stopped):
-            pos = self.source.at(("stop", proc.name, index), i)
+            pos = self.source.at(("stop", number, index), i)
             self.clock_in(clock, proc, pos if pos.line else loc.pos)
 
-    def edge(self, proc: Process, index: int, edge: Edge, names: dict[str, Location]) -> None:
+    def edge(self, number: int, proc: Process, index: int, edge: Edge, names: dict[str, Location]) -> None:
         report = self.report
         ends = []
         for i, end in enumerate((edge.source, edge.target)):
             if end in names:
                 ends.append(names[end])
             else:
-                pos = self.source.at(("edge", proc.name, index), i)
+                pos = self.source.at(("edge", number, index), i)
                 report.add(pos if pos.line else edge.pos, f"process {proc.name} has no location '{end}'")
         self.atoms(edge.guard, proc)
         seen: set[str] = set()

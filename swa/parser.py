@@ -150,6 +150,8 @@ class _Builder(Transformer):
         self.filename = filename
         self.diagnostics: list[Diagnostic] = []
         self.source = SourceMap()
+        self.processes = 0
+        """Processes built so far (the transformer goes through the file in order)."""
 
     def _error(self, pos: Pos, message: str) -> None:
         self.diagnostics.append(Diagnostic(self.filename, pos.line, pos.column, message))
@@ -288,10 +290,11 @@ class _Builder(Transformer):
         def resolve(clock: str) -> str:
             return f"{proc}.{clock}" if clock in local else clock
 
-        self.source.extend(("clock", proc), [_pos(token) for token in declared])
+        number, self.processes = self.processes, self.processes + 1
+        self.source.extend(("clock", number), [_pos(token) for token in declared])
         locations = []
         for loc, stops in _of(items, "location"):
-            self.source.extend(("stop", proc, len(locations)), [r.pos for r in stops])
+            self.source.extend(("stop", number, len(locations)), [r.pos for r in stops])
             locations.append(
                 replace(
                     loc,
@@ -301,7 +304,7 @@ class _Builder(Transformer):
             )
         edges = []
         for edge, source, target in _of(items, "edge"):
-            self.source.extend(("edge", proc, len(edges)), [_pos(source), _pos(target)])
+            self.source.extend(("edge", number, len(edges)), [_pos(source), _pos(target)])
             edges.append(
                 replace(
                     edge,

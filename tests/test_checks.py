@@ -142,3 +142,14 @@ def test_a_too_long_constant_is_reported_once(text: str) -> None:
     with pytest.raises(ModelError) as info:
         parse(text)
     assert [d.message for d in info.value.diagnostics] == ["constant too long: 60 digits (at most 50)"]
+
+
+def test_positions_inside_a_duplicate_process_are_its_own() -> None:
+    text = "process P { location a initial; }\nprocess P { location b initial { stop y; } edge b -> c; }"
+    with pytest.raises(ModelError) as info:
+        parse(text)
+    assert [str(d) for d in info.value.diagnostics] == [
+        "<string>:2:9: error: duplicate process 'P' (first declared at 1:9)",
+        "<string>:2:39: error: undeclared clock 'y' (declare it with 'clock y;' at top level or inside process P)",
+        "<string>:2:54: error: process P has no location 'c'",
+    ]
