@@ -67,6 +67,7 @@ def write_atomically(path: str, text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp makes it private; a trace is an ordinary output file
         os.replace(tmp, target)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
