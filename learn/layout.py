@@ -1,0 +1,212 @@
+"""The fixed road layout of the MDP (paper, appendix D), as numpy tables.
+
+The running example's network is subdivided by the start and goal nodes of the 9 cars of
+``models/traffic/paper.yaml`` (``traffic.network.subdivide``): 24 pieces ("sections" in appendix
+D). This layout never changes between episodes, even though random instances start elsewhere,
+so the observation always has the same meaning.
+
+A car's *route* here is its whole path from the path's first node up to its goal (random initial
+states may start before the paper's start positions). A car's state is its *position*: the
+distance driven from the path's first node.
+
+The three rules of section 2 between two cars are precomputed per pair of cars and pair of
+route legs (``pair_kind``) so that checking a state is table look-ups plus arithmetic.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from traffic.network import Network, subdivide
+from traffic.scenario import Scenario, load
+
+SCENARIO_ENV = "LAYERED_TRAFFIC_SCENARIO"
+"""Environment variable naming the scenario YAML when the default cannot be found."""
+
+NONE, SAME_DIRECTION, OPPOSITE, LINEAR = 0, 1, 2, 3
+"""Pair kinds: no rule; rule 1 (|rel_i - rel_j| >= e); rule 3 (forbidden); rule 2 (linear gap >= e)."""
+
+
+def default_scenario_path() -> Path:
+    """``models/traffic/paper.yaml``: from $LAYERED_TRAFFIC_SCENARIO, the source checkout, or the
+    working directory, in this order."""
+    candidates = [Path(p) for p in (os.environ.get(SCENARIO_ENV),) if p]
+    candidates += [Path(__file__).resolve().parent.parent / "models/traffic/paper.yaml",
+                   Path.cwd() / "models/traffic/paper.yaml"]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"cannot find the paper's scenario (tried {', '.join(map(str, candidates))}); "
+        f"pass scenario=PATH or set ${SCENARIO_ENV}"
+    )
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Pieces, routes, the pair table of the three rules, and the physical parameters (floats)."""
+
+    scenario: Scenario
+    network: Network
+    piece_names: tuple[str, ...]
+    piece_lengths: np.ndarray
+    """(P,) length of each piece, in the order of ``network.pieces``."""
+    car_ids: tuple[str, ...]
+    goal: np.ndarray
+    """(n,) goal position of each car (distance from its path's first node)."""
+    leg_piece: np.ndarray
+    """(n, K) index of the piece of each leg of each route; -1 pads shorter routes."""
+    leg_offset: np.ndarray
+    """(n, K) position where each leg starts; +inf pads."""
+    leg_length: np.ndarray
+    leg_forward: np.ndarray
+    pair_kind: np.ndarray
+    """(n, n, K, K) rule between car i on its leg ka and car j on its leg kb."""
+    pair_const: np.ndarray
+    pair_ci: np.ndarray
+    pair_cj: np.ndarray
+    """For LINEAR pairs the gap is const + ci * rel_i + cj * rel_j (rel: distance driven in the leg)."""
+    car_code: np.ndarray
+    """(n, 2) the car identifiers in {-1, 0, 1}^2 (appendix D)."""
+    slots: int
+    """Cars that can be on one piece at once: 6 on the running example (two paths, three cars each)."""
+    security_distance: float
+    max_speed: float
+    max_acceleration: float
+    max_deceleration: float
+    time_step: float
+    episode_steps: int
+
+    @property
+    def n_cars(self) -> int:
+        return len(self.car_ids)
+
+    @property
+    def n_pieces(self) -> int:
+        return len(self.piece_names)
+
+    @property
+    def obs_size(self) -> int:
+        return self.n_pieces * self.slots * 5
+
+    @property
+    def speed_step_up(self) -> float:
+        """Largest speed increase in one step: action +1."""
+        return self.max_acceleration * self.time_step
+
+    @property
+    def speed_step_down(self) -> float:
+        """Largest speed decrease in one step: action -1."""
+        return self.max_deceleration * self.time_step
+
+
+def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
+    """The layout of ``scenario`` (a Scenario, a YAML path, or None for the paper's example)."""
+    if not isinstance(scenario, Scenario):
+        scenario = load(scenario if scenario is not None else default_scenario_path())
+    network = subdivide(scenario)
+    pieces = network.pieces
+    index = {p.name: k for k, p in enumerate(pieces)}
+    cars = scenario.cars
+    if len(cars) > 9:
+        raise ValueError(f"{len(cars)} cars: the identifiers {{-1, 0, 1}}^2 of appendix D name at most 9")
+    routes = [_route(scenario, pieces, car.path, car.goal) for car in cars]
+    n, width = len(cars), max(len(r) for r in routes)
+    leg_piece = np.full((n, width), -1, dtype=np.int64)
+    leg_offset = np.full((n, width), np.inf)
+    leg_length = np.zeros((n, width))
+    leg_forward = np.zeros((n, width), dtype=bool)
+    for i, route in enumerate(routes):
+        for k, (name, forward, offset) in enumerate(route):
+            leg_piece[i, k], leg_offset[i, k] = index[name], offset
+            leg_length[i, k], leg_forward[i, k] = float(pieces[index[name]].length), forward
+    tables = _pair_tables(routes, leg_length, width)
+    users = np.zeros(len(pieces), dtype=np.int64)
+    for route in routes:
+        for name in {leg[0] for leg in route}:
+            users[index[name]] += 1
+    params = scenario.params
+    return Layout(
+        scenario=scenario,
+        network=network,
+        piece_names=tuple(p.name for p in pieces),
+        piece_lengths=np.array([float(p.length) for p in pieces]),
+        car_ids=tuple(c.id for c in cars),
+        goal=np.array([float(c.goal) for c in cars]),
+        leg_piece=leg_piece,
+        leg_offset=leg_offset,
+        leg_length=leg_length,
+        leg_forward=leg_forward,
+        pair_kind=tables[0],
+        pair_const=tables[1],
+        pair_ci=tables[2],
+        pair_cj=tables[3],
+        car_code=np.array([[k // 3 - 1, k % 3 - 1] for k in range(n)], dtype=np.float32),
+        slots=int(users.max()),
+        security_distance=float(params.security_distance),
+        max_speed=float(params.max_speed),
+        max_acceleration=float(params.max_acceleration),
+        max_deceleration=float(params.max_deceleration),
+        time_step=float(params.time_step),
+        episode_steps=params.episode_steps,
+    )
+
+
+def _route(scenario: Scenario, pieces, path: str, goal) -> list[tuple[str, bool, float]]:
+    """(piece, forward, start position) of every piece of ``path`` before ``goal``."""
+    legs: list[tuple[str, bool, float]] = []
+    offset = 0
+    for step in scenario.path(path).steps:
+        section = scenario.section(step.section)
+        own, node = [], section.start
+        while node != section.end:  # chain the section's pieces from its start node
+            piece = next(p for p in pieces if p.section == section.name and p.start == node)
+            own.append(piece)
+            node = piece.end
+        for piece in own if step.forward else own[::-1]:
+            if offset < goal:
+                legs.append((piece.name, step.forward, float(offset)))
+            offset += piece.length
+    return legs
+
+
+def _pair_tables(routes, leg_length: np.ndarray, width: int):
+    """The three rules of section 2 for car i on leg ka and car j on leg kb.
+
+    1. same directed piece: |rel_i - rel_j| >= e;
+    2. neighbouring pieces: i on piece a, j on piece b right after a on j's route, i driving a in
+       j's direction: (L_a - rel_i) + rel_j >= e; or b right before a on j's route and i driving a
+       against j: (L_a - rel_i) + (L_b - rel_j) >= e (both head for the same node);
+    3. same piece, opposite directions: never.
+    Rule 2 is applied with the roles of i and j exchanged too.
+    """
+    n = len(routes)
+    kind = np.zeros((n, n, width, width), dtype=np.int8)
+    const, ci, cj = (np.zeros((n, n, width, width)) for _ in range(3))
+    for i, j in ((i, j) for i in range(n) for j in range(n) if i != j):
+        ri, rj = routes[i], routes[j]
+        for ka, (pa, da, _) in enumerate(ri):
+            for kb, (pb, db, _) in enumerate(rj):
+                if pa == pb:
+                    kind[i, j, ka, kb] = SAME_DIRECTION if da == db else OPPOSITE
+                    continue
+                la, lb = leg_length[i, ka], leg_length[j, kb]
+                rules = []
+                if kb > 0 and rj[kb - 1][:2] == (pa, da):  # i behind j across the node
+                    rules.append((la, -1.0, 1.0))
+                if ka > 0 and ri[ka - 1][:2] == (pb, db):  # j behind i across the node
+                    rules.append((lb, 1.0, -1.0))
+                if (kb + 1 < len(rj) and rj[kb + 1][:2] == (pa, not da)) or (
+                    ka + 1 < len(ri) and ri[ka + 1][:2] == (pb, not db)
+                ):  # head-on towards the node between a and b
+                    rules.append((la + lb, -1.0, -1.0))
+                if len(rules) > 1:
+                    raise ValueError(f"pieces {pa} and {pb}: two rules of section 2 apply at once")
+                if rules:
+                    kind[i, j, ka, kb] = LINEAR
+                    const[i, j, ka, kb], ci[i, j, ka, kb], cj[i, j, ka, kb] = rules[0]
+    return kind, const, ci, cj
