@@ -106,7 +106,9 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
     """Best-first search on global time + an admissible bound (uniform cost when the bound is 0).
 
     States are re-opened when reached earlier than before, so an admissible (not necessarily
-    consistent) bound suffices: the first goal state popped is time-optimal.
+    consistent) bound suffices: the first goal state popped is time-optimal. Ties on the
+    estimate go to the state with the larger time (deepest first): on the plateaus that
+    max-of-remaining bounds create, this heads for a goal instead of widening the frontier.
     """
     is_goal = sem.goal_test(goal)
     s0 = sem.initial()
@@ -115,13 +117,14 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
         return Found(None, (), True, None)
     best: dict[State, int] = {s0: 0}
     parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
-    heap: list[tuple[float, int, int, State]] = [(h0, 0, 0, s0)]
+    heap: list[tuple[float, int, int, State]] = [(h0, 0, 0, s0)]  # (f, -time, tie, state)
     tie = 1
     c.stored = 1
     while heap:
         if limits.exceeded(c):
             return Found(None, (), False, limits.hit)
-        _, t, _, s = heapq.heappop(heap)
+        _, neg_t, _, s = heapq.heappop(heap)
+        t = -neg_t
         if t > best[s]:
             continue
         if is_goal(s[0]):
@@ -139,7 +142,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
                 c.stored += 1
             best[nxt] = nt
             parents[nxt] = (s, action)
-            heapq.heappush(heap, (nt + h, nt, tie, nxt))
+            heapq.heappush(heap, (nt + h, -nt, tie, nxt))
             tie += 1
     return Found(None, (), True, None)
 
