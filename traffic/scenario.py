@@ -262,8 +262,9 @@ def parse(text: str, source: str = "<string>") -> Scenario:
 
 def _params(r: _Reader, node: yaml.Node) -> Params:
     entries = r.mapping(node, "params")
-    if entries is None or not r.keys(entries, PARAM_NAMES, (), node, "params"):
+    if entries is None:
         return Params()
+    r.keys(entries, PARAM_NAMES, (), node, "params")
     values: dict[str, object] = {}
     for f in fields(Params):
         if f.name not in entries:
@@ -507,11 +508,11 @@ def _position(r: _Reader, node: yaml.Node, where: str, scenario: Scenario, path:
     return value
 
 
-def _check_spacing(r: _Reader, scenario: Scenario, car_nodes: dict[str, yaml.Node]) -> None:
-    """Initial positions must respect the security distance (rules 1-3 of section 2 at time 0).
+def spacing_conflicts(scenario: Scenario) -> list[tuple[Car, Car, str]]:
+    """Pairs of cars whose initial positions break the security distance (section 2 at time 0).
 
-    Two cars on the same section must be at least e apart along it; cars on different sections
-    must not stand on the same node.
+    Two cars on the same section must be at least e apart along it and drive the same way
+    (rule 3); cars on different sections must not stand on the same node.
     """
     e = scenario.params.security_distance
     placed = []
@@ -520,12 +521,20 @@ def _check_spacing(r: _Reader, scenario: Scenario, car_nodes: dict[str, yaml.Nod
         sec = scenario.section(step.section)
         node = sec.start if along == 0 else sec.end if along == sec.length else None
         placed.append((car, step, along, node))
+    out = []
     for i, (a, sa, pa, na) in enumerate(placed):
         for b, sb, pb, nb in placed[i + 1:]:
-            where = f"cars (id {b.id}).start"
             if sa.section == sb.section and abs(pa - pb) < e:
-                r.error(car_nodes[b.id], where,
-                        f"car {b.id} starts {abs(pa - pb)} from car {a.id} on section {sa.section}"
-                        f" (expected at least the security distance {e})")
+                out.append((a, b, f"car {b.id} starts {abs(pa - pb)} from car {a.id} on section {sa.section}"
+                                  f" (expected at least the security distance {e})"))
             elif na is not None and na == nb:
-                r.error(car_nodes[b.id], where, f"cars {a.id} and {b.id} both start on node {na}")
+                out.append((a, b, f"cars {a.id} and {b.id} both start on node {na}"))
+            elif sa.section == sb.section and sa.forward != sb.forward:
+                out.append((a, b, f"cars {a.id} and {b.id} start on section {sa.section} in opposite"
+                                  " directions (rule 3: expected one direction per section)"))
+    return out
+
+
+def _check_spacing(r: _Reader, scenario: Scenario, car_nodes: dict[str, yaml.Node]) -> None:
+    for _, b, message in spacing_conflicts(scenario):
+        r.error(car_nodes[b.id], f"cars (id {b.id}).start", message)

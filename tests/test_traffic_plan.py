@@ -1,0 +1,138 @@
+"""Compiler output, hand-computed optima, both algorithms, the plan checker and the CLI contract."""
+
+import json
+import random
+from fractions import Fraction
+
+import pytest
+
+import swa
+from traffic.cli import main
+from traffic.compile import compile_scenario
+from traffic.network import subdivide
+from traffic.plan import solve, to_json
+from traffic.plan_check import check_plan
+from traffic.random_instances import random_instance, random_instances
+from traffic.scenario import load, spacing_conflicts
+
+HAND = {"crossing": 43, "opposite": 53, "merge": 33}
+KEYS = {"status", "optimal_time", "proven_optimal", "cars", "stats"}
+
+
+def checked(scenario, algorithm="dfs"):
+    """Solve, then run the independent plan checker on the JSON form."""
+    plan = solve(scenario, algorithm=algorithm, timeout=30)
+    doc = to_json(plan)
+    behind = {c: (p, "fwd" if f else "bwd") for c, (p, f) in subdivide(scenario).behind.items()}
+    assert check_plan(doc, scenario.params.security_distance / scenario.params.nominal_speed, behind) == []
+    return plan, doc
+
+
+def test_paper_compiles_to_24_sections_and_3_intersections():
+    scenario = load("models/traffic/paper.yaml")
+    network = subdivide(scenario)
+    assert len(network.pieces) == 24
+    text = swa.format_model(compile_scenario(scenario, network))
+    model = swa.parse(text, "paper.swa")
+    two_paths = {p.name for p in network.pieces
+                 if len({scenario.car(c).path for cars in network.users(p.name).values() for c in cars}) >= 2}
+    assert two_paths == {"n1_n3", "n4_n6", "n5_n8"}
+    controllers = {p.name: p for p in model.processes if not p.name.startswith(("car", "init"))}
+    assert {"blocked_fwd", "semifree_fwd", "blocked_bwd", "semifree_bwd"} <= {
+        loc.name for loc in controllers["n4_n6"].locations}
+    assert len(model.processes) == 1 + 9 + len(controllers)
+    assert "remaining >= max(" in text
+
+
+@pytest.mark.parametrize("name", sorted(HAND))
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_hand_computed_optimum(name, algorithm):
+    plan, doc = checked(load(f"models/traffic/{name}.yaml"), algorithm)
+    assert plan.status == "reached" and plan.proven_optimal and plan.time == HAND[name]
+    assert doc["optimal_time"] == str(HAND[name])
+
+
+def test_crossing_waits_for_security_distance():
+    plan, _ = checked(load("models/traffic/crossing.yaml"))
+    b = next(c for c in plan.cars if c.id == "B")
+    assert [(w.section, w.start, w.end) for w in b.waits] == [("m_n", 11, 13)]
+
+
+def test_opposite_waits_for_length_plus_security_distance():
+    plan, _ = checked(load("models/traffic/opposite.yaml"))
+    b = next(c for c in plan.cars if c.id == "B")
+    assert [(w.section, w.start, w.end) for w in b.waits] == [("p_q", 8, 28)]
+
+
+def test_paper_optimum():
+    plan, doc = checked(load("models/traffic/paper.yaml"))
+    assert plan.proven_optimal and plan.time == Fraction("153.4264")
+    assert [len(c["path"]) for c in doc["cars"]] == [7, 7, 7, 7, 7, 7, 7, 7, 7]
+
+
+def test_both_algorithms_agree_on_random_instances():
+    base = load("models/traffic/merge.yaml")
+    for scenario in random_instances(base, 6, seed=3, presence=1.0):
+        dfs, _ = checked(scenario, "dfs")
+        astar, _ = checked(scenario, "astar")
+        assert dfs.proven_optimal and astar.proven_optimal and dfs.time == astar.time
+
+
+def test_random_instances_are_seeded_and_spaced():
+    base = load("models/traffic/paper.yaml")
+    first, again = random_instances(base, 5, seed=7), random_instances(base, 5, seed=7)
+    assert first == again
+    for scenario in first:
+        assert not spacing_conflicts(scenario)
+        for car in scenario.cars:
+            assert car.start < base.path_length(car.path) * Fraction(2, 3)
+    assert random_instance(base, random.Random(1)).cars != random_instance(base, random.Random(2)).cars
+
+
+def hand_plan(enters, lengths, directions=None):
+    """A plan document: car -> [(section, enter)], driving straight through."""
+    cars = []
+    for car, visits in enters.items():
+        events = [{"section": s, "direction": (directions or {}).get((car, s), "fwd"), "enter": str(t),
+                   "leave": str(t + lengths[s])} for s, t in visits]
+        waits = []
+        clock = 0
+        for s, t in visits:
+            if t > clock:
+                waits.append({"section": s, "from": str(clock), "to": str(t)})
+            clock = t + lengths[s]
+        cars.append({"id": car, "path": [s for s, _ in visits], "events": events, "waits": waits})
+    return {"status": "reached", "cars": cars}
+
+
+def test_checker_catches_violations():
+    lengths = {"s": 10, "t": 5, "u": 5}
+    assert check_plan(hand_plan({"a": [("s", 0)], "b": [("s", 3)]}, lengths), Fraction(3)) == []
+    close = check_plan(hand_plan({"a": [("s", 0)], "b": [("s", 2)]}, lengths), Fraction(3))
+    assert any("enters 2 after car a" in p for p in close)
+    head_on = hand_plan({"a": [("s", 0)], "b": [("s", 12)]}, lengths, {("b", "s"): "bwd"})
+    assert any("expected >= length + e = 13" in p for p in check_plan(head_on, Fraction(3)))
+    overtake = hand_plan({"a": [("s", 0), ("t", 20)], "b": [("s", 3), ("u", 13)]}, lengths)
+    assert any("car b overtakes car a" in p for p in check_plan(overtake, Fraction(3)))
+    lying = hand_plan({"a": [("s", 4)]}, lengths)
+    lying["cars"][0]["waits"] = []
+    assert any("are not the gaps" in p for p in check_plan(lying, Fraction(3)))
+    starter = hand_plan({"a": [("t", 14)], "b": [("s", 0), ("t", 10)]}, lengths)
+    assert any("which starts at its exit" in p for p in check_plan(starter, Fraction(3), {"a": ("s", "fwd")}))
+
+
+def test_cli_json_contract_and_exit_codes(capsys, tmp_path):
+    assert main(["plan", "models/traffic/crossing.yaml", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert KEYS <= doc.keys() and doc["optimal_time"] == "43" and doc["proven_optimal"] is True
+    car = doc["cars"][0]
+    assert {"id", "path", "events", "waits"} <= car.keys()
+    assert set(car["events"][0]) == {"section", "direction", "enter", "leave"}
+    assert set(doc["cars"][1]["waits"][0]) == {"section", "from", "to"}
+    assert {"algorithm", "states_explored", "states_stored", "seconds"} <= doc["stats"].keys()
+    assert main(["plan", "models/traffic/opposite.yaml", "--algorithm", "astar"]) == 0
+    assert "optimal time 53" in capsys.readouterr().out
+    out = tmp_path / "x.swa"
+    assert main(["compile", "models/traffic/merge.yaml", "-o", str(out)]) == 0
+    assert swa.load(out).processes
+    assert main(["plan", "models/traffic/paper.yaml", "--max-states", "50"]) == 3
