@@ -68,7 +68,7 @@ def test_bad_params():
 
 def test_head_on_start_is_rejected():
     text = GOOD.replace("P: [a, m, z]", "P: [a, m, z]\n  Q: [z, m, a]").replace(
-        "{id: 2, path: P, start: 3, goal: {node: z}}", "{id: 2, path: Q, start: 50, goal: 52}")
+        "{id: 2, path: P, start: 3, goal: {node: z}}", "{id: 2, path: Q, start: 45, goal: 52}")
     assert any("start on section a_m in opposite directions" in e for e in errors(text))
 
 
