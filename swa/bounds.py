@@ -101,23 +101,26 @@ def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
             for e in es:
                 for x, _ in e.resets:
                     resetters.setdefault(x, set()).add(p)
-    tables: list[tuple[int, int | None, list[int], list[list[float]]]] = []
+    # per goal process and clock: for each location, either a constant or (marks, cost per mark)
+    tables: list[tuple[int, int, list[float | tuple[list[int], list[float]]]]] = []
     for p, g in goal:
         used = set()
         for es in list(sem.local_edges[p]) + list(sem.sync_edges[p]):
             for e in es:
                 used.update(cx for cx, _, _ in e.guard)
         owned = sorted(x for x in used if resetters.get(x, set()) <= {p})
-        tables.append((p, None, *_clock_table(sem, p, g, None)))
-        for x in owned:
-            tables.append((p, x, *_clock_table(sem, p, g, x)))
+        # with no owned clock, the clock-free table still prunes locations that cannot reach g
+        for x in owned or [None]:
+            marks, dist = _clock_table(sem, p, g, x)
+            rows = [row[0] if len(set(row)) == 1 else (marks, row) for row in dist]
+            tables.append((p, 0 if x is None else x, rows))
 
     def bound(state: State) -> float:
         locs, vals, _ = state
         best = 0
-        for p, x, marks, dist in tables:
-            k = 0 if x is None else bisect_left(marks, vals[x])
-            d = dist[locs[p]][k]
+        for p, x, rows in tables:
+            row = rows[locs[p]]
+            d = row if row.__class__ is not tuple else row[1][bisect_left(row[0], vals[x])]
             if d > best:
                 best = d
         return best

@@ -166,7 +166,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Foun
     explored: dict[State, int] = {s0: 0}
     c.stored = 1
     # stack frames: [state, time, children, next index, action that led here]
-    stack: list[list] = [[s0, 0, _ordered(sem, is_goal, s0, 0, bound), 0, None]]
+    stack: list[list] = [[s0, 0, _ordered(sem, is_goal, s0, 0, bound, explored), 0, None]]
     while stack:
         if limits.exceeded(c):
             return Found(None if best_time == INF else int(best_time), best_actions, False, limits.hit)
@@ -191,15 +191,22 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Foun
             c.stored += 1
         explored[nxt] = nt
         c.explored += 1
-        stack.append([nxt, nt, _ordered(sem, is_goal, nxt, nt, bound), 0, action])
+        stack.append([nxt, nt, _ordered(sem, is_goal, nxt, nt, bound, explored), 0, action])
     return Found(None if best_time == INF else int(best_time), best_actions, True, None)
 
 
-def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound) -> list[tuple]:
-    """Successors as ``(time + bound, time, action, state)``, best first; infinite bounds dropped."""
+def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound, explored: dict) -> list[tuple]:
+    """Successors as ``(time + bound, time, action, state)``, best first.
+
+    Successors already dominated (explored no later) or with an infinite bound are dropped here,
+    before their bound is computed; a dominated state stays dominated, so this loses nothing.
+    """
     out = []
     for i, (action, nxt, d) in enumerate(sem.successors(s)):
         nt = t + d
+        seen = explored.get(nxt)
+        if seen is not None and seen <= nt:
+            continue
         h = 0 if is_goal(nxt[0]) else bound(nxt)
         if h == INF:
             continue
