@@ -16,7 +16,7 @@ import numpy as np
 
 from learn.dynamics import Cars, Rewards, observe, on_road, step
 from learn.initial import InitialState, sample_initial_state
-from learn.layout import Layout, build_layout
+from learn.layout import Layout, resolve_layout
 from learn.render import draw
 from traffic.scenario import Scenario
 
@@ -28,7 +28,7 @@ class LayeredTrafficEnv(gym.Env):
 
     def __init__(self, scenario: Scenario | str | Path | Layout | None = None, rewards: Rewards | None = None,
                  render_mode: str | None = None) -> None:
-        self.layout = scenario if isinstance(scenario, Layout) else build_layout(scenario)
+        self.layout = resolve_layout(scenario)
         self.rewards = rewards or Rewards()
         self.rewards.check_bound(self.layout.episode_steps)
         if render_mode not in (None, *self.metadata["render_modes"]):

@@ -15,8 +15,9 @@ route legs (``pair_kind``) so that checking a state is table look-ups plus arith
 
 from __future__ import annotations
 
+import functools
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -104,6 +105,19 @@ class Layout:
         return self.max_deceleration * self.time_step
 
 
+@functools.cache
+def default_layout() -> Layout:
+    """The layout of the paper's running example (built once)."""
+    return build_layout()
+
+
+def resolve_layout(scenario: Layout | Scenario | str | Path | None) -> Layout:
+    """A layout as given, the paper's (None), or built from a Scenario or YAML path."""
+    if isinstance(scenario, Layout):
+        return scenario
+    return default_layout() if scenario is None else build_layout(scenario)
+
+
 def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
     """The layout of ``scenario`` (a Scenario, a YAML path, or None for the paper's example)."""
     if not isinstance(scenario, Scenario):
@@ -130,7 +144,7 @@ def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
         for name in {leg[0] for leg in route}:
             users[index[name]] += 1
     params = scenario.params
-    return Layout(
+    layout = Layout(
         scenario=scenario,
         network=network,
         piece_names=tuple(p.name for p in pieces),
@@ -154,6 +168,11 @@ def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
         time_step=float(params.time_step),
         episode_steps=params.episode_steps,
     )
+    for field in fields(layout):  # shared by every env (and cached): read-only
+        value = getattr(layout, field.name)
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return layout
 
 
 def _route(scenario: Scenario, pieces, path: str, goal) -> list[tuple[str, bool, float]]:

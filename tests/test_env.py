@@ -1,0 +1,218 @@
+"""LayeredTraffic-v0 (learn.env): spaces, observation layout, dynamics, the three rules, rewards,
+truncation, reset, initial distribution, check_env and render, on hand-set states of the paper's
+network."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import learn  # noqa: F401  (registers LayeredTraffic-v0)
+from learn.dynamics import Cars, Rewards, collides
+from learn.env import LayeredTrafficEnv
+from learn.initial import InitialState, sample_initial_state
+from learn.layout import default_layout
+
+LAYOUT = default_layout()
+CARS = {c: k for k, c in enumerate(LAYOUT.car_ids)}  # "1".."9" -> index 0..8
+
+
+def state(**cars: tuple[float, float]) -> dict[str, np.ndarray]:
+    """An explicit initial state: car name c<id> -> (position, speed); other cars absent."""
+    present, position, speed = np.zeros(9, bool), np.zeros(9), np.zeros(9)
+    for name, (x, v) in cars.items():
+        k = CARS[name[1:]]
+        present[k], position[k], speed[k] = True, x, v
+    return {"present": present, "position": position, "speed": speed}
+
+
+def env_at(**cars: tuple[float, float]) -> tuple[LayeredTrafficEnv, np.ndarray]:
+    env = LayeredTrafficEnv()
+    obs, _ = env.reset(options={"state": state(**cars)})
+    return env, obs
+
+
+def slot(obs: np.ndarray, piece: str, s: int) -> np.ndarray:
+    p = LAYOUT.piece_names.index(piece)
+    return obs.reshape(24, 6, 5)[p, s]
+
+
+def test_layout_is_the_paper_network_subdivided():
+    assert LAYOUT.n_pieces == 24 and LAYOUT.slots == 6 and LAYOUT.obs_size == 720 and LAYOUT.n_cars == 9
+    assert LAYOUT.piece_names[:3] == ("n0_n1_1", "n0_n1_2", "n0_n1_3")
+    assert LAYOUT.goal[CARS["9"]] == 150 and LAYOUT.goal[CARS["3"]] == pytest.approx(162.4264)
+    assert LAYOUT.car_code.tolist()[0] == [-1, -1] and LAYOUT.car_code.tolist()[4] == [0, 0]
+    assert LAYOUT.car_code.tolist()[8] == [1, 1]
+
+
+def test_spaces_and_registration():
+    env = gym.make("LayeredTraffic-v0")
+    assert env.observation_space.shape == (720,) and env.observation_space.dtype == np.float32
+    assert env.action_space.shape == (9,) and env.action_space.low.min() == -1 and env.action_space.high.max() == 1
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (720,) and obs.dtype == np.float32 and env.observation_space.contains(obs)
+
+
+def test_observation_layout_on_a_hand_set_state():
+    # cars 1 and 2 on n0_n1_2 (path P0 positions 6..12), car 7 on n4_n6 driven backwards (P2 30..60)
+    _, obs = env_at(c1=(6.0, 1.0), c2=(10.0, 2.0), c7=(35.0, 0.5))
+    front, back = slot(obs, "n0_n1_2", 0), slot(obs, "n0_n1_2", 1)
+    np.testing.assert_allclose(front, [4 / 6, 1.0, -1, 0, 1], rtol=1e-6)  # car 2 (index 1) is ahead
+    np.testing.assert_allclose(back, [0.0, 0.5, -1, -1, 1], rtol=1e-6)
+    np.testing.assert_allclose(slot(obs, "n4_n6", 0), [5 / 30, 0.25, 1, -1, 1], rtol=1e-6)
+    assert np.count_nonzero(obs) == 13  # car 1 has position 0 in its piece; everything else is zero
+
+
+def test_dynamics_position_then_speed():
+    env, _ = env_at(c1=(6.0, 1.0), c4=(20.0, 1.0), c9=(50.0, 2.0))
+    action = np.zeros(9, np.float32)
+    action[CARS["1"]], action[CARS["4"]], action[CARS["9"]] = 1.0, -0.5, 1.0
+    action[CARS["5"]] = 1.0  # absent: ignored
+    _, _, terminated, truncated, info = env.step(action)
+    assert not terminated and not truncated
+    k1, k4, k9, k5 = (CARS[c] for c in "1495")
+    # time_step 3: position += 3 * speed; speed += a * 0.5 * 3, clipped to [0, 2]
+    assert info["position"][[k1, k4, k9, k5]].tolist() == [9.0, 23.0, 56.0, 0.0]
+    assert info["speed"][[k1, k4, k9, k5]].tolist() == [2.0, 0.25, 2.0, 0.0]
+
+
+def test_deceleration_stops_at_zero_and_finished_cars_leave_the_road():
+    # car 7 (goal 138) crosses its goal; car 8 then drives where car 7 stood without colliding
+    env, _ = env_at(c7=(137.0, 0.5), c8=(133.6, 2.0))
+    action = np.zeros(9, np.float32)
+    action[CARS["7"]] = -1.0
+    obs, _, terminated, _, info = env.step(action)
+    assert not terminated and not info["collision"]
+    assert info["on_road"][CARS["7"]] == np.False_ and info["speed"][CARS["7"]] == 0.0
+    assert info["position"][CARS["8"]] == pytest.approx(139.6)
+    assert np.count_nonzero(obs.reshape(24, 6, 5)[..., 4]) == 1
+
+
+@pytest.mark.parametrize(
+    "cars, mover",
+    [
+        # rule 1, same directed piece: car 1 closes from 4 to 2.5 behind car 2 on n0_n1_2
+        ({"c1": (6.0, 0.5), "c2": (10.0, 0.0)}, "1"),
+        # rule 2, neighbouring pieces, same direction: car 7 on n5_n8 (shared with P1), car 4 on
+        # n8_n10_1 right after it on P1: gap (30 - 27) + 1 = 4, then (30 - 29) + 1 = 2
+        ({"c7": (117.0, 2 / 3), "c4": (133.4264, 0.0)}, "7"),
+        # rule 2, neighbouring pieces, opposite directions: car 1 on n3_n4 and car 7 on n4_n6
+        # backwards both head for n4: gap 1.4264 + 2, then 1.4264 + 0.5
+        ({"c1": (101.0, 0.0), "c7": (58.0, 0.5)}, "7"),
+        # rule 3, one piece in both directions: car 1 enters n4_n6 while car 7 drives it backwards
+        ({"c1": (101.0, 1.0), "c7": (40.0, 0.0)}, "1"),
+    ],
+    ids=["same-directed-piece", "neighbours-same-direction", "neighbours-head-on", "opposite-directions"],
+)
+def test_each_rule_terminates_with_minus_100(cars, mover):
+    env, _ = env_at(**cars)
+    _, reward, terminated, truncated, info = env.step(np.zeros(9, np.float32))
+    assert terminated and not truncated and info["collision"] and not info["success"]
+    assert -100 <= reward <= -100 + 2  # -100 plus the shaping terms, each in [0, 1]
+    assert info["on_road"][CARS[mover]]
+
+
+def test_collision_table_knows_the_rule_of_each_case():
+    def cars(**pos: float) -> Cars:
+        s = state(**{k: (v, 0.0) for k, v in pos.items()})
+        return InitialState(s["present"], s["position"], s["speed"]).cars()
+
+    assert collides(LAYOUT, cars(c7=119.0, c4=133.4264))  # rule 2, diverging at n8
+    assert not collides(LAYOUT, cars(c7=119.0, c1=133.4264))  # car 1 never drives n5_n8
+    assert collides(LAYOUT, cars(c1=103.0, c7=58.0))  # rule 3 at any distance
+    assert not collides(LAYOUT, cars(c1=6.0, c4=6.0))  # different paths, different pieces
+
+
+def test_success_gives_2000_and_terminates():
+    env, _ = env_at(c9=(149.0, 1.0), c1=(140.0, 2.0))
+    _, reward, terminated, _, info = env.step(np.zeros(9, np.float32))
+    assert not terminated and info["on_road"][CARS["1"]] and not info["on_road"][CARS["9"]]
+    for _ in range(10):
+        _, reward, terminated, truncated, info = env.step(np.ones(9, np.float32))
+        if terminated:
+            break
+    assert terminated and not truncated and info["success"]
+    assert reward == 2000 + 1.0 + 1.0  # full speed, no pair left: both shaping terms are 1
+
+
+def test_truncation_at_85_steps():
+    env, _ = env_at(c1=(0.0, 0.0))
+    stop = -np.ones(9, np.float32)
+    for t in range(1, 86):
+        _, reward, terminated, truncated, _ = env.step(stop)
+        assert not terminated and truncated == (t == 85)
+        assert reward == 1.0  # standing still, alone: speed term 0, distance term 1
+
+
+def test_reward_bound():
+    rewards = Rewards()
+    rewards.check_bound(85)
+    assert 85 * (rewards.speed_weight + rewards.distance_weight) < rewards.success
+    with pytest.raises(ValueError):
+        Rewards(speed_weight=20.0, distance_weight=4.0).check_bound(85)
+    # on random episodes: no step but a success step earns more than the two shaping weights,
+    # and a return reaches 2000 exactly when the episode succeeds
+    env = LayeredTrafficEnv()
+    rng = np.random.default_rng(0)
+    for seed in range(60):
+        env.reset(seed=seed)
+        total, done = 0.0, False
+        while not done:
+            _, r, terminated, truncated, info = env.step(rng.uniform(-1, 1, 9).astype(np.float32))
+            assert r <= 2 or info["success"]
+            total, done = total + r, terminated or truncated
+        assert (total >= 2000) == info["success"]
+
+
+def test_reset_is_reproducible_and_accepts_explicit_states():
+    env = LayeredTrafficEnv()
+    a, info_a = env.reset(seed=7)
+    env.step(env.action_space.sample())
+    b, info_b = env.reset(seed=7)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(info_a["position"], info_b["position"])
+    c, _ = env.reset(seed=8)
+    assert not np.array_equal(a, c)
+    with pytest.raises(ValueError, match="security distance"):
+        env.reset(options={"state": state(c1=(6.0, 0.0), c2=(8.0, 0.0))})
+    with pytest.raises(ValueError, match="at least one"):
+        env.reset(options={"state": state()})
+    with pytest.raises(ValueError, match="goal"):
+        env.reset(options={"state": state(c9=(150.0, 0.0))})
+
+
+def test_initial_distribution():
+    rng = np.random.default_rng(1)
+    draws = [sample_initial_state(LAYOUT, rng) for _ in range(2000)]
+    present = np.array([d.present for d in draws])
+    assert present.any(1).all()
+    assert abs(present.mean() - 0.8) < 0.02
+    for d in draws:
+        assert not collides(LAYOUT, d.cars())
+        p = d.present
+        assert np.all(d.position[p] <= 2 / 3 * LAYOUT.goal[p]) and np.all(d.position[p] >= 0)
+        assert np.all((d.speed[p] >= 0) & (d.speed[p] <= 2))
+        np.testing.assert_array_equal(d.position * 10, np.round(d.position * 10))
+    speeds = np.concatenate([d.speed[d.present] for d in draws])
+    assert speeds.min() == 0 and speeds.max() == 2 and abs(speeds.mean() - 1) < 0.05
+
+
+def test_check_env_passes_without_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("LayeredTraffic-v0", render_mode="rgb_array").unwrapped)
+        check_env(gym.make("LayeredTraffic-v0").unwrapped)
+
+
+def test_render_returns_an_rgb_image():
+    env = LayeredTrafficEnv(render_mode="rgb_array")
+    env.reset(options={"state": state(c1=(6.0, 1.0), c7=(35.0, 0.5))})
+    image = env.render()
+    assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
+    assert image.shape[:2] == (400, 640)
+    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 3  # road, nodes, cars on white
+    assert LayeredTrafficEnv().render() is None
