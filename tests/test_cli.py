@@ -102,7 +102,8 @@ def test_json_channels_and_unreachable():
     doc = json.loads(swa("check", "models/fifo/order.swa", "--optimal", "--json").stdout)
     assert doc["initial"]["channels"] == {"q": []}
     contents = [s["channels"]["q"] for s in doc["trace"]]
-    assert ["a", "b"] in contents
+    assert doc["time"] == "8"
+    assert next(q for q in contents if q)[0] == "a"  # `a` must reach the head first
     doc = json.loads(swa("check", MUTEX, "--json").stdout)
     assert (doc["status"], doc["reachable"], doc["optimal"], doc["time"], doc["time_float"]) == (
         "unreachable", False, False, None, None)
