@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from learn.dynamics import Cars, Rewards, observe, on_road, step
-from learn.initial import InitialState, sample_initial_state
+from learn.initial import InitialState, sample_instance
 from learn.layout import Layout, resolve_layout
 from learn.render import draw
 from traffic.scenario import Scenario
@@ -38,6 +38,8 @@ class LayeredTrafficEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-1.0, 1.0, (self.layout.obs_size,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self.cars: Cars | None = None
+        self.instance: Scenario | None = None
+        """The traffic scenario of the current episode's initial state (for the solver)."""
         self.steps = 0
 
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
@@ -46,8 +48,9 @@ class LayeredTrafficEnv(gym.Env):
         super().reset(seed=seed)
         if options and "state" in options:
             state = InitialState.coerce(self.layout, options["state"])
+            self.instance = state.to_scenario(self.layout)
         else:
-            state = sample_initial_state(self.layout, self.np_random)
+            state, self.instance = sample_instance(self.layout, self.np_random)
         self.cars = state.cars()
         self.steps = 0
         return observe(self.layout, self.cars), self._info()

@@ -1,30 +1,29 @@
-"""The initial state distribution of the MDP (paper, appendix D).
+"""Initial states of the MDP (paper, appendix D): the traffic layer's random instances.
 
-Each car is present with probability 0.8 (drawn again if no car is present); a present car gets a
-speed uniform in [0, max_speed] and a position uniform in the first two thirds of its route
-(``[0, 2/3 * goal]``, measured from its path's first node); positions are redrawn until no two
-present cars violate the security distance (rejection sampling: the positions and speeds are
-uniform conditioned on safety, the presence flags keep their 0.8 marginals). Collisions after the
-first step remain possible, as in the paper.
-
-Positions and speeds are whole tenths (``k / TENTHS``, the float nearest the decimal), so that a
-random instance is an exact decimal scenario for the solver (``traffic`` reads numbers as exact
-rationals): ``Fraction(round(x * TENTHS), TENTHS)`` recovers them.
+One implementation of the distribution: :func:`traffic.random_instances.random_instance` on the
+paper's scenario (each car present with probability 0.8, at least one; a start on a grid of
+tenths in the first two thirds of its path, the cars of one path in the order of their goals; a
+speed in tenths of [0, nominal speed]; redrawn until ``traffic.scenario.spacing_conflicts`` finds
+none). The env draws such an instance from a ``random.Random`` seeded by its own ``np_random``
+and redraws while the instance breaks one of the env's three rules (:func:`learn.dynamics.collides`
+also checks rule 2 across a node, which ``spacing_conflicts`` does not), so every initial state is
+safe; collisions after the first step remain possible, as in the paper.
 """
 
 from __future__ import annotations
 
+import random
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from fractions import Fraction
 
 import numpy as np
 
 from learn.dynamics import Cars, collides
 from learn.layout import Layout
+from traffic.random_instances import random_instance
+from traffic.scenario import Car, Scenario
 
-PRESENCE = 0.8
-ROUTE_FRACTION = 2 / 3
-TENTHS = 10
 MAX_TRIES = 10_000
 
 
@@ -63,19 +62,37 @@ class InitialState:
             raise ValueError("the initial state violates the security distance (rules of section 2)")
         return out
 
+    @classmethod
+    def from_scenario(cls, layout: Layout, scenario: Scenario) -> InitialState:
+        """The state of a scenario on the layout's network (its cars by id; the others absent)."""
+        present, position, speed = np.zeros(layout.n_cars, bool), np.zeros(layout.n_cars), np.zeros(layout.n_cars)
+        for car in scenario.cars:
+            k = layout.car_ids.index(car.id)
+            present[k], position[k], speed[k] = True, float(car.start), float(car.speed or 0)
+        return cls(present, position, speed)
+
+    def to_scenario(self, layout: Layout, name: str | None = None) -> Scenario:
+        """The traffic scenario of this state: present cars with exact starts and speeds (the
+        decimal of each float, e.g. 0.3 -> 3/10), paths and goals of the layout's scenario."""
+        base = layout.scenario
+        cars = tuple(
+            Car(car.id, car.path, Fraction(repr(float(self.position[k]))), car.goal,
+                Fraction(repr(float(self.speed[k]))))
+            for k, car in enumerate(base.cars) if self.present[k]
+        )
+        return replace(base, name=name or base.name, cars=cars)
+
+
+def sample_instance(layout: Layout, rng: np.random.Generator) -> tuple[InitialState, Scenario]:
+    """A random instance of the layout's scenario that is safe under the env's rules."""
+    draws = random.Random(int(rng.integers(2**63)))
+    for _ in range(MAX_TRIES):
+        scenario = random_instance(layout.scenario, draws)
+        state = InitialState.from_scenario(layout, scenario)
+        if not collides(layout, state.cars()):
+            return state, scenario
+    raise RuntimeError(f"no safe initial state in {MAX_TRIES} draws")
+
 
 def sample_initial_state(layout: Layout, rng: np.random.Generator) -> InitialState:
-    """One draw of the initial distribution (see the module docstring)."""
-    n = layout.n_cars
-    present = rng.random(n) < PRESENCE
-    while not present.any():
-        present = rng.random(n) < PRESENCE
-    top = np.floor(ROUTE_FRACTION * layout.goal * TENTHS).astype(np.int64)
-    speed_top = int(np.floor(layout.max_speed * TENTHS + 1e-9))
-    for _ in range(MAX_TRIES):
-        position = np.where(present, rng.integers(0, top + 1) / TENTHS, 0.0)
-        speed = np.where(present, rng.integers(0, speed_top + 1, size=n) / TENTHS, 0.0)
-        state = InitialState(present, position, speed)
-        if not collides(layout, state.cars()):
-            return state
-    raise RuntimeError(f"no safe initial state in {MAX_TRIES} draws")
+    return sample_instance(layout, rng)[0]

@@ -5,6 +5,7 @@ network."""
 from __future__ import annotations
 
 import warnings
+from fractions import Fraction
 
 import gymnasium as gym
 import numpy as np
@@ -14,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.dynamics import Cars, Rewards, collides
 from learn.env import LayeredTrafficEnv
-from learn.initial import InitialState, sample_initial_state
+from learn.initial import InitialState, sample_instance
 from learn.layout import default_layout
 
 LAYOUT = default_layout()
@@ -185,20 +186,34 @@ def test_reset_is_reproducible_and_accepts_explicit_states():
         env.reset(options={"state": state(c9=(150.0, 0.0))})
 
 
-def test_initial_distribution():
+def test_initial_distribution_is_the_traffic_random_instances():
     rng = np.random.default_rng(1)
-    draws = [sample_initial_state(LAYOUT, rng) for _ in range(2000)]
-    present = np.array([d.present for d in draws])
-    assert present.any(1).all()
-    assert abs(present.mean() - 0.8) < 0.02
-    for d in draws:
+    draws = [sample_instance(LAYOUT, rng) for _ in range(1500)]
+    present = np.array([d.present for d, _ in draws])
+    # 0.8 per car, then conditioned on a safe draw (traffic redraws the presence flags too, and
+    # crowded draws are rejected more often): a little under 0.8
+    assert present.any(1).all() and 0.75 < present.mean() < 0.8
+    two_thirds = np.array([2 / 3 * float(LAYOUT.scenario.path_length(c.path)) for c in LAYOUT.scenario.cars])
+    for d, instance in draws:
         assert not collides(LAYOUT, d.cars())
+        np.testing.assert_array_equal(InitialState.from_scenario(LAYOUT, instance).position, d.position)
+        assert d.to_scenario(LAYOUT).cars == instance.cars  # exact decimals both ways
         p = d.present
-        assert np.all(d.position[p] <= 2 / 3 * LAYOUT.goal[p]) and np.all(d.position[p] >= 0)
-        assert np.all((d.speed[p] >= 0) & (d.speed[p] <= 2))
-        np.testing.assert_array_equal(d.position * 10, np.round(d.position * 10))
-    speeds = np.concatenate([d.speed[d.present] for d in draws])
-    assert speeds.min() == 0 and speeds.max() == 2 and abs(speeds.mean() - 1) < 0.05
+        assert np.all(d.position[p] < two_thirds[p]) and np.all(d.position[p] >= 0)
+        assert np.all((d.speed[p] >= 0) & (d.speed[p] <= 1))  # traffic draws in [0, nominal speed]
+        for first in (0, 3, 6):  # the cars of one path keep the order of their goals
+            on_path = d.position[first:first + 3][p[first:first + 3]]
+            assert np.all(np.diff(on_path) > 0)
+    speeds = np.concatenate([d.speed[d.present] for d, _ in draws])
+    assert speeds.min() == 0 and speeds.max() == 1
+
+
+def test_env_instance_is_the_scenario_of_its_initial_state():
+    env = LayeredTrafficEnv()
+    _, info = env.reset(seed=3)
+    np.testing.assert_array_equal(InitialState.from_scenario(LAYOUT, env.instance).position, info["position"])
+    env.reset(options={"state": state(c2=(7.5, 0.3))})
+    assert [(c.id, c.start, c.speed) for c in env.instance.cars] == [("2", Fraction(15, 2), Fraction(3, 10))]
 
 
 def test_check_env_passes_without_warnings():
