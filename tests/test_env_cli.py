@@ -1,0 +1,31 @@
+"""The ``learn`` command line: env description, render, random rollouts, bad input."""
+
+from __future__ import annotations
+
+import json
+
+from PIL import Image
+
+from learn.cli import main
+
+
+def test_env_json(capsys):
+    assert main(["env", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["observation"]["size"] == 720 and len(info["observation"]["pieces"]) == 24
+    assert info["action"]["speed_change_per_step"] == [-1.5, 1.5] and info["params"]["episode_steps"] == 85
+
+
+def test_render_and_rollout(tmp_path, capsys):
+    out = tmp_path / "state.png"
+    assert main(["render", "--seed", "2", "-o", str(out)]) == 0
+    assert Image.open(out).size == (640, 400)
+    assert main(["rollout", "--episodes", "20", "--num-envs", "8"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["episodes"] >= 20 and result["success_rate"] + result["collision_rate"] <= 1
+
+
+def test_bad_input_exits_2(tmp_path, capsys):
+    assert main(["--scenario", str(tmp_path / "missing.yaml"), "env"]) == 2
+    assert main(["rollout", "--episodes", "0"]) == 2
+    assert "learn:" in capsys.readouterr().err
