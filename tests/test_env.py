@@ -231,3 +231,15 @@ def test_render_returns_an_rgb_image():
     assert image.shape[:2] == (400, 640)
     assert len(np.unique(image.reshape(-1, 3), axis=0)) > 3  # road, nodes, cars on white
     assert LayeredTrafficEnv().render() is None
+
+
+def test_scenario_from_a_path_or_the_environment_variable(monkeypatch, tmp_path):
+    from learn.layout import SCENARIO_ENV, default_scenario_path
+
+    path = default_scenario_path()
+    env = gym.make("LayeredTraffic-v0", scenario=str(path))
+    assert env.observation_space.shape == (720,)
+    monkeypatch.setenv(SCENARIO_ENV, str(path))
+    assert default_scenario_path() == path
+    monkeypatch.setenv(SCENARIO_ENV, str(tmp_path / "missing.yaml"))
+    assert default_scenario_path() != tmp_path / "missing.yaml"  # falls back to the checkout's copy
