@@ -1,0 +1,124 @@
+"""Every hyper-parameter of the learning layer, in one frozen dataclass saved with each run.
+
+Appendix E of the paper fixes the networks (actor and critic: MLPs with 3 hidden layers of 256 and
+ReLU), the optimisers (Adam, learning rate 1e-3 for both), the discount (0.99), the soft update
+(tau = 0.05) and TD3BC's alpha (2.5). The rest is not in the paper and comes from the TD3 paper
+(Fujimoto et al. 2018: target policy noise 0.2 clipped at 0.5, policy delay 2, exploration noise
+0.1, batch 256 as in their code) and the TD3BC paper (Fujimoto and Gu 2021: lambda = alpha / mean|Q|,
+state normalisation with the dataset's mean and std). Our own choices are marked "ours".
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+ALGORITHMS = ("td3", "td3bc")
+
+
+@dataclass(frozen=True)
+class Config:
+    """One training run. ``replace(**changes)`` gives a modified copy; ``to_json``/``from_json`` round-trip."""
+
+    algo: str = "td3bc"
+    """``td3`` (from scratch) or ``td3bc`` (TD3 with the behaviour-cloning term of TD3BC)."""
+    steps: int = 3_000_000
+    """Environment steps of the whole run (the paper: 3 million)."""
+    seed: int = 0
+    dataset: str | None = None
+    """Directory of solver episodes (docs/dataset-format.md) that seeds the replay buffer."""
+    device: str = "cpu"
+    torch_threads: int = 1
+    """Intra-op threads of torch on the CPU (ours: 1, so that several runs share the machine)."""
+
+    # Networks and optimisers: appendix E.
+    hidden: tuple[int, ...] = (256, 256, 256)
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    discount: float = 0.99
+    tau: float = 0.05
+    alpha: float = 2.5
+    """TD3BC: lambda = alpha / mean|Q| weighs the Q term of the actor loss against behaviour cloning."""
+
+    # TD3 (Fujimoto et al. 2018).
+    policy_noise: float = 0.2
+    noise_clip: float = 0.5
+    policy_delay: int = 2
+    exploration_noise: float = 0.1
+    batch_size: int = 256
+    start_steps: int = 10_000
+    """Uniformly random actions for this many first steps, only when the buffer starts empty (TD3 from
+    scratch; TD3's code uses 1e4 to 2.5e4). With a dataset the policy acts, and learns, from step 0."""
+
+    # Replay buffer (ours).
+    buffer_size: int = 1_000_000
+    """Online transitions kept (a ring); expert transitions are stored in addition unless
+    ``keep_expert`` is false, in which case they share these slots and are overwritten oldest first."""
+    keep_expert: bool = True
+    normalize_states: bool = True
+    """Standardise states with the dataset's mean and std (TD3BC); without a dataset: identity."""
+    norm_min_std: float = 0.1
+    """Floor of the std (ours; TD3BC adds 1e-3). The observation is sparse: a slot that is (almost)
+    always empty in the dataset would otherwise scale an online car in it by up to 1000."""
+
+    # Evaluation, logging, checkpoints (ours).
+    eval_interval: int = 10_000
+    eval_episodes: int = 50
+    eval_seed: int = 1_000_000
+    """Evaluation episode i starts from ``reset(seed=eval_seed + i)``: the same states at every evaluation."""
+    checkpoint_interval: int = 50_000
+    """Steps between checkpoints (a checkpoint holds the online buffer: up to buffer_size transitions)."""
+    success_window: int = 100
+    """The progress bar's training success rate is over the last this many finished episodes."""
+
+    scenario: str | None = None
+    """Scenario YAML of ``LayeredTraffic-v0`` (None: the paper's running example)."""
+
+    def __post_init__(self) -> None:
+        problems = []
+        if self.algo not in ALGORITHMS:
+            problems.append(f"algo must be one of {', '.join(ALGORITHMS)}, not {self.algo!r}")
+        positive = ("steps", "batch_size", "policy_delay", "buffer_size", "eval_interval", "eval_episodes",
+                    "checkpoint_interval", "success_window", "torch_threads")
+        problems += [f"{name} must be a positive integer, got {getattr(self, name)!r}"
+                     for name in positive if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0)]
+        if not self.hidden or any(h <= 0 for h in self.hidden):
+            problems.append(f"hidden must be positive layer sizes, got {self.hidden!r}")
+        if not 0 < self.tau <= 1 or not 0 <= self.discount <= 1:
+            problems.append("tau must be in (0, 1] and discount in [0, 1]")
+        if self.start_steps < 0 or self.norm_min_std <= 0:
+            problems.append("start_steps must be >= 0 and norm_min_std > 0")
+        if problems:
+            raise ValueError("; ".join(problems))
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+
+    def replace(self, **changes: Any) -> Config:
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ValueError(f"unknown config fields: {', '.join(sorted(unknown))}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        data = dataclasses.asdict(self)
+        data["hidden"] = list(self.hidden)
+        return data
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n"
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Config:
+        unknown = set(data) - {f.name for f in dataclasses.fields(cls)}
+        if unknown:
+            raise ValueError(f"unknown config fields: {', '.join(sorted(unknown))}")
+        data = dict(data)
+        if "hidden" in data:
+            data["hidden"] = tuple(data["hidden"])
+        return cls(**data)
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> Config:
+        return cls.from_dict(json.loads(Path(path).read_text()))

@@ -1,0 +1,174 @@
+"""The on-disk format of a dataset of solver episodes (section 6), read and written: docs/dataset-format.md.
+
+    DIR/config.json            parameters of the generation
+    DIR/records.jsonl          one JSON object per instance: index, seed, status, seconds, steps
+    DIR/episodes/NNNNNN.npz    the episode of instance NNNNNN (zero-padded index), when there is one
+    DIR/summary.json           solve rate, time median/p90, transitions
+
+An episode holds the arrays of :data:`FIELDS`, T transitions each. Every file is written
+atomically (a temporary file in the same directory, then a rename), so a reader never sees half a file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+OBS_DIM, ACT_DIM = 720, 9
+FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
+    "observations": (np.float32, (OBS_DIM,)),
+    "actions": (np.float32, (ACT_DIM,)),
+    "rewards": (np.float32, ()),
+    "next_observations": (np.float32, (OBS_DIM,)),
+    "terminated": (np.bool_, ()),
+    "truncated": (np.bool_, ()),
+}
+RECORD_KEYS = ("index", "seed", "status", "seconds", "steps")
+EPISODE_NAME = re.compile(r"^(\d{6})\.npz$")
+
+
+class DatasetError(ValueError):
+    """A dataset directory that does not follow the format; the message names the file."""
+
+
+@dataclass(frozen=True)
+class Transitions:
+    """All transitions of a dataset, episodes concatenated in index order (arrays of :data:`FIELDS`)."""
+
+    observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_observations: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    episodes: int
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+
+def episode_path(directory: str | Path, index: int) -> Path:
+    return Path(directory) / "episodes" / f"{index:06d}.npz"
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same directory and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the file a normal mode
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> None:
+    atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode())
+
+
+def check_episode(arrays: dict[str, np.ndarray], where: str) -> int:
+    """Raise :class:`DatasetError` unless ``arrays`` is one well-formed episode; return its length T."""
+    missing = [k for k in FIELDS if k not in arrays]
+    if missing:
+        raise DatasetError(f"{where}: missing arrays {', '.join(missing)}")
+    length = len(arrays["rewards"])
+    for name, (dtype, tail) in FIELDS.items():
+        a = arrays[name]
+        if a.dtype != dtype or a.shape != (length, *tail):
+            raise DatasetError(f"{where}: {name} is {a.dtype}{list(a.shape)}, expected "
+                               f"{np.dtype(dtype)}{[length, *tail]}")
+    if length == 0:
+        raise DatasetError(f"{where}: an episode has at least one transition")
+    for name in ("observations", "actions", "rewards", "next_observations"):
+        if not np.isfinite(arrays[name]).all():
+            raise DatasetError(f"{where}: {name} holds NaN or infinity")
+    if np.abs(arrays["actions"]).max() > 1:
+        raise DatasetError(f"{where}: actions must lie in [-1, 1]")
+    ends = arrays["terminated"] | arrays["truncated"]
+    if (arrays["terminated"] & arrays["truncated"]).any() or ends[:-1].any():
+        raise DatasetError(f"{where}: only the last transition may end the episode, by terminated or truncated")
+    if not np.array_equal(arrays["observations"][1:], arrays["next_observations"][:-1]):
+        raise DatasetError(f"{where}: observations[t + 1] must equal next_observations[t]")
+    return length
+
+
+def write_episode(directory: str | Path, index: int, arrays: dict[str, np.ndarray]) -> Path:
+    """Check and store one episode as ``DIR/episodes/NNNNNN.npz`` (atomically)."""
+    path = episode_path(directory, index)
+    check_episode(arrays, str(path))
+    buffer = io.BytesIO()
+    np.savez(buffer, **{k: arrays[k] for k in FIELDS})
+    atomic_write_bytes(path, buffer.getvalue())
+    return path
+
+
+def read_records(directory: str | Path) -> list[dict[str, Any]]:
+    path = Path(directory) / "records.jsonl"
+    if not path.is_file():
+        raise DatasetError(f"{path}: no such file (is {directory} a dataset directory?)")
+    records = []
+    for line_no, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as e:
+            raise DatasetError(f"{path}:{line_no}: not JSON ({e.msg})") from None
+        if not isinstance(record, dict) or any(k not in record for k in RECORD_KEYS):
+            raise DatasetError(f"{path}:{line_no}: a record needs the keys {', '.join(RECORD_KEYS)}")
+        records.append(record)
+    return records
+
+
+def load_dataset(directory: str | Path) -> Transitions:
+    """Every episode of a dataset directory, checked and concatenated in index order."""
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise DatasetError(f"{directory}: not a directory")
+    for name in ("config.json", "summary.json"):
+        try:
+            json.loads((directory / name).read_text())
+        except FileNotFoundError:
+            raise DatasetError(f"{directory / name}: no such file (is {directory} a dataset directory?)") from None
+        except json.JSONDecodeError as e:
+            raise DatasetError(f"{directory / name}: not JSON ({e.msg})") from None
+    indices = {int(r["index"]) for r in read_records(directory)}
+    files = sorted(p for p in (directory / "episodes").glob("*.npz"))
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in FIELDS}
+    for path in files:
+        match = EPISODE_NAME.match(path.name)
+        if not match:
+            raise DatasetError(f"{path}: episode files are named NNNNNN.npz (six digits)")
+        if int(match.group(1)) not in indices:
+            raise DatasetError(f"{path}: no record with index {int(match.group(1))} in records.jsonl")
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError) as e:
+            raise DatasetError(f"{path}: not a readable .npz ({e})") from None
+        check_episode(arrays, str(path))
+        for k in FIELDS:
+            parts[k].append(arrays[k])
+    if not files:
+        raise DatasetError(f"{directory / 'episodes'}: no episode files")
+    return Transitions(**{k: np.concatenate(v) for k, v in parts.items()}, episodes=len(files))

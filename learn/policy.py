@@ -1,0 +1,53 @@
+"""A run's trained policy as a file: ``RUN/policy.pt`` (the actor, its normaliser, the config).
+
+``learn train`` writes it with every checkpoint; ``learn eval``, ``play`` and ``export`` read it, so
+they never need the (large) training checkpoint.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from learn.config import Config
+from learn.td3 import Actor, Normalizer
+
+POLICY_FILE = "policy.pt"
+
+
+class PolicyError(ValueError):
+    """A run directory without a readable policy."""
+
+
+class TorchPolicy:
+    """The deterministic actor on the CPU: ``act(obs)`` for one state or a batch, float32 numpy out."""
+
+    def __init__(self, actor: Actor) -> None:
+        self.actor = actor.eval()
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return self.actor(torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
+
+
+def policy_state(actor: Actor, config: Config, step: int) -> dict:
+    net = actor.net
+    return {"config": config.to_dict(), "step": step, "obs_dim": net[0].in_features, "act_dim": net[-1].out_features,
+            "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
+
+
+def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:
+    path = run / POLICY_FILE if run.is_dir() else run
+    if not path.is_file():
+        raise PolicyError(f"{path}: no such file (is {run} a run directory written by `learn train`?)")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        config = Config.from_dict(state["config"])
+        obs_dim, act_dim = int(state["obs_dim"]), int(state["act_dim"])
+        actor = Actor(obs_dim, act_dim, config.hidden, Normalizer(np.zeros(obs_dim), np.ones(obs_dim)))
+        actor.load_state_dict(state["actor"])
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as e:
+        raise PolicyError(f"{path}: not a policy file of `learn train` ({e})") from None
+    return TorchPolicy(actor), config

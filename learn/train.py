@@ -1,0 +1,342 @@
+"""The training loop of section 6: TD3 from scratch or TD3BC on a buffer seeded with solver episodes.
+
+One environment step, then one gradient step (TD3's update-to-data ratio of 1), for ``steps``
+steps. A run directory holds
+
+    config.json     the :class:`learn.config.Config` of the run
+    versions.json   library versions, git commit
+    eval.csv        one row per evaluation of the deterministic policy
+    tb/             TensorBoard events
+    checkpoint.pt   everything needed to resume exactly
+    policy.pt       the actor alone (for eval, play, export)
+
+Exact resume. The checkpoint holds the networks, target networks, optimisers, the agent's torch
+generator (target noise), the numpy generator (exploration noise, random actions, batch indices,
+episode seeds), the online part of the buffer (the expert part is reloaded from the dataset and
+checked against a digest), the counters, the evaluation rows, and the running episode as its
+reset seed and the actions taken so far: the env is deterministic (appendix D), so replaying them
+restores it. Training N steps, or N/2 then resuming to N, gives the same weights bit for bit on the
+same device. Ctrl-C (or SIGTERM) finishes the current step, writes the checkpoint (atomically:
+a temporary file and a rename) and exits with status 130; a second Ctrl-C aborts at once, leaving
+the previous checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import platform
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tqdm import tqdm
+
+import learn  # noqa: F401  (registers LayeredTraffic-v0)
+from learn.buffer import ReplayBuffer
+from learn.config import ALGORITHMS, Config
+from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, load_dataset
+from learn.evaluate import run_episodes, summarize
+from learn.policy import POLICY_FILE, policy_state
+from learn.td3 import TD3
+
+CHECKPOINT_FILE = "checkpoint.pt"
+LOG_INTERVAL = 1000
+"""Steps between TensorBoard points of the losses and training episodes."""
+CSV_FIELDS = ("step", "episodes", "success_rate", "success_low", "success_high", "collision_rate", "mean_return",
+              "mean_length", "train_success_rate", "seconds")
+
+
+class Trainer:
+    """The state of one run; :meth:`train` advances it, :meth:`save` and :meth:`resume` persist it."""
+
+    def __init__(self, config: Config, out: Path) -> None:
+        self.config, self.out = config, out
+        torch.set_num_threads(config.torch_threads)
+        torch.manual_seed(config.seed)
+        self.rng = np.random.default_rng(config.seed)
+        self.env = gym.make("LayeredTraffic-v0", scenario=config.scenario)
+        space = self.env.action_space
+        if not (isinstance(space, gym.spaces.Box) and np.all(space.low == -1) and np.all(space.high == 1)):
+            raise ValueError(f"the actor's tanh output is [-1, 1]; the env's action space is {space}")
+        obs_dim, act_dim = self.env.observation_space.shape[0], space.shape[0]
+        expert = load_dataset(config.dataset) if config.dataset else None
+        if expert is not None and (expert.observations.shape[1], expert.actions.shape[1]) != (obs_dim, act_dim):
+            raise DatasetError(f"{config.dataset}: states/actions of size {expert.observations.shape[1]}/"
+                               f"{expert.actions.shape[1]}, the env's are {obs_dim}/{act_dim}")
+        self.buffer = ReplayBuffer(obs_dim, act_dim, config.buffer_size, expert, config.keep_expert)
+        stats = self.buffer.state_stats(config.norm_min_std) if config.normalize_states else None
+        self.agent = TD3(obs_dim, act_dim, config, *(stats or (None, None)))
+        self.act_dim = act_dim
+        self.step = 0
+        self.episodes = 0
+        self.recent: deque[bool] = deque(maxlen=config.success_window)
+        self.rows: list[dict] = []
+        self.elapsed = 0.0
+        self._stop = False
+        self._new_episode()
+
+    # --- one step ---------------------------------------------------------------------------
+
+    def _new_episode(self) -> None:
+        self.episode_seed = int(self.rng.integers(2**31))
+        self.obs, _ = self.env.reset(seed=self.episode_seed)
+        self.episode_actions: list[np.ndarray] = []
+        self.episode_return = 0.0
+
+    def _action(self) -> np.ndarray:
+        """Uniform random before ``start_steps`` (empty buffer only), else clip(pi(s) + N(0, sigma), -1, 1)."""
+        c = self.config
+        if self.buffer.n_expert == 0 and self.step < c.start_steps:
+            return self.rng.uniform(-1.0, 1.0, self.act_dim).astype(np.float32)
+        noise = self.rng.normal(0.0, c.exploration_noise, self.act_dim)
+        return np.clip(self.agent.act(self.obs) + noise, -1.0, 1.0).astype(np.float32)
+
+    def _learning(self) -> bool:
+        c = self.config
+        return len(self.buffer) >= c.batch_size and (self.buffer.n_expert > 0 or self.step >= c.start_steps)
+
+    def _env_step(self) -> bool | None:
+        """Act and store the transition; the episode's success flag when it ended, else None."""
+        action = self._action()
+        next_obs, reward, terminated, truncated, info = self.env.step(action)
+        self.buffer.add(self.obs, action, reward, next_obs, terminated, truncated)
+        self.episode_actions.append(action)
+        self.episode_return += reward
+        if terminated or truncated:
+            self.episodes += 1
+            self.recent.append(bool(info["success"]))
+            self._new_episode()
+            return bool(info["success"])
+        self.obs = next_obs
+        return None
+
+    def _update(self) -> dict[str, torch.Tensor] | None:
+        if not self._learning():
+            return None
+        batch = self.buffer.sample(self.config.batch_size, self.rng)
+        device = self.agent.device
+        return self.agent.update({k: torch.as_tensor(batch[k], device=device)
+                                  for k in ("obs", "act", "reward", "next_obs", "terminated")})
+
+    # --- the loop ---------------------------------------------------------------------------
+
+    def train(self, progress: bool = True) -> str:
+        """Run up to ``config.steps``; "finished", or "interrupted" after Ctrl-C/SIGTERM (checkpoint saved)."""
+        from torch.utils.tensorboard import SummaryWriter
+
+        c = self.config
+        self.out.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(self.out / "config.json", c.to_json().encode())
+        atomic_write_json(self.out / "versions.json", versions())
+        writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
+        handlers = self._install_signal_handlers()
+        bar = tqdm(total=c.steps, initial=self.step, unit="step", dynamic_ncols=True, disable=not progress or None,
+                   desc=f"{c.algo} seed {c.seed}")
+        started, start_step = time.perf_counter(), self.step
+        try:
+            while self.step < c.steps and not self._stop:
+                ended = self._env_step()
+                metrics = self._update()
+                self.step += 1
+                bar.update(1)
+                if ended is not None:
+                    writer.add_scalar("train/episode_success", float(ended), self.step)
+                if metrics is not None and self.step % LOG_INTERVAL == 0:
+                    for k, v in metrics.items():
+                        writer.add_scalar(f"train/{k}", v.item(), self.step)
+                    writer.add_scalar("train/success_rate", self.train_success_rate, self.step)
+                if self.step % c.eval_interval == 0 or self.step == c.steps:
+                    self.elapsed += time.perf_counter() - started
+                    started = time.perf_counter()
+                    self._evaluate(writer)
+                    bar.set_postfix(train_success=f"{self.train_success_rate:.2f}",
+                                    eval_success=f"{self.rows[-1]['success_rate']:.2f}")
+                if self.step % c.checkpoint_interval == 0 and self.step < c.steps:
+                    self.save()
+        finally:
+            self._restore_signal_handlers(handlers)
+            bar.close()
+        self.elapsed += time.perf_counter() - started
+        self.save()
+        writer.close()
+        self.steps_per_second = (self.step - start_step) / max(self.elapsed, 1e-9)
+        return "interrupted" if self.step < c.steps else "finished"
+
+    @property
+    def train_success_rate(self) -> float:
+        return float(np.mean(self.recent)) if self.recent else 0.0
+
+    def _evaluate(self, writer) -> None:
+        c = self.config
+        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario))
+        row = {"step": self.step, "episodes": self.episodes, "success_rate": s.success_rate,
+               "success_low": s.success_low, "success_high": s.success_high, "collision_rate": s.collision_rate,
+               "mean_return": s.mean_return, "mean_length": s.mean_length,
+               "train_success_rate": self.train_success_rate, "seconds": round(self.elapsed, 3)}
+        self.rows.append(row)
+        for k in ("success_rate", "collision_rate", "mean_return", "mean_length"):
+            writer.add_scalar(f"eval/{k}", row[k], self.step)
+        text = io.StringIO()
+        w = csv.DictWriter(text, fieldnames=CSV_FIELDS, lineterminator="\n")
+        w.writeheader()
+        w.writerows(self.rows)
+        atomic_write_bytes(self.out / "eval.csv", text.getvalue().encode())
+
+    def _install_signal_handlers(self):
+        if threading.current_thread() is not threading.main_thread():
+            return None
+
+        def request_stop(signum, frame):
+            if self._stop:
+                raise KeyboardInterrupt
+            self._stop = True
+
+        return {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    @staticmethod
+    def _restore_signal_handlers(handlers) -> None:
+        for s, h in (handlers or {}).items():
+            signal.signal(s, h)
+
+    # --- persistence ------------------------------------------------------------------------
+
+    def save(self) -> None:
+        """Write ``checkpoint.pt`` then ``policy.pt``, each atomically."""
+        buffer = self.buffer.state_dict()
+        buffer["online"] = {k: torch.from_numpy(v) for k, v in buffer["online"].items()}
+        actions = np.array(self.episode_actions, dtype=np.float32).reshape(-1, self.act_dim)
+        state = {"config": self.config.to_dict(), "step": self.step, "episodes": self.episodes,
+                 "agent": self.agent.state_dict(), "buffer": buffer, "rng": self.rng.bit_generator.state,
+                 "episode": {"seed": self.episode_seed, "actions": torch.from_numpy(actions),
+                             "obs": torch.from_numpy(np.asarray(self.obs)), "return": self.episode_return},
+                 "recent": list(self.recent), "rows": self.rows, "elapsed": self.elapsed}
+        _atomic_torch_save(state, self.out / CHECKPOINT_FILE)
+        _atomic_torch_save(policy_state(self.agent.actor, self.config, self.step), self.out / POLICY_FILE)
+
+    @classmethod
+    def resume(cls, out: Path, steps: int | None = None, device: str | None = None) -> Trainer:
+        """The run of ``out/checkpoint.pt``, optionally with another total of steps or device."""
+        state = torch.load(out / CHECKPOINT_FILE, map_location="cpu", weights_only=True)
+        config = Config.from_dict(state["config"])
+        config = config.replace(**{k: v for k, v in (("steps", steps), ("device", device)) if v is not None})
+        if config.steps < state["step"]:
+            raise ValueError(f"--steps {config.steps} is below the checkpoint's step {state['step']}")
+        trainer = cls(config, out)
+        trainer.agent.load_state_dict(state["agent"])
+        buffer = dict(state["buffer"])
+        buffer["online"] = {k: v.numpy() for k, v in buffer["online"].items()}
+        trainer.buffer.load_state_dict(buffer)
+        trainer.rng.bit_generator.state = state["rng"]
+        trainer.step, trainer.episodes = int(state["step"]), int(state["episodes"])
+        trainer.recent.extend(state["recent"])
+        trainer.rows, trainer.elapsed = list(state["rows"]), float(state["elapsed"])
+        trainer._replay_episode(state["episode"])
+        return trainer
+
+    def _replay_episode(self, episode: dict) -> None:
+        """Restore the running episode: reset with its seed and step its actions again."""
+        self.episode_seed = int(episode["seed"])
+        self.obs, _ = self.env.reset(seed=self.episode_seed)
+        self.episode_actions = []
+        for action in episode["actions"].numpy():
+            self.obs, _, terminated, truncated, _ = self.env.step(action)
+            self.episode_actions.append(action)
+            if terminated or truncated:
+                raise RuntimeError("replaying the running episode ended it early: the env is not deterministic")
+        if not np.array_equal(self.obs, episode["obs"].numpy()):
+            raise RuntimeError("replaying the running episode gave another state: the env is not deterministic")
+        self.episode_return = float(episode["return"])
+
+
+def _atomic_torch_save(obj, path: Path) -> None:
+    data = io.BytesIO()
+    torch.save(obj, data)
+    atomic_write_bytes(path, data.getvalue())
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                                timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip() != ""
+    except (OSError, subprocess.SubprocessError):
+        commit, dirty = "", False
+    return {"python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__,
+            "gymnasium": gymnasium.__version__, "platform": platform.platform(), "processor": platform.processor(),
+            "git_commit": commit + ("+dirty" if dirty else "")}
+
+
+# --- command line ---------------------------------------------------------------------------
+
+_OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "seed", "device": "device",
+              "eval_interval": "eval_interval", "eval_episodes": "eval_episodes",
+              "checkpoint_interval": "checkpoint_interval", "start_steps": "start_steps",
+              "buffer_size": "buffer_size", "threads": "torch_threads"}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("train", help="train TD3 or TD3BC (section 6, appendix E)",
+                              description="Train TD3 (from scratch) or TD3BC (buffer seeded with --dataset).")
+    p.add_argument("--algo", choices=ALGORITHMS)
+    p.add_argument("--dataset", metavar="DIR", help="solver episodes (docs/dataset-format.md) to seed the buffer")
+    p.add_argument("--steps", type=int, help="total environment steps of the run")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--out", metavar="RUN", required=True, help="run directory")
+    p.add_argument("--device", help="cpu or cuda")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    p.add_argument("--config", metavar="FILE", help="JSON object of Config fields (overridden by the flags)")
+    for flag in ("eval-interval", "eval-episodes", "checkpoint-interval", "start-steps", "buffer-size", "threads"):
+        p.add_argument(f"--{flag}", type=int)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    flags = {field: getattr(args, name) for name, field in _OVERRIDES.items() if getattr(args, name) is not None}
+    try:
+        if flags.get("device", "cpu").startswith("cuda") and not torch.cuda.is_available():
+            raise ValueError("--device cuda: no CUDA device is available (this torch: " + torch.__version__ + ")")
+        if args.resume:
+            extra = sorted(set(flags) - {"steps", "device"}) + (["config"] if args.config else [])
+            if extra:
+                raise ValueError(f"--resume continues the saved config; it accepts --steps and --device, not "
+                                 f"{', '.join(extra)}")
+            if not (out / CHECKPOINT_FILE).is_file():
+                raise ValueError(f"{out / CHECKPOINT_FILE}: no checkpoint to resume")
+            trainer = Trainer.resume(out, flags.get("steps"), flags.get("device"))
+        else:
+            if (out / CHECKPOINT_FILE).exists():
+                raise ValueError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+            base = json.loads(Path(args.config).read_text()) if args.config else {}
+            if not isinstance(base, dict):
+                raise ValueError(f"{args.config}: expected a JSON object of Config fields")
+            config = Config.from_dict(base).replace(**flags)
+            if config.algo == "td3bc" and not config.dataset:
+                raise ValueError("--algo td3bc needs --dataset DIR (its buffer starts with the solver episodes)")
+            trainer = Trainer(config, out)
+    except (ValueError, OSError, json.JSONDecodeError) as e:  # DatasetError is a ValueError
+        print(f"learn train: error: {e}", file=sys.stderr)
+        return 2
+    status = trainer.train(progress=not args.no_progress)
+    last = trainer.rows[-1] if trainer.rows else None
+    result = f"eval success {last['success_rate']:.3f} at step {last['step']}" if last else "no evaluation yet"
+    print(f"{status} at step {trainer.step} ({trainer.steps_per_second:.1f} steps/s); {result}; run in {out}")
+    if status == "interrupted":
+        print(f"resume with: learn train --resume --out {out}", file=sys.stderr)
+        return 130
+    return 0
