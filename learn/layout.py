@@ -138,7 +138,7 @@ def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
         for k, (name, forward, offset) in enumerate(route):
             leg_piece[i, k], leg_offset[i, k] = index[name], offset
             leg_length[i, k], leg_forward[i, k] = float(pieces[index[name]].length), forward
-    tables = _pair_tables(routes, leg_length, width)
+    tables = _pair_tables(routes, pieces, leg_length, width)
     users = np.zeros(len(pieces), dtype=np.int64)
     for route in routes:
         for name in {leg[0] for leg in route}:
@@ -193,39 +193,40 @@ def _route(scenario: Scenario, pieces, path: str, goal) -> list[tuple[str, bool,
     return legs
 
 
-def _pair_tables(routes, leg_length: np.ndarray, width: int):
+def _pair_tables(routes, pieces, leg_length: np.ndarray, width: int):
     """The three rules of section 2 for car i on leg ka and car j on leg kb.
 
     1. same directed piece: |rel_i - rel_j| >= e;
-    2. neighbouring pieces: i on piece a, j on piece b right after a on j's route, i driving a in
-       j's direction: (L_a - rel_i) + rel_j >= e; or b right before a on j's route and i driving a
-       against j: (L_a - rel_i) + (L_b - rel_j) >= e (both head for the same node);
+    2. neighbouring pieces (two pieces meeting at a node): the distances of the two cars to that
+       node add up to at least e. This contains the paper's rule 2 (a car following another across
+       a node; two cars heading for one node from opposite sides) and also covers two cars merging
+       into or diverging from one node, which the paper's wording leaves out; it is the rule of the
+       independent validator (``traffic.validate``), so a validated plan never collides here;
     3. same piece, opposite directions: never.
-    Rule 2 is applied with the roles of i and j exchanged too.
     """
+    ends = {p.name: (p.start, p.end) for p in pieces}
     n = len(routes)
     kind = np.zeros((n, n, width, width), dtype=np.int8)
     const, ci, cj = (np.zeros((n, n, width, width)) for _ in range(3))
     for i, j in ((i, j) for i in range(n) for j in range(n) if i != j):
-        ri, rj = routes[i], routes[j]
-        for ka, (pa, da, _) in enumerate(ri):
-            for kb, (pb, db, _) in enumerate(rj):
+        for ka, (pa, da, _) in enumerate(routes[i]):
+            for kb, (pb, db, _) in enumerate(routes[j]):
                 if pa == pb:
                     kind[i, j, ka, kb] = SAME_DIRECTION if da == db else OPPOSITE
                     continue
+                entry_a, exit_a = ends[pa] if da else ends[pa][::-1]
+                entry_b, exit_b = ends[pb] if db else ends[pb][::-1]
+                shared = {entry_a, exit_a} & {entry_b, exit_b}
+                if len(shared) > 1:
+                    raise ValueError(f"pieces {pa} and {pb} meet at two nodes: a gap through one node is ambiguous")
+                if not shared:
+                    continue
+                (node,) = shared
+                # distance to the node: L - rel when it is the exit, rel when it is the entry
                 la, lb = leg_length[i, ka], leg_length[j, kb]
-                rules = []
-                if kb > 0 and rj[kb - 1][:2] == (pa, da):  # i behind j across the node
-                    rules.append((la, -1.0, 1.0))
-                if ka > 0 and ri[ka - 1][:2] == (pb, db):  # j behind i across the node
-                    rules.append((lb, 1.0, -1.0))
-                if (kb + 1 < len(rj) and rj[kb + 1][:2] == (pa, not da)) or (
-                    ka + 1 < len(ri) and ri[ka + 1][:2] == (pb, not db)
-                ):  # head-on towards the node between a and b
-                    rules.append((la + lb, -1.0, -1.0))
-                if len(rules) > 1:
-                    raise ValueError(f"pieces {pa} and {pb}: two rules of section 2 apply at once")
-                if rules:
-                    kind[i, j, ka, kb] = LINEAR
-                    const[i, j, ka, kb], ci[i, j, ka, kb], cj[i, j, ka, kb] = rules[0]
+                c0 = (la if node == exit_a else 0.0) + (lb if node == exit_b else 0.0)
+                kind[i, j, ka, kb] = LINEAR
+                const[i, j, ka, kb] = c0
+                ci[i, j, ka, kb] = -1.0 if node == exit_a else 1.0
+                cj[i, j, ka, kb] = -1.0 if node == exit_b else 1.0
     return kind, const, ci, cj

@@ -126,6 +126,12 @@ def test_collision_table_knows_the_rule_of_each_case():
     assert not collides(LAYOUT, cars(c7=119.0, c1=133.4264))  # car 1 never drives n5_n8
     assert collides(LAYOUT, cars(c1=103.0, c7=58.0))  # rule 3 at any distance
     assert not collides(LAYOUT, cars(c1=6.0, c4=6.0))  # different paths, different pieces
+    # merging into n1 from n0 and n2: 1 + 1.5 = 2.5 < e through the node (the validator's rule)
+    assert collides(LAYOUT, cars(c1=29.0, c4=28.5))
+    assert not collides(LAYOUT, cars(c1=28.0, c4=28.5))
+    # diverging at n3 onto n3_n4 and n3_n5: 1 + 1 = 2 < e
+    assert collides(LAYOUT, cars(c1=61.0, c4=61.0))
+    assert not collides(LAYOUT, cars(c1=62.0, c4=61.0))
 
 
 def test_success_gives_2000_and_terminates():
