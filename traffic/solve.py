@@ -1,0 +1,214 @@
+"""End to end (paper, sections 4 and 5): compile, time-optimal plan, refinement, validation.
+
+``traffic solve NET.yaml [--json] [--plot FILE.png|.svg] [--animate FILE.gif|.html]``. Status
+``solved`` (exit 0), ``infeasible`` (exit 1: no refinement of the optimal plan within the episode
+limit), ``timeout`` (exit 3), ``invalid`` (exit 70: the plan or the trajectory failed its
+independent checker, a bug; the problems are printed on stderr). The JSON form is a documented
+contract (docs/traffic.md, "Solve JSON").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass, fields
+from fractions import Fraction
+from typing import Any
+
+from traffic.network import subdivide
+from traffic.plan import Plan
+from traffic.plan import solve as plan_solve
+from traffic.plan import to_json as plan_json
+from traffic.plan_check import check_plan
+from traffic.refine import Refinement, refine
+from traffic.scenario import Scenario
+from traffic.trajectory import Trajectory
+from traffic.validate import Violation, validate
+
+EXIT = {"solved": 0, "infeasible": 1, "timeout": 3, "invalid": 70}
+PLOT_SUFFIXES = (".png", ".svg")
+ANIMATION_SUFFIXES = (".gif", ".html")
+
+
+@dataclass(frozen=True)
+class Solution:
+    status: str
+    """``solved``, ``infeasible``, ``timeout`` or ``invalid`` (see the module docstring)."""
+    scenario: Scenario
+    plan: Plan
+    refinement: Refinement | None
+    problems: tuple[str, ...]
+    """What the plan checker or the validator found wrong (empty unless ``invalid``)."""
+    violations: tuple[Violation, ...]
+    plan_seconds: float
+    validate_seconds: float
+
+    @property
+    def trajectory(self) -> Trajectory | None:
+        return self.refinement.trajectory if self.refinement is not None else None
+
+    @property
+    def exit_code(self) -> int:
+        return EXIT[self.status]
+
+
+def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
+          margin: Fraction = Fraction(0)) -> Solution:
+    """The pipeline; ``timeout`` (seconds) covers plan and refinement together."""
+    began = time.perf_counter()
+    plan = plan_solve(scenario, algorithm=algorithm, timeout=timeout)
+    plan_s = time.perf_counter() - began
+    if plan.status != "reached":
+        return Solution("timeout" if plan.status == "limit" else "infeasible", scenario, plan, None, (), (), plan_s, 0)
+    problems = tuple(_plan_problems(scenario, plan))
+    if problems:
+        return Solution("invalid", scenario, plan, None, problems, (), plan_s, 0)
+    left = None if timeout is None else max(0.001, timeout - plan_s)
+    refinement = refine(scenario, plan, margin=margin, timeout=left)
+    if refinement.trajectory is None:
+        return Solution(refinement.status, scenario, plan, refinement, (), (), plan_s, 0)
+    began = time.perf_counter()
+    violations = tuple(validate(scenario, refinement.trajectory))
+    validate_s = time.perf_counter() - began
+    status = "invalid" if violations else "solved"
+    return Solution(status, scenario, plan, refinement, tuple(map(str, violations)), violations, plan_s, validate_s)
+
+
+def _plan_problems(scenario: Scenario, plan: Plan) -> list[str]:
+    behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
+    return check_plan(plan_json(plan), scenario.params.security_distance / scenario.params.nominal_speed, behind)
+
+
+# --- output --------------------------------------------------------------------------------------
+
+
+def _exact(value: Fraction | None) -> str | None:
+    return None if value is None else str(value)
+
+
+def path_sections(scenario: Scenario, car_id: str) -> list[dict[str, str]]:
+    """The car's path as the YAML's sections, in driving order (``from`` -> ``to``)."""
+    out = []
+    for step in scenario.path(scenario.car(car_id).path).steps:
+        sec = scenario.section(step.section)
+        ends = (sec.start, sec.end) if step.forward else (sec.end, sec.start)
+        out.append({"section": sec.name, "from": ends[0], "to": ends[1], "length": str(sec.length)})
+    return out
+
+
+def to_json(solution: Solution) -> dict[str, Any]:
+    """The documented contract; numbers are exact rationals as strings (``"53033/1250"``)."""
+    sc, ref, traj = solution.scenario, solution.refinement, solution.trajectory
+    params: dict[str, Any] = {f.name: getattr(sc.params, f.name) for f in fields(sc.params)}
+    params = {k: v if isinstance(v, int) else str(v) for k, v in params.items()}
+    if traj is not None:
+        params["timing_tolerance"] = _exact(ref.tolerance)
+    return {
+        "status": solution.status,
+        "steps": None if traj is None else traj.steps,
+        "parameters": params,
+        "plan_time": _exact(solution.plan.time),
+        "cars": [
+            {
+                "id": car.id,
+                "path": path_sections(sc, car.id),
+                "start": str(car.start),
+                "goal": str(car.goal),
+                "positions": [] if traj is None else [str(p) for p in traj.positions[car.id]],
+                "speeds": [] if traj is None else [str(v) for v in traj.speeds[car.id]],
+            }
+            for car in sc.cars
+        ],
+        "valid": solution.status == "solved",
+        "problems": list(solution.problems),
+        "stats": {
+            "plan_seconds": round(solution.plan_seconds, 6),
+            "refine_seconds": None if ref is None else round(ref.encode_seconds + ref.solve_seconds, 6),
+            "encode_seconds": None if ref is None else round(ref.encode_seconds, 6),
+            "z3_seconds": None if ref is None else round(ref.solve_seconds, 6),
+            "validate_seconds": round(solution.validate_seconds, 6),
+            "lower_bound": None if ref is None else ref.lower_bound,
+            "horizons_tried": [] if ref is None else [
+                {"tolerance": _exact(a.tolerance), "horizon": a.horizon, "result": a.result,
+                 "seconds": round(a.seconds, 6)}
+                for a in ref.attempts
+            ],
+        },
+    }
+
+
+def _num(value: Fraction) -> str:
+    return str(value) if value.denominator == 1 else f"{float(value):.2f}"
+
+
+def to_text(solution: Solution) -> str:
+    """A summary, then per step the position (and speed) of every car; exact values: ``--json``."""
+    sc, ref, traj = solution.scenario, solution.refinement, solution.trajectory
+    plan = "no plan" if solution.plan.time is None else f"plan time {_num(solution.plan.time)}"
+    timing = f"{solution.plan_seconds:.2f} s plan"
+    if ref is not None:
+        tried = ", ".join(f"{a.horizon}:{a.result}" for a in ref.attempts)
+        timing += f", {ref.encode_seconds + ref.solve_seconds:.2f} s refinement (horizons {tried})"
+    if traj is None or solution.status != "solved":
+        what = {"infeasible": "no refinement of the optimal plan within the episode limit",
+                "timeout": "time limit hit", "invalid": "INTERNAL ERROR: a check failed"}[solution.status]
+        return f"{solution.status}: {what}; {plan}; {timing}\n"
+    tolerance = "dropped" if ref.tolerance is None else _num(ref.tolerance)
+    lines = [
+        f"solved: {traj.steps} steps of {_num(traj.time_step)} ({_num(traj.steps * traj.time_step)} time units);"
+        f" {plan}; timing tolerance {tolerance}; {timing}",
+        "validated: rules of section 2 at every step, speed and acceleration bounds, initial state, goals",
+        "position (speed) of each car per step; a car at its goal has left the road (--)",
+    ]
+    ids = [c.id for c in sc.cars]
+    lines.append(f"{'step':>4} {'time':>6}  " + " ".join(f"{'car ' + c:>13}" for c in ids))
+    for k in range(traj.steps + 1):
+        cells = []
+        for car in sc.cars:
+            p, v = traj.positions[car.id][k], traj.speeds[car.id][k]
+            arrived = k > 0 and traj.positions[car.id][k - 1] >= car.goal
+            cells.append(f"{'--':>13}" if arrived else f"{float(p):7.2f} ({float(v):.2f})")
+        lines.append(f"{k:>4} {_num(k * traj.time_step):>6}  " + " ".join(cells))
+    return "\n".join(lines) + "\n"
+
+
+# --- command line ------------------------------------------------------------------------------
+
+
+def add_solve_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``traffic solve``; its handler takes the loaded scenario and the arguments."""
+    p = subparsers.add_parser("solve", help="plan, refine into speeds per time step, validate")
+    p.add_argument("scenario")
+    p.add_argument("--json", action="store_true", help="print the JSON contract of docs/traffic.md")
+    p.add_argument("--plot", metavar="FILE", help="space-time diagram (.png or .svg)")
+    p.add_argument("--animate", metavar="FILE", help="animation on the network (.gif or .html)")
+    p.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search (default dfs)")
+    p.add_argument("--timeout", type=float, help="seconds for plan and refinement together (exit 3)")
+    p.set_defaults(handler=run_solve)
+
+
+def run_solve(scenario: Scenario, args: argparse.Namespace) -> int:
+    for option, value, suffixes in (("--plot", args.plot, PLOT_SUFFIXES), ("--animate", args.animate,
+                                                                            ANIMATION_SUFFIXES)):
+        if value is not None and not value.lower().endswith(suffixes):
+            print(f"{option} {value}: expected a file ending in {' or '.join(suffixes)}", file=sys.stderr)
+            return 2
+    solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout)
+    if solution.status == "invalid":
+        print("internal error: a solution failed its independent check:", *solution.problems,
+              sep="\n  ", file=sys.stderr)
+    sys.stdout.write(json.dumps(to_json(solution), indent=2) + "\n" if args.json else to_text(solution))
+    if solution.status == "solved" and (args.plot or args.animate):
+        from traffic import pictures  # matplotlib is slow to import: only when drawing
+
+        try:
+            if args.plot:
+                pictures.space_time(solution, args.plot)
+            if args.animate:
+                pictures.animate(solution, args.animate)
+        except OSError as exc:
+            print(f"cannot write: {exc}", file=sys.stderr)
+            return 2
+    return solution.exit_code
