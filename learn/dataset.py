@@ -1,0 +1,313 @@
+"""The dataset of solver episodes on random instances (section 6): generation, resume, Ray, verify.
+
+``generate`` draws instance ``i`` from the env's initial distribution with the seed
+:func:`instance_seed` ``(seed, i)`` (``env.reset(seed=that)`` gives the same state), solves it with
+:func:`learn.solver.solve_state` in a worker process that is killed when it overruns the
+per-instance limit, and stores the result in the format of :mod:`learn.dataset_format` (docs/
+dataset.md). Each episode file is written atomically before its record is appended and fsynced,
+so a killed run loses at most the instances in flight and rerunning the command continues; the
+records are rewritten in index order at the end, so the result does not depend on the order in
+which instances finished (only the measured ``seconds`` differ between runs).
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import time
+from collections import Counter, deque
+from collections.abc import Iterable
+from fractions import Fraction
+from functools import cache
+from multiprocessing.connection import Connection, wait
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from learn.dataset_format import (
+    DatasetError,
+    atomic_write_bytes,
+    atomic_write_json,
+    check_episode,
+    episode_path,
+    read_records,
+    write_episode,
+)
+from learn.initial import sample_instance
+from learn.layout import Layout, resolve_layout
+from learn.solver import MARGIN, solve_state
+
+GRACE_SECONDS = 2.0
+"""A worker still busy this long after its instance's limit is killed (the limit itself is
+enforced cooperatively by the plan search and z3; the kill catches whatever overruns it)."""
+
+RESULT_KEYS = ("index", "seed", "status", "steps")
+"""The record keys that define a dataset's result (``seconds`` are measurements)."""
+
+
+def instance_seed(seed: int, index: int) -> int:
+    """The env seed of instance ``index`` of a dataset with seed ``seed`` (independent streams)."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1, np.uint32)[0])
+
+
+@cache
+def _layout(scenario: str | None) -> Layout:
+    return resolve_layout(scenario)
+
+
+def solve_task(index: int, seed: int, timeout: float, margin: str, scenario: str | None) -> dict[str, Any]:
+    """Solve instance ``index`` (env seed ``seed``): its record, plus its episode's arrays if solved."""
+    layout = _layout(scenario)
+    state, _ = sample_instance(layout, np.random.default_rng(seed))
+    outcome = solve_state(state, timeout, layout, Fraction(margin))
+    episode = outcome.episode
+    record = {"index": index, "seed": seed, "status": outcome.status, "seconds": round(outcome.seconds, 6),
+              "steps": None if episode is None else len(episode)}
+    if outcome.detail:
+        record["detail"] = outcome.detail
+    arrays = None if episode is None else {
+        "observations": episode.observations.astype(np.float32), "actions": episode.actions.astype(np.float32),
+        "rewards": episode.rewards.astype(np.float32),
+        "next_observations": episode.next_observations.astype(np.float32),
+        "terminated": episode.terminated.astype(bool), "truncated": episode.truncated.astype(bool)}
+    return {"record": record, "arrays": arrays}
+
+
+def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
+    return {"record": {"index": index, "seed": seed, "status": "timeout", "seconds": round(seconds, 6),
+                       "steps": None, "detail": "killed"}, "arrays": None}
+
+
+# --- local workers: one process each, killed on overrun -------------------------------------------
+
+
+def _worker_main(conn: Connection) -> None:
+    conn.send("ready")  # imports are done: the instance's clock starts with its task
+    while (task := conn.recv()) is not None:
+        conn.send(solve_task(*task))
+
+
+class _Worker:
+    def __init__(self, ctx) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.ready = False
+        self.task: tuple | None = None
+        self.started = 0.0
+
+    def kill(self) -> None:
+        self.process.kill()
+        self.process.join()
+        self.conn.close()
+
+
+def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[dict[str, Any]]:
+    """Results of ``solve_task(*task)`` in completion order, ``workers`` processes at once."""
+    ctx = multiprocessing.get_context("spawn")
+    pending = deque(tasks)
+    pool = [_Worker(ctx) for _ in range(min(workers, len(pending)))]
+    try:
+        while pending or any(w.task for w in pool):
+            for w in pool:
+                if w.ready and w.task is None and pending:
+                    w.task, w.started = pending.popleft(), time.monotonic()
+                    w.conn.send(w.task)
+            busy = [w.started + timeout + GRACE_SECONDS for w in pool if w.task]
+            left = max(0.0, min(busy) - time.monotonic()) if busy else None
+            ready = set(wait([w.conn for w in pool], timeout=left))
+            for k, w in enumerate(pool):
+                if w.conn in ready:
+                    try:
+                        message = w.conn.recv()
+                    except EOFError:  # the worker died (out of memory, signal): a fresh one retries
+                        if w.task:
+                            pending.appendleft(w.task)
+                        w.kill()
+                        pool[k] = _Worker(ctx)
+                        continue
+                    if message == "ready":
+                        w.ready = True
+                    else:
+                        w.task = None
+                        yield message
+                elif w.task and time.monotonic() > w.started + timeout + GRACE_SECONDS:
+                    index, seed = w.task[:2]
+                    w.kill()
+                    pool[k] = _Worker(ctx)
+                    yield _timed_out(index, seed, time.monotonic() - w.started)
+    finally:
+        for w in pool:
+            w.kill()
+
+
+# --- Ray: the same tasks as Ray tasks ------------------------------------------------------------
+
+
+def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) -> Iterable[dict[str, Any]]:
+    """Results of ``solve_task(*task)`` as Ray tasks; an overrunning task is cancelled (its worker
+    killed). ``address`` ``local`` starts a local Ray instance with ``workers`` CPUs."""
+    import ray
+
+    if not ray.is_initialized():
+        if address == "local":
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    remote = ray.remote(max_retries=0, num_cpus=1)(solve_task)
+    slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
+    pending = deque(tasks)
+    running: dict[Any, tuple[tuple, float]] = {}
+    while pending or running:
+        while pending and len(running) < slots:
+            task = pending.popleft()
+            running[remote.remote(*task)] = (task, time.monotonic())
+        deadline = min(started for _, started in running.values()) + timeout + GRACE_SECONDS
+        done, _ = ray.wait(list(running), num_returns=1, timeout=max(0.0, deadline - time.monotonic()))
+        for ref in done:
+            running.pop(ref)
+            yield ray.get(ref)
+        now = time.monotonic()
+        for ref, (task, started) in list(running.items()):
+            if now > started + timeout + GRACE_SECONDS:
+                ray.cancel(ref, force=True)
+                running.pop(ref)
+                yield _timed_out(task[0], task[1], now - started)
+
+
+# --- the dataset directory -----------------------------------------------------------------------
+
+
+def config_of(instances: int, seed: int, timeout: float, scenario: str | None) -> dict[str, Any]:
+    """The parameters that determine a dataset (workers and Ray do not)."""
+    return {"generator": "learn.dataset (traffic.solve: plan + refinement + validation; learn.solver)",
+            "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(MARGIN),
+            "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}
+
+
+def _prepare(out: Path, config: dict[str, Any]) -> set[int]:
+    """Create or reopen ``out``; the indices already finished. A reopened directory must have been
+    made with the same parameters (``instances`` may grow)."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "config.json"
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except json.JSONDecodeError as e:
+            raise DatasetError(f"{path}: not JSON ({e.msg})") from None
+        differ = sorted(k for k in set(old) | set(config) if k != "instances" and old.get(k) != config.get(k))
+        if differ:
+            raise DatasetError(f"{out}: made with other parameters ({', '.join(differ)}); use another --out")
+    atomic_write_json(path, config)
+    records = out / "records.jsonl"
+    if records.exists():
+        text = records.read_bytes()
+        complete = text[: text.rfind(b"\n") + 1]  # a run killed in the middle of a line
+        if complete != text:
+            atomic_write_bytes(records, complete)
+    else:
+        atomic_write_bytes(records, b"")
+    for tmp in (out / "episodes").glob(".*.tmp"):  # a run killed in the middle of an atomic write
+        tmp.unlink()
+    return {int(r["index"]) for r in read_records(out)}
+
+
+def _append(path: Path, record: dict[str, Any]) -> None:
+    with open(path, "a") as f:
+        f.write(json.dumps(record, sort_keys=True) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def summarize(records: list[dict[str, Any]], instances: int) -> dict[str, Any]:
+    """Solve rate, per-instance seconds (median, p90; all and solved), transitions."""
+    seconds = [r["seconds"] for r in records]
+    solved = [r for r in records if r["status"] == "solved"]
+    solved_s = [r["seconds"] for r in solved]
+
+    def stat(values: list[float], q: float) -> float | None:
+        return round(float(np.percentile(values, q)), 4) if values else None
+
+    return {"instances": instances, "finished": len(records), "solved": len(solved),
+            "solve_rate": round(len(solved) / len(records), 4) if records else None,
+            "statuses": dict(sorted(Counter(r["status"] for r in records).items())),
+            "seconds_median": stat(seconds, 50), "seconds_p90": stat(seconds, 90),
+            "solved_seconds_median": stat(solved_s, 50), "solved_seconds_p90": stat(solved_s, 90),
+            "solved_seconds_mean": round(float(np.mean(solved_s)), 4) if solved_s else None,
+            "transitions": sum(r["steps"] for r in solved)}
+
+
+def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float = 60.0, workers: int = 1,
+             ray_address: str | None = None, scenario: str | None = None, progress: bool = True) -> dict[str, Any]:
+    """Generate (or continue) the dataset in ``out``; return its summary (also ``out/summary.json``)."""
+    out = Path(out)
+    done = _prepare(out, config_of(instances, seed, timeout, scenario))
+    tasks = [(i, instance_seed(seed, i), timeout, str(MARGIN), scenario) for i in range(instances) if i not in done]
+    results = (run_ray(tasks, ray_address, timeout, workers) if ray_address else run_local(tasks, workers, timeout))
+    solved = total = 0
+    with tqdm(total=instances, initial=instances - len(tasks), unit="inst", disable=not progress) as bar:
+        for result in results:
+            record = result["record"]
+            if result["arrays"] is not None:
+                write_episode(out, record["index"], result["arrays"])
+            else:
+                episode_path(out, record["index"]).unlink(missing_ok=True)
+            _append(out / "records.jsonl", record)
+            total += 1
+            solved += record["status"] == "solved"
+            bar.set_postfix(solved=f"{solved / total:.0%}")
+            bar.update()
+    records = sorted(read_records(out), key=lambda r: r["index"])
+    atomic_write_bytes(out / "records.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode())
+    summary = summarize([r for r in records if r["index"] < instances], instances)
+    atomic_write_json(out / "summary.json", summary)
+    return summary
+
+
+def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
+    """Replay every stored episode in ``LayeredTraffic-v0`` from ``reset(seed=record's seed)``:
+    observations to 1e-6, rewards (float32) and ends exactly, a last reward of at least the success
+    reward; and one episode file per solved record, of the recorded length. Returns the problems."""
+    from learn.env import LayeredTrafficEnv
+
+    out = Path(out)
+    records = read_records(out)
+    env = LayeredTrafficEnv(scenario)
+    problems: list[str] = []
+    episodes = transitions = 0
+    for record in records:
+        path = episode_path(out, record["index"])
+        if record["status"] != "solved":
+            if path.exists():
+                problems.append(f"{path}: an episode for an instance with status {record['status']}")
+            continue
+        if not path.exists():
+            problems.append(f"{path}: missing (record {record['index']} is solved)")
+            continue
+        with np.load(path, allow_pickle=False) as npz:
+            ep = {k: npz[k] for k in npz.files}
+        check_episode(ep, str(path))
+        problems += [f"{path}: {p}" for p in _replay(env, record, ep)]
+        episodes += 1
+        transitions += len(ep["rewards"])
+    return {"episodes": episodes, "transitions": transitions, "problems": problems}
+
+
+def _replay(env, record: dict[str, Any], ep: dict[str, np.ndarray]) -> list[str]:
+    obs, _ = env.reset(seed=record["seed"])
+    if len(ep["rewards"]) != record["steps"]:
+        return [f"{len(ep['rewards'])} transitions, record says {record['steps']}"]
+    for t, action in enumerate(ep["actions"]):
+        if np.abs(obs - ep["observations"][t]).max() > 1e-6:
+            return [f"step {t}: observation differs from the env's"]
+        obs, reward, terminated, truncated, _ = env.step(action)
+        if (np.float32(reward) != ep["rewards"][t] or terminated != ep["terminated"][t]
+                or truncated != ep["truncated"][t] or np.abs(obs - ep["next_observations"][t]).max() > 1e-6):
+            return [f"step {t}: reward, end or next observation differs from the env's"]
+    if not ep["terminated"][-1] or ep["rewards"][-1] < env.rewards.success:
+        return ["does not end with the success reward"]
+    return []

@@ -1,0 +1,147 @@
+"""One initial state of the MDP solved by the layered solver and turned into an episode (section 6).
+
+``solve_state`` builds the traffic scenario of the state (``InitialState.to_scenario``), runs
+``traffic.solve.solve`` (time-optimal plan, z3 refinement, independent validation; sections 4
+and 5) and turns the refined speeds into an MDP episode with ``learn.episode.episode_from_speeds``
+(appendix D: the actions are the speed differences).
+
+Float safety (docs/dataset.md, "Float rounding"). The refinement is exact (rationals); the env
+computes in float64 with float32 actions, so its positions drift from the exact ones by at most
+3 * 2^-24 * 1.5 * T(T-1)/2 < 1e-3 over T <= 85 steps. Two things could then break a valid plan:
+a gap of exactly e becoming e - 1e-9 (a collision), and a car exactly on a piece boundary or at
+its goal landing on the other side (another rule applies, or the car finishes a step late). So
+
+1. the refinement runs with ``MARGIN`` added to the security distance (``margin`` of
+   ``traffic.solve.solve``), and
+2. its problem is solved again at the same timing tolerance (``traffic.refine.encode``) with
+   every position after step 1 (fixed by the initial state) kept ``MARGIN`` away from every piece
+   boundary of the car's route and from its goal (the "robust" solve), at the refinement's
+   horizon (the fewest steps), else at most ``ROBUST_EXTRA_STEPS`` steps later,
+
+so the env's float trajectory stays on the same pieces, finishes at the same steps and keeps
+every gap above e; the episode is still checked to succeed in exactly the refined number of steps.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+
+import numpy as np
+import z3
+
+from learn.episode import Episode, episode_from_speeds
+from learn.initial import InitialState
+from learn.layout import Layout, resolve_layout
+from traffic.refine import Encoding, car_tasks, encode, num
+from traffic.scenario import Scenario
+from traffic.solve import solve
+from traffic.trajectory import Trajectory
+from traffic.validate import validate
+
+MARGIN = Fraction(1, 100)
+"""Added to the security distance, and kept between every position and every piece boundary."""
+
+ROBUST_EXTRA_STEPS = 2
+"""Horizons tried beyond the refinement's when no robust solution exists at its own."""
+
+STATUSES = ("solved", "infeasible", "timeout", "fragile", "invalid")
+"""``infeasible``: no plan, or no refinement of the optimal plan (traffic.solve); ``timeout``;
+``fragile``: a refinement exists but none keeps the margin to piece boundaries, or its replay in
+the env fails (float rounding at step 1, which the initial state fixes); ``invalid``: the
+validator rejected a trajectory: a bug, never expected."""
+
+
+@dataclass(frozen=True)
+class Outcome:
+    status: str
+    seconds: float
+    episode: Episode | None
+    detail: str = ""
+
+
+def solve_state(state: InitialState, timeout: float, layout: Layout | None = None,
+                margin: Fraction = MARGIN) -> Outcome:
+    """Solve one initial state within ``timeout`` seconds (cooperative limits of plan and z3)."""
+    layout = resolve_layout(layout)
+    began = time.perf_counter()
+    scenario = state.to_scenario(layout)
+    solution = solve(scenario, timeout=timeout, margin=margin)
+    if solution.status != "solved":
+        return Outcome(solution.status, time.perf_counter() - began, None, "; ".join(solution.problems))
+    left = max(0.001, timeout - (time.perf_counter() - began))
+    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left)
+    if trajectory is None:
+        return Outcome("timeout" if verdict == "unknown" else "fragile", time.perf_counter() - began, None)
+    violations = validate(scenario, trajectory)
+    if violations:
+        return Outcome("invalid", time.perf_counter() - began, None, str(violations[0]))
+    episode = episode_from_speeds(state, speed_matrix(layout, trajectory), layout)
+    if not episode.success or len(episode) != trajectory.steps:
+        return Outcome("fragile", time.perf_counter() - began, None,
+                       f"env replay: success={episode.success}, {len(episode)} steps, refined {trajectory.steps}")
+    return Outcome("solved", time.perf_counter() - began, episode)
+
+
+def speed_matrix(layout: Layout, trajectory: Trajectory) -> np.ndarray:
+    """(steps + 1, n_cars) float64 speeds in the layout's car order; absent cars 0."""
+    out = np.zeros((trajectory.steps + 1, layout.n_cars))
+    for car, speeds in trajectory.speeds.items():
+        out[:, layout.car_ids.index(car)] = [float(v) for v in speeds]
+    return out
+
+
+def boundaries(layout: Layout, scenario: Scenario) -> dict[str, tuple[Fraction, ...]]:
+    """Per car of ``scenario``: exact path positions after its start where the env's rules change
+    (the starts of the env's pieces on its route, and its goal)."""
+    base = {c.id: c for c in layout.scenario.cars}
+    out = {}
+    for car in scenario.cars:
+        cuts = {base[car.id].start + leg.offset for leg in layout.network.routes[car.id]} | {car.goal}
+        out[car.id] = tuple(sorted(b for b in cuts if b > car.start))
+    return out
+
+
+def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fraction,
+                   timeout: float) -> tuple[Trajectory | None, str]:
+    """The refinement's problem at its solution's tolerance, plus: every position after step 0 at
+    least ``margin`` away from the boundaries of :func:`boundaries`; at the solution's horizon,
+    else up to ``ROBUST_EXTRA_STEPS`` steps later (within the episode limit)."""
+    deadline = time.monotonic() + timeout
+    params, steps = scenario.params, solution.trajectory.steps
+    horizon = min(params.episode_steps, steps + ROBUST_EXTRA_STEPS)
+    enc = encode(car_tasks(scenario, solution.plan), params, horizon, solution.refinement.tolerance, margin)
+    solver = z3.Solver()
+    robust = []
+    for car, cuts in boundaries(layout, scenario).items():
+        for term in enc.positions[car][2:]:  # p[1] = p[0] + dt * v[0] is fixed by the initial state
+            robust += [f"(assert (or (<= {term} {num(b - margin)}) (>= {term} {num(b + margin)})))" for b in cuts]
+    solver.from_string(enc.script() + "\n".join(robust))
+    verdict = "unsat"
+    for k in range(steps, horizon + 1):
+        solver.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
+        verdict = str(solver.check(z3.parse_smt2_string(f"(assert {enc.at_goal(k)})", decls=_reals(enc))[0]))
+        if verdict == "sat":
+            return _trajectory(enc, solver.model(), params.time_step), verdict
+        if verdict == "unknown":
+            break
+    return None, verdict
+
+
+def _reals(enc: Encoding) -> dict[str, z3.ArithRef]:
+    return {t: z3.Real(t) for terms in enc.positions.values() for t in terms[1:]}
+
+
+def _trajectory(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:
+    """The model's trajectory, cut at the first step where every car is at its goal."""
+    def value(term: str, initial: Fraction) -> Fraction:
+        if not term[0].isalpha():
+            return initial
+        return model.eval(z3.Real(term), model_completion=True).as_fraction()
+
+    positions = {c: tuple(value(p, enc.initial[c][0]) for p in ps) for c, ps in enc.positions.items()}
+    speeds = {c: tuple(value(v, enc.initial[c][1]) for v in vs) for c, vs in enc.speeds.items()}
+    steps = max(next(k for k, p in enumerate(positions[c]) if p >= g) for c, g in enc.goals.items())
+    return Trajectory(steps, time_step, {c: ps[: steps + 1] for c, ps in positions.items()},
+                      {c: vs[: steps + 1] for c, vs in speeds.items()})
