@@ -410,7 +410,10 @@ def _check(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float | Non
     """Is there a solution with every car at its goal by step ``horizon``? (an assumption literal,
     so that the solver keeps what it learnt between horizons)"""
     if deadline is not None:
-        solver.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
+        left = deadline - time.monotonic()
+        if left <= 0:
+            return Attempt(enc.tolerance, horizon, "unknown", 0.0)
+        solver.set(timeout=max(1, int(left * 1000)))
     solver.from_string(f"(declare-fun goal.{horizon} () Bool) (assert (=> goal.{horizon} {enc.at_goal(horizon)}))")
     began = time.perf_counter()
     verdict = solver.check(z3.Bool(f"goal.{horizon}"))

@@ -1,0 +1,120 @@
+"""The refinement (section 5): hand-checked fastest trajectories, relaxation, infeasibility, margin."""
+
+from dataclasses import replace
+from fractions import Fraction as F
+
+import pytest
+import z3
+
+from traffic.plan import solve as plan
+from traffic.refine import car_tasks, encode, lower_bound, min_steps, refine, tolerances
+from traffic.scenario import load, parse
+from traffic.validate import validate
+
+
+def line(length, cars, params="{}"):
+    """A one-section scenario a -> b with the given cars (YAML flow mappings)."""
+    return parse(f"""
+name: line
+params: {params}
+nodes: {{a: {{x: 0, y: 0}}, b: {{x: 1, y: 0}}}}
+sections: [{{from: a, to: b, length: {length}}}]
+paths: {{P: [a, b]}}
+cars: [{", ".join(cars)}]
+""", "line.yaml")
+
+
+UNIT = "{time_step: 1, max_acceleration: 1, max_deceleration: 1, max_speed: 2}"
+
+
+def refined(scenario, **options):
+    result = refine(scenario, plan(scenario, timeout=30), **options)
+    if result.trajectory is not None:
+        assert validate(scenario, result.trajectory) == []
+    return result
+
+
+def test_one_car_from_rest_is_as_fast_as_the_bounds_allow():
+    # By hand (dt = 1, acc 1, max speed 2): v = 0, 1, 2, 2 -> p = 0, 0, 1, 3, 5: 4 steps for 5.
+    scenario = line(5, ["{id: A, path: P, start: 0, goal: 5}"], UNIT)
+    result = refined(scenario)
+    assert result.status == "solved" and result.lower_bound == 4
+    t = result.trajectory
+    assert t.steps == 4 and t.positions["A"] == (0, 0, 1, 3, 5) and t.speeds["A"][:4] == (0, 1, 2, 2)
+    assert [(a.horizon, a.result) for a in result.attempts] == [(4, "sat")]
+
+
+def test_initial_speed_is_the_speed_of_the_first_step():
+    # Speed 2 from the start: p = 0, 2, then at most 4 < 5, at most 6: 3 steps.
+    scenario = line(5, ["{id: A, path: P, start: 0, goal: 5, speed: 2}"], UNIT)
+    result = refined(scenario)
+    assert result.trajectory.steps == 3 and result.trajectory.positions["A"][1] == 2
+
+
+def test_default_units_from_rest():
+    # dt = 3, acc 1/2 (1.5 per step), max speed 2 (6 per step): p = 0, 0, 4.5, 10.5, then +6.
+    # The paper's car 1 drives 150.4264: 10.5 + 6 * 23 = 148.5 < 150.4264 <= 154.5, so 3 + 24 = 27.
+    scenario = load("models/traffic/paper.yaml")
+    tasks = {t.id: t for t in car_tasks(scenario, plan(scenario))}
+    assert min_steps(tasks["1"], scenario.params) == 27
+    assert min_steps(tasks["9"], scenario.params) == 25  # 138: 10.5 + 6 * 21 = 136.5 < 138 <= 142.5
+    assert lower_bound(tuple(tasks.values()), scenario.params) == 27
+
+
+def test_opposite_directions_cost_exactly_what_the_rules_force():
+    # The plan sends A first through p_q (positions 5..25 of A, 8..28 of B). A at full speed is at
+    # 22.5 at step 5, 2.5 before q: by rule 2 at q, B is at most 7.5 then (0.5 before q), and
+    # needs 33 - 7.5 = 25.5 more at 6 per step at most: 5 steps, arrival at step 10 (alone: 7).
+    result = refined(load("models/traffic/opposite.yaml"))
+    assert result.status == "solved" and result.lower_bound == 7 and result.trajectory.steps == 10
+    assert ("9", "unsat") in {(str(a.horizon), a.result) for a in result.attempts}
+
+
+def test_relaxation_of_the_timing_tolerance():
+    # Car 1 enters the piece cut at 6 (car 2's start) at plan time 6; with tolerance 0 it must be
+    # there at step floor(6 / 3) = 2, but from rest it is at most at 4.5: relax to 2 * dt = 6.
+    scenario = line(30, ["{id: '1', path: P, start: 0, goal: 12}", "{id: '2', path: P, start: 6, goal: 30}"],
+                    "{timing_tolerance: 0}")
+    assert tolerances(scenario.params) == (0, 6, 12, None)
+    result = refined(scenario)
+    assert result.status == "solved" and result.tolerance == 6
+    assert [a.tolerance for a in result.attempts][0] == 0 and result.attempts[0].result == "unsat"
+
+
+def test_infeasible_when_the_start_already_breaks_rule_2():
+    # Car 1 is 1 before n, car 2 is 1 after it on the next section: 2 < e = 3 apart at step 0.
+    scenario = parse("""
+nodes: {m: , n: , o: }
+sections: [{from: m, to: n, length: 30}, {from: n, to: o, length: 30}]
+paths: {P: [m, n, o]}
+cars: [{id: '1', path: P, start: 29, goal: 40}, {id: '2', path: P, start: 31, goal: 60}]
+""", "bad.yaml")
+    result = refined(scenario)
+    assert result.status == "infeasible" and result.trajectory is None
+    assert [a.tolerance for a in result.attempts][-1] is None  # every relaxation step was tried
+    assert max(a.horizon for a in result.attempts) == scenario.params.episode_steps
+
+
+def test_margin_is_kept_on_top_of_the_security_distance():
+    scenario = load("models/traffic/crossing.yaml")
+    result = refined(scenario, margin=F(2))
+    wider = replace(scenario, params=replace(scenario.params, security_distance=scenario.params.security_distance + 2))
+    assert result.status == "solved" and validate(wider, result.trajectory) == []
+
+
+def test_timeout_is_reported():
+    scenario = load("models/traffic/merge.yaml")
+    assert refine(scenario, plan(scenario), timeout=0).status == "timeout"
+
+
+@pytest.mark.parametrize("name", ["crossing", "merge"])
+def test_one_step_less_is_unsat(name):
+    scenario = load(f"models/traffic/{name}.yaml")
+    p = plan(scenario)
+    result = refine(scenario, p)
+    tasks = car_tasks(scenario, p)
+    assert result.status == "solved"
+    steps = result.trajectory.steps
+    solver = z3.Solver()
+    solver.from_string(encode(tasks, scenario.params, steps - 1, scenario.params.timing_tolerance).script())
+    assert solver.check() == z3.unsat
