@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import multiprocessing
 import os
+import sys
 import time
 from collections import Counter, deque
 from collections.abc import Iterable
@@ -39,6 +40,7 @@ from learn.dataset_format import (
 from learn.initial import sample_instance
 from learn.layout import Layout, resolve_layout
 from learn.solver import MARGIN, solve_state
+from traffic.scenario import ScenarioError
 
 GRACE_SECONDS = 2.0
 """A worker still busy this long after its instance's limit is killed (the limit itself is
@@ -311,3 +313,40 @@ def _replay(env, record: dict[str, Any], ep: dict[str, np.ndarray]) -> list[str]
     if not ep["terminated"][-1] or ep["rewards"][-1] < env.rewards.success:
         return ["does not end with the success reward"]
     return []
+
+
+# --- command line: learn dataset ---------------------------------------------------------------
+
+
+def add_parser(sub) -> None:
+    """Register ``learn dataset`` on the ``learn`` command line (learn/cli.py)."""
+    p = sub.add_parser("dataset", help="solver episodes on random instances (docs/dataset.md)")
+    p.add_argument("--instances", type=int, help="number of random instances")
+    p.add_argument("--out", help="dataset directory (created, or continued when it exists)")
+    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--ray", metavar="ADDRESS", help="run as Ray tasks on ADDRESS (`local`: a local instance)")
+    p.add_argument("--timeout", type=float, default=60.0, help="seconds per instance (default 60)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--verify", metavar="DIR", help="replay every episode of DIR in the env instead")
+
+
+def run_command(args) -> int:
+    """``learn dataset``: 0 done (or verified), 1 an episode failed its replay, 2 bad input."""
+    try:
+        if args.verify:
+            report = verify(args.verify, args.scenario)
+            print(json.dumps({k: v for k, v in report.items() if k != "problems"}))
+            for problem in report["problems"]:
+                print(f"learn dataset --verify: {problem}", file=sys.stderr)
+            return 1 if report["problems"] else 0
+        if args.instances is None or args.out is None:
+            raise ValueError("--instances and --out are required (or --verify DIR)")
+        if args.instances < 1 or args.workers < 1 or not args.timeout > 0:
+            raise ValueError("--instances and --workers must be at least 1, --timeout positive")
+        summary = generate(args.out, args.instances, seed=args.seed, timeout=args.timeout, workers=args.workers,
+                           ray_address=args.ray, scenario=args.scenario)
+        print(json.dumps(summary))
+    except (OSError, ValueError, ScenarioError) as error:  # DatasetError is a ValueError
+        print(f"learn dataset: {error}", file=sys.stderr)
+        return 2
+    return 0
