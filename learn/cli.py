@@ -18,6 +18,7 @@ import time
 import numpy as np
 from PIL import Image
 
+from learn import dataset
 from learn.dynamics import Rewards
 from learn.env import LayeredTrafficEnv
 from learn.layout import resolve_layout
@@ -38,6 +39,7 @@ def _parser() -> argparse.ArgumentParser:
     rollout.add_argument("--episodes", type=int, default=1000)
     rollout.add_argument("--num-envs", type=int, default=64)
     rollout.add_argument("--seed", type=int, default=0)
+    dataset.add_parser(sub)
     return parser
 
 
@@ -81,6 +83,8 @@ def rollout(scenario: str | None, episodes: int, num_envs: int, seed: int) -> di
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "dataset":
+        return dataset.run_command(args)
     try:
         if args.command == "env":
             info = describe(args.scenario)
