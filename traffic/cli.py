@@ -17,6 +17,8 @@ from traffic.network import subdivide
 from traffic.plan import solve, to_json, to_text
 from traffic.plan_check import check_plan
 from traffic.scenario import Scenario, ScenarioError, load
+from traffic.smt import add_smt_parser
+from traffic.solve import add_solve_parser
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -31,6 +33,8 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs")
     plan.add_argument("--timeout", type=float, help="seconds before giving up (exit 3)")
     plan.add_argument("--max-states", type=int, help="states before giving up (exit 3)")
+    add_solve_parser(sub)  # traffic solve, traffic smt: handlers in traffic/solve.py, traffic/smt.py
+    add_smt_parser(sub)
     return parser
 
 
@@ -42,6 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         for diagnostic in exc.diagnostics:
             print(diagnostic, file=sys.stderr)
         return 2
+    if hasattr(args, "handler"):
+        return args.handler(scenario, args)
     if args.command == "compile":
         return _compile(scenario, args.output)
     return _plan(scenario, args)
