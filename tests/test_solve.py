@@ -1,0 +1,104 @@
+"""``traffic solve``: the running example end to end, the pinned JSON contract, exit codes, pictures."""
+
+import json
+from fractions import Fraction
+
+import pytest
+
+from traffic.cli import main
+from traffic.scenario import load
+from traffic.solve import solve, to_json, to_text
+from traffic.validate import validate
+
+KEYS = {"status", "steps", "parameters", "plan_time", "cars", "valid", "problems", "stats"}
+CAR_KEYS = {"id", "path", "start", "goal", "positions", "speeds"}
+STATS = {"plan_seconds", "refine_seconds", "encode_seconds", "z3_seconds", "validate_seconds", "lower_bound",
+         "horizons_tried"}
+PARAMS = {"security_distance", "nominal_speed", "max_speed", "max_acceleration", "max_deceleration", "time_step",
+          "timing_tolerance", "episode_steps"}
+
+
+@pytest.fixture(scope="module")
+def paper():
+    scenario = load("models/traffic/paper.yaml")
+    return scenario, solve(scenario)
+
+
+def test_running_example_is_solved_and_validated(paper):
+    scenario, solution = paper
+    assert solution.status == "solved" and solution.exit_code == 0
+    assert solution.plan.time == Fraction(191783, 1250)
+    t = solution.trajectory
+    assert t.steps == 27 == solution.refinement.lower_bound  # as fast as the slowest car alone
+    assert validate(scenario, t) == []
+    assert "validated" in to_text(solution)
+
+
+def test_json_contract(paper):
+    scenario, solution = paper
+    doc = json.loads(json.dumps(to_json(solution)))
+    assert set(doc) == KEYS and set(doc["stats"]) == STATS and set(doc["parameters"]) == PARAMS
+    assert doc["status"] == "solved" and doc["valid"] is True and doc["problems"] == []
+    assert doc["steps"] == 27 and doc["plan_time"] == "191783/1250"
+    assert doc["parameters"]["time_step"] == "3" and doc["parameters"]["episode_steps"] == 85
+    assert [c["id"] for c in doc["cars"]] == [c.id for c in scenario.cars]
+    car = doc["cars"][0]
+    assert set(car) == CAR_KEYS
+    assert car["path"][1] == {"section": "n1_n3", "from": "n1", "to": "n3", "length": "30"}
+    assert car["path"][2] == {"section": "n3_n4", "from": "n3", "to": "n4", "length": str(Fraction("42.4264"))}
+    assert [s["section"] for s in car["path"]] == ["n0_n1", "n1_n3", "n3_n4", "n4_n6", "n6_n11"]
+    car7 = doc["cars"][6]
+    assert car7["path"][1] == {"section": "n4_n6", "from": "n6", "to": "n4", "length": "30"}  # driven backwards
+    assert car["start"] == "0" and Fraction(car["goal"]) == Fraction("150.4264")
+    for c in doc["cars"]:
+        assert len(c["positions"]) == len(c["speeds"]) == 28
+        p = [Fraction(x) for x in c["positions"]]
+        v = [Fraction(x) for x in c["speeds"]]
+        assert all(p[k + 1] == p[k] + 3 * v[k] for k in range(27)) and p[-1] >= Fraction(c["goal"])
+    tried = doc["stats"]["horizons_tried"]
+    assert tried[-1] == {"tolerance": "6", "horizon": 27, "result": "sat", "seconds": tried[-1]["seconds"]}
+
+
+def test_cli_text_json_and_plot(tmp_path, capsys):
+    png = tmp_path / "plan.png"
+    assert main(["solve", "models/traffic/merge.yaml", "--plot", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("solved: ") and "validated" in out
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["solve", "models/traffic/merge.yaml", "--json", "--animate", str(tmp_path / "a.html")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "solved" and doc["valid"]
+    assert "<html" in (tmp_path / "a.html").read_text().lower() or "animation" in (tmp_path / "a.html").read_text()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left
+
+
+def test_cli_gif(tmp_path):
+    gif = tmp_path / "cars.gif"
+    assert main(["solve", "models/traffic/merge.yaml", "--animate", str(gif)]) == 0
+    assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+
+
+def test_cli_exit_codes(tmp_path, capsys):
+    assert main(["solve", "models/traffic/merge.yaml", "--plot", str(tmp_path / "x.jpg")]) == 2
+    assert "--plot" in capsys.readouterr().err
+    assert main(["solve", "models/traffic/merge.yaml", "--animate", str(tmp_path / "x.mp4")]) == 2
+    assert main(["solve", str(tmp_path / "missing.yaml")]) == 2
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("""
+nodes: {m: , n: , o: }
+sections: [{from: m, to: n, length: 30}, {from: n, to: o, length: 30}]
+paths: {P: [m, n, o]}
+cars: [{id: '1', path: P, start: 29, goal: 40}, {id: '2', path: P, start: 31, goal: 60}]
+""")
+    capsys.readouterr()
+    assert main(["solve", str(bad), "--json"]) == 1
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["status"] == "infeasible" and doc["steps"] is None and doc["valid"] is False
+    assert doc["cars"][0]["positions"] == []
+    assert main(["solve", str(bad)]) == 1
+    assert capsys.readouterr().out.startswith("infeasible: ")
+
+
+def test_cli_timeout(capsys):
+    assert main(["solve", "models/traffic/paper.yaml", "--timeout", "0.001", "--json"]) == 3
+    assert json.loads(capsys.readouterr().out)["status"] == "timeout"
