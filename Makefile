@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 demo: $(STAMP)
 	$(BIN)/swa check models/jobshop/ft3.swa --optimal
+	$(BIN)/traffic solve models/traffic/paper.yaml --plot plan.png
 
 test: $(STAMP)
 	$(BIN)/ruff check .
