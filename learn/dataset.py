@@ -88,8 +88,11 @@ def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
 
 def _worker_main(conn: Connection) -> None:
     conn.send("ready")  # imports are done: the instance's clock starts with its task
-    while (task := conn.recv()) is not None:
-        conn.send(solve_task(*task))
+    try:
+        while (task := conn.recv()) is not None:
+            conn.send(solve_task(*task))
+    except (EOFError, BrokenPipeError):  # the parent is gone (killed): stop quietly
+        pass
 
 
 class _Worker:
