@@ -83,71 +83,61 @@ def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
                        "steps": None, "detail": "killed"}, "arrays": None}
 
 
-# --- local workers: one process each, killed on overrun -------------------------------------------
+# --- local workers: a fresh process per instance, killed on overrun -------------------------------
+#
+# One process per instance, forked from a server that has imported everything: cheap, killable,
+# and deterministic. z3's models depend on what the process solved before (its term table), so
+# a long-lived worker would make an episode depend on which instances shared its process.
 
 
-def _worker_main(conn: Connection) -> None:
-    conn.send("ready")  # imports are done: the instance's clock starts with its task
+def _run_one(conn: Connection, task: tuple) -> None:
     try:
-        while (task := conn.recv()) is not None:
-            conn.send(solve_task(*task))
-    except (EOFError, BrokenPipeError):  # the parent is gone (killed): stop quietly
+        conn.send(solve_task(*task))
+    except BrokenPipeError:  # the parent is gone (killed): stop quietly
         pass
-
-
-class _Worker:
-    def __init__(self, ctx) -> None:
-        self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
-        self.process.start()
-        child.close()
-        self.ready = False
-        self.task: tuple | None = None
-        self.started = 0.0
-
-    def kill(self) -> None:
-        self.process.kill()
-        self.process.join()
-        self.conn.close()
 
 
 def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[dict[str, Any]]:
     """Results of ``solve_task(*task)`` in completion order, ``workers`` processes at once."""
-    ctx = multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["learn.dataset"])
     pending = deque(tasks)
-    pool = [_Worker(ctx) for _ in range(min(workers, len(pending)))]
+    running: dict[Connection, tuple[Any, tuple, float]] = {}
     try:
-        while pending or any(w.task for w in pool):
-            for w in pool:
-                if w.ready and w.task is None and pending:
-                    w.task, w.started = pending.popleft(), time.monotonic()
-                    w.conn.send(w.task)
-            busy = [w.started + timeout + GRACE_SECONDS for w in pool if w.task]
-            left = max(0.0, min(busy) - time.monotonic()) if busy else None
-            ready = set(wait([w.conn for w in pool], timeout=left))
-            for k, w in enumerate(pool):
-                if w.conn in ready:
-                    try:
-                        message = w.conn.recv()
-                    except EOFError:  # the worker died (out of memory, signal): a fresh one retries
-                        if w.task:
-                            pending.appendleft(w.task)
-                        w.kill()
-                        pool[k] = _Worker(ctx)
-                        continue
-                    if message == "ready":
-                        w.ready = True
-                    else:
-                        w.task = None
-                        yield message
-                elif w.task and time.monotonic() > w.started + timeout + GRACE_SECONDS:
-                    index, seed = w.task[:2]
-                    w.kill()
-                    pool[k] = _Worker(ctx)
-                    yield _timed_out(index, seed, time.monotonic() - w.started)
+        while pending or running:
+            while pending and len(running) < workers:
+                task = pending.popleft()
+                conn, child = ctx.Pipe(duplex=False)
+                process = ctx.Process(target=_run_one, args=(child, task), daemon=True)
+                process.start()
+                child.close()
+                running[conn] = (process, task, time.monotonic())
+            deadline = min(started for _, _, started in running.values()) + timeout + GRACE_SECONDS
+            for conn in wait(list(running), timeout=max(0.0, deadline - time.monotonic())):
+                process, task, started = running.pop(conn)
+                try:
+                    message = conn.recv()
+                except EOFError:  # the process died (out of memory, a signal): recorded, not retried
+                    message = {"record": {"index": task[0], "seed": task[1], "status": "invalid", "steps": None,
+                                          "seconds": round(time.monotonic() - started, 6),
+                                          "detail": f"worker died (exit code {process.exitcode})"},
+                               "arrays": None}
+                finally:
+                    process.join()
+                    conn.close()
+                yield message
+            now = time.monotonic()
+            for conn, (process, task, started) in list(running.items()):
+                if now > started + timeout + GRACE_SECONDS:
+                    process.kill()
+                    process.join()
+                    conn.close()
+                    del running[conn]
+                    yield _timed_out(task[0], task[1], now - started)
     finally:
-        for w in pool:
-            w.kill()
+        for process, _, _ in running.values():
+            process.kill()
+            process.join()
 
 
 # --- Ray: the same tasks as Ray tasks ------------------------------------------------------------
@@ -155,7 +145,8 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[
 
 def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) -> Iterable[dict[str, Any]]:
     """Results of ``solve_task(*task)`` as Ray tasks; an overrunning task is cancelled (its worker
-    killed). ``address`` ``local`` starts a local Ray instance with ``workers`` CPUs."""
+    killed). ``address`` ``local`` starts a local Ray instance with ``workers`` CPUs. Every task
+    gets a fresh worker process (``max_calls=1``), as locally, so the results are the same."""
     import ray
 
     if not ray.is_initialized():
@@ -163,7 +154,7 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) 
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(max_retries=0, num_cpus=1)(solve_task)
+    remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(solve_task)
     slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
     pending = deque(tasks)
     running: dict[Any, tuple[tuple, float]] = {}

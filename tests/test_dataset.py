@@ -1,0 +1,104 @@
+"""learn dataset: the stored episodes replay in the env, a killed run resumes to the clean result,
+Ray gives the local result, bad input exits 2."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from learn import cli
+from learn.dataset import RESULT_KEYS, generate, instance_seed, verify
+from learn.dataset_format import load_dataset, read_records
+
+SEED, INSTANCES, TIMEOUT = 3, 4, 60.0
+"""Dataset seed 3: its first instances are all solved in a few seconds (never near the limit)."""
+
+
+def result(directory: Path) -> tuple[list[tuple], dict[str, dict[str, bytes]]]:
+    """What must not depend on how the run went: records without their timings, episode arrays
+    (as bytes: bit for bit; the .npz files themselves hold zip timestamps)."""
+    records = [tuple(r[k] for k in RESULT_KEYS) for r in read_records(directory)]
+    episodes = {}
+    for path in sorted((directory / "episodes").glob("*.npz")):
+        with np.load(path) as npz:
+            episodes[path.name] = {k: npz[k].tobytes() for k in sorted(npz.files)}
+    return records, episodes
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("clean")
+    generate(out, INSTANCES, seed=SEED, timeout=TIMEOUT, workers=2, progress=False)
+    return out
+
+
+def test_dataset_files_records_summary_and_replay(clean):
+    records = read_records(clean)
+    assert [r["index"] for r in records] == list(range(INSTANCES))
+    assert [r["seed"] for r in records] == [instance_seed(SEED, i) for i in range(INSTANCES)]
+    summary = json.loads((clean / "summary.json").read_text())
+    solved = [r for r in records if r["status"] == "solved"]
+    assert summary["solved"] == len(solved) > 0 and summary["transitions"] == sum(r["steps"] for r in solved)
+    assert json.loads((clean / "config.json").read_text())["seed"] == SEED
+    assert len(load_dataset(clean)) == summary["transitions"]
+    report = verify(clean)
+    assert report["problems"] == [] and report["episodes"] == len(solved)
+
+
+def test_verify_catches_a_changed_action(clean, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(clean, copy)
+    path = next((copy / "episodes").glob("*.npz"))
+    with np.load(path) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["actions"][0] = -arrays["actions"][0] if arrays["actions"][0].any() else 1.0
+    np.savez(path, **arrays)
+    assert verify(copy)["problems"]
+    assert cli.main(["dataset", "--verify", str(copy)]) == 1
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_killed_run_resumes_to_the_clean_result(clean, tmp_path, sig):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "learn.cli", "dataset", "--instances", str(INSTANCES), "--out", str(out),
+           "--seed", str(SEED), "--timeout", str(TIMEOUT), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    records = out / "records.jsonl"
+    deadline = time.monotonic() + 120
+    while not (records.exists() and records.read_text().count("\n") >= 1) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    os.killpg(proc.pid, sig)
+    proc.wait()
+    assert 1 <= records.read_text().count("\n") < INSTANCES, "the run was not killed mid-way"
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    assert result(out) == result(clean)
+
+
+def test_ray_gives_the_local_result(clean, tmp_path):
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        out = tmp_path / "ray"
+        generate(out, INSTANCES, seed=SEED, timeout=TIMEOUT, ray_address="local", progress=False)
+    finally:
+        ray.shutdown()
+    assert result(out) == result(clean)
+
+
+def test_bad_input_exits_2(clean, tmp_path, capsys):
+    assert cli.main(["dataset", "--instances", "0", "--out", str(tmp_path / "x")]) == 2
+    assert cli.main(["dataset", "--out", str(tmp_path / "x")]) == 2
+    assert cli.main(["dataset", "--verify", str(tmp_path / "missing")]) == 2
+    other_seed = ["dataset", "--instances", str(INSTANCES), "--out", str(clean), "--seed", str(SEED + 1)]
+    assert cli.main(other_seed) == 2
+    assert "other parameters (seed)" in capsys.readouterr().err
