@@ -6,6 +6,8 @@ they never need the (large) training checkpoint.
 
 from __future__ import annotations
 
+import pickle
+import struct
 from pathlib import Path
 
 import numpy as np
@@ -48,6 +50,7 @@ def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:
         obs_dim, act_dim = int(state["obs_dim"]), int(state["act_dim"])
         actor = Actor(obs_dim, act_dim, config.hidden, Normalizer(np.zeros(obs_dim), np.ones(obs_dim)))
         actor.load_state_dict(state["actor"])
-    except (OSError, RuntimeError, KeyError, ValueError, TypeError) as e:
+    except (OSError, RuntimeError, KeyError, ValueError, TypeError, EOFError, struct.error,
+            pickle.UnpicklingError) as e:
         raise PolicyError(f"{path}: not a policy file of `learn train` ({e})") from None
     return TorchPolicy(actor), config

@@ -142,7 +142,8 @@ class Trainer:
         handlers = self._install_signal_handlers()
         bar = tqdm(total=c.steps, initial=self.step, unit="step", dynamic_ncols=True, disable=not progress or None,
                    desc=f"{c.algo} seed {c.seed}")
-        started, start_step = time.perf_counter(), self.step
+        started = session_start = time.perf_counter()
+        start_step = self.step
         try:
             while self.step < c.steps and not self._stop:
                 ended = self._env_step()
@@ -169,7 +170,7 @@ class Trainer:
         self.elapsed += time.perf_counter() - started
         self.save()
         writer.close()
-        self.steps_per_second = (self.step - start_step) / max(self.elapsed, 1e-9)
+        self.steps_per_second = (self.step - start_step) / max(time.perf_counter() - session_start, 1e-9)
         return "interrupted" if self.step < c.steps else "finished"
 
     @property

@@ -1,0 +1,172 @@
+"""``learn experiment``: the paper's comparison (section 6, figure "rl") in one command.
+
+TD3 from scratch against TD3BC whose buffer starts with the dataset, ``--seeds`` seeds each, at a
+chosen budget of ``--steps`` per run; then the learning curves (``curve.png``), each final policy
+evaluated on ``--test-episodes`` held-out initial states, and ``results.json`` / ``results.md``.
+
+The defaults are a reduced setting that takes about 30 minutes on a 2-core CPU (6 runs of 20,000
+steps, 2 at a time). The paper's setting (3 million steps, 5 seeds, on a GPU):
+
+    learn experiment --out EXP --dataset DATA --steps 3000000 --seeds 5 --start-steps 10000 \\
+        --eval-interval 10000 --device cuda --jobs 5
+
+Without ``--dataset`` the TD3BC runs use a stand-in dataset of full-throttle episodes written by
+:mod:`learn.scripted` (much weaker than the solver); results.json says which data was used.
+Running the same command again resumes interrupted runs and skips finished ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import multiprocessing
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from learn.config import ALGORITHMS, Config
+from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, load_dataset
+from learn.evaluate import TEST_SEED, run_episodes, summarize
+from learn.plot import plot
+from learn.policy import load_torch_policy
+from learn.scripted import write_scripted_dataset
+from learn.train import CHECKPOINT_FILE, Trainer, versions
+
+
+def _run(job: tuple[dict, str, bool]) -> tuple[str, str]:
+    """Train (or resume) one run to its step budget; (run directory, "finished" or "interrupted")."""
+    config_dict, out, progress = job
+    config, path = Config.from_dict(config_dict), Path(out)
+    if (path / CHECKPOINT_FILE).is_file():
+        trainer = Trainer.resume(path, steps=config.steps)
+        if trainer.step >= config.steps:
+            return out, "finished"
+    else:
+        trainer = Trainer(config, path)
+    return out, trainer.train(progress=progress)
+
+
+def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs: int, base: Config,
+                   test_episodes: int, scripted_instances: int) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    if dataset is None:
+        dataset = out / "scripted-data"
+        if not (dataset / "summary.json").is_file():
+            write_scripted_dataset(dataset, scripted_instances, seed=0, scenario=base.scenario)
+        data_note = (f"stand-in: full-throttle episodes of learn.scripted ({scripted_instances} instances), "
+                     "NOT solver data")
+    else:
+        data_note = f"solver dataset {dataset}"
+    expert = load_dataset(dataset)
+    summary = json.loads((dataset / "summary.json").read_text())
+    runs = {(algo, seed): out / "runs" / f"{algo}-seed{seed}" for algo in ALGORITHMS for seed in range(seeds)}
+    jobs_list = [(base.replace(algo=algo, seed=seed, steps=steps,
+                               dataset=str(dataset) if algo == "td3bc" else None).to_dict(), str(path), jobs == 1)
+                 for (algo, seed), path in runs.items()]
+    if jobs == 1:
+        statuses = [_run(job) for job in jobs_list]
+    else:
+        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+            statuses = pool.map(_run, jobs_list, chunksize=1)
+    interrupted = [run for run, status in statuses if status != "finished"]
+    if interrupted:
+        raise KeyboardInterrupt(f"interrupted runs (checkpointed): {', '.join(interrupted)}")
+    scripted = dataset == out / "scripted-data"
+    plot(list(runs.values()), out / "curve.png", summary.get("solve_rate"),
+         "full-throttle script" if scripted else "solver",
+         title=f"{steps} steps x {seeds} seeds ({'scripted stand-in data' if scripted else 'solver data'})")
+    per_run = {}
+    for (algo, seed), path in runs.items():
+        policy, config = load_torch_policy(path)
+        test = summarize(run_episodes(policy.act, TEST_SEED, test_episodes, config.scenario))
+        rows = _eval_rows(path)
+        per_run[f"{algo}-seed{seed}"] = {"algo": algo, "seed": seed, "final_eval": rows[-1],
+                                         "best_eval_success": max(r["success_rate"] for r in rows),
+                                         "test": test.__dict__}
+    by_algo = {}
+    for algo in ALGORITHMS:
+        rates = [r["test"]["success_rate"] for r in per_run.values() if r["algo"] == algo]
+        by_algo[algo] = {"test_success_mean": float(np.mean(rates)), "test_success_std": float(np.std(rates)),
+                         "test_success_per_seed": rates}
+    results = {"budget": {"steps_per_run": steps, "seeds": seeds, "jobs": jobs, "device": base.device},
+               "data": {"note": data_note, "path": str(dataset), "transitions": len(expert),
+                        "episodes": expert.episodes, "summary": summary},
+               "test_states": f"reset(seed={TEST_SEED} + i), i < {test_episodes}",
+               "by_algo": by_algo, "runs": per_run, "wall_seconds": round(time.perf_counter() - started, 1),
+               "machine": {"processor": platform.processor() or platform.machine(),
+                           "cpus": multiprocessing.cpu_count()},
+               "versions": versions(), "config": base.to_dict()}
+    atomic_write_json(out / "results.json", results)
+    atomic_write_bytes(out / "results.md", markdown(results).encode())
+    return results
+
+
+def _eval_rows(run: Path) -> list[dict]:
+    with open(run / "eval.csv", newline="") as f:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def markdown(results: dict) -> str:
+    b = results["budget"]
+    lines = [f"{b['steps_per_run']} steps per run, {b['seeds']} seeds, device {b['device']}; data: "
+             f"{results['data']['note']} ({results['data']['transitions']} transitions); test states "
+             f"{results['test_states']}; {results['wall_seconds'] / 60:.1f} min.", "",
+             "| algo | test success (mean ± std over seeds) | per seed |", "|---|---|---|"]
+    for algo, r in results["by_algo"].items():
+        per_seed = ", ".join(f"{100 * x:.1f}%" for x in r["test_success_per_seed"])
+        lines.append(f"| {algo} | {100 * r['test_success_mean']:.1f}% ± {100 * r['test_success_std']:.1f} | "
+                     f"{per_seed} |")
+    return "\n".join(lines) + "\n"
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("experiment", help="TD3 from scratch vs TD3BC + dataset, several seeds (section 6)")
+    p.add_argument("--out", required=True, metavar="EXP")
+    p.add_argument("--dataset", metavar="DIR", help="solver dataset (default: a scripted stand-in, see --help)")
+    p.add_argument("--steps", type=int, default=20_000, help="steps per run (default %(default)s; paper 3000000)")
+    p.add_argument("--seeds", type=int, default=3, help="seeds per algorithm (default %(default)s; paper 5)")
+    p.add_argument("--jobs", type=int, default=2, help="runs trained at once, one CPU thread each")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--start-steps", type=int, default=2_000, help="TD3's random steps (default %(default)s)")
+    p.add_argument("--eval-interval", type=int, default=2_000)
+    p.add_argument("--eval-episodes", type=int, default=50)
+    p.add_argument("--test-episodes", type=int, default=200)
+    p.add_argument("--scripted-instances", type=int, default=5_000)
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    try:
+        if min(args.steps, args.seeds, args.jobs, args.test_episodes, args.scripted_instances) <= 0:
+            raise ValueError("--steps, --seeds, --jobs, --test-episodes and --scripted-instances must be positive")
+        if args.device.startswith("cuda"):
+            import torch
+
+            if not torch.cuda.is_available():
+                raise ValueError("--device cuda: no CUDA device is available")
+        base = Config(device=args.device, start_steps=args.start_steps, eval_interval=args.eval_interval,
+                      eval_episodes=args.eval_episodes, checkpoint_interval=max(args.eval_interval, args.steps // 10),
+                      scenario=getattr(args, "scenario", None))
+        dataset = Path(args.dataset) if args.dataset else None
+        if dataset is not None:
+            load_dataset(dataset)  # fail early on a bad dataset
+    except (ValueError, OSError) as e:  # DatasetError is a ValueError
+        print(f"learn experiment: error: {e}", file=sys.stderr)
+        return 2
+    try:
+        results = run_experiment(Path(args.out), dataset, args.steps, args.seeds, args.jobs, base,
+                                 args.test_episodes, args.scripted_instances)
+    except KeyboardInterrupt as e:
+        print(f"learn experiment: {e or 'interrupted'}; run the same command again to resume", file=sys.stderr)
+        return 130
+    except DatasetError as e:
+        print(f"learn experiment: error: {e}", file=sys.stderr)
+        return 2
+    print(markdown(results), end="")
+    print(f"curves: {Path(args.out) / 'curve.png'}; numbers: {Path(args.out) / 'results.json'}")
+    return 0

@@ -1,0 +1,172 @@
+"""The training loop (learn.train): exact resume, Ctrl-C, logs, command line."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import signal
+
+import numpy as np
+import pytest
+import torch
+from learn_data import scripted_dataset, tiny_config
+
+from learn import evaluate, train
+from learn.config import Config
+from learn.train import Trainer
+
+STEPS = 240
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    return scripted_dataset(tmp_path_factory.mktemp("data"))
+
+
+def _state(trainer: Trainer) -> dict:
+    return {"agent": trainer.agent.state_dict(), "buffer": trainer.buffer.state_dict(),
+            "rng": trainer.rng.bit_generator.state, "step": trainer.step, "episodes": trainer.episodes,
+            "obs": trainer.obs, "rows": [{k: v for k, v in r.items() if k != "seconds"} for r in trainer.rows]}
+
+
+def _assert_same(a, b, path="state"):
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _assert_same(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b), path
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _assert_same(x, y, f"{path}[{i}]")
+    elif isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), path
+    elif isinstance(a, np.ndarray):
+        assert np.array_equal(a, b), path
+    else:
+        assert a == b, path
+
+
+@pytest.mark.parametrize("algo", ["td3bc", "td3"])
+def test_resume_continues_the_same_run(algo, data, tmp_path):
+    config = tiny_config(algo=algo, dataset=str(data) if algo == "td3bc" else None, steps=STEPS, start_steps=50)
+    whole = Trainer(config, tmp_path / "whole")
+    assert whole.train(progress=False) == "finished"
+    half = Trainer(config.replace(steps=STEPS // 2), tmp_path / "half")
+    assert half.train(progress=False) == "finished"
+    resumed = Trainer.resume(tmp_path / "half", steps=STEPS)
+    assert resumed.step == STEPS // 2
+    assert resumed.train(progress=False) == "finished"
+    _assert_same(_state(whole), _state(resumed))
+
+
+def test_ctrl_c_mid_episode_leaves_a_checkpoint_that_resumes_exactly(data, tmp_path, monkeypatch):
+    config = tiny_config(dataset=str(data), steps=STEPS)
+    whole = Trainer(config, tmp_path / "whole")
+    whole.train(progress=False)
+
+    original = Trainer._env_step
+    seen = {"episode_len": None}
+
+    def interrupt_at_97(self):
+        ended = original(self)
+        if self.step == 96:  # the step being taken is the 97th
+            signal.raise_signal(signal.SIGINT)
+            seen["episode_len"] = len(self.episode_actions)
+        return ended
+
+    monkeypatch.setattr(Trainer, "_env_step", interrupt_at_97)
+    cut = Trainer(config, tmp_path / "cut")
+    assert cut.train(progress=False) == "interrupted"
+    assert cut.step == 97 and seen["episode_len"] > 0  # stopped in the middle of an episode
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    monkeypatch.setattr(Trainer, "_env_step", original)
+    resumed = Trainer.resume(tmp_path / "cut")
+    assert resumed.step == 97 and len(resumed.episode_actions) == seen["episode_len"]
+    resumed.train(progress=False)
+    _assert_same(_state(whole), _state(resumed))
+
+
+def test_run_directory_contents(data, tmp_path):
+    config = tiny_config(dataset=str(data), steps=130)
+    Trainer(config, tmp_path).train(progress=False)
+    assert Config.from_json(tmp_path / "config.json") == config
+    assert {"torch", "numpy", "gymnasium", "git_commit"} <= json.loads((tmp_path / "versions.json").read_text()).keys()
+    with open(tmp_path / "eval.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["step"]) for r in rows] == [60, 120, 130]  # every eval_interval, and at the end
+    assert all(0 <= float(r["success_rate"]) <= 1 for r in rows)
+    assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+    assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporary files
+
+
+def _cli(module, argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="learn")
+    module.add_parser(parser.add_subparsers())
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_cli_train_then_eval(data, tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = ["train", "--algo", "td3bc", "--dataset", str(data), "--steps", "80", "--seed", "3", "--out", str(run),
+            "--eval-interval", "40", "--eval-episodes", "4", "--no-progress"]
+    assert _cli(train, argv) == 0
+    assert "finished at step 80" in capsys.readouterr().out
+    assert _cli(train, argv) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert _cli(train, ["train", "--resume", "--out", str(run), "--steps", "100", "--no-progress"]) == 0
+    assert Config.from_json(run / "config.json").steps == 100
+    assert "finished at step 100" in capsys.readouterr().out
+    assert _cli(evaluate, ["eval", str(run), "--episodes", "10", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["policy"]["episodes"] == 10 and report["algo"] == "td3bc" and report["solver"] is None
+    assert "pending" in report["solver_note"]
+    assert _cli(evaluate, ["eval", str(run), "--episodes", "10"]) == 0
+    assert "success" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--algo", "td3bc", "--steps", "10"], "needs --dataset"),
+    (["--algo", "td3bc", "--dataset", "/nonexistent", "--steps", "10"], "not a directory"),
+    (["--algo", "td3", "--steps", "0"], "steps must be a positive integer"),
+    (["--resume", "--steps", "10"], "no checkpoint to resume"),
+    (["--resume", "--algo", "td3"], "accepts --steps and --device"),
+    (["--algo", "td3", "--steps", "10", "--device", "cuda:7"], "no CUDA device"),
+])
+def test_cli_train_bad_input_exits_2(argv, message, tmp_path, capsys):
+    if "cuda" in " ".join(argv) and torch.cuda.is_available():
+        pytest.skip("a CUDA device is present")
+    assert _cli(train, ["train", "--out", str(tmp_path / "run"), "--no-progress", *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_eval_bad_input_exits_2(tmp_path, capsys):
+    assert _cli(evaluate, ["eval", str(tmp_path)]) == 2
+    assert "no such file" in capsys.readouterr().err
+    (tmp_path / "policy.pt").write_bytes(b"junk")
+    assert _cli(evaluate, ["eval", str(tmp_path)]) == 2
+    assert "not a policy file" in capsys.readouterr().err
+
+
+def test_wilson_interval():
+    assert evaluate.wilson_interval(0, 10) == pytest.approx((0.0, 0.27753), abs=1e-4)
+    assert evaluate.wilson_interval(5, 10) == pytest.approx((0.23659, 0.76341), abs=1e-4)
+    assert evaluate.wilson_interval(10, 10) == pytest.approx((0.72247, 1.0), abs=1e-4)
+
+
+def test_evaluation_uses_the_same_initial_states_as_the_env():
+    import gymnasium as gym
+
+    env = gym.make("LayeredTraffic-v0")
+    outcomes = evaluate.run_episodes(lambda obs: np.ones((len(obs), 9), np.float32), 500, 8)
+    for i in range(8):
+        env.reset(seed=500 + i)
+        total, length = 0.0, 0
+        while True:
+            _, r, term, trunc, info = env.step(np.ones(9, np.float32))
+            total, length = total + r, length + 1
+            if term or trunc:
+                break
+        assert (outcomes.success[i], outcomes.lengths[i]) == (info["success"], length)
+        assert outcomes.returns[i] == pytest.approx(total)
