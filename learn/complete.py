@@ -1,0 +1,106 @@
+"""A complete feasibility check of one initial state, without a plan (z3 over the MDP's dynamics).
+
+The layered solver (sections 4 and 5) fixes the crossing order by the time-optimal high-level plan
+and refines only that order, so an "infeasible" or "timeout" of it does not prove that no solution
+exists. This module asks the question directly, in exact arithmetic, on the env's own discrete
+model (appendix D, docs/env.md): a real speed ``v[c][k]`` per car and step, ``p[c][k + 1] =
+p[c][k] + dt * v[c][k]``, the speed and acceleration bounds, the three rules of section 2 on the
+env's pieces (its pair table ``Layout.pair_kind``) at every step 1..85 between every two cars still
+on the road, and every car at its goal at step ``episode_steps``. The crossing order is free.
+``sat`` means a successful episode exists (in exact arithmetic), ``unsat`` that none does.
+It shares no code with ``traffic.refine``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from fractions import Fraction
+from itertools import combinations
+
+import z3
+
+from learn.initial import InitialState
+from learn.layout import LINEAR, NONE, OPPOSITE, SAME_DIRECTION, Layout, resolve_layout
+
+
+@dataclass(frozen=True)
+class Verdict:
+    result: str
+    """``sat`` (a successful episode exists), ``unsat`` (none) or ``unknown`` (time limit)."""
+    seconds: float
+
+
+def _q(x: float) -> Fraction:
+    """The exact decimal of a layout number (lengths are decimals with at most 4 places)."""
+    return Fraction(f"{x:.6f}")
+
+
+def _num(x: Fraction) -> str:
+    if x < 0:
+        return f"(- {_num(-x)})"
+    return f"{x.numerator}.0" if x.denominator == 1 else f"(/ {x.numerator}.0 {x.denominator}.0)"
+
+
+def encode(layout: Layout, state: InitialState) -> str:
+    """The SMT-LIB script (declarations and assertions) of the feasibility question."""
+    dt, top = _q(layout.time_step), _q(layout.max_speed)
+    up, down = _q(layout.speed_step_up), _q(layout.speed_step_down)
+    horizon, e = layout.episode_steps, _q(layout.security_distance)
+    cars = [c for c in range(layout.n_cars) if state.present[c]]
+    lines: list[str] = []
+    pos: dict[int, list[str]] = {}
+    legs: dict[int, list[tuple[Fraction, Fraction]]] = {}
+    earliest: dict[int, list[int]] = {}
+    for c in cars:
+        start, speed = _q(state.position[c]), _q(state.speed[c])
+        p, v = [_num(start)], [_num(speed)]
+        for k in range(1, horizon + 1):
+            p.append(f"p{c}_{k}")
+            v.append(f"v{c}_{k}")
+            lines += [f"(declare-fun {p[k]} () Real)", f"(declare-fun {v[k]} () Real)",
+                      f"(assert (= {p[k]} (+ {p[k - 1]} (* {_num(dt)} {v[k - 1]}))))",
+                      f"(assert (<= 0.0 {v[k]} {_num(top)}))", f"(assert (<= (- {v[k]} {v[k - 1]}) {_num(up)}))",
+                      f"(assert (<= (- {v[k - 1]} {v[k]}) {_num(down)}))"]
+        goal = _q(layout.goal[c])
+        lines.append(f"(assert (>= {p[horizon]} {_num(goal)}))")
+        pos[c] = p
+        offsets = [_q(o) for o in layout.leg_offset[c] if o != float("inf")]
+        legs[c] = list(zip(offsets, [*offsets[1:], goal], strict=True))
+        fastest, s = [start], speed  # accelerating as hard as allowed: the earliest arrivals
+        for _ in range(horizon):
+            fastest.append(fastest[-1] + dt * s)
+            s = min(top, s + up)
+        earliest[c] = [next((k for k, f in enumerate(fastest) if f > lo), horizon + 1) for lo, _ in legs[c]]
+    for i, j in combinations(cars, 2):
+        for a, (alo, ahi) in enumerate(legs[i]):
+            for b, (blo, bhi) in enumerate(legs[j]):
+                kind = int(layout.pair_kind[i, j, a, b])
+                if kind == NONE or ahi <= _q(state.position[i]) or bhi <= _q(state.position[j]):
+                    continue
+                for k in range(max(1, earliest[i][a], earliest[j][b]), horizon + 1):
+                    pi, pj = pos[i][k], pos[j][k]
+                    both = (f"(and (<= {_num(alo)} {pi}) (< {pi} {_num(ahi)})"
+                            f" (<= {_num(blo)} {pj}) (< {pj} {_num(bhi)}))")
+                    ri, rj = f"(- {pi} {_num(alo)})", f"(- {pj} {_num(blo)})"
+                    if kind == OPPOSITE:
+                        lines.append(f"(assert (not {both}))")
+                    elif kind == SAME_DIRECTION:
+                        lines.append(f"(assert (=> {both} (or (>= (- {ri} {rj}) {_num(e)}) (>= (- {rj} {ri}) "
+                                     f"{_num(e)}))))")
+                    elif kind == LINEAR:
+                        ci, cj = layout.pair_ci[i, j, a, b], layout.pair_cj[i, j, a, b]
+                        const = (ahi - alo if ci < 0 else 0) + (bhi - blo if cj < 0 else 0)
+                        terms = f"({'-' if ci < 0 else '+'} {ri}) ({'-' if cj < 0 else '+'} {rj})"
+                        lines.append(f"(assert (=> {both} (>= (+ {_num(const)} {terms}) {_num(e)})))")
+    return "\n".join(lines) + "\n"
+
+
+def feasible(state: InitialState, timeout: float, layout: Layout | None = None) -> Verdict:
+    """Does a successful episode from ``state`` exist? z3 within ``timeout`` seconds."""
+    layout = resolve_layout(layout)
+    began = time.perf_counter()
+    solver = z3.Solver()
+    solver.set(timeout=max(1, int(timeout * 1000)))
+    solver.from_string(encode(layout, InitialState.coerce(layout, state)))
+    return Verdict(str(solver.check()), time.perf_counter() - began)
