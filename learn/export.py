@@ -1,0 +1,74 @@
+"""A torch-free policy: the actor's weights in an .npz and a small numpy runner (section 6: real time).
+
+``learn export RUN/ [-o policy.npz]`` writes the arrays ``mean``, ``std`` (the dataset's state
+normalisation, part of the policy), ``w0, b0, ..., wK, bK`` (the linear layers, ``y = x @ w + b``,
+ReLU between them, tanh after the last). :class:`NumpyPolicy` needs only numpy:
+
+    policy = NumpyPolicy("policy.npz")
+    action = policy.act(observation)          # (720,) float32 -> (9,) float32 in [-1, 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from learn.dataset_format import atomic_write_bytes
+
+
+class NumpyPolicy:
+    """tanh(MLP((obs - mean) / std)) with float32 numpy arrays."""
+
+    def __init__(self, path: str | Path) -> None:
+        with np.load(path, allow_pickle=False) as npz:
+            self.mean, self.std = npz["mean"], npz["std"]
+            layers = len([k for k in npz.files if k.startswith("w")])
+            self.weights = [(npz[f"w{k}"], npz[f"b{k}"]) for k in range(layers)]
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        x = (np.asarray(obs, dtype=np.float32) - self.mean) / self.std
+        for w, b in self.weights[:-1]:
+            x = np.maximum(x @ w + b, 0.0)
+        w, b = self.weights[-1]
+        return np.tanh(x @ w + b)
+
+
+def export_policy(run: Path, output: Path) -> None:
+    """Write ``run``'s actor (``policy.pt``) as the .npz read by :class:`NumpyPolicy`."""
+    from learn.policy import load_torch_policy
+
+    policy, _ = load_torch_policy(run)
+    actor = policy.actor
+    arrays = {"mean": actor.normalizer.mean.numpy(), "std": actor.normalizer.std.numpy()}
+    linears = [m for m in actor.net if hasattr(m, "weight")]
+    for k, layer in enumerate(linears):
+        arrays[f"w{k}"] = layer.weight.detach().numpy().T.copy()
+        arrays[f"b{k}"] = layer.bias.detach().numpy().copy()
+    data = io.BytesIO()
+    np.savez(data, **arrays)
+    atomic_write_bytes(output, data.getvalue())
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("export", help="write a run's policy as numpy weights (.npz) for NumpyPolicy")
+    p.add_argument("run")
+    p.add_argument("-o", "--output", help="default: RUN/policy.npz")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from learn.policy import PolicyError
+
+    run = Path(args.run)
+    output = Path(args.output) if args.output else run / "policy.npz"
+    try:
+        export_policy(run, output)
+    except (PolicyError, OSError) as e:
+        print(f"learn export: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {output}")
+    return 0

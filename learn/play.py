@@ -1,0 +1,81 @@
+"""``learn play RUN/ --seed S -o episode.gif|html``: one episode of a trained policy, drawn by the env's render().
+
+The episode starts from ``reset(seed=S)`` and follows the deterministic policy. A ``.gif`` is an
+animation (4 frames per second, the env's ``render_fps``); an ``.html`` file is a self-contained page
+with the same animation embedded and the outcome written under it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import base64
+import html
+import io
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+from PIL import Image
+
+import learn  # noqa: F401  (registers LayeredTraffic-v0)
+from learn.dataset_format import atomic_write_bytes
+
+
+def play_episode(policy, seed: int, scenario: str | None = None) -> tuple[list[np.ndarray], dict]:
+    """Frames (initial state, then after every step) and the outcome of one episode."""
+    env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array")
+    obs, _ = env.reset(seed=seed)
+    frames, total, steps = [env.render()], 0.0, 0
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        frames.append(env.render())
+        total, steps = total + reward, steps + 1
+        if terminated or truncated:
+            break
+    outcome = "success" if info["success"] else "collision" if info["collision"] else "time limit"
+    return frames, {"seed": seed, "outcome": outcome, "return": total, "steps": steps,
+                    "fps": env.metadata["render_fps"]}
+
+
+def gif_bytes(frames: list[np.ndarray], fps: int) -> bytes:
+    images = [Image.fromarray(f) for f in frames]
+    data = io.BytesIO()
+    images[0].save(data, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    return data.getvalue()
+
+
+def html_page(gif: bytes, title: str, caption: str) -> bytes:
+    src = "data:image/gif;base64," + base64.b64encode(gif).decode()
+    return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(title)}</title></head>\n"
+            f"<body style='font-family: sans-serif'>\n<h1>{html.escape(title)}</h1>\n"
+            f"<img src='{src}' alt='episode'>\n<p>{html.escape(caption)}</p>\n</body></html>\n").encode()
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("play", help="draw one episode of a trained policy (.gif or .html)")
+    p.add_argument("run")
+    p.add_argument("--seed", type=int, default=0, help="reset seed of the episode")
+    p.add_argument("-o", "--output", required=True, help="episode.gif or episode.html")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from learn.policy import PolicyError, load_torch_policy
+
+    output = Path(args.output)
+    if output.suffix.lower() not in (".gif", ".html"):
+        print(f"learn play: error: {output}: the output must end in .gif or .html", file=sys.stderr)
+        return 2
+    try:
+        policy, config = load_torch_policy(Path(args.run))
+    except PolicyError as e:
+        print(f"learn play: error: {e}", file=sys.stderr)
+        return 2
+    frames, outcome = play_episode(policy, args.seed, config.scenario)
+    gif = gif_bytes(frames, outcome["fps"])
+    caption = (f"{config.algo} (seed {config.seed}) from reset(seed={args.seed}): {outcome['outcome']} after "
+               f"{outcome['steps']} steps, return {outcome['return']:.1f}")
+    atomic_write_bytes(output, gif if output.suffix.lower() == ".gif" else html_page(gif, str(args.run), caption))
+    print(f"wrote {output}: {caption}")
+    return 0

@@ -1,0 +1,64 @@
+"""Pictures of runs: ``learn plot`` (curves across seeds) and ``learn play`` (an episode as .gif/.html)."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+from learn_data import scripted_dataset, tiny_config
+from PIL import Image
+
+from learn import play, plot
+from learn.train import Trainer
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runs")
+    data = scripted_dataset(root / "data")
+    out = []
+    for algo, seed in (("td3bc", 0), ("td3bc", 1), ("td3", 0)):
+        config = tiny_config(algo=algo, seed=seed, dataset=str(data) if algo == "td3bc" else None, steps=60,
+                             eval_interval=20, start_steps=20)
+        Trainer(config, root / f"{algo}-{seed}").train(progress=False)
+        out.append(root / f"{algo}-{seed}")
+    return out
+
+
+def _cli(module, argv):
+    parser = argparse.ArgumentParser()
+    module.add_parser(parser.add_subparsers())
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+def test_plot_several_runs_and_seeds(runs, tmp_path):
+    assert _cli(plot, ["plot", *map(str, runs), "-o", str(tmp_path / "curve.png")]) == 0
+    with Image.open(tmp_path / "curve.png") as image:
+        assert image.size[0] > 300
+    groups = {plot.read_run(r)[0].algo for r in runs}
+    assert groups == {"td3", "td3bc"}
+    assert plot.solver_rate_of([plot.read_run(r)[0] for r in runs]) is not None  # the dataset's solve_rate
+
+
+def test_plot_bad_input_exits_2(runs, tmp_path, capsys):
+    assert _cli(plot, ["plot", str(tmp_path), "-o", str(tmp_path / "c.png")]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+    assert _cli(plot, ["plot", str(runs[0]), "-o", str(tmp_path / "c.txt")]) == 2
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".html"])
+def test_play_writes_an_episode(runs, tmp_path, suffix, capsys):
+    out = tmp_path / f"episode{suffix}"
+    assert _cli(play, ["play", str(runs[0]), "--seed", "3", "-o", str(out)]) == 0
+    assert "after" in capsys.readouterr().out
+    if suffix == ".gif":
+        with Image.open(out) as image:
+            assert image.n_frames >= 2
+    else:
+        assert out.read_text().startswith("<!DOCTYPE html>") and "data:image/gif;base64," in out.read_text()
+
+
+def test_play_bad_input_exits_2(runs, tmp_path):
+    assert _cli(play, ["play", str(runs[0]), "-o", str(tmp_path / "e.mp4")]) == 2
+    assert _cli(play, ["play", str(tmp_path), "-o", str(tmp_path / "e.gif")]) == 2
