@@ -18,7 +18,7 @@ import time
 import numpy as np
 from PIL import Image
 
-from learn import dataset
+from learn import dataset, evaluate, experiment, export, play, plot, train
 from learn.dynamics import Rewards
 from learn.env import LayeredTrafficEnv
 from learn.layout import resolve_layout
@@ -40,6 +40,8 @@ def _parser() -> argparse.ArgumentParser:
     rollout.add_argument("--num-envs", type=int, default=64)
     rollout.add_argument("--seed", type=int, default=0)
     dataset.add_parser(sub)
+    for module in (train, evaluate, plot, play, export, experiment):  # the learning commands (section 6)
+        module.add_parser(sub)
     return parser
 
 
@@ -85,6 +87,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "dataset":
         return dataset.run_command(args)
+    if hasattr(args, "func"):  # train, eval, plot, play, export, experiment
+        return args.func(args)
     try:
         if args.command == "env":
             info = describe(args.scenario)
