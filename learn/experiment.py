@@ -20,34 +20,69 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import multiprocessing
+import os
 import platform
+import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from learn.config import ALGORITHMS, Config
 from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, load_dataset
 from learn.evaluate import TEST_SEED, run_episodes, summarize
 from learn.plot import plot
-from learn.policy import load_torch_policy
+from learn.policy import POLICY_FILE, load_torch_policy
 from learn.scripted import write_scripted_dataset
-from learn.train import CHECKPOINT_FILE, Trainer, versions
+from learn.train import CHECKPOINT_FILE, versions
 
 
-def _run(job: tuple[dict, str, bool]) -> tuple[str, str]:
-    """Train (or resume) one run to its step budget; (run directory, "finished" or "interrupted")."""
-    config_dict, out, progress = job
-    config, path = Config.from_dict(config_dict), Path(out)
-    if (path / CHECKPOINT_FILE).is_file():
-        trainer = Trainer.resume(path, steps=config.steps)
-        if trainer.step >= config.steps:
-            return out, "finished"
-    else:
-        trainer = Trainer(config, path)
-    return out, trainer.train(progress=progress)
+def _finished_step(run: Path) -> int:
+    """The step of a run's last saved policy (0 if none)."""
+    try:
+        return int(torch.load(run / POLICY_FILE, map_location="cpu", weights_only=True)["step"])
+    except (OSError, KeyError, RuntimeError):
+        return 0
+
+
+def train_runs(runs: dict[Path, Config], jobs: int) -> None:
+    """Train (or resume) every run to its ``steps`` with ``learn train``, ``jobs`` processes at a time.
+
+    Each run is its own process (one torch thread), in its own session so that a Ctrl-C reaches it
+    once, through this function: the running runs checkpoint and stop, no new one starts, and
+    KeyboardInterrupt is raised. A run's output goes to ``RUN.log``.
+    """
+    pending = [(run, config) for run, config in runs.items() if _finished_step(run) < config.steps]
+    running: list[tuple[Path, subprocess.Popen]] = []
+    try:
+        while pending or running:
+            while pending and len(running) < jobs:
+                run, config = pending.pop(0)
+                run.parent.mkdir(parents=True, exist_ok=True)
+                if (run / CHECKPOINT_FILE).is_file():
+                    argv = ["--resume", "--out", str(run), "--steps", str(config.steps)]
+                else:
+                    atomic_write_bytes(run.with_suffix(".config.json"), config.to_json().encode())
+                    argv = ["--config", str(run.with_suffix(".config.json")), "--out", str(run)]
+                with open(run.with_suffix(".log"), "ab") as log:
+                    running.append((run, subprocess.Popen(
+                        [sys.executable, "-m", "learn.cli", "train", *argv, "--no-progress"], stdout=log,
+                        stderr=subprocess.STDOUT, start_new_session=True)))
+            for run, proc in list(running):
+                if proc.poll() is not None:
+                    running.remove((run, proc))
+                    if proc.returncode != 0:
+                        raise RuntimeError(f"{run}: learn train exited with {proc.returncode} (see {run}.log)")
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        for _, proc in running:
+            proc.send_signal(signal.SIGINT)
+        for _, proc in running:
+            proc.wait()
+        raise KeyboardInterrupt(f"runs checkpointed: {', '.join(str(r) for r, _ in running)}") from None
 
 
 def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs: int, base: Config,
@@ -65,17 +100,9 @@ def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs
     expert = load_dataset(dataset)
     summary = json.loads((dataset / "summary.json").read_text())
     runs = {(algo, seed): out / "runs" / f"{algo}-seed{seed}" for algo in ALGORITHMS for seed in range(seeds)}
-    jobs_list = [(base.replace(algo=algo, seed=seed, steps=steps,
-                               dataset=str(dataset) if algo == "td3bc" else None).to_dict(), str(path), jobs == 1)
-                 for (algo, seed), path in runs.items()]
-    if jobs == 1:
-        statuses = [_run(job) for job in jobs_list]
-    else:
-        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
-            statuses = pool.map(_run, jobs_list, chunksize=1)
-    interrupted = [run for run, status in statuses if status != "finished"]
-    if interrupted:
-        raise KeyboardInterrupt(f"interrupted runs (checkpointed): {', '.join(interrupted)}")
+    train_runs({path: base.replace(algo=algo, seed=seed, steps=steps,
+                                   dataset=str(dataset.resolve()) if algo == "td3bc" else None)
+                for (algo, seed), path in runs.items()}, jobs)
     scripted = dataset == out / "scripted-data"
     plot(list(runs.values()), out / "curve.png", summary.get("solve_rate"),
          "full-throttle script" if scripted else "solver",
@@ -99,7 +126,7 @@ def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs
                "test_states": f"reset(seed={TEST_SEED} + i), i < {test_episodes}",
                "by_algo": by_algo, "runs": per_run, "wall_seconds": round(time.perf_counter() - started, 1),
                "machine": {"processor": platform.processor() or platform.machine(),
-                           "cpus": multiprocessing.cpu_count()},
+                           "cpus": os.cpu_count()},
                "versions": versions(), "config": base.to_dict()}
     atomic_write_json(out / "results.json", results)
     atomic_write_bytes(out / "results.md", markdown(results).encode())
@@ -164,7 +191,7 @@ def main(args: argparse.Namespace) -> int:
     except KeyboardInterrupt as e:
         print(f"learn experiment: {e or 'interrupted'}; run the same command again to resume", file=sys.stderr)
         return 130
-    except DatasetError as e:
+    except (DatasetError, RuntimeError) as e:
         print(f"learn experiment: error: {e}", file=sys.stderr)
         return 2
     print(markdown(results), end="")

@@ -309,6 +309,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def main(args: argparse.Namespace) -> int:
     out = Path(args.out)
     flags = {field: getattr(args, name) for name, field in _OVERRIDES.items() if getattr(args, name) is not None}
+    if getattr(args, "scenario", None):  # the global option of `learn --scenario YAML`
+        flags["scenario"] = args.scenario
     try:
         if flags.get("device", "cpu").startswith("cuda") and not torch.cuda.is_available():
             raise ValueError("--device cuda: no CUDA device is available (this torch: " + torch.__version__ + ")")
