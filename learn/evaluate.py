@@ -1,9 +1,11 @@
 """Evaluation of a policy (section 6): success rate with a Wilson interval, collisions, return, length.
 
-``learn eval RUN/ --episodes N [--json]`` plays the run's deterministic policy from the initial
-states ``reset(seed=S + i)``, i < N. The SWA-SMT solver's numbers on the same states are pending:
-the solver entry point (``traffic.solve`` / ``learn dataset``) does not exist yet, so the report
-says so (``"solver": null``) instead of inventing them.
+``learn eval RUN/ --episodes N [--json] [--solver]`` plays the run's deterministic policy from the
+initial states ``reset(seed=S + i)``, i < N. With ``--solver`` the SWA-SMT solver solves the same
+states (``learn.dataset``'s per-instance task: plan, refinement, validation, replay in the env;
+one fresh process per instance, ``--solver-timeout`` seconds each): its success rate with the same
+interval, and the return and length of its solved episodes (the solver never plays an unsafe
+episode: an unsolved instance has no episode, so no collision either).
 A successful episode has return >= 2000 (appendix D), i.e. the env's ``success`` flag.
 """
 
@@ -26,7 +28,7 @@ TEST_SEED = 2_000_000
 training episodes) and from the evaluations during training (``Config.eval_seed`` = 1e6 onwards)."""
 
 
-SOLVER_PENDING = "pending: no SWA-SMT solver entry point (traffic.solve) exists yet"
+SOLVER_NOT_RUN = "not run (pass --solver; the solver takes seconds to minutes per instance)"
 
 
 @dataclass(frozen=True)
@@ -91,20 +93,42 @@ def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, ep
     return Outcomes(success, collision, returns, lengths)
 
 
+def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, scenario: str | None) -> dict:
+    """The SWA-SMT solver on the initial states ``reset(seed=first_seed + i)``, i < episodes."""
+    from learn.dataset import run_local
+    from learn.solver import MARGIN
+
+    tasks = [(i, first_seed + i, timeout, str(MARGIN), scenario) for i in range(episodes)]
+    results = sorted(run_local(tasks, workers, timeout), key=lambda r: r["record"]["index"])
+    solved = [r for r in results if r["arrays"] is not None]
+    low, high = wilson_interval(len(solved), episodes)
+    statuses: dict[str, int] = {}
+    for r in results:
+        statuses[r["record"]["status"]] = statuses.get(r["record"]["status"], 0) + 1
+    return {"episodes": episodes, "success_rate": len(solved) / episodes, "success_low": low, "success_high": high,
+            "statuses": statuses, "timeout_seconds": timeout,
+            "seconds_median": float(np.median([r["record"]["seconds"] for r in results])),
+            "mean_return_solved": float(np.mean([r["arrays"]["rewards"].sum() for r in solved])) if solved else None,
+            "mean_length_solved": float(np.mean([len(r["arrays"]["rewards"]) for r in solved])) if solved else None}
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval", help="evaluate a trained policy (and the solver) on fresh initial states")
     p.add_argument("run", help="a run directory written by `learn train`")
     p.add_argument("--episodes", type=int, default=200)
     p.add_argument("--seed", type=int, default=TEST_SEED, help="first reset seed (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--solver", action="store_true", help="also run the SWA-SMT solver on the same initial states")
+    p.add_argument("--solver-timeout", type=float, default=60.0, help="seconds per instance (default %(default)s)")
+    p.add_argument("--workers", type=int, default=1, help="solver processes at once (default %(default)s)")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
     from learn.policy import PolicyError, load_torch_policy
 
-    if args.episodes <= 0:
-        print("learn eval: error: --episodes must be positive", file=sys.stderr)
+    if args.episodes <= 0 or args.workers <= 0 or args.solver_timeout <= 0:
+        print("learn eval: error: --episodes, --workers and --solver-timeout must be positive", file=sys.stderr)
         return 2
     try:
         policy, config = load_torch_policy(Path(args.run))
@@ -114,7 +138,8 @@ def main(args: argparse.Namespace) -> int:
     summary = summarize(run_episodes(policy.act, args.seed, args.episodes, config.scenario))
     report = {"run": str(args.run), "algo": config.algo, "seed": config.seed, "first_reset_seed": args.seed,
               "policy": asdict(summary),
-              "solver": None, "solver_note": SOLVER_PENDING}
+              "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, config.scenario)
+              if args.solver else None}
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -125,13 +150,20 @@ def main(args: argparse.Namespace) -> int:
 def _text(report: dict) -> str:
     lines = [f"{report['run']}: {report['algo']} seed {report['seed']}, initial states "
              f"reset(seed={report['first_reset_seed']} + i)"]
-    for name in ("policy", "solver"):
-        s = report[name]
-        if s is None:
-            lines.append(f"  {name:7s} {report['solver_note']}")
-            continue
-        lines.append(f"  {name:7s} success {100 * s['success_rate']:.1f}% (95% CI {100 * s['success_low']:.1f}-"
-                     f"{100 * s['success_high']:.1f}) over {s['episodes']} episodes, collisions "
-                     f"{100 * s['collision_rate']:.1f}%, mean return {s['mean_return']:.1f}, mean length "
-                     f"{s['mean_length']:.1f}")
+    s = report["policy"]
+    lines.append(f"  policy  success {_rate(s)} over {s['episodes']} episodes, collisions "
+                 f"{100 * s['collision_rate']:.1f}%, mean return {s['mean_return']:.1f}, mean length "
+                 f"{s['mean_length']:.1f}")
+    s = report["solver"]
+    if s is None:
+        lines.append(f"  solver  {SOLVER_NOT_RUN}")
+    else:
+        solved = (f", solved episodes: mean return {s['mean_return_solved']:.1f}, mean length "
+                  f"{s['mean_length_solved']:.1f}" if s["mean_return_solved"] is not None else "")
+        lines.append(f"  solver  success {_rate(s)}, statuses {s['statuses']}, median {s['seconds_median']:.1f} s "
+                     f"per instance (limit {s['timeout_seconds']:g} s){solved}")
     return "\n".join(lines)
+
+
+def _rate(s: dict) -> str:
+    return (f"{100 * s['success_rate']:.1f}% (95% CI {100 * s['success_low']:.1f}-{100 * s['success_high']:.1f})")

@@ -121,7 +121,6 @@ def test_cli_train_then_eval(data, tmp_path, capsys):
     assert _cli(evaluate, ["eval", str(run), "--episodes", "10", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["policy"]["episodes"] == 10 and report["algo"] == "td3bc" and report["solver"] is None
-    assert "pending" in report["solver_note"]
     assert _cli(evaluate, ["eval", str(run), "--episodes", "10"]) == 0
     assert "success" in capsys.readouterr().out
 
