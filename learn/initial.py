@@ -5,9 +5,10 @@ paper's scenario (each car present with probability 0.8, at least one; a start o
 tenths in the first two thirds of its path, the cars of one path in the order of their goals; a
 speed in tenths of [0, nominal speed]; redrawn until ``traffic.scenario.spacing_conflicts`` finds
 none). The env draws such an instance from a ``random.Random`` seeded by its own ``np_random``
-and redraws while the instance breaks one of the env's three rules (:func:`learn.dynamics.collides`
-also checks rule 2 across a node, which ``spacing_conflicts`` does not), so every initial state is
-safe; collisions after the first step remain possible, as in the paper.
+and, as a safeguard in floats, redraws while the instance breaks one of the env's three rules
+(:func:`learn.dynamics.collides`; ``spacing_conflicts`` checks the same rules exactly, rule 2
+through any shared node included), so every initial state is safe; collisions after the first
+step remain possible, as in the paper.
 """
 
 from __future__ import annotations

@@ -88,8 +88,8 @@ def test_cli_exit_codes(tmp_path, capsys):
 nodes: {m: , n: , o: }
 sections: [{from: m, to: n, length: 30}, {from: n, to: o, length: 30}]
 paths: {P: [m, n, o]}
-cars: [{id: '1', path: P, start: 29, goal: 40}, {id: '2', path: P, start: 31, goal: 60}]
-""")
+cars: [{id: '1', path: P, start: 20, speed: 1, goal: 40}, {id: '2', path: P, start: 25.5, goal: 60}]
+""")  # the first step is driven at the initial speed: car 1 closes to 2.5 behind car 2
     capsys.readouterr()
     assert main(["solve", str(bad), "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)

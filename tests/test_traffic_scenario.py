@@ -72,6 +72,22 @@ def test_head_on_start_is_rejected():
     assert any("start on section a_m in opposite directions" in e for e in errors(text))
 
 
+def test_start_too_close_through_a_node_is_rejected():
+    """Rule 2 at time 0: car 1 is 1 before m on a_m, car 2 is 1 past m on m_z."""
+    text = GOOD.replace("start: 0, goal: {node: m, offset: 5}", "start: 9, goal: {node: m, offset: 5}").replace(
+        "start: 3, goal: {node: z}", "start: 11, goal: {node: z}")
+    assert any("cars 1 and 2 start 2 apart through node m (rule 2" in e for e in errors(text))
+    assert not errors_or_none(text.replace("start: 11,", "start: 12,"))
+
+
+def errors_or_none(text: str) -> list[str]:
+    try:
+        parse(text, "net.yaml")
+    except ScenarioError as err:
+        return [str(d) for d in err.diagnostics]
+    return []
+
+
 def test_malformed_yaml_has_line_and_column():
     found = errors("nodes: [a, b\nsections: x\n")
     assert found[0].startswith("net.yaml:2:") and "malformed YAML" in found[0]

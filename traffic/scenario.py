@@ -512,7 +512,9 @@ def spacing_conflicts(scenario: Scenario) -> list[tuple[Car, Car, str]]:
     """Pairs of cars whose initial positions break the security distance (section 2 at time 0).
 
     Two cars on the same section must be at least e apart along it and drive the same way
-    (rule 3); cars on different sections must not stand on the same node.
+    (rule 3); cars on different sections must not stand on the same node, and on two sections
+    meeting at a node their distances to that node must add up to at least e (rule 2, taken
+    through any shared node as the validator does: merges and diverges included).
     """
     e = scenario.params.security_distance
     placed = []
@@ -524,6 +526,7 @@ def spacing_conflicts(scenario: Scenario) -> list[tuple[Car, Car, str]]:
     out = []
     for i, (a, sa, pa, na) in enumerate(placed):
         for b, sb, pb, nb in placed[i + 1:]:
+            near = _gap_through_node(scenario, sa, pa, sb, pb)
             if sa.section == sb.section and abs(pa - pb) < e:
                 out.append((a, b, f"car {b.id} starts {abs(pa - pb)} from car {a.id} on section {sa.section}"
                                   f" (expected at least the security distance {e})"))
@@ -532,7 +535,26 @@ def spacing_conflicts(scenario: Scenario) -> list[tuple[Car, Car, str]]:
             elif sa.section == sb.section and sa.forward != sb.forward:
                 out.append((a, b, f"cars {a.id} and {b.id} start on section {sa.section} in opposite"
                                   " directions (rule 3: expected one direction per section)"))
+            elif near is not None and near[1] < e:
+                out.append((a, b, f"cars {a.id} and {b.id} start {near[1]} apart through node {near[0]}"
+                                  f" (rule 2: expected at least the security distance {e})"))
     return out
+
+
+def _gap_through_node(scenario: Scenario, sa: Step, pa: Fraction, sb: Step, pb: Fraction):
+    """(node, distance) through the nearest node shared by two different sections, else None.
+
+    ``pa`` and ``pb`` are measured from their section's start node (``Scenario.locate``).
+    """
+    if sa.section == sb.section:
+        return None
+    a, b = scenario.section(sa.section), scenario.section(sb.section)
+
+    def to_node(sec: Section, along: Fraction, node: str) -> Fraction:
+        return along if node == sec.start else sec.length - along
+
+    gaps = [(to_node(a, pa, n) + to_node(b, pb, n), n) for n in sorted({a.start, a.end} & {b.start, b.end})]
+    return (min(gaps)[1], min(gaps)[0]) if gaps else None
 
 
 def _check_spacing(r: _Reader, scenario: Scenario, car_nodes: dict[str, yaml.Node]) -> None:
