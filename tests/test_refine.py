@@ -81,13 +81,13 @@ def test_relaxation_of_the_timing_tolerance():
     assert [a.tolerance for a in result.attempts][0] == 0 and result.attempts[0].result == "unsat"
 
 
-def test_infeasible_when_the_start_already_breaks_rule_2():
-    # Car 1 is 1 before n, car 2 is 1 after it on the next section: 2 < e = 3 apart at step 0.
+def test_infeasible_when_the_first_step_collides():
+    # The first step is driven at the initial speed: car 1 closes from 5.5 to 2.5 < e behind car 2.
     scenario = parse("""
 nodes: {m: , n: , o: }
 sections: [{from: m, to: n, length: 30}, {from: n, to: o, length: 30}]
 paths: {P: [m, n, o]}
-cars: [{id: '1', path: P, start: 29, goal: 40}, {id: '2', path: P, start: 31, goal: 60}]
+cars: [{id: '1', path: P, start: 20, speed: 1, goal: 40}, {id: '2', path: P, start: 25.5, goal: 60}]
 """, "bad.yaml")
     result = refined(scenario)
     assert result.status == "infeasible" and result.trajectory is None
