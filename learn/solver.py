@@ -69,7 +69,7 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     scenario = state.to_scenario(layout)
     solution = solve(scenario, timeout=timeout, margin=margin)
     if solution.status != "solved":
-        return Outcome(solution.status, time.perf_counter() - began, None, "; ".join(solution.problems))
+        return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution))
     left = max(0.001, timeout - (time.perf_counter() - began))
     trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left)
     if trajectory is None:
@@ -82,6 +82,15 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
         return Outcome("fragile", time.perf_counter() - began, None,
                        f"env replay: success={episode.success}, {len(episode)} steps, refined {trajectory.steps}")
     return Outcome("solved", time.perf_counter() - began, episode)
+
+
+def _phase(solution) -> str:
+    """Which layer stopped: the plan search (section 4) or the refinement (section 5)."""
+    if solution.problems:
+        return "; ".join(solution.problems)
+    if solution.refinement is None:
+        return f"plan: {solution.plan.status} after {solution.plan.stats.states_explored} states"
+    return f"refinement: {solution.refinement.status} after {len(solution.refinement.attempts)} z3 checks"
 
 
 def speed_matrix(layout: Layout, trajectory: Trajectory) -> np.ndarray:
