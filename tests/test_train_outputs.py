@@ -62,3 +62,12 @@ def test_play_writes_an_episode(runs, tmp_path, suffix, capsys):
 def test_play_bad_input_exits_2(runs, tmp_path):
     assert _cli(play, ["play", str(runs[0]), "-o", str(tmp_path / "e.mp4")]) == 2
     assert _cli(play, ["play", str(tmp_path), "-o", str(tmp_path / "e.gif")]) == 2
+
+
+def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
+    from learn import evaluate, experiment
+
+    assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
+    assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
+    assert _cli(evaluate, ["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
+    assert "must be positive" in capsys.readouterr().err
