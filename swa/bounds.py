@@ -17,8 +17,8 @@ costs more, so the bound stays below the truth). A location from which ``g`` is 
 processes only remove runs, so the bound holds for the network. The bound of a state is the
 maximum over goal atoms and their clocks.
 
-**Declared bound** (``remaining >= max(c_i - x_i, ...)`` in the model) is trusted; the search
-uses the larger of the two.
+**Declared bounds** (``remaining >= max(c_i - x_i, ...) + c when P in {...}`` in the model) are
+trusted; the search uses the largest that applies and the automatic bound, whichever is larger.
 """
 
 from __future__ import annotations
@@ -129,21 +129,54 @@ def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
 
 
 def declared_bound(sem: Semantics) -> Bound | None:
-    """The model's ``remaining >= max(...)`` as a function of the state (scaled units)."""
-    terms = [
-        (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock])
-        for t in sem.model.remaining
-    ]
-    if not terms:
+    """The model's ``remaining >= ...`` declarations as a function of the state (scaled units):
+    the largest ``max(0, terms) + offset`` among those whose conditions hold.
+
+    A conditional declaration is filed under its most selective condition (the one allowing the
+    smallest share of its process's locations), so a state only looks at the declarations that
+    its locations can switch on.
+    """
+    pidx = {p.name: i for i, p in enumerate(sem.processes)}
+    always: list = []
+    filed: dict[int, list[list]] = {}
+    for r in sem.model.remaining:
+        conds = [(pidx[c.process], frozenset(sem.location_index[pidx[c.process]][n] for n in c.locations))
+                 for c in r.when]
+        terms = tuple(
+            (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
+        )
+        offset = int(r.offset * sem.scale)
+        if not conds:
+            always.append(((), terms, offset))
+            continue
+        key = min(conds, key=lambda c: len(c[1]) / len(sem.location_names[c[0]]))
+        rest = tuple(c for c in conds if c is not key)
+        per_location = filed.setdefault(key[0], [[] for _ in sem.location_names[key[0]]])
+        for loc in key[1]:
+            per_location[loc].append((rest, terms, offset))
+    if not always and not filed:
         return None
+    # (process, declarations per location), and (-1, the unconditional ones)
+    index = tuple((p, tuple(tuple(ds) for ds in per_location)) for p, per_location in filed.items())
+    if always:
+        index += ((-1, tuple(always)),)
 
     def bound(state: State) -> float:
-        vals = state[1]
+        locs, vals, _ = state
         best = 0
-        for c, x in terms:
-            v = c - (0 if x is None else vals[x])
-            if v > best:
-                best = v
+        for p, per_location in index:
+            for rest, terms, offset in per_location[locs[p]] if p >= 0 else per_location:
+                for q, allowed in rest:
+                    if locs[q] not in allowed:
+                        break
+                else:
+                    top = 0
+                    for c, x in terms:
+                        v = c if x is None else c - vals[x]
+                        if v > top:
+                            top = v
+                    if top + offset > best:
+                        best = top + offset
         return best
 
     return bound

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from swa.errors import Diagnostic, Severity
-from swa.model import NOWHERE, Atom, Edge, GoalAtom, Location, Model, Pos, Process
+from swa.model import NOWHERE, Atom, Edge, GoalAtom, Location, LocationSet, Model, Pos, Process
 
 Key = tuple[object, ...]
 
@@ -92,10 +92,14 @@ class _Checker:
             self.process(number, proc)
         self.handshakes()
         self.report.items.extend(check_goal(model.goal, model, self.report.filename))
-        for term in model.remaining:
-            self.constant(term.const, term.pos)
-            if term.clock is not None:
-                self.clock_at_top(term.clock, term.pos)
+        for bound in model.remaining:
+            self.constant(bound.offset, bound.pos)
+            for term in bound.terms:
+                self.constant(term.const, term.pos)
+                if term.clock is not None:
+                    self.clock_at_top(term.clock, term.pos)
+            for cond in bound.when:
+                self.location_set(cond)
         return self.report.items
 
     # declarations
@@ -152,6 +156,18 @@ class _Checker:
                                  "only use its own clocks and global ones")
         else:
             self.report.add(pos, f"process {owner} declares no clock '{short}'")
+
+    def location_set(self, cond: LocationSet) -> None:
+        """``P in {l, ...}`` in a declared bound's condition: P and its locations exist."""
+        proc = next((p for p in self.model.processes if p.name == cond.process), None)
+        if proc is None:
+            self.report.add(cond.pos, f"unknown process '{cond.process}' in the condition of a 'remaining' bound")
+            return
+        names = {loc.name for loc in proc.locations}
+        for loc in cond.locations:
+            if loc not in names:
+                self.report.add(cond.pos, f"process {proc.name} has no location '{loc}' (in the condition of a "
+                                          "'remaining' bound)")
 
     def clock_at_top(self, clock: str, pos: Pos) -> None:
         """``clock`` used outside processes: a global name or a qualified ``P.x``."""

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from swa.model import Atom, Channel, ChannelOp, Edge, Location, Model, Process, Reset
+from swa.model import Atom, Channel, ChannelOp, Edge, Location, Model, Process, Remaining, Reset
 from swa.parser import MAX_DIGITS, is_name
 
 WIDTH = 100
@@ -121,6 +121,24 @@ def _channel(channel: Channel) -> str:
     return f"channel {_name(channel.name)} capacity {channel.capacity} symbols {symbols};"
 
 
+def _remaining(bound: Remaining) -> str:
+    terms = [
+        format_number(t.const) + (f" - {_clock(t.clock, None)}" if t.clock is not None else "")
+        for t in bound.terms
+    ]
+    text = terms[0] if len(terms) == 1 else f"max({', '.join(terms)})"
+    if bound.offset:
+        text += f" + {format_number(bound.offset)}"
+    if bound.when:
+        conds = [
+            f"{_name(c.process)}.{_name(c.locations[0])}" if len(c.locations) == 1
+            else f"{_name(c.process)} in {{{', '.join(_name(n) for n in c.locations)}}}"
+            for c in bound.when
+        ]
+        text += " when " + " && ".join(conds)
+    return f"remaining >= {text};"
+
+
 def format_model(model: Model) -> str:
     """The model as canonical swa text."""
     header = [f"system {_name(model.name)};"]
@@ -135,13 +153,7 @@ def format_model(model: Model) -> str:
     if model.goal:
         atoms = " && ".join(f"{_name(a.process)}.{_name(a.location)}" for a in model.goal)
         footer.append(f"goal {atoms};")
-    if model.remaining:
-        terms = [
-            format_number(t.const) + (f" - {_clock(t.clock, None)}" if t.clock is not None else "")
-            for t in model.remaining
-        ]
-        bound = terms[0] if len(terms) == 1 else f"max({', '.join(terms)})"
-        footer.append(f"remaining >= {bound};")
+    footer.extend(_remaining(r) for r in model.remaining)
     if footer:
         sections.append(footer)
     return "\n\n".join("\n".join(lines) for lines in sections) + "\n"

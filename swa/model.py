@@ -140,11 +140,34 @@ class BoundTerm:
 
 
 @dataclass(frozen=True)
-class Model:
-    """A network of processes with its declarations, goal and declared lower bound.
+class LocationSet:
+    """``P in {l1, l2}`` (or ``P.l``): process ``P`` is in one of ``locations``."""
 
-    ``remaining`` is the declared lower bound on the time still needed to reach the goal:
-    ``max(0, t_1, ..., t_n)`` over its terms, trusted to be admissible.
+    process: str
+    locations: tuple[str, ...]
+    pos: Pos = _pos()
+
+
+@dataclass(frozen=True)
+class Remaining:
+    """``remaining >= max(t_1, ..., t_n) + offset when c_1 && ... && c_k``.
+
+    A declared lower bound on the time still needed to reach the goal, trusted to be admissible:
+    in every state where all conditions hold, ``max(0, t_1, ..., t_n) + offset``.
+    """
+
+    terms: tuple[BoundTerm, ...]
+    offset: Fraction = Fraction(0)
+    when: tuple[LocationSet, ...] = ()
+    pos: Pos = _pos()
+
+
+@dataclass(frozen=True)
+class Model:
+    """A network of processes with its declarations, goal and declared lower bounds.
+
+    ``remaining`` holds the declared lower bounds on the time still needed to reach the goal;
+    the bound of a state is the largest of those whose conditions hold.
     """
 
     name: str
@@ -153,7 +176,7 @@ class Model:
     channels: tuple[Channel, ...] = ()
     processes: tuple[Process, ...] = ()
     goal: tuple[GoalAtom, ...] = ()
-    remaining: tuple[BoundTerm, ...] = ()
+    remaining: tuple[Remaining, ...] = ()
     pos: Pos = _pos()
 
     def process(self, name: str) -> Process:

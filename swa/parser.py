@@ -30,9 +30,11 @@ from swa.model import (
     Edge,
     GoalAtom,
     Location,
+    LocationSet,
     Model,
     Pos,
     Process,
+    Remaining,
     Reset,
     Sync,
 )
@@ -338,15 +340,30 @@ class _Builder(Transformer):
     def bound_max(self, meta, children) -> tuple[BoundTerm, ...]:
         return tuple(children)
 
+    def bound_offset(self, meta, children) -> Fraction:
+        return children[0]
+
+    def cond_in(self, meta, children) -> LocationSet:
+        return LocationSet(str(children[0]), tuple(str(n) for n in children[1]), _pos(meta))
+
+    def cond_at(self, meta, children) -> LocationSet:
+        return LocationSet(str(children[0]), (str(children[1]),), _pos(meta))
+
+    def bound_when(self, meta, children) -> tuple[LocationSet, ...]:
+        return tuple(children)
+
     def remaining(self, meta, children) -> _Item:
-        return _Item("remaining", children[0], _pos(meta))
+        terms, *rest = children
+        offset = next((c for c in rest if isinstance(c, Fraction)), Fraction(0))
+        when = next((c for c in rest if isinstance(c, tuple)), ())
+        return _Item("remaining", Remaining(terms, offset, when, _pos(meta)), _pos(meta))
 
     def system(self, meta, children) -> _Item:
         return _Item("system", str(children[0]), _pos(meta))
 
     def start(self, meta, children) -> Model:
         single: dict[str, object] = {}
-        for kind, what in (("system", "system name"), ("goal", "goal"), ("remaining", "'remaining' bound")):
+        for kind, what in (("system", "system name"), ("goal", "goal")):
             found = [item for item in children if item.kind == kind]
             for item in found[1:]:
                 self._error(item.pos, f"the {what} is given twice (at most one per model)")
@@ -368,7 +385,7 @@ class _Builder(Transformer):
             channels=tuple(channels),
             processes=tuple(_of(children, "process")),
             goal=single.get("goal", ()),
-            remaining=single.get("remaining", ()),
+            remaining=tuple(_of(children, "remaining")),
             pos=Pos(1, 1),
         )
 

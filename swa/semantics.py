@@ -63,7 +63,8 @@ def _scale_of(model: Model) -> int:
         for e in proc.edges:
             dens += [a.const.denominator for a in e.guard]
             dens += [r.value.denominator for r in e.resets]
-    dens += [t.const.denominator for t in model.remaining]
+    for bound in model.remaining:
+        dens += [t.const.denominator for t in bound.terms] + [bound.offset.denominator]
     return lcm(*dens)
 
 
@@ -152,9 +153,10 @@ class Semantics:
             for e in proc.edges:
                 for a in e.guard:
                     see(a.clock, a.const)
-        for t in self.model.remaining:
-            if t.clock is not None:
-                see(t.clock, t.const)
+        for bound in self.model.remaining:
+            for t in bound.terms:
+                if t.clock is not None:
+                    see(t.clock, t.const)
         return tuple(best)
 
     def _cap(self, x: int, v: int) -> int:

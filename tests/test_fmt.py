@@ -16,8 +16,10 @@ from swa.model import (
     Edge,
     GoalAtom,
     Location,
+    LocationSet,
     Model,
     Process,
+    Remaining,
     Reset,
     Sync,
 )
@@ -43,6 +45,7 @@ INLINE = {
         process Q { location s initial; edge s -> s { sync go?; } edge s -> s { sync ack!; push r(z); } }
         goal P.busy && Q.s;
         remaining >= max(10 - P.x, 4 - u, 1/7);
+        remaining >= 3 - P.x + 1.5 when P in {idle, busy} && Q.s;
     """,
     "minimal": "process P { location l initial; }",
     "single bound": "clock c; process P { location l initial; } remaining >= 2.5 - c;",
@@ -159,7 +162,8 @@ def test_model_built_in_python_round_trips() -> None:
         channels=(Channel("q", 1, ("s",)),),
         processes=(a, b),
         goal=(GoalAtom("A", "l1"),),
-        remaining=(BoundTerm(Fraction(5), "A.x"), BoundTerm(Fraction(1))),
+        remaining=(Remaining((BoundTerm(Fraction(5), "A.x"), BoundTerm(Fraction(1)))),
+                   Remaining((BoundTerm(Fraction(2), "g"),), Fraction(1, 3), (LocationSet("A", ("l1",)),))),
     )
     _round_trip(model)
 

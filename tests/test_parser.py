@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from swa.errors import ModelError
-from swa.model import Atom, BoundTerm, ChannelOp, GoalAtom, Pos, Reset, Sync
+from swa.model import Atom, BoundTerm, ChannelOp, GoalAtom, LocationSet, Pos, Remaining, Reset, Sync
 from swa.parser import load, parse, parse_goal
 
 EXAMPLE = """\
@@ -60,7 +60,7 @@ def test_every_construct_becomes_the_model() -> None:
     assert back.guard == (Atom("t", "==", Fraction(1, 3)),)
     assert back.resets == (Reset("t", Fraction(1, 8)),)
     assert model.goal == (GoalAtom("P", "busy"), GoalAtom("Q", "wait"))
-    assert model.remaining == (BoundTerm(Fraction(10), "P.x"), BoundTerm(Fraction(4)))
+    assert model.remaining == (Remaining((BoundTerm(Fraction(10), "P.x"), BoundTerm(Fraction(4)))),)
 
 
 def _at(line: int, text: str, occurrence: int = 0) -> Pos:
@@ -86,8 +86,9 @@ def test_positions_are_filled() -> None:
     assert edge.resets[0].pos == _at(9, "x := 0")
     assert model.channels[0].pos == _at(4, "q")
     assert model.goal[1].pos == _at(16, "Q.wait")
-    assert model.remaining[0].pos == _at(17, "10")
-    assert model.remaining[1].pos == _at(17, "4")
+    assert model.remaining[0].pos == _at(17, "remaining")
+    assert model.remaining[0].terms[0].pos == _at(17, "10")
+    assert model.remaining[0].terms[1].pos == _at(17, "4")
 
 
 def test_equality_ignores_positions() -> None:
@@ -109,7 +110,19 @@ def test_local_clock_shadows_global_and_qualified_names_stay() -> None:
     model = parse(text)
     assert [a.clock for a in model.process("P").location("a").invariant] == ["P.x", "y", "P.x"]
     assert model.process("Q").location("b").invariant[0].clock == "x"
-    assert model.remaining == (BoundTerm(Fraction(5), "x"),)
+    assert model.remaining == (Remaining((BoundTerm(Fraction(5), "x"),)),)
+
+
+def test_conditional_bounds_with_offsets() -> None:
+    text = """clock t;
+    process P { clock x; location a initial; location b; }
+    process Q { location c initial; location d; }
+    remaining >= 9 - P.x;
+    remaining >= max(3 - P.x, 5 - t) + 2.5 when P in {a, b} && Q.d;"""
+    first, second = parse(text).remaining
+    assert first == Remaining((BoundTerm(Fraction(9), "P.x"),))
+    assert second == Remaining((BoundTerm(Fraction(3), "P.x"), BoundTerm(Fraction(5), "t")), Fraction(5, 2),
+                               (LocationSet("P", ("a", "b")), LocationSet("Q", ("d",))))
 
 
 def test_keywords_may_be_used_as_names() -> None:

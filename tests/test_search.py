@@ -12,7 +12,7 @@ from random_models import jobshop_model, models
 
 from swa.bounds import INF, automatic_bound, combined_bound
 from swa.check import check
-from swa.model import Atom, Edge, GoalAtom, Location, Model, Process, Reset
+from swa.model import Atom, BoundTerm, Edge, GoalAtom, Location, LocationSet, Model, Process, Remaining, Reset
 from swa.search import Counters, Limits, astar
 from swa.semantics import Semantics
 from swa.trace import Step, TraceError, replay
@@ -155,14 +155,30 @@ def test_declared_bound_is_used_and_combined():
     p = Process("P", clocks=(x,), locations=(Location("a", initial=True), Location("b")),
                 edges=(Edge("a", "b", guard=(Atom(x, ">=", Fraction(5)),)),))
     model = Model("m", processes=(p,), goal=(GoalAtom("P", "b"),))
-    from swa.model import BoundTerm
-
-    declared = replace(model, remaining=(BoundTerm(Fraction(7), x),))
+    declared = replace(model, remaining=(Remaining((BoundTerm(Fraction(7), x),)),))
     sem = Semantics(declared)
     goal = sem.compile_goal(declared.goal)
     assert combined_bound(sem, goal)(sem.initial()) == 7
     assert combined_bound(sem, goal, use_automatic=False)(sem.initial()) == 7
     assert automatic_bound(sem, goal)(sem.initial()) == 5
+
+
+def test_conditional_declared_bounds_apply_only_where_their_condition_holds():
+    x = "P.x"
+    p = Process("P", clocks=(x,), locations=(Location("a", initial=True), Location("b"), Location("c")),
+                edges=(Edge("a", "b", guard=(Atom(x, ">=", Fraction(1)),)),
+                       Edge("b", "c", guard=(Atom(x, ">=", Fraction(5)),))))
+    model = Model("m", processes=(p,), goal=(GoalAtom("P", "c"),), remaining=(
+        Remaining((BoundTerm(Fraction(3), x),), Fraction(1, 2), (LocationSet("P", ("a",)),)),
+        Remaining((BoundTerm(Fraction(2)),), Fraction(0), (LocationSet("P", ("b", "c")),)),
+    ))
+    sem = Semantics(model)
+    bound = combined_bound(sem, sem.compile_goal(model.goal), use_automatic=False)
+    a, b = sem.location_index[0]["a"], sem.location_index[0]["b"]
+    assert bound(((a,), (0,), ())) == Fraction(7, 2) * sem.scale  # max(0, 3 - 0) + 1/2
+    assert bound(((a,), (4 * sem.scale,), ())) == Fraction(1, 2) * sem.scale  # the term is negative: 0 + 1/2
+    assert bound(((b,), (0,), ())) == 2 * sem.scale
+    assert check(model, optimal=True, algorithm="dfs").time == 5
 
 
 def test_extrapolation_makes_an_unbounded_clock_finite():

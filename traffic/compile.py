@@ -10,8 +10,9 @@
 * one FIFO channel ``q_<piece>_<dir>`` per directed piece where two or more cars may stand at
   its exit: a car pushes itself when it reaches the exit and pops itself when it enters its next
   piece, so cars leave a node in the order they reached it (no overtaking);
-* goal: every car ``done``; declared bound: ``remaining >= max(total_i - car_i.x)``, the paper's
-  ``keepExploring`` (appendix B).
+* goal: every car ``done``; declared bounds: ``remaining >= max(total_i - car_i.x)``, the paper's
+  ``keepExploring`` (appendix B), and one conditional bound per car and controlled piece ahead
+  of it that a controller currently closes to the car (:func:`_wait_bounds`).
 
 Where and why this departs from the paper: docs/traffic.md, "Deviations".
 """
@@ -20,7 +21,21 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from swa.model import Atom, BoundTerm, Channel, ChannelOp, Edge, GoalAtom, Location, Model, Process, Reset, Sync
+from swa.model import (
+    Atom,
+    BoundTerm,
+    Channel,
+    ChannelOp,
+    Edge,
+    GoalAtom,
+    Location,
+    LocationSet,
+    Model,
+    Process,
+    Remaining,
+    Reset,
+    Sync,
+)
 from traffic.network import Leg, Network, subdivide
 from traffic.scenario import Scenario
 
@@ -69,10 +84,45 @@ def compile_scenario(scenario: Scenario, network: Network | None = None) -> Mode
         channels=channels,
         processes=(*init, *cars, *controllers),
         goal=tuple(GoalAtom(car_process(c), "done") for c in network.routes),
-        remaining=tuple(
-            BoundTerm(_total(legs) / speed, f"{car_process(c)}.x") for c, legs in network.routes.items()
+        remaining=(
+            Remaining(tuple(BoundTerm(_total(ls) / speed, f"{car_process(c)}.x") for c, ls in network.routes.items())),
+            *_wait_bounds(network, controlled, speed, scenario.params.security_distance / speed),
         ),
     )
+
+
+def _wait_bounds(network: Network, controlled: set[str], speed: Fraction, gap: Fraction) -> tuple[Remaining, ...]:
+    """Lower bounds for a car that must still enter a piece its controller keeps closed to it.
+
+    While car ``c`` has not yet entered piece ``p`` (it is in a location before ``on_p``) and the
+    controller of ``p`` is in ``blocked_d``/``semifree_d`` of the other direction, ``c`` cannot enter
+    before ``y`` reaches length + e (the controller's way back to ``free``; entries of the other
+    direction only push it later); in ``blocked`` of its own direction, not before ``y`` reaches e.
+    ``c`` cannot reach the entry before ``x`` reaches it either (clocks run at rate <= 1), and
+    after entering it still drives the rest of its route at nominal speed, so
+    ``max(entry - x, wait - y) + (total - entry)`` is admissible in such states. It makes the search
+    see the forced waits at intersections that the largest remaining distance ignores.
+    """
+    out = []
+    for car_id, legs in network.routes.items():
+        name, total = car_process(car_id), _total(legs) / speed
+        before: list[str] = []
+        for leg in legs:
+            before.append(f"at_{leg.piece}")
+            if leg.piece in controlled:
+                users = network.users(leg.piece)
+                length, entry = network.piece(leg.piece).length / speed, leg.offset / speed
+                own, other = DIRECTIONS[leg.forward], DIRECTIONS[not leg.forward]
+                closed = ([((f"blocked_{other}", f"semifree_{other}"), length + gap), ((f"blocked_{own}",), gap)]
+                          if users[True] and users[False] else [(("blocked",), gap)])
+                for states, wait in closed:
+                    out.append(Remaining(
+                        (BoundTerm(entry, f"{name}.x"), BoundTerm(wait, f"{leg.piece}.y")),
+                        total - entry,
+                        (LocationSet(name, tuple(before)), LocationSet(leg.piece, states)),
+                    ))
+            before.append(f"on_{leg.piece}")
+    return tuple(out)
 
 
 def exit_queues(network: Network) -> dict[tuple[str, bool], list[str]]:
