@@ -7,6 +7,7 @@ from fractions import Fraction
 import pytest
 
 import swa
+from swa.cli import main as swa_main
 from traffic.cli import main
 from traffic.compile import compile_scenario
 from traffic.network import subdivide
@@ -42,6 +43,17 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
         loc.name for loc in controllers["n4_n6"].locations}
     assert len(model.processes) == 1 + 9 + len(controllers)
     assert "remaining >= max(" in text
+
+
+def test_compiled_model_renders_with_swa_dot(tmp_path):
+    """The emitted text is ordinary .swa: `swa check` reads it and `swa dot` draws it."""
+    model = tmp_path / "crossing.swa"
+    assert main(["compile", "models/traffic/crossing.yaml", "-o", str(model)]) == 0
+    assert swa.check(swa.load(model), optimal=True).time == HAND["crossing"]
+    svg = tmp_path / "crossing.svg"
+    assert swa_main(["dot", str(model), "-o", str(svg)]) == 0
+    text = svg.read_text()
+    assert text.lstrip().startswith("<?xml") and "carA" in text and "on_m_n" in text
 
 
 @pytest.mark.parametrize("name", sorted(HAND))
