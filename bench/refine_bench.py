@@ -96,7 +96,7 @@ def markdown(shipped: list[dict], randoms: list[dict], args: argparse.Namespace)
         "separately; *z3 checks* counts the horizons tried (docs/traffic.md, \"Refinement\"); *valid*: the",
         "independent validator accepts the trajectory. An instance is *infeasible* for the refinement when",
         "no trajectory follows the optimal plan within 85 steps; the benchmark says why when it can see it:",
-        "*start* (the initial state already breaks rule 2, which the random generator does not check),",
+        "*start* (the initial state already breaks a rule; the random generator now rejects such starts),",
         "*first step* (the first step is driven at the initial speeds, as in the MDP, and breaks a rule",
         "whatever follows), else *plan order*. Plans that hit the plan time limit are not refined.",
         "",
