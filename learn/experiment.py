@@ -4,8 +4,9 @@ TD3 from scratch against TD3BC whose buffer starts with the dataset, ``--seeds``
 chosen budget of ``--steps`` per run; then the learning curves (``curve.png``), each final policy
 evaluated on ``--test-episodes`` held-out initial states, and ``results.json`` / ``results.md``.
 
-The defaults are a reduced setting that takes about 30 minutes on a 2-core CPU (6 runs of 20,000
-steps, 2 at a time). The paper's setting (3 million steps, 5 seeds, on a GPU):
+The defaults are a reduced setting that takes about 30 minutes on a 2-core CPU (4 runs of 20,000
+steps, 2 at a time: 25.9 min measured on solver data, README). The paper's setting (3 million
+steps, 5 seeds, on a GPU):
 
     learn experiment --out EXP --dataset DATA --steps 3000000 --seeds 5 --start-steps 10000 \\
         --eval-interval 10000 --device cuda --jobs 5
@@ -156,7 +157,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="EXP")
     p.add_argument("--dataset", metavar="DIR", help="solver dataset (default: a scripted stand-in, see --help)")
     p.add_argument("--steps", type=int, default=20_000, help="steps per run (default %(default)s; paper 3000000)")
-    p.add_argument("--seeds", type=int, default=3, help="seeds per algorithm (default %(default)s; paper 5)")
+    p.add_argument("--seeds", type=int, default=2, help="seeds per algorithm (default %(default)s; paper 5)")
     p.add_argument("--jobs", type=int, default=2, help="runs trained at once, one CPU thread each")
     p.add_argument("--device", default="cpu")
     p.add_argument("--start-steps", type=int, default=2_000, help="TD3's random steps (default %(default)s)")
