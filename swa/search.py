@@ -130,15 +130,8 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters) -> Fo
         if is_goal(s[0]):
             return Found(t, _path(parents, s), True, None)
         c.explored += 1
-        for action, nxt, d in sem.successors(s):
-            nt = t + d
-            old = best.get(nxt)
-            if old is not None and old <= nt:
-                continue
-            h = 0 if is_goal(nxt[0]) else bound(nxt)
-            if h == INF:
-                continue
-            if old is None:
+        for action, nxt, nt, h in _promising(sem, is_goal, bound, best, s, t):
+            if nxt not in best:
                 c.stored += 1
             best[nxt] = nt
             parents[nxt] = (s, action)
@@ -201,15 +194,20 @@ def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound, 
     Successors already dominated (explored no later) or with an infinite bound are dropped here,
     before their bound is computed; a dominated state stays dominated, so this loses nothing.
     """
-    out = []
-    for i, (action, nxt, d) in enumerate(sem.successors(s)):
-        nt = t + d
-        seen = explored.get(nxt)
-        if seen is not None and seen <= nt:
-            continue
-        h = 0 if is_goal(nxt[0]) else bound(nxt)
-        if h == INF:
-            continue
-        out.append((nt + h, nt, i, action, nxt))
+    out = [(nt + h, nt, i, action, nxt)
+           for i, (action, nxt, nt, h) in enumerate(_promising(sem, is_goal, bound, explored, s, t))]
     out.sort(key=lambda x: (x[0], x[2]))
     return [(f, nt, action, nxt) for f, nt, _, action, nxt in out]
+
+
+def _promising(sem: Semantics, is_goal: Callable, bound: Bound, seen: dict, s: State, t: int):
+    """Successors ``(action, state, time, bound)`` not dominated by ``seen`` (a state reached no
+    later) and with a finite bound; goal states get bound 0. Shared by A* and the DFS."""
+    for action, nxt, d in sem.successors(s):
+        nt = t + d
+        old = seen.get(nxt)
+        if old is not None and old <= nt:
+            continue
+        h = 0 if is_goal(nxt[0]) else bound(nxt)
+        if h != INF:
+            yield action, nxt, nt, h
