@@ -49,18 +49,20 @@ def main() -> None:
     env = gym.make("LayeredTraffic-v0")
     report = {"updates": args.updates, "final_mse": round(loss.item(), 5)}
     for name, seeds in (("trained_states", trained), ("new_states", range(5000, 5000 + args.episodes))):
-        success = collision = 0
+        success = collision = steps = 0
         for seed in seeds:
             state, _ = env.reset(seed=seed)
             done = False
             while not done:
+                steps += 1
                 with torch.no_grad():
                     action = actor((torch.tensor(state) - mean) / std).numpy()
                 state, _, terminated, truncated, info = env.step(action)
                 done = terminated or truncated
             success += bool(info["success"])
             collision += bool(info["collision"])
-        report[name] = {"episodes": len(seeds), "success": success, "collision": collision}
+        report[name] = {"episodes": len(seeds), "success": success, "collision": collision,
+                        "mean_length": round(steps / len(seeds), 1)}
     print(json.dumps(report))
 
 

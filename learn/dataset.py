@@ -12,6 +12,7 @@ which instances finished (only the measured ``seconds`` differ between runs).
 
 from __future__ import annotations
 
+import argparse
 import json
 import multiprocessing
 import os
@@ -178,10 +179,11 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) 
 # --- the dataset directory -----------------------------------------------------------------------
 
 
-def config_of(instances: int, seed: int, timeout: float, scenario: str | None) -> dict[str, Any]:
+def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
+              margin: Fraction = MARGIN) -> dict[str, Any]:
     """The parameters that determine a dataset (workers and Ray do not)."""
     return {"generator": "learn.dataset (traffic.solve: plan + refinement + validation; learn.solver)",
-            "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(MARGIN),
+            "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(margin),
             "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}
 
 
@@ -238,11 +240,15 @@ def summarize(records: list[dict[str, Any]], instances: int) -> dict[str, Any]:
 
 
 def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float = 60.0, workers: int = 1,
-             ray_address: str | None = None, scenario: str | None = None, progress: bool = True) -> dict[str, Any]:
-    """Generate (or continue) the dataset in ``out``; return its summary (also ``out/summary.json``)."""
+             ray_address: str | None = None, scenario: str | None = None, progress: bool = True,
+             margin: Fraction = MARGIN) -> dict[str, Any]:
+    """Generate (or continue) the dataset in ``out``; return its summary (also ``out/summary.json``).
+    ``margin`` is added to the security distance of every episode (learn.solver.solve_state)."""
+    if margin < MARGIN:
+        raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
     out = Path(out)
-    done = _prepare(out, config_of(instances, seed, timeout, scenario))
-    tasks = [(i, instance_seed(seed, i), timeout, str(MARGIN), scenario) for i in range(instances) if i not in done]
+    done = _prepare(out, config_of(instances, seed, timeout, scenario, margin))
+    tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario) for i in range(instances) if i not in done]
     results = (run_ray(tasks, ray_address, timeout, workers) if ray_address else run_local(tasks, workers, timeout))
     solved = total = 0
     with tqdm(total=instances, initial=instances - len(tasks), unit="inst", disable=not progress) as bar:
@@ -321,7 +327,16 @@ def add_parser(sub) -> None:
     p.add_argument("--ray", metavar="ADDRESS", help="run as Ray tasks on ADDRESS (`local`: a local instance)")
     p.add_argument("--timeout", type=float, default=60.0, help="seconds per instance (default 60)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--margin", type=_fraction, default=MARGIN,
+                   help=f"added to the security distance of the episodes, e.g. 1 or 3/2 (default {MARGIN})")
     p.add_argument("--verify", metavar="DIR", help="replay every episode of DIR in the env instead")
+
+
+def _fraction(text: str) -> Fraction:
+    try:
+        return Fraction(text)
+    except (ValueError, ZeroDivisionError):
+        raise argparse.ArgumentTypeError(f"not a number: {text!r} (expected e.g. 1, 0.5 or 3/2)") from None
 
 
 def run_command(args) -> int:
@@ -338,7 +353,7 @@ def run_command(args) -> int:
         if args.instances < 1 or args.workers < 1 or not args.timeout > 0:
             raise ValueError("--instances and --workers must be at least 1, --timeout positive")
         summary = generate(args.out, args.instances, seed=args.seed, timeout=args.timeout, workers=args.workers,
-                           ray_address=args.ray, scenario=args.scenario)
+                           ray_address=args.ray, scenario=args.scenario, margin=args.margin)
         print(json.dumps(summary))
     except (OSError, ValueError, ScenarioError) as error:  # DatasetError is a ValueError
         print(f"learn dataset: {error}", file=sys.stderr)

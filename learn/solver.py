@@ -62,8 +62,15 @@ class Outcome:
 
 
 def solve_state(state: InitialState, timeout: float, layout: Layout | None = None,
-                margin: Fraction = MARGIN) -> Outcome:
-    """Solve one initial state within ``timeout`` seconds (cooperative limits of plan and z3)."""
+                margin: Fraction = MARGIN, greedy: bool = True) -> Outcome:
+    """Solve one initial state within ``timeout`` seconds (cooperative limits of plan and z3).
+
+    ``margin`` (at least ``MARGIN``) is added to the security distance; a larger one gives
+    episodes with room for a policy's small errors (docs/dataset.md, "Safety margin"). Positions
+    are kept ``MARGIN`` away from piece boundaries whatever ``margin`` is. ``greedy``: see
+    :func:`robust_resolve`."""
+    if margin < MARGIN:
+        raise ValueError(f"margin {margin} is below the float-safety margin {MARGIN}")
     layout = resolve_layout(layout)
     began = time.perf_counter()
     scenario = state.to_scenario(layout)
@@ -71,7 +78,7 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     if solution.status != "solved":
         return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution))
     left = max(0.001, timeout - (time.perf_counter() - began))
-    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left)
+    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left, greedy)
     if trajectory is None:
         return Outcome("timeout" if verdict == "unknown" else "fragile", time.perf_counter() - began, None)
     violations = validate(scenario, trajectory)
@@ -113,10 +120,17 @@ def boundaries(layout: Layout, scenario: Scenario) -> dict[str, tuple[Fraction, 
 
 
 def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fraction,
-                   timeout: float) -> tuple[Trajectory | None, str]:
-    """The refinement's problem at its solution's tolerance, plus: every position after step 0 at
-    least ``margin`` away from the boundaries of :func:`boundaries`; at the solution's horizon,
-    else up to ``ROBUST_EXTRA_STEPS`` steps later (within the episode limit)."""
+                   timeout: float, greedy: bool = True) -> tuple[Trajectory | None, str]:
+    """The refinement's problem (security distance plus ``margin``) at its solution's tolerance,
+    plus: every position after step 0 at least ``MARGIN`` away from the boundaries of
+    :func:`boundaries`; at the solution's horizon, else up to ``ROBUST_EXTRA_STEPS`` steps later
+    (within the episode limit).
+
+    ``greedy``: of the solutions at that horizon, the one with the largest sum of all positions at
+    all steps (z3's Optimize; the first solution found if it runs out of time). Any model of the
+    constraints is a valid episode, but z3 returns an arbitrary one, so two similar states get
+    unrelated actions; the greedy one drives every car as far as the rules let it, as early as
+    they let it, which a state-feedback policy can imitate (docs/dataset.md, "Greedy episodes")."""
     deadline = time.monotonic() + timeout
     params, steps = scenario.params, solution.trajectory.steps
     horizon = min(params.episode_steps, steps + ROBUST_EXTRA_STEPS)
@@ -125,17 +139,31 @@ def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fractio
     robust = []
     for car, cuts in boundaries(layout, scenario).items():
         for term in enc.positions[car][2:]:  # p[1] = p[0] + dt * v[0] is fixed by the initial state
-            robust += [f"(assert (or (<= {term} {num(b - margin)}) (>= {term} {num(b + margin)})))" for b in cuts]
+            robust += [f"(assert (or (<= {term} {num(b - MARGIN)}) (>= {term} {num(b + MARGIN)})))" for b in cuts]
     solver.from_string(enc.script() + "\n".join(robust))
     verdict = "unsat"
     for k in range(steps, horizon + 1):
         solver.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
         verdict = str(solver.check(z3.parse_smt2_string(f"(assert {enc.at_goal(k)})", decls=_reals(enc))[0]))
         if verdict == "sat":
-            return _trajectory(enc, solver.model(), params.time_step), verdict
+            model = solver.model()
+            if greedy:
+                model = _greedy(enc, solver.assertions(), k, deadline) or model
+            return _trajectory(enc, model, params.time_step), verdict
         if verdict == "unknown":
             break
     return None, verdict
+
+
+def _greedy(enc: Encoding, assertions, k: int, deadline: float) -> z3.ModelRef | None:
+    """A model of ``assertions`` and goal at step ``k`` maximising the sum of positions, or None."""
+    optimize = z3.Optimize()
+    optimize.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
+    optimize.add(assertions)
+    optimize.add(z3.parse_smt2_string(f"(assert {enc.at_goal(k)})", decls=_reals(enc))[0])
+    optimize.maximize(z3.Sum([z3.Real(t) for terms in enc.positions.values() for t in terms[1:k + 1]
+                              if t[0].isalpha()]))
+    return optimize.model() if optimize.check() == z3.sat else None
 
 
 def _reals(enc: Encoding) -> dict[str, z3.ArithRef]:

@@ -102,3 +102,11 @@ def test_bad_input_exits_2(clean, tmp_path, capsys):
     other_seed = ["dataset", "--instances", str(INSTANCES), "--out", str(clean), "--seed", str(SEED + 1)]
     assert cli.main(other_seed) == 2
     assert "other parameters (seed)" in capsys.readouterr().err
+
+
+def test_bad_margin_exits_2(tmp_path, capsys):
+    assert cli.main(["dataset", "--instances", "1", "--out", str(tmp_path / "x"), "--margin", "1/1000"]) == 2
+    assert "--margin must be at least 1/100" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["dataset", "--instances", "1", "--out", str(tmp_path / "x"), "--margin", "wide"])
+    assert exit_.value.code == 2 and "not a number: 'wide'" in capsys.readouterr().err

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 
+from learn.dynamics import min_gap
 from learn.env import LayeredTrafficEnv
 from learn.initial import sample_instance
 from learn.layout import default_layout
-from learn.solver import MARGIN, boundaries, solve_state
+from learn.solver import MARGIN, boundaries, robust_resolve, solve_state
+from traffic.solve import solve
+from traffic.validate import validate
 
 LAYOUT = default_layout()
 QUICK_SEEDS = (0, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13, 14, 15, 16, 17, 18, 20, 24, 25, 28)
@@ -43,3 +48,41 @@ def test_boundaries_are_piece_starts_after_the_start_and_the_goal():
         assert [float(b) for b in cuts[car.id]] == pytest.approx(offsets + [float(car.goal)])
         assert all(b > car.start for b in cuts[car.id])
     assert MARGIN > 0
+
+
+def test_greedy_episode_is_valid_and_drives_at_least_as_far_as_the_first_model():
+    """The greedy re-solve keeps every constraint (validator) and the horizon, and its sum of
+    positions is at least that of z3's first model (strictly more on some instance)."""
+    gains = []
+    for seed in QUICK_SEEDS[:4]:
+        state, _ = sample_instance(LAYOUT, np.random.default_rng(seed))
+        scenario = state.to_scenario(LAYOUT)
+        solution = solve(scenario, timeout=60.0, margin=MARGIN)
+        first, _ = robust_resolve(scenario, solution, LAYOUT, MARGIN, 60.0, greedy=False)
+        greedy, _ = robust_resolve(scenario, solution, LAYOUT, MARGIN, 60.0, greedy=True)
+        assert validate(scenario, first) == [] and validate(scenario, greedy) == []
+        assert greedy.steps == first.steps
+
+        def total(trajectory):
+            return sum(sum(ps[1:]) for ps in trajectory.positions.values())
+
+        assert total(greedy) >= total(first)
+        gains.append(total(greedy) - total(first))
+    assert max(gains) > 0
+
+
+def test_margin_is_kept_in_the_env_episode():
+    state, _ = sample_instance(LAYOUT, np.random.default_rng(QUICK_SEEDS[0]))
+    outcome = solve_state(state, timeout=60.0, layout=LAYOUT, margin=Fraction(1))
+    assert outcome.status == "solved", outcome
+    env = LayeredTrafficEnv()
+    env.reset(seed=QUICK_SEEDS[0])
+    gaps = [float(min_gap(LAYOUT, env.cars))]
+    for action in outcome.episode.actions:
+        _, _, terminated, _, info = env.step(action)
+        gaps.append(float(min_gap(LAYOUT, env.cars)))
+    assert info["success"]
+    # from step 2 on (steps 0 and 1 are fixed by the initial state) every gap is at least e + 1
+    assert min(gaps[2:]) >= LAYOUT.security_distance + 1 - 1e-3
+    with pytest.raises(ValueError, match="float-safety margin"):
+        solve_state(state, timeout=60.0, layout=LAYOUT, margin=MARGIN / 2)
