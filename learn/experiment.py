@@ -5,7 +5,7 @@ chosen budget of ``--steps`` per run; then the learning curves (``curve.png``), 
 evaluated on ``--test-episodes`` held-out initial states, and ``results.json`` / ``results.md``.
 
 The defaults are a reduced setting that takes about 30 minutes on a 2-core CPU (4 runs of 20,000
-steps, 2 at a time: 25.9 min measured on solver data, README). The paper's setting (3 million
+steps, 2 at a time: 19.0 to 25.9 min measured on solver data, README). The paper's setting (3 million
 steps, 5 seeds, on a GPU):
 
     learn experiment --out EXP --dataset DATA --steps 3000000 --seeds 5 --start-steps 10000 \\
