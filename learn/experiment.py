@@ -160,6 +160,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=int, default=2, help="seeds per algorithm (default %(default)s; paper 5)")
     p.add_argument("--jobs", type=int, default=2, help="runs trained at once, one CPU thread each")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--alpha", type=float, default=Config.alpha,
+                   help="TD3BC's alpha (default %(default)s, appendix E; 1.0 did better at the reduced budget, README)")
     p.add_argument("--start-steps", type=int, default=2_000, help="TD3's random steps (default %(default)s)")
     p.add_argument("--eval-interval", type=int, default=2_000)
     p.add_argument("--eval-episodes", type=int, default=50)
@@ -177,8 +179,9 @@ def main(args: argparse.Namespace) -> int:
 
             if not torch.cuda.is_available():
                 raise ValueError("--device cuda: no CUDA device is available")
-        base = Config(device=args.device, start_steps=args.start_steps, eval_interval=args.eval_interval,
-                      eval_episodes=args.eval_episodes, checkpoint_interval=max(args.eval_interval, args.steps // 10),
+        base = Config(device=args.device, alpha=args.alpha, start_steps=args.start_steps,
+                      eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
+                      checkpoint_interval=max(args.eval_interval, args.steps // 10),
                       scenario=getattr(args, "scenario", None))
         dataset = Path(args.dataset) if args.dataset else None
         if dataset is not None:

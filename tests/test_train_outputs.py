@@ -68,6 +68,8 @@ def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
     from learn import evaluate, experiment
 
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
+    assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--alpha", "-1"]) == 2
+    assert "alpha must be positive" in capsys.readouterr().err
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
     assert _cli(evaluate, ["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
     assert "must be positive" in capsys.readouterr().err
