@@ -20,6 +20,10 @@ its goal landing on the other side (another rule applies, or the car finishes a 
 
 so the env's float trajectory stays on the same pieces, finishes at the same steps and keeps
 every gap above e; the episode is still checked to succeed in exactly the refined number of steps.
+
+Learnable episodes (docs/dataset.md, "Greedy episodes" and "Safety margin"): the robust solve
+returns the model that drives every car as far and as early as the rules allow, not z3's first
+one, and a caller may add more than ``MARGIN`` to the security distance (``margin``).
 """
 
 from __future__ import annotations
