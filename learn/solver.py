@@ -66,13 +66,13 @@ class Outcome:
 
 
 def solve_state(state: InitialState, timeout: float, layout: Layout | None = None,
-                margin: Fraction = MARGIN, greedy: bool = True) -> Outcome:
+                margin: Fraction = MARGIN) -> Outcome:
     """Solve one initial state within ``timeout`` seconds (cooperative limits of plan and z3).
 
     ``margin`` (at least ``MARGIN``) is added to the security distance; a larger one gives
     episodes with room for a policy's small errors (docs/dataset.md, "Safety margin"). Positions
-    are kept ``MARGIN`` away from piece boundaries whatever ``margin`` is. ``greedy``: see
-    :func:`robust_resolve`."""
+    are kept ``MARGIN`` away from piece boundaries whatever ``margin`` is. The episode is the
+    greedy one of :func:`robust_resolve`."""
     if margin < MARGIN:
         raise ValueError(f"margin {margin} is below the float-safety margin {MARGIN}")
     layout = resolve_layout(layout)
@@ -82,7 +82,7 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     if solution.status != "solved":
         return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution))
     left = max(0.001, timeout - (time.perf_counter() - began))
-    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left, greedy)
+    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left)
     if trajectory is None:
         return Outcome("timeout" if verdict == "unknown" else "fragile", time.perf_counter() - began, None)
     violations = validate(scenario, trajectory)
