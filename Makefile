@@ -15,6 +15,12 @@ $(STAMP): pyproject.toml constraints.txt
 demo: $(STAMP)
 	$(BIN)/swa check models/jobshop/ft3.swa --optimal
 	$(BIN)/traffic solve models/traffic/paper.yaml --plot plan.png
+	$(BIN)/learn dataset --instances 4 --out data/demo --timeout 10 --seed 3 --margin 1
+	$(BIN)/learn dataset --verify data/demo
+	rm -rf runs/demo
+	$(BIN)/learn train --algo td3bc --dataset data/demo --steps 500 --eval-interval 500 --eval-episodes 10 \
+		--out runs/demo --no-progress
+	$(BIN)/learn eval runs/demo --episodes 20
 
 test: $(STAMP)
 	$(BIN)/ruff check .
