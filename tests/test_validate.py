@@ -63,7 +63,8 @@ def test_rule_1_same_section_too_close(scenario):
     speeds = base()
     speeds["2"] = [0, 1] + [10] * 8  # step 2: car 1 at 10, car 2 at 11 on a_b
     v = found(validate(scenario, drive(scenario, speeds)))
-    assert ("same-section", 2, ("1", "2")) in v and {r for r, _, _ in v} == {"same-section"}
+    # 1 apart from step 2 on, also through b while car 2 is past it and car 1 not yet (t in [3.9, 4])
+    assert v == {("same-section", 2, ("1", "2")), ("neighbouring", 3, ("1", "2")), ("same-section", 4, ("1", "2"))}
 
 
 def test_rule_2_neighbouring_sections_across_a_node(scenario):
@@ -131,4 +132,5 @@ def test_violations_name_step_rule_and_cars(scenario):
     speeds = base()
     speeds["2"] = [0, 1] + [10] * 8
     text = str(validate(scenario, drive(scenario, speeds))[0])
-    assert text == "step 2: same-section: cars 1, 2: 1 apart on a_b (security distance 3)"
+    assert text == ("t = 2, step 2: same-section: cars 1, 2: 1 apart on a_b (security distance 3),"
+                    " from t = 1 to t = 39/10 (3.9)")
