@@ -252,47 +252,62 @@ def check_motions(scenario: Scenario, motions: Mapping[str, Motion]) -> list[Vio
             found = _broken(cell, i, j, e)
             for key in [k for k in runs if k not in found]:
                 out.append(_violation(cars, runs.pop(key), e))
-            for key, (gap, time, attained) in found.items():
+            for key, (gap, time, attained, begin, end) in found.items():
                 sections = (cell.places[i].section, cell.places[j].section)
                 run = runs.get(key)
                 if run is None:
-                    runs[key] = _Run(key, cell.lo, cell.hi, gap, time, attained, sections)
+                    runs[key] = _Run(key, begin, end, gap, time, attained, sections)
                     continue
-                run.end = cell.hi
+                run.end = end
                 if gap is not None and (gap < run.gap or gap == run.gap and time == run.time and attained):
                     run.gap, run.time, run.attained, run.sections = gap, time, attained, sections
         out += [_violation(cars, run, e) for run in runs.values()]
     return sorted(out, key=lambda v: (v.time, v.cars, v.rule))
 
 
-def _broken(cell: _Cell, i: int, j: int, e: Fraction) -> dict[tuple, tuple[Fraction | None, Fraction, bool]]:
+def _broken(cell: _Cell, i: int, j: int, e: Fraction) -> dict[tuple, tuple]:
     """The rules cars ``i`` and ``j`` break on the cell: key -> (smallest gap, where, attained
-    there); the gap of ``opposite`` is None."""
+    there, start, end of the stretch below e); the gap of ``opposite`` is None."""
     a, b = cell.places[i], cell.places[j]
     if a is None or b is None:
         return {}
-    instant = cell.lo == cell.hi
     if a.section == b.section:
         if a.forward != b.forward:
-            return {("opposite", a.section): (None, cell.lo, True)}
+            return {("opposite", a.section): (None, cell.lo, True, cell.lo, cell.hi)}
         d_lo = (cell.left[i] - a.offset) - (cell.left[j] - b.offset)
         d_hi = (cell.right[i] - a.offset) - (cell.right[j] - b.offset)
+        key = ("same-section", a.section)
         if d_lo * d_hi < 0:  # they pass each other inside the interval
-            return {("same-section", a.section): (Fraction(0), cell.lo + (cell.hi - cell.lo) * d_lo / (d_lo - d_hi),
-                                                  True)}
-        return _below(("same-section", a.section), abs(d_lo), abs(d_hi), cell, instant, e)
+            low = (Fraction(0), cell.lo + (cell.hi - cell.lo) * d_lo / (d_lo - d_hi), True)
+        else:
+            low = _lowest(cell, abs(d_lo), abs(d_hi), e)
+        if low is None:
+            return {}
+        ahead, behind = _under(cell, d_lo, d_hi, e), _under(cell, -d_lo, -d_hi, e)
+        return {key: (*low, max(ahead[0], behind[0]), min(ahead[1], behind[1]))}
     out = {}
     for node in sorted({a.entry, a.exit} & {b.entry, b.exit}):
         g_lo = a.to_node(node, cell.left[i]) + b.to_node(node, cell.left[j])
         g_hi = a.to_node(node, cell.right[i]) + b.to_node(node, cell.right[j])
-        out.update(_below(("neighbouring", node), g_lo, g_hi, cell, instant, e))
+        low = _lowest(cell, g_lo, g_hi, e)
+        if low is not None:
+            out[("neighbouring", node)] = (*low, *_under(cell, g_lo, g_hi, e))
     return out
 
 
-def _below(key: tuple, g_lo: Fraction, g_hi: Fraction, cell: _Cell, instant: bool, e: Fraction) -> dict:
-    """A linear gap on the cell (an open interval: its infimum is the smaller end limit)."""
+def _lowest(cell: _Cell, g_lo: Fraction, g_hi: Fraction, e: Fraction) -> tuple[Fraction, Fraction, bool] | None:
+    """A linear gap's infimum on the cell if below e: (gap, where, attained there). On an open
+    interval the infimum is the smaller of the limits at the ends, attained only if constant."""
     gap, time = (g_lo, cell.lo) if g_lo <= g_hi else (g_hi, cell.hi)
-    return {key: (gap, time, instant or g_lo == g_hi)} if gap < e else {}
+    return (gap, time, cell.lo == cell.hi or g_lo == g_hi) if gap < e else None
+
+
+def _under(cell: _Cell, g_lo: Fraction, g_hi: Fraction, e: Fraction) -> tuple[Fraction, Fraction]:
+    """The ends of the stretch of the cell where a linear gap is below e (or the whole cell)."""
+    if g_lo == g_hi:
+        return cell.lo, cell.hi
+    cross = cell.lo + (cell.hi - cell.lo) * (e - g_lo) / (g_hi - g_lo)
+    return (cell.lo if g_lo < e else cross), (cell.hi if g_hi < e else cross)
 
 
 def _violation(cars: tuple[str, str], run: _Run, e: Fraction) -> Violation:
