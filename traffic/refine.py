@@ -69,6 +69,12 @@ class CarTask:
     """(path position, plan time) of the important events: entering each piece, reaching the goal."""
     entered: tuple[Fraction, ...]
     """Per stretch, the plan time the car gets on it (0 when it starts on it)."""
+    nodes: dict[str, Fraction]
+    """The nodes at the ends of its stretches -> their path positions."""
+    passes: dict[str, tuple[int, Fraction, int]]
+    """Node -> when the plan has the car pass it, as a sort key: ``(0, 0, i)`` behind its start,
+    ``(1, t, i)`` at plan time t (its departure from a node it stands at), ``(2, 0, i)`` beyond its
+    goal (never); ``i`` is the car's index in the scenario, which breaks ties."""
 
     def occupies(self, s: Stretch) -> tuple[Fraction, Fraction]:
         """``[lo, hi)``: the positions at which the car is on ``s`` (it leaves the road at its goal)."""
@@ -94,7 +100,7 @@ def car_tasks(scenario: Scenario, plan: Plan) -> tuple[CarTask, ...]:
     section_of = {p.name: p.section for p in network.pieces}
     plans = {c.id: c for c in plan.cars}
     tasks = []
-    for car in scenario.cars:
+    for index, car in enumerate(scenario.cars):
         legs, events = network.routes[car.id], plans[car.id].events
         first_on: dict[str, Fraction] = {}
         for leg, event in zip(legs, events, strict=True):
@@ -103,8 +109,12 @@ def car_tasks(scenario: Scenario, plan: Plan) -> tuple[CarTask, ...]:
         entered = tuple(Fraction(0) if s.entry <= car.start else first_on[s.section] for s in stretches)
         timed = [(car.start + leg.offset, event.enter) for leg, event in zip(legs, events, strict=True)]
         timed.append((car.goal, events[-1].leave))
+        departures = dict(timed)
+        nodes = {node: at for s in stretches for node, at in ((s.entry_node, s.entry), (s.exit_node, s.exit))}
+        passes = {node: (0, Fraction(0), index) if at < car.start else (2, Fraction(0), index) if at > car.goal
+                  else (1, departures[at], index) for node, at in nodes.items()}
         tasks.append(CarTask(car.id, car.start, car.goal, car.speed or Fraction(0), stretches,
-                             tuple((pos, t) for pos, t in timed if pos > car.start), entered))
+                             tuple((pos, t) for pos, t in timed if pos > car.start), entered, nodes, passes))
     return tuple(tasks)
 
 
@@ -224,9 +234,53 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
                     {t.id: (t.start, t.speed) for t in tasks})
 
 
-def _within(task: CarTask, p: str, lo: Fraction, hi: Fraction) -> str:
-    """``lo <= p < hi``, dropping the lower bound when the car starts past it."""
-    return f"(< {p} {num(hi)})" if lo <= task.start else f"(and (>= {p} {num(lo)}) (< {p} {num(hi)}))"
+def _lt(term: str, bound: Fraction) -> str:
+    """``term < bound`` (decided at once when ``term`` is a numeral: the step-0 position)."""
+    if term[0].isalpha():
+        return f"(< {term} {num(bound)})"
+    return "true" if Fraction(_numeral(term)) < bound else "false"
+
+
+def _ge(term: str, bound: Fraction) -> str:
+    """``term >= bound`` (decided at once for a numeral)."""
+    if term[0].isalpha():
+        return f"(>= {term} {num(bound)})"
+    return "true" if Fraction(_numeral(term)) >= bound else "false"
+
+
+def _numeral(term: str) -> Fraction:
+    """The value of a numeral written by :func:`num`."""
+    if term.startswith("(- "):
+        return -_numeral(term[3:-1])
+    if term.startswith("(/ "):
+        a, b = term[3:-1].split()
+        return Fraction(int(a[:-2]), int(b[:-2]))
+    return Fraction(int(term[:-2]))
+
+
+def _implies(conditions: list[str], consequences: list[str]) -> str | None:
+    """``(=> (and conditions) (and consequences))`` with constant conditions folded (None: vacuous)."""
+    if "false" in conditions:
+        return None
+    live = [c for c in conditions if c != "true"]
+    goal = consequences[0] if len(consequences) == 1 else "(and " + " ".join(consequences) + ")"
+    if not live:
+        return goal
+    return f"(=> {live[0] if len(live) == 1 else '(and ' + ' '.join(live) + ')'} {goal})"
+
+
+def _ahead(f: str, s: str, shift: Fraction) -> str:
+    """``f - s >= shift`` for two position terms (the first car ``shift`` ahead in path coordinates)."""
+    return f"(>= (- {f} {s}) {num(shift)})"
+
+
+def _window(reach: dict[str, Reach], *zones: tuple[CarTask, Fraction, Fraction]) -> range:
+    """Steps ``k`` (the interval from step k to k + 1) during which every car of ``zones`` (car,
+    lo, hi) can be within its ``[lo, hi)`` at some instant: it can be at ``lo`` or past it by step
+    k + 1 and still before ``hi`` at step k."""
+    first = max(reach[t.id].earliest(lo) - 1 for t, lo, _ in zones)
+    last = min(reach[t.id].latest(hi) for t, _, hi in zones)
+    return range(max(first, 0), last)
 
 
 def _pair(a: CarTask, b: CarTask, reach: dict[str, Reach], pos: dict[str, tuple[str, ...]],
@@ -238,9 +292,9 @@ def _pair(a: CarTask, b: CarTask, reach: dict[str, Reach], pos: dict[str, tuple[
                 (f, sf), (s, ss) = sorted(((a, ia), (b, ib)), key=lambda c: _arrival(*c))
                 rule = _same_direction if sa.forward == sb.forward else _opposite
                 out += rule(f, f.stretches[sf], s, s.stretches[ss], reach, pos, gap)
-            else:
-                for node in {sa.entry_node, sa.exit_node} & {sb.entry_node, sb.exit_node}:
-                    out += _node(a, sa, b, sb, node, reach, pos, gap)
+    for node in sorted(set(a.nodes) & set(b.nodes)):
+        f, s = sorted((a, b), key=lambda t: t.passes[node])
+        out += _node(f, s, node, reach, pos, gap)
     return out
 
 
@@ -250,22 +304,19 @@ def _arrival(task: CarTask, index: int) -> tuple[Fraction, Fraction]:
     return task.entered[index], -(max(s.entry, task.start) - s.entry)
 
 
-def _steps(reach: dict[str, Reach], *spans: tuple[CarTask, Fraction, Fraction]) -> range:
-    """Steps at which every car of ``spans`` (car, lo, hi) can be within its ``[lo, hi)``."""
-    first = max(reach[t.id].earliest(lo) for t, lo, _ in spans)
-    last = min(reach[t.id].latest(hi) for t, _, hi in spans)
-    return range(first, last)
-
-
 def _same_direction(f, sf, s, ss, reach, pos, gap) -> list[str]:
-    """Rule 1: ``f`` (first on the section) stays ``gap`` ahead of ``s``; entries and exits in order."""
+    """Rule 1 at every instant: ``f`` (first on the section) stays ``gap`` ahead while both are on
+    it; entries and exits in the plan's order. Both move linearly within a step, so in a step during
+    which both can be on the section (``f`` before ``fhi`` at its start, at ``flo`` or past by its end,
+    the same for ``s``) the gap at the two ends of the step bounds it at every instant between."""
     out = []
     (flo, fhi), (slo, shi) = f.occupies(sf), s.occupies(ss)
     pf, ps = pos[f.id], pos[s.id]
-    shift = num(gap + sf.entry - ss.entry)  # (pf - f's entry) - (ps - s's entry) >= gap
-    for k in _steps(reach, (f, flo, fhi), (s, slo, shi)):
-        both = f"(and {_within(f, pf[k], flo, fhi)} {_within(s, ps[k], slo, shi)})"
-        out.append(f"(=> {both} (>= (- {pf[k]} {ps[k]}) {shift}))")
+    shift = gap + sf.entry - ss.entry  # (pf - f's entry) - (ps - s's entry) >= gap
+    for k in _window(reach, (f, flo, fhi), (s, slo, shi)):
+        rule = _implies([_lt(pf[k], fhi), _ge(pf[k + 1], flo), _lt(ps[k], shi), _ge(ps[k + 1], slo)],
+                        [_ahead(pf[k], ps[k], shift), _ahead(pf[k + 1], ps[k + 1], shift)])
+        out += [rule] if rule else []
     if ss.entry > s.start and sf.entry > f.start:
         for k in range(reach[s.id].earliest(ss.entry), reach[f.id].latest(sf.entry)):
             out.append(f"(=> (>= {ps[k]} {num(ss.entry)}) (>= {pf[k]} {num(sf.entry)}))")
@@ -276,38 +327,66 @@ def _same_direction(f, sf, s, ss, reach, pos, gap) -> list[str]:
 
 
 def _opposite(f, sf, s, ss, reach, pos, gap) -> list[str]:
-    """Rule 3: ``s`` gets on the section only once ``f`` has left it."""
+    """Rule 3 at every instant: ``s`` gets on the section only once ``f`` has left it.
+
+    ``f`` is on it while ``pf < fhi``, ``s`` from the instant ``ps >= slo``. In a step that starts
+    with ``f`` still on (or before) it and ends with ``s`` on it, both move linearly, so ``(pf - fhi)
+    - (ps - slo) >= 0`` at both ends of the step holds at every instant of it, in particular when
+    ``s`` gets on (``ps = slo``): ``f`` is past ``fhi`` then."""
     (_, fhi), (slo, _) = f.occupies(sf), s.occupies(ss)
     pf, ps = pos[f.id], pos[s.id]
-    return [
-        f"(=> (>= {ps[k]} {num(slo)}) (>= {pf[k]} {num(fhi)}))" if slo > s.start else f"(>= {pf[k]} {num(fhi)})"
-        for k in range(reach[s.id].earliest(slo), reach[f.id].latest(fhi))
-    ]
-
-
-def _near(task: CarTask, s: Stretch, node: str, gap: Fraction) -> tuple[Fraction, Fraction, bool]:
-    """``[lo, hi)`` where the car is on ``s`` less than ``gap`` from ``node``; whether node is the exit."""
-    lo, hi = task.occupies(s)
-    if node == s.exit_node:
-        return max(lo, s.exit - gap), hi, True
-    return lo, min(hi, s.entry + gap), False
-
-
-def _node(a, sa, b, sb, node, reach, pos, gap) -> list[str]:
-    """Rule 2: on two sections meeting at ``node``, the distances of the cars to it add up to ``gap``."""
-    alo, ahi, a_exit = _near(a, sa, node, gap)
-    blo, bhi, b_exit = _near(b, sb, node, gap)
-    if alo >= ahi or blo >= bhi:
-        return []
-    pa, pb = pos[a.id], pos[b.id]
-    # distance to the node: exit - p when the car drives towards it, p - entry when away from it
-    const = (sa.exit if a_exit else -sa.entry) + (sb.exit if b_exit else -sb.entry)
-    sign_a, sign_b = ("-" if a_exit else "+"), ("-" if b_exit else "+")
     out = []
-    for k in _steps(reach, (a, alo, ahi), (b, blo, bhi)):
-        both = f"(and {_within(a, pa[k], alo, ahi)} {_within(b, pb[k], blo, bhi)})"
-        total = f"(+ {num(const)} ({sign_a} {pa[k]}) ({sign_b} {pb[k]}))"
-        out.append(f"(=> {both} (>= {total} {num(gap)}))")
+    for k in range(max(reach[s.id].earliest(slo) - 1, 0), reach[f.id].latest(fhi)):
+        rule = _implies([_lt(pf[k], fhi), _ge(ps[k + 1], slo)],
+                        [_ahead(pf[k], ps[k], fhi - slo), _ahead(pf[k + 1], ps[k + 1], fhi - slo)])
+        out += [rule] if rule else []
+    return out
+
+
+def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[str, tuple[str, ...]],
+          gap: Fraction) -> list[str]:
+    """Rule 2 through ``node`` at every instant, ``f`` passing it first (the plan's order).
+
+    With ``u = p - (path position of node)`` for each car, the rules near the node read: both before
+    it (two sections coming in) ``-u_f - u_s >= gap``; both past it ``u_f + u_s >= gap``; ``f`` past and
+    ``s`` before ``u_f - u_s >= gap``. In a step where neither car crosses the node the configuration
+    holds for the whole step and the distance is linear in time: its two ends suffice. In a step
+    where one crosses, ``u_f - u_s >= gap`` is required at both ends; it is linear, so it holds at
+    every instant of the step, and it implies each of the three forms (``u_f - u_s <= u_f + u_s``
+    when ``u_s >= 0``, ``u_f - u_s <= -u_f - u_s`` when ``u_f <= 0``). Only the steps during which
+    both can be less than ``gap`` from the node get constraints: further away no rule can bind.
+    """
+    nf, ns = f.nodes[node], s.nodes[node]
+    zf = (max(f.start, nf - gap), min(f.goal, nf + gap))
+    zs = (max(s.start, ns - gap), min(s.goal, ns + gap))
+    if zf[0] >= zf[1] or zs[0] >= zs[1]:
+        return []
+    pf, ps = pos[f.id], pos[s.id]
+    out = []
+
+    def at(j: int) -> tuple[str, str]:
+        return f"(- {pf[j]} {num(nf)})", f"(- {ps[j]} {num(ns)})"
+
+    for k in _window(reach, (f, *zf), (s, *zs)):
+        near = [_lt(pf[k], zf[1]), _ge(pf[k + 1], zf[0]), _lt(ps[k], zs[1]), _ge(ps[k + 1], zs[0])]
+        if "false" in near:
+            continue
+        ends = (k, k + 1)
+        crossing = [f"(and {_lt(p[k], n)} {_ge(p[k + 1], n)})" for t, p, n in ((f, pf, nf), (s, ps, ns))
+                    if n < t.goal] or ["false"]
+        cases = [
+            (f"(or {' '.join(crossing)})", [_ahead(pf[j], ps[j], gap + nf - ns) for j in ends]),
+            (f"(and {_lt(pf[k + 1], nf)} {_lt(ps[k + 1], ns)})",
+             [f"(>= (- (+ {at(j)[0]} {at(j)[1]})) {num(gap)})" for j in ends]),
+            (f"(and {_ge(pf[k], nf)} {_ge(ps[k], ns)})", [f"(>= (+ {at(j)[0]} {at(j)[1]}) {num(gap)})" for j in ends]),
+            (f"(and {_ge(pf[k], nf)} {_lt(ps[k + 1], ns)})", [_ahead(pf[j], ps[j], gap + nf - ns) for j in ends]),
+        ]
+        for condition, consequences in cases:
+            rule = _implies([*near, condition], consequences)
+            out += [rule] if rule else []
+        if ns < s.goal:  # the order through the node: s is not past it while f is not
+            rule = _implies([_ge(ps[k + 1], ns)], [_ge(pf[k + 1], nf)])
+            out += [rule] if rule else []
     return out
 
 
