@@ -7,6 +7,7 @@ import pytest
 import z3
 
 from traffic.plan import solve as plan
+from traffic.random_instances import random_instances
 from traffic.refine import car_tasks, encode, lower_bound, min_steps, refine, tolerances
 from traffic.scenario import load, parse
 from traffic.validate import validate
@@ -63,11 +64,37 @@ def test_default_units_from_rest():
 
 def test_opposite_directions_cost_exactly_what_the_rules_force():
     # The plan sends A first through p_q (positions 5..25 of A, 8..28 of B). A at full speed is at
-    # 22.5 at step 5, 2.5 before q: by rule 2 at q, B is at most 7.5 then (0.5 before q), and
-    # needs 33 - 7.5 = 25.5 more at 6 per step at most: 5 steps, arrival at step 10 (alone: 7).
+    # 22.5 at step 5 and 28.5 at step 6: it crosses q at t = 16.25, and at that instant B must be
+    # at least e = 3 from q (rule 2 at every instant), at most at 5. With B at p5 and speed v5 at
+    # step 5, p5 + 1.25 v5 <= 5; from there B drives at most 3 (v5 + min(2, v5 + 1.5) + 2 + 2 + 2)
+    # by step 10, which stays below 33 for every v5 in [0, 2] (best 32.5 at v5 = 2, p5 = 2.5): B
+    # arrives at step 11. Checking rule 2 only at the steps gave 10 (B 0.5 before q at step 5,
+    # while A drives through q 1.25 later).
     result = refined(load("models/traffic/opposite.yaml"))
-    assert result.status == "solved" and result.lower_bound == 7 and result.trajectory.steps == 10
-    assert ("9", "unsat") in {(str(a.horizon), a.result) for a in result.attempts}
+    assert result.status == "solved" and result.lower_bound == 7 and result.trajectory.steps == 11
+    assert ("10", "unsat") in {(str(a.horizon), a.result) for a in result.attempts}
+
+
+def test_the_paper_example_keeps_27_steps_safe_at_every_instant():
+    scenario = load("models/traffic/paper.yaml")
+    result = refined(scenario)
+    assert result.status == "solved" and result.trajectory.steps == result.lower_bound == 27
+
+
+def test_random_instances_are_safe_at_every_instant():
+    # Every refined trajectory passes the exact continuous validator (refined() asserts it);
+    # the step-only encoding failed it on 10 of these 14 solved instances (issue 10).
+    base = load("models/traffic/paper.yaml")
+    solved = 0
+    for instance in random_instances(base, 10, seed=0):
+        p = plan(instance, timeout=20)
+        if p.status != "reached":
+            continue
+        result = refine(instance, p, timeout=30)
+        if result.trajectory is not None:
+            solved += 1
+            assert validate(instance, result.trajectory) == []  # the rules at every instant
+    assert solved >= 5
 
 
 def test_relaxation_of_the_timing_tolerance():

@@ -26,20 +26,20 @@ def verdict(text: str) -> str:
 def test_exported_script_has_the_search_verdicts(opposite):
     scenario, p, result = opposite
     seen = {a.horizon: a.result for a in result.attempts}
-    assert seen[9] == "unsat" and seen[10] == "sat"  # the search's answers, with its assumption literals
-    for horizon in (9, 10):
+    assert seen[10] == "unsat" and seen[11] == "sat"  # the search's answers, with its assumption literals
+    for horizon in (10, 11):
         assert verdict(smt2(scenario, p, horizon)) == seen[horizon]
 
 
 def test_cli_writes_a_standard_script(opposite, tmp_path, capsys):
     scenario, _, result = opposite
     out = tmp_path / "opposite.smt2"
-    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "9", "-o", str(out)]) == 0
+    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "10", "-o", str(out)]) == 0
     text = out.read_text()
     assert text.startswith("; refinement of scenario opposite") and "(set-logic QF_LRA)" in text
     assert text.rstrip().endswith("(check-sat)")
     assert verdict(text) == "unsat"
-    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "10"]) == 0
+    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "11"]) == 0
     assert verdict(capsys.readouterr().out) == "sat"
     assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "0"]) == 2
     assert main(["smt", "models/traffic/opposite.yaml"]) == 0  # the largest useful horizon: sat

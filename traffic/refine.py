@@ -10,12 +10,25 @@ car's path), defined by ``p[k + 1] = p[k] + dt * v[k]``: exactly the MDP step of
   (as in the MDP) and no longer constrains anybody;
 * approximate timing: a plan event (entering a piece at time t, reaching the goal) happens at the
   latest at step ``floor((t + tolerance) / dt)``;
-* the three rules of section 2 on the scenario's sections, between every two cars whose routes
-  share a section or a node, ordered by the plan (who enters a shared section first):
-  rule 1 (same section and direction): the first stays ``gap`` ahead, enters and leaves first;
-  rule 3 (opposite directions): the second may enter only once the first has left;
-  rule 2 (sections meeting at a node): the two distances to the node add up to ``gap``;
-  ``gap = security_distance + margin``.
+* the three rules of section 2 on the scenario's sections at every instant (docs/traffic.md,
+  "Semantics"), between every two cars whose routes share a section or a node, ordered by the plan
+  (who gets on a shared section first, who passes a shared node first). Within a step both cars
+  move linearly, so a distance that keeps one form during the step is bounded by its values at the
+  step's two ends; each rule is therefore written over whole steps:
+  rule 1 (same section and direction): in every step during which both can be on the section, the
+  first is ``gap`` ahead at both ends of the step; it also enters and leaves first;
+  rule 3 (opposite directions): in a step that starts with the first still on the section and ends
+  with the second on it, ``(p_first - its exit) - (p_second - its entry) >= 0`` at both ends, so the
+  second gets on only once the first has left;
+  rule 2 (through a shared node): in a step where neither car crosses the node, the form of their
+  distance through it (both coming, both gone, one each side) at both ends; in a step where one
+  crosses it, the first ``gap`` ahead of the second in node coordinates at both ends, which implies
+  every form at every instant (:func:`_node`);
+  ``gap = security_distance + margin``. These are sufficient conditions: a trajectory that meets
+  them is safe at every instant (the validator checks it exactly). They ask more than the rules
+  only in a few steps: one in which a car crosses a node, or gets on a shared section, while the
+  other is near it (the node-coordinate gap holds at both ends even where a weaker form would do),
+  and the one in which a car reaches its goal (its position at the end of that step still counts).
 
 Constraints are written only for the steps where both cars can be there: from the first step the
 car can reach the place when accelerating as hard as allowed, to the step by which approximate
