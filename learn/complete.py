@@ -42,11 +42,12 @@ def _num(x: Fraction) -> str:
     return f"{x.numerator}.0" if x.denominator == 1 else f"(/ {x.numerator}.0 {x.denominator}.0)"
 
 
-def encode(layout: Layout, state: InitialState) -> str:
-    """The SMT-LIB script (declarations and assertions) of the feasibility question."""
+def encode(layout: Layout, state: InitialState, horizon: int | None = None) -> str:
+    """The SMT-LIB script (declarations and assertions) of the feasibility question: every car at
+    its goal by step ``horizon`` (the episode limit when None)."""
     dt, top = _q(layout.time_step), _q(layout.max_speed)
     up, down = _q(layout.speed_step_up), _q(layout.speed_step_down)
-    horizon, e = layout.episode_steps, _q(layout.security_distance)
+    horizon, e = horizon or layout.episode_steps, _q(layout.security_distance)
     cars = [c for c in range(layout.n_cars) if state.present[c]]
     lines: list[str] = []
     pos: dict[int, list[str]] = {}
@@ -96,11 +97,12 @@ def encode(layout: Layout, state: InitialState) -> str:
     return "\n".join(lines) + "\n"
 
 
-def feasible(state: InitialState, timeout: float, layout: Layout | None = None) -> Verdict:
-    """Does a successful episode from ``state`` exist? z3 within ``timeout`` seconds."""
+def feasible(state: InitialState, timeout: float, layout: Layout | None = None, horizon: int | None = None) -> Verdict:
+    """Does a successful episode from ``state`` exist (within ``horizon`` steps, the episode limit
+    when None)? z3 within ``timeout`` seconds."""
     layout = resolve_layout(layout)
     began = time.perf_counter()
     solver = z3.Solver()
     solver.set(timeout=max(1, int(timeout * 1000)))
-    solver.from_string(encode(layout, InitialState.coerce(layout, state)))
+    solver.from_string(encode(layout, InitialState.coerce(layout, state), horizon))
     return Verdict(str(solver.check()), time.perf_counter() - began)

@@ -28,3 +28,12 @@ def test_an_instance_with_a_too_fast_follower_is_infeasible():
 def test_seed_11_is_infeasible_as_the_layered_solver_says():
     state, _ = sample_instance(LAYOUT, np.random.default_rng(11))
     assert feasible(state, 120.0, LAYOUT).result == "unsat"
+
+
+def test_a_shorter_horizon_than_one_car_needs_alone_is_infeasible():
+    # Car 1 alone from rest at 0 to its goal 150.4264 needs 27 steps (tests/test_refine.py).
+    present, position, speed = np.zeros(9, bool), np.zeros(9), np.zeros(9)
+    present[0] = True
+    state = InitialState.coerce(LAYOUT, {"present": present, "position": position, "speed": speed})
+    assert feasible(state, 60.0, LAYOUT, horizon=26).result == "unsat"
+    assert feasible(state, 60.0, LAYOUT, horizon=27).result == "sat"
