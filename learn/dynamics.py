@@ -15,6 +15,15 @@ with duration 1: position += speed, then speed += acceleration; here
 for an action component a in [-1, 1] (values outside are clipped), which is exactly the speed
 change allowed in one step of the refinement (section 5). A car whose position reaches its goal
 is finished: it leaves the road and no longer collides nor counts in the observation.
+
+Collisions follow the one continuous-time semantics (docs/traffic.md, "Semantics"): within a
+step a car on the road drives linearly, position + s * speed for s in [0, time_step], and is on
+the road until the instant it reaches its goal; the three rules of section 2 hold on the YAML's
+sections at every instant of the step. :func:`crosses` checks them in float64, exactly in the
+reals: it splits the step into the windows where two cars are each on one section (entries,
+exits and goals are the critical instants), where every gap is linear in s, so its smallest
+value over a window is at an end of the window, or 0 where two cars on one section pass each
+other. ``tests/test_env_continuous.py`` cross-checks it against ``traffic.validate.check_motions``.
 """
 
 from __future__ import annotations
@@ -24,7 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from learn.layout import LINEAR, OPPOSITE, SAME_DIRECTION, Layout
+from learn.layout import Layout
 
 
 class Cars(NamedTuple):
@@ -45,7 +54,9 @@ class Rewards:
     the start of the step (their speed after the action) plus ``distance_weight * min(gap, clamp)
     / clamp`` with gap the smallest distance between two cars on the road after the step (``clamp``
     if fewer than two), clamp = ``distance_clamp_factor * security_distance``. On top: ``success``
-    when every present car has crossed its goal, ``collision`` on a violation of the three rules.
+    when every present car has crossed its goal, ``collision`` on a violation of the three rules
+    at some instant of the step (:func:`crosses`; the gap of the shaping term is the one at the
+    end of the step only).
 
     Bound. Both shaping terms lie in [0, 1], so one step of an unsuccessful episode earns at most
     ``speed_weight + distance_weight`` (a collision step earns less); an episode has at most
@@ -72,42 +83,82 @@ def on_road(cars: Cars) -> np.ndarray:
     return cars.present & ~cars.finished
 
 
+def _leg(offsets: np.ndarray, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Leg index (into a (n, K) table of leg starts, +inf pads) and distance driven in it, per car
+    (half-open: a car exactly at a node is on the leg it is about to drive)."""
+    leg = np.maximum((position[..., None] >= offsets).sum(-1) - 1, 0)  # +inf pads never reached
+    return leg, position - offsets.ravel()[np.arange(len(offsets)) * offsets.shape[1] + leg]
+
+
+def _take(table: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """``table[car, index[..., car, k]]`` for a (n, K) table and (..., n, m) indices."""
+    return table.ravel()[(np.arange(len(table)) * table.shape[1])[:, None] + index]
+
+
 def locate(layout: Layout, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Leg index (into ``layout.leg_*``) and distance driven within that leg, per car."""
-    reached = position[..., None] >= layout.leg_offset  # (..., n, K), +inf pads never reached
-    leg = np.maximum(reached.sum(-1) - 1, 0)
-    offset = np.take_along_axis(np.broadcast_to(layout.leg_offset, leg.shape + layout.leg_offset.shape[-1:]),
-                                leg[..., None], axis=-1)[..., 0]
-    return leg, position - offset
+    """Piece leg index (into ``layout.leg_*``) and distance driven within that piece, per car."""
+    return _leg(layout.leg_offset, position)
 
 
-def pair_gaps(layout: Layout, cars: Cars) -> np.ndarray:
-    """(..., n, n) distance between cars i < j on the road under the rules of section 2.
-
-    ``inf`` where no rule relates the two cars (or either is off the road, or i >= j); ``0`` for
-    opposite directions on one piece (rule 3 forbids it at any distance).
-    """
-    n = layout.n_cars
-    leg, rel = locate(layout, cars.position)
-    i, j = np.arange(n)[:, None], np.arange(n)[None, :]
-    li, lj = leg[..., :, None], leg[..., None, :]
-    kind = layout.pair_kind[i, j, li, lj]
-    ri, rj = rel[..., :, None], rel[..., None, :]
-    linear = layout.pair_const[i, j, li, lj] + layout.pair_ci[i, j, li, lj] * ri + layout.pair_cj[i, j, li, lj] * rj
-    gap = np.select([kind == SAME_DIRECTION, kind == OPPOSITE, kind == LINEAR], [np.abs(ri - rj), 0.0, linear], np.inf)
-    road = on_road(cars)
-    related = road[..., :, None] & road[..., None, :] & (i < j)
-    return np.where(related, gap, np.inf)
+def _rule_gap(rows: np.ndarray, ri: np.ndarray, rj: np.ndarray) -> np.ndarray:
+    """The signed rule gap ``const + ci * ri + cj * rj`` of ``Layout.rules`` rows (4 first)."""
+    return rows[0] + rows[1] * ri + rows[2] * rj
 
 
 def min_gap(layout: Layout, cars: Cars) -> np.ndarray:
-    """Smallest distance between two cars on the road (``inf`` if no two are related)."""
-    gaps = pair_gaps(layout, cars)
-    return gaps.reshape(gaps.shape[:-2] + (-1,)).min(-1)
+    """Smallest distance between two cars on the road under the rules of section 2, now (``inf``
+    if no two are related; 0 for opposite directions on one section, which rule 3 forbids)."""
+    a, b = layout.pairs
+    width = layout.rules.shape[1]
+    leg, rel = _leg(layout.section_offset, cars.position)
+    rows = layout.rules.reshape(-1, 4)[np.arange(len(a)) * width * width + leg[..., a] * width + leg[..., b]]
+    rows = np.moveaxis(rows, -1, 0)
+    gap = _rule_gap(rows, rel[..., a], rel[..., b])
+    gap = np.where(rows[3] > 0, np.abs(gap), gap)
+    road = on_road(cars)
+    return np.where(road[..., a] & road[..., b], gap, np.inf).min(-1, initial=np.inf)
+
+
+def crosses(layout: Layout, cars: Cars) -> np.ndarray:
+    """Some pair of cars on the road breaks a rule at some instant s of the coming step, cars
+    driving ``position + s * speed`` (the current speed) until they reach their goal.
+
+    Exact in the reals for s in [0, time_step) and for the limits at time_step; the instant
+    time_step itself is the next state (:func:`collides` on it). Per car, its route sections
+    touched in the step (``step_sections``) and the window [lo, hi) of the step it spends on
+    each; per pair of cars and pair of such windows with an overlap of positive length, the
+    rule of the two sections applies and the gap is linear on the overlap: its infimum is at an
+    end, or 0 where two cars on one section pass each other. Shape: the batch shape.
+    """
+    dt, m, width, n = layout.time_step, layout.step_sections, layout.rules.shape[1], layout.n_cars
+    batch = cars.position.shape[:-1]
+    p, v = cars.position.reshape(-1, n, 1), cars.speed.reshape(-1, n, 1)
+    legs = (p >= layout.section_offset).sum(-1, keepdims=True) - 1 + np.arange(m)  # (B, n, m)
+    at = (np.arange(n) * layout.section_offset.shape[1])[:, None] + legs
+    enter, leave = layout.section_offset.ravel()[at], layout.section_offset.ravel()[at + 1]
+    moving = v > 0
+    pace = np.where(moving, v, 1.0)
+    lo = np.where(np.arange(m) == 0, 0.0, np.where(moving, (enter - p) / pace, np.inf))
+    hi = np.where(moving, np.minimum((np.minimum(leave, layout.goal[:, None]) - p) / pace, dt), dt)
+    live = ((cars.present & ~cars.finished).reshape(-1, n, 1) & (lo < hi)).reshape(len(p), -1)
+    ia, ib, row = layout.window_pairs
+    sections = np.minimum(legs, width - 1).reshape(len(p), -1)
+    index = row + sections[:, ia] * width + sections[:, ib]
+    rules = layout.rules.reshape(-1, 4)
+    # the pairs of windows where both cars drive, on two sections a rule relates
+    env, q = np.nonzero(live[:, ia] & live[:, ib] & (rules[index, 0] < np.inf))
+    windows = np.stack([lo, hi, p - enter, np.broadcast_to(v, lo.shape)], -1).reshape(len(p), -1, 4)
+    wa, wb = windows[env, ia[q]].T, windows[env, ib[q]].T  # (4, K): lo, hi, rel at s = 0, speed
+    ends = np.stack([np.maximum(wa[0], wb[0]), np.minimum(wa[1], wb[1])])  # the overlap
+    rows = rules[index[env, q]].T
+    g = _rule_gap(rows[:, None], wa[2] + wa[3] * ends, wb[2] + wb[3] * ends)  # (2, K) at both ends
+    low = np.where(rows[3] > 0, np.where(g[0] * g[1] < 0, 0.0, np.abs(g).min(0)), g.min(0))
+    broken = env[(ends[0] < ends[1]) & (low < layout.security_distance)]
+    return np.bincount(broken, minlength=len(p)).astype(bool).reshape(batch)
 
 
 def collides(layout: Layout, cars: Cars) -> np.ndarray:
-    """Some pair of cars on the road violates the security distance (rules 1-3 of section 2)."""
+    """Some pair of cars on the road violates the security distance (rules 1-3 of section 2) now."""
     return min_gap(layout, cars) < layout.security_distance
 
 
@@ -140,7 +191,7 @@ def step(layout: Layout, rewards: Rewards, cars: Cars, action: np.ndarray) -> tu
     gap = min_gap(layout, nxt)
     closeness = np.minimum(gap, clamp) / clamp
     success = ~on_road(nxt).any(-1)
-    collision = gap < layout.security_distance
+    collision = crosses(layout, cars) | (gap < layout.security_distance)
     reward = (rewards.speed_weight * mean_speed + rewards.distance_weight * closeness
               + np.where(success, rewards.success, 0.0) + np.where(collision, rewards.collision, 0.0))
     return nxt, reward, success | collision, success, collision

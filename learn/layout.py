@@ -9,8 +9,10 @@ A car's *route* here is its whole path from the path's first node up to its goal
 states may start before the paper's start positions). A car's state is its *position*: the
 distance driven from the path's first node.
 
-The three rules of section 2 between two cars are precomputed per pair of cars and pair of
-route legs (``pair_kind``) so that checking a state is table look-ups plus arithmetic.
+The three rules of section 2 hold on the YAML's *sections* (docs/traffic.md, "Semantics"), not on
+the pieces: between two cars they are precomputed per pair of cars and pair of route sections
+(``rule_kind``), so checking a state, or a step in continuous time (``learn.dynamics``), is table
+look-ups plus arithmetic. The piece legs (``leg_*``) give the observation's places.
 """
 
 from __future__ import annotations
@@ -66,11 +68,22 @@ class Layout:
     leg_length: np.ndarray
     leg_forward: np.ndarray
     pair_kind: np.ndarray
-    """(n, n, K, K) rule between car i on its leg ka and car j on its leg kb."""
+    """(n, n, K, K) the rules between car i on its piece leg ka and car j on its piece leg kb, as if
+    pieces were sections (``learn.complete`` reads them; the env's rules are ``rule_*``)."""
     pair_const: np.ndarray
     pair_ci: np.ndarray
     pair_cj: np.ndarray
     """For LINEAR pairs the gap is const + ci * rel_i + cj * rel_j (rel: distance driven in the leg)."""
+    section_offset: np.ndarray
+    """(n, S + step_sections) position where each section of each route starts (sections before
+    the goal); +inf pads, at least ``step_sections`` of them on every row."""
+    rules: np.ndarray
+    """(P, S, S, 4): for the pair of cars ``pairs[p]`` = (i, j), i < j, car i on its route section
+    sa and car j on its section sb, the rule as (const, ci, cj, same): the gap is ``g = const +
+    ci * rel_i + cj * rel_j`` (rel: distance driven in the section), ``|g|`` where ``same`` is 1
+    (rule 1: ci = 1, cj = -1); rule 3 is the gap 0 and no rule the gap +inf."""
+    step_sections: int
+    """The most route sections a car can be on within one step (at most max_speed * time_step)."""
     car_code: np.ndarray
     """(n, 2) the car identifiers in {-1, 0, 1}^2 (appendix D)."""
     slots: int
@@ -85,6 +98,19 @@ class Layout:
     @property
     def n_cars(self) -> int:
         return len(self.car_ids)
+
+    @functools.cached_property
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs of cars i < j, as two index arrays (the order of ``rules``)."""
+        return np.triu_indices(self.n_cars, 1)
+
+    @functools.cached_property
+    def window_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For every pair of cars and every two of their ``step_sections`` windows of one step: the
+        flat (car * step_sections + window) index of each side and the pair's row in ``rules``."""
+        m, width = self.step_sections, self.rules.shape[1]
+        p, wa, wb = (x.ravel() for x in np.indices((len(self.pairs[0]), m, m)))
+        return self.pairs[0][p] * m + wa, self.pairs[1][p] * m + wb, p * width * width
 
     @property
     def n_pieces(self) -> int:
@@ -139,6 +165,16 @@ def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
             leg_piece[i, k], leg_offset[i, k] = index[name], offset
             leg_length[i, k], leg_forward[i, k] = float(pieces[index[name]].length), forward
     tables = _pair_tables(routes, pieces, leg_length, width)
+    sections = [_route(scenario, scenario.sections, car.path, car.goal) for car in cars]
+    s_width = max(len(r) for r in sections)
+    reach = float(scenario.params.max_speed * scenario.params.time_step)
+    step_sections = max(_most_touched(route, reach) for route in sections)
+    section_offset = np.full((n, s_width + step_sections), np.inf)
+    section_length = np.zeros((n, s_width))
+    for i, route in enumerate(sections):
+        for k, (name, _, offset) in enumerate(route):
+            section_offset[i, k], section_length[i, k] = offset, float(scenario.section(name).length)
+    rules = _rule_rows(_pair_tables(sections, scenario.sections, section_length, s_width))
     users = np.zeros(len(pieces), dtype=np.int64)
     for route in routes:
         for name in {leg[0] for leg in route}:
@@ -159,6 +195,9 @@ def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
         pair_const=tables[1],
         pair_ci=tables[2],
         pair_cj=tables[3],
+        section_offset=section_offset,
+        rules=rules,
+        step_sections=step_sections,
         car_code=np.array([[k // 3 - 1, k % 3 - 1] for k in range(n)], dtype=np.float32),
         slots=int(users.max()),
         security_distance=float(params.security_distance),
@@ -176,14 +215,15 @@ def build_layout(scenario: Scenario | str | Path | None = None) -> Layout:
 
 
 def _route(scenario: Scenario, pieces, path: str, goal) -> list[tuple[str, bool, float]]:
-    """(piece, forward, start position) of every piece of ``path`` before ``goal``."""
+    """(piece, forward, start position) of every piece of ``path`` before ``goal``; ``pieces`` may
+    be the network's pieces or the scenario's sections themselves."""
     legs: list[tuple[str, bool, float]] = []
     offset = 0
     for step in scenario.path(path).steps:
         section = scenario.section(step.section)
         own, node = [], section.start
         while node != section.end:  # chain the section's pieces from its start node
-            piece = next(p for p in pieces if p.section == section.name and p.start == node)
+            piece = next(p for p in pieces if getattr(p, "section", p.name) == section.name and p.start == node)
             own.append(piece)
             node = piece.end
         for piece in own if step.forward else own[::-1]:
@@ -191,6 +231,27 @@ def _route(scenario: Scenario, pieces, path: str, goal) -> list[tuple[str, bool,
                 legs.append((piece.name, step.forward, float(offset)))
             offset += piece.length
     return legs
+
+
+def _most_touched(route: list[tuple[str, bool, float]], reach: float) -> int:
+    """How many legs of ``route`` a stretch [p, p + reach] can touch, at most (p on leg k, before
+    the start of leg k + 1)."""
+    starts = [offset for _, _, offset in route] + [np.inf]
+    return max(1 + sum(1 for s in starts[k + 1:-1] if s <= starts[k + 1] + reach) for k in range(len(route)))
+
+
+def _rule_rows(tables) -> np.ndarray:
+    """``Layout.rules`` from the (n, n, S, S) tables of :func:`_pair_tables`."""
+    kind, const, ci, cj = tables
+    i, j = np.triu_indices(kind.shape[0], 1)
+    kind, const, ci, cj = kind[i, j], const[i, j], ci[i, j], cj[i, j]
+    same = kind == SAME_DIRECTION
+    rows = np.zeros(kind.shape + (4,))
+    rows[..., 0] = np.where(kind == NONE, np.inf, np.where(kind == LINEAR, const, 0.0))
+    rows[..., 1] = np.where(same, 1.0, np.where(kind == LINEAR, ci, 0.0))
+    rows[..., 2] = np.where(same, -1.0, np.where(kind == LINEAR, cj, 0.0))
+    rows[..., 3] = same
+    return rows
 
 
 def _pair_tables(routes, pieces, leg_length: np.ndarray, width: int):

@@ -82,14 +82,15 @@ def test_dynamics_position_then_speed():
 
 
 def test_deceleration_stops_at_zero_and_finished_cars_leave_the_road():
-    # car 7 (goal 138) crosses its goal; car 8 then drives where car 7 stood without colliding
-    env, _ = env_at(c7=(137.0, 0.5), c8=(133.6, 2.0))
+    # car 7 (goal 138) crosses its goal 2 time units into the step, car 8 is then still 3 behind
+    # it (131 + 4 = 135); car 8 ends the step where car 7 stood without colliding
+    env, _ = env_at(c7=(137.0, 0.5), c8=(131.0, 2.0))
     action = np.zeros(9, np.float32)
     action[CARS["7"]] = -1.0
     obs, _, terminated, _, info = env.step(action)
     assert not terminated and not info["collision"]
     assert info["on_road"][CARS["7"]] == np.False_ and info["speed"][CARS["7"]] == 0.0
-    assert info["position"][CARS["8"]] == pytest.approx(139.6)
+    assert info["position"][CARS["8"]] == 137.0
     assert np.count_nonzero(obs.reshape(24, 6, 5)[..., 4]) == 1
 
 
