@@ -1,20 +1,26 @@
-"""Compile a traffic scenario into a network of stopwatch automata (section 4.2, appendix A).
+"""Compile a traffic scenario into a network of stopwatch automata (section 4.2, appendix A),
+sound at every instant for cars driven at nominal speed with instantaneous stops (issue 10).
 
 * one process ``car<id>`` per car with a progress clock ``x`` (distance driven, divided by the
-  nominal speed): per leg ``at_<piece>`` (standing at the piece's entry node, ``x`` stopped),
-  ``on_<piece>`` (driving at nominal speed) and finally ``done``;
-* one process ``<piece>`` per piece driven by two or more cars (the paper: intersections only),
-  with clock ``y`` reset at every entry: ``free`` / ``blocked_<dir>`` / ``semifree_<dir>``.
-  Entries in one direction are at least e apart; an entry in the other direction waits until
-  the last car has left and e more (length + e after the last entry, appendix A);
-* one FIFO channel ``q_<piece>_<dir>`` per directed piece where two or more cars may stand at
-  its exit: a car pushes itself when it reaches the exit and pops itself when it enters its next
-  piece, so cars leave a node in the order they reached it (no overtaking);
+  nominal speed): per leg ``at_<piece>`` (before the piece's entry point: standing, ``x``
+  stopped, where the car may wait there, else it must go on at once), ``on_<piece>`` (driving)
+  and finally ``done``; a passage that needs several handshakes goes through urgent ``go_``
+  locations at the same instant;
+* one process ``pt_<point>`` per point (node of the subdivided network) used by two or more cars
+  (:mod:`traffic.geometry`): ``free`` / ``blocked`` (``y <= e``), and ``held`` while a car that
+  starts at or near it has not passed it: two passages are at least e apart in time;
+* one process ``st_<stretch>`` per two-way stretch, clock ``y``: ``free`` / ``blocked_<dir>`` /
+  ``semifree_<dir>`` (appendix A's intersection automaton on the whole stretch, length + e after
+  the last entry), ``held_<dir>`` while cars that start inside it have not departed;
+* one FIFO channel ``q_<piece>_<dir>`` per lane where cars may stand: a car pushes itself when it
+  enters the piece and pops itself when it leaves its exit, so its capacity bounds the cars on
+  the piece and they leave in the order they entered;
 * goal: every car ``done``; declared bounds: ``remaining >= max(total_i - car_i.x)``, the paper's
-  ``keepExploring`` (appendix B), and one conditional bound per car and controlled piece ahead
-  of it that a controller currently closes to the car (:func:`_wait_bounds`).
+  ``keepExploring`` (appendix B), and one conditional bound per car and controller ahead of it
+  that currently keeps the car back (:func:`_wait_bounds`).
 
-Where and why this departs from the paper: docs/traffic.md, "Deviations".
+Why every plan of this model is safe at every instant (the waits realised e, 2e, ... before the
+point, :mod:`traffic.realize`) and where it departs from the paper: docs/traffic.md.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from swa.model import (
     Reset,
     Sync,
 )
+from traffic.geometry import Geometry, analyse
 from traffic.network import Leg, Network, subdivide
 from traffic.scenario import Scenario
 
@@ -46,159 +53,208 @@ def car_process(car_id: str) -> str:
     return f"car{car_id}"
 
 
-def enter_event(piece: str, forward: bool) -> str:
-    return f"enter_{piece}_{DIRECTIONS[forward]}"
-
-
 def queue_name(piece: str, forward: bool) -> str:
     return f"q_{piece}_{DIRECTIONS[forward]}"
 
 
-def compile_scenario(scenario: Scenario, network: Network | None = None) -> Model:
-    """The swa model of ``scenario`` (its time-optimal trace is the high-level plan)."""
+def compile_scenario(scenario: Scenario, network: Network | None = None,
+                     geometry: Geometry | None = None) -> Model:
+    """The swa model of ``scenario`` (its time-optimal trace is the high-level plan).
+
+    Raises :class:`traffic.geometry.GeometryError` for a scenario the construction does not support.
+    """
     network = network or subdivide(scenario)
+    g = geometry or analyse(scenario, network)
     speed = scenario.params.nominal_speed
-    queues = exit_queues(network)
-    controlled = {p.name for p in network.pieces if sum(map(len, network.users(p.name).values())) >= 2}
-    cars = tuple(
-        _car(car_id, legs, network.behind.get(car_id), queues, controlled, speed)
-        for car_id, legs in network.routes.items()
-    )
-    controllers = tuple(
-        _controller(p.name, network.users(p.name), p.length / speed, scenario.params.security_distance / speed)
-        for p in network.pieces
-        if p.name in controlled
-    )
+    gap = scenario.params.security_distance / speed
+    lanes = {lane: members for lane, members in g.lanes.items() if g.fifo(lane)}
+    cars = tuple(_car(g, car_id, lanes, speed) for car_id in network.routes)
+    points = tuple(_point(g, name, gap) for name in sorted(g.controlled))
+    stretches = {st.name: st for st in g.stretch_of.values()}
+    controllers = tuple(_stretch(st, speed, gap) for _, st in sorted(stretches.items()))
     channels = tuple(
-        Channel(queue_name(piece, fwd), len(members), tuple(car_process(c) for c in members))
-        for (piece, fwd), members in queues.items()
+        Channel(queue_name(*lane), _capacity(g, lane), tuple(car_process(c) for c in members))
+        for lane, members in lanes.items()
     )
-    init = _init(network, queues)
-    events = tuple(
-        enter_event(p.name, fwd) for p in network.pieces if p.name in controlled
-        for fwd, users in network.users(p.name).items() if users
-    )
+    events = sorted({e.sync.label for p in (*cars, *points, *controllers) for e in p.edges if e.sync})
     return Model(
         name=scenario.name,
-        events=events,
+        events=tuple(events),
         channels=channels,
-        processes=(*init, *cars, *controllers),
+        processes=(*_init(g, lanes), *cars, *points, *controllers),
         goal=tuple(GoalAtom(car_process(c), "done") for c in network.routes),
         remaining=(
             Remaining(tuple(BoundTerm(_total(ls) / speed, f"{car_process(c)}.x") for c, ls in network.routes.items())),
-            *_wait_bounds(network, controlled, speed, scenario.params.security_distance / speed),
+            *_wait_bounds(g, speed, gap),
         ),
     )
 
 
-def _wait_bounds(network: Network, controlled: set[str], speed: Fraction, gap: Fraction) -> tuple[Remaining, ...]:
-    """Lower bounds for a car that must still enter a piece its controller keeps closed to it.
+def _capacity(g: Geometry, lane) -> int:
+    starter = any(g.start_lane.get(c) == lane for c in g.lanes[lane])
+    return min(len(g.lanes[lane]), g.capacity.get(lane, 0) + starter)
 
-    While car ``c`` has not yet entered piece ``p`` (it is in a location before ``on_p``) and the
-    controller of ``p`` is in ``blocked_d``/``semifree_d`` of the other direction, ``c`` cannot enter
-    before ``y`` reaches length + e (the controller's way back to ``free``; entries of the other
-    direction only push it later); in ``blocked`` of its own direction, not before ``y`` reaches e.
-    ``c`` cannot reach the entry before ``x`` reaches it either (clocks run at rate <= 1), and
-    after entering it still drives the rest of its route at nominal speed, so
-    ``max(entry - x, wait - y) + (total - entry)`` is admissible in such states. It makes the search
-    see the forced waits at intersections that the largest remaining distance ignores.
+
+def point_process(point: str) -> str:
+    return f"pt_{point}"
+
+
+def stretch_process(stretch: str) -> str:
+    return f"st_{stretch}"
+
+
+def _passage_syncs(g: Geometry, car: str, index: int) -> list[Sync]:
+    """The handshakes of the car's passage ``index`` (entering leg ``index``; len(legs): goal)."""
+    legs = g.network.routes[car]
+    rp = g.route_points[car]
+    here = [rp[index]] + (list(g.goal_near[car]) if index == len(legs) else [])
+    syncs = []
+    for name in here:
+        if name in g.controlled:
+            hold = g.holds.get(name)
+            mine = hold is not None and hold.car == car and hold.passage == index
+            syncs.append(Sync(f"release_{name}" if mine else f"pass_{name}", True))
+    for name, hold in sorted(g.holds.items()):
+        if hold.car == car and hold.passage == index and name not in here:
+            syncs.append(Sync(f"release_{name}", True))
+    if index < len(legs):
+        st = g.in_stretch(legs[index])
+        if st is not None:
+            if index == 0:
+                syncs.append(Sync(f"start_{st.name}", True))
+            elif g.in_stretch(legs[index - 1]) is not st:
+                syncs.append(Sync(f"enter_{st.name}_{g.direction(legs[index])}", True))
+    return syncs
+
+
+def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining, ...]:
+    """Lower bounds for a car whose next passages a controller currently keeps closed to it.
+
+    While car ``c`` has not yet made passage ``i`` (it is in a location before ``on_p``) and a
+    controller that this passage handshakes with cannot take it before its clock ``y`` reaches W
+    (a point controller in ``blocked``: W = e; a stretch controller in ``blocked_d`` /
+    ``semifree_d`` of the other direction: W = length + e, the way back to ``free``, which more
+    entries only delay; in ``blocked`` of the car's own direction: W = e), ``c`` cannot make the
+    passage before ``W - y`` from now, nor before ``x`` reaches the passage's position (clocks run
+    at rate <= 1), and it still drives the rest of its route at nominal speed after it, so
+    ``max(entry - x, W - y) + (total - entry)`` is admissible in such states.
     """
     out = []
-    for car_id, legs in network.routes.items():
+    for car_id, legs in g.network.routes.items():
         name, total = car_process(car_id), _total(legs) / speed
         before: list[str] = []
-        for leg in legs:
+        for i, leg in enumerate(legs):
             before.append(f"at_{leg.piece}")
-            if leg.piece in controlled:
-                users = network.users(leg.piece)
-                length, entry = network.piece(leg.piece).length / speed, leg.offset / speed
-                own, other = DIRECTIONS[leg.forward], DIRECTIONS[not leg.forward]
-                closed = ([((f"blocked_{other}", f"semifree_{other}"), length + gap), ((f"blocked_{own}",), gap)]
-                          if users[True] and users[False] else [(("blocked",), gap)])
-                for states, wait in closed:
-                    out.append(Remaining(
-                        (BoundTerm(entry, f"{name}.x"), BoundTerm(wait, f"{leg.piece}.y")),
-                        total - entry,
-                        (LocationSet(name, tuple(before)), LocationSet(leg.piece, states)),
-                    ))
+            entry = leg.offset / speed
+            closed = []
+            for sync in _passage_syncs(g, car_id, i):
+                kind, _, rest = sync.label.partition("_")
+                if kind == "pass":
+                    closed.append((point_process(rest), ("blocked",), gap))
+                elif kind == "enter":
+                    st = g.stretch_of[g.network.piece(leg.piece).section]
+                    own = rest[len(st.name) + 1:]
+                    other = "bwd" if own == "fwd" else "fwd"
+                    length = st.length / speed
+                    closed += [(stretch_process(st.name), (f"blocked_{other}", f"semifree_{other}"), length + gap),
+                               (stretch_process(st.name), (f"blocked_{own}",), gap)]
+            for proc, states, wait in closed:
+                out.append(Remaining(
+                    (BoundTerm(entry, f"{name}.x"), BoundTerm(wait, f"{proc}.y")),
+                    total - entry,
+                    (LocationSet(name, tuple(before)), LocationSet(proc, states)),
+                ))
             before.append(f"on_{leg.piece}")
     return tuple(out)
-
-
-def exit_queues(network: Network) -> dict[tuple[str, bool], list[str]]:
-    """Directed piece -> the cars that may stand at its exit, when there are two or more.
-
-    A car stands at the exit of every leg (at the last one it waits, in ``arrived``, until the
-    cars ahead of it have left its goal node), and at the exit of the piece it starts behind
-    (``Network.behind``).
-    """
-    members: dict[tuple[str, bool], list[str]] = {}
-    for car_id, legs in network.routes.items():
-        stops = [(leg.piece, leg.forward) for leg in legs]
-        if car_id in network.behind:
-            stops.insert(0, network.behind[car_id])
-        for stop in stops:
-            members.setdefault(stop, []).append(car_id)
-    return {k: v for k, v in members.items() if len(v) >= 2}
 
 
 def _total(legs: tuple[Leg, ...]) -> Fraction:
     return legs[-1].offset + legs[-1].length
 
 
-def _car(car_id, legs, behind, queues, controlled, speed) -> Process:
+def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
     name = car_process(car_id)
     x = f"{name}.x"
+    legs = g.network.routes[car_id]
     locations: list[Location] = []
     edges: list[Edge] = []
-    stands_behind = behind if behind in queues else None
+
+    def stand(loc: str, index: int, position: Fraction, initial: bool = False) -> Location:
+        if g.may_wait(car_id, index):
+            return Location(loc, initial=initial, stopped=(x,))
+        return Location(loc, initial=initial, invariant=(Atom(x, "<=", position),))
+
+    def passage(source: str, target: str, index: int, position: Fraction, ops: tuple) -> None:
+        syncs = _passage_syncs(g, car_id, index)
+        steps = [source] + [f"go{index}_{k}" for k in range(1, len(syncs))] + [target]
+        for k in range(1, len(syncs)):
+            locations.append(Location(steps[k], urgent=True, stopped=(x,)))
+        for k in range(max(1, len(syncs))):
+            edges.append(Edge(
+                steps[k], steps[k + 1] if syncs else target,
+                guard=(Atom(x, "==", position),) if k == 0 else (),
+                sync=syncs[k] if syncs else None,
+                channel_ops=ops if k == 0 else (),
+            ))
+
+    previous = g.start_lane.get(car_id)
     for k, leg in enumerate(legs):
         start, end = leg.offset / speed, (leg.offset + leg.length) / speed
         here = (leg.piece, leg.forward)
-        locations.append(Location(f"at_{leg.piece}", initial=k == 0, stopped=(x,)))
+        locations.append(stand(f"at_{leg.piece}", k, start, initial=k == 0))
         locations.append(Location(f"on_{leg.piece}", invariant=(Atom(x, "<=", end),)))
-        previous = (legs[k - 1].piece, legs[k - 1].forward) if k else stands_behind
-        edges.append(Edge(
-            f"at_{leg.piece}", f"on_{leg.piece}",
-            guard=(Atom(x, "==", start),),
-            sync=Sync(enter_event(*here), True) if leg.piece in controlled else None,
-            channel_ops=(ChannelOp(queue_name(*previous), False, name),) if previous in queues else (),
-        ))
-        queued = (ChannelOp(queue_name(*here), True, name),) if here in queues else ()
-        last = k == len(legs) - 1
-        target = f"at_{legs[k + 1].piece}" if not last else "arrived" if queued else "done"
-        edges.append(Edge(f"on_{leg.piece}", target, guard=(Atom(x, "==", end),), channel_ops=queued))
-        if last and queued:
-            locations.append(Location("arrived", stopped=(x,)))
-            edges.append(Edge("arrived", "done", channel_ops=(ChannelOp(queue_name(*here), False, name),)))
+        ops = ((ChannelOp(queue_name(*previous), False, name),) if previous in lanes else ()) + (
+            (ChannelOp(queue_name(*here), True, name),) if here in lanes else ())
+        passage(f"at_{leg.piece}", f"on_{leg.piece}", k, start, ops)
+        previous = here
+        if k < len(legs) - 1:
+            edges.append(Edge(f"on_{leg.piece}", f"at_{legs[k + 1].piece}", guard=(Atom(x, "==", end),)))
+    last = legs[-1]
+    end = _total(legs) / speed
+    ops = (ChannelOp(queue_name(last.piece, last.forward), False, name),) if (last.piece, last.forward) in lanes else ()
+    if ops or _passage_syncs(g, car_id, len(legs)):
+        edges.append(Edge(f"on_{last.piece}", "arrived", guard=(Atom(x, "==", end),)))
+        locations.append(stand("arrived", len(legs), end))
+        passage("arrived", "done", len(legs), end, ops)
+    else:
+        edges.append(Edge(f"on_{last.piece}", "done", guard=(Atom(x, "==", end),)))
     locations.append(Location("done", stopped=(x,)))
     return Process(name, (x,), tuple(locations), tuple(edges))
 
 
-def _controller(piece: str, users: dict[bool, list[str]], length: Fraction, gap: Fraction) -> Process:
-    """Free / blocked / semi-free (appendix A, figure "intersection automaton").
+def _point(g: Geometry, point: str, gap: Fraction) -> Process:
+    """Passages of a point at least e apart; ``held`` while a car at or near it has not passed."""
+    y = f"{point_process(point)}.y"
+    hold = g.holds.get(point)
+    locations = [Location("free", initial=hold is None, stopped=(y,)),
+                 Location("blocked", invariant=(Atom(y, "<=", gap),))]
+    edges = [
+        Edge("free", "blocked", sync=Sync(f"pass_{point}", False), resets=(Reset(y, Fraction(0)),)),
+        Edge("blocked", "free", guard=(Atom(y, "==", gap),), resets=(Reset(y, Fraction(0)),)),
+    ]
+    if hold is not None:
+        locations.insert(0, Location("held", initial=True, stopped=(y,)))
+        edges.append(Edge("held", "blocked", sync=Sync(f"release_{point}", False), resets=(Reset(y, hold.reset),)))
+    return Process(point_process(point), (y,), tuple(locations), tuple(edges))
+
+
+def _stretch(st, speed: Fraction, gap: Fraction) -> Process:
+    """Free / blocked / semi-free (appendix A, figure "intersection automaton") on a whole stretch.
 
     ``blocked_d``: a car just entered in direction d, nobody may enter for ``gap`` (= e);
     ``semifree_d``: one more car may enter in direction d; after length + e without entry the
-    section is empty and ``free`` again. With a single direction, semi-free and free allow the
-    same entries, so the automaton is just free <-> blocked.
+    stretch is empty and ``free`` again. ``held_d_k``: k cars that start inside it (direction d)
+    have not departed; the last one's departure counts as an entry that long ago (its distance
+    from the stretch's entry, or 0 when several started there).
     """
-    y = f"{piece}.y"
-    directions = [fwd for fwd in (True, False) if users[fwd]]
-    free = Location("free", initial=True, stopped=(y,))
-    locations = [free]
+    y = f"{stretch_process(st.name)}.y"
+    length = st.length / speed
+    locations = [Location("free", initial=not st.starters, stopped=(y,))]
     edges = []
-    for fwd in directions:
+    for fwd in (True, False):
         d = DIRECTIONS[fwd]
-        enter = Sync(enter_event(piece, fwd), False)
+        enter = Sync(f"enter_{st.name}_{d}", False)
         reset = (Reset(y, Fraction(0)),)
-        if len(directions) == 1:
-            locations.append(Location("blocked", invariant=(Atom(y, "<=", gap),)))
-            edges += [
-                Edge("free", "blocked", sync=enter, resets=reset),
-                Edge("blocked", "free", guard=(Atom(y, "==", gap),), resets=reset),
-            ]
-            continue
         blocked, semi = f"blocked_{d}", f"semifree_{d}"
         locations += [
             Location(blocked, invariant=(Atom(y, "<=", gap),)),
@@ -210,15 +266,26 @@ def _controller(piece: str, users: dict[bool, list[str]], length: Fraction, gap:
             Edge(semi, blocked, sync=enter, resets=reset),
             Edge(semi, "free", guard=(Atom(y, "==", length + gap),), resets=reset),
         ]
-    return Process(piece, (y,), tuple(locations), tuple(edges))
+    if st.starters:
+        d = DIRECTIONS[st.starters[0][1]]
+        n = len(st.starters)
+        v = st.starters[0][2] / speed if n == 1 else Fraction(0)
+        start = Sync(f"start_{st.name}", False)
+        for k in range(n, 0, -1):
+            locations.insert(0, Location(f"held_{d}_{k}", initial=k == n, stopped=(y,)))
+            if k > 1:
+                edges.append(Edge(f"held_{d}_{k}", f"held_{d}_{k - 1}", sync=start))
+        edges.append(Edge(f"held_{d}_1", f"blocked_{d}" if v < gap else f"semifree_{d}", sync=start,
+                          resets=(Reset(y, v),)))
+    return Process(stretch_process(st.name), (y,), tuple(locations), tuple(edges))
 
 
-def _init(network: Network, queues) -> tuple[Process, ...]:
-    """Cars that start inside a section stand at the exit of the piece behind them: an urgent
-    first move puts them in its queue before anyone can reach that exit (time 0)."""
+def _init(g: Geometry, lanes) -> tuple[Process, ...]:
+    """Cars stand at the exit of the lane behind their start: an urgent first move puts them in
+    its queue before anyone can enter that lane (time 0)."""
     pushes = tuple(
-        ChannelOp(queue_name(*network.behind[c]), True, car_process(c))
-        for c in network.routes if network.behind.get(c) in queues
+        ChannelOp(queue_name(*g.start_lane[c]), True, car_process(c))
+        for c in g.network.routes if g.start_lane.get(c) in lanes
     )
     if not pushes:
         return ()

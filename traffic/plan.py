@@ -1,18 +1,21 @@
 """The high-level plan (section 4): solve the compiled model time-optimally and read, per car,
-when it enters and leaves each piece and where it waits. The JSON form is a documented
+when it enters and leaves each piece and where it waits, and its motion at nominal speed with
+the waits where the car really stands (:mod:`traffic.realize`). The JSON form is a documented
 contract (docs/traffic.md, "Plan JSON").
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Any
 
 import swa
 from swa.check import Stats
 from traffic.compile import car_process, compile_scenario
+from traffic.geometry import analyse
 from traffic.network import Network, subdivide
+from traffic.realize import Motion, realize
 from traffic.scenario import Scenario
 
 
@@ -40,7 +43,9 @@ class CarPlan:
     events: tuple[Event, ...]
     waits: tuple[Wait, ...]
     done: Fraction
-    """When the car is at its goal and clear of the cars ahead (``done`` location)."""
+    """When the car reaches its goal (after the cars ahead of it there: ``done`` location)."""
+    motion: Motion = ()
+    """(time, path position) breakpoints at nominal speed or standing, from 0 to ``done``."""
 
 
 @dataclass(frozen=True)
@@ -62,9 +67,14 @@ def solve(
 ) -> Plan:
     """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*."""
     network = subdivide(scenario)
-    model = compile_scenario(scenario, network)
+    geometry = analyse(scenario, network)
+    model = compile_scenario(scenario, network, geometry)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states)
     cars = plan_cars(network, result.trace) if result.status == "reached" else ()
+    if cars:
+        params = scenario.params
+        motions = realize(geometry, cars, params.security_distance, params.nominal_speed)
+        cars = tuple(replace(c, motion=motions[c.id]) for c in cars)
     return Plan(result.status, result.time, result.optimal, cars, result.stats)
 
 
@@ -116,6 +126,7 @@ def to_json(plan: Plan) -> dict[str, Any]:
                 ],
                 "waits": [{"section": w.section, "from": exact(w.start), "to": exact(w.end)} for w in car.waits],
                 "done": exact(car.done),
+                "motion": [[exact(t), exact(p)] for t, p in car.motion],
             }
             for car in plan.cars
         ],
