@@ -51,7 +51,7 @@ import z3
 
 from traffic.network import subdivide
 from traffic.params import Params
-from traffic.plan import Plan
+from traffic.plan import Event, Plan
 from traffic.scenario import Car, Scenario
 from traffic.trajectory import Trajectory
 
@@ -107,14 +107,16 @@ def route(scenario: Scenario, car: Car) -> tuple[Stretch, ...]:
     return tuple(out)
 
 
-def car_tasks(scenario: Scenario, plan: Plan) -> tuple[CarTask, ...]:
-    """Per car of the scenario, its route and the plan's events in path coordinates."""
+def car_tasks(scenario: Scenario, plan: Plan | None) -> tuple[CarTask, ...]:
+    """Per car of the scenario, its route and the plan's events in path coordinates. Without a
+    plan (``None``: for :func:`encode` with ``free_order``) the events are empty and every time 0."""
     network = subdivide(scenario)
     section_of = {p.name: p.section for p in network.pieces}
-    plans = {c.id: c for c in plan.cars}
+    plans = {} if plan is None else {c.id: c.events for c in plan.cars}
     tasks = []
     for index, car in enumerate(scenario.cars):
-        legs, events = network.routes[car.id], plans[car.id].events
+        legs = network.routes[car.id]
+        events = plans.get(car.id) or tuple(Event("", "", Fraction(0), Fraction(0)) for _ in legs)
         first_on: dict[str, Fraction] = {}
         for leg, event in zip(legs, events, strict=True):
             first_on.setdefault(section_of[leg.piece], event.enter)
@@ -126,8 +128,9 @@ def car_tasks(scenario: Scenario, plan: Plan) -> tuple[CarTask, ...]:
         nodes = {node: at for s in stretches for node, at in ((s.entry_node, s.entry), (s.exit_node, s.exit))}
         passes = {node: (0, Fraction(0), index) if at < car.start else (2, Fraction(0), index) if at > car.goal
                   else (1, departures[at], index) for node, at in nodes.items()}
-        tasks.append(CarTask(car.id, car.start, car.goal, car.speed or Fraction(0), stretches,
-                             tuple((pos, t) for pos, t in timed if pos > car.start), entered, nodes, passes))
+        events_timed = () if plan is None else tuple((pos, t) for pos, t in timed if pos > car.start)
+        tasks.append(CarTask(car.id, car.start, car.goal, car.speed or Fraction(0), stretches, events_timed,
+                             entered, nodes, passes))
     return tuple(tasks)
 
 
@@ -208,6 +211,9 @@ class Encoding:
     goals: dict[str, Fraction]
     initial: dict[str, tuple[Fraction, Fraction]]
     """Car -> (start, initial speed): the values of the step-0 numerals."""
+    choices: tuple[str, ...] = ()
+    """Boolean variables of a free-order encoding: one per pair of cars and shared section or node,
+    true when the first car of the pair goes first."""
 
     def at_goal(self, steps: int) -> str:
         """Every car at or past its goal at step ``steps`` (<= horizon)."""
@@ -216,14 +222,18 @@ class Encoding:
     def script(self) -> str:
         """Declarations and assertions (no ``check-sat``)."""
         names = [t for terms in (*self.positions.values(), *self.speeds.values()) for t in terms[1:]]
-        lines = [f"(declare-fun {n} () Real)" for n in names]
+        lines = [f"(declare-fun {n} () Real)" for n in names] + [f"(declare-fun {b} () Bool)" for b in self.choices]
         lines += [f"(assert {a})" for a in self.assertions]
         return "\n".join(lines) + "\n"
 
 
 def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: Fraction | None,
-           margin: Fraction = Fraction(0)) -> Encoding:
-    """Section 5's constraints for ``horizon`` steps (see the module docstring)."""
+           margin: Fraction = Fraction(0), free_order: bool = False) -> Encoding:
+    """Section 5's constraints for ``horizon`` steps (see the module docstring). With
+    ``free_order`` the plan's order is not imposed: for every pair of cars and every section or node
+    they share, a Boolean chooses who goes first and guards that order's constraints (the
+    tolerance must then be None: approximate timing needs a plan)."""
+    assert not (free_order and tolerance is not None), "approximate timing needs the plan"
     dt = params.time_step
     up, down, top, step = (num(params.max_acceleration * dt), num(params.max_deceleration * dt),
                            num(params.max_speed), num(dt))
@@ -241,10 +251,18 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
         out += [f"(>= {p[k]} {num(pos)})" for pos, k in reach[t.id].deadlines]
         positions[t.id], speeds[t.id] = tuple(p), tuple(v)
     gap = params.security_distance + margin
+    choices: list[str] = []
     for a, b in combinations(tasks, 2):
-        out += _pair(a, b, reach, positions, gap)
+        for rule, a_first, b_first, planned in _conflicts(a, b):
+            if not free_order:
+                out += rule(*(a_first if planned else b_first), reach, positions, gap)
+                continue
+            choice = f"first.{len(choices)}"
+            choices.append(choice)
+            out += [f"(=> {choice} {c})" for c in rule(*a_first, reach, positions, gap)]
+            out += [f"(=> (not {choice}) {c})" for c in rule(*b_first, reach, positions, gap)]
     return Encoding(horizon, tolerance, positions, speeds, tuple(out), {t.id: t.goal for t in tasks},
-                    {t.id: (t.start, t.speed) for t in tasks})
+                    {t.id: (t.start, t.speed) for t in tasks}, tuple(choices))
 
 
 def _lt(term: str, bound: Fraction) -> str:
@@ -296,19 +314,18 @@ def _window(reach: dict[str, Reach], *zones: tuple[CarTask, Fraction, Fraction])
     return range(max(first, 0), last)
 
 
-def _pair(a: CarTask, b: CarTask, reach: dict[str, Reach], pos: dict[str, tuple[str, ...]],
-          gap: Fraction) -> list[str]:
-    out: list[str] = []
+def _conflicts(a: CarTask, b: CarTask):
+    """What two cars share: ``(rule, arguments with a first, arguments with b first, the plan puts a
+    first)`` per section (rule 1 or 3) and per node (rule 2). Who is first on a section: who gets on
+    it first in the plan (for cars starting on it, the one ahead); through a node: who passes it
+    first."""
     for ia, sa in enumerate(a.stretches):
         for ib, sb in enumerate(b.stretches):
             if sa.section == sb.section:
-                (f, sf), (s, ss) = sorted(((a, ia), (b, ib)), key=lambda c: _arrival(*c))
                 rule = _same_direction if sa.forward == sb.forward else _opposite
-                out += rule(f, f.stretches[sf], s, s.stretches[ss], reach, pos, gap)
+                yield rule, (a, sa, b, sb), (b, sb, a, sa), _arrival(a, ia) <= _arrival(b, ib)
     for node in sorted(set(a.nodes) & set(b.nodes)):
-        f, s = sorted((a, b), key=lambda t: t.passes[node])
-        out += _node(f, s, node, reach, pos, gap)
-    return out
+        yield _node, (a, b, node), (b, a, node), a.passes[node] < b.passes[node]
 
 
 def _arrival(task: CarTask, index: int) -> tuple[Fraction, Fraction]:
