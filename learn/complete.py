@@ -2,13 +2,22 @@
 
 The layered solver (sections 4 and 5) fixes the crossing order by the time-optimal high-level plan
 and refines only that order, so an "infeasible" or "timeout" of it does not prove that no solution
-exists. This module asks the question directly, in exact arithmetic, on the env's own discrete
-model (appendix D, docs/env.md): a real speed ``v[c][k]`` per car and step, ``p[c][k + 1] =
-p[c][k] + dt * v[c][k]``, the speed and acceleration bounds, the three rules of section 2 on the
-env's pieces (its pair table ``Layout.pair_kind``) at every step 1..85 between every two cars still
-on the road, and every car at its goal at step ``episode_steps``. The crossing order is free.
-``sat`` means a successful episode exists (in exact arithmetic), ``unsat`` that none does.
-It shares no code with ``traffic.refine``.
+exists. This module asks the question directly, in exact arithmetic, with the crossing order free,
+from both sides of the rules "at every instant" (docs/traffic.md, "Semantics"):
+
+* a *relaxation* on the env's own discrete model (appendix D, docs/env.md): a real speed
+  ``v[c][k]`` per car and step, ``p[c][k + 1] = p[c][k] + dt * v[c][k]``, the speed and
+  acceleration bounds, the three rules of section 2 on the env's pieces (its pair table
+  ``Layout.pair_kind``) at the steps 1..N only, between every two cars still on the road, and every
+  car at its goal at step N (the episode limit). It shares no code with ``traffic.refine``. Every
+  episode that is safe at every instant is safe at the steps, so ``unsat`` proves that no
+  successful episode exists;
+* the refinement's *sufficient* conditions for safety at every instant (``traffic.refine.encode``
+  with ``free_order``: a Boolean per pair of cars and shared section or node chooses who goes
+  first, no approximate timing). ``sat`` gives an episode, which is checked with the exact
+  validator (``traffic.validate``) before it is believed: a successful episode exists.
+
+Neither answer within the time limit: ``unknown``.
 """
 
 from __future__ import annotations
@@ -22,12 +31,14 @@ import z3
 
 from learn.initial import InitialState
 from learn.layout import LINEAR, NONE, OPPOSITE, SAME_DIRECTION, Layout, resolve_layout
+from traffic import refine
+from traffic.validate import validate
 
 
 @dataclass(frozen=True)
 class Verdict:
     result: str
-    """``sat`` (a successful episode exists), ``unsat`` (none) or ``unknown`` (time limit)."""
+    """``sat`` (a successful episode exists), ``unsat`` (none) or ``unknown``."""
     seconds: float
 
 
@@ -97,12 +108,33 @@ def encode(layout: Layout, state: InitialState, horizon: int | None = None) -> s
     return "\n".join(lines) + "\n"
 
 
-def feasible(state: InitialState, timeout: float, layout: Layout | None = None, horizon: int | None = None) -> Verdict:
+def feasible(state: InitialState, timeout: float, layout: Layout | None = None,
+             horizon: int | None = None) -> Verdict:
     """Does a successful episode from ``state`` exist (within ``horizon`` steps, the episode limit
-    when None)? z3 within ``timeout`` seconds."""
+    when None)? The relaxation first (``unsat``: none), then the sufficient conditions (``sat``: one,
+    validated exactly); z3 within ``timeout`` seconds in all."""
     layout = resolve_layout(layout)
+    state = InitialState.coerce(layout, state)
+    horizon = horizon or layout.episode_steps
     began = time.perf_counter()
-    solver = z3.Solver()
-    solver.set(timeout=max(1, int(timeout * 1000)))
-    solver.from_string(encode(layout, InitialState.coerce(layout, state), horizon))
-    return Verdict(str(solver.check()), time.perf_counter() - began)
+
+    def check(script: str) -> z3.Solver | None:
+        left = timeout - (time.perf_counter() - began)
+        solver = z3.Solver()
+        solver.set(timeout=max(1, int(left * 1000)))
+        solver.from_string(script)
+        return solver if left > 0 and str(solver.check()) != "unknown" else None
+
+    relaxed = check(encode(layout, state, horizon))
+    if relaxed is not None and relaxed.check() == z3.unsat:
+        return Verdict("unsat", time.perf_counter() - began)
+    scenario = state.to_scenario(layout)
+    enc = refine.encode(refine.car_tasks(scenario, None), scenario.params, horizon, None, free_order=True)
+    sufficient = check(enc.script() + f"(assert {enc.at_goal(horizon)})\n")
+    if sufficient is None or sufficient.check() != z3.sat:
+        return Verdict("unknown", time.perf_counter() - began)
+    trajectory = refine.trajectory_of(enc, sufficient.model(), scenario.params.time_step)
+    problems = validate(scenario, trajectory)
+    if problems:
+        raise AssertionError(f"free-order refinement broke a rule: {problems[0]}")
+    return Verdict("sat", time.perf_counter() - began)

@@ -38,7 +38,7 @@ import z3
 from learn.episode import Episode, episode_from_speeds
 from learn.initial import InitialState
 from learn.layout import Layout, resolve_layout
-from traffic.refine import Encoding, car_tasks, encode, num
+from traffic.refine import Encoding, car_tasks, encode, num, trajectory_of
 from traffic.scenario import Scenario
 from traffic.solve import solve
 from traffic.trajectory import Trajectory
@@ -153,7 +153,7 @@ def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fractio
             model = solver.model()
             if greedy:
                 model = _greedy(enc, solver.assertions(), k, deadline) or model
-            return _trajectory(enc, model, params.time_step), verdict
+            return trajectory_of(enc, model, params.time_step), verdict
         if verdict == "unknown":
             break
     return None, verdict
@@ -172,17 +172,3 @@ def _greedy(enc: Encoding, assertions, k: int, deadline: float) -> z3.ModelRef |
 
 def _reals(enc: Encoding) -> dict[str, z3.ArithRef]:
     return {t: z3.Real(t) for terms in enc.positions.values() for t in terms[1:]}
-
-
-def _trajectory(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:
-    """The model's trajectory, cut at the first step where every car is at its goal."""
-    def value(term: str, initial: Fraction) -> Fraction:
-        if not term[0].isalpha():
-            return initial
-        return model.eval(z3.Real(term), model_completion=True).as_fraction()
-
-    positions = {c: tuple(value(p, enc.initial[c][0]) for p in ps) for c, ps in enc.positions.items()}
-    speeds = {c: tuple(value(v, enc.initial[c][1]) for v in vs) for c, vs in enc.speeds.items()}
-    steps = max(next(k for k, p in enumerate(positions[c]) if p >= g) for c, g in enc.goals.items())
-    return Trajectory(steps, time_step, {c: ps[: steps + 1] for c, ps in positions.items()},
-                      {c: vs[: steps + 1] for c, vs in speeds.items()})

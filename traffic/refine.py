@@ -499,19 +499,19 @@ def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None
 
     verdict = check(bound)
     if verdict == "sat":
-        return "solved", _trajectory(enc, solver.model(), time_step)
+        return "solved", trajectory_of(enc, solver.model(), time_step)
     if verdict == "unknown" or bound == enc.horizon:
         return ("timeout" if verdict == "unknown" else "infeasible"), None
     verdict = check(enc.horizon)
     if verdict != "sat":
         return ("timeout" if verdict == "unknown" else "infeasible"), None
-    best = _trajectory(enc, solver.model(), time_step)
+    best = trajectory_of(enc, solver.model(), time_step)
     for horizon in range(bound + 1, best.steps):
         verdict = check(horizon)
         if verdict == "unknown":
             return "timeout", None
         if verdict == "sat":
-            return "solved", _trajectory(enc, solver.model(), time_step)
+            return "solved", trajectory_of(enc, solver.model(), time_step)
     return "solved", best
 
 
@@ -529,7 +529,7 @@ def _check(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float | Non
     return Attempt(enc.tolerance, horizon, str(verdict), time.perf_counter() - began)
 
 
-def _trajectory(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:
+def trajectory_of(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:
     """The model's trajectory, cut at the first step where every car is at its goal."""
     def value(term: str, initial: Fraction) -> Fraction:
         return model.eval(z3.Real(term), model_completion=True).as_fraction() if term[0].isalpha() else initial
