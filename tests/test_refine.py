@@ -118,7 +118,7 @@ cars: [{id: '1', path: P, start: 20, speed: 1, goal: 40}, {id: '2', path: P, sta
 """, "bad.yaml")
     result = refined(scenario)
     assert result.status == "infeasible" and result.trajectory is None
-    assert [a.tolerance for a in result.attempts][-1] is None  # every relaxation step was tried
+    assert [a.tolerance for a in result.attempts][-1] is None  # the loosest problem was checked
     assert max(a.horizon for a in result.attempts) == scenario.params.episode_steps
 
 

@@ -32,10 +32,11 @@ car's path), defined by ``p[k + 1] = p[k] + dt * v[k]``: exactly the MDP step of
 
 Constraints are written only for the steps where both cars can be there: from the first step the
 car can reach the place when accelerating as hard as allowed, to the step by which approximate
-timing forces it to have passed. The horizon is searched linearly from a kinematic lower bound
-(the paper's advice, instead of z3's optimiser); when a tolerance admits no solution up to its
-largest useful horizon, it is relaxed (``tolerances``), up to no timing constraint at all and a
-horizon of ``episode_steps``. Details and deviations: docs/traffic.md, "Refinement".
+timing forces it to have passed. The horizon is searched from a kinematic lower bound (the
+paper's advice, instead of z3's optimiser; bisection once a solution bounds it from above); when
+a tolerance admits no solution up to its largest useful horizon, it is relaxed (``tolerances``),
+up to no timing constraint at all and a horizon of ``episode_steps``. Details and deviations:
+docs/traffic.md, "Refinement".
 """
 
 from __future__ import annotations
@@ -465,7 +466,11 @@ class Refinement:
 
 def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
            timeout: float | None = None) -> Refinement:
-    """The fastest refinement of ``plan`` at the first tolerance of :func:`tolerances` that has one."""
+    """The fastest refinement of ``plan`` at the first tolerance of :func:`tolerances` that has one.
+
+    When the given tolerance has none, one check of the loosest problem (no approximate timing, the
+    episode limit) tells whether relaxing can help at all: every tighter problem implies it, so
+    ``unsat`` there proves the plan infeasible at once."""
     params = scenario.params
     tasks = car_tasks(scenario, plan)
     bound = lower_bound(tasks, params)
@@ -473,26 +478,42 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
     attempts: list[Attempt] = []
     encode_s = 0.0
     status, trajectory, tolerance = "infeasible", None, None
-    for tolerance in tolerances(params):
-        cap = horizon_cap(tasks, params, tolerance)
-        if cap < bound:
-            continue
+
+    def solver_for(tolerance: Fraction | None, cap: int) -> tuple[z3.Solver, Encoding]:
+        nonlocal encode_s
         began = time.perf_counter()
         enc = encode(tasks, params, cap, tolerance, margin)
         solver = z3.Solver()
         solver.from_string(enc.script())
         encode_s += time.perf_counter() - began
+        return solver, enc
+
+    levels = tolerances(params)
+    for tolerance in levels:
+        cap = horizon_cap(tasks, params, tolerance)
+        if cap < bound:
+            continue
+        solver, enc = solver_for(tolerance, cap)
         status, trajectory = _search(solver, enc, bound, deadline, attempts, params.time_step)
-        if status != "infeasible":
+        if status != "infeasible" or tolerance is None:
             break
+        if tolerance == levels[0] and params.episode_steps >= bound:
+            loosest, enc = solver_for(None, params.episode_steps)
+            attempts.append(_check(loosest, enc, params.episode_steps, deadline))
+            if attempts[-1].result != "sat":
+                status = "timeout" if attempts[-1].result == "unknown" else "infeasible"
+                break
     return Refinement(status, trajectory, tolerance if trajectory else None, bound, tuple(attempts), encode_s,
                       sum(a.seconds for a in attempts))
 
 
 def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None, attempts: list[Attempt],
             time_step: Fraction) -> tuple[str, Trajectory | None]:
-    """Linear search of the horizon from ``bound``. Right after the first unsat horizon, the cap is
-    tried: unsat there means no horizon helps (relax at once); sat bounds the search from above."""
+    """The fewest steps from ``bound`` up to the encoding's horizon. The bound first (often the
+    answer); if unsat, the cap: unsat there means no horizon helps (relax at once), sat gives a model
+    whose arrival step bounds the answer from above; then bisection between the two, which finds the
+    same minimal horizon as the paper's linear search (a solution at N is one at N + 1: cars at their
+    goals stay there) with fewer checks."""
     def check(horizon: int) -> str:
         attempts.append(_check(solver, enc, horizon, deadline))
         return attempts[-1].result
@@ -506,12 +527,16 @@ def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None
     if verdict != "sat":
         return ("timeout" if verdict == "unknown" else "infeasible"), None
     best = trajectory_of(enc, solver.model(), time_step)
-    for horizon in range(bound + 1, best.steps):
-        verdict = check(horizon)
+    low = bound  # unsat
+    while best.steps - low > 1:
+        middle = (low + best.steps) // 2
+        verdict = check(middle)
         if verdict == "unknown":
             return "timeout", None
         if verdict == "sat":
-            return "solved", trajectory_of(enc, solver.model(), time_step)
+            best = trajectory_of(enc, solver.model(), time_step)
+        else:
+            low = middle
     return "solved", best
 
 
