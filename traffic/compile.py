@@ -120,9 +120,9 @@ def _passage_syncs(g: Geometry, car: str, index: int) -> list[Sync]:
     if index < len(legs):
         st = g.in_stretch(legs[index])
         if st is not None:
-            if index == 0:
+            if any(c == car and i == index for c, i, _, _ in st.starters):
                 syncs.append(Sync(f"start_{st.name}", True))
-            elif g.in_stretch(legs[index - 1]) is not st:
+            elif index > 0 and g.in_stretch(legs[index - 1]) is not st:
                 syncs.append(Sync(f"enter_{st.name}_{g.direction(legs[index])}", True))
     return syncs
 
@@ -146,26 +146,47 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
         for i, leg in enumerate(legs):
             before.append(f"at_{leg.piece}")
             entry = leg.offset / speed
-            closed = []
+            closed = []  # (controller, its states, the terms that bound the car's passage)
             for sync in _passage_syncs(g, car_id, i):
                 kind, _, rest = sync.label.partition("_")
                 if kind == "pass":
-                    closed.append((point_process(rest), ("blocked",), gap))
+                    proc = point_process(rest)
+                    closed.append((proc, ("blocked",), (BoundTerm(gap, f"{proc}.y"),)))
+                    hold = g.holds.get(rest)
+                    if hold is not None:  # not before the holder's passage, then e - reset more
+                        closed.append((proc, ("held",), (_passage_term(g, hold.car, hold.passage, gap - hold.reset,
+                                                                       speed),)))
                 elif kind == "enter":
                     st = g.stretch_of[g.network.piece(leg.piece).section]
+                    proc = stretch_process(st.name)
                     own = rest[len(st.name) + 1:]
                     other = "bwd" if own == "fwd" else "fwd"
                     length = st.length / speed
-                    closed += [(stretch_process(st.name), (f"blocked_{other}", f"semifree_{other}"), length + gap),
-                               (stretch_process(st.name), (f"blocked_{own}",), gap)]
-            for proc, states, wait in closed:
+                    y = f"{proc}.y"
+                    closed += [(proc, (f"blocked_{other}", f"semifree_{other}"), (BoundTerm(length + gap, y),)),
+                               (proc, (f"blocked_{own}",), (BoundTerm(gap, y),))]
+                    if st.starters:
+                        way = DIRECTIONS[st.starters[0][2]]
+                        held = tuple(f"held_{way}_{k}" for k in range(1, len(st.starters) + 1))
+                        v = st.starters[0][3] / speed if len(st.starters) == 1 else Fraction(0)
+                        wait = length - v + gap if way != own else max(gap - v, Fraction(0))
+                        closed.append((proc, held, tuple(_passage_term(g, c, k, wait, speed)
+                                                         for c, k, _, _ in st.starters)))
+            for proc, states, terms in closed:
                 out.append(Remaining(
-                    (BoundTerm(entry, f"{name}.x"), BoundTerm(wait, f"{proc}.y")),
+                    (BoundTerm(entry, f"{name}.x"), *terms),
                     total - entry,
                     (LocationSet(name, tuple(before)), LocationSet(proc, states)),
                 ))
             before.append(f"on_{leg.piece}")
     return tuple(out)
+
+
+def _passage_term(g: Geometry, car: str, index: int, then: Fraction, speed: Fraction) -> BoundTerm:
+    """``car`` makes passage ``index`` no sooner than its clock reaches it; ``then`` more after."""
+    legs = g.network.routes[car]
+    at = (legs[index].offset if index < len(legs) else _total(legs)) / speed
+    return BoundTerm(at + then, f"{car_process(car)}.x")
 
 
 def _total(legs: tuple[Leg, ...]) -> Fraction:
@@ -267,9 +288,9 @@ def _stretch(st, speed: Fraction, gap: Fraction) -> Process:
             Edge(semi, "free", guard=(Atom(y, "==", length + gap),), resets=reset),
         ]
     if st.starters:
-        d = DIRECTIONS[st.starters[0][1]]
+        d = DIRECTIONS[st.starters[0][2]]
         n = len(st.starters)
-        v = st.starters[0][2] / speed if n == 1 else Fraction(0)
+        v = st.starters[0][3] / speed if n == 1 else Fraction(0)
         start = Sync(f"start_{st.name}", False)
         for k in range(n, 0, -1):
             locations.insert(0, Location(f"held_{d}_{k}", initial=k == n, stopped=(y,)))

@@ -51,8 +51,9 @@ class Stretch:
     name: str
     sections: tuple[str, ...]
     length: Fraction
-    starters: tuple[tuple[str, bool, Fraction], ...] = ()
-    """(car, forward in its section, distance from the stretch entry = length - its route in it)."""
+    starters: tuple[tuple[str, int, bool, Fraction], ...] = ()
+    """Cars holding it from time 0: (car, passage that enters it, orientation, length - its route
+    in it: how far into the stretch it is when it enters)."""
 
 
 @dataclass(frozen=True)
@@ -142,7 +143,6 @@ def analyse(scenario: Scenario, network: Network) -> Geometry:
                 users[name].add(car.id)
                 beyond.append(name)
         goal_near[car.id] = tuple(beyond)
-    stretch_of = _stretches(scenario, network)
     holds: dict[str, Hold] = {}
     for car in scenario.cars:
         legs = network.routes[car.id]
@@ -161,9 +161,10 @@ def analyse(scenario: Scenario, network: Network) -> Geometry:
         for name, passage, reset in candidates:
             if name in holds and holds[name].car != car.id:
                 raise GeometryError(
-                    f"cars {holds[name].car} and {car} both start at or less than the security distance"
+                    f"cars {holds[name].car} and {car.id} both start at or less than the security distance"
                     f" {e} from point {name} (not supported: which one passes first is not decided)")
             holds[name] = Hold(car.id, passage, reset)
+    stretch_of = _stretches(scenario, network, holds)
     controlled = set()
     for name, who in users.items():
         if len(who) >= 2 and not _covered(network, stretch_of, route_points, name, who, holds, goal_near):
@@ -203,7 +204,7 @@ def _covered(network, stretch_of, route_points, name, who, holds, goal_near) -> 
     return len(seen) == 1
 
 
-def _stretches(scenario: Scenario, network: Network) -> dict[str, Stretch]:
+def _stretches(scenario: Scenario, network: Network, holds: dict[str, Hold]) -> dict[str, Stretch]:
     directions: dict[str, set[bool]] = defaultdict(set)
     for legs in network.routes.values():
         for leg in legs:
@@ -231,33 +232,35 @@ def _stretches(scenario: Scenario, network: Network) -> dict[str, Stretch]:
     out: dict[str, Stretch] = {}
     for members in groups.values():
         parts = [members]
-        starters = _starters(scenario, network, set(members))
-        if len({fwd for _, fwd, _ in starters}) > 1:  # starters both ways: keep the sections apart
+        starters = _starters(scenario, network, set(members), holds)
+        if len({fwd for _, _, fwd, _ in starters}) > 1:  # held both ways: keep the sections apart
             parts = [[s] for s in members]
         for part in parts:
             length = sum((scenario.section(s).length for s in part), Fraction(0))
-            mine = tuple((c, fwd, length - r) for c, fwd, r in _starters(scenario, network, set(part)))
+            mine = tuple((c, i, fwd, length - r) for c, i, fwd, r in _starters(scenario, network, set(part), holds))
             stretch = Stretch("_".join(part), tuple(part), length, mine)
             for s in part:
                 out[s] = stretch
     return out
 
 
-def _starters(scenario, network, sections: set[str]) -> list[tuple[str, bool, Fraction]]:
-    """(car, direction along the stretch's first section it drives, route length inside) of
-    the cars whose first leg is inside ``sections``; the direction is normalised so that two
-    cars driving the stretch the same way get the same flag (the stretch's orientation is
-    that of its first car)."""
+def _starters(scenario, network, sections: set[str], holds: dict[str, Hold]) -> list:
+    """(car, passage, direction, route length inside) of the cars that hold the stretch from time
+    0: those whose first leg is inside ``sections``, and those holding the point where they enter
+    it (nobody coming the other way could leave the stretch there before they pass). The
+    direction is the orientation along the stretch's chain (:func:`_orientation`)."""
+    held = {(h.car, h.passage) for h in holds.values()}
     out = []
     for car, legs in network.routes.items():
-        if network.piece(legs[0].piece).section not in sections:
+        first = next((i for i, leg in enumerate(legs) if network.piece(leg.piece).section in sections), None)
+        if first is None or not (first == 0 or (car, first) in held):
             continue
         inside = Fraction(0)
-        for leg in legs:
+        for leg in legs[first:]:
             if network.piece(leg.piece).section not in sections:
                 break
             inside += leg.length
-        out.append((car, _orientation(scenario, network, legs[0], sections), inside))
+        out.append((car, first, _orientation(scenario, network, legs[first], sections), inside))
     return out
 
 
