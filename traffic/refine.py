@@ -499,7 +499,9 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
             break
         if tolerance == levels[0] and params.episode_steps >= bound:
             loosest, enc = solver_for(None, params.episode_steps)
-            attempts.append(_check(loosest, enc, params.episode_steps, deadline))
+            attempts.append(_check(loosest, enc, bound, deadline))  # first: z3 learns from it for the next
+            if attempts[-1].result == "unsat":
+                attempts.append(_check(loosest, enc, params.episode_steps, deadline))
             if attempts[-1].result != "sat":
                 status = "timeout" if attempts[-1].result == "unknown" else "infeasible"
                 break
