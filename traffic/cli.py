@@ -13,9 +13,11 @@ from pathlib import Path
 
 from swa import format_model
 from traffic.compile import compile_scenario
+from traffic.geometry import GeometryError
 from traffic.network import subdivide
 from traffic.plan import solve, to_json, to_text
 from traffic.plan_check import check_plan
+from traffic.realize import RealizeError
 from traffic.scenario import Scenario, ScenarioError, load
 from traffic.smt import add_smt_parser
 from traffic.solve import add_solve_parser
@@ -54,7 +56,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _compile(scenario: Scenario, output: str | None) -> int:
-    text = format_model(compile_scenario(scenario))
+    try:
+        text = format_model(compile_scenario(scenario))
+    except GeometryError as exc:
+        print(f"{scenario.source}: error: {exc}", file=sys.stderr)
+        return 2
     if output is None:
         sys.stdout.write(text)
         return 0
@@ -67,12 +73,19 @@ def _compile(scenario: Scenario, output: str | None) -> int:
 
 
 def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
-    plan = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states)
+    try:
+        plan = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states)
+    except GeometryError as exc:
+        print(f"{scenario.source}: error: {exc}", file=sys.stderr)
+        return 2
+    except RealizeError as exc:
+        print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
+        return 70
     document = to_json(plan)
     if plan.status == "reached":
         behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
         e = scenario.params.security_distance / scenario.params.nominal_speed
-        problems = check_plan(document, e, behind)
+        problems = check_plan(document, e, behind, scenario=scenario)
         if problems:
             print("internal error: the plan fails the plan checker:", *problems, sep="\n  ", file=sys.stderr)
             return 70
