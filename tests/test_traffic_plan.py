@@ -1,8 +1,10 @@
-"""Compiler output, hand-computed optima, both algorithms, the plan checker and the CLI contract."""
+"""Compiler output, hand-computed optima, both algorithms, the plan checker on every plan (motions
+safe at every instant, issue 10) and the CLI contract."""
 
 import json
 import random
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 
@@ -16,17 +18,38 @@ from traffic.plan_check import check_plan
 from traffic.random_instances import random_instance, random_instances
 from traffic.scenario import load, spacing_conflicts
 
-HAND = {"crossing": 43, "opposite": 53, "merge": 33}
+HAND = {"crossing": 43, "opposite": 53, "merge": 33, "single_lane": 53, "opposite_start": 53, "four_way": 49}
+"""Optima derived by hand in the files' header comments (issue 10: the last three, and no_passing)."""
+UNREACHABLE = {"no_passing"}
+MEASURED = {"paper": Fraction("153.4264"), "grid": None}
+"""paper: proven here (DFS, 2 s); grid: a stress scenario for the benchmarks (no plan within 20 s
+since issue 10, docs/benchmarks.md)."""
 KEYS = {"status", "optimal_time", "proven_optimal", "cars", "stats"}
 
 
-def checked(scenario, algorithm="dfs"):
-    """Solve, then run the independent plan checker on the JSON form."""
-    plan = solve(scenario, algorithm=algorithm, timeout=30)
+def checked(scenario, algorithm="dfs", timeout=30):
+    """Solve, then run the independent plan checker (motions included) on the JSON form."""
+    plan = solve(scenario, algorithm=algorithm, timeout=timeout)
     doc = to_json(plan)
     behind = {c: (p, "fwd" if f else "bwd") for c, (p, f) in subdivide(scenario).behind.items()}
-    assert check_plan(doc, scenario.params.security_distance / scenario.params.nominal_speed, behind) == []
+    e = scenario.params.security_distance / scenario.params.nominal_speed
+    assert (plan.status == "reached") == bool(doc["cars"])
+    if plan.status == "reached":
+        assert check_plan(doc, e, behind, scenario=scenario) == []
     return plan, doc
+
+
+def test_every_shipped_scenario_has_an_expected_answer():
+    shipped = {p.stem for p in Path("models/traffic").glob("*.yaml")}
+    assert shipped == set(HAND) | UNREACHABLE | set(MEASURED)
+
+
+@pytest.mark.parametrize("name", sorted(UNREACHABLE))
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_no_passing_place_has_no_plan(name, algorithm):
+    plan, doc = checked(load(f"models/traffic/{name}.yaml"), algorithm)
+    assert plan.status == "unreachable" and plan.exit_code == 1 and doc["cars"] == []
+
 
 
 def test_paper_compiles_to_24_sections_and_3_intersections():
@@ -40,7 +63,9 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
     assert two_paths == {"n1_n3", "n4_n6", "n5_n8"}
     controllers = {p.name: p for p in model.processes if not p.name.startswith(("car", "init"))}
     assert {"blocked_fwd", "semifree_fwd", "blocked_bwd", "semifree_bwd"} <= {
-        loc.name for loc in controllers["n4_n6"].locations}
+        loc.name for loc in controllers["st_n4_n6"].locations}
+    assert {name for name in controllers if name.startswith("st_")} == {"st_n4_n6"}  # the one two-way section
+    assert {"pt_n1", "pt_n3", "pt_n5", "pt_n8"} <= set(controllers)  # merges and diverges
     assert len(model.processes) == 1 + 9 + len(controllers)
     assert "remaining >= max(" in text
 
@@ -78,8 +103,17 @@ def test_opposite_waits_for_length_plus_security_distance():
 
 def test_paper_optimum():
     plan, doc = checked(load("models/traffic/paper.yaml"))
-    assert plan.proven_optimal and plan.time == Fraction("153.4264")
+    assert plan.proven_optimal and plan.time == MEASURED["paper"]
     assert [len(c["path"]) for c in doc["cars"]] == [7, 7, 7, 7, 7, 7, 7, 7, 7]
+
+
+def test_plans_of_random_paper_instances_pass_the_checker():
+    """Every plan of 20 random instances of the running example drives safely at every instant."""
+    reached = 0
+    for scenario in random_instances(load("models/traffic/paper.yaml"), 20, seed=11):
+        plan, _ = checked(scenario, timeout=2)
+        reached += plan.status == "reached"
+    assert reached >= 15
 
 
 def test_both_algorithms_agree_on_random_instances():
@@ -87,7 +121,11 @@ def test_both_algorithms_agree_on_random_instances():
     for scenario in random_instances(base, 6, seed=3, presence=1.0):
         dfs, _ = checked(scenario, "dfs")
         astar, _ = checked(scenario, "astar")
-        assert dfs.proven_optimal and astar.proven_optimal and dfs.time == astar.time
+        assert dfs.status == astar.status and dfs.time == astar.time
+        assert dfs.status == "unreachable" or dfs.proven_optimal and astar.proven_optimal
+    # instance 4: cars 1 and 3 stand 2.3 and 1.4 before the merge node: whichever moves first,
+    # their distances through it drop below e, so no plan exists (a proof)
+    assert [solve(s).status for s in random_instances(base, 6, seed=3, presence=1.0)].count("unreachable") == 1
 
 
 def test_random_instances_are_seeded_and_spaced():
@@ -148,3 +186,25 @@ def test_cli_json_contract_and_exit_codes(capsys, tmp_path):
     assert main(["compile", "models/traffic/merge.yaml", "-o", str(out)]) == 0
     assert swa.load(out).processes
     assert main(["plan", "models/traffic/paper.yaml", "--max-states", "50"]) == 3
+    assert main(["plan", "models/traffic/no_passing.yaml"]) == 1
+    assert "no collision-free plan" in capsys.readouterr().out
+    assert main(["plan", "models/traffic/four_way.yaml", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert all(car["motion"][0][0] == "0" and car["motion"][-1][0] == car["done"] for car in doc["cars"])
+
+
+def test_two_cars_standing_just_before_one_node_have_no_plan(tmp_path, capsys):
+    """Cars standing 1.5 before a node on two roads (distances adding up to exactly e): whichever
+    moves first, their distances through the node drop below e, so no plan exists (exit 1)."""
+    text = Path("models/traffic/crossing.yaml").read_text()
+    text = text.replace("{id: A, path: PA, start: 0,", "{id: A, path: PA, start: 8.5,")
+    text = text.replace("{id: B, path: PB, start: 0,", "{id: B, path: PB, start: 9.5,")
+    path = tmp_path / "near.yaml"
+    path.write_text(text)
+    assert main(["plan", str(path)]) == 1
+    assert "no collision-free plan" in capsys.readouterr().out
+    # the same with A's goal before the node: not supported, a clear error (exit 2)
+    path.write_text(text.replace("goal: {node: b1}", "goal: 9"))
+    assert main(["plan", str(path)]) == 2
+    assert "not supported" in capsys.readouterr().err
+    assert main(["compile", str(path)]) == 2

@@ -109,14 +109,15 @@ def _passage_syncs(g: Geometry, car: str, index: int) -> list[Sync]:
     rp = g.route_points[car]
     here = [rp[index]] + (list(g.goal_near[car]) if index == len(legs) else [])
     syncs = []
+    def mine(name: str) -> bool:
+        return any(h.car == car and h.passage == index for h in g.holds.get(name, ()))
+
     for name in here:
         if name in g.controlled:
-            hold = g.holds.get(name)
-            mine = hold is not None and hold.car == car and hold.passage == index
-            syncs.append(Sync(f"release_{name}" if mine else f"pass_{name}", True))
-    for name, hold in sorted(g.holds.items()):
-        if hold.car == car and hold.passage == index and name not in here:
-            syncs.append(Sync(f"release_{name}", True))
+            syncs.append(Sync(f"release_{name}_{car}" if mine(name) else f"pass_{name}", True))
+    for name in sorted(g.holds):
+        if mine(name) and name not in here:
+            syncs.append(Sync(f"release_{name}_{car}", True))
     if index < len(legs):
         st = g.in_stretch(legs[index])
         if st is not None:
@@ -152,10 +153,10 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
                 if kind == "pass":
                     proc = point_process(rest)
                     closed.append((proc, ("blocked",), (BoundTerm(gap, f"{proc}.y"),)))
-                    hold = g.holds.get(rest)
-                    if hold is not None:  # not before the holder's passage, then e - reset more
-                        closed.append((proc, ("held",), (_passage_term(g, hold.car, hold.passage, gap - hold.reset,
-                                                                       speed),)))
+                    holds = g.holds.get(rest, ())
+                    if holds:  # not before the holders' passages, then e - reset more
+                        closed.append((proc, _held_states(holds), tuple(
+                            _passage_term(g, h.car, h.passage, gap - h.reset, speed) for h in holds)))
                 elif kind == "enter":
                     st = g.stretch_of[g.network.piece(leg.piece).section]
                     proc = stretch_process(st.name)
@@ -243,19 +244,40 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
     return Process(name, (x,), tuple(locations), tuple(edges))
 
 
+def _held_states(holds) -> tuple[str, ...]:
+    return tuple(f"held_{k}" for k in range(1, len(holds) + 1))
+
+
 def _point(g: Geometry, point: str, gap: Fraction) -> Process:
-    """Passages of a point at least e apart; ``held`` while a car at or near it has not passed."""
+    """Passages of a point at least e apart; ``held_k`` while k cars at or near it have not passed.
+
+    Holders past the point release it when they depart, in any order (each one sets the clock to
+    how far past it is, or to 0 when others follow, to count e from the last departure); a
+    holder before it passes it last, e after those (none when there are two: they cannot move).
+    """
     y = f"{point_process(point)}.y"
-    hold = g.holds.get(point)
-    locations = [Location("free", initial=hold is None, stopped=(y,)),
+    holds = g.holds.get(point, ())
+    locations = [Location("free", initial=not holds, stopped=(y,)),
                  Location("blocked", invariant=(Atom(y, "<=", gap),))]
     edges = [
         Edge("free", "blocked", sync=Sync(f"pass_{point}", False), resets=(Reset(y, Fraction(0)),)),
         Edge("blocked", "free", guard=(Atom(y, "==", gap),), resets=(Reset(y, Fraction(0)),)),
     ]
-    if hold is not None:
-        locations.insert(0, Location("held", initial=True, stopped=(y,)))
-        edges.append(Edge("held", "blocked", sync=Sync(f"release_{point}", False), resets=(Reset(y, hold.reset),)))
+    past = [h for h in holds if h.reset > 0]
+    before = [h for h in holds if h.reset == 0]
+    n = len(holds)
+    for k in range(n, 0, -1):
+        locations.insert(0, Location(f"held_{k}", initial=k == n, stopped=() if k < n else (y,)))
+        for h in past:
+            last = k == 1
+            target = "blocked" if last else f"held_{k - 1}"
+            reset = h.reset if n == 1 else Fraction(0)
+            edges.append(Edge(f"held_{k}", target, sync=Sync(f"release_{point}_{h.car}", False),
+                              resets=(Reset(y, reset),)))
+    if len(before) == 1:
+        h = before[0]
+        edges.append(Edge("held_1", "blocked", guard=(Atom(y, ">=", gap),) if past else (),
+                          sync=Sync(f"release_{point}_{h.car}", False), resets=(Reset(y, Fraction(0)),)))
     return Process(point_process(point), (y,), tuple(locations), tuple(edges))
 
 

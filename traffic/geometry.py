@@ -12,7 +12,8 @@ realisation of a plan as motions (:mod:`traffic.realize`):
   its path (it is then too close to it for anyone else to pass).
 * **holders**: a car standing at or less than e from a point at time 0 holds that point's
   controller until it passes it (or, for a point behind it, until it departs, the controller
-  clock then set to the distance already covered).
+  clock then set to the distance already covered). Of several holders, those past the point
+  depart first; two before it can never pass (any move brings them closer than e through it).
 * **stretches**: maximal chains of sections driven in both directions, joined at nodes where
   no other section is used (nobody can wait aside). One controller per stretch keeps the two
   directions apart; nobody waits inside a stretch; a car starting inside one holds it.
@@ -66,7 +67,8 @@ class Geometry:
     """car -> the points of its route: entry of each leg, then its goal point."""
     users: dict[str, set[str]]
     controlled: set[str]
-    holds: dict[str, Hold]
+    holds: dict[str, tuple[Hold, ...]]
+    """point -> its holders: those past it (they depart first, any order), then at most one before it."""
     goal_near: dict[str, tuple[str, ...]]
     """car -> points less than e beyond its goal: its arrival passes them too."""
     stretch_of: dict[str, Stretch]
@@ -143,7 +145,7 @@ def analyse(scenario: Scenario, network: Network) -> Geometry:
                 users[name].add(car.id)
                 beyond.append(name)
         goal_near[car.id] = tuple(beyond)
-    holds: dict[str, Hold] = {}
+    holds: dict[str, list[Hold]] = {}
     for car in scenario.cars:
         legs = network.routes[car.id]
         rp = route_points[car.id]
@@ -159,17 +161,20 @@ def analyse(scenario: Scenario, network: Network) -> Geometry:
                 else:
                     candidates.append((name, len(legs), Fraction(0)))
         for name, passage, reset in candidates:
-            if name in holds and holds[name].car != car.id:
-                raise GeometryError(
-                    f"cars {holds[name].car} and {car.id} both start at or less than the security distance"
-                    f" {e} from point {name} (not supported: which one passes first is not decided)")
-            holds[name] = Hold(car.id, passage, reset)
+            holds.setdefault(name, []).append(Hold(car.id, passage, reset))
+    for name, hs in holds.items():
+        before = [h for h in hs if h.reset == 0]
+        hs.sort(key=lambda h: h.reset == 0)
+        if len(before) >= 2 and any(h.passage == len(network.routes[h.car]) for h in before):
+            raise GeometryError(
+                f"cars {', '.join(h.car for h in before)} start less than the security distance {e} before"
+                f" point {name} and one of them ends before it (not supported)")
     stretch_of = _stretches(scenario, network, holds)
     controlled = set()
     for name, who in users.items():
         if len(who) >= 2 and not _covered(network, stretch_of, route_points, name, who, holds, goal_near):
             controlled.add(name)
-    holds = {n: h for n, h in holds.items() if n in controlled}
+    holds = {n: tuple(h) for n, h in holds.items() if n in controlled}
     geometry = Geometry(scenario, network, points, route_points, dict(users), controlled, holds, goal_near, stretch_of,
                         start_lane=start_lane)
     _queues(scenario, geometry)
@@ -204,7 +209,7 @@ def _covered(network, stretch_of, route_points, name, who, holds, goal_near) -> 
     return len(seen) == 1
 
 
-def _stretches(scenario: Scenario, network: Network, holds: dict[str, Hold]) -> dict[str, Stretch]:
+def _stretches(scenario: Scenario, network: Network, holds) -> dict[str, Stretch]:
     directions: dict[str, set[bool]] = defaultdict(set)
     for legs in network.routes.values():
         for leg in legs:
@@ -244,12 +249,12 @@ def _stretches(scenario: Scenario, network: Network, holds: dict[str, Hold]) -> 
     return out
 
 
-def _starters(scenario, network, sections: set[str], holds: dict[str, Hold]) -> list:
+def _starters(scenario, network, sections: set[str], holds) -> list:
     """(car, passage, direction, route length inside) of the cars that hold the stretch from time
     0: those whose first leg is inside ``sections``, and those holding the point where they enter
     it (nobody coming the other way could leave the stretch there before they pass). The
     direction is the orientation along the stretch's chain (:func:`_orientation`)."""
-    held = {(h.car, h.passage) for h in holds.values()}
+    held = {(h.car, h.passage) for hs in holds.values() for h in hs}
     out = []
     for car, legs in network.routes.items():
         first = next((i for i, leg in enumerate(legs) if network.piece(leg.piece).section in sections), None)

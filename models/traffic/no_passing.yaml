@@ -9,7 +9,7 @@
 # drives onto m_q. Neither can move first, at any speed: `traffic plan` answers "no
 # collision-free plan" (exit 1), a proof (the search explores every plan of the abstraction,
 # and this argument shows that any motion, not only the abstraction's, is stuck).
-# The plan before issue 10: 33, both cars swapping places through each other at m.
+# The plan before issue 10: 23, both cars swapping places through each other at m.
 name: no_passing
 params:
   security_distance: 3
