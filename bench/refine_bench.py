@@ -30,7 +30,7 @@ from traffic.scenario import Scenario, load
 from traffic.trajectory import Trajectory
 from traffic.validate import validate
 
-SHIPPED = ("paper", "crossing", "opposite", "merge", "grid")
+SHIPPED = ("paper", "crossing", "opposite", "merge", "single_lane", "no_passing", "opposite_start", "four_way", "grid")
 START, END = "<!-- refine-bench:start -->", "<!-- refine-bench:end -->"
 
 

@@ -40,7 +40,7 @@ from traffic.refine import refine
 from traffic.scenario import Scenario, load
 from traffic.validate import validate
 
-SHIPPED = ("paper", "crossing", "opposite", "merge")
+SHIPPED = ("paper", "crossing", "opposite", "merge", "single_lane", "opposite_start", "four_way")
 START, END = "<!-- refine-cost:start -->", "<!-- refine-cost:end -->"
 
 
