@@ -5,19 +5,25 @@ converted to exact rationals; and hand-set pass-throughs between two steps are c
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from learn.dynamics import Cars, Rewards, collides, crosses, on_road, step
 from learn.env import LayeredTrafficEnv
-from learn.layout import default_layout
+from learn.episode import episode_from_speeds
+from learn.initial import InitialState
+from learn.layout import build_layout, default_layout
+from traffic.scenario import load
 from traffic.validate import check_motions
 
 LAYOUT = default_layout()
 CARS = {c: k for k, c in enumerate(LAYOUT.car_ids)}
+REGRESSION = Path(__file__).parent / "regression"
 
 
 TIE = Fraction(1, 10**9)
@@ -146,3 +152,20 @@ def test_batches_keep_their_shape():
     safe = cars(c1=(2.0, 2.0), c2=(11.0, 0.0))
     batch = Cars(*(np.stack([np.stack([a, b]), np.stack([b, b])]) for a, b in zip(start, safe, strict=True)))
     assert crosses(LAYOUT, batch).tolist() == [[True, False], [False, False]]
+
+
+@pytest.mark.parametrize("name, steps", [("paper", 5), ("random0", 8), ("corridor", 15)])
+def test_the_step_only_refinements_trajectories_collide_in_the_env(name, steps):
+    """tests/regression (see tests/test_validate.py): replayed in the env on their own network, the
+    step-only refinement's trajectories collide in the step where the validator's first violation
+    begins (paper: t in (12, 15); random0: t = 21.54; corridor: t = 42.25), never at a step instant.
+    The env's e is 1e-6 less: the trajectories keep gaps of exactly e at some step instants, which
+    the float32 actions of an episode turn into 3 - 2e-8 (the solver's episodes keep a margin)."""
+    scenario = load(REGRESSION / f"{name}.yaml")
+    data = json.loads((REGRESSION / f"{name}.json").read_text())
+    params = replace(scenario.params, security_distance=scenario.params.security_distance - Fraction(1, 10**6))
+    layout = build_layout(replace(scenario, params=params))
+    speeds = np.array([[float(Fraction(v)) for v in car["speeds"][:-1]] for car in data["cars"]]).T
+    episode = episode_from_speeds(InitialState.from_scenario(layout, scenario), speeds, layout)
+    assert not episode.success and len(episode) == steps and episode.terminated[-1]
+    assert episode.rewards[-1] < 0 and (episode.rewards[:-1] > 0).all()
