@@ -66,7 +66,7 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
         loc.name for loc in controllers["st_n4_n6"].locations}
     assert {name for name in controllers if name.startswith("st_")} == {"st_n4_n6"}  # the one two-way section
     assert {"pt_n1", "pt_n3", "pt_n5", "pt_n8"} <= set(controllers)  # merges and diverges
-    assert len(model.processes) == 1 + 9 + len(controllers)
+    assert len(model.processes) == 9 + len(controllers)
     assert "remaining >= max(" in text
 
 

@@ -14,7 +14,8 @@ sound at every instant for cars driven at nominal speed with instantaneous stops
   the last entry), ``held_<dir>`` while cars that start inside it have not departed;
 * one FIFO channel ``q_<piece>_<dir>`` per lane where cars may stand: a car pushes itself when it
   enters the piece and pops itself when it leaves its exit, so its capacity bounds the cars on
-  the piece and they leave in the order they entered;
+  the piece and they leave in the order they entered (a car standing at a lane's exit at time 0
+  holds that point instead: nobody passes it before it departs);
 * goal: every car ``done``; declared bounds: ``remaining >= max(total_i - car_i.x)``, the paper's
   ``keepExploring`` (appendix B), and one conditional bound per car and controller ahead of it
   that currently keeps the car back (:func:`_wait_bounds`).
@@ -67,13 +68,13 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
     g = geometry or analyse(scenario, network)
     speed = scenario.params.nominal_speed
     gap = scenario.params.security_distance / speed
-    lanes = {lane: members for lane, members in g.lanes.items() if g.fifo(lane)}
+    lanes = {lane: g.drivers(lane) for lane in g.lanes if g.fifo(lane)}
     cars = tuple(_car(g, car_id, lanes, speed) for car_id in network.routes)
     points = tuple(_point(g, name, gap) for name in sorted(g.controlled))
     stretches = {st.name: st for st in g.stretch_of.values()}
     controllers = tuple(_stretch(st, speed, gap) for _, st in sorted(stretches.items()))
     channels = tuple(
-        Channel(queue_name(*lane), _capacity(g, lane), tuple(car_process(c) for c in members))
+        Channel(queue_name(*lane), min(len(members), g.capacity[lane]), tuple(car_process(c) for c in members))
         for lane, members in lanes.items()
     )
     events = sorted({e.sync.label for p in (*cars, *points, *controllers) for e in p.edges if e.sync})
@@ -81,18 +82,13 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
         name=scenario.name,
         events=tuple(events),
         channels=channels,
-        processes=(*_init(g, lanes), *cars, *points, *controllers),
+        processes=(*cars, *points, *controllers),
         goal=tuple(GoalAtom(car_process(c), "done") for c in network.routes),
         remaining=(
             Remaining(tuple(BoundTerm(_total(ls) / speed, f"{car_process(c)}.x") for c, ls in network.routes.items())),
             *_wait_bounds(g, speed, gap),
         ),
     )
-
-
-def _capacity(g: Geometry, lane) -> int:
-    starter = any(g.start_lane.get(c) == lane for c in g.lanes[lane])
-    return min(len(g.lanes[lane]), g.capacity.get(lane, 0) + starter)
 
 
 def point_process(point: str) -> str:
@@ -219,7 +215,7 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
                 channel_ops=ops if k == 0 else (),
             ))
 
-    previous = g.start_lane.get(car_id)
+    previous = None
     for k, leg in enumerate(legs):
         start, end = leg.offset / speed, (leg.offset + leg.length) / speed
         here = (leg.piece, leg.forward)
@@ -321,16 +317,3 @@ def _stretch(st, speed: Fraction, gap: Fraction) -> Process:
         edges.append(Edge(f"held_{d}_1", f"blocked_{d}" if v < gap else f"semifree_{d}", sync=start,
                           resets=(Reset(y, v),)))
     return Process(stretch_process(st.name), (y,), tuple(locations), tuple(edges))
-
-
-def _init(g: Geometry, lanes) -> tuple[Process, ...]:
-    """Cars stand at the exit of the lane behind their start: an urgent first move puts them in
-    its queue before anyone can enter that lane (time 0)."""
-    pushes = tuple(
-        ChannelOp(queue_name(*g.start_lane[c]), True, car_process(c))
-        for c in g.network.routes if g.start_lane.get(c) in lanes
-    )
-    if not pushes:
-        return ()
-    return (Process("init", (), (Location("setup", initial=True, urgent=True), Location("ready")),
-                    (Edge("setup", "ready", channel_ops=pushes),)),)

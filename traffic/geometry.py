@@ -97,10 +97,12 @@ class Geometry:
         return self.in_stretch(prev) is None and self.capacity.get((prev.piece, prev.forward), 0) >= 1
 
     def fifo(self, lane: Lane) -> bool:
-        """Whether the lane needs a queue (two or more cars that may stand on it or at its exit)."""
-        members = self.lanes.get(lane, [])
-        return len(members) >= 2 and (self.capacity.get(lane, 0) >= 1 or any(
-            self.start_lane.get(c) == lane for c in members))
+        """Whether the lane needs a queue: two or more cars drive it and may stand on it. (A car
+        standing at its exit at time 0 holds that point: nobody passes it before it departs.)"""
+        return len(self.drivers(lane)) >= 2 and self.capacity.get(lane, 0) >= 1
+
+    def drivers(self, lane: Lane) -> list[str]:
+        return [c for c in self.lanes.get(lane, []) if self.start_lane.get(c) != lane]
 
 
 def analyse(scenario: Scenario, network: Network) -> Geometry:
@@ -237,16 +239,29 @@ def _stretches(scenario: Scenario, network: Network, holds) -> dict[str, Stretch
     out: dict[str, Stretch] = {}
     for members in groups.values():
         parts = [members]
-        starters = _starters(scenario, network, set(members), holds)
-        if len({fwd for _, _, fwd, _ in starters}) > 1:  # held both ways: keep the sections apart
+        inside = [s for s in _starters(scenario, network, set(members), holds) if s[1] == 0]
+        if len({fwd for _, _, fwd, _ in inside}) > 1:  # cars inside both ways: keep the sections apart
             parts = [[s] for s in members]
         for part in parts:
             length = sum((scenario.section(s).length for s in part), Fraction(0))
-            mine = tuple((c, i, fwd, length - r) for c, i, fwd, r in _starters(scenario, network, set(part), holds))
+            mine = _holders(_starters(scenario, network, set(part), holds), length)
             stretch = Stretch("_".join(part), tuple(part), length, mine)
             for s in part:
                 out[s] = stretch
     return out
+
+
+def _holders(starters: list, length: Fraction) -> tuple:
+    """The cars that hold a stretch, one direction only: those inside it at time 0 (all one way:
+    two ways are split apart, or rejected on one section), else those holding the point where they
+    enter it when they all go one way. The others enter it as anyone does: holding it for them
+    only saves the search dead ends (a car coming the other way could not leave it at their point)."""
+    inside = [s for s in starters if s[1] == 0]
+    ways = {fwd for _, _, fwd, _ in (inside or starters)}
+    if len(ways) != 1:
+        return ()
+    (way,) = ways
+    return tuple((c, i, fwd, length - r) for c, i, fwd, r in starters if fwd == way)
 
 
 def _starters(scenario, network, sections: set[str], holds) -> list:
@@ -323,7 +338,14 @@ def _queues(scenario: Scenario, g: Geometry) -> None:
             if p.name == piece.name:
                 entry_along = along
             along += p.length
-        sec_entry = sec.start if lane[1] else sec.end
-        lower = max(entry_along, e if len(g.users.get(sec_entry, ())) >= 2 else Fraction(0))
+        behind = [(Fraction(0), sec.start if lane[1] else sec.end)]
+        along = Fraction(0)
+        for p in ordered:
+            if p.name == piece.name:
+                break
+            along += p.length
+            behind.append((along, p.end if lane[1] else p.start))
+        lower = max([entry_along] + [a + e for a, point in behind[:-1] if len(g.users.get(point, ())) >= 2]
+                    + ([e] if entry_along == 0 and len(g.users.get(behind[0][1], ())) >= 2 else []))
         exit_along = entry_along + piece.length
         g.capacity[lane] = int((exit_along - lower) // e) if exit_along - lower >= e else 0

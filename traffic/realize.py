@@ -119,7 +119,7 @@ def realize(g: Geometry, cars, e: Fraction, speed: Fraction) -> dict[str, Motion
             queues[lane].append((first[car], Fraction(-1), car))
     windows = []
     for lane, visits in queues.items():
-        if not g.fifo(lane):
+        if g.capacity.get(lane, 0) < 1:  # nobody stands on it
             continue
         piece = network.piece(lane[0])
         exit_ = piece.end if lane[1] else piece.start
