@@ -17,8 +17,8 @@ from learn.dynamics import Cars, Rewards, collides, crosses, on_road, step
 from learn.env import LayeredTrafficEnv
 from learn.episode import episode_from_speeds
 from learn.initial import InitialState
-from learn.layout import build_layout, default_layout
-from traffic.scenario import load
+from learn.layout import Layout, build_layout, default_layout
+from traffic.scenario import load, parse
 from traffic.validate import check_motions
 
 LAYOUT = default_layout()
@@ -31,22 +31,22 @@ TIE = Fraction(1, 10**9)
 hit gaps of exactly e in decimals, which are 3 +- 1e-15 as floats)."""
 
 
-def exact_step(cars: Cars, slack: Fraction = Fraction(0)) -> bool:
+def exact_step(cars: Cars, slack: Fraction = Fraction(0), layout: Layout = LAYOUT) -> bool:
     """check_motions on the step from ``cars``, with security distance e + ``slack``: every car on
     the road drives position + s * speed, s in [0, time_step], exactly (the floats as rationals)."""
-    dt = Fraction(LAYOUT.time_step)
+    dt = Fraction(layout.time_step)
     motions = {}
     for k in np.flatnonzero(on_road(cars)):
         p, v = Fraction(float(cars.position[k])), Fraction(float(cars.speed[k]))
-        motions[LAYOUT.car_ids[k]] = ((Fraction(0), p), (dt, p + dt * v))
-    scenario = LAYOUT.scenario
+        motions[layout.car_ids[k]] = ((Fraction(0), p), (dt, p + dt * v))
+    scenario = layout.scenario
     params = replace(scenario.params, security_distance=scenario.params.security_distance + slack)
     return bool(check_motions(replace(scenario, params=params), motions))
 
 
-def verdict(cars: Cars) -> bool | None:
+def verdict(cars: Cars, layout: Layout = LAYOUT) -> bool | None:
     """The exact verdict of the step, None when a change of e by TIE changes it (a tie)."""
-    below, above = exact_step(cars, -TIE), exact_step(cars, TIE)
+    below, above = exact_step(cars, -TIE, layout), exact_step(cars, TIE, layout)
     return below if below == above else None
 
 
@@ -169,3 +169,43 @@ def test_the_step_only_refinements_trajectories_collide_in_the_env(name, steps):
     episode = episode_from_speeds(InitialState.from_scenario(layout, scenario), speeds, layout)
     assert not episode.success and len(episode) == steps and episode.terminated[-1]
     assert episode.rewards[-1] < 0 and (episode.rewards[:-1] > 0).all()
+
+
+SHORT = """
+name: short
+params: {security_distance: 1, max_speed: 2, time_step: 3}
+nodes: {a: ~, b: ~, c: ~, d: ~, e: ~, f: ~, g: ~}
+sections:
+  - {from: a, to: b, length: 2}
+  - {from: b, to: c, length: 1.5}
+  - {from: c, to: d, length: 4}
+  - {from: d, to: e, length: 10}
+  - {from: f, to: c, length: 5}
+  - {from: c, to: g, length: 5}
+paths: {P: [a, b, c, d, e], Q: [e, d, c, b, a], R: [f, c, g]}
+cars:
+  - {id: 1, path: P, start: 0, goal: 17.5}
+  - {id: 2, path: P, start: 1, goal: 17.5}
+  - {id: 3, path: Q, start: 0, goal: 17.5}
+  - {id: 4, path: R, start: 0, goal: 10}
+  - {id: 5, path: R, start: 2, goal: 10}
+"""
+
+
+def test_a_network_of_short_sections_crossed_several_per_step():
+    """Any network: sections shorter than one step's drive (up to 4 of them touched in a step),
+    two-way traffic and a crossing at c; random states, the env against check_motions."""
+    scenario = parse(SHORT, "short.yaml")
+    layout = build_layout(scenario)
+    assert layout.step_sections == 4
+    rng, flags = np.random.default_rng(3), []
+    while len(flags) < 300:
+        present = rng.random(5) < 0.7
+        start = Cars(rng.uniform(0, layout.goal) * present, rng.uniform(0, 2, 5) * present, present, np.zeros(5, bool))
+        if present.sum() < 2 or collides(layout, start):
+            continue
+        nxt, _, _, _, collision = step(layout, Rewards(), start, np.zeros(5))
+        flags.append((bool(collision), verdict(start, layout), bool(collides(layout, nxt))))
+    decided = [(env, exact, end) for env, exact, end in flags if exact is not None]
+    assert all(env == exact for env, exact, _ in decided)
+    assert len(decided) >= 0.95 * len(flags) and sum(env and not end for env, _, end in decided) >= 20
