@@ -27,9 +27,9 @@ since issue 10, docs/benchmarks.md)."""
 KEYS = {"status", "optimal_time", "proven_optimal", "cars", "stats"}
 
 
-def checked(scenario, algorithm="dfs", timeout=30):
+def checked(scenario, algorithm="dfs", timeout=30, max_states=None):
     """Solve, then run the independent plan checker (motions included) on the JSON form."""
-    plan = solve(scenario, algorithm=algorithm, timeout=timeout)
+    plan = solve(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states)
     doc = to_json(plan)
     behind = {c: (p, "fwd" if f else "bwd") for c, (p, f) in subdivide(scenario).behind.items()}
     e = scenario.params.security_distance / scenario.params.nominal_speed
@@ -109,11 +109,9 @@ def test_paper_optimum():
 
 def test_plans_of_random_paper_instances_pass_the_checker():
     """Every plan of 20 random instances of the running example drives safely at every instant."""
-    reached = 0
-    for scenario in random_instances(load("models/traffic/paper.yaml"), 20, seed=11):
-        plan, _ = checked(scenario, timeout=2)
-        reached += plan.status == "reached"
-    assert reached >= 15
+    statuses = [checked(scenario, timeout=60, max_states=20000)[0].status
+                for scenario in random_instances(load("models/traffic/paper.yaml"), 20, seed=11)]
+    assert statuses.count("reached") >= 15
 
 
 def test_both_algorithms_agree_on_random_instances():
