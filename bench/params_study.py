@@ -27,7 +27,8 @@ from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
 
-from traffic.atomic import write_text_atomic
+from markers import update_block
+
 from traffic.random_instances import random_instances
 from traffic.scenario import load
 from traffic.solve import solve
@@ -124,11 +125,7 @@ def main() -> int:
                 f" (`python bench/params_study.py`, {args.report.name}).\n\n" + report(args.report))
         sys.stdout.write(text)
         if args.update:
-            old = args.update.read_text()
-            block = f"{START}\n{text}{END}"
-            new = (old[: old.index(START)] + block + old[old.index(END) + len(END):] if START in old
-                   else old.rstrip("\n") + "\n\n" + block + "\n")
-            write_text_atomic(args.update, new)
+            update_block(args.update, START, END, text)
         return 0
     if args.out is None:
         parser.error("--out is required to run a study")

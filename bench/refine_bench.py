@@ -22,7 +22,8 @@ import time
 from fractions import Fraction
 from pathlib import Path
 
-from traffic.atomic import write_text_atomic
+from markers import update_block
+
 from traffic.plan import solve as plan_solve
 from traffic.random_instances import random_instances
 from traffic.refine import refine
@@ -144,16 +145,6 @@ def markdown(shipped: list[dict], randoms: list[dict], args: argparse.Namespace)
     return "\n".join(lines) + "\n"
 
 
-def update(path: Path, text: str) -> None:
-    old = path.read_text(encoding="utf-8") if path.exists() else ""
-    block = f"{START}\n{text}{END}"
-    if START in old and END in old:
-        new = old[: old.index(START)] + block + old[old.index(END) + len(END):]
-    else:
-        new = old.rstrip("\n") + ("\n\n" if old else "") + block + "\n"
-    write_text_atomic(path, new)
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--random", type=int, default=100)
@@ -173,7 +164,7 @@ def main() -> int:
     text = markdown(shipped, randoms, args)
     sys.stdout.write(text)
     if args.update:
-        update(args.update, text)
+        update_block(args.update, START, END, text)
     return 0
 
 

@@ -29,11 +29,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from markers import update_block
 
 from learn.complete import feasible
 from learn.initial import InitialState
 from learn.layout import build_layout
-from traffic.atomic import write_text_atomic
 from traffic.plan import solve as plan_solve
 from traffic.random_instances import random_instances
 from traffic.refine import refine
@@ -173,11 +173,7 @@ def main() -> int:
     text = markdown(shipped, randoms, args)
     sys.stdout.write(text)
     if args.update:
-        old = args.update.read_text()
-        block = f"{START}\n{text}{END}"
-        new = (old[: old.index(START)] + block + old[old.index(END) + len(END):] if START in old
-               else old.rstrip("\n") + "\n\n" + block + "\n")
-        write_text_atomic(args.update, new)
+        update_block(args.update, START, END, text)
     return 0
 
 
