@@ -101,8 +101,9 @@ def test_opposite_waits_for_length_plus_security_distance():
     assert [(w.section, w.start, w.end) for w in b.waits] == [("p_q", 8, 28)]
 
 
-def test_paper_optimum():
-    plan, doc = checked(load("models/traffic/paper.yaml"))
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_paper_optimum(algorithm):
+    plan, doc = checked(load("models/traffic/paper.yaml"), algorithm)
     assert plan.proven_optimal and plan.time == MEASURED["paper"]
     assert [len(c["path"]) for c in doc["cars"]] == [7, 7, 7, 7, 7, 7, 7, 7, 7]
 
