@@ -10,6 +10,8 @@
 #   A first: A enters m_n at 10, B may enter at 13 (waits 2 at m), B done at 13 + 30 = 43.
 #   B first: B enters at 11, A at 14 (waits 4), A done at 14 + 30 = 44.
 # Optimum 43: B waits 2 at m before m_n.
+# Issue 10 (the rules at every instant): the same. Rule 2 at m keeps passages of m e apart,
+# and B stands e before m (8 along a2_m) from 8 to 10.
 name: crossing
 params:
   security_distance: 3

@@ -10,6 +10,8 @@
 #   car 2 enters m_z at 7; the first of cars 1 and 3 at 10 (7 + 3 <= 10), the other at 13 after
 #   waiting 3 at m, and finishes at 13 + 20 = 33 (car 1 would finish at 30, car 3 at 30).
 # Optimum 33: one of cars 1 and 3 waits 3 at m (both choices are optimal).
+# Issue 10 (the rules at every instant): the same; passages of m are e apart (rule 2 at m),
+# the waiting car stands e before m (7 along its road) from 7 to 10.
 name: merge
 params:
   security_distance: 3

@@ -9,6 +9,8 @@
 #   A first: A enters p_q at 5; B may enter at 5 + 23 = 28 (waits 20 at q); B done 28 + 25 = 53.
 #   B first: B enters at 8; A may enter at 31 (waits 26 at p); A done 31 + 25 = 56.
 # Optimum 53: B waits 20 at q before p_q.
+# Issue 10 (the rules at every instant): the same. B gets on p_q once A is e past q, and it
+# stands e before q (5 along d_q) from 5 to 25.
 name: opposite
 params:
   security_distance: 3
