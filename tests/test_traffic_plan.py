@@ -207,3 +207,5 @@ def test_two_cars_standing_just_before_one_node_have_no_plan(tmp_path, capsys):
     assert main(["plan", str(path)]) == 2
     assert "not supported" in capsys.readouterr().err
     assert main(["compile", str(path)]) == 2
+    assert main(["solve", str(path)]) == 2 and "not supported" in capsys.readouterr().err
+    assert main(["solve", "models/traffic/no_passing.yaml"]) == 1  # no plan: a proof

@@ -17,11 +17,13 @@ from dataclasses import dataclass, fields
 from fractions import Fraction
 from typing import Any
 
+from traffic.geometry import GeometryError
 from traffic.network import subdivide
 from traffic.plan import Plan
 from traffic.plan import solve as plan_solve
 from traffic.plan import to_json as plan_json
 from traffic.plan_check import check_plan
+from traffic.realize import RealizeError
 from traffic.refine import Refinement, refine
 from traffic.scenario import Scenario
 from traffic.trajectory import Trajectory
@@ -78,7 +80,8 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
 
 def _plan_problems(scenario: Scenario, plan: Plan) -> list[str]:
     behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
-    return check_plan(plan_json(plan), scenario.params.security_distance / scenario.params.nominal_speed, behind)
+    return check_plan(plan_json(plan), scenario.params.security_distance / scenario.params.nominal_speed, behind,
+                      scenario=scenario)
 
 
 # --- output --------------------------------------------------------------------------------------
@@ -159,7 +162,7 @@ def to_text(solution: Solution) -> str:
     lines = [
         f"solved: {traj.steps} steps of {_num(traj.time_step)} ({_num(traj.steps * traj.time_step)} time units);"
         f" {plan}; timing tolerance {tolerance}; {timing}",
-        "validated: rules of section 2 at every step, speed and acceleration bounds, initial state, goals",
+        "validated: rules of section 2 at every instant, speed and acceleration bounds, initial state, goals",
         "position (speed) of each car per step; a car at its goal has left the road (--)",
     ]
     ids = [c.id for c in sc.cars]
@@ -195,7 +198,14 @@ def run_solve(scenario: Scenario, args: argparse.Namespace) -> int:
         if value is not None and not value.lower().endswith(suffixes):
             print(f"{option} {value}: expected a file ending in {' or '.join(suffixes)}", file=sys.stderr)
             return 2
-    solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout)
+    try:
+        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout)
+    except GeometryError as exc:
+        print(f"{scenario.source}: error: {exc}", file=sys.stderr)
+        return 2
+    except RealizeError as exc:
+        print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
+        return 70
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)
