@@ -86,3 +86,21 @@ def test_margin_is_kept_in_the_env_episode():
     assert min(gaps[2:]) >= LAYOUT.security_distance + 1 - 1e-3
     with pytest.raises(ValueError, match="float-safety margin"):
         solve_state(state, timeout=60.0, layout=LAYOUT, margin=MARGIN / 2)
+
+
+@pytest.mark.parametrize("name", ["crossing", "opposite", "single_lane", "opposite_start", "four_way"])
+def test_shipped_scenarios_replay_in_their_env_without_collision(name):
+    """Issue 10: the solver's trajectory of every small shipped scenario is safe at every instant
+    by the exact validator (solve_state checks it) and by the env's float rule on that network.
+    (merge.yaml starts two cars exactly e apart, which the episodes' float-safety margin refuses.)"""
+    from learn.initial import InitialState
+    from learn.layout import build_layout
+    from traffic.scenario import load
+
+    scenario = load(f"models/traffic/{name}.yaml")
+    layout = build_layout(scenario)
+    state = InitialState(np.ones(len(scenario.cars), bool), np.array([float(c.start) for c in scenario.cars]),
+                         np.array([float(c.speed or 0) for c in scenario.cars]))
+    outcome = solve_state(state, timeout=60.0, layout=layout)
+    assert outcome.status == "solved", outcome
+    assert outcome.episode.success and not any(r < 0 for r in outcome.episode.rewards)
