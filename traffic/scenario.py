@@ -21,6 +21,15 @@ from traffic.params import PARAM_NAMES, Params
 
 IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 CAR_ID = re.compile(r"[A-Za-z0-9_]+\Z")
+MAX_DIGITS = 40
+"""Most digits in a number literal (integer and fraction part together, or numerator and denominator)."""
+MAX_EXPONENT = 40
+"""Largest exponent magnitude of a literal such as ``1e-6``. Both limits are checked on the text, before
+any conversion, so a literal like ``1e1000000000`` is refused at once instead of taking minutes to convert."""
+MAX_DEPTH = 20
+"""Deepest nesting of YAML collections accepted (a scenario needs 4)."""
+_DECIMAL = re.compile(r"[+-]?(?P<int>[0-9]*)(?:\.(?P<frac>[0-9]*))?(?:[eE](?P<exp>[+-]?[0-9]+))?\Z")
+_RATIO = re.compile(r"[+-]?(?P<num>[0-9]+)/(?P<den>[0-9]+)\Z")
 
 
 class ScenarioError(Exception):
@@ -192,13 +201,20 @@ class _Reader:
         return str(node.value)
 
     def number(self, node: yaml.Node, where: str) -> Fraction | None:
-        """An exact rational from the scalar's source text (``30``, ``42.4264``, ``1/3``)."""
+        """An exact rational from the scalar's source text (``30``, ``42.4264``, ``1/3``, ``1e-6``)."""
         if isinstance(node, yaml.ScalarNode):
+            text = node.value.replace("_", "")
+            too_big = literal_size_problem(text)
+            if too_big is not None:
+                self.error(node, where, too_big)
+                return None
             try:
-                return Fraction(node.value.replace("_", ""))
+                return Fraction(text)
             except (ValueError, ZeroDivisionError):
                 pass
         shown = node.value if isinstance(node, yaml.ScalarNode) else "a collection"
+        if len(shown) > 60:
+            shown = shown[:60] + "..."
         self.error(node, where, f"expected an exact number such as 30, 42.4264 or 1/3, got {shown!r}")
         return None
 
@@ -210,6 +226,32 @@ class _Reader:
         return value
 
 
+def literal_size_problem(text: str) -> str | None:
+    """Why a number literal is too large to read (limits :data:`MAX_DIGITS`, :data:`MAX_EXPONENT`), or None.
+
+    Only the text is looked at: nothing is converted, whatever its size."""
+    decimal, ratio = _DECIMAL.match(text), _RATIO.match(text)
+    if decimal is not None:
+        digits = len(decimal["int"]) + len(decimal["frac"] or "")
+        exponent = (decimal["exp"] or "0").lstrip("+-").lstrip("0")
+        if len(exponent) > len(str(MAX_EXPONENT)) or int(exponent or 0) > MAX_EXPONENT:
+            shown = exponent if len(exponent) <= 12 else f"of {len(exponent)} digits"
+            return f"exponent {shown} is too large (expected at most {MAX_EXPONENT} in magnitude)"
+    elif ratio is not None:
+        digits = max(len(ratio["num"]), len(ratio["den"]))
+    else:
+        return None
+    if digits > MAX_DIGITS:
+        return f"a number of {digits} digits is too long (expected at most {MAX_DIGITS} digits)"
+    return None
+
+
+def _identifier(stem: str) -> str:
+    """A model name from a file name: ``my-merge`` -> ``my_merge``, ``2x`` -> ``_2x``."""
+    name = re.sub(r"[^A-Za-z0-9_]", "_", stem) or "scenario"
+    return name if IDENT.match(name) else "_" + name
+
+
 TOP_KEYS = ("name", "params", "nodes", "sections", "paths", "cars")
 
 
@@ -217,28 +259,60 @@ def load(path: str | FilePath) -> Scenario:
     """Read and validate a scenario file."""
     path = FilePath(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as exc:
         raise ScenarioError([Diagnostic(str(path), 0, 0, f"cannot read the file: {exc.strerror}")]) from exc
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line, col = _line_col(data, exc.start)
+        raise ScenarioError([Diagnostic(str(path), line, col, f"not UTF-8: byte 0x{data[exc.start]:02x}"
+                                        " (expected a UTF-8 text file)")]) from None
     return parse(text, str(path))
 
 
-def parse(text: str, source: str = "<string>") -> Scenario:
-    """Parse and validate scenario YAML text; raise :class:`ScenarioError` on any problem."""
+def _line_col(text: str | bytes, position: int) -> tuple[int, int]:
+    newline = "\n" if isinstance(text, str) else b"\n"
+    line_start = text.rfind(newline, 0, position) + 1
+    return text.count(newline, 0, position) + 1, position - line_start + 1
+
+
+def _compose(text: str, source: str) -> yaml.Node | None:
+    """The YAML node tree; nesting deeper than :data:`MAX_DEPTH` is refused before it is built
+    (PyYAML's composer recurses once per level)."""
     try:
-        root = yaml.compose(text)
+        depth = 0
+        for event in yaml.parse(text):
+            if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    mark = event.start_mark
+                    raise ScenarioError([Diagnostic(source, mark.line + 1, mark.column + 1,
+                                                    f"nested too deeply (expected at most {MAX_DEPTH} levels)")])
+            elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+                depth -= 1
+        return yaml.compose(text)
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow (NUL, other controls)
+        line, col = _line_col(text, exc.position)
+        raise ScenarioError([Diagnostic(source, line, col, f"character {exc.character:#04x} is not allowed"
+                                        " in YAML (expected printable text)")]) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line, col = (mark.line + 1, mark.column + 1) if mark is not None else (0, 0)
         problem = getattr(exc, "problem", None) or str(exc)
-        raise ScenarioError([Diagnostic(source, line, col, f"malformed YAML: {problem}")]) from exc
+        raise ScenarioError([Diagnostic(source, line, col, f"malformed YAML: {problem}")]) from None
+
+
+def parse(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate scenario YAML text; raise :class:`ScenarioError` on any problem."""
+    root = _compose(text, source)
     r = _Reader(source)
     if root is None:
         raise ScenarioError([Diagnostic(source, 1, 1, "empty file (expected nodes, sections, paths, cars)")])
     top = r.mapping(root, "scenario")
     if top is None or not r.keys(top, TOP_KEYS, ("nodes", "sections", "paths", "cars"), root, "scenario"):
         raise ScenarioError(r.errors)
-    name = FilePath(source).stem
+    name = _identifier(FilePath(source).stem)
     if "name" in top:
         name = r.text(top["name"][1], "name") or name
     params = _params(r, top["params"][1]) if "params" in top else Params()
@@ -423,6 +497,15 @@ def _orient(r, secs, where) -> tuple[Step, ...] | None:
         forward = sec.start == exit_node
         steps.append(Step(sec.name, forward))
         exit_node = sec.end if forward else sec.start
+    if not any(step.forward for step in steps):
+        nodes = [secs[0][1].end] + [sec.start for _, sec in secs]
+        listed = ", ".join(sec.name for _, sec in secs)
+        reverse = ", ".join(sec.name for _, sec in reversed(secs))
+        r.error(secs[0][0], f"{where}.sections",
+                f"the sections are listed against their direction: [{listed}] drives every one of them"
+                f" backward ({' -> '.join(nodes)}); expected them in driving order, e.g. [{reverse}], or"
+                f" the path as a node list [{', '.join(nodes)}] if backward is meant")
+        return None
     return _no_repeat(r, tuple(steps), secs[0][0], where)
 
 
