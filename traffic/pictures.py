@@ -127,8 +127,15 @@ def space_time(solution: Solution, target: str | Path) -> None:
 
 
 def node_coordinates(scenario: Scenario) -> dict[str, tuple[float, float]]:
-    """The YAML's x/y; nodes without them placed by a spring layout around the others."""
-    known = {n.name: (float(n.x), float(n.y)) for n in scenario.nodes if n.x is not None and n.y is not None}
+    """The YAML's x/y, shifted and scaled exactly into [0, 1] before any float is made (a drawing
+    needs only the shape, and coordinates of any size stay finite); nodes without them placed by a
+    spring layout around the others."""
+    exact = {n.name: (n.x, n.y) for n in scenario.nodes if n.x is not None and n.y is not None}
+    known: dict[str, tuple[float, float]] = {}
+    if exact:
+        low_x, low_y = min(x for x, _ in exact.values()), min(y for _, y in exact.values())
+        span = max(max(x for x, _ in exact.values()) - low_x, max(y for _, y in exact.values()) - low_y) or 1
+        known = {name: (float((x - low_x) / span), float((y - low_y) / span)) for name, (x, y) in exact.items()}
     if len(known) == len(scenario.nodes):
         return known
     graph = nx.Graph([(s.start, s.end) for s in scenario.sections])

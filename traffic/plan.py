@@ -5,15 +5,19 @@ contract (docs/traffic.md, "Plan JSON").
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
 import swa
 from swa.check import Stats
+from swa.errors import Diagnostic
+from swa.model import Model
+from swa.semantics import Semantics
 from traffic.compile import car_process, compile_scenario
 from traffic.network import Network, subdivide
-from traffic.scenario import Scenario
+from traffic.scenario import Scenario, ScenarioError
 
 
 @dataclass(frozen=True)
@@ -57,15 +61,36 @@ class Plan:
         return {"reached": 0, "unreachable": 1, "limit": 3}[self.status]
 
 
+ENGINE_LIMIT = 2**56
+"""Largest constant, in the engine's integer units (every constant times their common denominator),
+that a plan is searched with: swa marks "no bound" with 2**61 and 2**62, so a larger constant would
+be read as infinite. A scenario beyond it is refused (:class:`ScenarioError`) rather than answered."""
+
+
 def solve(
-    scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None
+    scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
+    progress: Callable[[Stats], None] | None = None,
 ) -> Plan:
-    """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*."""
+    """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*. On a limit the plan
+    is the best one found so far (``status`` ``limit``, not proven optimal), or none."""
     network = subdivide(scenario)
     model = compile_scenario(scenario, network)
-    result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states)
-    cars = plan_cars(network, result.trace) if result.status == "reached" else ()
+    _check_engine_range(scenario, model)
+    result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
+                       progress=progress)
+    cars = plan_cars(network, result.trace) if result.time is not None else ()
     return Plan(result.status, result.time, result.optimal, cars, result.stats)
+
+
+def _check_engine_range(scenario: Scenario, model: Model) -> None:
+    sem = Semantics(model)
+    largest = max(sem.max_const, default=0)
+    if largest > ENGINE_LIMIT:
+        raise ScenarioError([Diagnostic(scenario.source, 0, 0,
+                                        f"its numbers are too large or too finely divided for the plan search: with"
+                                        f" the common denominator {sem.scale} of all distances the largest"
+                                        f" becomes {largest:.3e} units (expected at most 2**56); use fewer"
+                                        " decimals or shorter lengths")])
 
 
 def plan_cars(network: Network, trace: tuple[swa.Step, ...]) -> tuple[CarPlan, ...]:
@@ -134,12 +159,15 @@ def _t(value: Fraction) -> str:
 
 def to_text(plan: Plan) -> str:
     """Per car: entry and exit time of each piece, then its waits (times rounded to 4 places)."""
-    if plan.status != "reached":
-        verdict = "no collision-free plan exists" if plan.status == "unreachable" else "search limit hit"
+    if plan.time is None:
+        verdict = "no collision-free plan exists" if plan.status == "unreachable" else "search limit hit, no plan found"
         return f"{verdict} ({plan.stats.states_explored} states, {plan.stats.seconds:.2f} s)\n"
-    proven = "proven optimal" if plan.proven_optimal else "not proven optimal"
-    lines = [f"optimal time {_t(plan.time)} ({plan.time}), {proven};"
-             f" {plan.stats.states_explored} states, {plan.stats.seconds:.2f} s ({plan.stats.algorithm})"]
+    if plan.status == "limit":
+        head = f"search limit hit; best plan found: time {_t(plan.time)} ({plan.time}), NOT proven optimal"
+    else:
+        proven = "proven optimal" if plan.proven_optimal else "not proven optimal"
+        head = f"optimal time {_t(plan.time)} ({plan.time}), {proven}"
+    lines = [f"{head}; {plan.stats.states_explored} states, {plan.stats.seconds:.2f} s ({plan.stats.algorithm})"]
     for car in plan.cars:
         lines.append(f"car {car.id}: done at {_t(car.done)}")
         for e in car.events:

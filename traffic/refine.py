@@ -121,9 +121,10 @@ def fastest(start: Fraction, speed: Fraction, params: Params, steps: int) -> tup
 
 
 def min_steps(task: CarTask, params: Params) -> int:
-    """The fewest steps that bring the car from its start to its goal, alone on the road."""
+    """The fewest steps that bring the car from its start to its goal, alone on the road (counted up to
+    one past the episode limit: beyond it no horizon is tried, and a long road would take ages)."""
     steps, position, speed = 0, task.start, task.speed
-    while position < task.goal:
+    while position < task.goal and steps <= params.episode_steps:
         position += params.time_step * speed
         speed = min(params.max_speed, speed + params.max_acceleration * params.time_step)
         steps += 1

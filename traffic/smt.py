@@ -14,6 +14,7 @@ import argparse
 import sys
 
 from traffic.atomic import write_text_atomic
+from traffic.console import HelpFormatter, positive_int
 from traffic.plan import Plan
 from traffic.plan import solve as plan_solve
 from traffic.refine import car_tasks, encode, horizon_cap
@@ -40,17 +41,15 @@ def smt2(scenario: Scenario, plan: Plan, horizon: int | None = None) -> str:
 
 def add_smt_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``traffic smt``; its handler takes the loaded scenario and the arguments."""
-    p = subparsers.add_parser("smt", help="write the refinement problem as SMT-LIB 2")
-    p.add_argument("scenario")
-    p.add_argument("--horizon", type=int, metavar="N", help="number of steps (default: the largest useful one)")
+    p = subparsers.add_parser("smt", help="write the refinement problem as SMT-LIB 2", formatter_class=HelpFormatter)
+    p.add_argument("scenario", help="scenario YAML (docs/traffic.md)")
+    p.add_argument("--horizon", type=positive_int, metavar="N",
+                   help="number of steps (default: the largest useful one)")
     p.add_argument("-o", "--output", help="output file (default: standard output)")
     p.set_defaults(handler=run_smt)
 
 
 def run_smt(scenario: Scenario, args: argparse.Namespace) -> int:
-    if args.horizon is not None and args.horizon < 1:
-        print(f"--horizon {args.horizon}: expected a positive number of steps", file=sys.stderr)
-        return 2
     plan = plan_solve(scenario)
     if plan.status != "reached":
         print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)

@@ -13,14 +13,18 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 from fractions import Fraction
 from typing import Any
 
+from swa.check import Stats
+from traffic.console import HelpFormatter, positive_seconds, search_progress
 from traffic.network import subdivide
 from traffic.plan import Plan
 from traffic.plan import solve as plan_solve
 from traffic.plan import to_json as plan_json
+from traffic.plan import to_text as plan_text
 from traffic.plan_check import check_plan
 from traffic.refine import Refinement, refine
 from traffic.scenario import Scenario
@@ -55,13 +59,17 @@ class Solution:
 
 
 def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
-          margin: Fraction = Fraction(0)) -> Solution:
-    """The pipeline; ``timeout`` (seconds) covers plan and refinement together."""
+          margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None) -> Solution:
+    """The pipeline; ``timeout`` (seconds) covers plan and refinement together. ``progress`` gets the
+    plan search's statistics (``swa.check``). On a timeout in the plan search the solution keeps the
+    best plan found (``plan.status`` ``limit``), unrefined."""
     began = time.perf_counter()
-    plan = plan_solve(scenario, algorithm=algorithm, timeout=timeout)
+    plan = plan_solve(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
     plan_s = time.perf_counter() - began
     if plan.status != "reached":
-        return Solution("timeout" if plan.status == "limit" else "infeasible", scenario, plan, None, (), (), plan_s, 0)
+        problems = tuple(_plan_problems(scenario, plan)) if plan.cars else ()
+        status = "invalid" if problems else "timeout" if plan.status == "limit" else "infeasible"
+        return Solution(status, scenario, plan, None, problems, (), plan_s, 0)
     problems = tuple(_plan_problems(scenario, plan))
     if problems:
         return Solution("invalid", scenario, plan, None, problems, (), plan_s, 0)
@@ -110,6 +118,8 @@ def to_json(solution: Solution) -> dict[str, Any]:
         "steps": None if traj is None else traj.steps,
         "parameters": params,
         "plan_time": _exact(solution.plan.time),
+        "plan_proven_optimal": solution.plan.proven_optimal,
+        "plan": plan_json(solution.plan),
         "cars": [
             {
                 "id": car.id,
@@ -147,6 +157,8 @@ def to_text(solution: Solution) -> str:
     """A summary, then per step the position (and speed) of every car; exact values: ``--json``."""
     sc, ref, traj = solution.scenario, solution.refinement, solution.trajectory
     plan = "no plan" if solution.plan.time is None else f"plan time {_num(solution.plan.time)}"
+    if solution.plan.status == "limit" and solution.plan.time is not None:
+        plan += " (best found, NOT proven optimal)"
     timing = f"{solution.plan_seconds:.2f} s plan"
     if ref is not None:
         tried = ", ".join(f"{a.horizon}:{a.result}" for a in ref.attempts)
@@ -154,7 +166,10 @@ def to_text(solution: Solution) -> str:
     if traj is None or solution.status != "solved":
         what = {"infeasible": "no refinement of the optimal plan within the episode limit",
                 "timeout": "time limit hit", "invalid": "INTERNAL ERROR: a check failed"}[solution.status]
-        return f"{solution.status}: {what}; {plan}; {timing}\n"
+        text = f"{solution.status}: {what}; {plan}; {timing}\n"
+        if solution.plan.status == "limit" and solution.plan.cars:
+            text += "the best plan found before the limit, unrefined:\n" + plan_text(solution.plan)
+        return text
     tolerance = "dropped" if ref.tolerance is None else _num(ref.tolerance)
     lines = [
         f"solved: {traj.steps} steps of {_num(traj.time_step)} ({_num(traj.steps * traj.time_step)} time units);"
@@ -179,13 +194,16 @@ def to_text(solution: Solution) -> str:
 
 def add_solve_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``traffic solve``; its handler takes the loaded scenario and the arguments."""
-    p = subparsers.add_parser("solve", help="plan, refine into speeds per time step, validate")
-    p.add_argument("scenario")
+    p = subparsers.add_parser("solve", help="plan, refine into speeds per time step, validate",
+                              formatter_class=HelpFormatter)
+    p.add_argument("scenario", help="scenario YAML (docs/traffic.md)")
     p.add_argument("--json", action="store_true", help="print the JSON contract of docs/traffic.md")
     p.add_argument("--plot", metavar="FILE", help="space-time diagram (.png or .svg)")
     p.add_argument("--animate", metavar="FILE", help="animation on the network (.gif or .html)")
-    p.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search (default dfs)")
-    p.add_argument("--timeout", type=float, help="seconds for plan and refinement together (exit 3)")
+    p.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search")
+    p.add_argument("--timeout", type=positive_seconds,
+                   help="seconds for plan and refinement together: exit 3, with the best plan found (default: none)")
+    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     p.set_defaults(handler=run_solve)
 
 
@@ -195,7 +213,9 @@ def run_solve(scenario: Scenario, args: argparse.Namespace) -> int:
         if value is not None and not value.lower().endswith(suffixes):
             print(f"{option} {value}: expected a file ending in {' or '.join(suffixes)}", file=sys.stderr)
             return 2
-    solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout)
+    line, show = search_progress(f"traffic solve {scenario.name}: plan search", not args.no_progress)
+    with line:
+        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show)
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)
