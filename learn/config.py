@@ -69,8 +69,11 @@ class Config:
     eval_episodes: int = 50
     eval_seed: int = 1_000_000
     """Evaluation episode i starts from ``reset(seed=eval_seed + i)``: the same states at every evaluation."""
-    checkpoint_interval: int = 50_000
-    """Steps between checkpoints (a checkpoint holds the online buffer: up to buffer_size transitions)."""
+    checkpoint_seconds: float = 600.0
+    """Seconds of training between checkpoints (ours: 10 minutes, so a killed run loses at most that much;
+    a checkpoint holds the online buffer, up to buffer_size transitions). There is always one at the end."""
+    checkpoint_interval: int | None = None
+    """Also checkpoint every this many steps (None: by time only)."""
     success_window: int = 100
     """The progress bar's training success rate is over the last this many finished episodes."""
 
@@ -78,13 +81,24 @@ class Config:
     """Scenario YAML of ``LayeredTraffic-v0`` (None: the paper's running example)."""
 
     def __post_init__(self) -> None:
+        try:
+            self._check()
+        except TypeError as e:  # a --config file with a string where a number belongs, say
+            raise ValueError(f"a config field has the wrong type ({e})") from None
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+
+    def _check(self) -> None:
         problems = []
         if self.algo not in ALGORITHMS:
             problems.append(f"algo must be one of {', '.join(ALGORITHMS)}, not {self.algo!r}")
         positive = ("steps", "batch_size", "policy_delay", "buffer_size", "eval_interval", "eval_episodes",
-                    "checkpoint_interval", "success_window", "torch_threads")
+                    "success_window", "torch_threads") + (("checkpoint_interval",) if self.checkpoint_interval else ())
         problems += [f"{name} must be a positive integer, got {getattr(self, name)!r}"
                      for name in positive if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0)]
+        if not (isinstance(self.checkpoint_seconds, (int, float)) and 0 < self.checkpoint_seconds < float("inf")):
+            problems.append(f"checkpoint_seconds must be a positive number, got {self.checkpoint_seconds!r}")
+        if not (isinstance(self.seed, int) and 0 <= self.seed < 2**32):
+            problems.append(f"seed must be a whole number from 0 to 2**32 - 1, got {self.seed!r}")
         if not self.hidden or any(h <= 0 for h in self.hidden):
             problems.append(f"hidden must be positive layer sizes, got {self.hidden!r}")
         if not 0 < self.tau <= 1 or not 0 <= self.discount <= 1:
@@ -95,7 +109,6 @@ class Config:
             problems.append("start_steps must be >= 0 and norm_min_std > 0")
         if problems:
             raise ValueError("; ".join(problems))
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
 
     def replace(self, **changes: Any) -> Config:
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}

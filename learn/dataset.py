@@ -35,6 +35,7 @@ from learn.dataset_format import (
     atomic_write_json,
     check_episode,
     episode_path,
+    read_episode,
     read_records,
     write_episode,
 )
@@ -290,8 +291,7 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
         if not path.exists():
             problems.append(f"{path}: missing (record {record['index']} is solved)")
             continue
-        with np.load(path, allow_pickle=False) as npz:
-            ep = {k: npz[k] for k in npz.files}
+        ep = read_episode(path)
         check_episode(ep, str(path))
         problems += [f"{path}: {p}" for p in _replay(env, record, ep)]
         episodes += 1

@@ -16,6 +16,8 @@ import json
 import os
 import re
 import tempfile
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -76,6 +78,19 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         raise
 
 
+def check_output(path: str | Path, directory: bool = False) -> None:
+    """Raise :class:`OSError` naming ``path`` now if it cannot be created: an existing part of it is a
+    regular file (or, for an output directory, ``path`` itself is). Long jobs call it before they start."""
+    path = Path(path)
+    if directory and path.exists() and not path.is_dir():
+        raise NotADirectoryError(f"{path}: exists and is not a directory (expected a directory to write in)")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise NotADirectoryError(f"{path}: cannot be created: {parent} is a file, not a directory")
+            return
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
@@ -112,6 +127,20 @@ def check_episode(arrays: dict[str, np.ndarray], where: str) -> int:
     return length
 
 
+def read_episode(path: Path) -> dict[str, np.ndarray]:
+    """The arrays of one episode file; :class:`DatasetError` naming the file if it cannot be read
+    (truncated, empty, not a zip archive, pickled objects)."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if not hasattr(npz, "files"):
+                raise DatasetError(f"{path}: not an .npz archive of arrays (a single array)")
+            return {k: npz[k] for k in npz.files}
+    except FileNotFoundError:
+        raise DatasetError(f"{path}: missing") from None
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as e:
+        raise DatasetError(f"{path}: not a readable .npz ({type(e).__name__}: {e or 'empty or truncated'})") from None
+
+
 def write_episode(directory: str | Path, index: int, arrays: dict[str, np.ndarray]) -> Path:
     """Check and store one episode as ``DIR/episodes/NNNNNN.npz`` (atomically)."""
     path = episode_path(directory, index)
@@ -136,8 +165,16 @@ def read_records(directory: str | Path) -> list[dict[str, Any]]:
             raise DatasetError(f"{path}:{line_no}: not JSON ({e.msg})") from None
         if not isinstance(record, dict) or any(k not in record for k in RECORD_KEYS):
             raise DatasetError(f"{path}:{line_no}: a record needs the keys {', '.join(RECORD_KEYS)}")
+        whole = [k for k in ("index", "seed") if not _is_int(record[k]) or record[k] < 0]
+        if whole or not isinstance(record["status"], str) or not (record["steps"] is None or _is_int(record["steps"])):
+            raise DatasetError(f"{path}:{line_no}: expected index and seed whole numbers >= 0, status a string, steps"
+                               " a whole number or null")
         records.append(record)
     return records
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def load_dataset(directory: str | Path) -> Transitions:
@@ -152,23 +189,28 @@ def load_dataset(directory: str | Path) -> Transitions:
             raise DatasetError(f"{directory / name}: no such file (is {directory} a dataset directory?)") from None
         except json.JSONDecodeError as e:
             raise DatasetError(f"{directory / name}: not JSON ({e.msg})") from None
-    indices = {int(r["index"]) for r in read_records(directory)}
+    records = read_records(directory)
+    indices = {int(r["index"]) for r in records}
     files = sorted(p for p in (directory / "episodes").glob("*.npz"))
     parts: dict[str, list[np.ndarray]] = {k: [] for k in FIELDS}
+    lengths: dict[int, int] = {}
     for path in files:
         match = EPISODE_NAME.match(path.name)
         if not match:
             raise DatasetError(f"{path}: episode files are named NNNNNN.npz (six digits)")
         if int(match.group(1)) not in indices:
             raise DatasetError(f"{path}: no record with index {int(match.group(1))} in records.jsonl")
-        try:
-            with np.load(path, allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError) as e:
-            raise DatasetError(f"{path}: not a readable .npz ({e})") from None
-        check_episode(arrays, str(path))
+        arrays = read_episode(path)
+        lengths[int(match.group(1))] = check_episode(arrays, str(path))
         for k in FIELDS:
             parts[k].append(arrays[k])
     if not files:
         raise DatasetError(f"{directory / 'episodes'}: no episode files")
+    for record in (r for r in records if r["status"] == "solved"):
+        index = int(record["index"])
+        if index not in lengths:
+            raise DatasetError(f"{episode_path(directory, index)}: missing (record {index} of records.jsonl is solved)")
+        if lengths[index] != record["steps"]:
+            raise DatasetError(f"{episode_path(directory, index)}: {lengths[index]} transitions, record {index}"
+                               f" says {record['steps']}")
     return Transitions(**{k: np.concatenate(v) for k, v in parts.items()}, episodes=len(files))

@@ -7,8 +7,12 @@ steps. A run directory holds
     versions.json   library versions, git commit
     eval.csv        one row per evaluation of the deterministic policy
     tb/             TensorBoard events
-    checkpoint.pt   everything needed to resume exactly
+    checkpoint.pt   everything needed to resume exactly (every ``checkpoint_seconds``, default 10
+                    minutes, optionally every ``checkpoint_interval`` steps, and at the end)
     policy.pt       the actor alone (for eval, play, export)
+
+The dataset and scenario paths in config.json are absolute (the command line resolves them), so a
+run resumes from any working directory.
 
 Exact resume. The checkpoint holds the networks, target networks, optimisers, the agent's torch
 generator (target noise), the numpy generator (exploration noise, random actions, batch indices,
@@ -27,8 +31,10 @@ import argparse
 import csv
 import io
 import json
+import pickle
 import platform
 import signal
+import struct
 import subprocess
 import sys
 import threading
@@ -39,15 +45,21 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from tqdm import tqdm
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.buffer import ReplayBuffer
 from learn.config import ALGORITHMS, Config
-from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, load_dataset
+from learn.dataset_format import (
+    DatasetError,
+    atomic_write_bytes,
+    atomic_write_json,
+    check_output,
+    load_dataset,
+)
 from learn.evaluate import run_episodes, summarize
 from learn.policy import POLICY_FILE, policy_state
 from learn.td3 import TD3
+from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
 
 CHECKPOINT_FILE = "checkpoint.pt"
 LOG_INTERVAL = 1000
@@ -140,16 +152,16 @@ class Trainer:
         atomic_write_json(self.out / "versions.json", versions())
         writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
         handlers = self._install_signal_handlers()
-        bar = tqdm(total=c.steps, initial=self.step, unit="step", dynamic_ncols=True, disable=not progress or None,
-                   desc=f"{c.algo} seed {c.seed}")
+        bar = Progress(f"learn train {c.algo} seed {c.seed}", total=c.steps, unit="steps", enabled=progress)
         started = session_start = time.perf_counter()
+        next_checkpoint = time.monotonic() + c.checkpoint_seconds
         start_step = self.step
         try:
             while self.step < c.steps and not self._stop:
                 ended = self._env_step()
                 metrics = self._update()
                 self.step += 1
-                bar.update(1)
+                bar.update(self.step)
                 if ended is not None:
                     writer.add_scalar("train/episode_success", float(ended), self.step)
                 if metrics is not None and self.step % LOG_INTERVAL == 0:
@@ -160,10 +172,12 @@ class Trainer:
                     self.elapsed += time.perf_counter() - started
                     started = time.perf_counter()
                     self._evaluate(writer)
-                    bar.set_postfix(train_success=f"{self.train_success_rate:.2f}",
-                                    eval_success=f"{self.rows[-1]['success_rate']:.2f}")
-                if self.step % c.checkpoint_interval == 0 and self.step < c.steps:
+                    bar.update(note=f"train success {self.train_success_rate:.2f}, eval success "
+                                    f"{self.rows[-1]['success_rate']:.2f}")
+                by_steps = c.checkpoint_interval is not None and self.step % c.checkpoint_interval == 0
+                if (by_steps or time.monotonic() >= next_checkpoint) and self.step < c.steps:
                     self.save()
+                    next_checkpoint = time.monotonic() + c.checkpoint_seconds
         finally:
             self._restore_signal_handlers(handlers)
             bar.close()
@@ -227,21 +241,31 @@ class Trainer:
     @classmethod
     def resume(cls, out: Path, steps: int | None = None, device: str | None = None) -> Trainer:
         """The run of ``out/checkpoint.pt``, optionally with another total of steps or device."""
-        state = torch.load(out / CHECKPOINT_FILE, map_location="cpu", weights_only=True)
-        config = Config.from_dict(state["config"])
+        path = out / CHECKPOINT_FILE
+        try:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+            config = Config.from_dict(state["config"])
+        except (RuntimeError, EOFError, KeyError, TypeError, AttributeError, pickle.UnpicklingError,
+                struct.error) as e:
+            raise CheckpointError(f"{path}: not a readable checkpoint of `learn train` (truncated or corrupted?"
+                                  f" {type(e).__name__}: {e})") from None
         config = config.replace(**{k: v for k, v in (("steps", steps), ("device", device)) if v is not None})
         if config.steps < state["step"]:
             raise ValueError(f"--steps {config.steps} is below the checkpoint's step {state['step']}")
         trainer = cls(config, out)
-        trainer.agent.load_state_dict(state["agent"])
-        buffer = dict(state["buffer"])
-        buffer["online"] = {k: v.numpy() for k, v in buffer["online"].items()}
-        trainer.buffer.load_state_dict(buffer)
-        trainer.rng.bit_generator.state = state["rng"]
-        trainer.step, trainer.episodes = int(state["step"]), int(state["episodes"])
-        trainer.recent.extend(state["recent"])
-        trainer.rows, trainer.elapsed = list(state["rows"]), float(state["elapsed"])
-        trainer._replay_episode(state["episode"])
+        try:
+            trainer.agent.load_state_dict(state["agent"])
+            buffer = dict(state["buffer"])
+            buffer["online"] = {k: v.numpy() for k, v in buffer["online"].items()}
+            trainer.buffer.load_state_dict(buffer)
+            trainer.rng.bit_generator.state = state["rng"]
+            trainer.step, trainer.episodes = int(state["step"]), int(state["episodes"])
+            trainer.recent.extend(state["recent"])
+            trainer.rows, trainer.elapsed = list(state["rows"]), float(state["elapsed"])
+            episode = state["episode"]
+        except (RuntimeError, KeyError, TypeError, ValueError, AttributeError) as e:
+            raise CheckpointError(f"{path}: does not fit the run's config ({type(e).__name__}: {e})") from None
+        trainer._replay_episode(episode)
         return trainer
 
     def _replay_episode(self, episode: dict) -> None:
@@ -257,6 +281,22 @@ class Trainer:
         if not np.array_equal(self.obs, episode["obs"].numpy()):
             raise RuntimeError("replaying the running episode gave another state: the env is not deterministic")
         self.episode_return = float(episode["return"])
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be resumed; the message names it."""
+
+
+def check_device(device: str) -> None:
+    """Raise ValueError unless torch can run on ``device`` here (``cpu``, ``cuda``, ``cuda:1``, ...)."""
+    try:
+        kind = torch.device(device).type
+    except (RuntimeError, ValueError):
+        raise ValueError(f"--device {device}: not a torch device (expected cpu or cuda, e.g. cuda:0)") from None
+    if kind == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"--device {device}: no CUDA device is available (this torch: {torch.__version__})")
+    if kind not in ("cpu", "cuda"):
+        raise ValueError(f"--device {device}: expected cpu or cuda")
 
 
 def _atomic_torch_save(obj, path: Path) -> None:
@@ -285,24 +325,33 @@ def versions() -> dict[str, str]:
 
 _OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "seed", "device": "device",
               "eval_interval": "eval_interval", "eval_episodes": "eval_episodes",
-              "checkpoint_interval": "checkpoint_interval", "start_steps": "start_steps",
+              "checkpoint_interval": "checkpoint_interval", "checkpoint_seconds": "checkpoint_seconds",
+              "start_steps": "start_steps",
               "buffer_size": "buffer_size", "threads": "torch_threads"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("train", help="train TD3 or TD3BC (section 6, appendix E)",
-                              description="Train TD3 (from scratch) or TD3BC (buffer seeded with --dataset).")
-    p.add_argument("--algo", choices=ALGORITHMS)
+    p = subparsers.add_parser("train", help="train TD3 or TD3BC (section 6, appendix E)", formatter_class=HelpFormatter,
+                              description="Train TD3 (from scratch) or TD3BC (buffer seeded with --dataset). "
+                              "Defaults not shown come from learn.config.Config (or --config).")
+    p.add_argument("--algo", choices=ALGORITHMS, help=f"default {Config.algo}")
     p.add_argument("--dataset", metavar="DIR", help="solver episodes (docs/dataset-format.md) to seed the buffer")
-    p.add_argument("--steps", type=int, help="total environment steps of the run")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--steps", type=positive_int,
+                   help="total environment steps of the run: required for a new run unless --config sets it"
+                        " (the paper: 3000000)")
+    p.add_argument("--seed", type=seed_number, help=f"default {Config.seed}")
     p.add_argument("--out", metavar="RUN", required=True, help="run directory")
-    p.add_argument("--device", help="cpu or cuda")
+    p.add_argument("--device", help=f"cpu or cuda (default {Config.device})")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     p.add_argument("--config", metavar="FILE", help="JSON object of Config fields (overridden by the flags)")
-    for flag in ("eval-interval", "eval-episodes", "checkpoint-interval", "start-steps", "buffer-size", "threads"):
-        p.add_argument(f"--{flag}", type=int)
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    defaults = {"eval-interval": Config.eval_interval, "eval-episodes": Config.eval_episodes,
+                "checkpoint-interval": "none (by time only)", "start-steps": Config.start_steps,
+                "buffer-size": Config.buffer_size, "threads": Config.torch_threads}
+    for flag, default in defaults.items():
+        p.add_argument(f"--{flag}", type=int if flag == "start-steps" else positive_int, help=f"default {default}")
+    p.add_argument("--checkpoint-seconds", type=positive_seconds,
+                   help=f"seconds between checkpoints (default {Config.checkpoint_seconds:g}; one at the end too)")
+    p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.set_defaults(func=main)
 
 
@@ -311,9 +360,13 @@ def main(args: argparse.Namespace) -> int:
     flags = {field: getattr(args, name) for name, field in _OVERRIDES.items() if getattr(args, name) is not None}
     if getattr(args, "scenario", None):  # the global option of `learn --scenario YAML`
         flags["scenario"] = args.scenario
+    for key in ("dataset", "scenario"):  # absolute, so that --resume works from any directory
+        if key in flags:
+            flags[key] = str(Path(flags[key]).resolve())
     try:
-        if flags.get("device", "cpu").startswith("cuda") and not torch.cuda.is_available():
-            raise ValueError("--device cuda: no CUDA device is available (this torch: " + torch.__version__ + ")")
+        if "device" in flags:
+            check_device(flags["device"])
+        check_output(out, directory=True)
         if args.resume:
             extra = sorted(set(flags) - {"steps", "device"}) + (["config"] if args.config else [])
             if extra:
@@ -325,14 +378,16 @@ def main(args: argparse.Namespace) -> int:
         else:
             if (out / CHECKPOINT_FILE).exists():
                 raise ValueError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
-            base = json.loads(Path(args.config).read_text()) if args.config else {}
-            if not isinstance(base, dict):
-                raise ValueError(f"{args.config}: expected a JSON object of Config fields")
+            base = _config_file(args.config) if args.config else {}
+            if "steps" not in flags and "steps" not in base:
+                raise ValueError("--steps N is required for a new run (the paper trains 3000000 steps, hours on"
+                                 " a GPU; try --steps 20000 first)")
             config = Config.from_dict(base).replace(**flags)
+            check_device(config.device)
             if config.algo == "td3bc" and not config.dataset:
                 raise ValueError("--algo td3bc needs --dataset DIR (its buffer starts with the solver episodes)")
             trainer = Trainer(config, out)
-    except (ValueError, OSError, json.JSONDecodeError) as e:  # DatasetError is a ValueError
+    except (ValueError, OSError) as e:  # DatasetError and CheckpointError are ValueErrors
         print(f"learn train: error: {e}", file=sys.stderr)
         return 2
     status = trainer.train(progress=not args.no_progress)
@@ -343,3 +398,18 @@ def main(args: argparse.Namespace) -> int:
         print(f"resume with: learn train --resume --out {out}", file=sys.stderr)
         return 130
     return 0
+
+
+def _config_file(path: str) -> dict:
+    """The Config fields of a --config file; relative dataset and scenario paths are taken from the
+    current directory and stored absolute."""
+    try:
+        base = json.loads(Path(path).read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path}:{e.lineno}:{e.colno}: not JSON ({e.msg})") from None
+    if not isinstance(base, dict):
+        raise ValueError(f"{path}: expected a JSON object of Config fields")
+    for key in ("dataset", "scenario"):
+        if isinstance(base.get(key), str):
+            base[key] = str(Path(base[key]).resolve())
+    return base

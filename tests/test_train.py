@@ -128,7 +128,8 @@ def test_cli_train_then_eval(data, tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--algo", "td3bc", "--steps", "10"], "needs --dataset"),
     (["--algo", "td3bc", "--dataset", "/nonexistent", "--steps", "10"], "not a directory"),
-    (["--algo", "td3", "--steps", "0"], "steps must be a positive integer"),
+    (["--algo", "td3"], "--steps N is required for a new run"),
+    (["--algo", "td3", "--steps", "10", "--device", "tpu"], "--device tpu: not a torch device"),
     (["--resume", "--steps", "10"], "no checkpoint to resume"),
     (["--resume", "--algo", "td3"], "accepts --steps and --device"),
     (["--algo", "td3", "--steps", "10", "--device", "cuda:7"], "no CUDA device"),
