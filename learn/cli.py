@@ -5,7 +5,9 @@
 * ``learn rollout [--episodes N] [--num-envs K] [--seed S]``: random-action episodes with the
   vector env: success and collision rates, mean return, steps per second.
 
-Exit codes (DESIGN.md): 0 success, 2 bad input or usage.
+Exit codes (docs/design.md): 0 success, 1 a proven negative answer only (``dataset --verify``: an
+episode fails its replay), 2 bad input or usage (a file that cannot be read or written included),
+3 a limit, 70 an internal error (a bug), 130 interrupted (a checkpoint was written).
 """
 
 from __future__ import annotations
@@ -19,29 +21,35 @@ import numpy as np
 from PIL import Image
 
 from learn import dataset, evaluate, experiment, export, play, plot, train
+from learn.dataset_format import check_output
 from learn.dynamics import Rewards
 from learn.env import LayeredTrafficEnv
 from learn.layout import resolve_layout
 from learn.vector_env import LayeredTrafficVectorEnv
+from traffic.console import HelpFormatter, positive_int, run_main, seed_number
 from traffic.scenario import ScenarioError
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="learn", description="The traffic MDP of the paper's appendix D.")
-    parser.add_argument("--scenario", help="scenario YAML (default: models/traffic/paper.yaml)")
+    parser = argparse.ArgumentParser(prog="learn", description="The traffic MDP of the paper's appendix D.",
+                                     formatter_class=HelpFormatter)
+    parser.add_argument("--scenario", help="scenario YAML (default: models/traffic/paper.yaml); a run's own"
+                                           " scenario for eval, play and export")
     sub = parser.add_subparsers(dest="command", required=True)
     env = sub.add_parser("env", help="describe the environment")
-    env.add_argument("--json", action="store_true")
+    env.add_argument("--json", action="store_true", help="print one JSON object")
     render = sub.add_parser("render", help="draw an initial state")
-    render.add_argument("--seed", type=int, default=0)
-    render.add_argument("-o", "--output", required=True)
+    render.add_argument("--seed", type=seed_number, default=0, help="reset seed of the state")
+    render.add_argument("-o", "--output", required=True, help="image file (.png)")
     rollout = sub.add_parser("rollout", help="random-action episodes (vector env)")
-    rollout.add_argument("--episodes", type=int, default=1000)
-    rollout.add_argument("--num-envs", type=int, default=64)
-    rollout.add_argument("--seed", type=int, default=0)
+    rollout.add_argument("--episodes", type=positive_int, default=1000, help="episodes to play")
+    rollout.add_argument("--num-envs", type=positive_int, default=64, help="environments side by side")
+    rollout.add_argument("--seed", type=seed_number, default=0, help="first reset seed")
     dataset.add_parser(sub)
     for module in (train, evaluate, plot, play, export, experiment):  # the learning commands (section 6)
         module.add_parser(sub)
+    for command in sub.choices.values():
+        command.formatter_class = HelpFormatter
     return parser
 
 
@@ -84,28 +92,35 @@ def rollout(scenario: str | None, episodes: int, num_envs: int, seed: int) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
+    return run_main("learn", _main, argv)
+
+
+def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
-    if args.command == "dataset":
-        return dataset.run_command(args)
-    if hasattr(args, "func"):  # train, eval, plot, play, export, experiment
-        return args.func(args)
     try:
+        if args.command == "dataset":
+            return dataset.run_command(args)
+        if hasattr(args, "func"):  # train, eval, plot, play, export, experiment
+            return args.func(args)
         if args.command == "env":
             info = describe(args.scenario)
             print(json.dumps(info, indent=2) if args.json else "\n".join(f"{k}: {v}" for k, v in info.items()))
         elif args.command == "render":
+            check_output(args.output)
             env = LayeredTrafficEnv(args.scenario, render_mode="rgb_array")
             env.reset(seed=args.seed)
             Image.fromarray(env.render()).save(args.output)
         else:
-            if args.episodes < 1 or args.num_envs < 1:
-                raise ValueError("--episodes and --num-envs must be at least 1")
             print(json.dumps(rollout(args.scenario, args.episodes, args.num_envs, args.seed)))
-    except (OSError, ValueError, ScenarioError) as error:
-        print(f"learn: {error}", file=sys.stderr)
+    except (OSError, ValueError, ScenarioError) as error:  # files that cannot be read or written, bad input
+        print(f"learn {args.command}: error: {_diagnostics(error)}", file=sys.stderr)
         return 2
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def _diagnostics(error: Exception) -> str:
+    if isinstance(error, ScenarioError):
+        return "\n".join(map(str, error.diagnostics))
+    if isinstance(error, OSError) and error.filename is not None and error.strerror:
+        return f"{error.filename}: {error.strerror}"
+    return str(error)

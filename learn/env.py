@@ -41,6 +41,7 @@ class LayeredTrafficEnv(gym.Env):
         self.instance: Scenario | None = None
         """The traffic scenario of the current episode's initial state (for the solver)."""
         self.steps = 0
+        self.collided = False
 
     def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
         """A draw of the initial distribution, or ``options["state"]`` (an :class:`InitialState` or a
@@ -53,6 +54,7 @@ class LayeredTrafficEnv(gym.Env):
             state, self.instance = sample_instance(self.layout, self.np_random)
         self.cars = state.cars()
         self.steps = 0
+        self.collided = False
         return observe(self.layout, self.cars), self._info()
 
     def step(self, action):
@@ -61,6 +63,7 @@ class LayeredTrafficEnv(gym.Env):
         self.cars, reward, terminated, success, collision = step(self.layout, self.rewards, self.cars,
                                                                  np.asarray(action))
         self.steps += 1
+        self.collided = bool(collision)
         truncated = not terminated and self.steps >= self.layout.episode_steps
         info = self._info() | {"success": bool(success), "collision": bool(collision)}
         return observe(self.layout, self.cars), float(reward), bool(terminated), bool(truncated), info
@@ -68,7 +71,7 @@ class LayeredTrafficEnv(gym.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.cars is None:
             return None
-        return draw(self.layout, self.cars)
+        return draw(self.layout, self.cars, self.steps, self.collided)
 
     def _info(self) -> dict[str, Any]:
         assert self.cars is not None

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from learn.vector_env import LayeredTrafficVectorEnv
+from traffic.console import Progress, positive_int, positive_seconds, seed_number
 
 TEST_SEED = 2_000_000
 """Default first seed of ``learn eval``: states apart from training (random seeds < 2^31 are drawn for
@@ -60,7 +61,9 @@ def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float,
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return max(0.0, centre - half), min(1.0, centre + half)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)  # exactly 0 and 1, not 5.55e-17 off
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return round(low, 12), round(high, 12)
 
 
 def summarize(outcomes: Outcomes) -> Summary:
@@ -93,13 +96,19 @@ def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, ep
     return Outcomes(success, collision, returns, lengths)
 
 
-def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, scenario: str | None) -> dict:
+def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, scenario: str | None,
+                  progress: bool = True) -> dict:
     """The SWA-SMT solver on the initial states ``reset(seed=first_seed + i)``, i < episodes."""
     from learn.dataset import run_local
     from learn.solver import MARGIN
 
     tasks = [(i, first_seed + i, timeout, str(MARGIN), scenario) for i in range(episodes)]
-    results = sorted(run_local(tasks, workers, timeout), key=lambda r: r["record"]["index"])
+    results = []
+    with Progress("learn eval --solver", total=episodes, unit="instances", enabled=progress) as line:
+        for result in run_local(tasks, workers, timeout):
+            results.append(result)
+            line.update(len(results), f"{sum(r['arrays'] is not None for r in results)} solved")
+    results.sort(key=lambda r: r["record"]["index"])
     solved = [r for r in results if r["arrays"] is not None]
     low, high = wilson_interval(len(solved), episodes)
     statuses: dict[str, int] = {}
@@ -115,30 +124,29 @@ def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval", help="evaluate a trained policy (and the solver) on fresh initial states")
     p.add_argument("run", help="a run directory written by `learn train`")
-    p.add_argument("--episodes", type=int, default=200)
-    p.add_argument("--seed", type=int, default=TEST_SEED, help="first reset seed (default %(default)s)")
+    p.add_argument("--episodes", type=positive_int, default=200, help="initial states")
+    p.add_argument("--seed", type=seed_number, default=TEST_SEED, help="first reset seed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--solver", action="store_true", help="also run the SWA-SMT solver on the same initial states")
-    p.add_argument("--solver-timeout", type=float, default=60.0, help="seconds per instance (default %(default)s)")
-    p.add_argument("--workers", type=int, default=1, help="solver processes at once (default %(default)s)")
+    p.add_argument("--solver-timeout", type=positive_seconds, default=60.0, help="seconds per instance")
+    p.add_argument("--workers", type=positive_int, default=1, help="solver processes at once")
+    p.add_argument("--no-progress", action="store_true", help="no progress line for the solver")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.policy import PolicyError, load_torch_policy
+    from learn.policy import PolicyError, load_run_policy
 
-    if args.episodes <= 0 or args.workers <= 0 or args.solver_timeout <= 0:
-        print("learn eval: error: --episodes, --workers and --solver-timeout must be positive", file=sys.stderr)
-        return 2
     try:
-        policy, config = load_torch_policy(Path(args.run))
+        policy, config = load_run_policy(Path(args.run), getattr(args, "scenario", None))
     except PolicyError as e:
         print(f"learn eval: error: {e}", file=sys.stderr)
         return 2
     summary = summarize(run_episodes(policy.act, args.seed, args.episodes, config.scenario))
     report = {"run": str(args.run), "algo": config.algo, "seed": config.seed, "first_reset_seed": args.seed,
               "policy": asdict(summary),
-              "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, config.scenario)
+              "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, config.scenario,
+                                      not args.no_progress)
               if args.solver else None}
     if args.json:
         print(json.dumps(report, indent=2))

@@ -1,6 +1,8 @@
 """``learn play RUN/ --seed S -o episode.gif|html``: one episode of a trained policy, drawn by the env's render().
 
-The episode starts from ``reset(seed=S)`` and follows the deterministic policy. A ``.gif`` is an
+The episode starts from ``reset(seed=S)`` and follows the deterministic policy. Each frame is the env's
+render(): a title with the step and the time, a legend of the paths, cars closer than the security
+distance ringed in red and COLLISION in the title on a collision. A ``.gif`` is an
 animation (4 frames per second, the env's ``render_fps``); an ``.html`` file is a self-contained page
 with the same animation embedded and the outcome written under it.
 """
@@ -19,7 +21,8 @@ import numpy as np
 from PIL import Image
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.dataset_format import atomic_write_bytes
+from learn.dataset_format import atomic_write_bytes, check_output
+from traffic.console import seed_number
 
 
 def play_episode(policy, seed: int, scenario: str | None = None) -> tuple[list[np.ndarray], dict]:
@@ -54,22 +57,23 @@ def html_page(gif: bytes, title: str, caption: str) -> bytes:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("play", help="draw one episode of a trained policy (.gif or .html)")
-    p.add_argument("run")
-    p.add_argument("--seed", type=int, default=0, help="reset seed of the episode")
+    p.add_argument("run", help="a run directory written by `learn train`")
+    p.add_argument("--seed", type=seed_number, default=0, help="reset seed of the episode")
     p.add_argument("-o", "--output", required=True, help="episode.gif or episode.html")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.policy import PolicyError, load_torch_policy
+    from learn.policy import PolicyError, load_run_policy
 
     output = Path(args.output)
     if output.suffix.lower() not in (".gif", ".html"):
         print(f"learn play: error: {output}: the output must end in .gif or .html", file=sys.stderr)
         return 2
     try:
-        policy, config = load_torch_policy(Path(args.run))
-    except PolicyError as e:
+        check_output(output)
+        policy, config = load_run_policy(Path(args.run), getattr(args, "scenario", None))
+    except (PolicyError, OSError) as e:
         print(f"learn play: error: {e}", file=sys.stderr)
         return 2
     frames, outcome = play_episode(policy, args.seed, config.scenario)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from learn.config import Config
-from learn.dataset_format import atomic_write_bytes
+from learn.dataset_format import atomic_write_bytes, check_output
 
 
 class PlotError(ValueError):
@@ -30,13 +30,27 @@ def read_run(run: Path) -> tuple[Config, np.ndarray, np.ndarray]:
     """(config, steps, success rates) of a run directory's eval.csv."""
     try:
         config = Config.from_json(run / "config.json")
-        with open(run / "eval.csv", newline="") as f:
+    except (OSError, ValueError, TypeError, AttributeError) as e:
+        raise PlotError(f"{run / 'config.json'}: not the config of a `learn train` run ({e})") from None
+    path = run / "eval.csv"
+    try:
+        with open(path, newline="") as f:
             rows = list(csv.DictReader(f))
-    except (OSError, ValueError, KeyError) as e:
-        raise PlotError(f"{run}: not a run directory of `learn train` ({e})") from None
+    except (OSError, ValueError, csv.Error) as e:
+        raise PlotError(f"{path}: cannot be read ({e})") from None
     if not rows:
-        raise PlotError(f"{run / 'eval.csv'}: no evaluation yet")
-    return config, np.array([int(r["step"]) for r in rows]), np.array([float(r["success_rate"]) for r in rows])
+        raise PlotError(f"{path}: no evaluation yet")
+    steps, rates = [], []
+    for line, row in enumerate(rows, 2):
+        try:
+            steps.append(int(row["step"]))
+            rates.append(float(row["success_rate"]))
+        except (KeyError, TypeError, ValueError):
+            raise PlotError(f"{path}:{line}: expected the columns step (a whole number) and success_rate (a number"
+                            " in [0, 1]) of `learn train`") from None
+        if not 0 <= rates[-1] <= 1 or (len(steps) > 1 and steps[-1] <= steps[-2]):
+            raise PlotError(f"{path}:{line}: expected success_rate in [0, 1] and steps increasing")
+    return config, np.array(steps), np.array(rates)
 
 
 def solver_rate_of(configs: list[Config]) -> float | None:
@@ -44,7 +58,7 @@ def solver_rate_of(configs: list[Config]) -> float | None:
         if config.dataset:
             try:
                 return float(json.loads((Path(config.dataset) / "summary.json").read_text())["solve_rate"])
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError, TypeError):
                 continue
     return None
 
@@ -64,7 +78,7 @@ def plot(runs: list[Path], output: Path, solver_rate: float | None = None, solve
         groups[config.algo + (" + dataset" if config.dataset else "")].append((steps, rates))
     if solver_rate is None:
         solver_rate = solver_rate_of(configs)
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = plt.subplots(figsize=(7, 5))
     for label, curves in sorted(groups.items()):
         steps = np.unique(np.concatenate([s for s, _ in curves]))
         values = np.array([np.interp(steps, s, r, left=np.nan, right=np.nan) for s, r in curves])
@@ -80,7 +94,8 @@ def plot(runs: list[Path], output: Path, solver_rate: float | None = None, solve
     ax.set_ylabel("successful episodes (%)")
     ax.set_ylim(0, 100)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper left")
+    # the legend goes below the axes, where no curve can be
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     ax.set_title(title or "Success rate during training (deterministic policy)")
     fig.tight_layout()
     data = io.BytesIO()
@@ -91,11 +106,22 @@ def plot(runs: list[Path], output: Path, solver_rate: float | None = None, solve
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("plot", help="success rate against steps for several runs and seeds")
-    p.add_argument("runs", nargs="+", metavar="RUN")
+    p.add_argument("runs", nargs="+", metavar="RUN", help="run directories written by `learn train`")
     p.add_argument("-o", "--output", required=True, help="image file (.png, .svg, .pdf)")
-    p.add_argument("--solver-rate", type=float, help="the solver's success rate in [0, 1] (a horizontal line)")
-    p.add_argument("--title")
+    p.add_argument("--solver-rate", type=_rate,
+                   help="the solver's success rate in [0, 1] (a horizontal line; default: the dataset's solve_rate)")
+    p.add_argument("--title", help="default: what the curves are")
     p.set_defaults(func=main)
+
+
+def _rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"{text}: expected a rate in [0, 1] (0.7 for 70%)")
+    return value
 
 
 def main(args: argparse.Namespace) -> int:
@@ -104,8 +130,9 @@ def main(args: argparse.Namespace) -> int:
         print(f"learn plot: error: {output}: the output must end in .png, .svg or .pdf", file=sys.stderr)
         return 2
     try:
+        check_output(output)
         plot([Path(r) for r in args.runs], output, args.solver_rate, title=args.title)
-    except PlotError as e:
+    except (PlotError, OSError) as e:
         print(f"learn plot: error: {e}", file=sys.stderr)
         return 2
     print(f"wrote {output}")

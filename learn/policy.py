@@ -54,3 +54,17 @@ def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:
             pickle.UnpicklingError) as e:
         raise PolicyError(f"{path}: not a policy file of `learn train` ({e})") from None
     return TorchPolicy(actor), config
+
+
+def load_run_policy(run: Path, scenario: str | None) -> tuple[TorchPolicy, Config]:
+    """:func:`load_torch_policy`, refusing a ``learn --scenario`` other than the run's own: a policy's
+    inputs and outputs are those of the scenario it was trained on."""
+    from learn.layout import default_scenario_path
+
+    policy, config = load_torch_policy(run)
+    if scenario is not None:
+        own = Path(config.scenario or default_scenario_path()).resolve()
+        if Path(scenario).resolve() != own:
+            raise PolicyError(f"--scenario {scenario}: {run} was trained on {own}; a policy runs on its own scenario"
+                              " (leave out --scenario)")
+    return policy, config
