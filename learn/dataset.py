@@ -27,13 +27,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from learn.dataset_format import (
     DatasetError,
     atomic_write_bytes,
     atomic_write_json,
     check_episode,
+    check_output,
     episode_path,
     read_episode,
     read_records,
@@ -42,6 +42,7 @@ from learn.dataset_format import (
 from learn.initial import sample_instance
 from learn.layout import Layout, resolve_layout
 from learn.solver import MARGIN, solve_state
+from traffic.console import Progress, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
 GRACE_SECONDS = 2.0
@@ -252,7 +253,8 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
     tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario) for i in range(instances) if i not in done]
     results = (run_ray(tasks, ray_address, timeout, workers) if ray_address else run_local(tasks, workers, timeout))
     solved = total = 0
-    with tqdm(total=instances, initial=instances - len(tasks), unit="inst", disable=not progress) as bar:
+    with Progress(f"learn dataset {out}", total=instances, unit="instances", enabled=progress) as bar:
+        bar.update(instances - len(tasks))
         for result in results:
             record = result["record"]
             if result["arrays"] is not None:
@@ -262,8 +264,7 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
             _append(out / "records.jsonl", record)
             total += 1
             solved += record["status"] == "solved"
-            bar.set_postfix(solved=f"{solved / total:.0%}")
-            bar.update()
+            bar.update(bar.done + 1, f"{solved / total:.0%} of this session's solved")
     records = sorted(read_records(out), key=lambda r: r["index"])
     atomic_write_bytes(out / "records.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode())
     summary = summarize([r for r in records if r["index"] < instances], instances)
@@ -321,15 +322,16 @@ def _replay(env, record: dict[str, Any], ep: dict[str, np.ndarray]) -> list[str]
 def add_parser(sub) -> None:
     """Register ``learn dataset`` on the ``learn`` command line (learn/cli.py)."""
     p = sub.add_parser("dataset", help="solver episodes on random instances (docs/dataset.md)")
-    p.add_argument("--instances", type=int, help="number of random instances")
+    p.add_argument("--instances", type=positive_int, help="number of random instances")
     p.add_argument("--out", help="dataset directory (created, or continued when it exists)")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
     p.add_argument("--ray", metavar="ADDRESS", help="run as Ray tasks on ADDRESS (`local`: a local instance)")
-    p.add_argument("--timeout", type=float, default=60.0, help="seconds per instance (default 60)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--timeout", type=positive_seconds, default=60.0, help="seconds per instance")
+    p.add_argument("--seed", type=seed_number, default=0, help="dataset seed (instance seeds derive from it)")
     p.add_argument("--margin", type=_fraction, default=MARGIN,
-                   help=f"added to the security distance of the episodes, e.g. 1 or 3/2 (default {MARGIN})")
+                   help="added to the security distance of the episodes, e.g. 1 or 3/2")
     p.add_argument("--verify", metavar="DIR", help="replay every episode of DIR in the env instead")
+    p.add_argument("--no-progress", action="store_true", help="no progress line")
 
 
 def _fraction(text: str) -> Fraction:
@@ -350,10 +352,10 @@ def run_command(args) -> int:
             return 1 if report["problems"] else 0
         if args.instances is None or args.out is None:
             raise ValueError("--instances and --out are required (or --verify DIR)")
-        if args.instances < 1 or args.workers < 1 or not args.timeout > 0:
-            raise ValueError("--instances and --workers must be at least 1, --timeout positive")
+        check_output(args.out, directory=True)
         summary = generate(args.out, args.instances, seed=args.seed, timeout=args.timeout, workers=args.workers,
-                           ray_address=args.ray, scenario=args.scenario, margin=args.margin)
+                           ray_address=args.ray, scenario=args.scenario, margin=args.margin,
+                           progress=not args.no_progress)
         print(json.dumps(summary))
     except (OSError, ValueError, ScenarioError) as error:  # DatasetError is a ValueError
         print(f"learn dataset: {error}", file=sys.stderr)

@@ -33,12 +33,13 @@ import numpy as np
 import torch
 
 from learn.config import ALGORITHMS, Config
-from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, load_dataset
+from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, check_output, load_dataset
 from learn.evaluate import TEST_SEED, run_episodes, summarize
 from learn.plot import plot
 from learn.policy import POLICY_FILE, load_torch_policy
 from learn.scripted import write_scripted_dataset
-from learn.train import CHECKPOINT_FILE, versions
+from learn.train import CHECKPOINT_FILE, check_device, versions
+from traffic.console import Progress, positive_int
 
 
 def _finished_step(run: Path) -> int:
@@ -49,17 +50,33 @@ def _finished_step(run: Path) -> int:
         return 0
 
 
-def train_runs(runs: dict[Path, Config], jobs: int) -> None:
+def _last_eval_step(run: Path) -> int:
+    """The step of a run's last evaluation row (0 before the first)."""
+    try:
+        last = (run / "eval.csv").read_text().strip().splitlines()[-1].split(",")[0]
+        return int(last)
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
+def train_runs(runs: dict[Path, Config], jobs: int, progress: bool = True) -> None:
     """Train (or resume) every run to its ``steps`` with ``learn train``, ``jobs`` processes at a time.
 
     Each run is its own process (one torch thread), in its own session so that a Ctrl-C reaches it
     once, through this function: the running runs checkpoint and stop, no new one starts, and
-    KeyboardInterrupt is raised. A run's output goes to ``RUN.log``.
+    KeyboardInterrupt is raised. A run's output (with its progress lines) goes to ``RUN.log``; this
+    function's progress line says which runs are at which step.
     """
     pending = [(run, config) for run, config in runs.items() if _finished_step(run) < config.steps]
     running: list[tuple[Path, subprocess.Popen]] = []
+    line = Progress("learn experiment: runs", total=len(runs), unit="finished", enabled=progress)
+    line.update(len(runs) - len(pending), force=progress)
     try:
         while pending or running:
+            if line.due():
+                line.update(len(runs) - len(pending) - len(running),
+                            "; ".join(f"{run.name} at step {_last_eval_step(run)}/{runs[run].steps}"
+                                      for run, _ in running))
             while pending and len(running) < jobs:
                 run, config = pending.pop(0)
                 run.parent.mkdir(parents=True, exist_ok=True)
@@ -68,9 +85,9 @@ def train_runs(runs: dict[Path, Config], jobs: int) -> None:
                 else:
                     atomic_write_bytes(run.with_suffix(".config.json"), config.to_json().encode())
                     argv = ["--config", str(run.with_suffix(".config.json")), "--out", str(run)]
-                with open(run.with_suffix(".log"), "ab") as log:
+                with open(run.with_suffix(".log"), "ab") as log:  # progress lines of learn train go there
                     running.append((run, subprocess.Popen(
-                        [sys.executable, "-m", "learn.cli", "train", *argv, "--no-progress"], stdout=log,
+                        [sys.executable, "-m", "learn.cli", "train", *argv], stdout=log,
                         stderr=subprocess.STDOUT, start_new_session=True)))
             for run, proc in list(running):
                 if proc.poll() is not None:
@@ -78,6 +95,7 @@ def train_runs(runs: dict[Path, Config], jobs: int) -> None:
                     if proc.returncode != 0:
                         raise RuntimeError(f"{run}: learn train exited with {proc.returncode} (see {run}.log)")
             time.sleep(0.2)
+        line.close(note="all runs trained")
     except KeyboardInterrupt:
         for _, proc in running:
             proc.send_signal(signal.SIGINT)
@@ -87,12 +105,19 @@ def train_runs(runs: dict[Path, Config], jobs: int) -> None:
 
 
 def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs: int, base: Config,
-                   test_episodes: int, scripted_instances: int) -> dict:
+                   test_episodes: int, scripted_instances: int, progress: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
+
+    def say(text: str) -> None:
+        if progress:
+            print(f"learn experiment: {text} ({(time.perf_counter() - started) / 60:.1f} min)", file=sys.stderr,
+                  flush=True)
+
     if dataset is None:
         dataset = out / "scripted-data"
         if not (dataset / "summary.json").is_file():
+            say(f"writing the scripted stand-in dataset ({scripted_instances} instances)")
             write_scripted_dataset(dataset, scripted_instances, seed=0, scenario=base.scenario)
         data_note = (f"stand-in: full-throttle episodes of learn.scripted ({scripted_instances} instances), "
                      "NOT solver data")
@@ -103,7 +128,8 @@ def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs
     runs = {(algo, seed): out / "runs" / f"{algo}-seed{seed}" for algo in ALGORITHMS for seed in range(seeds)}
     train_runs({path: base.replace(algo=algo, seed=seed, steps=steps,
                                    dataset=str(dataset.resolve()) if algo == "td3bc" else None)
-                for (algo, seed), path in runs.items()}, jobs)
+                for (algo, seed), path in runs.items()}, jobs, progress)
+    say(f"training done; testing each policy on {test_episodes} held-out states")
     scripted = dataset == out / "scripted-data"
     plot(list(runs.values()), out / "curve.png", summary.get("solve_rate"),
          "full-throttle script" if scripted else "solver",
@@ -154,35 +180,32 @@ def markdown(results: dict) -> str:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("experiment", help="TD3 from scratch vs TD3BC + dataset, several seeds (section 6)")
-    p.add_argument("--out", required=True, metavar="EXP")
+    p.add_argument("--out", required=True, metavar="EXP", help="experiment directory (rerun to resume)")
     p.add_argument("--dataset", metavar="DIR", help="solver dataset (default: a scripted stand-in, see --help)")
-    p.add_argument("--steps", type=int, default=20_000, help="steps per run (default %(default)s; paper 3000000)")
-    p.add_argument("--seeds", type=int, default=2, help="seeds per algorithm (default %(default)s; paper 5)")
-    p.add_argument("--jobs", type=int, default=2, help="runs trained at once, one CPU thread each")
-    p.add_argument("--device", default="cpu")
+    p.add_argument("--steps", type=positive_int, default=20_000, help="steps per run (paper 3000000)")
+    p.add_argument("--seeds", type=positive_int, default=2, help="seeds per algorithm (paper 5)")
+    p.add_argument("--jobs", type=positive_int, default=2, help="runs trained at once, one CPU thread each")
+    p.add_argument("--device", default="cpu", help="cpu or cuda")
     p.add_argument("--alpha", type=float, default=Config.alpha,
-                   help="TD3BC's alpha (default %(default)s, appendix E; 1.0 did better at the reduced budget, README)")
-    p.add_argument("--start-steps", type=int, default=2_000, help="TD3's random steps (default %(default)s)")
-    p.add_argument("--eval-interval", type=int, default=2_000)
-    p.add_argument("--eval-episodes", type=int, default=50)
-    p.add_argument("--test-episodes", type=int, default=200)
-    p.add_argument("--scripted-instances", type=int, default=5_000)
+                   help="TD3BC's alpha (appendix E; 1.0 did better at the reduced budget, README)")
+    p.add_argument("--start-steps", type=int, default=2_000, help="TD3's random steps")
+    p.add_argument("--eval-interval", type=positive_int, default=2_000, help="steps between evaluations")
+    p.add_argument("--eval-episodes", type=positive_int, default=50, help="episodes per evaluation")
+    p.add_argument("--test-episodes", type=positive_int, default=200, help="held-out states for the final test")
+    p.add_argument("--scripted-instances", type=positive_int, default=5_000,
+                   help="instances of the stand-in dataset (without --dataset)")
+    p.add_argument("--no-progress", action="store_true", help="no progress lines")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
     try:
-        if min(args.steps, args.seeds, args.jobs, args.test_episodes, args.scripted_instances) <= 0:
-            raise ValueError("--steps, --seeds, --jobs, --test-episodes and --scripted-instances must be positive")
-        if args.device.startswith("cuda"):
-            import torch
-
-            if not torch.cuda.is_available():
-                raise ValueError("--device cuda: no CUDA device is available")
+        check_device(args.device)
+        check_output(args.out, directory=True)
         base = Config(device=args.device, alpha=args.alpha, start_steps=args.start_steps,
                       eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
                       checkpoint_interval=max(args.eval_interval, args.steps // 10),
-                      scenario=getattr(args, "scenario", None))
+                      scenario=str(Path(args.scenario).resolve()) if getattr(args, "scenario", None) else None)
         dataset = Path(args.dataset) if args.dataset else None
         if dataset is not None:
             load_dataset(dataset)  # fail early on a bad dataset
@@ -191,7 +214,7 @@ def main(args: argparse.Namespace) -> int:
         return 2
     try:
         results = run_experiment(Path(args.out), dataset, args.steps, args.seeds, args.jobs, base,
-                                 args.test_episodes, args.scripted_instances)
+                                 args.test_episodes, args.scripted_instances, not args.no_progress)
     except KeyboardInterrupt as e:
         print(f"learn experiment: {e or 'interrupted'}; run the same command again to resume", file=sys.stderr)
         return 130

@@ -2,7 +2,7 @@
 
 All three explore the same non-lazy transition system (:mod:`swa.semantics`). A state is
 identified by ``(locations, valuation, channels)``; reached again at a later (or equal) global
-time it is *dominated* and not explored again (DESIGN.md). Each returns a :class:`Found` with the
+time it is *dominated* and not explored again (docs/design.md). Each returns a :class:`Found` with the
 actions leading to the best goal state, which :mod:`swa.trace` turns into a replayed trace.
 """
 

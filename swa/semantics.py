@@ -3,7 +3,7 @@
 Every constant is scaled by the common denominator of all constants of the model, so valuations
 and global time are plain integers (exact arithmetic, no floats).
 
-Time is **non-lazy** (event-driven, DESIGN.md and the paper's appendix B): from a state the
+Time is **non-lazy** (event-driven, docs/design.md and the paper's appendix B): from a state the
 successors are every discrete transition enabled now, plus ONE delay to the next *event point*,
 the smallest positive delay at which some atom of a current location (outgoing guard or
 invariant) changes truth value. A location of any process marked urgent forbids the delay.

@@ -56,6 +56,10 @@ class Progress:
             self.next = now + self.interval
             self._show(self.line())
 
+    def due(self) -> bool:
+        """Whether the next :meth:`update` would be shown (to skip work that only feeds the line)."""
+        return self.enabled and time.monotonic() >= self.next
+
     def line(self) -> str:
         parts = [f"{self.what}:"]
         if self.done is not None:
@@ -163,7 +167,7 @@ def positive_int(text: str) -> int:
     return value
 
 
-def seed(text: str) -> int:
+def seed_number(text: str) -> int:
     """An argparse type: a reset seed, a whole number from 0 to 2**32 - 1 (numpy's and Gymnasium's range)."""
     try:
         value = int(text)
