@@ -65,6 +65,19 @@ def solver_rate_of(configs: list[Config]) -> float | None:
 
 def plot(runs: list[Path], output: Path, solver_rate: float | None = None, solver_label: str = "solver",
          title: str | None = None) -> None:
+    """Write :func:`figure` to ``output`` (atomically)."""
+    import matplotlib.pyplot as plt
+
+    fig = figure(runs, solver_rate, solver_label, title)
+    data = io.BytesIO()
+    fig.savefig(data, format=output.suffix.lstrip(".") or "png", dpi=120)
+    plt.close(fig)
+    atomic_write_bytes(output, data.getvalue())
+
+
+def figure(runs: list[Path], solver_rate: float | None = None, solver_label: str = "solver",
+           title: str | None = None):
+    """The matplotlib figure of the curves; the legend sits under the axes, clear of every curve."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -98,10 +111,7 @@ def plot(runs: list[Path], output: Path, solver_rate: float | None = None, solve
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     ax.set_title(title or "Success rate during training (deterministic policy)")
     fig.tight_layout()
-    data = io.BytesIO()
-    fig.savefig(data, format=output.suffix.lstrip(".") or "png", dpi=120)
-    plt.close(fig)
-    atomic_write_bytes(output, data.getvalue())
+    return fig
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

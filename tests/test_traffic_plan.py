@@ -2,6 +2,7 @@
 
 import json
 import random
+import shutil
 from fractions import Fraction
 
 import pytest
@@ -45,11 +46,18 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
     assert "remaining >= max(" in text
 
 
-def test_compiled_model_renders_with_swa_dot(tmp_path):
-    """The emitted text is ordinary .swa: `swa check` reads it and `swa dot` draws it."""
+def test_compiled_model_is_ordinary_swa(tmp_path):
+    """The emitted text is ordinary .swa: `swa check` reads it."""
     model = tmp_path / "crossing.swa"
     assert main(["compile", "models/traffic/crossing.yaml", "-o", str(model)]) == 0
     assert swa.check(swa.load(model), optimal=True).time == HAND["crossing"]
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz 'dot' is not installed")
+def test_compiled_model_renders_with_swa_dot(tmp_path):
+    """`swa dot` draws the compiled model (needs Graphviz)."""
+    model = tmp_path / "crossing.swa"
+    assert main(["compile", "models/traffic/crossing.yaml", "-o", str(model)]) == 0
     svg = tmp_path / "crossing.svg"
     assert swa_main(["dot", str(model), "-o", str(svg)]) == 0
     text = svg.read_text()

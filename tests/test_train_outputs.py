@@ -28,7 +28,10 @@ def runs(tmp_path_factory):
 def _cli(module, argv):
     parser = argparse.ArgumentParser()
     module.add_parser(parser.add_subparsers())
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # a usage error
+        return exc.code
     return args.func(args)
 
 
@@ -43,7 +46,7 @@ def test_plot_several_runs_and_seeds(runs, tmp_path):
 
 def test_plot_bad_input_exits_2(runs, tmp_path, capsys):
     assert _cli(plot, ["plot", str(tmp_path), "-o", str(tmp_path / "c.png")]) == 2
-    assert "not a run directory" in capsys.readouterr().err
+    assert "config.json: not the config of a `learn train` run" in capsys.readouterr().err
     assert _cli(plot, ["plot", str(runs[0]), "-o", str(tmp_path / "c.txt")]) == 2
 
 
@@ -72,4 +75,4 @@ def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
     assert "alpha must be positive" in capsys.readouterr().err
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
     assert _cli(evaluate, ["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
-    assert "must be positive" in capsys.readouterr().err
+    assert "expected a whole number of at least 1" in capsys.readouterr().err

@@ -61,16 +61,16 @@ class Progress:
         return self.enabled and time.monotonic() >= self.next
 
     def line(self) -> str:
-        parts = [f"{self.what}:"]
+        """``what: done/total unit (pct%), note, m:ss`` (the parts that are known)."""
+        parts = []
         if self.done is not None:
             count = f"{self.done}" if self.total is None else f"{self.done}/{self.total}"
-            parts.append(f"{count}{' ' + self.unit if self.unit else ''}")
-            if self.total:
-                parts.append(f"({100 * self.done / self.total:.0f}%)")
-        parts.append(_clock(time.monotonic() - self.start))
+            parts.append(f"{count}{' ' + self.unit if self.unit else ''}"
+                         + (f" ({100 * self.done / self.total:.0f}%)" if self.total else ""))
         if self.note:
             parts.append(self.note)
-        return " ".join(parts)
+        parts.append(_clock(time.monotonic() - self.start))
+        return f"{self.what}: {', '.join(parts)}"
 
     def _show(self, text: str) -> None:
         self._shown = True
@@ -102,8 +102,8 @@ class Progress:
 
 def search_progress(what: str, enabled: bool = True) -> tuple[Progress, Callable[[Any], None]]:
     """A progress line for a plan search and the callback that feeds it ``swa.check``'s statistics."""
-    line = Progress(what, unit="states", enabled=enabled)
-    return line, lambda stats: line.update(stats.states_explored, f"explored, {stats.states_stored} stored")
+    line = Progress(what, unit="states explored", enabled=enabled)
+    return line, lambda stats: line.update(stats.states_explored, f"{stats.states_stored} stored")
 
 
 def _isatty(stream: TextIO) -> bool:
@@ -140,7 +140,9 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        if action.default in (None, False, argparse.SUPPRESS) or "%(default)" in text or not action.option_strings:
+        default = action.default
+        if default is None or default is False or default == argparse.SUPPRESS or "%(default)" in text \
+                or not action.option_strings:
             return text
         return f"{text} (default: %(default)s)"
 
