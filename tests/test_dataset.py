@@ -96,7 +96,9 @@ def test_ray_gives_the_local_result(clean, tmp_path):
 
 
 def test_bad_input_exits_2(clean, tmp_path, capsys):
-    assert cli.main(["dataset", "--instances", "0", "--out", str(tmp_path / "x")]) == 2
+    with pytest.raises(SystemExit) as usage:
+        cli.main(["dataset", "--instances", "0", "--out", str(tmp_path / "x")])
+    assert usage.value.code == 2
     assert cli.main(["dataset", "--out", str(tmp_path / "x")]) == 2
     assert cli.main(["dataset", "--verify", str(tmp_path / "missing")]) == 2
     other_seed = ["dataset", "--instances", str(INSTANCES), "--out", str(clean), "--seed", str(SEED + 1)]

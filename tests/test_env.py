@@ -234,7 +234,7 @@ def test_render_returns_an_rgb_image():
     env.reset(options={"state": state(c1=(6.0, 1.0), c7=(35.0, 0.5))})
     image = env.render()
     assert image.ndim == 3 and image.shape[2] == 3 and image.dtype == np.uint8
-    assert image.shape[:2] == (400, 640)
+    assert image.shape[:2] == (440, 640)
     assert len(np.unique(image.reshape(-1, 3), axis=0)) > 3  # road, nodes, cars on white
     assert LayeredTrafficEnv().render() is None
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from PIL import Image
 
 from learn.cli import main
@@ -19,7 +20,7 @@ def test_env_json(capsys):
 def test_render_and_rollout(tmp_path, capsys):
     out = tmp_path / "state.png"
     assert main(["render", "--seed", "2", "-o", str(out)]) == 0
-    assert Image.open(out).size == (640, 400)
+    assert Image.open(out).size == (640, 440)
     assert main(["rollout", "--episodes", "20", "--num-envs", "8"]) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["episodes"] >= 20 and result["success_rate"] + result["collision_rate"] <= 1
@@ -27,5 +28,7 @@ def test_render_and_rollout(tmp_path, capsys):
 
 def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["--scenario", str(tmp_path / "missing.yaml"), "env"]) == 2
-    assert main(["rollout", "--episodes", "0"]) == 2
-    assert "learn:" in capsys.readouterr().err
+    assert "learn env: error:" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as usage:
+        main(["rollout", "--episodes", "0"])
+    assert usage.value.code == 2 and "expected a whole number of at least 1" in capsys.readouterr().err

@@ -41,6 +41,8 @@ def test_cli_writes_a_standard_script(opposite, tmp_path, capsys):
     assert verdict(text) == "unsat"
     assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "10"]) == 0
     assert verdict(capsys.readouterr().out) == "sat"
-    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "0"]) == 2
+    with pytest.raises(SystemExit) as usage:
+        main(["smt", "models/traffic/opposite.yaml", "--horizon", "0"])
+    assert usage.value.code == 2
     assert main(["smt", "models/traffic/opposite.yaml"]) == 0  # the largest useful horizon: sat
     assert verdict(capsys.readouterr().out) == "sat"

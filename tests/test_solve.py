@@ -10,7 +10,8 @@ from traffic.scenario import load
 from traffic.solve import solve, to_json, to_text
 from traffic.validate import validate
 
-KEYS = {"status", "steps", "parameters", "plan_time", "cars", "valid", "problems", "stats"}
+KEYS = {"status", "steps", "parameters", "plan_time", "plan_proven_optimal", "plan", "cars", "valid", "problems",
+        "stats"}
 CAR_KEYS = {"id", "path", "start", "goal", "positions", "speeds"}
 STATS = {"plan_seconds", "refine_seconds", "encode_seconds", "z3_seconds", "validate_seconds", "lower_bound",
          "horizons_tried"}
