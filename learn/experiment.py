@@ -50,6 +50,14 @@ def _finished_step(run: Path) -> int:
         return 0
 
 
+class RunFailed(RuntimeError):
+    """A training run exited with an error; ``code`` is its exit status."""
+
+    def __init__(self, code: int, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+
 def _last_eval_step(run: Path) -> int:
     """The step of a run's last evaluation row (0 before the first)."""
     try:
@@ -93,7 +101,8 @@ def train_runs(runs: dict[Path, Config], jobs: int, progress: bool = True) -> No
                 if proc.poll() is not None:
                     running.remove((run, proc))
                     if proc.returncode != 0:
-                        raise RuntimeError(f"{run}: learn train exited with {proc.returncode} (see {run}.log)")
+                        raise RunFailed(proc.returncode, f"{run}: learn train exited with {proc.returncode} (see"
+                                                         f" {run}.log)")
             time.sleep(0.2)
         line.close(note="all runs trained")
     except KeyboardInterrupt:
@@ -218,9 +227,12 @@ def main(args: argparse.Namespace) -> int:
     except KeyboardInterrupt as e:
         print(f"learn experiment: {e or 'interrupted'}; run the same command again to resume", file=sys.stderr)
         return 130
-    except (DatasetError, RuntimeError) as e:
+    except DatasetError as e:
         print(f"learn experiment: error: {e}", file=sys.stderr)
         return 2
+    except RunFailed as e:  # bad input stays 2; anything else of a run is an internal error
+        print(f"learn experiment: error: {e}", file=sys.stderr)
+        return 2 if e.code == 2 else 70
     print(markdown(results), end="")
     print(f"curves: {Path(args.out) / 'curve.png'}; numbers: {Path(args.out) / 'results.json'}")
     return 0
