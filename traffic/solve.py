@@ -59,10 +59,12 @@ class Solution:
 
 
 def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
-          margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None) -> Solution:
+          margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
+          phase: Callable[[str], None] | None = None) -> Solution:
     """The pipeline; ``timeout`` (seconds) covers plan and refinement together. ``progress`` gets the
-    plan search's statistics (``swa.check``). On a timeout in the plan search the solution keeps the
-    best plan found (``plan.status`` ``limit``), unrefined."""
+    plan search's statistics (``swa.check``), ``phase`` the name of each later phase as it starts. On
+    a timeout in the plan search the solution keeps the best plan found (``plan.status`` ``limit``),
+    unrefined."""
     began = time.perf_counter()
     plan = plan_solve(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
     plan_s = time.perf_counter() - began
@@ -74,9 +76,13 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     if problems:
         return Solution("invalid", scenario, plan, None, problems, (), plan_s, 0)
     left = None if timeout is None else max(0.001, timeout - plan_s)
+    if phase is not None:
+        phase(f"plan found ({plan.stats.states_explored} states); refining with z3")
     refinement = refine(scenario, plan, margin=margin, timeout=left)
     if refinement.trajectory is None:
         return Solution(refinement.status, scenario, plan, refinement, (), (), plan_s, 0)
+    if phase is not None:
+        phase("refined; validating")
     began = time.perf_counter()
     violations = tuple(validate(scenario, refinement.trajectory))
     validate_s = time.perf_counter() - began
@@ -213,9 +219,10 @@ def run_solve(scenario: Scenario, args: argparse.Namespace) -> int:
         if value is not None and not value.lower().endswith(suffixes):
             print(f"{option} {value}: expected a file ending in {' or '.join(suffixes)}", file=sys.stderr)
             return 2
-    line, show = search_progress(f"traffic solve {scenario.name}: plan search", not args.no_progress)
+    line, show = search_progress(f"traffic solve {scenario.name}", not args.no_progress)
     with line:
-        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show)
+        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
+                         phase=lambda name: line.update(note=name, force=True))
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)
