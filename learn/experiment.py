@@ -104,6 +104,7 @@ def train_runs(runs: dict[Path, Config], jobs: int, progress: bool = True) -> No
                         raise RunFailed(proc.returncode, f"{run}: learn train exited with {proc.returncode} (see"
                                                          f" {run}.log)")
             time.sleep(0.2)
+        line.update(len(runs))
         line.close(note="all runs trained")
     except KeyboardInterrupt:
         for _, proc in running:
