@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
-from learn.dynamics import Cars, locate, on_road, pair_gaps
+from learn.dynamics import Cars, locate, min_gap, on_road
 from learn.layout import Layout
 
 WIDTH, HEIGHT, MARGIN = 640, 440, 40
@@ -30,6 +30,20 @@ def piece_ends(layout: Layout) -> np.ndarray:
         done[sec.name] = start + float(piece.length / sec.length)
         ends[k] = a + start * (b - a), a + done[sec.name] * (b - a)
     return ends
+
+
+def too_close(layout: Layout, cars: Cars) -> list[tuple[int, int]]:
+    """The pairs of cars on the road closer than the security distance now (the env's rule,
+    :func:`learn.dynamics.min_gap`, applied to each pair alone)."""
+    road = np.flatnonzero(on_road(cars))
+    out = []
+    for k, i in enumerate(road):
+        for j in road[k + 1:]:
+            alone = np.zeros_like(cars.present)
+            alone[[i, j]] = True
+            if min_gap(layout, cars._replace(present=alone)) < layout.security_distance:
+                out.append((int(i), int(j)))
+    return out
 
 
 def draw(layout: Layout, cars: Cars, step: int | None = None, collision: bool = False) -> np.ndarray:
@@ -59,7 +73,7 @@ def draw(layout: Layout, cars: Cars, step: int | None = None, collision: bool = 
         k = layout.leg_piece[i, leg[i]]
         a, b = ends[k] if layout.leg_forward[i, leg[i]] else ends[k][::-1]
         where[int(i)] = pixel(a + rel[i] / layout.piece_lengths[k] * (b - a))
-    close = np.argwhere(pair_gaps(layout, cars) < layout.security_distance)
+    close = too_close(layout, cars)
     for i, j in close:
         pen.line([where[int(i)], where[int(j)]], fill=RED, width=3)
     ringed = {int(c) for pair in close for c in pair}

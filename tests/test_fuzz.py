@@ -16,10 +16,10 @@ from traffic.cli import main as traffic_main
 from traffic.scenario import ScenarioError, load
 
 SEED = 12
-YAML_MUTANTS = 40
-"""Per shipped scenario (5 of them)."""
+YAML_MUTANTS = 30
+"""Per shipped scenario."""
 SWA_MUTANTS = 20
-"""Per shipped .swa model (5 of them)."""
+"""Per shipped .swa model."""
 TOKENS = [b"\x00", b"\xff", b"\x07", b"[", b"]", b"{", b"}", b":", b"- ", b" ", b"\n", b"\t", b"'", b'"',
           b"&a ", b"*a", b"!!python/object:os.system ", b"1e999999", b"9" * 60, b"-1", b"0", b"nan", b"1/0",
           b"~", b"#", b";", b"x", b"<=", b"==", b"&&", b"|", b",", b"[" * 200, b"e", b".", b"_"]
@@ -76,7 +76,8 @@ def _check_output(rc: int, err: str, malformed: bool, what: str) -> None:
 
 def test_mutants_are_many_and_distinct():
     found = mutants("traffic/*.yaml", YAML_MUTANTS) + mutants("*/*.swa", SWA_MUTANTS)
-    assert len(found) == 5 * YAML_MUTANTS + 5 * SWA_MUTANTS
+    files = len(list(Path("models").glob("traffic/*.yaml"))), len(list(Path("models").glob("*/*.swa")))
+    assert len(found) == files[0] * YAML_MUTANTS + files[1] * SWA_MUTANTS >= 300
     assert len({m for _, _, m in found}) > 0.9 * len(found)
 
 

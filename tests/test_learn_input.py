@@ -17,10 +17,10 @@ from learn import cli, plot
 from learn.config import Config
 from learn.dataset import config_of
 from learn.dataset_format import DatasetError, episode_path, load_dataset
-from learn.dynamics import Cars, pair_gaps
+from learn.dynamics import Cars
 from learn.evaluate import wilson_interval
 from learn.layout import default_layout
-from learn.render import RED, draw
+from learn.render import RED, draw, too_close
 from learn.train import CHECKPOINT_FILE, Trainer
 from traffic.console import Progress
 
@@ -280,8 +280,7 @@ def test_frames_have_a_title_a_legend_and_marked_collisions():
     layout = default_layout()
     assert layout.scenario.cars[0].path == layout.scenario.cars[1].path
     safe, close = _cars(layout, 10.0), _cars(layout, 1.0)
-    assert (pair_gaps(layout, close) < layout.security_distance).any()
-    assert not (pair_gaps(layout, safe) < layout.security_distance).any()
+    assert too_close(layout, close) == [(0, 1)] and too_close(layout, safe) == []
     red = [(draw(layout, cars, 4) == RED).all(-1).sum() for cars in (safe, close)]
     assert red[0] < red[1]  # rings and the joining line
     plain = draw(layout, safe)

@@ -1,12 +1,13 @@
 """The high-level plan (section 4): solve the compiled model time-optimally and read, per car,
-when it enters and leaves each piece and where it waits. The JSON form is a documented
+when it enters and leaves each piece and where it waits, and its motion at nominal speed with
+the waits where the car really stands (:mod:`traffic.realize`). The JSON form is a documented
 contract (docs/traffic.md, "Plan JSON").
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from typing import Any
 
@@ -16,7 +17,9 @@ from swa.errors import Diagnostic
 from swa.model import Model
 from swa.semantics import Semantics
 from traffic.compile import car_process, compile_scenario
+from traffic.geometry import analyse
 from traffic.network import Network, subdivide
+from traffic.realize import Motion, realize
 from traffic.scenario import Scenario, ScenarioError
 
 
@@ -44,7 +47,9 @@ class CarPlan:
     events: tuple[Event, ...]
     waits: tuple[Wait, ...]
     done: Fraction
-    """When the car is at its goal and clear of the cars ahead (``done`` location)."""
+    """When the car reaches its goal (after the cars ahead of it there: ``done`` location)."""
+    motion: Motion = ()
+    """(time, path position) breakpoints at nominal speed or standing, from 0 to ``done``."""
 
 
 @dataclass(frozen=True)
@@ -74,11 +79,16 @@ def solve(
     """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*. On a limit the plan
     is the best one found so far (``status`` ``limit``, not proven optimal), or none."""
     network = subdivide(scenario)
-    model = compile_scenario(scenario, network)
+    geometry = analyse(scenario, network)
+    model = compile_scenario(scenario, network, geometry)
     _check_engine_range(scenario, model)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
                        progress=progress)
     cars = plan_cars(network, result.trace) if result.time is not None else ()
+    if cars:
+        params = scenario.params
+        motions = realize(geometry, cars, params.security_distance, params.nominal_speed)
+        cars = tuple(replace(c, motion=motions[c.id]) for c in cars)
     return Plan(result.status, result.time, result.optimal, cars, result.stats)
 
 
@@ -141,6 +151,7 @@ def to_json(plan: Plan) -> dict[str, Any]:
                 ],
                 "waits": [{"section": w.section, "from": exact(w.start), "to": exact(w.end)} for w in car.waits],
                 "done": exact(car.done),
+                "motion": [[exact(t), exact(p)] for t, p in car.motion],
             }
             for car in plan.cars
         ],

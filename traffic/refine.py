@@ -10,19 +10,33 @@ car's path), defined by ``p[k + 1] = p[k] + dt * v[k]``: exactly the MDP step of
   (as in the MDP) and no longer constrains anybody;
 * approximate timing: a plan event (entering a piece at time t, reaching the goal) happens at the
   latest at step ``floor((t + tolerance) / dt)``;
-* the three rules of section 2 on the scenario's sections, between every two cars whose routes
-  share a section or a node, ordered by the plan (who enters a shared section first):
-  rule 1 (same section and direction): the first stays ``gap`` ahead, enters and leaves first;
-  rule 3 (opposite directions): the second may enter only once the first has left;
-  rule 2 (sections meeting at a node): the two distances to the node add up to ``gap``;
-  ``gap = security_distance + margin``.
+* the three rules of section 2 on the scenario's sections at every instant (docs/traffic.md,
+  "Semantics"), between every two cars whose routes share a section or a node, ordered by the plan
+  (who gets on a shared section first, who passes a shared node first). Within a step both cars
+  move linearly, so a distance that keeps one form during the step is bounded by its values at the
+  step's two ends; each rule is therefore written over whole steps:
+  rule 1 (same section and direction): in every step during which both can be on the section, the
+  first is ``gap`` ahead at both ends of the step; it also enters and leaves first;
+  rule 3 (opposite directions): in a step that starts with the first still on the section and ends
+  with the second on it, ``(p_first - its exit) - (p_second - its entry) >= 0`` at both ends, so the
+  second gets on only once the first has left;
+  rule 2 (through a shared node): in a step where neither car crosses the node, the form of their
+  distance through it (both coming, both gone, one each side) at both ends; in a step where one
+  crosses it, the first ``gap`` ahead of the second in node coordinates at both ends, which implies
+  every form at every instant (:func:`_node`);
+  ``gap = security_distance + margin``. These are sufficient conditions: a trajectory that meets
+  them is safe at every instant (the validator checks it exactly). They ask more than the rules
+  only in a few steps: one in which a car crosses a node, or gets on a shared section, while the
+  other is near it (the node-coordinate gap holds at both ends even where a weaker form would do),
+  and the one in which a car reaches its goal (its position at the end of that step still counts).
 
 Constraints are written only for the steps where both cars can be there: from the first step the
 car can reach the place when accelerating as hard as allowed, to the step by which approximate
-timing forces it to have passed. The horizon is searched linearly from a kinematic lower bound
-(the paper's advice, instead of z3's optimiser); when a tolerance admits no solution up to its
-largest useful horizon, it is relaxed (``tolerances``), up to no timing constraint at all and a
-horizon of ``episode_steps``. Details and deviations: docs/traffic.md, "Refinement".
+timing forces it to have passed. The horizon is searched from a kinematic lower bound (the
+paper's advice, instead of z3's optimiser; bisection once a solution bounds it from above); when
+a tolerance admits no solution up to its largest useful horizon, it is relaxed (``tolerances``),
+up to no timing constraint at all and a horizon of ``episode_steps``. Details and deviations:
+docs/traffic.md, "Refinement".
 """
 
 from __future__ import annotations
@@ -38,7 +52,7 @@ import z3
 
 from traffic.network import subdivide
 from traffic.params import Params
-from traffic.plan import Plan
+from traffic.plan import Event, Plan
 from traffic.scenario import Car, Scenario
 from traffic.trajectory import Trajectory
 
@@ -69,6 +83,12 @@ class CarTask:
     """(path position, plan time) of the important events: entering each piece, reaching the goal."""
     entered: tuple[Fraction, ...]
     """Per stretch, the plan time the car gets on it (0 when it starts on it)."""
+    nodes: dict[str, Fraction]
+    """The nodes at the ends of its stretches -> their path positions."""
+    passes: dict[str, tuple[int, Fraction, int]]
+    """Node -> when the plan has the car pass it, as a sort key: ``(0, 0, i)`` behind its start,
+    ``(1, t, i)`` at plan time t (its departure from a node it stands at), ``(2, 0, i)`` beyond its
+    goal (never); ``i`` is the car's index in the scenario, which breaks ties."""
 
     def occupies(self, s: Stretch) -> tuple[Fraction, Fraction]:
         """``[lo, hi)``: the positions at which the car is on ``s`` (it leaves the road at its goal)."""
@@ -88,14 +108,16 @@ def route(scenario: Scenario, car: Car) -> tuple[Stretch, ...]:
     return tuple(out)
 
 
-def car_tasks(scenario: Scenario, plan: Plan) -> tuple[CarTask, ...]:
-    """Per car of the scenario, its route and the plan's events in path coordinates."""
+def car_tasks(scenario: Scenario, plan: Plan | None) -> tuple[CarTask, ...]:
+    """Per car of the scenario, its route and the plan's events in path coordinates. Without a
+    plan (``None``: for :func:`encode` with ``free_order``) the events are empty and every time 0."""
     network = subdivide(scenario)
     section_of = {p.name: p.section for p in network.pieces}
-    plans = {c.id: c for c in plan.cars}
+    plans = {} if plan is None else {c.id: c.events for c in plan.cars}
     tasks = []
-    for car in scenario.cars:
-        legs, events = network.routes[car.id], plans[car.id].events
+    for index, car in enumerate(scenario.cars):
+        legs = network.routes[car.id]
+        events = plans.get(car.id) or tuple(Event("", "", Fraction(0), Fraction(0)) for _ in legs)
         first_on: dict[str, Fraction] = {}
         for leg, event in zip(legs, events, strict=True):
             first_on.setdefault(section_of[leg.piece], event.enter)
@@ -103,8 +125,13 @@ def car_tasks(scenario: Scenario, plan: Plan) -> tuple[CarTask, ...]:
         entered = tuple(Fraction(0) if s.entry <= car.start else first_on[s.section] for s in stretches)
         timed = [(car.start + leg.offset, event.enter) for leg, event in zip(legs, events, strict=True)]
         timed.append((car.goal, events[-1].leave))
-        tasks.append(CarTask(car.id, car.start, car.goal, car.speed or Fraction(0), stretches,
-                             tuple((pos, t) for pos, t in timed if pos > car.start), entered))
+        departures = dict(timed)
+        nodes = {node: at for s in stretches for node, at in ((s.entry_node, s.entry), (s.exit_node, s.exit))}
+        passes = {node: (0, Fraction(0), index) if at < car.start else (2, Fraction(0), index) if at > car.goal
+                  else (1, departures[at], index) for node, at in nodes.items()}
+        events_timed = () if plan is None else tuple((pos, t) for pos, t in timed if pos > car.start)
+        tasks.append(CarTask(car.id, car.start, car.goal, car.speed or Fraction(0), stretches, events_timed,
+                             entered, nodes, passes))
     return tuple(tasks)
 
 
@@ -186,6 +213,9 @@ class Encoding:
     goals: dict[str, Fraction]
     initial: dict[str, tuple[Fraction, Fraction]]
     """Car -> (start, initial speed): the values of the step-0 numerals."""
+    choices: tuple[str, ...] = ()
+    """Boolean variables of a free-order encoding: one per pair of cars and shared section or node,
+    true when the first car of the pair goes first."""
 
     def at_goal(self, steps: int) -> str:
         """Every car at or past its goal at step ``steps`` (<= horizon)."""
@@ -194,14 +224,18 @@ class Encoding:
     def script(self) -> str:
         """Declarations and assertions (no ``check-sat``)."""
         names = [t for terms in (*self.positions.values(), *self.speeds.values()) for t in terms[1:]]
-        lines = [f"(declare-fun {n} () Real)" for n in names]
+        lines = [f"(declare-fun {n} () Real)" for n in names] + [f"(declare-fun {b} () Bool)" for b in self.choices]
         lines += [f"(assert {a})" for a in self.assertions]
         return "\n".join(lines) + "\n"
 
 
 def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: Fraction | None,
-           margin: Fraction = Fraction(0)) -> Encoding:
-    """Section 5's constraints for ``horizon`` steps (see the module docstring)."""
+           margin: Fraction = Fraction(0), free_order: bool = False) -> Encoding:
+    """Section 5's constraints for ``horizon`` steps (see the module docstring). With
+    ``free_order`` the plan's order is not imposed: for every pair of cars and every section or node
+    they share, a Boolean chooses who goes first and guards that order's constraints (the
+    tolerance must then be None: approximate timing needs a plan)."""
+    assert not (free_order and tolerance is not None), "approximate timing needs the plan"
     dt = params.time_step
     up, down, top, step = (num(params.max_acceleration * dt), num(params.max_deceleration * dt),
                            num(params.max_speed), num(dt))
@@ -219,30 +253,81 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
         out += [f"(>= {p[k]} {num(pos)})" for pos, k in reach[t.id].deadlines]
         positions[t.id], speeds[t.id] = tuple(p), tuple(v)
     gap = params.security_distance + margin
+    choices: list[str] = []
     for a, b in combinations(tasks, 2):
-        out += _pair(a, b, reach, positions, gap)
+        for rule, a_first, b_first, planned in _conflicts(a, b):
+            if not free_order:
+                out += rule(*(a_first if planned else b_first), reach, positions, gap)
+                continue
+            choice = f"first.{len(choices)}"
+            choices.append(choice)
+            out += [f"(=> {choice} {c})" for c in rule(*a_first, reach, positions, gap)]
+            out += [f"(=> (not {choice}) {c})" for c in rule(*b_first, reach, positions, gap)]
     return Encoding(horizon, tolerance, positions, speeds, tuple(out), {t.id: t.goal for t in tasks},
-                    {t.id: (t.start, t.speed) for t in tasks})
+                    {t.id: (t.start, t.speed) for t in tasks}, tuple(choices))
 
 
-def _within(task: CarTask, p: str, lo: Fraction, hi: Fraction) -> str:
-    """``lo <= p < hi``, dropping the lower bound when the car starts past it."""
-    return f"(< {p} {num(hi)})" if lo <= task.start else f"(and (>= {p} {num(lo)}) (< {p} {num(hi)}))"
+def _lt(term: str, bound: Fraction) -> str:
+    """``term < bound`` (decided at once when ``term`` is a numeral: the step-0 position)."""
+    if term[0].isalpha():
+        return f"(< {term} {num(bound)})"
+    return "true" if Fraction(_numeral(term)) < bound else "false"
 
 
-def _pair(a: CarTask, b: CarTask, reach: dict[str, Reach], pos: dict[str, tuple[str, ...]],
-          gap: Fraction) -> list[str]:
-    out: list[str] = []
+def _ge(term: str, bound: Fraction) -> str:
+    """``term >= bound`` (decided at once for a numeral)."""
+    if term[0].isalpha():
+        return f"(>= {term} {num(bound)})"
+    return "true" if Fraction(_numeral(term)) >= bound else "false"
+
+
+def _numeral(term: str) -> Fraction:
+    """The value of a numeral written by :func:`num`."""
+    if term.startswith("(- "):
+        return -_numeral(term[3:-1])
+    if term.startswith("(/ "):
+        a, b = term[3:-1].split()
+        return Fraction(int(a[:-2]), int(b[:-2]))
+    return Fraction(int(term[:-2]))
+
+
+def _implies(conditions: list[str], consequences: list[str]) -> str | None:
+    """``(=> (and conditions) (and consequences))`` with constant conditions folded (None: vacuous)."""
+    if "false" in conditions:
+        return None
+    live = [c for c in conditions if c != "true"]
+    goal = consequences[0] if len(consequences) == 1 else "(and " + " ".join(consequences) + ")"
+    if not live:
+        return goal
+    return f"(=> {live[0] if len(live) == 1 else '(and ' + ' '.join(live) + ')'} {goal})"
+
+
+def _ahead(f: str, s: str, shift: Fraction) -> str:
+    """``f - s >= shift`` for two position terms (the first car ``shift`` ahead in path coordinates)."""
+    return f"(>= (- {f} {s}) {num(shift)})"
+
+
+def _window(reach: dict[str, Reach], *zones: tuple[CarTask, Fraction, Fraction]) -> range:
+    """Steps ``k`` (the interval from step k to k + 1) during which every car of ``zones`` (car,
+    lo, hi) can be within its ``[lo, hi)`` at some instant: it can be at ``lo`` or past it by step
+    k + 1 and still before ``hi`` at step k."""
+    first = max(reach[t.id].earliest(lo) - 1 for t, lo, _ in zones)
+    last = min(reach[t.id].latest(hi) for t, _, hi in zones)
+    return range(max(first, 0), last)
+
+
+def _conflicts(a: CarTask, b: CarTask):
+    """What two cars share: ``(rule, arguments with a first, arguments with b first, the plan puts a
+    first)`` per section (rule 1 or 3) and per node (rule 2). Who is first on a section: who gets on
+    it first in the plan (for cars starting on it, the one ahead); through a node: who passes it
+    first."""
     for ia, sa in enumerate(a.stretches):
         for ib, sb in enumerate(b.stretches):
             if sa.section == sb.section:
-                (f, sf), (s, ss) = sorted(((a, ia), (b, ib)), key=lambda c: _arrival(*c))
                 rule = _same_direction if sa.forward == sb.forward else _opposite
-                out += rule(f, f.stretches[sf], s, s.stretches[ss], reach, pos, gap)
-            else:
-                for node in {sa.entry_node, sa.exit_node} & {sb.entry_node, sb.exit_node}:
-                    out += _node(a, sa, b, sb, node, reach, pos, gap)
-    return out
+                yield rule, (a, sa, b, sb), (b, sb, a, sa), _arrival(a, ia) <= _arrival(b, ib)
+    for node in sorted(set(a.nodes) & set(b.nodes)):
+        yield _node, (a, b, node), (b, a, node), a.passes[node] < b.passes[node]
 
 
 def _arrival(task: CarTask, index: int) -> tuple[Fraction, Fraction]:
@@ -251,22 +336,19 @@ def _arrival(task: CarTask, index: int) -> tuple[Fraction, Fraction]:
     return task.entered[index], -(max(s.entry, task.start) - s.entry)
 
 
-def _steps(reach: dict[str, Reach], *spans: tuple[CarTask, Fraction, Fraction]) -> range:
-    """Steps at which every car of ``spans`` (car, lo, hi) can be within its ``[lo, hi)``."""
-    first = max(reach[t.id].earliest(lo) for t, lo, _ in spans)
-    last = min(reach[t.id].latest(hi) for t, _, hi in spans)
-    return range(first, last)
-
-
 def _same_direction(f, sf, s, ss, reach, pos, gap) -> list[str]:
-    """Rule 1: ``f`` (first on the section) stays ``gap`` ahead of ``s``; entries and exits in order."""
+    """Rule 1 at every instant: ``f`` (first on the section) stays ``gap`` ahead while both are on
+    it; entries and exits in the plan's order. Both move linearly within a step, so in a step during
+    which both can be on the section (``f`` before ``fhi`` at its start, at ``flo`` or past by its end,
+    the same for ``s``) the gap at the two ends of the step bounds it at every instant between."""
     out = []
     (flo, fhi), (slo, shi) = f.occupies(sf), s.occupies(ss)
     pf, ps = pos[f.id], pos[s.id]
-    shift = num(gap + sf.entry - ss.entry)  # (pf - f's entry) - (ps - s's entry) >= gap
-    for k in _steps(reach, (f, flo, fhi), (s, slo, shi)):
-        both = f"(and {_within(f, pf[k], flo, fhi)} {_within(s, ps[k], slo, shi)})"
-        out.append(f"(=> {both} (>= (- {pf[k]} {ps[k]}) {shift}))")
+    shift = gap + sf.entry - ss.entry  # (pf - f's entry) - (ps - s's entry) >= gap
+    for k in _window(reach, (f, flo, fhi), (s, slo, shi)):
+        rule = _implies([_lt(pf[k], fhi), _ge(pf[k + 1], flo), _lt(ps[k], shi), _ge(ps[k + 1], slo)],
+                        [_ahead(pf[k], ps[k], shift), _ahead(pf[k + 1], ps[k + 1], shift)])
+        out += [rule] if rule else []
     if ss.entry > s.start and sf.entry > f.start:
         for k in range(reach[s.id].earliest(ss.entry), reach[f.id].latest(sf.entry)):
             out.append(f"(=> (>= {ps[k]} {num(ss.entry)}) (>= {pf[k]} {num(sf.entry)}))")
@@ -277,38 +359,66 @@ def _same_direction(f, sf, s, ss, reach, pos, gap) -> list[str]:
 
 
 def _opposite(f, sf, s, ss, reach, pos, gap) -> list[str]:
-    """Rule 3: ``s`` gets on the section only once ``f`` has left it."""
+    """Rule 3 at every instant: ``s`` gets on the section only once ``f`` has left it.
+
+    ``f`` is on it while ``pf < fhi``, ``s`` from the instant ``ps >= slo``. In a step that starts
+    with ``f`` still on (or before) it and ends with ``s`` on it, both move linearly, so ``(pf - fhi)
+    - (ps - slo) >= 0`` at both ends of the step holds at every instant of it, in particular when
+    ``s`` gets on (``ps = slo``): ``f`` is past ``fhi`` then."""
     (_, fhi), (slo, _) = f.occupies(sf), s.occupies(ss)
     pf, ps = pos[f.id], pos[s.id]
-    return [
-        f"(=> (>= {ps[k]} {num(slo)}) (>= {pf[k]} {num(fhi)}))" if slo > s.start else f"(>= {pf[k]} {num(fhi)})"
-        for k in range(reach[s.id].earliest(slo), reach[f.id].latest(fhi))
-    ]
-
-
-def _near(task: CarTask, s: Stretch, node: str, gap: Fraction) -> tuple[Fraction, Fraction, bool]:
-    """``[lo, hi)`` where the car is on ``s`` less than ``gap`` from ``node``; whether node is the exit."""
-    lo, hi = task.occupies(s)
-    if node == s.exit_node:
-        return max(lo, s.exit - gap), hi, True
-    return lo, min(hi, s.entry + gap), False
-
-
-def _node(a, sa, b, sb, node, reach, pos, gap) -> list[str]:
-    """Rule 2: on two sections meeting at ``node``, the distances of the cars to it add up to ``gap``."""
-    alo, ahi, a_exit = _near(a, sa, node, gap)
-    blo, bhi, b_exit = _near(b, sb, node, gap)
-    if alo >= ahi or blo >= bhi:
-        return []
-    pa, pb = pos[a.id], pos[b.id]
-    # distance to the node: exit - p when the car drives towards it, p - entry when away from it
-    const = (sa.exit if a_exit else -sa.entry) + (sb.exit if b_exit else -sb.entry)
-    sign_a, sign_b = ("-" if a_exit else "+"), ("-" if b_exit else "+")
     out = []
-    for k in _steps(reach, (a, alo, ahi), (b, blo, bhi)):
-        both = f"(and {_within(a, pa[k], alo, ahi)} {_within(b, pb[k], blo, bhi)})"
-        total = f"(+ {num(const)} ({sign_a} {pa[k]}) ({sign_b} {pb[k]}))"
-        out.append(f"(=> {both} (>= {total} {num(gap)}))")
+    for k in range(max(reach[s.id].earliest(slo) - 1, 0), reach[f.id].latest(fhi)):
+        rule = _implies([_lt(pf[k], fhi), _ge(ps[k + 1], slo)],
+                        [_ahead(pf[k], ps[k], fhi - slo), _ahead(pf[k + 1], ps[k + 1], fhi - slo)])
+        out += [rule] if rule else []
+    return out
+
+
+def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[str, tuple[str, ...]],
+          gap: Fraction) -> list[str]:
+    """Rule 2 through ``node`` at every instant, ``f`` passing it first (the plan's order).
+
+    With ``u = p - (path position of node)`` for each car, the rules near the node read: both before
+    it (two sections coming in) ``-u_f - u_s >= gap``; both past it ``u_f + u_s >= gap``; ``f`` past and
+    ``s`` before ``u_f - u_s >= gap``. In a step where neither car crosses the node the configuration
+    holds for the whole step and the distance is linear in time: its two ends suffice. In a step
+    where one crosses, ``u_f - u_s >= gap`` is required at both ends; it is linear, so it holds at
+    every instant of the step, and it implies each of the three forms (``u_f - u_s <= u_f + u_s``
+    when ``u_s >= 0``, ``u_f - u_s <= -u_f - u_s`` when ``u_f <= 0``). Only the steps during which
+    both can be less than ``gap`` from the node get constraints: further away no rule can bind.
+    """
+    nf, ns = f.nodes[node], s.nodes[node]
+    zf = (max(f.start, nf - gap), min(f.goal, nf + gap))
+    zs = (max(s.start, ns - gap), min(s.goal, ns + gap))
+    if zf[0] >= zf[1] or zs[0] >= zs[1]:
+        return []
+    pf, ps = pos[f.id], pos[s.id]
+    out = []
+
+    def at(j: int) -> tuple[str, str]:
+        return f"(- {pf[j]} {num(nf)})", f"(- {ps[j]} {num(ns)})"
+
+    for k in _window(reach, (f, *zf), (s, *zs)):
+        near = [_lt(pf[k], zf[1]), _ge(pf[k + 1], zf[0]), _lt(ps[k], zs[1]), _ge(ps[k + 1], zs[0])]
+        if "false" in near:
+            continue
+        ends = (k, k + 1)
+        crossing = [f"(and {_lt(p[k], n)} {_ge(p[k + 1], n)})" for t, p, n in ((f, pf, nf), (s, ps, ns))
+                    if n < t.goal] or ["false"]
+        cases = [
+            (f"(or {' '.join(crossing)})", [_ahead(pf[j], ps[j], gap + nf - ns) for j in ends]),
+            (f"(and {_lt(pf[k + 1], nf)} {_lt(ps[k + 1], ns)})",
+             [f"(>= (- (+ {at(j)[0]} {at(j)[1]})) {num(gap)})" for j in ends]),
+            (f"(and {_ge(pf[k], nf)} {_ge(ps[k], ns)})", [f"(>= (+ {at(j)[0]} {at(j)[1]}) {num(gap)})" for j in ends]),
+            (f"(and {_ge(pf[k], nf)} {_lt(ps[k + 1], ns)})", [_ahead(pf[j], ps[j], gap + nf - ns) for j in ends]),
+        ]
+        for condition, consequences in cases:
+            rule = _implies([*near, condition], consequences)
+            out += [rule] if rule else []
+        if ns < s.goal:  # the order through the node: s is not past it while f is not
+            rule = _implies([_ge(ps[k + 1], ns)], [_ge(pf[k + 1], nf)])
+            out += [rule] if rule else []
     return out
 
 
@@ -357,7 +467,11 @@ class Refinement:
 
 def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
            timeout: float | None = None) -> Refinement:
-    """The fastest refinement of ``plan`` at the first tolerance of :func:`tolerances` that has one."""
+    """The fastest refinement of ``plan`` at the first tolerance of :func:`tolerances` that has one.
+
+    When the given tolerance has none, one check of the loosest problem (no approximate timing, the
+    episode limit) tells whether relaxing can help at all: every tighter problem implies it, so
+    ``unsat`` there proves the plan infeasible at once."""
     params = scenario.params
     tasks = car_tasks(scenario, plan)
     bound = lower_bound(tasks, params)
@@ -365,45 +479,67 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
     attempts: list[Attempt] = []
     encode_s = 0.0
     status, trajectory, tolerance = "infeasible", None, None
-    for tolerance in tolerances(params):
-        cap = horizon_cap(tasks, params, tolerance)
-        if cap < bound:
-            continue
+
+    def solver_for(tolerance: Fraction | None, cap: int) -> tuple[z3.Solver, Encoding]:
+        nonlocal encode_s
         began = time.perf_counter()
         enc = encode(tasks, params, cap, tolerance, margin)
         solver = z3.Solver()
         solver.from_string(enc.script())
         encode_s += time.perf_counter() - began
+        return solver, enc
+
+    levels = tolerances(params)
+    for tolerance in levels:
+        cap = horizon_cap(tasks, params, tolerance)
+        if cap < bound:
+            continue
+        solver, enc = solver_for(tolerance, cap)
         status, trajectory = _search(solver, enc, bound, deadline, attempts, params.time_step)
-        if status != "infeasible":
+        if status != "infeasible" or tolerance is None:
             break
+        if tolerance == levels[0] and params.episode_steps >= bound:
+            loosest, enc = solver_for(None, params.episode_steps)
+            attempts.append(_check(loosest, enc, bound, deadline))  # first: z3 learns from it for the next
+            if attempts[-1].result == "unsat":
+                attempts.append(_check(loosest, enc, params.episode_steps, deadline))
+            if attempts[-1].result != "sat":
+                status = "timeout" if attempts[-1].result == "unknown" else "infeasible"
+                break
     return Refinement(status, trajectory, tolerance if trajectory else None, bound, tuple(attempts), encode_s,
                       sum(a.seconds for a in attempts))
 
 
 def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None, attempts: list[Attempt],
             time_step: Fraction) -> tuple[str, Trajectory | None]:
-    """Linear search of the horizon from ``bound``. Right after the first unsat horizon, the cap is
-    tried: unsat there means no horizon helps (relax at once); sat bounds the search from above."""
+    """The fewest steps from ``bound`` up to the encoding's horizon. The bound first (often the
+    answer); if unsat, the cap: unsat there means no horizon helps (relax at once), sat gives a model
+    whose arrival step bounds the answer from above; then bisection between the two, which finds the
+    same minimal horizon as the paper's linear search (a solution at N is one at N + 1: cars at their
+    goals stay there) with fewer checks."""
     def check(horizon: int) -> str:
         attempts.append(_check(solver, enc, horizon, deadline))
         return attempts[-1].result
 
     verdict = check(bound)
     if verdict == "sat":
-        return "solved", _trajectory(enc, solver.model(), time_step)
+        return "solved", trajectory_of(enc, solver.model(), time_step)
     if verdict == "unknown" or bound == enc.horizon:
         return ("timeout" if verdict == "unknown" else "infeasible"), None
     verdict = check(enc.horizon)
     if verdict != "sat":
         return ("timeout" if verdict == "unknown" else "infeasible"), None
-    best = _trajectory(enc, solver.model(), time_step)
-    for horizon in range(bound + 1, best.steps):
-        verdict = check(horizon)
+    best = trajectory_of(enc, solver.model(), time_step)
+    low = bound  # unsat
+    while best.steps - low > 1:
+        middle = (low + best.steps) // 2
+        verdict = check(middle)
         if verdict == "unknown":
             return "timeout", None
         if verdict == "sat":
-            return "solved", _trajectory(enc, solver.model(), time_step)
+            best = trajectory_of(enc, solver.model(), time_step)
+        else:
+            low = middle
     return "solved", best
 
 
@@ -421,7 +557,7 @@ def _check(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float | Non
     return Attempt(enc.tolerance, horizon, str(verdict), time.perf_counter() - began)
 
 
-def _trajectory(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:
+def trajectory_of(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:
     """The model's trajectory, cut at the first step where every car is at its goal."""
     def value(term: str, initial: Fraction) -> Fraction:
         return model.eval(z3.Real(term), model_completion=True).as_fraction() if term[0].isalpha() else initial
