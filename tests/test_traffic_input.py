@@ -212,3 +212,15 @@ def test_help_shows_defaults(capsys):
         with pytest.raises(SystemExit):
             main([command, "--help"])
         assert "(default: dfs)" in capsys.readouterr().out
+
+
+def test_unsupported_scenario_exits_2_in_every_command(tmp_path, capsys):
+    """A scenario the construction does not support (traffic.geometry) is bad input for solve and
+    smt too, not an internal error."""
+    text = Path("models/traffic/crossing.yaml").read_text()
+    text = text.replace("{id: A, path: PA, start: 0,", "{id: A, path: PA, start: 8.5,")
+    text = text.replace("{id: B, path: PB, start: 0,", "{id: B, path: PB, start: 9.5,")
+    path = write(tmp_path, text.replace("goal: {node: b1}", "goal: 9"))
+    for command in COMMANDS:
+        rc, _, err = run(capsys, command, path)
+        assert rc == 2 and "not supported" in err, command

@@ -63,6 +63,9 @@ def _main(argv: list[str] | None) -> int:
         for diagnostic in exc.diagnostics:
             print(diagnostic, file=sys.stderr)
         return 2
+    except GeometryError as exc:  # traffic solve and smt: a scenario the construction does not support
+        print(f"{args.scenario}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 def _compile(scenario: Scenario, output: str | None) -> int:
