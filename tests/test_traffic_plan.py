@@ -3,6 +3,7 @@ safe at every instant, issue 10) and the CLI contract."""
 
 import json
 import random
+import shutil
 from fractions import Fraction
 from pathlib import Path
 
@@ -33,8 +34,9 @@ def checked(scenario, algorithm="dfs", timeout=30, max_states=None):
     doc = to_json(plan)
     behind = {c: (p, "fwd" if f else "bwd") for c, (p, f) in subdivide(scenario).behind.items()}
     e = scenario.params.security_distance / scenario.params.nominal_speed
-    assert (plan.status == "reached") == bool(doc["cars"])
-    if plan.status == "reached":
+    assert (plan.time is not None) == bool(doc["cars"])  # on a limit: the best plan found, if any
+    assert plan.status != "unreachable" or not doc["cars"]
+    if doc["cars"]:
         assert check_plan(doc, e, behind, scenario=scenario) == []
     return plan, doc
 
@@ -70,11 +72,18 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
     assert "remaining >= max(" in text
 
 
-def test_compiled_model_renders_with_swa_dot(tmp_path):
-    """The emitted text is ordinary .swa: `swa check` reads it and `swa dot` draws it."""
+def test_compiled_model_is_ordinary_swa(tmp_path):
+    """The emitted text is ordinary .swa: `swa check` reads it."""
     model = tmp_path / "crossing.swa"
     assert main(["compile", "models/traffic/crossing.yaml", "-o", str(model)]) == 0
     assert swa.check(swa.load(model), optimal=True).time == HAND["crossing"]
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz 'dot' is not installed")
+def test_compiled_model_renders_with_swa_dot(tmp_path):
+    """`swa dot` draws the compiled model (needs Graphviz)."""
+    model = tmp_path / "crossing.swa"
+    assert main(["compile", "models/traffic/crossing.yaml", "-o", str(model)]) == 0
     svg = tmp_path / "crossing.svg"
     assert swa_main(["dot", str(model), "-o", str(svg)]) == 0
     text = svg.read_text()
