@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from markers import update_block
 
-from learn.complete import feasible
+from learn.complete import relaxation
 from learn.initial import InitialState
 from learn.layout import build_layout
 from traffic.plan import solve as plan_solve
@@ -68,7 +68,7 @@ def lower_bound(base: Scenario, scenario: Scenario, upper: int, timeout: float) 
                          np.array([float(cars[i].speed or 0) if i in cars else 0.0 for i in ids]))
     best = upper
     while best > 1:
-        verdict = feasible(state, timeout, layout, horizon=best - 1)
+        verdict = relaxation(state, timeout, layout, horizon=best - 1)
         if verdict.result == "unknown":
             return None, f"unknown at {best - 1}"
         if verdict.result == "unsat":

@@ -108,6 +108,19 @@ def encode(layout: Layout, state: InitialState, horizon: int | None = None) -> s
     return "\n".join(lines) + "\n"
 
 
+def relaxation(state: InitialState, timeout: float, layout: Layout | None = None,
+               horizon: int | None = None) -> Verdict:
+    """The relaxation alone (the rules at the steps only, crossing order free): ``unsat`` proves
+    that no successful episode exists within ``horizon`` steps; ``sat`` says only that the steps
+    allow one (a lower bound on the steps of any episode safe at every instant)."""
+    layout = resolve_layout(layout)
+    began = time.perf_counter()
+    solver = z3.Solver()
+    solver.set(timeout=max(1, int(timeout * 1000)))
+    solver.from_string(encode(layout, InitialState.coerce(layout, state), horizon))
+    return Verdict(str(solver.check()), time.perf_counter() - began)
+
+
 def feasible(state: InitialState, timeout: float, layout: Layout | None = None,
              horizon: int | None = None) -> Verdict:
     """Does a successful episode from ``state`` exist (within ``horizon`` steps, the episode limit
@@ -117,23 +130,17 @@ def feasible(state: InitialState, timeout: float, layout: Layout | None = None,
     state = InitialState.coerce(layout, state)
     horizon = horizon or layout.episode_steps
     began = time.perf_counter()
-
-    def check(script: str) -> z3.Solver | None:
-        left = timeout - (time.perf_counter() - began)
-        solver = z3.Solver()
-        solver.set(timeout=max(1, int(left * 1000)))
-        solver.from_string(script)
-        return solver if left > 0 and str(solver.check()) != "unknown" else None
-
-    relaxed = check(encode(layout, state, horizon))
-    if relaxed is not None and relaxed.check() == z3.unsat:
+    if relaxation(state, timeout, layout, horizon).result == "unsat":
         return Verdict("unsat", time.perf_counter() - began)
+    left = timeout - (time.perf_counter() - began)
     scenario = state.to_scenario(layout)
     enc = refine.encode(refine.car_tasks(scenario, None), scenario.params, horizon, None, free_order=True)
-    sufficient = check(enc.script() + f"(assert {enc.at_goal(horizon)})\n")
-    if sufficient is None or sufficient.check() != z3.sat:
+    solver = z3.Solver()
+    solver.set(timeout=max(1, int(left * 1000)))
+    solver.from_string(enc.script() + f"(assert {enc.at_goal(horizon)})\n")
+    if left <= 0 or solver.check() != z3.sat:
         return Verdict("unknown", time.perf_counter() - began)
-    trajectory = refine.trajectory_of(enc, sufficient.model(), scenario.params.time_step)
+    trajectory = refine.trajectory_of(enc, solver.model(), scenario.params.time_step)
     problems = validate(scenario, trajectory)
     if problems:
         raise AssertionError(f"free-order refinement broke a rule: {problems[0]}")

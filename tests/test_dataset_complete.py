@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learn.complete import feasible
+from learn.complete import feasible, relaxation
 from learn.initial import InitialState, sample_instance
 from learn.layout import default_layout
 
@@ -37,3 +37,12 @@ def test_a_shorter_horizon_than_one_car_needs_alone_is_infeasible():
     state = InitialState.coerce(LAYOUT, {"present": present, "position": position, "speed": speed})
     assert feasible(state, 60.0, LAYOUT, horizon=26).result == "unsat"
     assert feasible(state, 60.0, LAYOUT, horizon=27).result == "sat"
+
+
+def test_the_relaxation_alone_gives_a_lower_bound():
+    # The same car: the steps allow 27 steps and not 26 whatever happens between them.
+    present, position, speed = np.zeros(9, bool), np.zeros(9), np.zeros(9)
+    present[0] = True
+    state = InitialState.coerce(LAYOUT, {"present": present, "position": position, "speed": speed})
+    assert relaxation(state, 60.0, LAYOUT, horizon=26).result == "unsat"
+    assert relaxation(state, 60.0, LAYOUT, horizon=27).result == "sat"
