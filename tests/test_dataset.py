@@ -18,8 +18,10 @@ from learn import cli
 from learn.dataset import RESULT_KEYS, generate, instance_seed, verify
 from learn.dataset_format import load_dataset, read_records
 
-SEED, INSTANCES, TIMEOUT = 3, 4, 60.0
-"""Dataset seed 3: its first instances are all solved in a few seconds (never near the limit)."""
+SEED, INSTANCES, TIMEOUT = 3, 4, 300.0
+"""Dataset seed 3: its first instances are all solved in a few seconds, far from the limit even on
+a loaded machine (one of them took over 60 s beside other jobs: a timeout there broke the
+comparison)."""
 
 
 def result(directory: Path) -> tuple[list[tuple], dict[str, dict[str, bytes]]]:
