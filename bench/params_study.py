@@ -69,8 +69,8 @@ def study(args: argparse.Namespace) -> None:
         for line in args.out.read_text().splitlines():
             row = json.loads(line)
             done.add((row["set"], row["index"], row["seed"]))
-    jobs = [(s, i, args.seed, args.timeout) for s in args.sets for i in range(args.instances)
-            if (s, i, args.seed) not in done]
+    jobs = [(s, i, args.seed, args.timeout) for i in range(args.instances) for s in args.sets
+            if (s, i, args.seed) not in done]  # interleaved: a stopped study still compares the sets
     print(f"{len(done)} done, {len(jobs)} to go", file=sys.stderr, flush=True)
     with ProcessPoolExecutor(args.workers) as pool, args.out.open("a") as out:
         for n, row in enumerate(pool.map(run_one, jobs, chunksize=1), 1):
