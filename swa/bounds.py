@@ -27,9 +27,8 @@ import heapq
 from bisect import bisect_left
 from collections.abc import Callable
 
-from swa.semantics import Semantics, State
+from swa.semantics import INF, Semantics, State
 
-INF = float("inf")
 Bound = Callable[[State], float]
 
 
@@ -52,18 +51,18 @@ def _clock_table(sem: Semantics, p: int, goal_loc: int, x: int | None) -> tuple[
                 if cx == x:
                     if lo >= 0:
                         marks.add(lo)
-                    if hi < (1 << 61):
+                    if hi is not INF:
                         marks.add(hi)
             for cx, r in e.resets:
                 if cx == x:
                     marks.add(r)
-    marks_sorted = sorted(marks) + [1 << 62]  # last mark: above every constant
+    marks_sorted = sorted(marks) + [INF]  # last mark: above every constant
     mi = {m: i for i, m in enumerate(marks_sorted)}
     # reverse graph over (loc, mark index)
     rev: dict[tuple[int, int], list[tuple[tuple[int, int], int]]] = {}
     for e in edges:
         src = source_of[id(e)]
-        lo_need, hi_allow = -1, 1 << 62
+        lo_need, hi_allow = -1, INF
         if x is not None:
             for cx, lo, hi in e.guard:
                 if cx == x:

@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
-from math import lcm
+from math import inf, lcm
 from operator import itemgetter
 
 from swa.model import Atom, Model
@@ -26,7 +26,10 @@ State = tuple[tuple[int, ...], tuple[int, ...], tuple[tuple[int, ...], ...]]
 Action = tuple[tuple[int, int], ...] | None
 """A discrete action: ``((process, edge index), ...)`` (two pairs for a handshake); None is a delay."""
 
-_INF = 1 << 62
+INF = inf
+"""Larger than every integer: Python compares ``int`` with ``math.inf`` exactly, at any size, so no
+fixed-width sentinel can collide with a scaled constant (constants may have 50 digits and the
+common denominator of a model is unbounded)."""
 
 
 @dataclass(frozen=True)
@@ -87,7 +90,7 @@ class Semantics:
         self.processes = model.processes
         self.location_names = tuple(tuple(loc.name for loc in p.locations) for p in model.processes)
         self.location_index = [{n: i for i, n in enumerate(names)} for names in self.location_names]
-        self.max_const = self._max_constants(cidx) if extrapolate else (_INF,) * len(self.clocks)
+        self.max_const = self._max_constants(cidx) if extrapolate else (INF,) * len(self.clocks)
         sc = self.scale
 
         inv_users: dict[int, set[int]] = {}
@@ -265,12 +268,12 @@ class Semantics:
         for x, c in cfg.invariants:
             if vals[x] >= c:
                 return None
-        best = _INF
+        best = INF
         for x, c in cfg.atoms:
             d = c - vals[x]
             if 0 < d < best:
                 best = d
-        if best == _INF:
+        if best is INF:
             return None
         mc = self.max_const
         newvals = tuple(
@@ -302,7 +305,7 @@ def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:
         return (x, c, c)
     if atom.op == "<=":
         return (x, -1, c)
-    return (x, c, _INF)
+    return (x, c, INF)
 
 
 def _guard_ok(guard: tuple[tuple[int, int, int], ...], vals: tuple[int, ...]) -> bool:

@@ -1,0 +1,58 @@
+"""One small model per bug found (tests/regression/), each with its expected answer in a comment.
+
+A model's ``// expect: reached T`` or ``// expect: unreachable`` line is the answer worked out by
+hand from the model's text; every algorithm must give it, through the API and through the CLI.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+
+from swa.check import check
+from swa.parser import load
+
+ROOT = Path(__file__).resolve().parent.parent
+CASES = sorted((ROOT / "tests" / "regression").glob("*.swa"))
+
+
+def expected(path: Path) -> tuple[str, Fraction | None]:
+    match = re.search(r"^// expect: (reached (\S+)|unreachable)$", path.read_text(), re.MULTILINE)
+    assert match, f"{path.name} has no '// expect:' line"
+    return ("reached", Fraction(match.group(2))) if match.group(2) else ("unreachable", None)
+
+
+def test_there_are_regression_cases():
+    assert len(CASES) >= 5
+
+
+@pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
+def test_regression_api(path):
+    status, time = expected(path)
+    model = load(path)
+    for algorithm in ("dfs", "astar"):
+        result = check(model, optimal=True, algorithm=algorithm)
+        assert (result.status, result.time) == (status, time), algorithm
+        if time is not None:
+            assert result.trace[-1].time == time
+    plain = check(model, algorithm="bfs")
+    assert plain.status == status
+    if time is not None:
+        assert plain.time >= time
+
+
+@pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
+def test_regression_cli(path):
+    status, time = expected(path)
+    done = subprocess.run([sys.executable, "-m", "swa.cli", "check", str(path), "--optimal", "--json"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert done.returncode == (0 if status == "reached" else 1), done.stderr
+    doc = json.loads(done.stdout)
+    assert doc["status"] == status
+    assert doc["time"] == (None if time is None else str(time))
