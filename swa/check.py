@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -14,6 +15,7 @@ from swa.semantics import Semantics
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
 ALGORITHMS = ("bfs", "dfs", "astar")
+OPTIMAL_ALGORITHMS = ("dfs", "astar")
 
 
 @dataclass(frozen=True)
@@ -66,8 +68,10 @@ def check(
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
 
-    ``bfs`` answers reachability only (its time is that of the trace it found); ``dfs`` (the
-    paper's branch-and-bound) and ``astar`` find the time-optimal trace.
+    With ``optimal``, ``dfs`` (the paper's branch-and-bound) or ``astar`` (the default) find the
+    time-optimal trace; ``bfs`` cannot (ValueError). Without it, every algorithm stops at the
+    first goal state it finds (default ``bfs``) and the time is that of the trace found.
+    ``timeout`` (seconds) must be finite and >= 0, ``max_states`` an integer >= 1 (ValueError).
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -75,21 +79,28 @@ def check(
     algorithm = algorithm or ("astar" if optimal else "bfs")
     if algorithm not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {algorithm!r}; expected one of {', '.join(ALGORITHMS)}")
-    sem = Semantics(model)
-    cgoal = sem.compile_goal(goal)
-    counters = Counters()
+    if optimal and algorithm not in OPTIMAL_ALGORITHMS:
+        raise ValueError(f"algorithm {algorithm!r} cannot prove optimality; with optimal use one of "
+                         f"{', '.join(OPTIMAL_ALGORITHMS)}")
+    if timeout is not None and not (isinstance(timeout, int | float) and math.isfinite(timeout) and timeout >= 0):
+        raise ValueError(f"timeout must be a finite number of seconds >= 0, not {timeout!r}")
+    if max_states is not None and not (isinstance(max_states, int) and max_states >= 1):
+        raise ValueError(f"max_states must be an integer >= 1, not {max_states!r}")
 
     def report(c: Counters, seconds: float) -> None:
         if progress is not None:
             progress(Stats(algorithm, c.explored, c.stored, seconds))
 
-    limits = Limits(timeout, max_states, report)
+    limits = Limits(timeout, max_states, report)  # the time limit counts compiling and bounds too
+    sem = Semantics(model)
+    cgoal = sem.compile_goal(goal)
+    counters = Counters()
     if algorithm == "bfs":
         found = bfs(sem, cgoal, limits, counters)
     else:
         bound = combined_bound(sem, cgoal, use_automatic_bound)
         search = dfs if algorithm == "dfs" else astar
-        found = search(sem, cgoal, bound, limits, counters)
+        found = search(sem, cgoal, bound, limits, counters, first=not optimal)
     stats = Stats(algorithm, counters.explored, counters.stored, time.perf_counter() - limits.start)
     trace: tuple[Step, ...] = ()
     if found.time is not None:
@@ -109,7 +120,7 @@ def check(
         goal=goal,
         status=status,
         reachable=True if found.time is not None else (False if found.complete else None),
-        optimal=found.complete and found.time is not None and algorithm != "bfs",
+        optimal=optimal and found.complete and found.time is not None,
         time=None if found.time is None else sem.fraction(found.time),
         trace=trace,
         initial=initial_step(model),

@@ -265,8 +265,8 @@ class _Checker:
                 edge.pos,
                 f"ISWA condition violated on edge {source.name} -> {target.name} of process {proc.name}: "
                 f"clock '{name}' {change}, so this edge "
-                f"must reset it ('reset {name} := c;') or pin it with an equality guard "
-                f"('guard {name} == c;'). A clock may only start or stop when its value is known: "
+                f"must reset it ('reset {name} := <constant>;') or pin it with an equality guard "
+                f"('guard {name} == <constant>;'). A clock may only start or stop when its value is known: "
                 "otherwise the model is not an initialized stopwatch automaton and reachability "
                 "is undecidable in general",
             )

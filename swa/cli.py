@@ -1,23 +1,26 @@
 """The ``swa`` command: a thin shell over the Python API (``check``, ``fmt``, ``dot``).
 
-Exit codes: 0 goal reached, 1 goal proved unreachable, 2 bad input or usage, 3 a resource
-limit was hit. Bad input never shows a Python traceback: errors are printed as
-``file:line:col: error: message`` on stderr.
+Exit codes: 0 goal reached, 1 goal *proved* unreachable (and nothing else), 2 bad input or usage,
+3 a resource limit was hit, 70 an internal error (a bug of the checker: one line on stderr, the
+traceback only with ``--debug``), so a crash can never be read as a proof. Bad input never shows
+a Python traceback: errors are printed as ``file:line:col: error: message`` on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
+import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from swa import report
-from swa.check import ALGORITHMS, NoGoalError, Stats, check
+from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, Stats, check
 from swa.dot import DotError, render, to_dot
 from swa.errors import ModelError
 from swa.fmt import format_model
@@ -25,6 +28,8 @@ from swa.model import Model
 from swa.parser import load_with_warnings, parse_goal
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERNAL = 70
+"""EX_SOFTWARE of sysexits.h: an internal error, never a verdict."""
 PROGRESS_AFTER_S = 2.0
 
 
@@ -75,6 +80,9 @@ def write_atomically(path: str, text: str) -> None:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    if args.optimal and args.algorithm not in (None, *OPTIMAL_ALGORITHMS):
+        raise UsageError(f"swa check: error: --algorithm {args.algorithm} cannot prove optimality; with --optimal "
+                         f"use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
     model = _load(args.model)
     goal = parse_goal(args.goal, model) if args.goal is not None else None
     show, erase = _progress_printer()
@@ -82,7 +90,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=args.timeout,
                        max_states=args.max_states, progress=show)
     except NoGoalError as exc:
-        raise UsageError(f"{args.model}: error: {exc}") from exc
+        raise UsageError(f"{args.model}: error: no goal: declare `goal P.l && ...;` in the model or pass "
+                         "--goal \"P.l && ...\"") from exc
     finally:
         erase()
     document: dict[str, Any] | None = None
@@ -120,13 +129,14 @@ def cmd_dot(args: argparse.Namespace) -> int:
 
 
 def _positive(kind: Callable[[str], float | int]) -> Callable[[str], Any]:
+    """A finite, positive number (``nan``, ``inf``, 0 and negatives are refused: exit 2)."""
     def parse(text: str) -> float | int:
         try:
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if value <= 0:
-            raise argparse.ArgumentTypeError(f"must be positive: {text!r}")
+        if not math.isfinite(value) or value <= 0:
+            raise argparse.ArgumentTypeError(f"must be a finite positive number: {text!r}")
         return value
 
     return parse
@@ -136,15 +146,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="swa",
         description="Model checker for networks of stopwatch automata with handshakes and FIFO channels.")
+    parser.add_argument("--debug", action="store_true", help="show the Python traceback of an internal error")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("check", help="is the goal reachable, and how fast at best?",
-                       description="Exit codes: 0 reached, 1 proved unreachable, 2 bad input, 3 limit hit.")
+                       description="Exit codes: 0 reached, 1 proved unreachable, 2 bad input, 3 limit hit, "
+                                   "70 internal error.")
     p.add_argument("model", help="the .swa model file")
     p.add_argument("--goal", help='goal overriding the model\'s, e.g. "P.done && Q.idle"')
-    p.add_argument("--optimal", action="store_true", help="find the time-optimal trace")
+    p.add_argument("--optimal", action="store_true",
+                   help="find the time-optimal trace (with dfs or astar); without it, stop at the first goal found")
     p.add_argument("--algorithm", choices=ALGORITHMS,
-                   help="search algorithm (default: bfs, or astar with --optimal)")
+                   help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
     p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
     p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
     p.add_argument("--timeout", type=_positive(float), metavar="S", help="stop after S seconds (exit 3)")
@@ -182,6 +195,13 @@ def main(argv: list[str] | None = None) -> int:
         # The reader (e.g. `| head`) went away: stop quietly, as a killed-by-SIGPIPE program would.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except Exception as exc:  # noqa: BLE001 -- any other exception is a bug: exit 70, never 0/1
+        if args.debug:
+            traceback.print_exc()
+        detail = str(exc).splitlines()[0] if str(exc) else ""
+        print(f"swa: internal error: {type(exc).__name__}{': ' + detail if detail else ''} "
+              f"(a bug of swa{'' if args.debug else '; rerun with --debug for the traceback'})", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -77,7 +77,7 @@ def to_json(result: Result) -> dict[str, Any]:
 def verdict(result: Result) -> str:
     """The first line of the human report."""
     if result.status == "reached":
-        how = "proven optimal" if result.optimal else "not proven optimal (plain reachability)"
+        how = "proven optimal" if result.optimal else "not proven optimal (the first goal found; see --optimal)"
         return f"REACHED at time {readable(result.time)}, {how}"
     if result.status == "unreachable":
         return "UNREACHABLE (proved: the state space was exhausted)"

@@ -14,7 +14,7 @@ states that differ only in global time are the same state, the later one being d
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
 from math import inf, lcm
@@ -105,6 +105,9 @@ class Semantics:
         self.local_edges: list[tuple[tuple[CEdge, ...], ...]] = []
         self.sync_edges: list[tuple[tuple[CEdge, ...], ...]] = []
         self.atoms: list[tuple[tuple[tuple[int, int], ...], ...]] = []
+        self.edges: list[tuple[CEdge, ...]] = []
+        """Per process, its compiled edges by index in the model."""
+        self.edge_source: list[tuple[int, ...]] = []
         for pi, proc in enumerate(model.processes):
             lidx = self.location_index[pi]
             self.stopped.append(tuple(tuple(cidx[c] for c in loc.stopped) for loc in proc.locations))
@@ -135,6 +138,8 @@ class Semantics:
                 (synced if e.sync else local)[src].append(ce)
                 atoms[src].update((cidx[a.clock], int(a.const * sc)) for a in e.guard)
             self.local_edges.append(tuple(tuple(es) for es in local))
+            self.edges.append(tuple(sorted((e for es in local + synced for e in es), key=lambda e: e.index)))
+            self.edge_source.append(tuple(lidx[e.source] for e in proc.edges))
             self.sync_edges.append(tuple(tuple(es) for es in synced))
             self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
         self._configs: dict[tuple[int, ...], _Config] = {}
@@ -199,25 +204,39 @@ class Semantics:
         running = tuple(x not in stopped for x in range(len(self.clocks)))
         return _Config(local, pairs, urgent, atoms, invariants, running)
 
-    def successors(self, state: State) -> list[tuple[Action, State, int]]:
-        """Every successor as ``(action, state, delay)``: discrete ones first, then the delay."""
+    def successors(self, state: State) -> Iterator[tuple[Action, State, int]]:
+        """Every successor as ``(action, state, delay)``: discrete ones first, then the delay.
+
+        A generator, so that a search can read its clock between two successors of a state
+        with very many (``--timeout`` holds whatever the width of the model)."""
         vals = state[1]
         cfg = self._config(state[0])
-        out: list[tuple[Action, State, int]] = []
         for p, e in cfg.local:
             if _guard_ok(e.guard, vals):
                 nxt = self._fire(state, ((p, e),))
                 if nxt is not None:
-                    out.append((((p, e.index),), nxt, 0))
+                    yield ((p, e.index),), nxt, 0
         for p, es, q, er in cfg.pairs:
             if _guard_ok(es.guard, vals) and _guard_ok(er.guard, vals):
                 nxt = self._fire(state, ((p, es), (q, er)))
                 if nxt is not None:
-                    out.append((((p, es.index), (q, er.index)), nxt, 0))
+                    yield ((p, es.index), (q, er.index)), nxt, 0
         delayed = self._delay(state, cfg)
         if delayed is not None:
-            out.append((None, delayed[0], delayed[1]))
-        return out
+            yield None, delayed[0], delayed[1]
+
+    def apply(self, state: State, action: Action) -> tuple[State, int] | None:
+        """The successor of ``state`` by ``action`` and its delay, or None when it is not enabled."""
+        if action is None:
+            return self._delay(state, self._config(state[0]))
+        moves = tuple((p, self.edges[p][ei]) for p, ei in action)
+        if len(moves) == 2 and not (moves[0][1].label == moves[1][1].label >= 0
+                                    and moves[0][1].send != moves[1][1].send):
+            return None
+        if any(state[0][p] != self.edge_source[p][e.index] or not _guard_ok(e.guard, state[1]) for p, e in moves):
+            return None
+        nxt = self._fire(state, moves)
+        return None if nxt is None else (nxt, 0)
 
     def _fire(self, state: State, moves: tuple[tuple[int, CEdge], ...]) -> State | None:
         locs, vals, chans = state

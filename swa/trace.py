@@ -66,10 +66,10 @@ def realize(model: Model, actions: tuple[Action, ...]) -> tuple[Step, ...]:
     state, t, pending = sem.initial(), 0, 0
     steps = []
     for action in actions:
-        match = [(a, s, d) for a, s, d in sem.successors(state) if a == action]
-        if not match:
+        moved = sem.apply(state, action)
+        if moved is None:
             raise TraceError(f"action {action} is not enabled after {len(steps)} steps")
-        _, state, d = match[0]
+        state, d = moved
         t += d
         if action is None:
             pending += d

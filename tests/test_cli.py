@@ -133,15 +133,17 @@ def test_human_output_rational_unreachable_and_limit(tmp_path):
         "check", write(tmp_path, "r.swa", RATIONAL), "--optimal").stdout
     out = swa("check", MUTEX).stdout
     assert "UNREACHABLE (proved" in out and "trace" not in out
-    out = swa("check", "models/jobshop/preemptive.swa", "--optimal", "--algorithm", "bfs", "--max-states",
-              "20").stdout
+    out = swa("check", "models/jobshop/preemptive.swa", "--algorithm", "bfs", "--max-states", "20").stdout
     assert "LIMIT (max-states)" in out
 
 
 def test_algorithm_flag():
-    for algorithm in ("bfs", "dfs", "astar"):
+    for algorithm in ("dfs", "astar"):
         doc = json.loads(swa("check", FT3, "--optimal", "--algorithm", algorithm, "--json").stdout)
-        assert doc["stats"]["algorithm"] == algorithm
+        assert doc["stats"]["algorithm"] == algorithm and doc["optimal"] is True
+    for algorithm in ("bfs", "dfs", "astar"):
+        doc = json.loads(swa("check", FT3, "--algorithm", algorithm, "--json").stdout)
+        assert doc["stats"]["algorithm"] == algorithm and doc["optimal"] is False
     assert json.loads(swa("check", FT3, "--optimal", "--algorithm", "dfs", "--json").stdout)["time"] == "11"
 
 
@@ -183,8 +185,10 @@ def test_bad_goal_missing_file_missing_goal_and_flags(tmp_path):
     done = swa("check", str(tmp_path / "missing.swa"))
     assert done.returncode == 2 and "missing.swa" in done.stderr and "error" in done.stderr
     done = swa("check", write(tmp_path, "nogoal.swa", "system n;\nprocess P { location a initial; }\n"))
-    assert done.returncode == 2 and "no goal" in done.stderr
-    for flags in (["--algorithm", "magic"], ["--timeout", "-1"], ["--max-states", "many"], ["--bogus"]):
+    assert done.returncode == 2 and "no goal" in done.stderr and "--goal" in done.stderr
+    for flags in (["--algorithm", "magic"], ["--timeout", "-1"], ["--max-states", "many"], ["--bogus"],
+                  ["--timeout", "nan"], ["--timeout", "inf"], ["--timeout", "0"], ["--max-states", "0"],
+                  ["--max-states", "-5"]):
         done = swa("check", FT3, *flags)
         assert done.returncode == 2 and "usage:" in done.stderr
     assert swa().returncode == 2
@@ -230,3 +234,54 @@ def test_progress_line_only_on_a_terminal_after_two_seconds(monkeypatch):
     assert term.getvalue().endswith("\r\x1b[K")
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     assert cli._progress_printer()[0] is None
+
+
+# --- issue 11: flags, exit codes of internal errors ---------------------------------------------
+
+def test_optimal_with_bfs_is_a_usage_error():
+    done = swa("check", FT3, "--optimal", "--algorithm", "bfs")
+    assert done.returncode == 2 and done.stdout == ""
+    assert "--optimal" in done.stderr and "dfs" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_without_optimal_dfs_and_astar_stop_at_the_first_goal(tmp_path):
+    """A 10-process job shop whose optimum takes many thousand states to prove: without
+    --optimal, dfs stops at the first schedule found, well inside --max-states (exit 0, not
+    proven optimal); with it, the limit is hit (exit 3). A* stops at the first goal state it
+    generates, which on ft3 comes before the proof."""
+    from swa.fmt import format_model
+    from swa.jobshop import jobshop_model, random_jobshop
+
+    path = write(tmp_path, "js.swa", format_model(jobshop_model(random_jobshop(5, 5, seed=1))))
+    done = swa("check", path, "--algorithm", "dfs", "--max-states", "3000", "--json")
+    doc = json.loads(done.stdout)
+    assert done.returncode == 0, done.stderr
+    assert (doc["status"], doc["optimal"], doc["limit"]) == ("reached", False, None)
+    proving = swa("check", path, "--optimal", "--algorithm", "dfs", "--max-states", "3000", "--json")
+    assert proving.returncode == 3 and json.loads(proving.stdout)["limit"] == "max-states"
+    assert "not proven optimal" in swa("check", path, "--algorithm", "dfs", "--max-states", "3000").stdout
+    first = json.loads(swa("check", FT3, "--algorithm", "astar", "--json").stdout)
+    best = json.loads(swa("check", FT3, "--algorithm", "astar", "--optimal", "--json").stdout)
+    assert (first["status"], first["optimal"], best["optimal"]) == ("reached", False, True)
+    assert first["stats"]["states_explored"] < best["stats"]["states_explored"]
+
+
+def test_an_internal_error_exits_70_never_1(monkeypatch, capsys):
+    """A TraceError (a trace that does not replay: a checker bug) must not read as "unreachable"."""
+    import importlib
+
+    import swa.cli
+    from swa.trace import TraceError
+
+    check_module = importlib.import_module("swa.check")  # `swa.check` is also the function
+    def broken_replay(model, steps, initial=None):
+        raise TraceError("step 0: recorded state differs from the replayed one")
+
+    monkeypatch.setattr(check_module, "replay", broken_replay)
+    assert swa.cli.main(["check", FT3, "--optimal"]) == 70
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error" in err and "TraceError" in err and "--debug" in err
+    assert "Traceback" not in err
+    assert swa.cli.main(["--debug", "check", FT3, "--optimal"]) == 70
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "broken_replay" in err

@@ -1,0 +1,73 @@
+"""--timeout holds whatever the width of the model (issue 11): the clock is read between the
+successors of one state, not only between expansions.
+
+The model: 1000 trivial processes, each with one edge ``a -> b`` guarded by ``x >= 1``, goal every
+process in ``b`` (2^1000 states; one expansion has up to 1000 successors). The contract is
+``timeout * 1.1 + 0.1`` seconds; the assertion allows more (x 1.5 + 0.5 s) so that a loaded
+2-core machine does not make it flaky, while the 30 s of the bug stay far outside.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+
+from swa.check import check
+from swa.fmt import format_model
+from swa.model import Atom, Edge, GoalAtom, Location, Model, Process
+
+ROOT = Path(__file__).resolve().parent.parent
+TIMEOUT = 1.0
+
+
+def wide_model(n: int) -> Model:
+    procs = tuple(
+        Process(f"P{i}", clocks=(f"P{i}.x",), locations=(Location("a", initial=True), Location("b")),
+                edges=(Edge("a", "b", guard=(Atom(f"P{i}.x", ">=", Fraction(1)),)),))
+        for i in range(n)
+    )
+    return Model("wide", processes=procs, goal=tuple(GoalAtom(p.name, "b") for p in procs))
+
+
+@pytest.mark.parametrize(("algorithm", "optimal"), [("bfs", False), ("dfs", True), ("astar", True)])
+def test_timeout_holds_on_a_wide_model(algorithm, optimal):
+    model = wide_model(1000)
+    began = time.perf_counter()
+    result = check(model, algorithm=algorithm, optimal=optimal, timeout=TIMEOUT)
+    wall = time.perf_counter() - began
+    assert result.status == "limit" and result.limit == "timeout"
+    assert wall <= TIMEOUT * 1.5 + 0.5, wall
+    assert result.stats.seconds <= wall
+
+
+def test_cli_timeout_holds_on_a_wide_model(tmp_path):
+    path = tmp_path / "wide.swa"
+    path.write_text(format_model(wide_model(1000)))
+    began = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "swa.cli", "check", str(path), "--optimal", "--algorithm", "dfs",
+                           "--timeout", str(TIMEOUT)], capture_output=True, text=True, cwd=ROOT, timeout=120)
+    wall = time.perf_counter() - began
+    assert done.returncode == 3 and "LIMIT (timeout)" in done.stdout, done.stderr
+    assert wall <= TIMEOUT * 1.5 + 3.0, wall  # plus interpreter start-up and parsing the 1000 processes
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0])
+def test_api_refuses_a_timeout_that_is_not_finite(bad):
+    with pytest.raises(ValueError, match="timeout"):
+        check(wide_model(2), timeout=bad)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5])
+def test_api_refuses_max_states_that_is_not_a_positive_integer(bad):
+    with pytest.raises(ValueError, match="max_states"):
+        check(wide_model(2), max_states=bad)
+
+
+def test_api_refuses_bfs_with_optimal():
+    with pytest.raises(ValueError, match="optimal"):
+        check(wide_model(2), optimal=True, algorithm="bfs")
