@@ -17,8 +17,25 @@ costs more, so the bound stays below the truth). A location from which ``g`` is 
 processes only remove runs, so the bound holds for the network. The bound of a state is the
 maximum over goal atoms and their clocks.
 
+**Resource bound** (automatic too). For a mutually exclusive resource ``R`` proved by
+:mod:`swa.resources` (at most one process holds it at any instant), every goal process ``J``
+must still spend at least ``s_J`` time units holding ``R``, and before it first holds ``R`` again
+at least ``head_J``, after it last releases ``R`` at least ``tail_J`` before reaching its goal
+location. The holding intervals are disjoint, so for any set ``A`` of such processes the time
+still needed is at least ``min_A head + sum_A s + min_A tail`` (the one-machine relaxation of
+scheduling: the first interval starts no earlier than the smallest head, the last one ends
+no later than the goal time minus the tail of its process). The lower bounds on time spent in
+locations come from the *dwell* of a location ``l`` of ``J``: for a local clock ``x`` of ``J``
+running in ``l``, ``J`` cannot leave ``l`` before ``x`` reaches ``c_min`` (the smallest lower
+bound on ``x`` among the guards of ``l``'s outgoing edges), so it stays at least ``c_min - x``
+(from the current value), or ``c_min - r`` on a new visit when every edge into ``l`` resets
+``x`` to at most ``r``. ``s_J``, ``head_J`` and ``tail_J`` are shortest paths in ``J``'s location
+graph with these dwells as weights (guards ignored: more paths, smaller minima). Only local
+clocks of ``J`` are used: no other process can reset or stop them. A capped (extrapolated)
+value is above every constant, so ``c_min - x`` is negative either way and counts 0.
+
 **Declared bounds** (``remaining >= max(c_i - x_i, ...) + c when P in {...}`` in the model) are
-trusted; the search uses the largest that applies and the automatic bound, whichever is larger.
+trusted; the search uses the largest that applies and the automatic bounds, whichever is larger.
 """
 
 from __future__ import annotations
@@ -27,6 +44,7 @@ import heapq
 from bisect import bisect_left
 from collections.abc import Callable
 
+from swa.resources import resources
 from swa.semantics import INF, Semantics, State
 
 Bound = Callable[[State], float]
@@ -181,16 +199,140 @@ def declared_bound(sem: Semantics) -> Bound | None:
     return bound
 
 
+def _dwell(sem: Semantics, p: int) -> tuple[list[tuple[tuple[int, int], ...]], list[int]]:
+    """Per location of ``p``: the ``(clock, c_min)`` pairs bounding the time still spent there from
+    the current value, and the least time of a new visit (module docstring, "Resource bound")."""
+    proc = sem.processes[p]
+    local = [sem.clock_index[c] for c in proc.clocks]
+    edges = [(sem.edge_source[p][e.index], e) for e in sem.edges[p]]
+    current: list[tuple[tuple[int, int], ...]] = []
+    fresh: list[int] = []
+    for loc in range(len(proc.locations)):
+        out = [e for s, e in edges if s == loc]
+        into = [e for _, e in edges if e.target == loc]
+        spec, visit = [], 0
+        for x in local:
+            if x in sem.stopped[p][loc] or not out:
+                continue
+            c_min = min(max([0] + [lo for cx, lo, _ in e.guard if cx == x]) for e in out)
+            if c_min <= 0:
+                continue
+            spec.append((x, c_min))
+            resets = [next((r for cx, r in e.resets if cx == x), None) for e in into]
+            if into and None not in resets:
+                visit = max(visit, c_min - max(resets))
+        current.append(tuple(spec))
+        fresh.append(visit)
+    return current, fresh
+
+
+def _shortest(n: int, arcs: list[tuple[int, int]], targets: dict[int, float], cost) -> list[float]:
+    """``d[l] = min(targets.get(l), min over arcs l -> l2 of cost(l2) + d[l2])`` (Dijkstra backwards)."""
+    dist = [INF] * n
+    heap = []
+    for t, d in targets.items():
+        dist[t] = d
+        heap.append((d, t))
+    heapq.heapify(heap)
+    back: dict[int, list[int]] = {}
+    for a, b in arcs:
+        back.setdefault(b, []).append(a)
+    while heap:
+        d, loc = heapq.heappop(heap)
+        if d > dist[loc]:
+            continue
+        for prev in back.get(loc, ()):
+            nd = d + cost(loc)
+            if nd < dist[prev]:
+                dist[prev] = nd
+                heapq.heappush(heap, (nd, prev))
+    return dist
+
+
+def _holder_table(sem: Semantics, j: int, goal_loc: int, holding: frozenset[int]) -> tuple:
+    """``(in S, s static, head static, tail static, current dwell spec)`` per location of ``j``."""
+    n = len(sem.processes[j].locations)
+    arcs = [(sem.edge_source[j][e.index], e.target) for e in sem.edges[j]]
+    current, fresh = _dwell(sem, j)
+    # s: S-dwell of the intermediate locations of a walk to the goal (the goal itself counts 0)
+    s_static = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc not in holding else fresh[loc])
+    # head: non-S dwell before the first location of S
+    head = _shortest(n, arcs, dict.fromkeys(holding, 0), lambda loc: 0 if loc in holding else fresh[loc])
+    # tail: non-S dwell on the way from a location of S to the goal; minimum over the S reachable
+    non_s = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc in holding else fresh[loc])
+    reach = [{loc} for loc in range(n)]
+    changed = True
+    while changed:
+        changed = False
+        for a, b in arcs:
+            if not reach[b] <= reach[a]:
+                reach[a] |= reach[b]
+                changed = True
+    tail = [min([non_s[h] for h in holding if h in reach[loc]] or [INF]) for loc in range(n)]
+    return tuple(loc in holding for loc in range(n)), s_static, head, tail, current
+
+
+def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound | None:
+    """The resource bound (module docstring) over every resource of :func:`swa.resources.resources`."""
+    goal_of = {}
+    for p, g in goal:
+        goal_of.setdefault(p, g)
+    tables = []
+    for res in resources(sem):
+        rows = tuple((j, goal_of[j], *_holder_table(sem, j, goal_of[j], holding))
+                     for j, holding in res.holders if j in goal_of)
+        if rows:
+            tables.append(rows)
+    if not tables:
+        return None
+
+    def bound(state: State) -> float:
+        locs, vals, _ = state
+        best = 0
+        for rows in tables:
+            total, head, tail = 0, INF, INF
+            for j, g, in_s, s_static, head_static, tail_static, current in rows:
+                loc = locs[j]
+                if loc == g:
+                    continue
+                rest = 0
+                for x, c in current[loc]:
+                    if c - vals[x] > rest:
+                        rest = c - vals[x]
+                held = in_s[loc]
+                s = s_static[loc] + (rest if held else 0)
+                if s <= 0:
+                    continue
+                total += s
+                h = 0 if held else rest + head_static[loc]
+                if h < head:
+                    head = h
+                if tail_static[loc] < tail:
+                    tail = tail_static[loc]
+            if total:
+                total += head + tail
+                if total > best:
+                    best = total
+        return best
+
+    return bound
+
+
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
-    """The larger of the automatic and the declared bound."""
-    parts = [b for b in (automatic_bound(sem, goal) if use_automatic else None, declared_bound(sem)) if b]
+    """The largest of the automatic bounds (clocks, resources) and the declared bound."""
+    automatic = (automatic_bound(sem, goal), resource_bound(sem, goal)) if use_automatic else ()
+    parts = [b for b in (*automatic, declared_bound(sem)) if b]
     if not parts:
         return lambda state: 0
     if len(parts) == 1:
         return parts[0]
-    a, b = parts
 
     def bound(state: State) -> float:
-        return max(a(state), b(state))
+        best = 0
+        for part in parts:
+            v = part(state)
+            if v > best:
+                best = v
+        return best
 
     return bound

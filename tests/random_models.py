@@ -100,3 +100,47 @@ def jobshop_model(jobs: list[list[tuple[int, int]]]) -> Model:
                                     Edge("busy", "idle", sync=Sync(f"free{m}", False)))))
     events = tuple(f"{k}{m}" for m in machines for k in ("take", "free"))
     return Model("jobshop", events=events, processes=tuple(procs), goal=tuple(goal))
+
+
+@st.composite
+def resource_models(draw):
+    """Random networks of jobs sharing machines (``take_m!``/``release_m!`` handshakes with
+    free/busy machine processes), with random guards, invariants, resets and stopped clocks:
+    often a place invariant makes the machines mutually exclusive resources, sometimes a stray
+    edge breaks it. They exercise the resource bound, the dominance and the partial-order
+    reduction on the structure those mechanisms look for."""
+    n_machines = draw(st.integers(1, 2))
+    procs = []
+    for j in range(draw(st.integers(2, 3))):
+        name, x = f"J{j}", f"J{j}.x"
+        n = draw(st.integers(3, 5))
+        names = [f"l{i}" for i in range(n)]
+        pairs = [(names[i], names[i + 1]) for i in range(n - 1)]
+        pairs += [(draw(st.sampled_from(names)), draw(st.sampled_from(names))) for _ in range(draw(st.integers(0, 1)))]
+        edges = []
+        machine = 0
+        for k, (source, target) in enumerate(pairs):
+            if k >= n - 1:  # an extra edge: anything, it may break the machines' mutual exclusion
+                kind, machine = draw(st.sampled_from(["take", "release", "none"])), draw(st.integers(0, n_machines - 1))
+            elif k % 2 == 0:
+                kind, machine = "take", draw(st.integers(0, n_machines - 1))
+            else:
+                kind = "release"
+            sync = None if kind == "none" else Sync(f"{kind}{machine}", True)
+            guard = tuple(draw(st.lists(atoms((x,), ops=(">=", ">=", ">=", "==", "<=")), max_size=1)))
+            resets = (Reset(x, Fraction(draw(st.integers(0, 1)))),) if draw(st.integers(0, 3)) else ()
+            edges.append(Edge(source, target, guard=guard, sync=sync, resets=resets))
+        locations = tuple(
+            Location(names[i], initial=i == 0,
+                     invariant=(draw(atoms((x,), ops=("<=",))),) if draw(st.integers(0, 3)) == 0 else (),
+                     stopped=(x,) if i % 2 == 0 and draw(st.integers(0, 3)) == 0 else ())
+            for i in range(n)
+        )
+        procs.append(Process(name, clocks=(x,), locations=locations, edges=tuple(edges)))
+    goal = tuple(GoalAtom(p.name, p.locations[-1].name) for p in procs)
+    for m in range(n_machines):
+        procs.append(Process(f"M{m}", locations=(Location("free", initial=True), Location("busy")),
+                             edges=(Edge("free", "busy", sync=Sync(f"take{m}", False)),
+                                    Edge("busy", "free", sync=Sync(f"release{m}", False)))))
+    events = tuple(f"{k}{m}" for m in range(n_machines) for k in ("take", "release"))
+    return Model("resources", events=events, processes=tuple(procs), goal=goal)

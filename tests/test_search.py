@@ -209,7 +209,7 @@ def test_extrapolation_preserves_the_optimum(model):
 
 def test_limits_stop_cleanly_with_best_so_far():
     model = jobshop_model(JOBS[1])
-    result = check(model, optimal=True, algorithm="dfs", max_states=40)
+    result = check(model, optimal=True, algorithm="dfs", max_states=8)
     assert result.status == "limit" and result.exit_code == 3 and not result.optimal
     assert result.limit == "max-states"
     if result.time is not None:

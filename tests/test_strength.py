@@ -1,0 +1,92 @@
+"""The mechanisms that make the search strong (issue 11) against references that do not use them.
+
+Every mechanism is cross-checked on random networks (``models()``: anything; ``resource_models()``:
+jobs sharing machines, the structure the mechanisms look for): dfs and astar with everything on
+must give the same status and optimal time as uniform-cost search with everything off.
+"""
+
+from __future__ import annotations
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from random_models import models, resource_models
+
+from swa.bounds import resource_bound
+from swa.check import check
+from swa.jobshop import jobshop_model, random_jobshop
+from swa.resources import resources
+from swa.search import Counters, Limits, astar
+from swa.semantics import Semantics
+
+FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+ANY_MODEL = st.one_of(models(), resource_models())
+
+
+def reference(model):
+    """Uniform-cost search with no bound and no reduction: the plain definition of the optimum."""
+    return check(model, optimal=True, algorithm="astar", use_automatic_bound=False)
+
+
+@FAST
+@given(ANY_MODEL)
+def test_strong_search_agrees_with_the_plain_reference(model):
+    plain = reference(model)
+    for algorithm in ("dfs", "astar"):
+        strong = check(model, optimal=True, algorithm=algorithm)
+        assert (strong.status, strong.time) == (plain.status, plain.time), algorithm
+
+
+def _state_of(sem: Semantics, step):
+    locs = tuple(sem.location_index[i][step.locations[p.name]] for i, p in enumerate(sem.processes))
+    vals = tuple(sem._cap(i, int(step.clocks[c] * sem.scale)) for i, c in enumerate(sem.clocks))
+    return locs, vals, tuple(tuple(ch.symbols.index(s) for s in step.channels[ch.name]) for ch in sem.channels)
+
+
+def _true_remaining(model, state, goal) -> int | None:
+    """The exact least time from ``state`` to the goal, by uniform-cost search without bounds."""
+    class From(Semantics):
+        def initial(self):
+            return state
+
+    return astar(From(model), goal, lambda s: 0, Limits(None, None, None), Counters()).time
+
+
+@FAST
+@given(resource_models())
+def test_resource_bound_is_admissible_in_every_state_of_an_optimal_trace(model):
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    bound = resource_bound(sem, goal)
+    result = reference(model)
+    if bound is None or result.status != "reached":
+        return
+    for step in (result.initial, *result.trace):
+        state = _state_of(sem, step)
+        remaining = _true_remaining(model, state, goal)
+        assert remaining is not None  # the rest of the optimal trace is a witness
+        assert bound(state) <= remaining
+
+
+def test_machines_of_a_job_shop_are_resources():
+    sem = Semantics(jobshop_model(random_jobshop(3, 4, seed=2)))
+    found = resources(sem)
+    names = sorted(sem.processes[r.process].name for r in found)
+    assert names == ["M1", "M2", "M3", "M4"]
+    for r in found:
+        assert {sem.processes[j].name for j, _ in r.holders} == {"J1", "J2", "J3"}
+        for j, holding in r.holders:
+            assert all(sem.location_names[j][loc].startswith("run") for loc in holding)
+
+
+def test_a_stray_release_is_no_resource():
+    """A job that can leave its operation without releasing the machine breaks mutual exclusion."""
+    from dataclasses import replace
+
+    from swa.model import Edge
+
+    model = jobshop_model([[(0, 2)], [(0, 3)]])
+    j1 = model.processes[0]
+    leak = replace(j1, edges=j1.edges + (Edge("run0", "done"),))
+    model = replace(model, processes=(leak, *model.processes[1:]))
+    assert resources(Semantics(model)) == ()
+    assert check(model, optimal=True).time == reference(model).time == 3
