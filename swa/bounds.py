@@ -24,7 +24,9 @@ at least ``head_J``, after it last releases ``R`` at least ``tail_J`` before rea
 location. The holding intervals are disjoint, so for any set ``A`` of such processes the time
 still needed is at least ``min_A head + sum_A s + min_A tail`` (the one-machine relaxation of
 scheduling: the first interval starts no earlier than the smallest head, the last one ends
-no later than the goal time minus the tail of its process). The lower bounds on time spent in
+no later than the goal time minus the tail of its process). The bound is the maximum over the
+sets ``A = {J : head_J >= h, tail_J >= q}``; taking, for any set, its smallest head and tail as
+``h`` and ``q`` only adds processes, so these sets reach the maximum over all subsets. The lower bounds on time spent in
 locations come from the *dwell* of a location ``l`` of ``J``: for a local clock ``x`` of ``J``
 running in ``l``, ``J`` cannot leave ``l`` before ``x`` reaches ``c_min`` (the smallest lower
 bound on ``x`` among the guards of ``l``'s outgoing edges), so it stays at least ``c_min - x``
@@ -290,7 +292,7 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         locs, vals, _ = state
         best = 0
         for rows in tables:
-            total, head, tail = 0, INF, INF
+            jobs = []
             for j, g, in_s, s_static, head_static, tail_static, current in rows:
                 loc = locs[j]
                 if loc == g:
@@ -303,19 +305,25 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
                 s = s_static[loc] + (rest if held else 0)
                 if s <= 0:
                     continue
-                total += s
-                h = 0 if held else rest + head_static[loc]
-                if h < head:
-                    head = h
-                if tail_static[loc] < tail:
-                    tail = tail_static[loc]
-            if total:
-                total += head + tail
-                if total > best:
-                    best = total
+                if s == INF:
+                    return INF
+                jobs.append((0 if held else rest + head_static[loc], s, tail_static[loc]))
+            # max over the sets {head >= h and tail >= q}: they reach the max over all subsets
+            jobs.sort(key=_by_tail_descending)
+            for h, _, _ in jobs:
+                total = 0
+                for h2, s, q in jobs:
+                    if h2 >= h:
+                        total += s
+                        if h + total + q > best:
+                            best = h + total + q
         return best
 
     return bound
+
+
+def _by_tail_descending(job: tuple) -> float:
+    return -job[2]
 
 
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:

@@ -65,6 +65,7 @@ def check(
     max_states: int | None = None,
     progress: Callable[[Stats], None] | None = None,
     use_automatic_bound: bool = True,
+    reduce: bool = True,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
 
@@ -72,6 +73,8 @@ def check(
     time-optimal trace; ``bfs`` cannot (ValueError). Without it, every algorithm stops at the
     first goal state it finds (default ``bfs``) and the time is that of the trace found.
     ``timeout`` (seconds) must be finite and >= 0, ``max_states`` an integer >= 1 (ValueError).
+    ``use_automatic_bound=False`` and ``reduce=False`` (no partial-order reduction) give the plain
+    reference search the strong one is cross-checked against.
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -92,7 +95,7 @@ def check(
             progress(Stats(algorithm, c.explored, c.stored, seconds))
 
     limits = Limits(timeout, max_states, report)  # the time limit counts compiling and bounds too
-    sem = Semantics(model)
+    sem = Semantics(model, reduce=reduce)
     cgoal = sem.compile_goal(goal)
     counters = Counters()
     if algorithm == "bfs":

@@ -24,7 +24,7 @@ ANY_MODEL = st.one_of(models(), resource_models())
 
 def reference(model):
     """Uniform-cost search with no bound and no reduction: the plain definition of the optimum."""
-    return check(model, optimal=True, algorithm="astar", use_automatic_bound=False)
+    return check(model, optimal=True, algorithm="astar", use_automatic_bound=False, reduce=False)
 
 
 @FAST
@@ -48,7 +48,7 @@ def _true_remaining(model, state, goal) -> int | None:
         def initial(self):
             return state
 
-    return astar(From(model), goal, lambda s: 0, Limits(None, None, None), Counters()).time
+    return astar(From(model, reduce=False), goal, lambda s: 0, Limits(None, None, None), Counters()).time
 
 
 @FAST
