@@ -10,6 +10,7 @@ from fractions import Fraction
 
 from swa.bounds import combined_bound
 from swa.model import GoalAtom, Model
+from swa.reduction import Reduced
 from swa.search import Counters, Limits, astar, bfs, dfs
 from swa.semantics import Semantics
 from swa.trace import Step, TraceError, initial_step, realize, replay
@@ -73,8 +74,8 @@ def check(
     time-optimal trace; ``bfs`` cannot (ValueError). Without it, every algorithm stops at the
     first goal state it finds (default ``bfs``) and the time is that of the trace found.
     ``timeout`` (seconds) must be finite and >= 0, ``max_states`` an integer >= 1 (ValueError).
-    ``use_automatic_bound=False`` and ``reduce=False`` (no partial-order reduction) give the plain
-    reference search the strong one is cross-checked against.
+    ``use_automatic_bound=False`` and ``reduce=False`` (no partial-order reduction,
+    :mod:`swa.reduction`) give the plain reference search the strong one is cross-checked against.
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -95,15 +96,16 @@ def check(
             progress(Stats(algorithm, c.explored, c.stored, seconds))
 
     limits = Limits(timeout, max_states, report)  # the time limit counts compiling and bounds too
-    sem = Semantics(model, reduce=reduce)
+    sem = Semantics(model)
     cgoal = sem.compile_goal(goal)
+    explore = Reduced(sem, cgoal) if reduce else sem
     counters = Counters()
     if algorithm == "bfs":
-        found = bfs(sem, cgoal, limits, counters)
+        found = bfs(explore, cgoal, limits, counters)
     else:
         bound = combined_bound(sem, cgoal, use_automatic_bound)
         search = dfs if algorithm == "dfs" else astar
-        found = search(sem, cgoal, bound, limits, counters, first=not optimal)
+        found = search(explore, cgoal, bound, limits, counters, first=not optimal)
     stats = Stats(algorithm, counters.explored, counters.stored, time.perf_counter() - limits.start)
     trace: tuple[Step, ...] = ()
     if found.time is not None:

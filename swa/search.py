@@ -73,41 +73,14 @@ class Limits:
             raise LimitReached("timeout")
 
 
-Seen = dict[State, tuple[tuple[int, int], ...]]
-"""Per state, its entries ``(time, rank)``: a time it was reached at and the rank of the step that
-led there at that instant (-1: after a delay, or none; see :meth:`Semantics.successors`). The
-entries form an antichain: none dominates another. A state has at most one entry per rank
-and each new entry has a smaller time than the entry of its rank it replaces, so the searches
-terminate."""
-
-
-def dominated(seen: Seen, state: State, t: int, last: int) -> bool:
-    """Whether ``state`` reached at ``t`` after ``last`` is no better than an entry in ``seen``:
-    reached no later, with no fewer steps allowed (``-1`` allows all; an equal rank the same)."""
-    for t0, k0 in seen.get(state, ()):
-        if t0 <= t and (k0 == -1 or k0 == last):
-            return True
-    return False
-
-
-def remember(seen: Seen, state: State, t: int, last: int) -> bool:
-    """Add the entry ``(t, last)`` (not dominated), dropping those it dominates; True if ``state``
-    is new."""
-    old = seen.get(state)
-    if old is None:
-        seen[state] = ((t, last),)
-        return True
-    seen[state] = ((t, last),) + tuple(e for e in old if not (t <= e[0] and (last == -1 or last == e[1])))
-    return False
-
-
-def _path(node) -> tuple[Action, ...]:
-    """The actions of a search node ``(parent node, action)``, from the initial state."""
+def _path(parents: dict, key: State) -> tuple[Action, ...]:
     actions = []
-    while node is not None:
-        node, action = node
+    while True:
+        parent, action = parents[key]
+        if parent is None:
+            break
         actions.append(action)
-    actions.pop()  # the root's (None) action
+        key = parent
     return tuple(reversed(actions))
 
 
@@ -117,23 +90,26 @@ def bfs(sem: Semantics, goal, limits: Limits, c: Counters) -> Found:
     s0 = sem.initial()
     if is_goal(s0[0]):
         return Found(0, (), True, None)
-    seen: Seen = {s0: ((0, -1),)}
-    queue = deque([(s0, 0, -1, (None, None))])
+    parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
+    times = {s0: 0}
+    queue = deque([s0])
     c.stored = 1
     try:
         while queue:
             limits.tick(c)
-            s, t, last, node = queue.popleft()
+            s = queue.popleft()
             c.explored += 1
-            for action, nxt, d, rank in sem.successors(s, last):
+            t = times[s]
+            for action, nxt, d in sem.successors(s):
                 limits.tick(c)
-                if dominated(seen, nxt, t + d, rank):
+                if nxt in parents:
                     continue
-                c.stored += remember(seen, nxt, t + d, rank)
-                child = (node, action)
+                parents[nxt] = (s, action)
+                times[nxt] = t + d
+                c.stored += 1
                 if is_goal(nxt[0]):
-                    return Found(t + d, _path(child), True, None)
-                queue.append((nxt, t + d, rank, child))
+                    return Found(t + d, _path(parents, nxt), True, None)
+                queue.append(nxt)
     except LimitReached as hit:
         return Found(None, (), False, hit.args[0])
     return Found(None, (), True, None)
@@ -146,7 +122,6 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     consistent) bound suffices: the first goal state popped is time-optimal. Ties on the
     estimate go to the state with the larger time (deepest first): on the plateaus that
     max-of-remaining bounds create, this heads for a goal instead of widening the frontier.
-    A popped entry is skipped when a dominating entry of its state replaced it.
     With ``first``, the search stops at the first goal state generated (not proven optimal).
     """
     is_goal = sem.goal_test(goal)
@@ -156,26 +131,29 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     h0 = bound(s0)
     if h0 == INF:
         return Found(None, (), True, None)
-    best: Seen = {s0: ((0, -1),)}
-    heap: list[tuple] = [(h0, 0, 0, s0, -1, (None, None))]  # (f, -time, tie, state, last rank, node)
+    best: dict[State, int] = {s0: 0}
+    parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
+    heap: list[tuple[float, int, int, State]] = [(h0, 0, 0, s0)]  # (f, -time, tie, state)
     tie = 1
     c.stored = 1
     try:
         while heap:
             limits.tick(c)
-            _, neg_t, _, s, last, node = heapq.heappop(heap)
+            _, neg_t, _, s = heapq.heappop(heap)
             t = -neg_t
-            if (t, last) not in best[s]:
-                continue  # replaced by an entry that dominates it
+            if t > best[s]:
+                continue
             if is_goal(s[0]):
-                return Found(t, _path(node), True, None)
+                return Found(t, _path(parents, s), True, None)
             c.explored += 1
-            for action, nxt, nt, rank, h in _promising(sem, is_goal, bound, best, s, t, last, limits, c):
-                c.stored += remember(best, nxt, nt, rank)
-                child = (node, action)
+            for action, nxt, nt, h in _promising(sem, is_goal, bound, best, s, t, limits, c):
+                if nxt not in best:
+                    c.stored += 1
+                best[nxt] = nt
+                parents[nxt] = (s, action)
                 if first and h == 0 and is_goal(nxt[0]):
-                    return Found(nt, _path(child), True, None)
-                heapq.heappush(heap, (nt + h, -nt, tie, nxt, rank, child))
+                    return Found(nt, _path(parents, nxt), True, None)
+                heapq.heappush(heap, (nt + h, -nt, tie, nxt))
                 tie += 1
     except LimitReached as hit:
         return Found(None, (), False, hit.args[0])
@@ -199,62 +177,65 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
         return Found(None, (), True, None)
     best_time: float = INF
     best_actions: tuple[Action, ...] = ()
-    explored: Seen = {s0: ((0, -1),)}
+    explored: dict[State, int] = {s0: 0}
     c.stored = 1
-    # stack frames: [children, next index, action that led here]
+    # stack frames: [state, time, children, next index, action that led here]
     try:
-        stack: list[list] = [[_ordered(sem, is_goal, s0, 0, -1, bound, explored, limits, c), 0, None]]
+        stack: list[list] = [[s0, 0, _ordered(sem, is_goal, s0, 0, bound, explored, limits, c), 0, None]]
         while stack:
             limits.tick(c)
             frame = stack[-1]
-            children = frame[0]
-            if frame[1] >= len(children):
+            children = frame[2]
+            if frame[3] >= len(children):
                 stack.pop()
                 continue
-            f, nt, action, nxt, rank = children[frame[1]]
-            frame[1] += 1
+            f, nt, action, nxt = children[frame[3]]
+            frame[3] += 1
             if f >= best_time:
                 stack.pop()  # children are sorted by f: none of the rest can do better
                 continue
             if is_goal(nxt[0]):
                 best_time = nt
-                best_actions = tuple(fr[2] for fr in stack[1:]) + (action,)
+                best_actions = tuple(fr[4] for fr in stack[1:]) + (action,)
                 if first:
                     break
                 continue
-            if dominated(explored, nxt, nt, rank):
+            seen = explored.get(nxt)
+            if seen is not None and seen <= nt:
                 continue
-            c.stored += remember(explored, nxt, nt, rank)
+            if seen is None:
+                c.stored += 1
+            explored[nxt] = nt
             c.explored += 1
-            stack.append([_ordered(sem, is_goal, nxt, nt, rank, bound, explored, limits, c), 0, action])
+            stack.append([nxt, nt, _ordered(sem, is_goal, nxt, nt, bound, explored, limits, c), 0, action])
     except LimitReached as hit:
         return Found(None if best_time == INF else int(best_time), best_actions, False, hit.args[0])
     return Found(None if best_time == INF else int(best_time), best_actions, True, None)
 
 
-def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, last: int, bound: Bound, explored: Seen,
+def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound, explored: dict,
              limits: Limits, c: Counters) -> list[tuple]:
-    """Successors as ``(time + bound, time, action, state, rank)``, best first.
+    """Successors as ``(time + bound, time, action, state)``, best first.
 
-    Successors already dominated or with an infinite bound are dropped here, before their bound
-    is computed; a dominated state stays dominated, so this loses nothing.
+    Successors already dominated (explored no later) or with an infinite bound are dropped here,
+    before their bound is computed; a dominated state stays dominated, so this loses nothing.
     """
-    out = [(nt + h, nt, i, action, nxt, rank)
-           for i, (action, nxt, nt, rank, h) in enumerate(_promising(sem, is_goal, bound, explored, s, t, last,
-                                                                      limits, c))]
+    out = [(nt + h, nt, i, action, nxt)
+           for i, (action, nxt, nt, h) in enumerate(_promising(sem, is_goal, bound, explored, s, t, limits, c))]
     out.sort(key=lambda x: (x[0], x[2]))
-    return [(f, nt, action, nxt, rank) for f, nt, _, action, nxt, rank in out]
+    return [(f, nt, action, nxt) for f, nt, _, action, nxt in out]
 
 
-def _promising(sem: Semantics, is_goal: Callable, bound: Bound, seen: Seen, s: State, t: int, last: int,
+def _promising(sem: Semantics, is_goal: Callable, bound: Bound, seen: dict, s: State, t: int,
                limits: Limits, c: Counters):
-    """Successors ``(action, state, time, rank, bound)`` not dominated by ``seen`` and with a finite
-    bound; goal states get bound 0. Shared by A* and the DFS."""
-    for action, nxt, d, rank in sem.successors(s, last):
+    """Successors ``(action, state, time, bound)`` not dominated by ``seen`` (a state reached no
+    later) and with a finite bound; goal states get bound 0. Shared by A* and the DFS."""
+    for action, nxt, d in sem.successors(s):
         limits.tick(c)
         nt = t + d
-        if dominated(seen, nxt, nt, rank):
+        old = seen.get(nxt)
+        if old is not None and old <= nt:
             continue
         h = 0 if is_goal(nxt[0]) else bound(nxt)
         if h != INF:
-            yield action, nxt, nt, rank, h
+            yield action, nxt, nt, h

@@ -74,7 +74,7 @@ def _scale_of(model: Model) -> int:
 class Semantics:
     """A model compiled for fast exploration. Pure: it never mutates a state."""
 
-    def __init__(self, model: Model, extrapolate: bool = True, reduce: bool = True) -> None:
+    def __init__(self, model: Model, extrapolate: bool = True) -> None:
         self.model = model
         self.scale = _scale_of(model)
         self.clocks = model.all_clocks
@@ -143,10 +143,6 @@ class Semantics:
             self.sync_edges.append(tuple(tuple(es) for es in synced))
             self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
         self._configs: dict[tuple[int, ...], _Config] = {}
-        self._footprints()
-        s0 = Semantics.initial(self)
-        self.reduce = reduce and self.invariants_hold(s0[0], s0[1])
-        """Whether :meth:`successors` applies the partial-order reduction."""
 
     # -- extrapolation -------------------------------------------------------------------
     def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
@@ -197,12 +193,10 @@ class Semantics:
         return cfg
 
     def _build_config(self, locs: tuple[int, ...]) -> _Config:
-        rank = self._rank
-        local = tuple((p, e, rank[p][e.index]) for p, loc in enumerate(locs) for e in self.local_edges[p][loc])
+        local = tuple((p, e) for p, loc in enumerate(locs) for e in self.local_edges[p][loc])
         senders = [(p, e) for p, loc in enumerate(locs) for e in self.sync_edges[p][loc] if e.send]
         receivers = [(p, e) for p, loc in enumerate(locs) for e in self.sync_edges[p][loc] if not e.send]
-        pairs = tuple((p, es, q, er, self._pair_rank(p, es, q, er))
-                      for p, es in senders for q, er in receivers if p != q and es.label == er.label)
+        pairs = tuple((p, es, q, er) for p, es in senders for q, er in receivers if p != q and es.label == er.label)
         urgent = any(self.urgent[p][loc] for p, loc in enumerate(locs))
         stopped = {x for p, loc in enumerate(locs) for x in self.stopped[p][loc]}
         atoms = tuple(sorted({(x, c) for p, loc in enumerate(locs) for x, c in self.atoms[p][loc] if x not in stopped}))
@@ -210,94 +204,26 @@ class Semantics:
         running = tuple(x not in stopped for x in range(len(self.clocks)))
         return _Config(local, pairs, urgent, atoms, invariants, running)
 
-    # -- partial-order reduction ---------------------------------------------------------
-    def _footprints(self) -> None:
-        """Per edge: a rank (a fixed total order) and its footprint as bit masks: the processes
-        and channels it touches, the clocks it reads (guard, invariants of its source and target
-        locations) and the clocks it writes (resets). See :meth:`successors`."""
-        nproc = len(self.processes)
-        self._index: list[list[int]] = []
-        self._edge_print: list[list[tuple[int, int, int]]] = []
-        total = 0
-        for p, proc in enumerate(self.processes):
-            lidx = self.location_index[p]
-            ranks, prints = [], []
-            for e in proc.edges:
-                inv = self.invariant[p][lidx[e.source]] + self.invariant[p][lidx[e.target]]
-                reads = _mask([self.clock_index[a.clock] for a in e.guard] + [x for x, _ in inv])
-                writes = _mask([self.clock_index[r.clock] for r in e.resets])
-                touched = (1 << p) | _mask([nproc + i for i, ch in enumerate(self.channels)
-                                            if any(o.channel == ch.name for o in e.channel_ops)])
-                ranks.append(total)
-                prints.append((touched, reads, writes))
-                total += 1
-            self._index.append(ranks)
-            self._edge_print.append(prints)
-        self._edges_total = total
-        # rank of a single edge: index * (total + 1); of a handshake: sender's that + receiver's index + 1
-        self._rank = [[i * (total + 1) for i in ranks] for ranks in self._index]
-        self._print: dict[int, tuple[int, int, int]] = {}
-        for p, prints in enumerate(self._edge_print):
-            for ei, fp in enumerate(prints):
-                self._print[self._rank[p][ei]] = fp
+    def successors(self, state: State) -> Iterator[tuple[Action, State, int]]:
+        """Every successor as ``(action, state, delay)``: discrete ones first, then the delay.
 
-    def _pair_rank(self, p: int, es: CEdge, q: int, er: CEdge) -> int:
-        k = self._rank[p][es.index] + self._index[q][er.index] + 1
-        if k not in self._print:
-            a, b = self._edge_print[p][es.index], self._edge_print[q][er.index]
-            self._print[k] = (a[0] | b[0], a[1] | b[1], a[2] | b[2])
-        return k
-
-    def successors(self, state: State, last: int = -1) -> Iterator[tuple[Action, State, int, int]]:
-        """Every successor as ``(action, state, delay, rank)``: discrete ones first, then the delay
-        (rank -1). A generator, so that a search can read its clock between two successors of a
-        state with very many (``--timeout`` holds whatever the width of the model).
-
-        **Partial-order reduction** (``last``: the rank of the discrete action that led to
-        ``state`` at the same instant, -1 after a delay or at the start). Two actions are
-        *independent* when they touch disjoint processes and channels and neither writes a clock
-        the other reads or writes (reads: guards and the invariants of source and target
-        locations). Then at one instant, from a state satisfying every invariant, ``a`` then ``b``
-        is possible iff ``b`` then ``a`` is, and both end in the same state (guards, invariants
-        and channel contents seen by each are untouched by the other; a non-moving process's
-        invariant reads either a clock neither writes, unchanged, or one that only one writes,
-        with the same value in both orders). So any sequence of discrete steps at one instant
-        can be reordered, swapping adjacent independent steps, until no step is followed
-        directly by an independent step of smaller rank (each swap puts a smaller rank first,
-        so this ends), visiting the same states at its end and the same goal states at the same
-        times. Here such a step is not generated: the reduced system reaches every goal time
-        of the full one. A state reached with ``last = -1`` allows a superset of the steps of
-        the same state reached with a rank, which the searches use for dominance. The initial
-        state must satisfy every invariant (otherwise the reduction is off).
-        """
+        A generator, so that a search can read its clock between two successors of a state
+        with very many (``--timeout`` holds whatever the width of the model)."""
         vals = state[1]
         cfg = self._config(state[0])
-        if last >= 0 and self.reduce:
-            lt, lr, lw = self._print[last]
-            prints = self._print
-        else:
-            last = -1
-        for p, e, k in cfg.local:
-            if k < last:
-                t, r, w = prints[k]
-                if not (lt & t or lw & (r | w) or w & lr):
-                    continue
+        for p, e in cfg.local:
             if _guard_ok(e.guard, vals):
                 nxt = self._fire(state, ((p, e),))
                 if nxt is not None:
-                    yield ((p, e.index),), nxt, 0, k
-        for p, es, q, er, k in cfg.pairs:
-            if k < last:
-                t, r, w = prints[k]
-                if not (lt & t or lw & (r | w) or w & lr):
-                    continue
+                    yield ((p, e.index),), nxt, 0
+        for p, es, q, er in cfg.pairs:
             if _guard_ok(es.guard, vals) and _guard_ok(er.guard, vals):
                 nxt = self._fire(state, ((p, es), (q, er)))
                 if nxt is not None:
-                    yield ((p, es.index), (q, er.index)), nxt, 0, k
+                    yield ((p, es.index), (q, er.index)), nxt, 0
         delayed = self._delay(state, cfg)
         if delayed is not None:
-            yield None, delayed[0], delayed[1], -1
+            yield None, delayed[0], delayed[1]
 
     def apply(self, state: State, action: Action) -> tuple[State, int] | None:
         """The successor of ``state`` by ``action`` and its delay, or None when it is not enabled."""
@@ -399,13 +325,6 @@ def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:
     if atom.op == "<=":
         return (x, -1, c)
     return (x, c, INF)
-
-
-def _mask(bits) -> int:
-    m = 0
-    for b in bits:
-        m |= 1 << b
-    return m
 
 
 def _guard_ok(guard: tuple[tuple[int, int, int], ...], vals: tuple[int, ...]) -> bool:

@@ -100,7 +100,7 @@ class _From(Semantics):
     """Semantics whose initial state is a given one (to measure the true remaining time)."""
 
     def __init__(self, model: Model, state) -> None:
-        super().__init__(model, reduce=False)
+        super().__init__(model)
         self._start = state
 
     def initial(self):

@@ -48,7 +48,7 @@ def _true_remaining(model, state, goal) -> int | None:
         def initial(self):
             return state
 
-    return astar(From(model, reduce=False), goal, lambda s: 0, Limits(None, None, None), Counters()).time
+    return astar(From(model), goal, lambda s: 0, Limits(None, None, None), Counters()).time
 
 
 @FAST
@@ -90,3 +90,22 @@ def test_a_stray_release_is_no_resource():
     model = replace(model, processes=(leak, *model.processes[1:]))
     assert resources(Semantics(model)) == ()
     assert check(model, optimal=True).time == reference(model).time == 3
+
+
+def test_forced_releases_are_fired_alone():
+    """Two jobs finish at the same instant on two machines: the reduction fires one release
+    first, alone (its invariant blocks time, its machine can only move with it)."""
+    from swa.reduction import Reduced
+
+    model = jobshop_model([[(0, 2)], [(1, 2)]])
+    sem = Semantics(model)
+    reduced = Reduced(sem, sem.compile_goal(model.goal))
+    state = sem.initial()
+    for _ in range(2):  # J1 and J2 take their machines at 0
+        state = next(s for a, s, _ in sem.successors(state) if a is not None)
+    state, delay = sem.apply(state, None)  # both operations end at 2
+    assert delay == 2 * sem.scale
+    full = [a for a, _, _ in sem.successors(state)]
+    forced = [a for a, _, _ in reduced.successors(state)]
+    assert len(full) == 2 and len(forced) == 1 and forced[0] in full
+    assert check(model, optimal=True).time == reference(model).time == 2

@@ -1,0 +1,165 @@
+"""Partial-order reduction: forced steps at one instant are fired first, alone.
+
+At a state ``s`` where process ``P`` *blocks time* (its location is urgent, or an invariant
+``x <= c`` of its location on a running local clock ``x`` of ``P`` has ``x >= c``), no delay is
+possible until ``P`` moves: only ``P`` resets its local clocks. Let ``T`` be the steps that move
+``P`` from its location ``l`` (its edges, each with every partner edge for a handshake). The
+reduced system fires only the enabled steps of ``T`` at ``s`` (a *persistent set*), when:
+
+1. every partner process ``Q`` of a handshake of ``T`` is *frozen* until ``P`` moves: ``Q`` has no
+   edge from its location, or ``Q`` is a mutually exclusive resource (:mod:`swa.resources`) held
+   by ``P`` (``l`` in ``S_P``) whose every edge from its location releases it, so that its only
+   possible partner is its unique holder ``P``;
+2. every step of ``T`` is *independent* of every edge of every other process: it writes no clock
+   they read (guards, invariants) or write, reads no clock they write, and uses none of their
+   channels;
+3. no goal state can occur before ``T`` fires: ``P`` is in the goal at another location than
+   ``l``, or neither ``P`` nor any partner of ``T`` is in the goal at all (then the goal does not
+   depend on the steps of ``T``).
+
+**Soundness.** Take any run from ``s`` to a goal state. Until a step of ``T`` fires, time cannot
+pass, ``P`` and the frozen partners stay where they are, and the other processes' steps
+(``w``) neither change the enabledness of a step of ``T`` (condition 2: no clock, channel or
+location it depends on changes) nor, by the same independence, depend on it. So the run is
+``w a rest`` with ``a`` in ``T`` enabled at ``s``, and ``a w rest`` is a run too, reaching the
+same states after ``a w`` as after ``w a``, at the same instant; by condition 3 no goal state is
+skipped (a goal state inside ``w`` stays one after ``a``, or cannot exist). By induction on the
+length of a time-optimal run, the reduced system reaches every goal at the least time of the
+full one. The reduction depends on the state only (no search history), so the searches'
+dominance by time applies unchanged. If ``T`` has no enabled step, nothing is reduced.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from swa.resources import resources
+from swa.semantics import Action, CEdge, Semantics, State
+
+
+def _mask(bits) -> int:
+    m = 0
+    for b in bits:
+        m |= 1 << b
+    return m
+
+
+class Reduced:
+    """:class:`Semantics` with the forced-step reduction for ``goal`` (module docstring); every
+    attribute but :meth:`successors` is the underlying semantics'."""
+
+    def __init__(self, sem: Semantics, goal: tuple[tuple[int, int], ...]) -> None:
+        self.sem = sem
+        n = len(sem.processes)
+        self.goal = {}
+        for p, g in goal:
+            self.goal.setdefault(p, g)
+        self.edges = [[(sem.edge_source[p][e.index], e) for e in sem.edges[p]] for p in range(n)]
+        chidx = {ch.name: i for i, ch in enumerate(sem.channels)}
+
+        def reads(p: int, src: int, e: CEdge) -> int:
+            inv = sem.invariant[p][src] + sem.invariant[p][e.target]
+            return _mask([x for x, _, _ in e.guard] + [x for x, _ in inv])
+
+        def chans(p: int, e: CEdge) -> int:
+            return _mask(chidx[o.channel] for o in sem.processes[p].edges[e.index].channel_ops)
+
+        self.print = [[(reads(p, s, e), _mask(x for x, _ in e.resets), chans(p, e)) for s, e in self.edges[p]]
+                      for p in range(n)]
+        # per process: every clock its edges and invariants read, write, every channel it uses
+        self.total = []
+        for p in range(n):
+            r = _mask(x for inv in sem.invariant[p] for x, _ in inv)
+            w = c = 0
+            for rr, ww, cc in self.print[p]:
+                r, w, c = r | rr, w | ww, c | cc
+            self.total.append((r, w, c))
+        self.partners: dict[tuple[int, bool], list[tuple[int, int, CEdge]]] = {}
+        for p in range(n):
+            for i, (_, e) in enumerate(self.edges[p]):
+                if e.label >= 0:
+                    self.partners.setdefault((e.label, e.send), []).append((p, i, e))
+        self.resources = {r.process: r for r in resources(sem)}
+        s0 = Semantics.initial(sem)
+        self.active = sem.invariants_hold(s0[0], s0[1])
+        self._plans: dict[tuple[int, ...], tuple] = {}
+
+    def __getattr__(self, name: str):
+        return getattr(self.sem, name)
+
+    def _frozen(self, q: int, locs: tuple[int, ...], p: int) -> bool:
+        here = [e for s, e in self.edges[q] if s == locs[q]]
+        if not here:
+            return True
+        res = self.resources.get(q)
+        if res is None or locs[q] not in res.held:
+            return False
+        holding = dict(res.holders).get(p)
+        return (holding is not None and locs[p] in holding
+                and all(e.target not in res.held for e in here))
+
+    def _plan(self, locs: tuple[int, ...]) -> tuple:
+        """Per process that may force: ``(p, blocking invariant atoms, urgent)``, for ``locs``."""
+        sem = self.sem
+        plan = []
+        for p, loc in enumerate(locs):
+            g = self.goal.get(p)
+            if g == loc:
+                continue
+            local = {sem.clock_index[c] for c in sem.processes[p].clocks}
+            blocking = tuple((x, c) for x, c in sem.invariant[p][loc] if x in local and x not in sem.stopped[p][loc])
+            urgent = sem.urgent[p][loc]
+            if not blocking and not urgent:
+                continue
+            out = [i for i, (s, _) in enumerate(self.edges[p]) if s == loc]
+            if not out:
+                continue
+            partners: set[int] = set()
+            steps = []
+            for i in out:
+                e = self.edges[p][i][1]
+                if e.label < 0:
+                    steps.append([self.print[p][i]])
+                    continue
+                for q, j, _ in self.partners.get((e.label, not e.send), ()):
+                    if q != p and self.edges[q][j][0] == locs[q]:
+                        partners.add(q)
+                        steps.append([self.print[p][i], self.print[q][j]])
+                for q, _, _ in self.partners.get((e.label, not e.send), ()):
+                    if q != p:
+                        partners.add(q)
+            if not all(self._frozen(q, locs, p) for q in partners):
+                continue
+            if g is None and any(q in self.goal for q in partners):
+                continue
+            others = [self.total[o] for o in range(len(locs)) if o != p and o not in partners]
+            r_all = w_all = c_all = 0
+            for r, w, c in others:
+                r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
+            independent = True
+            for step in steps:
+                r = w = c = 0
+                for rr, ww, cc in step:
+                    r, w, c = r | rr, w | ww, c | cc
+                if w & (r_all | w_all) or r & w_all or c & c_all:
+                    independent = False
+                    break
+            if independent:
+                plan.append((p, blocking, urgent))
+        return tuple(plan)
+
+    def successors(self, state: State) -> Iterator[tuple[Action, State, int]]:
+        """The steps of the first process that forces (module docstring), else every successor."""
+        if self.active:
+            locs, vals, _ = state
+            plan = self._plans.get(locs)
+            if plan is None:
+                plan = self._plans[locs] = self._plan(locs)
+            for p, blocking, urgent in plan:
+                if urgent or any(vals[x] >= c for x, c in blocking):
+                    forced = [s for s in self.sem.successors(state) if s[0] is not None and any(
+                        q == p for q, _ in s[0])]
+                    if forced:
+                        yield from forced
+                        return
+        yield from self.sem.successors(state)
