@@ -149,7 +149,8 @@ def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
 
 def declared_bound(sem: Semantics) -> Bound | None:
     """The model's ``remaining >= ...`` declarations as a function of the state (scaled units):
-    the largest ``max(0, terms) + offset`` among those whose conditions hold.
+    the largest ``max(0, terms) + offset`` (or, additive, ``sum of max(0, term) + offset``) among
+    those whose conditions hold.
 
     A conditional declaration is filed under its most selective condition (the one allowing the
     smallest share of its process's locations), so a state only looks at the declarations that
@@ -165,14 +166,21 @@ def declared_bound(sem: Semantics) -> Bound | None:
             (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
         )
         offset = int(r.offset * sem.scale)
+        tables: dict[int, list] = {}
+        for e in r.sum:
+            p = pidx[e.process]
+            row = tables.setdefault(p, [None] * len(sem.location_names[p]))
+            row[sem.location_index[p][e.location]] = (
+                int(e.term.const * sem.scale), None if e.term.clock is None else sem.clock_index[e.term.clock])
+        sums = tuple((p, tuple(row)) for p, row in tables.items())
         if not conds:
-            always.append(((), terms, offset))
+            always.append(((), terms, offset, sums))
             continue
         key = min(conds, key=lambda c: len(c[1]) / len(sem.location_names[c[0]]))
         rest = tuple(c for c in conds if c is not key)
         per_location = filed.setdefault(key[0], [[] for _ in sem.location_names[key[0]]])
         for loc in key[1]:
-            per_location[loc].append((rest, terms, offset))
+            per_location[loc].append((rest, terms, offset, sums))
     if not always and not filed:
         return None
     # (process, declarations per location), and (-1, the unconditional ones)
@@ -184,7 +192,7 @@ def declared_bound(sem: Semantics) -> Bound | None:
         locs, vals, _ = state
         best = 0
         for p, per_location in index:
-            for rest, terms, offset in per_location[locs[p]] if p >= 0 else per_location:
+            for rest, terms, offset, sums in per_location[locs[p]] if p >= 0 else per_location:
                 for q, allowed in rest:
                     if locs[q] not in allowed:
                         break
@@ -194,6 +202,13 @@ def declared_bound(sem: Semantics) -> Bound | None:
                         v = c if x is None else c - vals[x]
                         if v > top:
                             top = v
+                    for q, row in sums:
+                        entry = row[locs[q]]
+                        if entry is not None:
+                            c, x = entry
+                            v = c if x is None else c - vals[x]
+                            if v > 0:
+                                top += v
                     if top + offset > best:
                         best = top + offset
         return best

@@ -100,6 +100,16 @@ class _Checker:
                     self.clock_at_top(term.clock, term.pos)
             for cond in bound.when:
                 self.location_set(cond)
+            seen: set[tuple[str, str]] = set()
+            for entry in bound.sum:
+                self.location_set(LocationSet(entry.process, (entry.location,), entry.pos), "a 'sum' bound")
+                self.constant(entry.term.const, entry.term.pos)
+                if entry.term.clock is not None:
+                    self.clock_at_top(entry.term.clock, entry.term.pos)
+                if (entry.process, entry.location) in seen:
+                    self.report.add(entry.pos, f"'{entry.process}.{entry.location}' is given twice in one 'sum' "
+                                               "(at most one term per location)")
+                seen.add((entry.process, entry.location))
         return self.report.items
 
     # declarations
@@ -157,17 +167,16 @@ class _Checker:
         else:
             self.report.add(pos, f"process {owner} declares no clock '{short}'")
 
-    def location_set(self, cond: LocationSet) -> None:
-        """``P in {l, ...}`` in a declared bound's condition: P and its locations exist."""
+    def location_set(self, cond: LocationSet, where: str = "the condition of a 'remaining' bound") -> None:
+        """``P in {l, ...}`` in a declared bound (``where``): P and its locations exist."""
         proc = next((p for p in self.model.processes if p.name == cond.process), None)
         if proc is None:
-            self.report.add(cond.pos, f"unknown process '{cond.process}' in the condition of a 'remaining' bound")
+            self.report.add(cond.pos, f"unknown process '{cond.process}' in {where}")
             return
         names = {loc.name for loc in proc.locations}
         for loc in cond.locations:
             if loc not in names:
-                self.report.add(cond.pos, f"process {proc.name} has no location '{loc}' (in the condition of a "
-                                          "'remaining' bound)")
+                self.report.add(cond.pos, f"process {proc.name} has no location '{loc}' (in {where})")
 
     def clock_at_top(self, clock: str, pos: Pos) -> None:
         """``clock`` used outside processes: a global name or a qualified ``P.x``."""

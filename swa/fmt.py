@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from swa.model import Atom, Channel, ChannelOp, Edge, Location, Model, Process, Remaining, Reset
+from swa.model import Atom, BoundTerm, Channel, ChannelOp, Edge, Location, Model, Process, Remaining, Reset
 from swa.parser import MAX_DIGITS, is_name
 
 WIDTH = 100
@@ -121,12 +121,17 @@ def _channel(channel: Channel) -> str:
     return f"channel {_name(channel.name)} capacity {channel.capacity} symbols {symbols};"
 
 
+def _term(t: BoundTerm) -> str:
+    return format_number(t.const) + (f" - {_clock(t.clock, None)}" if t.clock is not None else "")
+
+
 def _remaining(bound: Remaining) -> str:
-    terms = [
-        format_number(t.const) + (f" - {_clock(t.clock, None)}" if t.clock is not None else "")
-        for t in bound.terms
-    ]
-    text = terms[0] if len(terms) == 1 else f"max({', '.join(terms)})"
+    if bound.sum:
+        text = "sum { " + ", ".join(f"{_name(e.process)}.{_name(e.location)}: {_term(e.term)}"
+                                    for e in bound.sum) + " }"
+    else:
+        terms = [_term(t) for t in bound.terms]
+        text = terms[0] if len(terms) == 1 else f"max({', '.join(terms)})"
     if bound.offset:
         text += f" + {format_number(bound.offset)}"
     if bound.when:

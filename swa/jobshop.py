@@ -16,6 +16,12 @@ The non-lazy (event-driven) semantics is exact here: some optimal schedule is se
 (every operation starts when its job's previous operation or its machine's previous operation
 ends), and those instants are event points.
 
+With ``bounds`` (the default) the model declares additive lower bounds (``remaining >= sum
+{...}``, docs/language.md): per machine, the processing its jobs still need on it (each job's
+term: the durations of its operations left on that machine, minus ``x`` while one of them is
+under way), and per job, its remaining processing. Both are admissible: a machine processes
+one operation at a time, a job one operation at a time.
+
 ``preemptive=True`` adds locations ``pre<k>`` where the job holds no machine and its clock is
 stopped, so an operation may be interrupted and resumed later with its progress kept. Every
 edge where ``x`` switches between running and stopped pins it with an equality (``x == c`` for
@@ -28,20 +34,47 @@ from __future__ import annotations
 import random
 from fractions import Fraction
 
-from swa.model import Atom, Edge, GoalAtom, Location, Model, Process, Reset, Sync
+from swa.model import Atom, BoundTerm, Edge, GoalAtom, Location, Model, Process, Remaining, Reset, SumEntry, Sync
 
 Job = list[tuple[int, int]]
 """A job: its operations as ``(machine index, duration)``, machines numbered from 0."""
 
 
-def jobshop_model(jobs: list[Job], preemptive: bool = False, name: str = "jobshop") -> Model:
+def jobshop_model(jobs: list[Job], preemptive: bool = False, name: str = "jobshop", bounds: bool = True) -> Model:
     """The stopwatch-automata model of a job-shop instance (durations: positive integers)."""
     machines = sorted({m for job in jobs for m, _ in job})
     events = tuple(f"{kind}_M{m + 1}" for m in machines for kind in ("take", "release"))
     processes = [_job_process(f"J{i + 1}", job, preemptive) for i, job in enumerate(jobs)]
     processes += [_machine_process(f"M{m + 1}") for m in machines]
     goal = tuple(GoalAtom(f"J{i + 1}", "done") for i in range(len(jobs)))
-    return Model(name=name, events=events, processes=tuple(processes), goal=goal)
+    remaining: tuple[Remaining, ...] = ()
+    if bounds:
+        remaining = tuple(_load_bound(jobs, preemptive, {m}) for m in machines)
+        remaining += tuple(_load_bound([job], preemptive, None, first=i) for i, job in enumerate(jobs))
+    return Model(name=name, events=events, processes=tuple(processes), goal=goal, remaining=remaining)
+
+
+def _load_bound(jobs: list[Job], preemptive: bool, on: set[int] | None, first: int = 0) -> Remaining:
+    """``remaining >= sum {...}``: the processing still due on the machines ``on`` (None: all) of
+    these jobs (numbered from ``first``), per job and location."""
+    entries = []
+    for i, job in enumerate(jobs, start=first):
+        name, x = f"J{i + 1}", f"J{i + 1}.x"
+
+        def due(k: int, job=job) -> int:
+            return sum(d for m, d in job[k:] if on is None or m in on)
+
+        for k, (m, d) in enumerate(job):
+            counted = on is None or m in on
+            locations = [f"run{k}"] + ([f"pre{k}"] if preemptive and d > 1 else [])
+            if due(k):
+                entries.append(SumEntry(name, f"wait{k}", BoundTerm(Fraction(due(k)))))
+            for loc in locations:
+                if counted:
+                    entries.append(SumEntry(name, loc, BoundTerm(Fraction(due(k)), x)))
+                elif due(k + 1):
+                    entries.append(SumEntry(name, loc, BoundTerm(Fraction(due(k + 1)))))
+    return Remaining((), sum=tuple(entries))
 
 
 def _job_process(name: str, job: Job, preemptive: bool) -> Process:

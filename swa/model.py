@@ -149,17 +149,31 @@ class LocationSet:
 
 
 @dataclass(frozen=True)
+class SumEntry:
+    """``P.l: term`` in an additive bound: the term of process ``P`` while it is in ``l``."""
+
+    process: str
+    location: str
+    term: BoundTerm
+    pos: Pos = _pos()
+
+
+@dataclass(frozen=True)
 class Remaining:
-    """``remaining >= max(t_1, ..., t_n) + offset when c_1 && ... && c_k``.
+    """``remaining >= max(t_1, ..., t_n) + offset when c_1 && ... && c_k``, or, additive,
+    ``remaining >= sum { P.l: t, ... } + offset when ...``.
 
     A declared lower bound on the time still needed to reach the goal, trusted to be admissible:
-    in every state where all conditions hold, ``max(0, t_1, ..., t_n) + offset``.
+    in every state where all conditions hold, ``max(0, t_1, ..., t_n) + offset``; for the
+    additive form, the sum over the entries whose process is in their location of
+    ``max(0, t)``, plus ``offset`` (``terms`` is then empty).
     """
 
     terms: tuple[BoundTerm, ...]
     offset: Fraction = Fraction(0)
     when: tuple[LocationSet, ...] = ()
     pos: Pos = _pos()
+    sum: tuple[SumEntry, ...] = ()
 
 
 @dataclass(frozen=True)

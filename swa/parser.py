@@ -36,6 +36,7 @@ from swa.model import (
     Process,
     Remaining,
     Reset,
+    SumEntry,
     Sync,
 )
 
@@ -340,6 +341,13 @@ class _Builder(Transformer):
     def bound_max(self, meta, children) -> tuple[BoundTerm, ...]:
         return tuple(children)
 
+    def sum_entry(self, meta, children) -> SumEntry:
+        process, location, term = children
+        return SumEntry(str(process), str(location), term, _pos(meta))
+
+    def bound_sum(self, meta, children) -> list[SumEntry]:
+        return list(children)  # a list: `remaining` tells it from the max form's tuple
+
     def bound_offset(self, meta, children) -> Fraction:
         return children[0]
 
@@ -356,7 +364,10 @@ class _Builder(Transformer):
         terms, *rest = children
         offset = next((c for c in rest if isinstance(c, Fraction)), Fraction(0))
         when = next((c for c in rest if isinstance(c, tuple)), ())
-        return _Item("remaining", Remaining(terms, offset, when, _pos(meta)), _pos(meta))
+        entries: tuple[SumEntry, ...] = ()
+        if isinstance(terms, list):
+            terms, entries = (), tuple(terms)
+        return _Item("remaining", Remaining(terms, offset, when, _pos(meta), sum=entries), _pos(meta))
 
     def system(self, meta, children) -> _Item:
         return _Item("system", str(children[0]), _pos(meta))

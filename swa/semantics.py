@@ -68,6 +68,7 @@ def _scale_of(model: Model) -> int:
             dens += [r.value.denominator for r in e.resets]
     for bound in model.remaining:
         dens += [t.const.denominator for t in bound.terms] + [bound.offset.denominator]
+        dens += [e.term.const.denominator for e in bound.sum]
     return lcm(*dens)
 
 
@@ -162,7 +163,7 @@ class Semantics:
                 for a in e.guard:
                     see(a.clock, a.const)
         for bound in self.model.remaining:
-            for t in bound.terms:
+            for t in bound.terms + tuple(e.term for e in bound.sum):
                 if t.clock is not None:
                     see(t.clock, t.const)
         return tuple(best)

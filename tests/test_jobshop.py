@@ -82,8 +82,8 @@ def test_brute_force_on_ft3():
 
 
 def test_shipped_files_are_the_generator_models():
-    assert load(MODELS / "ft3.swa") == jobshop_model(FT3, name="ft3")
-    assert load(MODELS / "preemptive.swa") == jobshop_model(FT3, preemptive=True, name="preemptive")
+    assert load(MODELS / "ft3.swa") == jobshop_model(FT3, name="ft3", bounds=False)
+    assert load(MODELS / "preemptive.swa") == jobshop_model(FT3, preemptive=True, name="preemptive", bounds=False)
 
 
 @pytest.mark.parametrize("algorithm", ["dfs", "astar"])
@@ -130,3 +130,26 @@ def test_model_shape():
     j1 = model.process("J1")
     assert [loc.name for loc in j1.locations] == ["wait0", "run0", "wait1", "run1", "done"]
     assert check(model, optimal=True).time == 4
+
+
+@pytest.mark.parametrize("preemptive", [False, True])
+def test_declared_load_bounds_are_admissible_and_round_trip(preemptive):
+    """swa.jobshop declares per-machine and per-job additive bounds; they hold (the optimum is
+    the brute force's) and survive `swa fmt` and parsing."""
+    from swa.bounds import declared_bound
+    from swa.fmt import format_model
+    from swa.parser import parse
+    from swa.semantics import Semantics
+
+    for seed in range(3):
+        jobs = random_jobshop(3, 2, seed, max_duration=3)
+        model = jobshop_model(jobs, preemptive=preemptive)
+        assert len(model.remaining) == 2 + 3 and all(r.sum for r in model.remaining)
+        assert parse(format_model(model)) == model
+        expected = (brute_force_preemptive if preemptive else brute_force_makespan)(jobs)
+        sem = Semantics(model)
+        loads = [sum(d for job in jobs for m, d in job if m == machine) for machine in (0, 1)]
+        assert declared_bound(sem)(sem.initial()) == max(loads + [sum(d for _, d in job) for job in jobs])
+        for algorithm in ("dfs", "astar"):
+            result = check(model, optimal=True, algorithm=algorithm, use_automatic_bound=False)
+            assert (result.optimal, result.time) == (True, expected)

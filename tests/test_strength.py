@@ -84,7 +84,7 @@ def test_a_stray_release_is_no_resource():
 
     from swa.model import Edge
 
-    model = jobshop_model([[(0, 2)], [(0, 3)]])
+    model = jobshop_model([[(0, 2)], [(0, 3)]], bounds=False)  # its declared bounds would not hold
     j1 = model.processes[0]
     leak = replace(j1, edges=j1.edges + (Edge("run0", "done"),))
     model = replace(model, processes=(leak, *model.processes[1:]))
