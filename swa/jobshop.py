@@ -39,6 +39,16 @@ from swa.model import Atom, BoundTerm, Edge, GoalAtom, Location, Model, Process,
 Job = list[tuple[int, int]]
 """A job: its operations as ``(machine index, duration)``, machines numbered from 0."""
 
+FT06: list[Job] = [
+    [(2, 1), (0, 3), (1, 6), (3, 7), (5, 3), (4, 6)],
+    [(1, 8), (2, 5), (4, 10), (5, 10), (0, 10), (3, 4)],
+    [(2, 5), (3, 4), (5, 8), (0, 9), (1, 1), (4, 7)],
+    [(1, 5), (0, 5), (2, 5), (3, 3), (4, 8), (5, 9)],
+    [(2, 9), (1, 3), (4, 5), (5, 4), (0, 3), (3, 1)],
+    [(1, 3), (3, 3), (5, 9), (0, 10), (4, 4), (2, 1)],
+]
+"""Fisher and Thompson's 6 x 6 instance (1963, OR-Library ``ft06``); optimal makespan 55."""
+
 
 def jobshop_model(jobs: list[Job], preemptive: bool = False, name: str = "jobshop", bounds: bool = True) -> Model:
     """The stopwatch-automata model of a job-shop instance (durations: positive integers)."""

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from swa.check import check
-from swa.jobshop import jobshop_model, random_jobshop
+from swa.jobshop import FT06, jobshop_model, random_jobshop
 from swa.parser import load
 
 MODELS = Path(__file__).resolve().parent.parent / "models" / "jobshop"
@@ -84,6 +84,7 @@ def test_brute_force_on_ft3():
 def test_shipped_files_are_the_generator_models():
     assert load(MODELS / "ft3.swa") == jobshop_model(FT3, name="ft3", bounds=False)
     assert load(MODELS / "preemptive.swa") == jobshop_model(FT3, preemptive=True, name="preemptive", bounds=False)
+    assert load(MODELS / "ft06.swa") == jobshop_model(FT06, name="ft06", bounds=False)
 
 
 @pytest.mark.parametrize("algorithm", ["dfs", "astar"])

@@ -19,6 +19,7 @@ MODELS = ROOT / "models"
 # path, expected status, expected optimal time (None: unreachable), exit code of `swa check`
 EXPECTED = [
     ("jobshop/ft3.swa", "reached", Fraction(11), 0),
+    ("jobshop/ft06.swa", "reached", Fraction(55), 0),
     ("jobshop/preemptive.swa", "reached", Fraction(10), 0),
     ("fifo/order.swa", "reached", Fraction(8), 0),
     ("fifo/order_forced.swa", "reached", Fraction(12), 0),
