@@ -303,28 +303,61 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     if not tables:
         return None
 
-    def bound(state: State) -> float:
-        locs, vals, _ = state
-        best = 0
+    plans: dict[tuple[int, ...], tuple | None] = {}
+
+    def plan(locs: tuple[int, ...]) -> tuple | None:
+        """What depends on the locations only: per process, its dwell spec (for the time left in
+        its location), and per resource its candidate holders ``(process slot, held, s, head,
+        tail)`` sorted by tail, descending. None: the goal is out of reach."""
+        slot: dict[int, int] = {}
+        specs = []
+        per_resource = []
         for rows in tables:
-            jobs = []
+            entries = []
             for j, g, in_s, s_static, head_static, tail_static, current in rows:
                 loc = locs[j]
                 if loc == g:
                     continue
-                rest = 0
-                for x, c in current[loc]:
-                    if c - vals[x] > rest:
-                        rest = c - vals[x]
-                held = in_s[loc]
-                s = s_static[loc] + (rest if held else 0)
-                if s <= 0:
+                if s_static[loc] == INF:
+                    return None
+                if s_static[loc] <= 0 and not (in_s[loc] and current[loc]):
                     continue
-                if s == INF:
-                    return INF
-                jobs.append((0 if held else rest + head_static[loc], s, tail_static[loc]))
-            # max over the sets {head >= h and tail >= q}: they reach the max over all subsets
-            jobs.sort(key=_by_tail_descending)
+                if j not in slot:
+                    slot[j] = len(specs)
+                    specs.append(current[loc])
+                entries.append((slot[j], in_s[loc], s_static[loc], head_static[loc], tail_static[loc]))
+            entries.sort(key=lambda e: -e[4])
+            if entries:
+                per_resource.append(tuple(entries))
+        return tuple(specs), tuple(per_resource)
+
+    def bound(state: State) -> float:
+        locs, vals, _ = state
+        p = plans.get(locs, False)
+        if p is False:
+            p = plans[locs] = plan(locs)
+        if p is None:
+            return INF
+        specs, per_resource = p
+        rests = []
+        for spec in specs:
+            rest = 0
+            for x, c in spec:
+                if c - vals[x] > rest:
+                    rest = c - vals[x]
+            rests.append(rest)
+        best = 0
+        for entries in per_resource:
+            jobs = []
+            for k, held, s, head, tail in entries:
+                if held:
+                    s += rests[k]
+                    if s > 0:
+                        jobs.append((0, s, tail))
+                elif s > 0:
+                    jobs.append((rests[k] + head, s, tail))
+            # max over the sets {head >= h and tail >= q} (sorted by tail, descending): they
+            # reach the max over all subsets
             for h, _, _ in jobs:
                 total = 0
                 for h2, s, q in jobs:
@@ -335,10 +368,6 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         return best
 
     return bound
-
-
-def _by_tail_descending(job: tuple) -> float:
-    return -job[2]
 
 
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
