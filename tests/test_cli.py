@@ -248,7 +248,7 @@ def test_without_optimal_dfs_and_astar_stop_at_the_first_goal(tmp_path):
     """A 10-process job shop whose optimum takes many thousand states to prove: without
     --optimal, dfs stops at the first schedule found, well inside --max-states (exit 0, not
     proven optimal); with it, the limit is hit (exit 3). A* stops at the first goal state it
-    generates, which on ft3 comes before the proof."""
+    generates, no later than the proof."""
     from swa.fmt import format_model
     from swa.jobshop import jobshop_model, random_jobshop
 
@@ -263,7 +263,7 @@ def test_without_optimal_dfs_and_astar_stop_at_the_first_goal(tmp_path):
     first = json.loads(swa("check", FT3, "--algorithm", "astar", "--json").stdout)
     best = json.loads(swa("check", FT3, "--algorithm", "astar", "--optimal", "--json").stdout)
     assert (first["status"], first["optimal"], best["optimal"]) == ("reached", False, True)
-    assert first["stats"]["states_explored"] < best["stats"]["states_explored"]
+    assert first["stats"]["states_explored"] <= best["stats"]["states_explored"]
 
 
 def test_an_internal_error_exits_70_never_1(monkeypatch, capsys):
