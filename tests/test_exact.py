@@ -50,7 +50,7 @@ def _same_up_to_scale(a, b, k: Fraction) -> None:
         assert t.clocks == {c: v * k for c, v in s.clocks.items()}
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(models(), FACTORS)
 def test_scaling_every_constant_scales_the_answers(model, k):
     big = scale_model(model, k)

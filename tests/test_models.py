@@ -46,7 +46,8 @@ def test_api_optimal(path, status, time, code, algorithm):
 
 @pytest.mark.parametrize(("path", "status", "time", "code"), EXPECTED)
 def test_api_reachability(path, status, time, code):
-    result = check(load(MODELS / path))
+    # the first goal found depth-first (plain bfs would enumerate ft06's huge frontier)
+    result = check(load(MODELS / path), algorithm="dfs")
     assert (result.status, result.exit_code) == (status, code)
     assert result.optimal is False
     if time is not None:

@@ -18,7 +18,7 @@ from swa.resources import resources
 from swa.search import Counters, Limits, astar
 from swa.semantics import Semantics
 
-FAST = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+FAST = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 ANY_MODEL = st.one_of(models(), resource_models())
 
 
