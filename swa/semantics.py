@@ -14,10 +14,10 @@ states that differ only in global time are the same state, the later one being d
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from fractions import Fraction
-from math import lcm
+from math import inf, lcm
 from operator import itemgetter
 
 from swa.model import Atom, Model
@@ -26,7 +26,10 @@ State = tuple[tuple[int, ...], tuple[int, ...], tuple[tuple[int, ...], ...]]
 Action = tuple[tuple[int, int], ...] | None
 """A discrete action: ``((process, edge index), ...)`` (two pairs for a handshake); None is a delay."""
 
-_INF = 1 << 62
+INF = inf
+"""Larger than every integer: Python compares ``int`` with ``math.inf`` exactly, at any size, so no
+fixed-width sentinel can collide with a scaled constant (constants may have 50 digits and the
+common denominator of a model is unbounded)."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,7 @@ def _scale_of(model: Model) -> int:
             dens += [r.value.denominator for r in e.resets]
     for bound in model.remaining:
         dens += [t.const.denominator for t in bound.terms] + [bound.offset.denominator]
+        dens += [e.term.const.denominator for e in bound.sum]
     return lcm(*dens)
 
 
@@ -87,7 +91,7 @@ class Semantics:
         self.processes = model.processes
         self.location_names = tuple(tuple(loc.name for loc in p.locations) for p in model.processes)
         self.location_index = [{n: i for i, n in enumerate(names)} for names in self.location_names]
-        self.max_const = self._max_constants(cidx) if extrapolate else (_INF,) * len(self.clocks)
+        self.max_const = self._max_constants(cidx) if extrapolate else (INF,) * len(self.clocks)
         sc = self.scale
 
         inv_users: dict[int, set[int]] = {}
@@ -102,6 +106,9 @@ class Semantics:
         self.local_edges: list[tuple[tuple[CEdge, ...], ...]] = []
         self.sync_edges: list[tuple[tuple[CEdge, ...], ...]] = []
         self.atoms: list[tuple[tuple[tuple[int, int], ...], ...]] = []
+        self.edges: list[tuple[CEdge, ...]] = []
+        """Per process, its compiled edges by index in the model."""
+        self.edge_source: list[tuple[int, ...]] = []
         for pi, proc in enumerate(model.processes):
             lidx = self.location_index[pi]
             self.stopped.append(tuple(tuple(cidx[c] for c in loc.stopped) for loc in proc.locations))
@@ -132,6 +139,8 @@ class Semantics:
                 (synced if e.sync else local)[src].append(ce)
                 atoms[src].update((cidx[a.clock], int(a.const * sc)) for a in e.guard)
             self.local_edges.append(tuple(tuple(es) for es in local))
+            self.edges.append(tuple(sorted((e for es in local + synced for e in es), key=lambda e: e.index)))
+            self.edge_source.append(tuple(lidx[e.source] for e in proc.edges))
             self.sync_edges.append(tuple(tuple(es) for es in synced))
             self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
         self._configs: dict[tuple[int, ...], _Config] = {}
@@ -154,7 +163,7 @@ class Semantics:
                 for a in e.guard:
                     see(a.clock, a.const)
         for bound in self.model.remaining:
-            for t in bound.terms:
+            for t in bound.terms + tuple(e.term for e in bound.sum):
                 if t.clock is not None:
                     see(t.clock, t.const)
         return tuple(best)
@@ -196,25 +205,39 @@ class Semantics:
         running = tuple(x not in stopped for x in range(len(self.clocks)))
         return _Config(local, pairs, urgent, atoms, invariants, running)
 
-    def successors(self, state: State) -> list[tuple[Action, State, int]]:
-        """Every successor as ``(action, state, delay)``: discrete ones first, then the delay."""
+    def successors(self, state: State) -> Iterator[tuple[Action, State, int]]:
+        """Every successor as ``(action, state, delay)``: discrete ones first, then the delay.
+
+        A generator, so that a search can read its clock between two successors of a state
+        with very many (``--timeout`` holds whatever the width of the model)."""
         vals = state[1]
         cfg = self._config(state[0])
-        out: list[tuple[Action, State, int]] = []
         for p, e in cfg.local:
             if _guard_ok(e.guard, vals):
                 nxt = self._fire(state, ((p, e),))
                 if nxt is not None:
-                    out.append((((p, e.index),), nxt, 0))
+                    yield ((p, e.index),), nxt, 0
         for p, es, q, er in cfg.pairs:
             if _guard_ok(es.guard, vals) and _guard_ok(er.guard, vals):
                 nxt = self._fire(state, ((p, es), (q, er)))
                 if nxt is not None:
-                    out.append((((p, es.index), (q, er.index)), nxt, 0))
+                    yield ((p, es.index), (q, er.index)), nxt, 0
         delayed = self._delay(state, cfg)
         if delayed is not None:
-            out.append((None, delayed[0], delayed[1]))
-        return out
+            yield None, delayed[0], delayed[1]
+
+    def apply(self, state: State, action: Action) -> tuple[State, int] | None:
+        """The successor of ``state`` by ``action`` and its delay, or None when it is not enabled."""
+        if action is None:
+            return self._delay(state, self._config(state[0]))
+        moves = tuple((p, self.edges[p][ei]) for p, ei in action)
+        if len(moves) == 2 and not (moves[0][1].label == moves[1][1].label >= 0
+                                    and moves[0][1].send != moves[1][1].send):
+            return None
+        if any(state[0][p] != self.edge_source[p][e.index] or not _guard_ok(e.guard, state[1]) for p, e in moves):
+            return None
+        nxt = self._fire(state, moves)
+        return None if nxt is None else (nxt, 0)
 
     def _fire(self, state: State, moves: tuple[tuple[int, CEdge], ...]) -> State | None:
         locs, vals, chans = state
@@ -265,12 +288,12 @@ class Semantics:
         for x, c in cfg.invariants:
             if vals[x] >= c:
                 return None
-        best = _INF
+        best = INF
         for x, c in cfg.atoms:
             d = c - vals[x]
             if 0 < d < best:
                 best = d
-        if best == _INF:
+        if best is INF:
             return None
         mc = self.max_const
         newvals = tuple(
@@ -302,7 +325,7 @@ def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:
         return (x, c, c)
     if atom.op == "<=":
         return (x, -1, c)
-    return (x, c, _INF)
+    return (x, c, INF)
 
 
 def _guard_ok(guard: tuple[tuple[int, int, int], ...], vals: tuple[int, ...]) -> bool:

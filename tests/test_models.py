@@ -19,6 +19,7 @@ MODELS = ROOT / "models"
 # path, expected status, expected optimal time (None: unreachable), exit code of `swa check`
 EXPECTED = [
     ("jobshop/ft3.swa", "reached", Fraction(11), 0),
+    ("jobshop/ft06.swa", "reached", Fraction(55), 0),
     ("jobshop/preemptive.swa", "reached", Fraction(10), 0),
     ("fifo/order.swa", "reached", Fraction(8), 0),
     ("fifo/order_forced.swa", "reached", Fraction(12), 0),
@@ -45,7 +46,8 @@ def test_api_optimal(path, status, time, code, algorithm):
 
 @pytest.mark.parametrize(("path", "status", "time", "code"), EXPECTED)
 def test_api_reachability(path, status, time, code):
-    result = check(load(MODELS / path))
+    # the first goal found depth-first (plain bfs would enumerate ft06's huge frontier)
+    result = check(load(MODELS / path), algorithm="dfs")
     assert (result.status, result.exit_code) == (status, code)
     assert result.optimal is False
     if time is not None:
