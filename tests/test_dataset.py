@@ -103,7 +103,8 @@ def test_bad_input_exits_2(clean, tmp_path, capsys):
     assert usage.value.code == 2
     assert cli.main(["dataset", "--out", str(tmp_path / "x")]) == 2
     assert cli.main(["dataset", "--verify", str(tmp_path / "missing")]) == 2
-    other_seed = ["dataset", "--instances", str(INSTANCES), "--out", str(clean), "--seed", str(SEED + 1)]
+    other_seed = ["dataset", "--instances", str(INSTANCES), "--out", str(clean), "--seed", str(SEED + 1),
+                  "--timeout", str(TIMEOUT)]
     assert cli.main(other_seed) == 2
     assert "other parameters (seed)" in capsys.readouterr().err
 
