@@ -31,18 +31,11 @@ def test_seed_11_is_infeasible_as_the_layered_solver_says():
 
 
 def test_a_shorter_horizon_than_one_car_needs_alone_is_infeasible():
-    # Car 1 alone from rest at 0 to its goal 150.4264 needs 27 steps (tests/test_refine.py).
+    # Car 1 alone from rest at 0 to its goal 150.4264 needs 27 steps (tests/test_refine.py): both
+    # the complete check and its step-only relaxation (the order-free lower bound) say so.
     present, position, speed = np.zeros(9, bool), np.zeros(9), np.zeros(9)
     present[0] = True
     state = InitialState.coerce(LAYOUT, {"present": present, "position": position, "speed": speed})
-    assert feasible(state, 60.0, LAYOUT, horizon=26).result == "unsat"
-    assert feasible(state, 60.0, LAYOUT, horizon=27).result == "sat"
-
-
-def test_the_relaxation_alone_gives_a_lower_bound():
-    # The same car: the steps allow 27 steps and not 26 whatever happens between them.
-    present, position, speed = np.zeros(9, bool), np.zeros(9), np.zeros(9)
-    present[0] = True
-    state = InitialState.coerce(LAYOUT, {"present": present, "position": position, "speed": speed})
-    assert relaxation(state, 60.0, LAYOUT, horizon=26).result == "unsat"
-    assert relaxation(state, 60.0, LAYOUT, horizon=27).result == "sat"
+    for check in (feasible, relaxation):
+        assert check(state, 60.0, LAYOUT, horizon=26).result == "unsat"
+        assert check(state, 60.0, LAYOUT, horizon=27).result == "sat"
