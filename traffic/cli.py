@@ -63,17 +63,13 @@ def _main(argv: list[str] | None) -> int:
         for diagnostic in exc.diagnostics:
             print(diagnostic, file=sys.stderr)
         return 2
-    except GeometryError as exc:  # traffic solve and smt: a scenario the construction does not support
+    except GeometryError as exc:  # any command: a scenario the construction does not support
         print(f"{args.scenario}: error: {exc}", file=sys.stderr)
         return 2
 
 
 def _compile(scenario: Scenario, output: str | None) -> int:
-    try:
-        text = format_model(compile_scenario(scenario))
-    except GeometryError as exc:
-        print(f"{scenario.source}: error: {exc}", file=sys.stderr)
-        return 2
+    text = format_model(compile_scenario(scenario))
     if output is None:
         sys.stdout.write(text)
         return 0
@@ -91,9 +87,6 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
         with line:
             plan = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
                          progress=show)
-    except GeometryError as exc:
-        print(f"{scenario.source}: error: {exc}", file=sys.stderr)
-        return 2
     except RealizeError as exc:
         print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
         return 70
