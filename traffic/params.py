@@ -25,13 +25,13 @@ class Params:
     """e: minimum distance between two cars (section 2, running example)."""
     nominal_speed: Fraction = Fraction(1)
     """Speed of a driving car in the high-level plan (distance per time unit)."""
-    max_speed: Fraction = Fraction(2)
+    max_speed: Fraction = Fraction(9, 4)
     """Upper bound of the refined speeds (section 5)."""
     max_acceleration: Fraction = Fraction(1, 2)
     """Bound on the speed increase per time unit (section 5)."""
     max_deceleration: Fraction = Fraction(1, 2)
     """Bound on the speed decrease per time unit (section 5)."""
-    time_step: Fraction = Fraction(3)
+    time_step: Fraction = Fraction(1)
     """Duration of one step of the refinement and of the MDP (section 5, appendix D)."""
     timing_tolerance: Fraction = Fraction(6)
     """Approximate timing: refined events at most this much later than planned (section 5)."""
