@@ -59,8 +59,9 @@ def test_spaces_and_registration():
 
 
 def test_observation_layout_on_a_hand_set_state():
-    # cars 1 and 2 on n0_n1_2 (path P0 positions 6..12), car 7 on n4_n6 driven backwards (P2 30..60)
-    _, obs = env_at(c1=(6.0, 1.0), c2=(10.0, 2.0), c7=(35.0, 0.5))
+    # cars 1 and 2 on n0_n1_2 (path P0 positions 6..12), car 7 on n4_n6 driven backwards (P2 30..60);
+    # speeds 9/4, 9/8, 9/16 are 1, 1/2, 1/4 of max_speed = 9/4
+    _, obs = env_at(c1=(6.0, 1.125), c2=(10.0, 2.25), c7=(35.0, 0.5625))
     front, back = slot(obs, "n0_n1_2", 0), slot(obs, "n0_n1_2", 1)
     np.testing.assert_allclose(front, [4 / 6, 1.0, -1, 0, 1], rtol=1e-6)  # car 2 (index 1) is ahead
     np.testing.assert_allclose(back, [0.0, 0.5, -1, -1, 1], rtol=1e-6)
@@ -76,37 +77,43 @@ def test_dynamics_position_then_speed():
     _, _, terminated, truncated, info = env.step(action)
     assert not terminated and not truncated
     k1, k4, k9, k5 = (CARS[c] for c in "1495")
-    # time_step 3: position += 3 * speed; speed += a * 0.5 * 3, clipped to [0, 2]
-    assert info["position"][[k1, k4, k9, k5]].tolist() == [9.0, 23.0, 56.0, 0.0]
-    assert info["speed"][[k1, k4, k9, k5]].tolist() == [2.0, 0.25, 2.0, 0.0]
+    # time_step 1: position += speed (6 + 1, 20 + 1, 50 + 2); speed += a * 1/2, clipped to [0, 9/4]:
+    # 1 + 1/2, 1 - 1/4, 2 + 1/2 -> 9/4 (clipped)
+    assert info["position"][[k1, k4, k9, k5]].tolist() == [7.0, 21.0, 52.0, 0.0]
+    assert info["speed"][[k1, k4, k9, k5]].tolist() == [1.5, 0.75, 2.25, 0.0]
 
 
 def test_deceleration_stops_at_zero_and_finished_cars_leave_the_road():
-    # car 7 (goal 138) crosses its goal 2 time units into the step, car 8 is then still 3 behind
-    # it (131 + 4 = 135); car 8 ends the step where car 7 stood without colliding
-    env, _ = env_at(c7=(137.0, 0.5), c8=(131.0, 2.0))
+    # car 7 (goal 138) at 137.875, speed 1/4, brakes fully: 1/4 - 1/2 is clipped to 0. It crosses
+    # its goal 1/2 time unit into the step (137.875 + 0.5 / 4 = 138); car 8 (speed 9/4) is then
+    # 3.125 behind it (133.75 + 9/8 = 134.875). Car 8 ends the step at 133.75 + 9/4 = 136, 1.875
+    # behind where car 7 stood and 2.125 behind where it would be (138.125): only car 7 having
+    # left the road keeps this step free of a collision
+    env, _ = env_at(c7=(137.875, 0.25), c8=(133.75, 2.25))
     action = np.zeros(9, np.float32)
     action[CARS["7"]] = -1.0
     obs, _, terminated, _, info = env.step(action)
     assert not terminated and not info["collision"]
     assert info["on_road"][CARS["7"]] == np.False_ and info["speed"][CARS["7"]] == 0.0
-    assert info["position"][CARS["8"]] == 137.0
+    assert info["position"][CARS["8"]] == 136.0 and info["speed"][CARS["8"]] == 2.25
     assert np.count_nonzero(obs.reshape(24, 6, 5)[..., 4]) == 1
 
 
 @pytest.mark.parametrize(
     "cars, mover",
     [
-        # rule 1, same directed piece: car 1 closes from 4 to 2.5 behind car 2 on n0_n1_2
-        ({"c1": (6.0, 0.5), "c2": (10.0, 0.0)}, "1"),
+        # (time_step 1: a car drives its speed in one step)
+        # rule 1, same directed piece: car 1 (speed 3/2) closes from 4 to 2.5 behind car 2 on n0_n1_2
+        ({"c1": (6.0, 1.5), "c2": (10.0, 0.0)}, "1"),
         # rule 2, neighbouring pieces, same direction: car 7 on n5_n8 (shared with P1), car 4 on
         # n8_n10_1 right after it on P1: gap (30 - 27) + 1 = 4, then (30 - 29) + 1 = 2
-        ({"c7": (117.0, 2 / 3), "c4": (133.4264, 0.0)}, "7"),
+        ({"c7": (117.0, 2.0), "c4": (133.4264, 0.0)}, "7"),
         # rule 2, neighbouring pieces, opposite directions: car 1 on n3_n4 and car 7 on n4_n6
-        # backwards both head for n4: gap 1.4264 + 2, then 1.4264 + 0.5
+        # backwards both head for n4: gap 1.4264 + 2, then 1.4264 + 1.5
         ({"c1": (101.0, 0.0), "c7": (58.0, 0.5)}, "7"),
-        # rule 3, one piece in both directions: car 1 enters n4_n6 while car 7 drives it backwards
-        ({"c1": (101.0, 1.0), "c7": (40.0, 0.0)}, "1"),
+        # rule 3, one piece in both directions: car 1 (speed 2) enters n4_n6 at 102.4264 0.7132 into
+        # the step while car 7 stands on it 20 from n4
+        ({"c1": (101.0, 2.0), "c7": (40.0, 0.0)}, "1"),
     ],
     ids=["same-directed-piece", "neighbours-same-direction", "neighbours-head-on", "opposite-directions"],
 )

@@ -14,7 +14,9 @@ def test_env_json(capsys):
     assert main(["env", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["observation"]["size"] == 720 and len(info["observation"]["pieces"]) == 24
-    assert info["action"]["speed_change_per_step"] == [-1.5, 1.5] and info["params"]["episode_steps"] == 85
+    # max_acceleration = max_deceleration = 1/2 per time unit, time_step 1: +-1/2 per step
+    assert info["action"]["speed_change_per_step"] == [-0.5, 0.5] and info["params"]["episode_steps"] == 85
+    assert (info["params"]["time_step"], info["params"]["max_speed"]) == (1, 2.25)
 
 
 def test_render_and_rollout(tmp_path, capsys):
