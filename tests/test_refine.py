@@ -28,6 +28,12 @@ cars: [{", ".join(cars)}]
 UNIT = "{time_step: 1, max_acceleration: 1, max_deceleration: 1, max_speed: 2}"
 
 
+def dt3(scenario):
+    """The scenario in the units before issue 10 (steps of 3 time units, speeds up to 2): the hand
+    derivations of the tests that use it are written in those units."""
+    return replace(scenario, params=replace(scenario.params, time_step=F(3), max_speed=F(2)))
+
+
 def refined(scenario, **options):
     result = refine(scenario, plan(scenario, timeout=30), **options)
     if result.trajectory is not None:
@@ -53,13 +59,18 @@ def test_initial_speed_is_the_speed_of_the_first_step():
 
 
 def test_default_units_from_rest():
-    # dt = 3, acc 1/2 (1.5 per step), max speed 2 (6 per step): p = 0, 0, 4.5, 10.5, then +6.
-    # The paper's car 1 drives 150.4264: 10.5 + 6 * 23 = 148.5 < 150.4264 <= 154.5, so 3 + 24 = 27.
+    # dt = 1, acc 1/2 per step, max speed 9/4: v = 0, 1/2, 1, 3/2, 2, 9/4, ... so p = 0, 0, 1/2,
+    # 3/2, 3, 5, 29/4 at step 6, then + 9/4 per step. The paper's car 1 drives 150.4264:
+    # 29/4 + 9/4 * 63 = 149 < 150.4264 <= 151.25, so 6 + 64 = 70 steps; car 9 drives 138:
+    # 29/4 + 9/4 * 58 = 137.75 < 138 <= 140, so 65.
     scenario = load("models/traffic/paper.yaml")
     tasks = {t.id: t for t in car_tasks(scenario, plan(scenario))}
-    assert min_steps(tasks["1"], scenario.params) == 27
-    assert min_steps(tasks["9"], scenario.params) == 25  # 138: 10.5 + 6 * 21 = 136.5 < 138 <= 142.5
-    assert lower_bound(tuple(tasks.values()), scenario.params) == 27
+    assert min_steps(tasks["1"], scenario.params) == 70
+    assert min_steps(tasks["9"], scenario.params) == 65
+    assert lower_bound(tuple(tasks.values()), scenario.params) == 70
+    # The former units (dt = 3, max speed 2): acc 1.5 per step, 6 per step at full speed:
+    # p = 0, 0, 4.5, 10.5, then +6; 10.5 + 6 * 23 = 148.5 < 150.4264 <= 154.5, so 3 + 24 = 27.
+    assert min_steps(tasks["1"], dt3(scenario).params) == 27
 
 
 def test_opposite_directions_cost_exactly_what_the_rules_force():
@@ -70,23 +81,33 @@ def test_opposite_directions_cost_exactly_what_the_rules_force():
     # by step 10, which stays below 33 for every v5 in [0, 2] (best 32.5 at v5 = 2, p5 = 2.5): B
     # arrives at step 11. Checking rule 2 only at the steps gave 10 (B 0.5 before q at step 5,
     # while A drives through q 1.25 later).
-    result = refined(load("models/traffic/opposite.yaml"))
+    # (In the units of dt3, where the derivation is written.)
+    result = refined(dt3(load("models/traffic/opposite.yaml")))
     assert result.status == "solved" and result.lower_bound == 7 and result.trajectory.steps == 11
     assert ("10", "unsat") in {(str(a.horizon), a.result) for a in result.attempts}
 
 
 def test_the_paper_example_keeps_27_steps_safe_at_every_instant():
-    scenario = load("models/traffic/paper.yaml")
-    result = refined(scenario)
+    # Issue 10: with the step of 3 time units the rules at every instant cost no step.
+    result = refined(dt3(load("models/traffic/paper.yaml")))
     assert result.status == "solved" and result.trajectory.steps == result.lower_bound == 27
 
 
+def test_the_paper_example_at_the_default_parameters():
+    # One step above the slowest car's bound (70, test_default_units_from_rest): the search proves
+    # 70 steps impossible for the plan's order at the given tolerance, then finds 71 at once.
+    result = refined(load("models/traffic/paper.yaml"))
+    assert result.status == "solved" and result.lower_bound == 70 and result.trajectory.steps == 71
+    assert [(a.horizon, a.tolerance, a.result) for a in result.attempts] == [(70, 6, "unsat"), (71, 6, "sat")]
+
+
 def test_random_instances_are_safe_at_every_instant():
-    # Every refined trajectory passes the exact continuous validator (refined() asserts it);
-    # the step-only encoding failed it on 10 of these 14 solved instances (issue 10).
+    # Every refined trajectory passes the exact continuous validator (refined() asserts it); the
+    # step-only encoding failed it on most solved instances (issue 10). Six instances: the plan of
+    # the eighth takes long (docs/benchmarks.md).
     base = load("models/traffic/paper.yaml")
     solved = 0
-    for instance in random_instances(base, 10, seed=0):
+    for instance in random_instances(base, 6, seed=0):
         p = plan(instance, timeout=20)
         if p.status != "reached":
             continue
@@ -98,23 +119,25 @@ def test_random_instances_are_safe_at_every_instant():
 
 
 def test_relaxation_of_the_timing_tolerance():
-    # Car 1 enters the piece cut at 6 (car 2's start) at plan time 6; with tolerance 0 it must be
-    # there at step floor(6 / 3) = 2, but from rest it is at most at 4.5: relax to 2 * dt = 6.
-    scenario = line(30, ["{id: '1', path: P, start: 0, goal: 12}", "{id: '2', path: P, start: 6, goal: 30}"],
+    # Car 1 enters the piece cut at 4 (car 2's start) at plan time 4; with tolerance 0 it must be
+    # there at step floor(4 / 1) = 4, but from rest it is at most at 0 + 0 + 1/2 + 1 = 3/2 + ...
+    # p = 0, 0, 1/2, 3/2, 3 < 4 at step 4: relax to 2 * dt = 2 (at step 6 it can be at 29/4).
+    scenario = line(30, ["{id: '1', path: P, start: 0, goal: 12}", "{id: '2', path: P, start: 4, goal: 30}"],
                     "{timing_tolerance: 0}")
-    assert tolerances(scenario.params) == (0, 6, 12, None)
+    assert tolerances(scenario.params) == (0, 2, 4, None)
     result = refined(scenario)
-    assert result.status == "solved" and result.tolerance == 6
+    assert result.status == "solved" and result.tolerance == 2
     assert [a.tolerance for a in result.attempts][0] == 0 and result.attempts[0].result == "unsat"
 
 
 def test_infeasible_when_the_first_step_collides():
-    # The first step is driven at the initial speed: car 1 closes from 5.5 to 2.5 < e behind car 2.
+    # The first step is driven at the initial speeds: car 1 (9/4) closes from 5 to 11/4 < e behind
+    # car 2 (at rest).
     scenario = parse("""
 nodes: {m: , n: , o: }
 sections: [{from: m, to: n, length: 30}, {from: n, to: o, length: 30}]
 paths: {P: [m, n, o]}
-cars: [{id: '1', path: P, start: 20, speed: 1, goal: 40}, {id: '2', path: P, start: 25.5, goal: 60}]
+cars: [{id: '1', path: P, start: 20, speed: 2.25, goal: 40}, {id: '2', path: P, start: 25, goal: 60}]
 """, "bad.yaml")
     result = refined(scenario)
     assert result.status == "infeasible" and result.trajectory is None

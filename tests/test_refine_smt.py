@@ -26,20 +26,22 @@ def verdict(text: str) -> str:
 def test_exported_script_has_the_search_verdicts(opposite):
     scenario, p, result = opposite
     seen = {a.horizon: a.result for a in result.attempts}
-    assert seen[10] == "unsat" and seen[11] == "sat"  # the search's answers, with its assumption literals
-    for horizon in (10, 11):
+    fewest = result.trajectory.steps
+    assert seen[fewest - 1] == "unsat" and seen[fewest] == "sat"  # the search's answers, with its assumption literals
+    for horizon in (fewest - 1, fewest):
         assert verdict(smt2(scenario, p, horizon)) == seen[horizon]
 
 
 def test_cli_writes_a_standard_script(opposite, tmp_path, capsys):
     scenario, _, result = opposite
+    fewest = result.trajectory.steps
     out = tmp_path / "opposite.smt2"
-    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "10", "-o", str(out)]) == 0
+    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", str(fewest - 1), "-o", str(out)]) == 0
     text = out.read_text()
     assert text.startswith("; refinement of scenario opposite") and "(set-logic QF_LRA)" in text
     assert text.rstrip().endswith("(check-sat)")
     assert verdict(text) == "unsat"
-    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", "11"]) == 0
+    assert main(["smt", "models/traffic/opposite.yaml", "--horizon", str(fewest)]) == 0
     assert verdict(capsys.readouterr().out) == "sat"
     with pytest.raises(SystemExit) as usage:
         main(["smt", "models/traffic/opposite.yaml", "--horizon", "0"])

@@ -30,7 +30,7 @@ def test_running_example_is_solved_and_validated(paper):
     assert solution.status == "solved" and solution.exit_code == 0
     assert solution.plan.time == Fraction(191783, 1250)
     t = solution.trajectory
-    assert t.steps == 27 == solution.refinement.lower_bound  # as fast as the slowest car alone
+    assert t.steps == 71 == solution.refinement.lower_bound + 1  # test_refine: 70 steps are impossible
     assert validate(scenario, t) == []
     assert "validated" in to_text(solution)
 
@@ -40,8 +40,9 @@ def test_json_contract(paper):
     doc = json.loads(json.dumps(to_json(solution)))
     assert set(doc) == KEYS and set(doc["stats"]) == STATS and set(doc["parameters"]) == PARAMS
     assert doc["status"] == "solved" and doc["valid"] is True and doc["problems"] == []
-    assert doc["steps"] == 27 and doc["plan_time"] == "191783/1250"
-    assert doc["parameters"]["time_step"] == "3" and doc["parameters"]["episode_steps"] == 85
+    assert doc["steps"] == 71 and doc["plan_time"] == "191783/1250"
+    assert doc["parameters"]["time_step"] == "1" and doc["parameters"]["max_speed"] == "9/4"
+    assert doc["parameters"]["episode_steps"] == 85
     assert [c["id"] for c in doc["cars"]] == [c.id for c in scenario.cars]
     car = doc["cars"][0]
     assert set(car) == CAR_KEYS
@@ -52,12 +53,12 @@ def test_json_contract(paper):
     assert car7["path"][1] == {"section": "n4_n6", "from": "n6", "to": "n4", "length": "30"}  # driven backwards
     assert car["start"] == "0" and Fraction(car["goal"]) == Fraction("150.4264")
     for c in doc["cars"]:
-        assert len(c["positions"]) == len(c["speeds"]) == 28
+        assert len(c["positions"]) == len(c["speeds"]) == 72
         p = [Fraction(x) for x in c["positions"]]
         v = [Fraction(x) for x in c["speeds"]]
-        assert all(p[k + 1] == p[k] + 3 * v[k] for k in range(27)) and p[-1] >= Fraction(c["goal"])
+        assert all(p[k + 1] == p[k] + v[k] for k in range(71)) and p[-1] >= Fraction(c["goal"])
     tried = doc["stats"]["horizons_tried"]
-    assert tried[-1] == {"tolerance": "6", "horizon": 27, "result": "sat", "seconds": tried[-1]["seconds"]}
+    assert tried[-1] == {"tolerance": "6", "horizon": 71, "result": "sat", "seconds": tried[-1]["seconds"]}
 
 
 def test_cli_text_json_and_plot(tmp_path, capsys):
@@ -89,8 +90,8 @@ def test_cli_exit_codes(tmp_path, capsys):
 nodes: {m: , n: , o: }
 sections: [{from: m, to: n, length: 30}, {from: n, to: o, length: 30}]
 paths: {P: [m, n, o]}
-cars: [{id: '1', path: P, start: 20, speed: 1, goal: 40}, {id: '2', path: P, start: 25.5, goal: 60}]
-""")  # the first step is driven at the initial speed: car 1 closes to 2.5 behind car 2
+cars: [{id: '1', path: P, start: 20, speed: 2.25, goal: 40}, {id: '2', path: P, start: 25, goal: 60}]
+""")  # the first step is driven at the initial speeds: car 1 closes to 11/4 behind car 2
     capsys.readouterr()
     assert main(["solve", str(bad), "--json"]) == 1
     doc = json.loads(capsys.readouterr().out)

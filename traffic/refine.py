@@ -267,18 +267,20 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
                     {t.id: (t.start, t.speed) for t in tasks}, tuple(choices))
 
 
-def _lt(term: str, bound: Fraction) -> str:
-    """``term < bound`` (decided at once when ``term`` is a numeral: the step-0 position)."""
+def _lt(term: str, bound: Fraction, text: str | None = None) -> str:
+    """``term < bound`` (decided at once when ``term`` is a numeral: the step-0 position); ``text``
+    is ``num(bound)`` when the caller has it (the encodings' inner loops: hashing a Fraction for
+    :func:`num`'s cache costs more than the rest)."""
     if term[0].isalpha():
-        return f"(< {term} {num(bound)})"
-    return "true" if Fraction(_numeral(term)) < bound else "false"
+        return f"(< {term} {text or num(bound)})"
+    return "true" if _numeral(term) < bound else "false"
 
 
-def _ge(term: str, bound: Fraction) -> str:
-    """``term >= bound`` (decided at once for a numeral)."""
+def _ge(term: str, bound: Fraction, text: str | None = None) -> str:
+    """``term >= bound`` (decided at once for a numeral); ``text`` as for :func:`_lt`."""
     if term[0].isalpha():
-        return f"(>= {term} {num(bound)})"
-    return "true" if Fraction(_numeral(term)) >= bound else "false"
+        return f"(>= {term} {text or num(bound)})"
+    return "true" if _numeral(term) >= bound else "false"
 
 
 def _numeral(term: str) -> Fraction:
@@ -302,9 +304,10 @@ def _implies(conditions: list[str], consequences: list[str]) -> str | None:
     return f"(=> {live[0] if len(live) == 1 else '(and ' + ' '.join(live) + ')'} {goal})"
 
 
-def _ahead(f: str, s: str, shift: Fraction) -> str:
-    """``f - s >= shift`` for two position terms (the first car ``shift`` ahead in path coordinates)."""
-    return f"(>= (- {f} {s}) {num(shift)})"
+def _ahead(f: str, s: str, shift: Fraction, text: str | None = None) -> str:
+    """``f - s >= shift`` for two position terms (the first car ``shift`` ahead in path coordinates);
+    ``text`` as for :func:`_lt`."""
+    return f"(>= (- {f} {s}) {text or num(shift)})"
 
 
 def _window(reach: dict[str, Reach], *zones: tuple[CarTask, Fraction, Fraction]) -> range:
@@ -395,29 +398,33 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
         return []
     pf, ps = pos[f.id], pos[s.id]
     out = []
+    tf, ts, tgap, tshift = num(nf), num(ns), num(gap), num(gap + nf - ns)
+    zone = [num(z) for z in (*zf, *zs)]
 
-    def at(j: int) -> tuple[str, str]:
-        return f"(- {pf[j]} {num(nf)})", f"(- {ps[j]} {num(ns)})"
+    def near_sum(j: int) -> str:
+        return f"(+ (- {pf[j]} {tf}) (- {ps[j]} {ts}))"
 
     for k in _window(reach, (f, *zf), (s, *zs)):
-        near = [_lt(pf[k], zf[1]), _ge(pf[k + 1], zf[0]), _lt(ps[k], zs[1]), _ge(ps[k + 1], zs[0])]
+        near = [_lt(pf[k], zf[1], zone[1]), _ge(pf[k + 1], zf[0], zone[0]), _lt(ps[k], zs[1], zone[3]),
+                _ge(ps[k + 1], zs[0], zone[2])]
         if "false" in near:
             continue
         ends = (k, k + 1)
-        crossing = [f"(and {_lt(p[k], n)} {_ge(p[k + 1], n)})" for t, p, n in ((f, pf, nf), (s, ps, ns))
-                    if n < t.goal] or ["false"]
+        ahead = [_ahead(pf[j], ps[j], gap + nf - ns, tshift) for j in ends]
+        crossing = [f"(and {_lt(p[k], n, tn)} {_ge(p[k + 1], n, tn)})"
+                    for t, p, n, tn in ((f, pf, nf, tf), (s, ps, ns, ts)) if n < t.goal] or ["false"]
         cases = [
-            (f"(or {' '.join(crossing)})", [_ahead(pf[j], ps[j], gap + nf - ns) for j in ends]),
-            (f"(and {_lt(pf[k + 1], nf)} {_lt(ps[k + 1], ns)})",
-             [f"(>= (- (+ {at(j)[0]} {at(j)[1]})) {num(gap)})" for j in ends]),
-            (f"(and {_ge(pf[k], nf)} {_ge(ps[k], ns)})", [f"(>= (+ {at(j)[0]} {at(j)[1]}) {num(gap)})" for j in ends]),
-            (f"(and {_ge(pf[k], nf)} {_lt(ps[k + 1], ns)})", [_ahead(pf[j], ps[j], gap + nf - ns) for j in ends]),
+            (f"(or {' '.join(crossing)})", ahead),
+            (f"(and {_lt(pf[k + 1], nf, tf)} {_lt(ps[k + 1], ns, ts)})",
+             [f"(>= (- {near_sum(j)}) {tgap})" for j in ends]),
+            (f"(and {_ge(pf[k], nf, tf)} {_ge(ps[k], ns, ts)})", [f"(>= {near_sum(j)} {tgap})" for j in ends]),
+            (f"(and {_ge(pf[k], nf, tf)} {_lt(ps[k + 1], ns, ts)})", ahead),
         ]
         for condition, consequences in cases:
             rule = _implies([*near, condition], consequences)
             out += [rule] if rule else []
         if ns < s.goal:  # the order through the node: s is not past it while f is not
-            rule = _implies([_ge(ps[k + 1], ns)], [_ge(pf[k + 1], nf)])
+            rule = _implies([_ge(ps[k + 1], ns, ts)], [_ge(pf[k + 1], nf, tf)])
             out += [rule] if rule else []
     return out
 
@@ -512,20 +519,23 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
 
 def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None, attempts: list[Attempt],
             time_step: Fraction) -> tuple[str, Trajectory | None]:
-    """The fewest steps from ``bound`` up to the encoding's horizon. The bound first (often the
-    answer); if unsat, the cap: unsat there means no horizon helps (relax at once), sat gives a model
-    whose arrival step bounds the answer from above; then bisection between the two, which finds the
-    same minimal horizon as the paper's linear search (a solution at N is one at N + 1: cars at their
-    goals stay there) with fewer checks."""
+    """The fewest steps from ``bound`` up to the encoding's horizon. The bound first, then one step
+    more (together the answer of most instances: docs/benchmarks.md, refinement); if both are unsat,
+    the cap: unsat there means no horizon helps (relax at once), sat gives a model whose arrival step
+    bounds the answer from above; then bisection between the two, which finds the same minimal
+    horizon as the paper's linear search (a solution at N is one at N + 1: cars at their goals stay
+    there) with fewer checks."""
     def check(horizon: int) -> str:
         attempts.append(_check(solver, enc, horizon, deadline))
         return attempts[-1].result
 
-    verdict = check(bound)
-    if verdict == "sat":
-        return "solved", trajectory_of(enc, solver.model(), time_step)
-    if verdict == "unknown" or bound == enc.horizon:
-        return ("timeout" if verdict == "unknown" else "infeasible"), None
+    for horizon in (bound, bound + 1):
+        verdict = check(horizon)
+        if verdict == "sat":
+            return "solved", trajectory_of(enc, solver.model(), time_step)
+        if verdict == "unknown" or horizon == enc.horizon:
+            return ("timeout" if verdict == "unknown" else "infeasible"), None
+    bound += 1
     verdict = check(enc.horizon)
     if verdict != "sat":
         return ("timeout" if verdict == "unknown" else "infeasible"), None
