@@ -6,6 +6,7 @@ converted to exact rationals; and hand-set pass-throughs between two steps are c
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import replace
 from fractions import Fraction
 from pathlib import Path
@@ -13,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from learn.dynamics import Cars, Rewards, collides, crosses, on_road, step
+from learn.dynamics import Cars, Rewards, collides, crosses, move, on_road, step
 from learn.env import LayeredTrafficEnv
 from learn.episode import episode_from_speeds
 from learn.initial import InitialState
@@ -50,14 +51,14 @@ def verdict(cars: Cars, layout: Layout = LAYOUT) -> bool | None:
     return below if below == above else None
 
 
-def random_steps(seed: int, episodes: int, push: float):
-    """(state before, collision flag, end-state-only flag) of every step of random episodes;
-    actions uniform in [-1, 1] shifted by ``push`` (towards full speed)."""
-    env, rng = LayeredTrafficEnv(), np.random.default_rng(seed)
-    out = []
-    for e in range(episodes):
-        env.reset(seed=seed * 1000 + e)
-        done = False
+def random_steps(episodes: Iterable[int], push: float):
+    """(state before, collision flag, end-state-only flag) of every step of random episodes, episode
+    ``e`` from ``reset(seed=e)`` with actions uniform in [-1, 1] shifted by ``push`` (towards full
+    speed), drawn from ``default_rng(e)``."""
+    env, out = LayeredTrafficEnv(), []
+    for e in episodes:
+        env.reset(seed=e)
+        rng, done = np.random.default_rng(e), False
         while not done:
             before = env.cars
             action = np.clip(rng.uniform(-1, 1, 9) + push, -1, 1).astype(np.float32)
@@ -67,19 +68,28 @@ def random_steps(seed: int, episodes: int, push: float):
     return out
 
 
-@pytest.mark.parametrize("seed, episodes, push", [(1, 12, 0.0), (2, 10, 0.6), (4, 10, -0.5), (7, 20, 1.0)])
-def test_env_collisions_are_the_exact_validators_on_random_episodes(seed, episodes, push):
-    steps = random_steps(seed, episodes, push)
+BETWEEN = (24, 36, 93, 212)
+"""Random episodes (push 0) with a collision invisible at both step instants of its step: at
+time_step 1 a car drives at most 9/4 per step, so these are rare (26 of the first 1,500 episodes,
+found by running them; 2026-12-15): a car crossing a node closer than e to another."""
+
+
+@pytest.mark.parametrize("episodes, push", [(range(12), 0.0), (range(100, 110), 0.6), (range(200, 214), -0.2),
+                                            (range(300, 320), 1.0), (BETWEEN, 0.0)],
+                         ids=["push-0", "push-0.6", "push--0.2", "push-1", "between"])
+def test_env_collisions_are_the_exact_validators_on_random_episodes(episodes, push):
+    steps = random_steps(episodes, push)
     flags = [(flag, verdict(before)) for before, flag, _ in steps]
     decided = [(env, exact) for env, exact in flags if exact is not None]
     assert all(env == exact for env, exact in decided), [k for k, (a, b) in enumerate(flags) if a != b]
     assert len(decided) >= 0.95 * len(flags)
-    assert sum(flag for flag, _ in decided) >= episodes // 2 and sum(not flag for flag, _ in decided) >= 50
+    assert sum(flag for flag, _ in decided) >= len(episodes) // 2 and sum(not flag for flag, _ in decided) >= 50
 
 
 def near_nodes(rng: np.random.Generator, count: int):
     """``count`` random states safe now: some cars of the paths through one inner node, each
-    within 7 of it, random float speeds (where the rules bite within one step)."""
+    within 4 of it, random float speeds (where the rules bite within one step: a car drives at
+    most 9/4 in a step, e = 3)."""
     scenario = LAYOUT.scenario
     nodes = sorted({n for c in scenario.cars for n in scenario.path_nodes(c.path)[1:-1]})
     while count:
@@ -87,7 +97,7 @@ def near_nodes(rng: np.random.Generator, count: int):
         at = np.array([float(scenario.node_offset(c.path, node)) if node in scenario.path_nodes(c.path) else -1.0
                        for c in scenario.cars])
         present = (at >= 0) & (rng.random(9) < 0.4)
-        position = np.clip(at + rng.uniform(-7, 7, 9), 0, LAYOUT.goal - 1e-9) * present
+        position = np.clip(at + rng.uniform(-4, 4, 9), 0, LAYOUT.goal - 1e-9) * present
         start = Cars(position, rng.uniform(0, LAYOUT.max_speed, 9) * present, present, np.zeros(9, bool))
         if present.sum() >= 2 and not collides(LAYOUT, start):
             count -= 1
@@ -95,22 +105,25 @@ def near_nodes(rng: np.random.Generator, count: int):
 
 
 def test_env_collisions_are_the_exact_validators_on_random_states():
-    """One step from random states near the nodes: many more pass-throughs than in episodes."""
+    """One step from random states near the nodes: many more collisions between the step instants
+    than in episodes (9 of 600 here, against 26 in 1,500 episodes)."""
     flags, between = [], 0
-    for start in near_nodes(np.random.default_rng(5), 300):
+    for start in near_nodes(np.random.default_rng(5), 600):
         nxt, _, _, _, collision = step(LAYOUT, Rewards(), start, np.zeros(9))
         flags.append((bool(collision), verdict(start)))
         between += bool(collision) and not collides(LAYOUT, nxt)
     decided = [(env, exact) for env, exact in flags if exact is not None]
     assert all(env == exact for env, exact in decided), [k for k, (a, b) in enumerate(flags) if a != b]
-    assert len(decided) >= 0.95 * len(flags) and between >= 3
-    assert sum(f for f, _ in decided) >= 30 and sum(not f for f, _ in decided) >= 100
+    assert len(decided) >= 0.95 * len(flags) and between >= 5
+    assert sum(f for f, _ in decided) >= 60 and sum(not f for f, _ in decided) >= 200
 
 
 def test_random_episodes_contain_collisions_between_steps_only():
-    """Not a vacuous cross-check: some collisions are invisible at the end of the step."""
-    steps = random_steps(2, 10, 0.6)
-    assert sum(flag and not at_end for _, flag, at_end in steps) >= 2
+    """Not a vacuous cross-check: some collisions are invisible at the end of the step (and at its
+    start: every episode state before a collision is safe), and the exact validator sees them."""
+    steps = random_steps(BETWEEN, 0.0)
+    between = [before for before, flag, at_end in steps if flag and not at_end]
+    assert len(between) == len(BETWEEN) and all(verdict(before) for before in between)
 
 
 def cars(**spec: tuple[float, float]) -> Cars:
@@ -122,34 +135,62 @@ def cars(**spec: tuple[float, float]) -> Cars:
 
 
 @pytest.mark.parametrize(
-    "spec, expected",
+    "spec, expected, between",
     [
-        # rule 1: car 1 at 2 drives through car 2 standing at 6 (P0): 6 in one step
-        ({"c1": (2.0, 2.0), "c2": (8.0, 0.0)}, True),
-        ({"c1": (2.0, 2.0), "c2": (11.0, 0.0)}, False),  # it ends exactly e behind: allowed
-        # rule 3: car 1 (P0) enters n4_n6 at 102.4264 + 0 while car 7 (P2, backwards on n4_n6)
-        # leaves it at 60 one time unit later: both on n4_n6 for 1/2 time unit
-        ({"c1": (100.4264, 2.0), "c7": (57.0, 1.0)}, True),
-        # rule 2 through n3 between steps: car 4 (P1) crosses n3 (60) at s = 1.75 onto n3_n5 while
-        # car 1 (P0) stands 2.5 past it on n3_n4: 0 + 2.5 < e then; 3.5 + 2.5 and 2.5 + 2.5 at the ends
-        ({"c1": (62.5, 0.0), "c4": (56.5, 2.0)}, True),
-        ({"c1": (63.0, 0.0), "c4": (56.5, 2.0)}, False),  # 3 past n3: exactly e as car 4 crosses it
-        # a car past its goal inside the step has left the road: car 7 (goal 138) leaves at s = 1
-        ({"c7": (137.0, 1.0), "c8": (131.5, 2.0)}, False),
-        ({"c7": (137.0, 0.25), "c8": (131.5, 2.0)}, True),  # still there at s = 4 - ... : 1.5 apart at s = 3
+        # time_step 1: every car drives position + s * speed, s in [0, 1]
+        # rule 1: car 1 at 2 (speed 9/4) closes on car 2 standing at 7 (P0): 5 apart, then 2.75
+        ({"c1": (2.0, 2.25), "c2": (7.0, 0.0)}, True, False),
+        ({"c1": (2.0, 2.0), "c2": (7.0, 0.0)}, False, False),  # it ends exactly e behind: allowed
+        # rule 3: car 1 (P0) enters n4_n6 at 102.4264 half a time unit into the step while car 7
+        # (P2, backwards on n4_n6) is on it (57 + 1 = 58 at the end): both on n4_n6; at s = 0 they
+        # head for n4 from both sides 1 + 3 = 4 apart (rule 2)
+        ({"c1": (101.4264, 2.0), "c7": (57.0, 1.0)}, True, False),
+        # rule 2 through n3 between steps: car 4 (P1) crosses n3 (60) at s = 1/2 onto n3_n5 while
+        # car 1 (P0) stands 2.5 past it on n3_n4: 0 + 2.5 < e then; 1 + 2.5 at both ends
+        ({"c1": (62.5, 0.0), "c4": (59.0, 2.0)}, True, True),
+        ({"c1": (63.0, 0.0), "c4": (59.0, 2.0)}, False, False),  # 3 past n3: exactly e as car 4 crosses it
+        # a car past its goal inside the step has left the road: car 7 (goal 138) leaves at s = 1/2,
+        # car 8 (speed 9/4) is then 3.75 - 1.25 / 2 = 3.125 behind; at s = 1 it is at 136, which
+        # would be 2.5 behind car 7 still on the road (138.5)
+        ({"c7": (137.5, 1.0), "c8": (133.75, 2.25)}, False, False),
+        # ... and car 8 a quarter closer: 3.5 - 1.25 / 2 = 2.875 behind as car 7 leaves at s = 1/2
+        ({"c7": (137.5, 1.0), "c8": (134.0, 2.25)}, True, True),
     ],
-    ids=["rule-1-pass-through", "rule-1-exactly-e", "rule-3-head-on", "rule-2-through-n3", "rule-2-exactly-e",
+    ids=["rule-1-closing", "rule-1-exactly-e", "rule-3-head-on", "rule-2-through-n3", "rule-2-exactly-e",
          "goal-left", "goal-not-yet"],
 )
-def test_hand_set_steps(spec, expected):
+def test_hand_set_steps(spec, expected, between):
+    """``between``: a collision invisible at both step instants (the end of the step is safe)."""
     start = cars(**spec)
     assert bool(crosses(LAYOUT, start)) == expected == exact_step(start)
     assert not collides(LAYOUT, start)
+    assert bool(collides(LAYOUT, move(LAYOUT, start, np.zeros(9)))) == (expected and not between)
+
+
+OLD_STEP = build_layout(replace(LAYOUT.scenario, params=replace(LAYOUT.scenario.params, time_step=Fraction(3),
+                                                                max_speed=Fraction(2))))
+"""The paper's network with the former default step (time_step 3, max_speed 2): a rear car drives
+up to 6 = 2e further than the car ahead in one step, enough to drive through it between two
+steps, which the default step (at most 9/4 per step) never allows on one section."""
+
+
+@pytest.mark.parametrize("spec, expected, between", [({"c1": (2.0, 2.0), "c2": (5.0, 0.0)}, True, True),
+                                                     ({"c1": (2.0, 2.0), "c2": (8.0, 0.0)}, True, False),
+                                                     ({"c1": (2.0, 2.0), "c2": (11.0, 0.0)}, False, False)],
+                         ids=["pass-through", "drive-into", "exactly-e"])
+def test_rule_1_pass_through_with_a_step_of_3(spec, expected, between):
+    # car 1 at 2 (P0) drives 3 * 2 = 6 in one step, to 8: with car 2 standing at 5 it starts e
+    # behind and ends e ahead of it, level with it at s = 3/2 (safe at both step instants); with
+    # car 2 at 8 it ends level with it; with car 2 at 11 it ends exactly e behind (allowed)
+    start = cars(**spec)
+    assert bool(crosses(OLD_STEP, start)) == expected == exact_step(start, layout=OLD_STEP)
+    assert not collides(OLD_STEP, start)
+    assert bool(collides(OLD_STEP, move(OLD_STEP, start, np.zeros(9)))) == (expected and not between)
 
 
 def test_batches_keep_their_shape():
-    start = cars(c1=(2.0, 2.0), c2=(8.0, 0.0))
-    safe = cars(c1=(2.0, 2.0), c2=(11.0, 0.0))
+    start = cars(c1=(2.0, 2.25), c2=(7.0, 0.0))
+    safe = cars(c1=(2.0, 2.0), c2=(7.0, 0.0))
     batch = Cars(*(np.stack([np.stack([a, b]), np.stack([b, b])]) for a, b in zip(start, safe, strict=True)))
     assert crosses(LAYOUT, batch).tolist() == [[True, False], [False, False]]
 
