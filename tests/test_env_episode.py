@@ -30,14 +30,17 @@ def single(car: int, position: float, speed: float):
 
 
 def test_one_car_at_constant_speed_reaches_its_goal():
-    initial = single(8, 12.0, 1.0)  # car 9 on P2, goal 150: 138 to drive, 3 per step
-    speeds = np.ones((60, 9))
+    # car 9 on P2, goal 150: 138 to drive at max_speed 9/4 per step (time_step 1); 61 steps reach
+    # 12 + 61 * 9/4 = 149.25, the 62nd crosses 150 (to 151.5) inside the step
+    initial = single(8, 12.0, 2.25)
+    speeds = np.full((80, 9), 2.25)
     episode = episode_from_speeds(initial, speeds)
-    assert len(episode) == 46 and episode.success  # 45 steps reach 147, the 46th crosses 150
-    assert episode.terminated.tolist() == [False] * 45 + [True] and not episode.truncated.any()
+    assert len(episode) == 62 and episode.success
+    assert episode.terminated.tolist() == [False] * 61 + [True] and not episode.truncated.any()
     assert np.all(episode.actions == 0)
-    assert episode.rewards[-1] == 2000 + 0.5 + 1.0 and np.all(episode.rewards[:-1] == 1.5)
-    assert episode.observations.shape == (46, 720) and episode.observations.dtype == np.float32
+    # speed term 9/4 / max_speed = 1, distance term 1 (alone)
+    assert episode.rewards[-1] == 2000 + 1.0 + 1.0 and np.all(episode.rewards[:-1] == 2.0)
+    assert episode.observations.shape == (62, 720) and episode.observations.dtype == np.float32
     info = replay(initial, episode)
     assert info["success"]
 
@@ -46,20 +49,24 @@ def test_accelerating_followers_replay_exactly():
     present, pos, v = np.zeros(9, bool), np.zeros(9), np.zeros(9)
     present[[6, 7, 8]], pos[[6, 7, 8]] = True, [0.0, 10.0, 20.0]
     k = np.arange(80)[:, None]
-    speeds = np.minimum(k * np.array([0.5, 0.75, 1.5]) / 1.0, 2.0)  # within +1.5 per step
+    # cars 7, 8, 9 from rest at 0, 10, 20 (P2), the ones ahead accelerating harder, up to
+    # max_speed 9/4: within +1/2 per step (time_step 1); car 7 reaches 9/4 at step 9 and its goal
+    # 138 at step 67 (0.25 * 36 = 9 driven in steps 0-8, then 129 / 2.25 = 57.3 more), within 80
+    speeds = np.minimum(k * np.array([0.25, 0.375, 0.5]), 2.25)
     speeds = np.broadcast_to(np.pad(speeds, ((0, 0), (6, 0))), (80, 9))
     initial = {"present": present, "position": pos, "speed": v}
     episode = episode_from_speeds(initial, speeds)
-    assert episode.success
+    assert episode.success and len(episode) == 67
     replay(initial, episode)
 
 
 def test_speed_changes_become_scaled_actions():
     speeds = np.zeros((4, 9))
-    speeds[:, 0] = [0.0, 1.5, 0.75, 0.75]
+    # a speed change of at most 1/2 per step either way (time_step 1): +1/2, -1/4, 0 are 1, -1/2, 0
+    speeds[:, 0] = [0.0, 0.5, 0.25, 0.25]
     actions = actions_from_speeds(LAYOUT, speeds)
     assert actions[:, 0].tolist() == [1.0, -0.5, 0.0, 0.0] and actions.dtype == np.float32
-    speeds[1, 0] = 1.6
+    speeds[1, 0] = 0.6
     with pytest.raises(ValueError, match="step 0"):
         actions_from_speeds(LAYOUT, speeds)
 
