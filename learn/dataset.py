@@ -63,11 +63,12 @@ def _layout(scenario: str | None) -> Layout:
     return resolve_layout(scenario)
 
 
-def solve_task(index: int, seed: int, timeout: float, margin: str, scenario: str | None) -> dict[str, Any]:
+def solve_task(index: int, seed: int, timeout: float, margin: str, scenario: str | None,
+               greedy: bool = False) -> dict[str, Any]:
     """Solve instance ``index`` (env seed ``seed``): its record, plus its episode's arrays if solved."""
     layout = _layout(scenario)
     state, _ = sample_instance(layout, np.random.default_rng(seed))
-    outcome = solve_state(state, timeout, layout, Fraction(margin))
+    outcome = solve_state(state, timeout, layout, Fraction(margin), greedy)
     episode = outcome.episode
     record = {"index": index, "seed": seed, "status": outcome.status, "seconds": round(outcome.seconds, 6),
               "steps": None if episode is None else len(episode)}
@@ -182,10 +183,11 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) 
 
 
 def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
-              margin: Fraction = MARGIN) -> dict[str, Any]:
+              margin: Fraction = MARGIN, greedy: bool = False) -> dict[str, Any]:
     """The parameters that determine a dataset (workers and Ray do not)."""
     return {"generator": "learn.dataset (traffic.solve: plan + refinement + validation; learn.solver)",
             "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(margin),
+            "episodes": "greedy" if greedy else "first",
             "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}
 
 
@@ -243,14 +245,16 @@ def summarize(records: list[dict[str, Any]], instances: int) -> dict[str, Any]:
 
 def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float = 60.0, workers: int = 1,
              ray_address: str | None = None, scenario: str | None = None, progress: bool = True,
-             margin: Fraction = MARGIN) -> dict[str, Any]:
+             margin: Fraction = MARGIN, greedy: bool = False) -> dict[str, Any]:
     """Generate (or continue) the dataset in ``out``; return its summary (also ``out/summary.json``).
-    ``margin`` is added to the security distance of every episode (learn.solver.solve_state)."""
+    ``margin`` is added to the security distance of every episode, ``greedy`` picks its model
+    (learn.solver.solve_state)."""
     if margin < MARGIN:
         raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
     out = Path(out)
-    done = _prepare(out, config_of(instances, seed, timeout, scenario, margin))
-    tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario) for i in range(instances) if i not in done]
+    done = _prepare(out, config_of(instances, seed, timeout, scenario, margin, greedy))
+    tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario, greedy)
+             for i in range(instances) if i not in done]
     results = (run_ray(tasks, ray_address, timeout, workers) if ray_address else run_local(tasks, workers, timeout))
     solved = total = 0
     with Progress(f"learn dataset {out}", total=instances, unit="instances", enabled=progress) as bar:
@@ -330,6 +334,9 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=seed_number, default=0, help="dataset seed (instance seeds derive from it)")
     p.add_argument("--margin", type=_fraction, default=MARGIN,
                    help="added to the security distance of the episodes, e.g. 1 or 3/2")
+    p.add_argument("--greedy", action="store_true",
+                   help="episodes that drive every car as far as the rules allow (z3 Optimize; slower), "
+                        "not z3's first model")
     p.add_argument("--verify", metavar="DIR", help="replay every episode of DIR in the env instead")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
 
@@ -354,7 +361,7 @@ def run_command(args) -> int:
             raise ValueError("--instances and --out are required (or --verify DIR)")
         check_output(args.out, directory=True)
         summary = generate(args.out, args.instances, seed=args.seed, timeout=args.timeout, workers=args.workers,
-                           ray_address=args.ray, scenario=args.scenario, margin=args.margin,
+                           ray_address=args.ray, scenario=args.scenario, margin=args.margin, greedy=args.greedy,
                            progress=not args.no_progress)
         print(json.dumps(summary))
     except (OSError, ValueError, ScenarioError) as error:  # DatasetError is a ValueError

@@ -21,9 +21,11 @@ its goal landing on the other side (another rule applies, or the car finishes a 
 so the env's float trajectory stays on the same pieces, finishes at the same steps and keeps
 every gap above e; the episode is still checked to succeed in exactly the refined number of steps.
 
-Learnable episodes (docs/dataset.md, "Greedy episodes" and "Safety margin"): the robust solve
-returns the model that drives every car as far and as early as the rules allow, not z3's first
-one, and a caller may add more than ``MARGIN`` to the security distance (``margin``).
+Episodes (docs/dataset.md, "Greedy episodes" and "Safety margin"): the robust solve returns
+z3's first model (the paper's solver solutions), or with ``greedy`` the model that drives every car
+as far and as early as the rules allow (z3's Optimize: 2-18 s more per instance at the default
+85-step scale, measured); a caller may add more than ``MARGIN`` to the security distance
+(``margin``).
 """
 
 from __future__ import annotations
@@ -66,13 +68,13 @@ class Outcome:
 
 
 def solve_state(state: InitialState, timeout: float, layout: Layout | None = None,
-                margin: Fraction = MARGIN) -> Outcome:
+                margin: Fraction = MARGIN, greedy: bool = False) -> Outcome:
     """Solve one initial state within ``timeout`` seconds (cooperative limits of plan and z3).
 
     ``margin`` (at least ``MARGIN``) is added to the security distance; a larger one gives
     episodes with room for a policy's small errors (docs/dataset.md, "Safety margin"). Positions
-    are kept ``MARGIN`` away from piece boundaries whatever ``margin`` is. The episode is the
-    greedy one of :func:`robust_resolve`."""
+    are kept ``MARGIN`` away from piece boundaries whatever ``margin`` is. The episode is that of
+    :func:`robust_resolve` (``greedy`` or z3's first model)."""
     if margin < MARGIN:
         raise ValueError(f"margin {margin} is below the float-safety margin {MARGIN}")
     layout = resolve_layout(layout)
@@ -82,7 +84,7 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     if solution.status != "solved":
         return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution))
     left = max(0.001, timeout - (time.perf_counter() - began))
-    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left)
+    trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left, greedy)
     if trajectory is None:
         return Outcome("timeout" if verdict == "unknown" else "fragile", time.perf_counter() - began, None)
     violations = validate(scenario, trajectory)
@@ -124,7 +126,7 @@ def boundaries(layout: Layout, scenario: Scenario) -> dict[str, tuple[Fraction, 
 
 
 def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fraction,
-                   timeout: float, greedy: bool = True) -> tuple[Trajectory | None, str]:
+                   timeout: float, greedy: bool = False) -> tuple[Trajectory | None, str]:
     """The refinement's problem (security distance plus ``margin``) at its solution's tolerance,
     plus: every position after step 0 at least ``MARGIN`` away from the boundaries of
     :func:`boundaries`; at the solution's horizon, else up to ``ROBUST_EXTRA_STEPS`` steps later
