@@ -43,6 +43,7 @@ from learn.initial import sample_instance
 from learn.layout import Layout, resolve_layout
 from learn.solver import MARGIN, solve_state
 from traffic.console import Progress, positive_int, positive_seconds, seed_number
+from traffic.params import PARAM_NAMES
 from traffic.scenario import ScenarioError
 
 GRACE_SECONDS = 2.0
@@ -184,10 +185,13 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) 
 
 def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
               margin: Fraction = MARGIN, greedy: bool = False) -> dict[str, Any]:
-    """The parameters that determine a dataset (workers and Ray do not)."""
+    """The parameters that determine a dataset (workers and Ray do not), the scenario's physical
+    parameters included: a dataset made with other defaults (docs/traffic.md) is not continued."""
+    params = _layout(scenario).scenario.params
     return {"generator": "learn.dataset (traffic.solve: plan + refinement + validation; learn.solver)",
             "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(margin),
             "episodes": "greedy" if greedy else "first",
+            "parameters": {name: str(getattr(params, name)) for name in PARAM_NAMES},
             "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}
 
 

@@ -322,3 +322,15 @@ def test_design_doc_replaces_every_design_md_reference():
 def test_eval_csv_columns_are_read_by_name(run):
     with open(run / "eval.csv", newline="") as f:
         assert {"step", "success_rate"} <= set(next(csv.reader(f)))
+
+
+def test_a_dataset_of_other_traffic_parameters_is_not_continued(tmp_path, capsys):
+    # config.json records the scenario's parameters: a directory made with the former step of 3
+    # time units is refused, not silently extended with episodes of another MDP.
+    out = tmp_path / "old"
+    out.mkdir()
+    config = config_of(1, 0, 1.0, None)
+    config["parameters"] = dict(config["parameters"], time_step="3", max_speed="2")
+    (out / "config.json").write_text(json.dumps(config))
+    assert cli.main(["dataset", "--instances", "1", "--out", str(out), "--timeout", "1", "--no-progress"]) == 2
+    assert "other parameters (parameters)" in capsys.readouterr().err
