@@ -3,7 +3,7 @@
     python bench/bc_check.py DATASET_DIR [--updates 16000] [--episodes 50]
 
 Trains the paper's actor shape (3 x 256 ReLU, tanh) by mean squared error on the dataset's
-actions, states standardised by the dataset (std floored at 0.1, as in learn.td3), then plays
+actions, states standardised by the dataset (std floored at 0.1, as in learn.algo.td3), then plays
 the deterministic policy from the initial states of solved instances (the states it was trained
 on) and from new ones, and prints success and collision counts.
 """
@@ -18,7 +18,7 @@ import gymnasium as gym
 import torch
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.dataset_format import load_dataset
+from learn.data.dataset_format import load_dataset
 
 
 def main() -> None:

@@ -3,7 +3,7 @@
     python bench/dataset_bench.py DATASET_DIR [--sample 30] [--timeout 300] [--out FILE.json]
 
 Takes the first ``--sample`` unsolved records of a ``learn dataset`` directory (in index order),
-rebuilds each initial state from its seed and runs the complete check of ``learn.complete`` (no
+rebuilds each initial state from its seed and runs the complete check of ``learn.data.complete`` (no
 plan, crossing order free) with the given time limit; prints per status of the layered solver how
 many were feasible (sat), infeasible (unsat) or unknown, as JSON.
 """
@@ -16,10 +16,10 @@ from collections import Counter
 
 import numpy as np
 
-from learn.complete import feasible
-from learn.dataset_format import atomic_write_json, read_records
-from learn.initial import sample_instance
-from learn.layout import default_layout
+from learn.data.complete import feasible
+from learn.data.dataset_format import atomic_write_json, read_records
+from learn.mdp.initial import sample_instance
+from learn.mdp.layout import default_layout
 
 
 def main() -> None:

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from test_env_continuous import LAYOUT, near_nodes, verdict  # noqa: E402
 
-from learn.dynamics import Rewards, collides, step  # noqa: E402
+from learn.mdp.dynamics import Rewards, collides, step  # noqa: E402
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ import time
 
 import numpy as np
 
-from learn.dynamics import step
-from learn.env import LayeredTrafficEnv
-from learn.vector_env import LayeredTrafficVectorEnv
+from learn.mdp.dynamics import step
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.vector_env import LayeredTrafficVectorEnv
 
 
 def scalar(steps: int) -> float:
@@ -41,7 +41,7 @@ def vector(steps: int, envs: int) -> float:
 
 
 def kernel(steps: int, envs: int) -> float:
-    """``learn.dynamics.step`` alone on ``envs`` initial states (no resets, no observation)."""
+    """``learn.mdp.dynamics.step`` alone on ``envs`` initial states (no resets, no observation)."""
     env = LayeredTrafficVectorEnv(envs)
     env.reset(seed=0)
     cars, rng = env.cars, np.random.default_rng(0)

@@ -1,6 +1,6 @@
 """Speed of the learning layer on one CPU thread (section 6: real time; appendix E's networks).
 
-* decision latency: one observation -> one action, torch actor and the numpy runner (learn.export);
+* decision latency: one observation -> one action, torch actor and the numpy runner (learn.algo.export);
 * training throughput: TD3BC updates per second (batch 256, actor and critics 3 x 256, ReLU);
 * the machine's matmul rate measured the same way (256 x 256 by 256 x 256, and the first layer's
   256 x 729 by 729 x 256), and the share of it one update achieves (its FLOPs counted from the shapes);
@@ -29,10 +29,10 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from learn.config import Config  # noqa: E402
-from learn.export import NumpyPolicy, export_policy  # noqa: E402
-from learn.policy import POLICY_FILE, policy_state  # noqa: E402
-from learn.td3 import TD3  # noqa: E402
+from learn.algo.config import Config  # noqa: E402
+from learn.algo.export import NumpyPolicy, export_policy  # noqa: E402
+from learn.algo.policy import POLICY_FILE, policy_state  # noqa: E402
+from learn.algo.td3 import TD3  # noqa: E402
 
 OBS, ACT, BATCH = 720, 9, 256
 

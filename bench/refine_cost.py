@@ -9,7 +9,7 @@ time-optimal plan:
   trajectories are checked with today's exact validator too (how many break a rule between steps);
 * *lower bound*: the fewest steps of any trajectory that respects the rules at the steps (a
   relaxation of "at every instant") with the crossing order free (no plan): the complete check of
-  ``learn.complete`` asked for horizon N, from the continuous refinement's steps downwards until
+  ``learn.data.complete`` asked for horizon N, from the continuous refinement's steps downwards until
   unsatisfiable.
 
     python bench/refine_cost.py [--random 100] [--seed 0] [--update docs/benchmarks.md]
@@ -31,9 +31,9 @@ from pathlib import Path
 import numpy as np
 from markers import update_block
 
-from learn.complete import relaxation
-from learn.initial import InitialState
-from learn.layout import build_layout
+from learn.data.complete import relaxation
+from learn.mdp.initial import InitialState
+from learn.mdp.layout import build_layout
 from traffic.plan import solve as plan_solve
 from traffic.random_instances import random_instances
 from traffic.refine import refine
@@ -110,7 +110,7 @@ def markdown(shipped: list[dict], randoms: list[dict], args: argparse.Namespace)
         f" {args.random} --seed {args.seed}`). Same optimal plan for both encodings; *step-only* = the encoding"
         f" of commit {args.baseline} (rules checked at the steps only), its trajectories checked with the exact"
         " continuous validator (*breaks a rule between steps*); *lower bound* = fewest steps with the rules at"
-        " the steps and the crossing order free (learn.complete, no plan).",
+        " the steps and the crossing order free (learn.data.complete, no plan).",
         "",
         "| scenario | continuous steps | step-only steps | step-only breaks a rule between steps | lower bound |",
         "|---|---:|---:|---|---:|",

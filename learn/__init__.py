@@ -5,4 +5,4 @@ Importing the package registers ``LayeredTraffic-v0`` (``gymnasium.make("Layered
 
 import gymnasium
 
-gymnasium.register(id="LayeredTraffic-v0", entry_point="learn.env:LayeredTrafficEnv")
+gymnasium.register(id="LayeredTraffic-v0", entry_point="learn.mdp.env:LayeredTrafficEnv")

@@ -20,12 +20,14 @@ import time
 import numpy as np
 from PIL import Image
 
-from learn import dataset, evaluate, experiment, export, play, plot, train
-from learn.dataset_format import check_output
-from learn.dynamics import Rewards
-from learn.env import LayeredTrafficEnv
-from learn.layout import resolve_layout
-from learn.vector_env import LayeredTrafficVectorEnv
+from learn import experiment, play
+from learn.algo import evaluate, export, plot, train
+from learn.data import dataset
+from learn.data.dataset_format import check_output
+from learn.mdp.dynamics import Rewards
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.layout import resolve_layout
+from learn.mdp.vector_env import LayeredTrafficVectorEnv
 from traffic.console import HelpFormatter, positive_int, run_main, seed_number
 from traffic.scenario import ScenarioError
 

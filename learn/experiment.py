@@ -12,7 +12,7 @@ steps, 5 seeds, on a GPU):
         --eval-interval 10000 --device cuda --jobs 5
 
 Without ``--dataset`` the TD3BC runs use a stand-in dataset of full-throttle episodes written by
-:mod:`learn.scripted` (much weaker than the solver); results.json says which data was used.
+:mod:`learn.data.scripted` (much weaker than the solver); results.json says which data was used.
 Running the same command again resumes interrupted runs and skips finished ones.
 """
 
@@ -32,13 +32,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from learn.config import ALGORITHMS, Config
-from learn.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, check_output, load_dataset
-from learn.evaluate import TEST_SEED, run_episodes, summarize
-from learn.plot import plot
-from learn.policy import POLICY_FILE, load_torch_policy
-from learn.scripted import write_scripted_dataset
-from learn.train import CHECKPOINT_FILE, check_device, versions
+from learn.algo.config import ALGORITHMS, Config
+from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
+from learn.algo.plot import plot
+from learn.algo.policy import POLICY_FILE, load_torch_policy
+from learn.algo.train import CHECKPOINT_FILE, check_device, versions
+from learn.data.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, check_output, load_dataset
+from learn.data.scripted import write_scripted_dataset
 from traffic.console import Progress, positive_int
 
 
@@ -129,7 +129,7 @@ def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs
         if not (dataset / "summary.json").is_file():
             say(f"writing the scripted stand-in dataset ({scripted_instances} instances)")
             write_scripted_dataset(dataset, scripted_instances, seed=0, scenario=base.scenario)
-        data_note = (f"stand-in: full-throttle episodes of learn.scripted ({scripted_instances} instances), "
+        data_note = (f"stand-in: full-throttle episodes of learn.data.scripted ({scripted_instances} instances), "
                      "NOT solver data")
     else:
         data_note = f"solver dataset {dataset}"

@@ -21,7 +21,7 @@ import numpy as np
 from PIL import Image
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.dataset_format import atomic_write_bytes, check_output
+from learn.data.dataset_format import atomic_write_bytes, check_output
 from traffic.console import seed_number
 
 
@@ -64,7 +64,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.policy import PolicyError, load_run_policy
+    from learn.algo.policy import PolicyError, load_run_policy
 
     output = Path(args.output)
     if output.suffix.lower() not in (".gif", ".html"):

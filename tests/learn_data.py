@@ -1,11 +1,11 @@
-"""Small real datasets for the learning tests: full-throttle episodes of LayeredTraffic-v0 (learn.scripted)."""
+"""Small real datasets for the learning tests: full-throttle episodes of LayeredTraffic-v0 (learn.data.scripted)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from learn.config import Config
-from learn.scripted import write_scripted_dataset
+from learn.algo.config import Config
+from learn.data.scripted import write_scripted_dataset
 
 TINY = dict(hidden=(32, 32), batch_size=32, eval_interval=60, eval_episodes=6, checkpoint_interval=10_000,
             buffer_size=5_000)

@@ -1,4 +1,4 @@
-"""Replay buffer (learn.buffer) and the dataset format reader (learn.dataset_format)."""
+"""Replay buffer (learn.algo.buffer) and the dataset format reader (learn.data.dataset_format)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 from learn_data import scripted_dataset
 
 import learn  # noqa: F401
-from learn.buffer import ReplayBuffer
-from learn.dataset_format import DatasetError, episode_path, load_dataset
+from learn.algo.buffer import ReplayBuffer
+from learn.data.dataset_format import DatasetError, episode_path, load_dataset
 
 OBS, ACT = 720, 9
 

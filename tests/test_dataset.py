@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from learn import cli
-from learn.dataset import RESULT_KEYS, generate, instance_seed, verify
-from learn.dataset_format import load_dataset, read_records
+from learn.data.dataset import RESULT_KEYS, generate, instance_seed, verify
+from learn.data.dataset_format import load_dataset, read_records
 
 SEED, INSTANCES, TIMEOUT = 3, 4, 300.0
 """Dataset seed 3: its first instances are all solved in a few seconds, far from the limit even on

@@ -1,12 +1,12 @@
-"""learn.complete: the plan-free feasibility check agrees with the layered solver where it can."""
+"""learn.data.complete: the plan-free feasibility check agrees with the layered solver where it can."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from learn.complete import feasible, relaxation
-from learn.initial import InitialState, sample_instance
-from learn.layout import default_layout
+from learn.data.complete import feasible, relaxation
+from learn.mdp.initial import InitialState, sample_instance
+from learn.mdp.layout import default_layout
 
 LAYOUT = default_layout()
 

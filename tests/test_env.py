@@ -1,4 +1,4 @@
-"""LayeredTraffic-v0 (learn.env): spaces, observation layout, dynamics, the three rules, rewards,
+"""LayeredTraffic-v0 (learn.mdp.env): spaces, observation layout, dynamics, the three rules, rewards,
 truncation, reset, initial distribution, check_env and render, on hand-set states of the paper's
 network."""
 
@@ -13,10 +13,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.dynamics import Cars, Rewards, collides
-from learn.env import LayeredTrafficEnv
-from learn.initial import InitialState, sample_instance
-from learn.layout import default_layout
+from learn.mdp.dynamics import Cars, Rewards, collides
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.initial import InitialState, sample_instance
+from learn.mdp.layout import default_layout
 
 LAYOUT = default_layout()
 CARS = {c: k for k, c in enumerate(LAYOUT.car_ids)}  # "1".."9" -> index 0..8
@@ -241,7 +241,7 @@ def test_render_returns_an_rgb_image():
 
 
 def test_scenario_from_a_path_or_the_environment_variable(monkeypatch, tmp_path):
-    from learn.layout import SCENARIO_ENV, default_scenario_path
+    from learn.mdp.layout import SCENARIO_ENV, default_scenario_path
 
     path = default_scenario_path()
     env = gym.make("LayeredTraffic-v0", scenario=str(path))

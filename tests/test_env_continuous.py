@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from learn.dynamics import Cars, Rewards, collides, crosses, on_road, step
-from learn.env import LayeredTrafficEnv
-from learn.episode import episode_from_speeds
-from learn.initial import InitialState
-from learn.layout import Layout, build_layout, default_layout
+from learn.mdp.dynamics import Cars, Rewards, collides, crosses, on_road, step
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.episode import episode_from_speeds
+from learn.mdp.initial import InitialState
+from learn.mdp.layout import Layout, build_layout, default_layout
 from traffic.scenario import load, parse
 from traffic.validate import check_motions
 

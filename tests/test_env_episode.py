@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learn.env import LayeredTrafficEnv
-from learn.episode import actions_from_speeds, episode_from_speeds
-from learn.layout import default_layout
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.episode import actions_from_speeds, episode_from_speeds
+from learn.mdp.layout import default_layout
 
 LAYOUT = default_layout()
 

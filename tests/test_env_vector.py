@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from learn.env import LayeredTrafficEnv
-from learn.vector_env import LayeredTrafficVectorEnv
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.vector_env import LayeredTrafficVectorEnv
 
 NUM_ENVS = 16
 

@@ -1,4 +1,4 @@
-"""The torch-free policy (learn.export): same actions as the torch actor, normalisation included."""
+"""The torch-free policy (learn.algo.export): same actions as the torch actor, normalisation included."""
 
 from __future__ import annotations
 
@@ -9,11 +9,11 @@ import pytest
 import torch
 from learn_data import scripted_dataset, tiny_config
 
-from learn import export
-from learn.dataset_format import load_dataset
-from learn.export import NumpyPolicy, export_policy
-from learn.policy import load_torch_policy
-from learn.train import Trainer
+from learn.algo import export
+from learn.algo.export import NumpyPolicy, export_policy
+from learn.algo.policy import load_torch_policy
+from learn.algo.train import Trainer
+from learn.data.dataset_format import load_dataset
 
 
 @pytest.fixture(scope="module")

@@ -13,15 +13,16 @@ import numpy as np
 import pytest
 from learn_data import scripted_dataset, tiny_config
 
-from learn import cli, plot
-from learn.config import Config
-from learn.dataset import config_of
-from learn.dataset_format import DatasetError, episode_path, load_dataset
-from learn.dynamics import Cars
-from learn.evaluate import wilson_interval
-from learn.layout import default_layout
-from learn.render import RED, draw, too_close
-from learn.train import CHECKPOINT_FILE, Trainer
+from learn import cli
+from learn.algo import plot
+from learn.algo.config import Config
+from learn.algo.evaluate import wilson_interval
+from learn.algo.train import CHECKPOINT_FILE, Trainer
+from learn.data.dataset import config_of
+from learn.data.dataset_format import DatasetError, episode_path, load_dataset
+from learn.mdp.dynamics import Cars
+from learn.mdp.layout import default_layout
+from learn.mdp.render import RED, draw, too_close
 from traffic.console import Progress
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -258,7 +259,7 @@ def test_dataset_and_solver_progress_lines(tmp_path, capsys, monkeypatch):
                        "--margin", "1")
     assert rc == 0 and "\r" not in err
     assert re.search(r"learn dataset \S+: 2/2 instances \(100%\)", err)
-    from learn.evaluate import solver_report
+    from learn.algo.evaluate import solver_report
 
     report = solver_report(2_000_000, 1, 20.0, 1, None)
     err = capsys.readouterr().err

@@ -7,11 +7,11 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from learn.dynamics import min_gap
-from learn.env import LayeredTrafficEnv
-from learn.initial import sample_instance
-from learn.layout import default_layout
-from learn.solver import MARGIN, boundaries, robust_resolve, solve_state
+from learn.data.solver import MARGIN, boundaries, robust_resolve, solve_state
+from learn.mdp.dynamics import min_gap
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.initial import sample_instance
+from learn.mdp.layout import default_layout
 from traffic.solve import solve
 from traffic.validate import validate
 
@@ -93,8 +93,8 @@ def test_shipped_scenarios_replay_in_their_env_without_collision(name):
     """Issue 10: the solver's trajectory of every small shipped scenario is safe at every instant
     by the exact validator (solve_state checks it) and by the env's float rule on that network.
     (merge.yaml starts two cars exactly e apart, which the episodes' float-safety margin refuses.)"""
-    from learn.initial import InitialState
-    from learn.layout import build_layout
+    from learn.mdp.initial import InitialState
+    from learn.mdp.layout import build_layout
     from traffic.scenario import load
 
     scenario = load(f"models/traffic/{name}.yaml")

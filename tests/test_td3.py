@@ -1,4 +1,4 @@
-"""TD3/TD3BC pitfalls (learn.td3): lambda detached, truncation vs termination, action scaling, normalisation."""
+"""TD3/TD3BC pitfalls (learn.algo.td3): lambda detached, truncation vs termination, action scaling, normalisation."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import torch
 from learn_data import scripted_dataset, tiny_config
 
 import learn  # noqa: F401
-from learn.buffer import ReplayBuffer
-from learn.td3 import TD3, bc_actor_loss, smoothed_target_action, td_target
-from learn.train import Trainer
+from learn.algo.buffer import ReplayBuffer
+from learn.algo.td3 import TD3, bc_actor_loss, smoothed_target_action, td_target
+from learn.algo.train import Trainer
 
 OBS, ACT = 720, 9
 

@@ -1,4 +1,4 @@
-"""The training loop (learn.train): exact resume, Ctrl-C, logs, command line."""
+"""The training loop (learn.algo.train): exact resume, Ctrl-C, logs, command line."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ import pytest
 import torch
 from learn_data import scripted_dataset, tiny_config
 
-from learn import evaluate, train
-from learn.config import Config
-from learn.train import Trainer
+from learn.algo import evaluate, train
+from learn.algo.config import Config
+from learn.algo.train import Trainer
 
 STEPS = 240
 

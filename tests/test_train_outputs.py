@@ -8,8 +8,9 @@ import pytest
 from learn_data import scripted_dataset, tiny_config
 from PIL import Image
 
-from learn import play, plot
-from learn.train import Trainer
+from learn import play
+from learn.algo import plot
+from learn.algo.train import Trainer
 
 
 @pytest.fixture(scope="module")
@@ -68,7 +69,8 @@ def test_play_bad_input_exits_2(runs, tmp_path):
 
 
 def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
-    from learn import evaluate, experiment
+    from learn import experiment
+    from learn.algo import evaluate
 
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--alpha", "-1"]) == 2

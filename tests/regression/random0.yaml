@@ -1,5 +1,5 @@
 # Regression (issue 10): random instance 0 of `learn dataset --seed 0`
-# (learn.initial.sample_instance(layout, default_rng(learn.dataset.instance_seed(0, 0)))) on the
+# (learn.mdp.initial.sample_instance(layout, default_rng(learn.data.dataset.instance_seed(0, 0)))) on the
 # paper network; random0.json is `traffic solve random0.yaml --json` at commit 1e8a8e0 (the step-only
 # refinement): cars 3 and 7 head-on on n4_n6 between steps (expected violations: random0.expected).
 name: paper_r0_0

@@ -10,7 +10,7 @@ whole array, starting after the expert transitions: they are the oldest and go f
 
 States are stored raw (as the env returns them). Standardisation is not the buffer's job: the
 dataset's mean and std (:meth:`ReplayBuffer.state_stats`) are frozen into the networks' first layer
-(:class:`learn.td3.Normalizer`), so buffered, online, evaluation and exported states all go through
+(:class:`learn.algo.td3.Normalizer`), so buffered, online, evaluation and exported states all go through
 the same transformation. Sampling is uniform over the stored transitions.
 """
 
@@ -20,7 +20,7 @@ import hashlib
 
 import numpy as np
 
-from learn.dataset_format import FIELDS, Transitions
+from learn.data.dataset_format import FIELDS, Transitions
 
 _KEYS = ("obs", "act", "reward", "next_obs", "terminated", "truncated")
 _DATASET_FIELD = dict(zip(_KEYS, FIELDS, strict=True))

@@ -2,8 +2,8 @@
 
 ``generate`` draws instance ``i`` from the env's initial distribution with the seed
 :func:`instance_seed` ``(seed, i)`` (``env.reset(seed=that)`` gives the same state), solves it with
-:func:`learn.solver.solve_state` in a worker process that is killed when it overruns the
-per-instance limit, and stores the result in the format of :mod:`learn.dataset_format` (docs/
+:func:`learn.data.solver.solve_state` in a worker process that is killed when it overruns the
+per-instance limit, and stores the result in the format of :mod:`learn.data.dataset_format` (docs/
 dataset.md). Each episode file is written atomically before its record is appended and fsynced,
 so a killed run loses at most the instances in flight and rerunning the command continues; the
 records are rewritten in index order at the end, so the result does not depend on the order in
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from learn.dataset_format import (
+from learn.data.dataset_format import (
     DatasetError,
     atomic_write_bytes,
     atomic_write_json,
@@ -39,9 +39,9 @@ from learn.dataset_format import (
     read_records,
     write_episode,
 )
-from learn.initial import sample_instance
-from learn.layout import Layout, resolve_layout
-from learn.solver import MARGIN, solve_state
+from learn.data.solver import MARGIN, solve_state
+from learn.mdp.initial import sample_instance
+from learn.mdp.layout import Layout, resolve_layout
 from traffic.console import Progress, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
@@ -103,7 +103,7 @@ def _run_one(conn: Connection, task: tuple) -> None:
 def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[dict[str, Any]]:
     """Results of ``solve_task(*task)`` in completion order, ``workers`` processes at once."""
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["learn.dataset"])
+    ctx.set_forkserver_preload(["learn.data.dataset"])
     pending = deque(tasks)
     running: dict[Connection, tuple[Any, tuple, float]] = {}
     try:
@@ -184,6 +184,7 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) 
 def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
               margin: Fraction = MARGIN) -> dict[str, Any]:
     """The parameters that determine a dataset (workers and Ray do not)."""
+    # "generator" is compared on resume: it keeps the name the module had when datasets were first made.
     return {"generator": "learn.dataset (traffic.solve: plan + refinement + validation; learn.solver)",
             "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(margin),
             "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}
@@ -245,7 +246,7 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
              ray_address: str | None = None, scenario: str | None = None, progress: bool = True,
              margin: Fraction = MARGIN) -> dict[str, Any]:
     """Generate (or continue) the dataset in ``out``; return its summary (also ``out/summary.json``).
-    ``margin`` is added to the security distance of every episode (learn.solver.solve_state)."""
+    ``margin`` is added to the security distance of every episode (learn.data.solver.solve_state)."""
     if margin < MARGIN:
         raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
     out = Path(out)
@@ -276,7 +277,7 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
     """Replay every stored episode in ``LayeredTraffic-v0`` from ``reset(seed=record's seed)``:
     observations to 1e-6, rewards (float32) and ends exactly, a last reward of at least the success
     reward; and one episode file per solved record, of the recorded length. Returns the problems."""
-    from learn.env import LayeredTrafficEnv
+    from learn.mdp.env import LayeredTrafficEnv
 
     out = Path(out)
     records = read_records(out)

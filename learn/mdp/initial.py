@@ -6,7 +6,7 @@ tenths in the first two thirds of its path, the cars of one path in the order of
 speed in tenths of [0, nominal speed]; redrawn until ``traffic.scenario.spacing_conflicts`` finds
 none). The env draws such an instance from a ``random.Random`` seeded by its own ``np_random``
 and, as a safeguard in floats, redraws while the instance breaks one of the env's three rules
-(:func:`learn.dynamics.collides`; ``spacing_conflicts`` checks the same rules exactly, rule 2
+(:func:`learn.mdp.dynamics.collides`; ``spacing_conflicts`` checks the same rules exactly, rule 2
 through any shared node included), so every initial state is safe; collisions after the first
 step remain possible, as in the paper.
 """
@@ -20,8 +20,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from learn.dynamics import Cars, collides
-from learn.layout import Layout
+from learn.mdp.dynamics import Cars, collides
+from learn.mdp.layout import Layout
 from traffic.random_instances import random_instance
 from traffic.scenario import Car, Scenario
 

@@ -11,7 +11,7 @@ distance driven from the path's first node.
 
 The three rules of section 2 hold on the YAML's *sections* (docs/traffic.md, "Semantics"), not on
 the pieces: between two cars they are precomputed per pair of cars and pair of route sections
-(``rule_kind``), so checking a state, or a step in continuous time (``learn.dynamics``), is table
+(``rule_kind``), so checking a state, or a step in continuous time (``learn.mdp.dynamics``), is table
 look-ups plus arithmetic. The piece legs (``leg_*``) give the observation's places.
 """
 
@@ -69,7 +69,7 @@ class Layout:
     leg_forward: np.ndarray
     pair_kind: np.ndarray
     """(n, n, K, K) the rules between car i on its piece leg ka and car j on its piece leg kb, as if
-    pieces were sections (``learn.complete`` reads them; the env's rules are ``rule_*``)."""
+    pieces were sections (``learn.data.complete`` reads them; the env's rules are ``rule_*``)."""
     pair_const: np.ndarray
     pair_ci: np.ndarray
     pair_cj: np.ndarray

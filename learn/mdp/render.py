@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageDraw
 
-from learn.dynamics import Cars, locate, min_gap, on_road
-from learn.layout import Layout
+from learn.mdp.dynamics import Cars, locate, min_gap, on_road
+from learn.mdp.layout import Layout
 
 WIDTH, HEIGHT, MARGIN = 640, 440, 40
 TITLE, LEGEND = 10, 10
@@ -34,7 +34,7 @@ def piece_ends(layout: Layout) -> np.ndarray:
 
 def too_close(layout: Layout, cars: Cars) -> list[tuple[int, int]]:
     """The pairs of cars on the road closer than the security distance now (the env's rule,
-    :func:`learn.dynamics.min_gap`, applied to each pair alone)."""
+    :func:`learn.mdp.dynamics.min_gap`, applied to each pair alone)."""
     road = np.flatnonzero(on_road(cars))
     out = []
     for k, i in enumerate(road):

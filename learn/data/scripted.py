@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.dataset_format import FIELDS, atomic_write_bytes, atomic_write_json, write_episode
+from learn.data.dataset_format import FIELDS, atomic_write_bytes, atomic_write_json, write_episode
 
 
 def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
@@ -48,6 +48,7 @@ def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
     summary = {"instances": instances, "solved": len(solved_steps), "solve_rate": len(solved_steps) / instances,
                "seconds_median": float(np.median(seconds)), "seconds_p90": float(np.percentile(seconds, 90)),
                "transitions": int(sum(solved_steps))}
+    # "generator" keeps the name the module had when such datasets were first made (learn.data.dataset does too).
     atomic_write_json(directory / "config.json", {"generator": "learn.scripted (full throttle, not the solver)",
                                                   "instances": instances, "seed": seed, "scenario": scenario})
     atomic_write_bytes(directory / "records.jsonl", "".join(_json_line(r) for r in records).encode())

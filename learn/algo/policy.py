@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from learn.config import Config
-from learn.td3 import Actor, Normalizer
+from learn.algo.config import Config
+from learn.algo.td3 import Actor, Normalizer
 
 POLICY_FILE = "policy.pt"
 
@@ -59,7 +59,7 @@ def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:
 def load_run_policy(run: Path, scenario: str | None) -> tuple[TorchPolicy, Config]:
     """:func:`load_torch_policy`, refusing a ``learn --scenario`` other than the run's own: a policy's
     inputs and outputs are those of the scenario it was trained on."""
-    from learn.layout import default_scenario_path
+    from learn.mdp.layout import default_scenario_path
 
     policy, config = load_torch_policy(run)
     if scenario is not None:

@@ -2,7 +2,7 @@
 
 TD3BC is TD3 with one change, in the actor loss: ``-lambda * Q(s, pi(s)) + (pi(s) - a)^2`` with
 ``lambda = alpha / mean|Q|`` computed on the batch and detached (a constant for the gradient). The
-hyper-parameters are those of appendix E (:class:`learn.config.Config`).
+hyper-parameters are those of appendix E (:class:`learn.algo.config.Config`).
 
 States enter the networks raw: each network starts with a fixed :class:`Normalizer` (the dataset's
 mean and std, TD3BC), so the same standardisation is applied to buffered, online, evaluation and
@@ -19,7 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from learn.config import Config
+from learn.algo.config import Config
 
 
 class Normalizer(nn.Module):

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from learn.dynamics import Rewards, observe, step
-from learn.initial import InitialState
-from learn.layout import Layout, resolve_layout
+from learn.mdp.dynamics import Rewards, observe, step
+from learn.mdp.initial import InitialState
+from learn.mdp.layout import Layout, resolve_layout
 
 SPEED_TOLERANCE = 1e-9
 """Slack allowed on the acceleration bounds of a given trajectory (float rounding)."""

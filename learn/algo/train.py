@@ -3,7 +3,7 @@
 One environment step, then one gradient step (TD3's update-to-data ratio of 1), for ``steps``
 steps. A run directory holds
 
-    config.json     the :class:`learn.config.Config` of the run
+    config.json     the :class:`learn.algo.config.Config` of the run
     versions.json   library versions, git commit
     eval.csv        one row per evaluation of the deterministic policy
     tb/             TensorBoard events
@@ -47,18 +47,18 @@ import numpy as np
 import torch
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.buffer import ReplayBuffer
-from learn.config import ALGORITHMS, Config
-from learn.dataset_format import (
+from learn.algo.buffer import ReplayBuffer
+from learn.algo.config import ALGORITHMS, Config
+from learn.algo.evaluate import run_episodes, summarize
+from learn.algo.policy import POLICY_FILE, policy_state
+from learn.algo.td3 import TD3
+from learn.data.dataset_format import (
     DatasetError,
     atomic_write_bytes,
     atomic_write_json,
     check_output,
     load_dataset,
 )
-from learn.evaluate import run_episodes, summarize
-from learn.policy import POLICY_FILE, policy_state
-from learn.td3 import TD3
 from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
 
 CHECKPOINT_FILE = "checkpoint.pt"
@@ -333,7 +333,7 @@ _OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "s
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("train", help="train TD3 or TD3BC (section 6, appendix E)", formatter_class=HelpFormatter,
                               description="Train TD3 (from scratch) or TD3BC (buffer seeded with --dataset). "
-                              "Defaults not shown come from learn.config.Config (or --config).")
+                              "Defaults not shown come from learn.algo.config.Config (or --config).")
     p.add_argument("--algo", choices=ALGORITHMS, help=f"default {Config.algo}")
     p.add_argument("--dataset", metavar="DIR", help="solver episodes (docs/dataset-format.md) to seed the buffer")
     p.add_argument("--steps", type=positive_int,

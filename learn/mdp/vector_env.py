@@ -1,7 +1,7 @@
 """Many ``LayeredTraffic-v0`` environments stepped at once in numpy (a Gymnasium VectorEnv).
 
 The dynamics, rules and rewards are the same functions as the scalar env's
-(:mod:`learn.dynamics`), applied to arrays of shape (num_envs, n_cars). Sub-environment i seeded
+(:mod:`learn.mdp.dynamics`), applied to arrays of shape (num_envs, n_cars). Sub-environment i seeded
 with ``seed + i`` behaves exactly like ``LayeredTrafficEnv`` reset with that seed.
 
 Autoreset is same-step (``AutoresetMode.SAME_STEP``): when sub-environment i terminates or
@@ -21,9 +21,9 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from learn.dynamics import Cars, Rewards, observe, step
-from learn.initial import sample_initial_state
-from learn.layout import Layout, resolve_layout
+from learn.mdp.dynamics import Cars, Rewards, observe, step
+from learn.mdp.initial import sample_initial_state
+from learn.mdp.layout import Layout, resolve_layout
 from traffic.scenario import Scenario
 
 

@@ -2,7 +2,7 @@
 
 ``solve_state`` builds the traffic scenario of the state (``InitialState.to_scenario``), runs
 ``traffic.solve.solve`` (time-optimal plan, z3 refinement, independent validation; sections 4
-and 5) and turns the refined speeds into an MDP episode with ``learn.episode.episode_from_speeds``
+and 5) and turns the refined speeds into an MDP episode with ``learn.mdp.episode.episode_from_speeds``
 (appendix D: the actions are the speed differences).
 
 Float safety (docs/dataset.md, "Float rounding"). The refinement is exact (rationals); the env
@@ -35,9 +35,9 @@ from fractions import Fraction
 import numpy as np
 import z3
 
-from learn.episode import Episode, episode_from_speeds
-from learn.initial import InitialState
-from learn.layout import Layout, resolve_layout
+from learn.mdp.episode import Episode, episode_from_speeds
+from learn.mdp.initial import InitialState
+from learn.mdp.layout import Layout, resolve_layout
 from traffic.refine import Encoding, car_tasks, encode, num, trajectory_of
 from traffic.scenario import Scenario
 from traffic.solve import solve

@@ -1,8 +1,8 @@
 """``LayeredTraffic-v0``: the traffic MDP of the paper's appendix D as a Gymnasium environment.
 
-Observation: 720 float32 (24 pieces x 6 slots x 5, see :func:`learn.dynamics.observe`); action: 9
-accelerations in [-1, 1] (see :func:`learn.dynamics.scale_action`); rewards and their bound:
-:class:`learn.dynamics.Rewards`; initial states: :mod:`learn.initial`. docs/env.md has it all.
+Observation: 720 float32 (24 pieces x 6 slots x 5, see :func:`learn.mdp.dynamics.observe`); action: 9
+accelerations in [-1, 1] (see :func:`learn.mdp.dynamics.scale_action`); rewards and their bound:
+:class:`learn.mdp.dynamics.Rewards`; initial states: :mod:`learn.mdp.initial`. docs/env.md has it all.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from learn.dynamics import Cars, Rewards, observe, on_road, step
-from learn.initial import InitialState, sample_instance
-from learn.layout import Layout, resolve_layout
-from learn.render import draw
+from learn.mdp.dynamics import Cars, Rewards, observe, on_road, step
+from learn.mdp.initial import InitialState, sample_instance
+from learn.mdp.layout import Layout, resolve_layout
+from learn.mdp.render import draw
 from traffic.scenario import Scenario
 
 

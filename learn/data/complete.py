@@ -29,8 +29,8 @@ from itertools import combinations
 
 import z3
 
-from learn.initial import InitialState
-from learn.layout import LINEAR, NONE, OPPOSITE, SAME_DIRECTION, Layout, resolve_layout
+from learn.mdp.initial import InitialState
+from learn.mdp.layout import LINEAR, NONE, OPPOSITE, SAME_DIRECTION, Layout, resolve_layout
 from traffic import refine
 from traffic.validate import validate
 

@@ -33,7 +33,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from learn.layout import Layout
+from learn.mdp.layout import Layout
 
 
 class Cars(NamedTuple):

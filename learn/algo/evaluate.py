@@ -2,7 +2,7 @@
 
 ``learn eval RUN/ --episodes N [--json] [--solver]`` plays the run's deterministic policy from the
 initial states ``reset(seed=S + i)``, i < N. With ``--solver`` the SWA-SMT solver solves the same
-states (``learn.dataset``'s per-instance task: plan, refinement, validation, replay in the env;
+states (``learn.data.dataset``'s per-instance task: plan, refinement, validation, replay in the env;
 one fresh process per instance, ``--solver-timeout`` seconds each): its success rate with the same
 interval, and the return and length of its solved episodes (the solver never plays an unsafe
 episode: an unsolved instance has no episode, so no collision either).
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from learn.vector_env import LayeredTrafficVectorEnv
+from learn.mdp.vector_env import LayeredTrafficVectorEnv
 from traffic.console import Progress, positive_int, positive_seconds, seed_number
 
 TEST_SEED = 2_000_000
@@ -99,8 +99,8 @@ def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, ep
 def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, scenario: str | None,
                   progress: bool = True) -> dict:
     """The SWA-SMT solver on the initial states ``reset(seed=first_seed + i)``, i < episodes."""
-    from learn.dataset import run_local
-    from learn.solver import MARGIN
+    from learn.data.dataset import run_local
+    from learn.data.solver import MARGIN
 
     tasks = [(i, first_seed + i, timeout, str(MARGIN), scenario) for i in range(episodes)]
     results = []
@@ -135,7 +135,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.policy import PolicyError, load_run_policy
+    from learn.algo.policy import PolicyError, load_run_policy
 
     try:
         policy, config = load_run_policy(Path(args.run), getattr(args, "scenario", None))

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from learn.config import Config
-from learn.dataset_format import atomic_write_bytes, check_output
+from learn.algo.config import Config
+from learn.data.dataset_format import atomic_write_bytes, check_output
 
 
 class PlotError(ValueError):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from learn.dataset_format import atomic_write_bytes
+from learn.data.dataset_format import atomic_write_bytes
 
 
 class NumpyPolicy:
@@ -39,7 +39,7 @@ class NumpyPolicy:
 
 def export_policy(run: Path, output: Path) -> None:
     """Write ``run``'s actor (``policy.pt``) as the .npz read by :class:`NumpyPolicy`."""
-    from learn.policy import load_torch_policy
+    from learn.algo.policy import load_torch_policy
 
     policy, _ = load_torch_policy(run)
     actor = policy.actor
@@ -61,7 +61,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.policy import PolicyError
+    from learn.algo.policy import PolicyError
 
     run = Path(args.run)
     output = Path(args.output) if args.output else run / "policy.npz"
