@@ -259,7 +259,7 @@ def test_dataset_and_solver_progress_lines(tmp_path, capsys, monkeypatch):
                        "--margin", "1")
     assert rc == 0 and "\r" not in err
     assert re.search(r"learn dataset \S+: 2/2 instances \(100%\)", err)
-    from learn.algo.evaluate import solver_report
+    from learn.compare import solver_report
 
     report = solver_report(2_000_000, 1, 20.0, 1, None)
     err = capsys.readouterr().err

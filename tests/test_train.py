@@ -12,6 +12,7 @@ import pytest
 import torch
 from learn_data import scripted_dataset, tiny_config
 
+from learn import compare
 from learn.algo import evaluate, train
 from learn.algo.config import Config
 from learn.algo.train import Trainer
@@ -118,10 +119,10 @@ def test_cli_train_then_eval(data, tmp_path, capsys):
     assert _cli(train, ["train", "--resume", "--out", str(run), "--steps", "100", "--no-progress"]) == 0
     assert Config.from_json(run / "config.json").steps == 100
     assert "finished at step 100" in capsys.readouterr().out
-    assert _cli(evaluate, ["eval", str(run), "--episodes", "10", "--json"]) == 0
+    assert _cli(compare, ["eval", str(run), "--episodes", "10", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["policy"]["episodes"] == 10 and report["algo"] == "td3bc" and report["solver"] is None
-    assert _cli(evaluate, ["eval", str(run), "--episodes", "10"]) == 0
+    assert _cli(compare, ["eval", str(run), "--episodes", "10"]) == 0
     assert "success" in capsys.readouterr().out
 
 
@@ -142,10 +143,10 @@ def test_cli_train_bad_input_exits_2(argv, message, tmp_path, capsys):
 
 
 def test_cli_eval_bad_input_exits_2(tmp_path, capsys):
-    assert _cli(evaluate, ["eval", str(tmp_path)]) == 2
+    assert _cli(compare, ["eval", str(tmp_path)]) == 2
     assert "no such file" in capsys.readouterr().err
     (tmp_path / "policy.pt").write_bytes(b"junk")
-    assert _cli(evaluate, ["eval", str(tmp_path)]) == 2
+    assert _cli(compare, ["eval", str(tmp_path)]) == 2
     assert "not a policy file" in capsys.readouterr().err
 
 

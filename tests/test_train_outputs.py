@@ -69,12 +69,11 @@ def test_play_bad_input_exits_2(runs, tmp_path):
 
 
 def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
-    from learn import experiment
-    from learn.algo import evaluate
+    from learn import compare, experiment
 
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--alpha", "-1"]) == 2
     assert "alpha must be positive" in capsys.readouterr().err
     assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
-    assert _cli(evaluate, ["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
+    assert _cli(compare, ["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
     assert "expected a whole number of at least 1" in capsys.readouterr().err
