@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import zipfile
 from pathlib import Path
 
 import lark
@@ -40,6 +41,11 @@ def test_installed_wheel_checks_a_model(tmp_path):
     run(sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", tmp_path / "dist", src,
         cwd=tmp_path)
     (wheel,) = (tmp_path / "dist").glob("*.whl")
+    with zipfile.ZipFile(wheel) as archive:  # every module, subpackages included (pyproject lists them)
+        shipped = set(archive.namelist())
+    sources = {p.relative_to(ROOT).as_posix() for package in ("swa", "traffic", "learn")
+               for p in (ROOT / package).rglob("*.py")}
+    assert sources - shipped == set()
 
     venv = tmp_path / "venv"
     run(sys.executable, "-m", "venv", "--without-pip", venv, cwd=tmp_path)

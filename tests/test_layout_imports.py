@@ -1,0 +1,134 @@
+"""learn/'s three concerns stand apart and their imports run one way (issue 13).
+
+``learn.mdp`` (the MDP of appendix D) imports neither ``learn.data`` nor ``learn.algo``;
+``learn.data`` (solver episodes and their files) imports ``learn.mdp``; ``learn.algo`` (TD3/TD3BC,
+training, policies) imports ``learn.mdp`` and, of ``learn.data``, only the file format. The modules
+above the three (the command line and the commands that tie them together) import any of them, and
+no module imports ``learn.cli``. Every import is read with ``ast``, lazy ones inside functions too.
+"""
+
+from __future__ import annotations
+
+import ast
+import tomllib
+from pathlib import Path
+
+import gymnasium
+import pytest
+
+import learn
+
+ROOT = Path(__file__).resolve().parent.parent
+LEARN = ROOT / "learn"
+
+ALLOWED = {
+    "learn.mdp": ("learn.mdp",),
+    "learn.data": ("learn.mdp", "learn.data"),
+    "learn.algo": ("learn.mdp", "learn.data.dataset_format", "learn.algo"),
+}
+"""What each subpackage may import from learn (besides the package ``learn`` itself, which only
+registers the env)."""
+
+TOP = {"learn", "learn.cli", "learn.compare", "learn.experiment", "learn.play"}
+"""The modules above the three subpackages."""
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def is_package(name: str) -> bool:
+    return (ROOT / Path(*name.split(".")) / "__init__.py").exists()
+
+
+def imported(name: str, tree: ast.AST) -> list[tuple[int, str]]:
+    """(line, module) for every import in ``tree`` of the module ``name``, relative ones resolved."""
+    package = name if is_package(name) else name.rpartition(".")[0]
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(anchor + ([base] if base else []))
+            for alias in node.names:  # `from learn import cli` imports the module learn.cli
+                sub = f"{base}.{alias.name}"
+                is_module = (ROOT / Path(*sub.split("."))).with_suffix(".py").exists() or is_package(sub)
+                found.append((node.lineno, sub if is_module else base))
+    return [(line, m) for line, m in found if m == "learn" or m.startswith("learn.")]
+
+
+def within(module: str, prefix: str) -> bool:
+    return module == prefix or module.startswith(prefix + ".")
+
+
+def violations(name: str, source: str) -> list[str]:
+    """The imports of module ``name`` (source text ``source``) that break the direction."""
+    layer = next((p for p in ALLOWED if within(name, p)), None)
+    bad = []
+    for line, target in imported(name, ast.parse(source)):
+        if within(target, "learn.cli"):
+            bad.append(f"{name}:{line} imports {target} (nothing imports the command line)")
+        elif layer is not None and target != "learn" and not any(within(target, p) for p in ALLOWED[layer]):
+            bad.append(f"{name}:{line} imports {target} ({layer} may import {', '.join(ALLOWED[layer])})")
+        elif name == "learn" and target != "learn":
+            bad.append(f"{name}:{line} imports {target} (the package itself only registers the env)")
+    return bad
+
+
+def modules() -> dict[str, Path]:
+    return {module_name(p): p for p in sorted(LEARN.rglob("*.py"))}
+
+
+def test_every_module_has_a_place():
+    names = modules()
+    assert len(names) > 20
+    unplaced = [n for n in names if n not in TOP and not any(within(n, p) for p in ALLOWED)]
+    assert unplaced == []
+    packages = {n for n in names if is_package(n)}
+    assert packages == {"learn", *ALLOWED}
+    for layer in ALLOWED:  # each subpackage holds real modules, not an empty shell
+        assert sum(within(n, layer) and n != layer for n in names) >= 4, layer
+
+
+def test_imports_run_one_way():
+    bad = [v for name, path in modules().items() for v in violations(name, path.read_text())]
+    assert bad == []
+
+
+@pytest.mark.parametrize(("name", "source"), [
+    ("learn.mdp.env", "from learn.algo.td3 import TD3"),
+    ("learn.mdp.env", "import learn.data.dataset_format"),
+    ("learn.mdp.render", "from ..data import solver"),
+    ("learn.data.dataset", "def f():\n    from learn.algo.policy import load_run_policy\n"),
+    ("learn.algo.evaluate", "def f():\n    from learn.data.dataset import run_local\n"),
+    ("learn.algo.train", "from learn.data import solver"),
+    ("learn.play", "from learn import cli"),
+    ("learn.experiment", "from learn.cli import main"),
+    ("learn", "from learn.mdp.env import LayeredTrafficEnv"),
+])
+def test_a_wrong_direction_is_caught(name, source):
+    assert len(violations(name, source)) == 1
+
+
+@pytest.mark.parametrize(("name", "source"), [
+    ("learn.mdp.env", "from . import dynamics\nfrom learn.mdp.layout import Layout\nimport traffic.scenario"),
+    ("learn.data.scripted", "import learn\nfrom learn.data.dataset_format import FIELDS\nfrom learn.mdp import env"),
+    ("learn.algo.buffer", "from learn.data.dataset_format import FIELDS\nfrom learn.mdp.layout import Layout"),
+    ("learn.compare", "from learn.data.dataset import run_local\nfrom learn.algo.policy import load_run_policy"),
+    ("learn.cli", "from learn import compare, experiment\nfrom learn.data import dataset"),
+])
+def test_the_right_direction_passes(name, source):
+    assert violations(name, source) == []
+
+
+def test_wheel_packages_and_env_entry_point_follow_the_layout():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    listed = set(config["tool"]["setuptools"]["packages"])
+    assert {n for n in modules() if is_package(n)} <= listed
+    entry = gymnasium.spec("LayeredTraffic-v0").entry_point
+    assert learn.__name__ == "learn" and within(entry.partition(":")[0], "learn.mdp")
+    assert gymnasium.make("LayeredTraffic-v0").unwrapped.__class__.__module__ == entry.partition(":")[0]
