@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import warnings
 from fractions import Fraction
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -249,4 +250,6 @@ def test_scenario_from_a_path_or_the_environment_variable(monkeypatch, tmp_path)
     monkeypatch.setenv(SCENARIO_ENV, str(path))
     assert default_scenario_path() == path
     monkeypatch.setenv(SCENARIO_ENV, str(tmp_path / "missing.yaml"))
-    assert default_scenario_path() != tmp_path / "missing.yaml"  # falls back to the checkout's copy
+    monkeypatch.chdir(tmp_path)  # not the working directory's copy: the checkout's, found from the module
+    checkout = Path(__file__).resolve().parent.parent / "models/traffic/paper.yaml"
+    assert default_scenario_path().resolve() == checkout.resolve()

@@ -308,7 +308,7 @@ def _atomic_torch_save(obj, path: Path) -> None:
 def versions() -> dict[str, str]:
     import gymnasium
 
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     try:
         commit = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
                                 timeout=5).stdout.strip()

@@ -38,7 +38,7 @@ def default_scenario_path() -> Path:
     """``models/traffic/paper.yaml``: from $LAYERED_TRAFFIC_SCENARIO, the source checkout, or the
     working directory, in this order."""
     candidates = [Path(p) for p in (os.environ.get(SCENARIO_ENV),) if p]
-    candidates += [Path(__file__).resolve().parent.parent / "models/traffic/paper.yaml",
+    candidates += [Path(__file__).resolve().parents[2] / "models/traffic/paper.yaml",
                    Path.cwd() / "models/traffic/paper.yaml"]
     for path in candidates:
         if path.is_file():
