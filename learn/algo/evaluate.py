@@ -1,0 +1,84 @@
+"""Evaluation of a policy (section 6): success rate with a Wilson interval, collisions, return, length.
+
+:func:`run_episodes` plays a deterministic policy from the initial states ``reset(seed=S + i)``, i < N;
+:func:`summarize` reduces the outcomes. A successful episode has return >= 2000 (appendix D), i.e.
+the env's ``success`` flag. The ``learn eval`` command, which also runs the solver, is ``learn.compare``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from learn.mdp.vector_env import LayeredTrafficVectorEnv
+
+TEST_SEED = 2_000_000
+"""Default first seed of ``learn eval``: states apart from training (random seeds < 2^31 are drawn for
+training episodes) and from the evaluations during training (``Config.eval_seed`` = 1e6 onwards)."""
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """Per episode: success, collision, return, length (arrays of the same length)."""
+
+    success: np.ndarray
+    collision: np.ndarray
+    returns: np.ndarray
+    lengths: np.ndarray
+
+
+@dataclass(frozen=True)
+class Summary:
+    episodes: int
+    success_rate: float
+    success_low: float
+    success_high: float
+    """95% Wilson score interval of the success rate."""
+    collision_rate: float
+    mean_return: float
+    mean_length: float
+
+
+def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95% for the default z)."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    low = 0.0 if successes == 0 else max(0.0, centre - half)  # exactly 0 and 1, not 5.55e-17 off
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return round(low, 12), round(high, 12)
+
+
+def summarize(outcomes: Outcomes) -> Summary:
+    n = len(outcomes.success)
+    wins = int(outcomes.success.sum())
+    low, high = wilson_interval(wins, n)
+    return Summary(n, wins / n, low, high, float(outcomes.collision.mean()), float(outcomes.returns.mean()),
+                   float(outcomes.lengths.mean()))
+
+
+def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
+                 scenario: str | None = None) -> Outcomes:
+    """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``.
+
+    The episodes run side by side in :class:`LayeredTrafficVectorEnv`, whose sub-environment i is
+    ``LayeredTraffic-v0`` reset with seed ``first_seed + i``.
+    """
+    env = LayeredTrafficVectorEnv(episodes, scenario=scenario)
+    obs, _ = env.reset(seed=[first_seed + i for i in range(episodes)])
+    running = np.ones(episodes, dtype=bool)
+    success, collision = np.zeros(episodes, dtype=bool), np.zeros(episodes, dtype=bool)
+    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
+    while running.any():
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        returns[running] += reward[running]
+        lengths[running] += 1
+        success |= running & info["success"]
+        collision |= running & info["collision"]
+        running &= ~(terminated | truncated)
+    return Outcomes(success, collision, returns, lengths)
