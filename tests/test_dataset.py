@@ -18,10 +18,11 @@ from learn import cli
 from learn.dataset import RESULT_KEYS, generate, instance_seed, verify
 from learn.dataset_format import load_dataset, read_records
 
-SEED, INSTANCES, TIMEOUT = 3, 4, 300.0
-"""Dataset seed 3: its first instances are all solved in a few seconds, far from the limit even on
-a loaded machine (one of them took over 60 s beside other jobs: a timeout there broke the
-comparison)."""
+SEED, INSTANCES, TIMEOUT = 3, 3, 300.0
+"""Dataset seed 3: its first instances are all solved (64, 58 and 67 steps at time_step 1) in 1.5
+to 9 s each (2026-12-15, 2 cores beside other jobs), far from the limit even on a loaded machine (a
+timeout there would break the comparison). Three instances: the killed run stops after the first
+and before the last."""
 
 
 def result(directory: Path) -> tuple[list[tuple], dict[str, dict[str, bytes]]]:
