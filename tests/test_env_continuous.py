@@ -1,7 +1,9 @@
 """The env's collision test is the continuous-time semantics (docs/traffic.md, "Semantics"), in
 float64: on random episodes its per-step collision flag equals "the exact validator
 (``traffic.validate.check_motions``) finds a violation within that step", the float episode
-converted to exact rationals; and hand-set pass-throughs between two steps are collisions."""
+converted to exact rationals; and hand-set violations between two step instants are collisions (at
+the default time_step 1: through a node, before a goal; a pass-through on one section needs a
+longer step, pinned to time_step 3)."""
 
 from __future__ import annotations
 
