@@ -44,7 +44,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import cache
+from functools import cache, partial
 from itertools import combinations
 from math import floor
 
@@ -501,8 +501,7 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
         cap = horizon_cap(tasks, params, tolerance)
         if cap < bound:
             continue
-        solver, enc = solver_for(tolerance, cap)
-        status, trajectory = _search(solver, enc, bound, deadline, attempts, params.time_step)
+        status, trajectory = _search(partial(solver_for, tolerance), cap, bound, deadline, attempts, params.time_step)
         if status != "infeasible" or tolerance is None:
             break
         if tolerance == levels[0] and params.episode_steps >= bound:
@@ -517,14 +516,19 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
                       sum(a.seconds for a in attempts))
 
 
-def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None, attempts: list[Attempt],
+def _search(solver_for, cap: int, bound: int, deadline: float | None, attempts: list[Attempt],
             time_step: Fraction) -> tuple[str, Trajectory | None]:
-    """The fewest steps from ``bound`` up to the encoding's horizon. The bound first, then one step
-    more (together the answer of most instances: docs/benchmarks.md, refinement); if both are unsat,
-    the cap: unsat there means no horizon helps (relax at once), sat gives a model whose arrival step
-    bounds the answer from above; then bisection between the two, which finds the same minimal
-    horizon as the paper's linear search (a solution at N is one at N + 1: cars at their goals stay
-    there) with fewer checks."""
+    """The fewest steps from ``bound`` up to ``cap``. The bound first, then one step more (together
+    the answer of most instances: docs/benchmarks.md, refinement), on the problem encoded up to
+    ``bound + 1`` only (smaller, so faster to parse and to check; a solution there is one of the
+    larger problem: the steps after it only hold cars at their goals or beyond); if both are
+    unsat, the problem up to ``cap``, checked at ``cap``: unsat there means no horizon helps (relax
+    at once), sat gives a model whose arrival step bounds the answer from above; then bisection
+    between the two, which finds the same minimal horizon as the paper's linear search (a
+    solution at N is one at N + 1: cars at their goals stay there) with fewer checks.
+    ``solver_for(horizon)`` builds a solver and its encoding."""
+    solver, enc = solver_for(min(cap, bound + 1))
+
     def check(horizon: int) -> str:
         attempts.append(_check(solver, enc, horizon, deadline))
         return attempts[-1].result
@@ -533,14 +537,14 @@ def _search(solver: z3.Solver, enc: Encoding, bound: int, deadline: float | None
         verdict = check(horizon)
         if verdict == "sat":
             return "solved", trajectory_of(enc, solver.model(), time_step)
-        if verdict == "unknown" or horizon == enc.horizon:
+        if verdict == "unknown" or horizon == cap:
             return ("timeout" if verdict == "unknown" else "infeasible"), None
-    bound += 1
-    verdict = check(enc.horizon)
+    solver, enc = solver_for(cap)
+    verdict = check(cap)
     if verdict != "sat":
         return ("timeout" if verdict == "unknown" else "infeasible"), None
     best = trajectory_of(enc, solver.model(), time_step)
-    low = bound  # unsat
+    low = bound + 1  # unsat
     while best.steps - low > 1:
         middle = (low + best.steps) // 2
         verdict = check(middle)
