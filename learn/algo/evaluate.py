@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from learn.mdp.dynamics import Cars
+from learn.mdp.shield import Shield, recoverable
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
 
 TEST_SEED = 2_000_000
@@ -22,12 +24,18 @@ training episodes) and from the evaluations during training (``Config.eval_seed`
 
 @dataclass(frozen=True)
 class Outcomes:
-    """Per episode: success, collision, return, length (arrays of the same length)."""
+    """Per episode: success, collision, return, length, stall (the step limit without success),
+    whether the initial state is recoverable (``learn.mdp.shield``), and the decisions the shield
+    overrode (0 without a shield); arrays of the same length."""
 
     success: np.ndarray
     collision: np.ndarray
     returns: np.ndarray
     lengths: np.ndarray
+    stalled: np.ndarray
+    recoverable: np.ndarray
+    overrides: np.ndarray
+    shield: bool = False
 
 
 @dataclass(frozen=True)
@@ -40,6 +48,15 @@ class Summary:
     collision_rate: float
     mean_return: float
     mean_length: float
+    stall_rate: float
+    """Episodes that reached the step limit without success (and so without collision)."""
+    recoverable_rate: float
+    """Initial states that are recoverable (learn.mdp.shield): the shield's guarantee covers these."""
+    collisions_from_recoverable: int
+    """Collisions from recoverable initial states: 0 whenever ``shield`` (the guarantee)."""
+    shield: bool
+    override_rate: float | None
+    """With the shield, the share of decisions it replaced; None without."""
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -58,27 +75,40 @@ def summarize(outcomes: Outcomes) -> Summary:
     n = len(outcomes.success)
     wins = int(outcomes.success.sum())
     low, high = wilson_interval(wins, n)
-    return Summary(n, wins / n, low, high, float(outcomes.collision.mean()), float(outcomes.returns.mean()),
-                   float(outcomes.lengths.mean()))
+    o = outcomes
+    return Summary(n, wins / n, low, high, float(o.collision.mean()), float(o.returns.mean()), float(o.lengths.mean()),
+                   float(o.stalled.mean()), float(o.recoverable.mean()), int((o.collision & o.recoverable).sum()),
+                   o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None)
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
-                 scenario: str | None = None) -> Outcomes:
-    """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``.
+                 scenario: str | None = None, shield: bool = False) -> Outcomes:
+    """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``,
+    through :class:`learn.mdp.shield.Shield` if ``shield``.
 
     The episodes run side by side in :class:`LayeredTrafficVectorEnv`, whose sub-environment i is
     ``LayeredTraffic-v0`` reset with seed ``first_seed + i``.
     """
     env = LayeredTrafficVectorEnv(episodes, scenario=scenario)
     obs, _ = env.reset(seed=[first_seed + i for i in range(episodes)])
+    guard = Shield(env.layout) if shield else None
+    start_ok = recoverable(env.layout, env.cars)
     running = np.ones(episodes, dtype=bool)
-    success, collision = np.zeros(episodes, dtype=bool), np.zeros(episodes, dtype=bool)
-    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=np.int64)
+    success, collision, stalled = (np.zeros(episodes, dtype=bool) for _ in range(3))
+    returns, lengths, overrides = np.zeros(episodes), np.zeros(episodes, dtype=np.int64), np.zeros(episodes, np.int64)
     while running.any():
-        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        action = policy(obs)
+        if guard is not None:
+            live = np.flatnonzero(running)  # finished rows restarted: no need to shield them
+            decision = guard.filter(Cars(*(f[live] for f in env.cars)), action[live])
+            action = np.array(action, dtype=np.float32)
+            action[live] = decision.action
+            overrides[live] += decision.overridden
+        obs, reward, terminated, truncated, info = env.step(action)
         returns[running] += reward[running]
         lengths[running] += 1
         success |= running & info["success"]
         collision |= running & info["collision"]
+        stalled |= running & truncated
         running &= ~(terminated | truncated)
-    return Outcomes(success, collision, returns, lengths)
+    return Outcomes(success, collision, returns, lengths, stalled, start_ok, overrides, shield)
