@@ -1,12 +1,13 @@
 """``learn eval`` (section 6): a policy and the solver on the same initial states (success rate with a
 Wilson interval, collisions, return, length).
 
-``learn eval RUN/ --episodes N [--json] [--solver]`` plays the run's deterministic policy from the
-initial states ``reset(seed=S + i)``, i < N. With ``--solver`` the SWA-SMT solver solves the same
-states (``learn.data.dataset``'s per-instance task: plan, refinement, validation, replay in the env;
-one fresh process per instance, ``--solver-timeout`` seconds each): its success rate with the same
-interval, and the return and length of its solved episodes (the solver never plays an unsafe
-episode: an unsolved instance has no episode, so no collision either).
+``learn eval RUN/|POLICY.npz --episodes N [--json] [--solver] [--shield]`` plays the deterministic policy
+of a run directory (``learn train``) or of an exported file (``learn export``) from the initial states
+``reset(seed=S + i)``, i < N, through the runtime shield (``learn.mdp.shield``) with ``--shield``. With
+``--solver`` the SWA-SMT solver solves the same states (``learn.data.dataset``'s per-instance task: plan,
+refinement, validation, replay in the env; one fresh process per instance, ``--solver-timeout`` seconds
+each): its success rate with the same interval, and the return and length of its solved episodes (the
+solver never plays an unsafe episode: an unsolved instance has no episode, so no collision either).
 The policy's rollout and statistics are ``learn.algo.evaluate``; this module ties them to the solver
 (``learn.data``), which is why it sits above both.
 """
@@ -16,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -52,9 +54,39 @@ def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, 
             "mean_length_solved": float(np.mean([len(r["arrays"]["rewards"]) for r in solved])) if solved else None}
 
 
+def load_policy(path: Path, scenario: str | None) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
+    """A run directory's policy or an exported .npz: (batch of observations -> actions, {algo, seed,
+    scenario}); a scenario other than the policy's own is refused. Raises ``PolicyError``."""
+    from learn.algo.export import NumpyPolicy, NumpyPolicyError
+    from learn.algo.policy import PolicyError, load_run_policy
+    from learn.mdp.layout import default_scenario_path, resolve_layout
+
+    if path.is_dir() or path.suffix != ".npz":
+        policy, config = load_run_policy(path, scenario)
+        return policy.act, {"algo": config.algo, "seed": config.seed, "scenario": config.scenario}
+    try:
+        exported = NumpyPolicy(path)
+    except NumpyPolicyError as e:
+        raise PolicyError(str(e)) from None
+    config = exported.meta.get("config", {})
+    own = config.get("scenario", scenario)
+    if scenario is not None and Path(scenario).resolve() != Path(own or default_scenario_path()).resolve():
+        raise PolicyError(f"--scenario {scenario}: {path} was trained on {own or default_scenario_path()}; a policy "
+                          "runs on its own scenario (leave out --scenario)")
+    try:
+        layout = resolve_layout(own)
+    except (OSError, ValueError) as e:
+        raise PolicyError(f"{path}: its scenario {own}: {e}") from None
+    if (exported.obs_dim, exported.act_dim) != (layout.obs_size, layout.n_cars):
+        raise PolicyError(f"{path}: a policy of {exported.obs_dim} observations and {exported.act_dim} actions, the "
+                          f"scenario has {layout.obs_size} and {layout.n_cars}")
+    return exported.act, {"algo": config.get("algo"), "seed": config.get("seed"), "scenario": own}
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval", help="evaluate a trained policy (and the solver) on fresh initial states")
-    p.add_argument("run", help="a run directory written by `learn train`")
+    p.add_argument("run", help="a run directory written by `learn train` or a policy .npz of `learn export`")
+    p.add_argument("--shield", action="store_true", help="play through the runtime safety shield (docs/shield.md)")
     p.add_argument("--episodes", type=positive_int, default=200, help="initial states")
     p.add_argument("--seed", type=seed_number, default=TEST_SEED, help="first reset seed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -66,17 +98,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.algo.policy import PolicyError, load_run_policy
+    from learn.algo.policy import PolicyError
 
     try:
-        policy, config = load_run_policy(Path(args.run), getattr(args, "scenario", None))
+        act, info = load_policy(Path(args.run), getattr(args, "scenario", None))
     except PolicyError as e:
         print(f"learn eval: error: {e}", file=sys.stderr)
         return 2
-    summary = summarize(run_episodes(policy.act, args.seed, args.episodes, config.scenario))
-    report = {"run": str(args.run), "algo": config.algo, "seed": config.seed, "first_reset_seed": args.seed,
-              "policy": asdict(summary),
-              "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, config.scenario,
+    summary = summarize(run_episodes(act, args.seed, args.episodes, info["scenario"], shield=args.shield))
+    report = {"run": str(args.run), "algo": info["algo"], "seed": info["seed"], "first_reset_seed": args.seed,
+              "shield": args.shield, "policy": asdict(summary),
+              "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, info["scenario"],
                                       not args.no_progress)
               if args.solver else None}
     if args.json:
@@ -87,12 +119,15 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _text(report: dict) -> str:
-    lines = [f"{report['run']}: {report['algo']} seed {report['seed']}, initial states "
+    lines = [f"{report['run']}: {report['algo'] or 'policy'} seed {report['seed']}, initial states "
              f"reset(seed={report['first_reset_seed']} + i)"]
     s = report["policy"]
-    lines.append(f"  policy  success {_rate(s)} over {s['episodes']} episodes, collisions "
-                 f"{100 * s['collision_rate']:.1f}%, mean return {s['mean_return']:.1f}, mean length "
-                 f"{s['mean_length']:.1f}")
+    shielded = (f", shield replaced {100 * s['override_rate']:.1f}% of decisions, collisions from recoverable "
+                f"initial states {s['collisions_from_recoverable']}" if s["shield"] else "")
+    lines.append(f"  policy{' + shield' if s['shield'] else ''}  success {_rate(s)} over {s['episodes']} episodes, "
+                 f"collisions {100 * s['collision_rate']:.1f}%, stalls {100 * s['stall_rate']:.1f}%, mean return "
+                 f"{s['mean_return']:.1f}, mean length {s['mean_length']:.1f}; {100 * s['recoverable_rate']:.1f}% "
+                 f"of the initial states recoverable{shielded}")
     s = report["solver"]
     if s is None:
         lines.append(f"  solver  {SOLVER_NOT_RUN}")

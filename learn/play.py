@@ -1,6 +1,8 @@
-"""``learn play RUN/ --seed S -o episode.gif|html``: one episode of a trained policy, drawn by the env's render().
+"""``learn play RUN/|POLICY.npz --seed S -o episode.gif|html [--shield]``: one episode of a trained policy,
+drawn by the env's render().
 
-The episode starts from ``reset(seed=S)`` and follows the deterministic policy. Each frame is the env's
+The episode starts from ``reset(seed=S)`` and follows the deterministic policy of a run directory or of
+an exported .npz, through the runtime shield (``learn.mdp.shield``) with ``--shield``. Each frame is the env's
 render(): a title with the step and the time, a legend of the paths, cars closer than the security
 distance ringed in red and COLLISION in the title on a collision. A ``.gif`` is an
 animation (4 frames per second, the env's ``render_fps``); an ``.html`` file is a self-contained page
@@ -22,23 +24,30 @@ from PIL import Image
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.data.dataset_format import atomic_write_bytes, check_output
+from learn.mdp.shield import Shield
 from traffic.console import seed_number
 
 
-def play_episode(policy, seed: int, scenario: str | None = None) -> tuple[list[np.ndarray], dict]:
-    """Frames (initial state, then after every step) and the outcome of one episode."""
+def play_episode(act, seed: int, scenario: str | None = None, shield: bool = False) -> tuple[list[np.ndarray], dict]:
+    """Frames (initial state, then after every step) and the outcome of one episode of ``act``
+    (observation -> action), through :class:`learn.mdp.shield.Shield` if ``shield``."""
     env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array")
     obs, _ = env.reset(seed=seed)
-    frames, total, steps = [env.render()], 0.0, 0
+    guard = Shield(env.unwrapped.layout) if shield else None
+    frames, total, steps, overrides = [env.render()], 0.0, 0, 0
     while True:
-        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        action = act(obs)
+        if guard is not None:
+            decision = guard.filter(env.unwrapped.cars, action)
+            action, overrides = decision.action, overrides + int(decision.overridden)
+        obs, reward, terminated, truncated, info = env.step(action)
         frames.append(env.render())
         total, steps = total + reward, steps + 1
         if terminated or truncated:
             break
     outcome = "success" if info["success"] else "collision" if info["collision"] else "time limit"
     return frames, {"seed": seed, "outcome": outcome, "return": total, "steps": steps,
-                    "fps": env.metadata["render_fps"]}
+                    "fps": env.metadata["render_fps"], "shield_overrides": overrides if shield else None}
 
 
 def gif_bytes(frames: list[np.ndarray], fps: int) -> bytes:
@@ -57,14 +66,16 @@ def html_page(gif: bytes, title: str, caption: str) -> bytes:
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("play", help="draw one episode of a trained policy (.gif or .html)")
-    p.add_argument("run", help="a run directory written by `learn train`")
+    p.add_argument("run", help="a run directory written by `learn train` or a policy .npz of `learn export`")
     p.add_argument("--seed", type=seed_number, default=0, help="reset seed of the episode")
+    p.add_argument("--shield", action="store_true", help="play through the runtime safety shield (docs/shield.md)")
     p.add_argument("-o", "--output", required=True, help="episode.gif or episode.html")
     p.set_defaults(func=main)
 
 
 def main(args: argparse.Namespace) -> int:
-    from learn.algo.policy import PolicyError, load_run_policy
+    from learn.algo.policy import PolicyError
+    from learn.compare import load_policy
 
     output = Path(args.output)
     if output.suffix.lower() not in (".gif", ".html"):
@@ -72,14 +83,15 @@ def main(args: argparse.Namespace) -> int:
         return 2
     try:
         check_output(output)
-        policy, config = load_run_policy(Path(args.run), getattr(args, "scenario", None))
+        act, info = load_policy(Path(args.run), getattr(args, "scenario", None))
     except (PolicyError, OSError) as e:
         print(f"learn play: error: {e}", file=sys.stderr)
         return 2
-    frames, outcome = play_episode(policy, args.seed, config.scenario)
+    frames, outcome = play_episode(act, args.seed, info["scenario"], args.shield)
     gif = gif_bytes(frames, outcome["fps"])
-    caption = (f"{config.algo} (seed {config.seed}) from reset(seed={args.seed}): {outcome['outcome']} after "
-               f"{outcome['steps']} steps, return {outcome['return']:.1f}")
+    shielded = f" with the shield ({outcome['shield_overrides']} decisions replaced)" if args.shield else ""
+    caption = (f"{info['algo'] or 'policy'} (seed {info['seed']}) from reset(seed={args.seed}){shielded}: "
+               f"{outcome['outcome']} after {outcome['steps']} steps, return {outcome['return']:.1f}")
     atomic_write_bytes(output, gif if output.suffix.lower() == ".gif" else html_page(gif, str(args.run), caption))
     print(f"wrote {output}: {caption}")
     return 0

@@ -2,17 +2,26 @@
 
 ``learn export RUN/ [-o policy.npz]`` writes the arrays ``mean``, ``std`` (the dataset's state
 normalisation, part of the policy), ``w0, b0, ..., wK, bK`` (the linear layers, ``y = x @ w + b``,
-ReLU between them, tanh after the last). :class:`NumpyPolicy` needs only numpy:
+ReLU between them, tanh after the last) and ``meta`` (a JSON string: the run's config, so ``learn
+eval`` reports the algorithm and seed and runs on the run's scenario). :class:`NumpyPolicy` needs
+only numpy:
 
     policy = NumpyPolicy("policy.npz")
     action = policy.act(observation)          # (720,) float32 -> (9,) float32 in [-1, 1]
+
+With the runtime shield (``learn.mdp.shield``, docs/shield.md) the runner decides from the state:
+
+    controller = ShieldedPolicy(NumpyPolicy("policy.npz"), default_layout())
+    action = controller.decide(cars).action   # learn.mdp.dynamics.Cars -> (9,) float32
 """
 
 from __future__ import annotations
 
 import argparse
 import io
+import json
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -20,14 +29,39 @@ import numpy as np
 from learn.data.dataset_format import atomic_write_bytes
 
 
+class NumpyPolicyError(ValueError):
+    """A file that is not a policy written by ``learn export``."""
+
+
 class NumpyPolicy:
     """tanh(MLP((obs - mean) / std)) with float32 numpy arrays."""
 
     def __init__(self, path: str | Path) -> None:
-        with np.load(path, allow_pickle=False) as npz:
-            self.mean, self.std = npz["mean"], npz["std"]
-            layers = len([k for k in npz.files if k.startswith("w")])
-            self.weights = [(npz[f"w{k}"], npz[f"b{k}"]) for k in range(layers)]
+        try:
+            with np.load(path, allow_pickle=False) as npz:
+                self.mean, self.std = npz["mean"], npz["std"]
+                layers = len([k for k in npz.files if k[0] == "w" and k[1:].isdigit()])
+                self.weights = [(npz[f"w{k}"], npz[f"b{k}"]) for k in range(layers)]
+                self.meta = json.loads(str(npz["meta"])) if "meta" in npz.files else {}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
+            raise NumpyPolicyError(f"{path}: not a policy written by `learn export` ({type(e).__name__}: {e})"
+                                   ) from None
+        shapes = [self.mean.shape, self.std.shape] + [a.shape for layer in self.weights for a in layer]
+        width = self.mean.shape[0] if self.mean.ndim == 1 else -1
+        for k, (w, b) in enumerate(self.weights):
+            if w.ndim != 2 or b.shape != (w.shape[1],) or w.shape[0] != width:
+                raise NumpyPolicyError(f"{path}: layer w{k}/b{k} does not fit (array shapes {shapes})")
+            width = w.shape[1]
+        if not self.weights or self.std.shape != self.mean.shape or not isinstance(self.meta, dict):
+            raise NumpyPolicyError(f"{path}: expected mean, std, w0, b0, ... (arrays {shapes})")
+
+    @property
+    def obs_dim(self) -> int:
+        return self.mean.shape[0]
+
+    @property
+    def act_dim(self) -> int:
+        return self.weights[-1][0].shape[1]
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         x = (np.asarray(obs, dtype=np.float32) - self.mean) / self.std
@@ -41,9 +75,10 @@ def export_policy(run: Path, output: Path) -> None:
     """Write ``run``'s actor (``policy.pt``) as the .npz read by :class:`NumpyPolicy`."""
     from learn.algo.policy import load_torch_policy
 
-    policy, _ = load_torch_policy(run)
+    policy, config = load_torch_policy(run)
     actor = policy.actor
-    arrays = {"mean": actor.normalizer.mean.numpy(), "std": actor.normalizer.std.numpy()}
+    arrays = {"mean": actor.normalizer.mean.numpy(), "std": actor.normalizer.std.numpy(),
+              "meta": np.array(json.dumps({"config": config.to_dict()}))}
     linears = [m for m in actor.net if hasattr(m, "weight")]
     for k, layer in enumerate(linears):
         arrays[f"w{k}"] = layer.weight.detach().numpy().T.copy()
