@@ -7,11 +7,10 @@ rule (:func:`learn.mdp.dynamics.crosses`) holds on each of its steps, computed b
 every car on the road stands (a standing, collision-free state stays so forever).
 
 :meth:`Shield.filter` keeps the policy's action a when the next state ``move(s, a)`` is
-recoverable; otherwise it tries alternatives in tiers of growing change (one car braked or at full
-throttle; two cars braked; all cars but one braked, and full brake) and takes, in the first tier
-that has one, the recoverable candidate closest to a (L1 over the cars on the road). When no
-candidate is recoverable it takes the *safest*: the one whose braking continuation stays safe for
-the most steps, then the closest.
+recoverable; otherwise it tries alternatives (one car braked or at full throttle; all cars braked
+but one; full brake; the cars that may go alone going together) and takes the recoverable
+candidate closest to a (L1 over the cars on the road). When no candidate is recoverable it takes
+the *safest*: the one whose braking continuation stays safe for the most steps, then the closest.
 
 Guarantee (exact with respect to the env's float verdict, which is the exact validator's away from
 ties at a gap of exactly e; docs/env.md): the positions of a step come from the speeds before the
@@ -50,13 +49,15 @@ def braking_safety(layout: Layout, cars: Cars) -> np.ndarray:
     """Number of leading safe steps of the braking continuation from ``cars``, 0 to horizon + 1
     (batch shape); horizon + 1 means recoverable."""
     horizon = brake_horizon(layout)
-    states = [cars]
+    stacked = Cars(*(np.empty((horizon + 1,) + np.shape(f), dtype=np.asarray(f).dtype) for f in cars))
+    for field, value in zip(stacked, cars, strict=True):
+        field[0] = value
     brake = np.full(layout.n_cars, -1.0)
-    for _ in range(horizon):
-        states.append(move(layout, states[-1], brake))
-    stacked = Cars(*(np.stack(field) for field in zip(*states, strict=True)))
+    for k in range(horizon):
+        for field, value in zip(stacked, move(layout, Cars(*(f[k] for f in stacked)), brake), strict=True):
+            field[k + 1] = value
     safe = ~crosses(layout, stacked)  # (horizon + 1, ...batch)
-    last = states[-1]
+    last = Cars(*(f[-1] for f in stacked))
     safe[-1] &= ~(on_road(last) & (last.speed > 0)).any(-1)
     return np.cumprod(safe, axis=0).sum(0)
 
@@ -74,12 +75,12 @@ def brake_horizon(layout: Layout) -> int:
 class Shield:
     """:meth:`filter` a policy's actions (one state or a batch) so that recoverable states stay so.
 
-    Candidates, in stages (each on the rows not settled by a recoverable candidate yet): (1) one car
-    changed: braked (-1) or at full throttle (+1); (2) every car braked but one, which keeps its
-    action, and full brake; (3) the cars whose "all but me braked" candidate of (2) is recoverable
-    keep their actions together, the others brake (tried when two or more such cars exist: it
-    changes fewer cars than any candidate of (2)). A stage's best candidate replaces the best so
-    far when it is safer, or as safe and closer.
+    Candidates, in two stages: (1) one car changed, braked (-1) or at full throttle (+1); every car
+    braked but one, which keeps its action; full brake; (2) the cars whose "all but me braked"
+    candidate is recoverable keep their actions together, the others brake (tried when two or more
+    such cars exist). The chosen candidate is the safest (its braking continuation safe for the
+    most steps: recoverable first), then the closest to the proposal (L1 over the cars on the road),
+    then the first in this order.
     """
 
     def __init__(self, layout: Layout) -> None:
@@ -87,8 +88,9 @@ class Shield:
         self.horizon = brake_horizon(layout)
         n = layout.n_cars
         eye = np.eye(n, dtype=np.int8)
-        self.singles = np.concatenate([-eye, eye])  # (2n, n): -1 brake the car, +1 full throttle, 0 keep
-        self.all_but_one = np.concatenate([eye - 1, -np.ones((1, n), np.int8)])  # (n + 1, n); the last: full brake
+        # (3n + 1, n) overrides, -1 brake the car, +1 full throttle, 0 keep: one car braked, one car at
+        # full throttle, all cars braked but one, full brake
+        self.first = np.concatenate([-eye, eye, eye - 1, -np.ones((1, n), np.int8)])
         self.scale = 4.0 * n + 4  # > twice any change (at most 2 per car): safety first, then closeness
 
     def filter(self, cars: Cars, action: np.ndarray) -> Decision:
@@ -113,12 +115,13 @@ class Shield:
         best = np.full(len(proposed), -np.inf)  # safety * scale - change of the best candidate so far
         settled = (self.horizon + 1) * self.scale - self.scale / 2
 
-        def attempt(overrides: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-            """Try ``overrides`` (C, n) or (R, C, n) on ``rows``; (row, candidate, recoverable) tried."""
+        def attempt(overrides: np.ndarray, rows: np.ndarray, useful: np.ndarray | bool = True):
+            """Try ``overrides`` (C, n) or (R, C, n) on ``rows`` where ``useful`` (R, C); return the
+            (row, candidate, recoverable) tried."""
             own = proposed[rows, None]
             candidates = np.where(overrides == -1, np.float32(-1), np.where(overrides == 1, np.float32(1), own))
             change = np.where(road[rows, None], np.abs(candidates - own), 0.0).sum(-1)
-            r, c = np.nonzero(change > 0)  # a candidate that changes nothing on the road is the proposal
+            r, c = np.nonzero((change > 0) & useful)  # a candidate that changes nothing is the proposal
             if not len(r):
                 return r, c, np.zeros(0, dtype=bool)
             tried = candidates[r, c]
@@ -130,16 +133,16 @@ class Shield:
             best[rows[r[top]]], chosen[rows[r[top]]] = key[top], tried[top]
             return rows[r], c, safety == self.horizon + 1
 
-        everyone = np.arange(len(proposed))
-        attempt(self.singles, everyone)
-        rows = np.flatnonzero(best < settled)
-        if len(rows):
-            r, c, ok = attempt(self.all_but_one, rows)
-            alone = np.zeros(road.shape, dtype=bool)  # car i may keep its action when all others brake
-            alone[r[ok & (c < road.shape[1])], c[ok & (c < road.shape[1])]] = True
-            together = np.flatnonzero((alone & road).sum(-1) >= 2)
-            if len(together):
-                attempt(np.where(alone[together], 0, -1).astype(np.int8)[:, None], together)
+        n = road.shape[1]
+        useful = np.ones((len(proposed), 3 * n + 1), dtype=bool)
+        useful[:, 2 * n: 3 * n] = road  # "all braked but car j" for a car j off the road is full brake
+        r, c, ok = attempt(self.first, np.arange(len(proposed)), useful)
+        alone = np.zeros(road.shape, dtype=bool)  # car i may keep its action when all others brake
+        mine = ok & (c >= 2 * n) & (c < 3 * n)
+        alone[r[mine], c[mine] - 2 * n] = True
+        together = np.flatnonzero((alone & road).sum(-1) >= 2)
+        if len(together):
+            attempt(np.where(alone[together], 0, -1).astype(np.int8)[:, None], together)
         return chosen, best >= settled
 
 

@@ -1,0 +1,96 @@
+"""What the runtime shield (learn.mdp.shield) costs: decision latency, and success / collisions / stalls.
+
+    python bench/shield_bench.py [--policy POLICY.npz ...] [--episodes 200] [--latency-episodes 20]
+
+Policies: full throttle (scripted) and each exported ``--policy`` (``learn export``'s .npz, run by
+``learn.algo.export.NumpyPolicy``). Latency: one decision of :class:`learn.mdp.shield.ShieldedPolicy`
+(observation from the state, the numpy policy, the shield) timed with ``perf_counter`` on every
+state of shielded episodes from ``reset(seed=TEST_SEED + i)``, i < ``--latency-episodes``, pinned to
+one CPU core, BLAS on one thread; median, p99 and max, also split into decisions the shield kept and
+those it replaced. Outcomes: ``learn eval``'s rollout (``learn.algo.evaluate.run_episodes``) on
+``--episodes`` held-out states with and without the shield. A shared machine makes timings noisy:
+the load average is printed with them.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import time  # noqa: E402
+from dataclasses import asdict  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from learn.algo.evaluate import TEST_SEED, run_episodes, summarize  # noqa: E402
+from learn.algo.export import NumpyPolicy  # noqa: E402
+from learn.mdp.env import LayeredTrafficEnv  # noqa: E402
+from learn.mdp.shield import ShieldedPolicy  # noqa: E402
+
+
+class FullThrottle:
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.ones(np.shape(obs)[:-1] + (9,), np.float32)
+
+
+def latency(policy, episodes: int) -> dict:
+    env = LayeredTrafficEnv()
+    controller = ShieldedPolicy(policy, env.layout)
+    times, overridden, bare = [], [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=TEST_SEED + i)
+        while True:
+            began = time.perf_counter()
+            policy.act(obs)
+            middle = time.perf_counter()
+            decision = controller.decide(env.cars)
+            times.append(time.perf_counter() - middle)
+            bare.append(middle - began)
+            overridden.append(bool(decision.overridden))
+            obs, _, terminated, truncated, _ = env.step(decision.action)
+            if terminated or truncated:
+                break
+    ms, kept = np.array(times) * 1e3, ~np.array(overridden)
+
+    def stats(x):
+        return {"decisions": int(len(x)), "median_ms": float(np.median(x)), "p99_ms": float(np.percentile(x, 99)),
+                "max_ms": float(x.max())} if len(x) else None
+
+    return {"all": stats(ms), "kept": stats(ms[kept]), "replaced": stats(ms[~kept]),
+            "policy_alone": stats(np.array(bare) * 1e3)}
+
+
+def outcomes(policy, episodes: int) -> dict:
+    out = {}
+    for shield in (False, True):
+        began = time.perf_counter()
+        summary = summarize(run_episodes(policy.act, TEST_SEED, episodes, shield=shield))
+        out["shield" if shield else "bare"] = asdict(summary) | {"seconds": round(time.perf_counter() - began, 2)}
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", action="append", default=[], help="an exported policy .npz (repeatable)")
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--latency-episodes", type=int, default=20)
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
+    policies = {"full throttle": FullThrottle()} | {p: NumpyPolicy(p) for p in args.policy}
+    report = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used",
+              "date": time.strftime("%Y-%m-%d"), "load_before": os.getloadavg(), "policies": {}}
+    for name, policy in policies.items():
+        report["policies"][name] = {"latency": latency(policy, args.latency_episodes),
+                                    "outcomes": outcomes(policy, args.episodes)}
+    report["load_after"] = os.getloadavg()
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
