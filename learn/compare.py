@@ -73,7 +73,7 @@ def main(args: argparse.Namespace) -> int:
     except PolicyError as e:
         print(f"learn eval: error: {e}", file=sys.stderr)
         return 2
-    summary = summarize(run_episodes(policy.act, args.seed, args.episodes, config.scenario))
+    summary = summarize(run_episodes(policy.act, args.seed, args.episodes, config.scenario, config.features))
     report = {"run": str(args.run), "algo": config.algo, "seed": config.seed, "first_reset_seed": args.seed,
               "policy": asdict(summary),
               "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, config.scenario,

@@ -25,9 +25,11 @@ from learn.data.dataset_format import atomic_write_bytes, check_output
 from traffic.console import seed_number
 
 
-def play_episode(policy, seed: int, scenario: str | None = None) -> tuple[list[np.ndarray], dict]:
-    """Frames (initial state, then after every step) and the outcome of one episode."""
-    env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array")
+def play_episode(policy, seed: int, scenario: str | None = None, features: bool = False
+                 ) -> tuple[list[np.ndarray], dict]:
+    """Frames (initial state, then after every step) and the outcome of one episode (``features``: the
+    env's option, as the policy was trained)."""
+    env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array", features=features)
     obs, _ = env.reset(seed=seed)
     frames, total, steps = [env.render()], 0.0, 0
     while True:
@@ -76,7 +78,7 @@ def main(args: argparse.Namespace) -> int:
     except (PolicyError, OSError) as e:
         print(f"learn play: error: {e}", file=sys.stderr)
         return 2
-    frames, outcome = play_episode(policy, args.seed, config.scenario)
+    frames, outcome = play_episode(policy, args.seed, config.scenario, config.features)
     gif = gif_bytes(frames, outcome["fps"])
     caption = (f"{config.algo} (seed {config.seed}) from reset(seed={args.seed}): {outcome['outcome']} after "
                f"{outcome['steps']} steps, return {outcome['return']:.1f}")

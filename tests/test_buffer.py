@@ -87,7 +87,7 @@ def test_state_stats_come_from_the_dataset_only(data):
 def test_sample_is_uniform_over_stored_transitions(data):
     buffer = ReplayBuffer(OBS, ACT, 1000, load_dataset(data))
     batch = buffer.sample(4096, np.random.default_rng(0))
-    assert set(batch) == {"obs", "act", "reward", "next_obs", "terminated", "truncated"}
+    assert set(batch) == {"obs", "act", "reward", "next_obs", "terminated", "truncated", "road", "expert"}
     assert batch["obs"].shape == (4096, OBS) and batch["terminated"].dtype == bool
     with pytest.raises(ValueError):
         ReplayBuffer(OBS, ACT, 10).sample(1, np.random.default_rng(0))
@@ -104,6 +104,42 @@ def test_state_dict_round_trip_and_expert_check(data):
     assert all(np.array_equal(copy.data[k], buffer.data[k]) for k in buffer.data)
     with pytest.raises(ValueError, match="other expert data"):
         ReplayBuffer(OBS, ACT, 30).load_state_dict(buffer.state_dict())
+
+
+def test_expert_share_draws_that_share_from_the_dataset(data):
+    expert = load_dataset(data)
+    buffer = ReplayBuffer(OBS, ACT, 1000, expert)
+    rng = np.random.default_rng(0)
+    assert buffer.sample(64, rng, expert_share=0.25)["expert"].all()  # no online transition yet: all expert
+    for t in _online(20):
+        buffer.add(*t)
+    for _ in range(5):
+        batch = buffer.sample(64, rng, expert_share=0.25)
+        assert batch["expert"].sum() == 16  # round(0.25 * 64), every batch
+    uniform = buffer.sample(4096, rng)["expert"].mean()
+    assert uniform == pytest.approx(len(expert) / (len(expert) + 20), abs=0.03)
+    assert not ReplayBuffer(OBS, ACT, 30, expert, keep_expert=False).data["expert"][len(expert):].any()
+    with pytest.raises(ValueError, match="expert_share"):
+        shared = ReplayBuffer(OBS, ACT, 10)
+        shared.add(*next(_online(1)))
+        shared.sample(8, rng, expert_share=0.5)
+
+
+def test_road_masks_are_stored_per_transition(data):
+    from learn.mdp.features import road_mask
+    from learn.mdp.layout import default_layout
+
+    expert = load_dataset(data)
+    road = road_mask(default_layout(), expert.observations)
+    assert 0 < road.mean() < 1  # the scripted episodes have absent and finishing cars
+    buffer = ReplayBuffer(OBS, ACT, 30, expert, expert_road=road)
+    assert np.array_equal(buffer.data["road"][: len(expert)], road) and buffer.data["expert"][: len(expert)].all()
+    mask = np.arange(ACT) % 2 == 0
+    buffer.add(*next(_online(1)), road=mask)
+    assert np.array_equal(buffer.data["road"][len(expert)], mask) and not buffer.data["expert"][len(expert)]
+    copy = ReplayBuffer(OBS, ACT, 30, expert, expert_road=road)
+    copy.load_state_dict(buffer.state_dict())
+    assert np.array_equal(copy.data["road"], buffer.data["road"])
 
 
 def _copy_dataset(src, dst):

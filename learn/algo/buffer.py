@@ -11,7 +11,13 @@ whole array, starting after the expert transitions: they are the oldest and go f
 States are stored raw (as the env returns them). Standardisation is not the buffer's job: the
 dataset's mean and std (:meth:`ReplayBuffer.state_stats`) are frozen into the networks' first layer
 (:class:`learn.algo.td3.Normalizer`), so buffered, online, evaluation and exported states all go through
-the same transformation. Sampling is uniform over the stored transitions.
+the same transformation. Sampling is uniform over the stored transitions, or (``expert_share``) a
+fixed share of each batch from the expert part and the rest from the online part.
+
+Besides the transitions, every slot holds ``road``, the cars on the road at s (one flag per action
+component: the components of other cars have no effect), and ``expert``, whether the transition comes
+from the dataset. The dataset's ``road`` is given by the caller (``learn.mdp.features.road_mask`` of its
+observations, exact), an online one by the env (``info["on_road"]`` of s).
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ _DATASET_FIELD = dict(zip(_KEYS, FIELDS, strict=True))
 
 class ReplayBuffer:
     def __init__(self, obs_dim: int, act_dim: int, buffer_size: int, expert: Transitions | None = None,
-                 keep_expert: bool = True) -> None:
+                 keep_expert: bool = True, expert_road: np.ndarray | None = None) -> None:
         n_expert = 0 if expert is None else len(expert)
         self.n_expert = n_expert
         self.keep_expert = keep_expert
@@ -38,9 +44,14 @@ class ReplayBuffer:
                   "truncated": ()}
         # np.zeros maps untouched pages lazily: a large unused capacity costs no memory.
         self.data = {k: np.zeros((self.capacity, *shapes[k]), FIELDS[_DATASET_FIELD[k]][0]) for k in _KEYS}
+        self.data["road"] = np.ones((self.capacity, act_dim), np.bool_)
+        self.data["expert"] = np.zeros(self.capacity, np.bool_)
         if expert is not None:
             for k in _KEYS:
                 self.data[k][:n_expert] = getattr(expert, _DATASET_FIELD[k])
+            self.data["expert"][:n_expert] = True
+            if expert_road is not None:
+                self.data["road"][:n_expert] = expert_road
         self.expert_digest = _digest(self.data, n_expert)
         self.size = n_expert
         self.ptr = n_expert % self.capacity if not keep_expert else n_expert
@@ -50,21 +61,34 @@ class ReplayBuffer:
         return self.size
 
     def add(self, obs: np.ndarray, act: np.ndarray, reward: float, next_obs: np.ndarray, terminated: bool,
-            truncated: bool) -> None:
-        """Store one online transition; ``terminated`` (end of the MDP) and ``truncated`` (time limit) apart."""
+            truncated: bool, road: np.ndarray | None = None) -> None:
+        """Store one online transition; ``terminated`` (end of the MDP) and ``truncated`` (time limit) apart;
+        ``road``: the cars on the road at s (None: all)."""
         for k, v in zip(_KEYS, (obs, act, reward, next_obs, terminated, truncated), strict=True):
             self.data[k][self.ptr] = v
+        self.data["road"][self.ptr] = True if road is None else road
+        self.data["expert"][self.ptr] = False
         self.ptr += 1
         if self.ptr == self.capacity:
             self.ptr = self.ring_start
         self.size = min(self.size + 1, self.capacity)
         self.online_added += 1
 
-    def sample(self, batch_size: int, rng: np.random.Generator) -> dict[str, np.ndarray]:
-        """A uniform batch (with replacement) of raw transitions."""
+    def sample(self, batch_size: int, rng: np.random.Generator, expert_share: float | None = None
+               ) -> dict[str, np.ndarray]:
+        """A batch (with replacement) of raw transitions: uniform over the buffer, or with
+        ``expert_share`` round(share * batch_size) of them uniform over the expert part and the rest
+        uniform over the online part (all expert while there is no online transition yet)."""
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer")
-        index = rng.integers(0, self.size, size=batch_size)
+        if expert_share is None or self.size == self.n_expert:
+            index = rng.integers(0, self.size, size=batch_size)
+        else:
+            if not self.keep_expert or self.n_expert == 0:
+                raise ValueError("expert_share needs expert transitions kept apart (a dataset and keep_expert)")
+            k = round(expert_share * batch_size)
+            index = np.concatenate([rng.integers(0, self.n_expert, size=k),
+                                    rng.integers(self.n_expert, self.size, size=batch_size - k)])
         return {k: v[index] for k, v in self.data.items()}
 
     def state_stats(self, min_std: float) -> tuple[np.ndarray, np.ndarray] | None:

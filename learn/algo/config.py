@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 ALGORITHMS = ("td3", "td3bc")
+BC_ON = ("all", "expert")
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,19 @@ class Config:
     tau: float = 0.05
     alpha: float = 2.5
     """TD3BC: lambda = alpha / mean|Q| weighs the Q term of the actor loss against behaviour cloning."""
+
+    # TD3BC options (ours, issue 13; each off by default, i.e. the paper's TD3BC). docs/learn.md.
+    bc_mask: bool = False
+    """Behaviour cloning over the action components of the cars on the road at s only (the others,
+    absent or finished cars, have no effect on the env); default: all components."""
+    bc_on: str = "all"
+    """``all`` (the paper): BC and lambda over the whole batch; ``expert``: over the batch's expert
+    (dataset) transitions only, the Q term still over the whole batch."""
+    expert_share: float | None = None
+    """None (the paper): uniform batches over the buffer; a fraction in (0, 1): that share of every
+    batch is drawn from the expert transitions, the rest from the online ones (needs keep_expert)."""
+    features: bool = False
+    """Observations with the per-car features of ``learn.mdp.features`` (765 numbers, not 720)."""
 
     # TD3 (Fujimoto et al. 2018).
     policy_noise: float = 0.2
@@ -107,6 +121,17 @@ class Config:
             problems.append(f"alpha must be positive, got {self.alpha!r}")
         if self.start_steps < 0 or self.norm_min_std <= 0:
             problems.append("start_steps must be >= 0 and norm_min_std > 0")
+        if self.bc_on not in BC_ON:
+            problems.append(f"bc_on must be one of {', '.join(BC_ON)}, not {self.bc_on!r}")
+        if (self.bc_mask or self.bc_on != "all") and self.algo != "td3bc":
+            problems.append("bc_mask and bc_on are options of the behaviour-cloning term: algo td3bc")
+        if self.expert_share is not None:
+            if isinstance(self.expert_share, bool) or not 0 < self.expert_share < 1:
+                problems.append(f"expert_share must be None or a fraction in (0, 1), got {self.expert_share!r}")
+            elif not self.keep_expert:
+                problems.append("expert_share draws from the expert transitions: it needs keep_expert")
+        if not isinstance(self.bc_mask, bool) or not isinstance(self.features, bool):
+            problems.append("bc_mask and features must be true or false")
         if problems:
             raise ValueError("; ".join(problems))
 

@@ -63,13 +63,14 @@ def summarize(outcomes: Outcomes) -> Summary:
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
-                 scenario: str | None = None) -> Outcomes:
+                 scenario: str | None = None, features: bool = False) -> Outcomes:
     """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``.
 
     The episodes run side by side in :class:`LayeredTrafficVectorEnv`, whose sub-environment i is
-    ``LayeredTraffic-v0`` reset with seed ``first_seed + i``.
+    ``LayeredTraffic-v0`` reset with seed ``first_seed + i``; ``features``: the env's option of the same
+    name (a policy trained with features sees them).
     """
-    env = LayeredTrafficVectorEnv(episodes, scenario=scenario)
+    env = LayeredTrafficVectorEnv(episodes, scenario=scenario, features=features)
     obs, _ = env.reset(seed=[first_seed + i for i in range(episodes)])
     running = np.ones(episodes, dtype=bool)
     success, collision = np.zeros(episodes, dtype=bool), np.zeros(episodes, dtype=bool)

@@ -2,10 +2,13 @@
 
 ``learn export RUN/ [-o policy.npz]`` writes the arrays ``mean``, ``std`` (the dataset's state
 normalisation, part of the policy), ``w0, b0, ..., wK, bK`` (the linear layers, ``y = x @ w + b``,
-ReLU between them, tanh after the last). :class:`NumpyPolicy` needs only numpy:
+ReLU between them, tanh after the last) and ``features`` (a 0/1 scalar: the policy reads observations
+of ``gym.make("LayeredTraffic-v0", features=True)``, 765 numbers; files without it: 720, no features).
+:class:`NumpyPolicy` needs only numpy:
 
     policy = NumpyPolicy("policy.npz")
-    action = policy.act(observation)          # (720,) float32 -> (9,) float32 in [-1, 1]
+    env = gym.make("LayeredTraffic-v0", features=policy.features)
+    action = policy.act(observation)          # (policy.obs_dim,) float32 -> (9,) float32 in [-1, 1]
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ class NumpyPolicy:
     def __init__(self, path: str | Path) -> None:
         with np.load(path, allow_pickle=False) as npz:
             self.mean, self.std = npz["mean"], npz["std"]
+            self.features = bool(npz["features"]) if "features" in npz.files else False
+            self.obs_dim = len(self.mean)
             layers = len([k for k in npz.files if k.startswith("w")])
             self.weights = [(npz[f"w{k}"], npz[f"b{k}"]) for k in range(layers)]
 
@@ -41,9 +46,10 @@ def export_policy(run: Path, output: Path) -> None:
     """Write ``run``'s actor (``policy.pt``) as the .npz read by :class:`NumpyPolicy`."""
     from learn.algo.policy import load_torch_policy
 
-    policy, _ = load_torch_policy(run)
+    policy, config = load_torch_policy(run)
     actor = policy.actor
-    arrays = {"mean": actor.normalizer.mean.numpy(), "std": actor.normalizer.std.numpy()}
+    arrays = {"mean": actor.normalizer.mean.numpy(), "std": actor.normalizer.std.numpy(),
+              "features": np.array(config.features)}
     linears = [m for m in actor.net if hasattr(m, "weight")]
     for k, layer in enumerate(linears):
         arrays[f"w{k}"] = layer.weight.detach().numpy().T.copy()

@@ -90,10 +90,24 @@ def smoothed_target_action(actor_target: Actor, next_obs: torch.Tensor, policy_n
     return (mean + noise.clamp(-noise_clip, noise_clip)).clamp(-1.0, 1.0)
 
 
-def bc_actor_loss(q: torch.Tensor, pi: torch.Tensor, act: torch.Tensor, alpha: float) -> torch.Tensor:
-    """TD3BC: -lambda * mean Q(s, pi(s)) + mean (pi(s) - a)^2, lambda = alpha / mean|Q| detached."""
-    lmbda = alpha / q.abs().mean().detach()
-    return -lmbda * q.mean() + F.mse_loss(pi, act)
+def bc_actor_loss(q: torch.Tensor, pi: torch.Tensor, act: torch.Tensor, alpha: float,
+                  components: torch.Tensor | None = None, samples: torch.Tensor | None = None) -> torch.Tensor:
+    """TD3BC: -lambda * mean Q(s, pi(s)) + mean (pi(s) - a)^2, lambda = alpha / mean|Q| detached.
+
+    Options (docs/learn.md, "TD3BC options"): ``components`` (B, act_dim) bool restricts the BC mean to
+    those action components (``bc_mask``: the cars on the road at s); ``samples`` (B,) bool restricts the
+    BC mean and the mean|Q| of lambda to those transitions (``bc_on="expert"``), the Q term staying over
+    the whole batch. A batch without any such transition has no BC term and lambda over the whole batch.
+    """
+    if components is None and samples is None:
+        lmbda = alpha / q.abs().mean().detach()
+        return -lmbda * q.mean() + F.mse_loss(pi, act)
+    weight = torch.ones_like(q) if samples is None else samples.to(q.dtype)
+    mask = weight[:, None] * (torch.ones_like(pi) if components is None else components.to(pi.dtype))
+    bc = ((pi - act) ** 2 * mask).sum() / mask.sum().clamp_min(1.0)
+    n = weight.sum()
+    mean_abs = torch.where(n > 0, (q.abs() * weight).sum() / n.clamp_min(1.0), q.abs().mean())
+    return -(alpha / mean_abs.detach()) * q.mean() + bc
 
 
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
@@ -130,7 +144,8 @@ class TD3:
         return self.actor(x).cpu().numpy()
 
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """One TD3 step on a batch (obs, act, reward, next_obs, terminated); the actor every policy_delay.
+        """One TD3 step on a batch (obs, act, reward, next_obs, terminated, and road with ``bc_mask``,
+        expert with ``bc_on="expert"``); the actor every policy_delay.
 
         Returns detached scalar tensors (no device synchronisation until a caller reads them)."""
         c = self.config
@@ -145,7 +160,11 @@ class TD3:
         if self.updates % c.policy_delay == 0:
             pi = self.actor(batch["obs"])
             q = self.critic.first(batch["obs"], pi)
-            actor_loss = bc_actor_loss(q, pi, batch["act"], c.alpha) if c.algo == "td3bc" else -q.mean()
+            if c.algo == "td3bc":
+                actor_loss = bc_actor_loss(q, pi, batch["act"], c.alpha, batch["road"] if c.bc_mask else None,
+                                           batch["expert"] if c.bc_on == "expert" else None)
+            else:
+                actor_loss = -q.mean()
             self.actor_optimizer.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optimizer.step()

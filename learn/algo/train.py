@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import io
 import json
 import pickle
@@ -48,17 +49,19 @@ import torch
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.algo.buffer import ReplayBuffer
-from learn.algo.config import ALGORITHMS, Config
+from learn.algo.config import ALGORITHMS, BC_ON, Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import POLICY_FILE, policy_state
 from learn.algo.td3 import TD3
 from learn.data.dataset_format import (
     DatasetError,
+    Transitions,
     atomic_write_bytes,
     atomic_write_json,
     check_output,
     load_dataset,
 )
+from learn.mdp import features as car_features
 from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
 
 CHECKPOINT_FILE = "checkpoint.pt"
@@ -76,16 +79,24 @@ class Trainer:
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.rng = np.random.default_rng(config.seed)
-        self.env = gym.make("LayeredTraffic-v0", scenario=config.scenario)
+        self.env = gym.make("LayeredTraffic-v0", scenario=config.scenario, features=config.features)
         space = self.env.action_space
         if not (isinstance(space, gym.spaces.Box) and np.all(space.low == -1) and np.all(space.high == 1)):
             raise ValueError(f"the actor's tanh output is [-1, 1]; the env's action space is {space}")
         obs_dim, act_dim = self.env.observation_space.shape[0], space.shape[0]
+        layout = self.env.unwrapped.layout
         expert = load_dataset(config.dataset) if config.dataset else None
-        if expert is not None and (expert.observations.shape[1], expert.actions.shape[1]) != (obs_dim, act_dim):
+        if expert is not None and (expert.observations.shape[1], expert.actions.shape[1]) != (layout.obs_size,
+                                                                                             act_dim):
             raise DatasetError(f"{config.dataset}: states/actions of size {expert.observations.shape[1]}/"
-                               f"{expert.actions.shape[1]}, the env's are {obs_dim}/{act_dim}")
-        self.buffer = ReplayBuffer(obs_dim, act_dim, config.buffer_size, expert, config.keep_expert)
+                               f"{expert.actions.shape[1]}, the env's are {layout.obs_size}/{act_dim}")
+        if expert is None and config.expert_share is not None:
+            raise ValueError("expert_share draws from the expert transitions: it needs a dataset")
+        road = None if expert is None else _by_chunks(lambda o: car_features.road_mask(layout, o),
+                                                       expert.observations)
+        if expert is not None and config.features:
+            expert = with_features(layout, expert)
+        self.buffer = ReplayBuffer(obs_dim, act_dim, config.buffer_size, expert, config.keep_expert, road)
         stats = self.buffer.state_stats(config.norm_min_std) if config.normalize_states else None
         self.agent = TD3(obs_dim, act_dim, config, *(stats or (None, None)))
         self.act_dim = act_dim
@@ -101,7 +112,8 @@ class Trainer:
 
     def _new_episode(self) -> None:
         self.episode_seed = int(self.rng.integers(2**31))
-        self.obs, _ = self.env.reset(seed=self.episode_seed)
+        self.obs, info = self.env.reset(seed=self.episode_seed)
+        self.road = info["on_road"]
         self.episode_actions: list[np.ndarray] = []
         self.episode_return = 0.0
 
@@ -121,7 +133,7 @@ class Trainer:
         """Act and store the transition; the episode's success flag when it ended, else None."""
         action = self._action()
         next_obs, reward, terminated, truncated, info = self.env.step(action)
-        self.buffer.add(self.obs, action, reward, next_obs, terminated, truncated)
+        self.buffer.add(self.obs, action, reward, next_obs, terminated, truncated, self.road)
         self.episode_actions.append(action)
         self.episode_return += reward
         if terminated or truncated:
@@ -129,16 +141,17 @@ class Trainer:
             self.recent.append(bool(info["success"]))
             self._new_episode()
             return bool(info["success"])
-        self.obs = next_obs
+        self.obs, self.road = next_obs, info["on_road"]
         return None
 
     def _update(self) -> dict[str, torch.Tensor] | None:
         if not self._learning():
             return None
-        batch = self.buffer.sample(self.config.batch_size, self.rng)
-        device = self.agent.device
-        return self.agent.update({k: torch.as_tensor(batch[k], device=device)
-                                  for k in ("obs", "act", "reward", "next_obs", "terminated")})
+        c = self.config
+        batch = self.buffer.sample(c.batch_size, self.rng, c.expert_share)
+        keys = ("obs", "act", "reward", "next_obs", "terminated") + ("road",) * c.bc_mask + (
+            ("expert",) if c.bc_on == "expert" else ())
+        return self.agent.update({k: torch.as_tensor(batch[k], device=self.agent.device) for k in keys})
 
     # --- the loop ---------------------------------------------------------------------------
 
@@ -193,7 +206,7 @@ class Trainer:
 
     def _evaluate(self, writer) -> None:
         c = self.config
-        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario))
+        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario, c.features))
         row = {"step": self.step, "episodes": self.episodes, "success_rate": s.success_rate,
                "success_low": s.success_low, "success_high": s.success_high, "collision_rate": s.collision_rate,
                "mean_return": s.mean_return, "mean_length": s.mean_length,
@@ -271,16 +284,29 @@ class Trainer:
     def _replay_episode(self, episode: dict) -> None:
         """Restore the running episode: reset with its seed and step its actions again."""
         self.episode_seed = int(episode["seed"])
-        self.obs, _ = self.env.reset(seed=self.episode_seed)
+        self.obs, info = self.env.reset(seed=self.episode_seed)
+        self.road = info["on_road"]
         self.episode_actions = []
         for action in episode["actions"].numpy():
-            self.obs, _, terminated, truncated, _ = self.env.step(action)
+            self.obs, _, terminated, truncated, info = self.env.step(action)
+            self.road = info["on_road"]
             self.episode_actions.append(action)
             if terminated or truncated:
                 raise RuntimeError("replaying the running episode ended it early: the env is not deterministic")
         if not np.array_equal(self.obs, episode["obs"].numpy()):
             raise RuntimeError("replaying the running episode gave another state: the env is not deterministic")
         self.episode_return = float(episode["return"])
+
+
+def with_features(layout, expert: Transitions) -> Transitions:
+    """The dataset's transitions with the per-car features appended to both states (``Config.features``)."""
+    return dataclasses.replace(expert, **{k: _by_chunks(lambda o: car_features.augment(layout, o), getattr(expert, k))
+                                          for k in ("observations", "next_observations")})
+
+
+def _by_chunks(function, rows: np.ndarray, chunk: int = 4096) -> np.ndarray:
+    """``function`` of the rows of a large array, a chunk at a time (bounded temporary memory)."""
+    return np.concatenate([function(rows[i:i + chunk]) for i in range(0, max(len(rows), 1), chunk)])
 
 
 class CheckpointError(ValueError):
@@ -326,8 +352,8 @@ def versions() -> dict[str, str]:
 _OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "seed", "device": "device",
               "eval_interval": "eval_interval", "eval_episodes": "eval_episodes",
               "checkpoint_interval": "checkpoint_interval", "checkpoint_seconds": "checkpoint_seconds",
-              "start_steps": "start_steps",
-              "buffer_size": "buffer_size", "threads": "torch_threads"}
+              "start_steps": "start_steps", "buffer_size": "buffer_size", "threads": "torch_threads",
+              "bc_mask": "bc_mask", "bc_on": "bc_on", "expert_share": "expert_share", "features": "features"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -351,8 +377,26 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         p.add_argument(f"--{flag}", type=int if flag == "start-steps" else positive_int, help=f"default {default}")
     p.add_argument("--checkpoint-seconds", type=positive_seconds,
                    help=f"seconds between checkpoints (default {Config.checkpoint_seconds:g}; one at the end too)")
+    p.add_argument("--bc-mask", action="store_true", default=None,
+                   help="TD3BC: behaviour cloning over the cars on the road only (docs/learn.md)")
+    p.add_argument("--bc-on", choices=BC_ON, help="TD3BC: BC and lambda over all samples (the paper) or the expert"
+                                                  " ones only")
+    p.add_argument("--expert-share", type=_share, metavar="F",
+                   help="draw the fraction F in (0, 1) of every batch from the dataset (default: uniform)")
+    p.add_argument("--features", action="store_true", default=None,
+                   help="observations with per-car features (learn.mdp.features: 765 numbers, not 720)")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.set_defaults(func=main)
+
+
+def _share(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"expected a fraction strictly between 0 and 1, got {text!r}")
+    return value
 
 
 def main(args: argparse.Namespace) -> int:

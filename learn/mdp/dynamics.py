@@ -108,6 +108,12 @@ def _rule_gap(rows: np.ndarray, ri: np.ndarray, rj: np.ndarray) -> np.ndarray:
 def min_gap(layout: Layout, cars: Cars) -> np.ndarray:
     """Smallest distance between two cars on the road under the rules of section 2, now (``inf``
     if no two are related; 0 for opposite directions on one section, which rule 3 forbids)."""
+    return pair_gaps(layout, cars).min(-1, initial=np.inf)
+
+
+def pair_gaps(layout: Layout, cars: Cars) -> np.ndarray:
+    """The distance of each pair of cars ``layout.pairs`` under the rules of section 2, now, shape
+    (..., pairs): ``inf`` where the two are not both on the road or no rule relates them."""
     a, b = layout.pairs
     width = layout.rules.shape[1]
     leg, rel = _leg(layout.section_offset, cars.position)
@@ -116,7 +122,7 @@ def min_gap(layout: Layout, cars: Cars) -> np.ndarray:
     gap = _rule_gap(rows, rel[..., a], rel[..., b])
     gap = np.where(rows[3] > 0, np.abs(gap), gap)
     road = on_road(cars)
-    return np.where(road[..., a] & road[..., b], gap, np.inf).min(-1, initial=np.inf)
+    return np.where(road[..., a] & road[..., b], gap, np.inf)
 
 
 def crosses(layout: Layout, cars: Cars) -> np.ndarray:
