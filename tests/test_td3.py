@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -12,6 +14,7 @@ import learn  # noqa: F401
 from learn.algo.buffer import ReplayBuffer
 from learn.algo.td3 import TD3, bc_actor_loss, smoothed_target_action, td_target
 from learn.algo.train import Trainer
+from learn.data.dataset_format import load_dataset
 
 OBS, ACT = 720, 9
 
@@ -135,3 +138,92 @@ def test_td3bc_imitates_the_dataset(tmp_path):
         trainer.agent.update({k: torch.as_tensor(batch[k]) for k in ("obs", "act", "reward", "next_obs",
                                                                       "terminated")})
     assert trainer.agent.act(states).mean() > max(before, 0.0) + 0.3
+
+
+def test_bc_options_off_give_the_paper_loss_bit_for_bit():
+    q, pi, act = torch.randn(8), torch.rand(8, 3), torch.rand(8, 3)
+    assert torch.equal(bc_actor_loss(q, pi, act, 2.5), -(2.5 / q.abs().mean()) * q.mean() + ((pi - act) ** 2).mean())
+
+
+def test_bc_mask_averages_over_the_cars_on_the_road_only():
+    q = torch.tensor([2.0, 4.0])
+    pi = torch.tensor([[0.5, 0.9], [0.0, -1.0]], requires_grad=True)
+    act = torch.zeros(2, 2)
+    road = torch.tensor([[True, False], [True, False]])  # the second car is off the road in both states
+    loss = bc_actor_loss(q, pi, act, 2.5, components=road)
+    assert loss.item() == pytest.approx(-2.5 / 3 * 3 + (0.25 + 0.0) / 2)
+    loss.backward()
+    assert pi.grad[:, 1].abs().max() == 0  # no pull on an action component that has no effect
+
+
+def test_bc_on_expert_takes_bc_and_lambda_from_the_expert_samples():
+    q = torch.tensor([1.0, 3.0, 8.0], requires_grad=True)
+    pi, act = torch.tensor([[0.5], [0.2], [-1.0]]), torch.zeros(3, 1)
+    expert = torch.tensor([True, True, False])
+    loss = bc_actor_loss(q, pi, act, 2.0, samples=expert)
+    lmbda = 2.0 / 2.0  # mean |Q| over the two expert samples
+    assert loss.item() == pytest.approx(-lmbda * 4.0 + (0.25 + 0.04) / 2)  # Q term over all three
+    loss.backward()
+    assert torch.allclose(q.grad, torch.full((3,), -lmbda / 3))
+    none = bc_actor_loss(q.detach(), pi, act, 2.0, samples=torch.zeros(3, dtype=torch.bool))
+    assert none.item() == pytest.approx(-2.0 / 4.0 * 4.0)  # no expert sample: no BC, lambda over the batch
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"bc_on": "online"}, "bc_on must be one of"),
+    ({"expert_share": 1.0}, "expert_share must be None or a fraction"),
+    ({"expert_share": 0.3, "keep_expert": False}, "needs keep_expert"),
+    ({"algo": "td3", "bc_mask": True}, "algo td3bc"),
+])
+def test_bad_bc_options_are_refused(changes, message):
+    with pytest.raises(ValueError, match=message):
+        tiny_config(**changes)
+
+
+def test_bc_options_are_saved_in_config_json(tmp_path):
+    from learn.algo.config import Config
+
+    config = tiny_config(bc_mask=True, bc_on="expert", expert_share=0.25, features=True)
+    (tmp_path / "config.json").write_text(config.to_json())
+    assert Config.from_json(tmp_path / "config.json") == config
+    assert Config.from_dict({k: v for k, v in config.to_dict().items()
+                             if k not in ("bc_mask", "bc_on", "expert_share", "features")}) == tiny_config()
+
+
+def test_trainer_with_bc_mask_stores_the_env_road_masks(tmp_path):
+    """Expert masks come from the observations (learn.mdp.features), online ones from info["on_road"]."""
+    data = scripted_dataset(tmp_path / "data")
+    trainer = Trainer(tiny_config(dataset=str(data), bc_mask=True, steps=40), tmp_path / "run")
+    trainer.train(progress=False)
+    buffer, env = trainer.buffer, gym.make("LayeredTraffic-v0")
+    assert not buffer.data["road"][: buffer.n_expert].all()  # scripted episodes: absent and finished cars
+    expert = load_dataset(data)
+    records = [json.loads(line) for line in (data / "records.jsonl").read_text().splitlines()]
+    first = next(r for r in records if r["status"] == "solved")  # the dataset's first episode
+    obs, info = env.reset(seed=first["seed"])
+    masks = []
+    for action in expert.actions[: first["steps"]]:
+        masks.append(info["on_road"])
+        obs, *_, info = env.step(action)
+    assert np.array_equal(buffer.data["road"][: first["steps"]], np.array(masks))  # replayed: the same masks
+    online = slice(buffer.n_expert, buffer.size)
+    assert buffer.online_added == 40 and not buffer.data["expert"][online].any()
+    assert buffer.data["road"][online].any() and not buffer.data["road"][online].all()
+
+
+def test_features_reach_the_networks_and_the_exported_policy(tmp_path):
+    from learn.algo.export import NumpyPolicy, export_policy
+    from learn.algo.policy import load_torch_policy
+
+    data = scripted_dataset(tmp_path / "data", instances=10)
+    trainer = Trainer(tiny_config(dataset=str(data), features=True, steps=20, eval_interval=20, eval_episodes=2),
+                      tmp_path / "run")
+    assert trainer.buffer.data["obs"].shape[1] == OBS + 45 and trainer.obs.shape == (OBS + 45,)
+    trainer.train(progress=False)
+    policy, config = load_torch_policy(tmp_path / "run")
+    assert config.features
+    export_policy(tmp_path / "run", tmp_path / "policy.npz")
+    runner = NumpyPolicy(tmp_path / "policy.npz")
+    assert runner.features and runner.obs_dim == OBS + 45
+    obs, _ = gym.make("LayeredTraffic-v0", features=runner.features).reset(seed=3)
+    assert np.allclose(runner.act(obs), policy.act(obs), atol=1e-5)

@@ -48,9 +48,13 @@ def _assert_same(a, b, path="state"):
         assert a == b, path
 
 
-@pytest.mark.parametrize("algo", ["td3bc", "td3"])
-def test_resume_continues_the_same_run(algo, data, tmp_path):
-    config = tiny_config(algo=algo, dataset=str(data) if algo == "td3bc" else None, steps=STEPS, start_steps=50)
+@pytest.mark.parametrize("algo, options", [
+    ("td3bc", {}), ("td3", {}), ("td3bc", {"bc_mask": True}), ("td3bc", {"bc_on": "expert"}),
+    ("td3bc", {"expert_share": 0.5}), ("td3bc", {"features": True, "bc_mask": True}), ("td3", {"features": True}),
+])
+def test_resume_continues_the_same_run(algo, options, data, tmp_path):
+    config = tiny_config(algo=algo, dataset=str(data) if algo == "td3bc" else None, steps=STEPS, start_steps=50,
+                         **options)
     whole = Trainer(config, tmp_path / "whole")
     assert whole.train(progress=False) == "finished"
     half = Trainer(config.replace(steps=STEPS // 2), tmp_path / "half")
@@ -108,6 +112,18 @@ def _cli(module, argv: list[str]) -> int:
     return args.func(args)
 
 
+def test_cli_train_options_reach_the_config(data, tmp_path, capsys):
+    run = tmp_path / "run"
+    argv = ["train", "--dataset", str(data), "--steps", "20", "--out", str(run), "--eval-interval", "20",
+            "--eval-episodes", "2", "--no-progress", "--bc-mask", "--bc-on", "expert", "--expert-share", "0.25",
+            "--features"]
+    assert _cli(train, argv) == 0
+    config = Config.from_json(run / "config.json")
+    assert (config.bc_mask, config.bc_on, config.expert_share, config.features) == (True, "expert", 0.25, True)
+    assert _cli(compare, ["eval", str(run), "--episodes", "4", "--json"]) == 0  # eval sees the 765 numbers
+    assert json.loads(capsys.readouterr().out.split("\n", 1)[1])["policy"]["episodes"] == 4
+
+
 def test_cli_train_then_eval(data, tmp_path, capsys):
     run = tmp_path / "run"
     argv = ["train", "--algo", "td3bc", "--dataset", str(data), "--steps", "80", "--seed", "3", "--out", str(run),
@@ -134,6 +150,8 @@ def test_cli_train_then_eval(data, tmp_path, capsys):
     (["--resume", "--steps", "10"], "no checkpoint to resume"),
     (["--resume", "--algo", "td3"], "accepts --steps and --device"),
     (["--algo", "td3", "--steps", "10", "--device", "cuda:7"], "no CUDA device"),
+    (["--algo", "td3", "--steps", "10", "--bc-mask"], "algo td3bc"),
+    (["--algo", "td3", "--steps", "10", "--expert-share", "0.5"], "needs a dataset"),
 ])
 def test_cli_train_bad_input_exits_2(argv, message, tmp_path, capsys):
     if "cuda" in " ".join(argv) and torch.cuda.is_available():
