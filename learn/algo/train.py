@@ -3,7 +3,8 @@
 One environment step, then one gradient step (TD3's update-to-data ratio of 1), for ``steps``
 steps. A run directory holds
 
-    config.json     the :class:`learn.algo.config.Config` of the run
+    config.json     the :class:`learn.algo.config.Config` of the run (TD3BC's options and the
+                    observation features included: docs/learn.md)
     versions.json   library versions, git commit
     eval.csv        one row per evaluation of the deterministic policy
     tb/             TensorBoard events
@@ -149,8 +150,9 @@ class Trainer:
             return None
         c = self.config
         batch = self.buffer.sample(c.batch_size, self.rng, c.expert_share)
-        keys = ("obs", "act", "reward", "next_obs", "terminated") + ("road",) * c.bc_mask + (
-            ("expert",) if c.bc_on == "expert" else ())
+        keys = ["obs", "act", "reward", "next_obs", "terminated"]
+        keys += ["road"] if c.bc_mask else []  # the options' extra arrays (docs/learn.md)
+        keys += ["expert"] if c.bc_on == "expert" else []
         return self.agent.update({k: torch.as_tensor(batch[k], device=self.agent.device) for k in keys})
 
     # --- the loop ---------------------------------------------------------------------------
