@@ -59,11 +59,13 @@ def load_policy(path: Path, scenario: str | None) -> tuple[Callable[[np.ndarray]
     scenario}); a scenario other than the policy's own is refused. Raises ``PolicyError``."""
     from learn.algo.export import NumpyPolicy, NumpyPolicyError
     from learn.algo.policy import PolicyError, load_run_policy
+    from learn.mdp.features import obs_size
     from learn.mdp.layout import default_scenario_path, resolve_layout
 
     if path.is_dir() or path.suffix != ".npz":
         policy, config = load_run_policy(path, scenario)
-        return policy.act, {"algo": config.algo, "seed": config.seed, "scenario": config.scenario}
+        return policy.act, {"algo": config.algo, "seed": config.seed, "scenario": config.scenario,
+                            "features": config.features}
     try:
         exported = NumpyPolicy(path)
     except NumpyPolicyError as e:
@@ -77,10 +79,12 @@ def load_policy(path: Path, scenario: str | None) -> tuple[Callable[[np.ndarray]
         layout = resolve_layout(own)
     except (OSError, ValueError) as e:
         raise PolicyError(f"{path}: its scenario {own}: {e}") from None
-    if (exported.obs_dim, exported.act_dim) != (layout.obs_size, layout.n_cars):
+    size = obs_size(layout, exported.features)
+    if (exported.obs_dim, exported.act_dim) != (size, layout.n_cars):
         raise PolicyError(f"{path}: a policy of {exported.obs_dim} observations and {exported.act_dim} actions, the "
-                          f"scenario has {layout.obs_size} and {layout.n_cars}")
-    return exported.act, {"algo": config.get("algo"), "seed": config.get("seed"), "scenario": own}
+                          f"scenario has {size} and {layout.n_cars}")
+    return exported.act, {"algo": config.get("algo"), "seed": config.get("seed"), "scenario": own,
+                          "features": exported.features}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -105,7 +109,8 @@ def main(args: argparse.Namespace) -> int:
     except PolicyError as e:
         print(f"learn eval: error: {e}", file=sys.stderr)
         return 2
-    summary = summarize(run_episodes(act, args.seed, args.episodes, info["scenario"], shield=args.shield))
+    summary = summarize(run_episodes(act, args.seed, args.episodes, info["scenario"], shield=args.shield,
+                                     features=info["features"]))
     report = {"run": str(args.run), "algo": info["algo"], "seed": info["seed"], "first_reset_seed": args.seed,
               "shield": args.shield, "policy": asdict(summary),
               "solver": solver_report(args.seed, args.episodes, args.solver_timeout, args.workers, info["scenario"],

@@ -28,10 +28,12 @@ from learn.mdp.shield import Shield
 from traffic.console import seed_number
 
 
-def play_episode(act, seed: int, scenario: str | None = None, shield: bool = False) -> tuple[list[np.ndarray], dict]:
+def play_episode(act, seed: int, scenario: str | None = None, shield: bool = False, features: bool = False
+                 ) -> tuple[list[np.ndarray], dict]:
     """Frames (initial state, then after every step) and the outcome of one episode of ``act``
-    (observation -> action), through :class:`learn.mdp.shield.Shield` if ``shield``."""
-    env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array")
+    (observation -> action), through :class:`learn.mdp.shield.Shield` if ``shield`` (``features``:
+    the env's option, as the policy was trained)."""
+    env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array", features=features)
     obs, _ = env.reset(seed=seed)
     guard = Shield(env.unwrapped.layout) if shield else None
     frames, total, steps, overrides = [env.render()], 0.0, 0, 0
@@ -87,7 +89,7 @@ def main(args: argparse.Namespace) -> int:
     except (PolicyError, OSError) as e:
         print(f"learn play: error: {e}", file=sys.stderr)
         return 2
-    frames, outcome = play_episode(act, args.seed, info["scenario"], args.shield)
+    frames, outcome = play_episode(act, args.seed, info["scenario"], args.shield, info["features"])
     gif = gif_bytes(frames, outcome["fps"])
     shielded = f" with the shield ({outcome['shield_overrides']} decisions replaced)" if args.shield else ""
     caption = (f"{info['algo'] or 'policy'} (seed {info['seed']}) from reset(seed={args.seed}){shielded}: "

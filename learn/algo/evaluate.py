@@ -82,14 +82,15 @@ def summarize(outcomes: Outcomes) -> Summary:
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
-                 scenario: str | None = None, shield: bool = False) -> Outcomes:
+                 scenario: str | None = None, shield: bool = False, features: bool = False) -> Outcomes:
     """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``,
     through :class:`learn.mdp.shield.Shield` if ``shield``.
 
     The episodes run side by side in :class:`LayeredTrafficVectorEnv`, whose sub-environment i is
-    ``LayeredTraffic-v0`` reset with seed ``first_seed + i``.
+    ``LayeredTraffic-v0`` reset with seed ``first_seed + i``; ``features``: the env's option of the same
+    name (a policy trained with features sees them).
     """
-    env = LayeredTrafficVectorEnv(episodes, scenario=scenario)
+    env = LayeredTrafficVectorEnv(episodes, scenario=scenario, features=features)
     obs, _ = env.reset(seed=[first_seed + i for i in range(episodes)])
     guard = Shield(env.layout) if shield else None
     start_ok = recoverable(env.layout, env.cars)

@@ -2,12 +2,14 @@
 
 ``learn export RUN/ [-o policy.npz]`` writes the arrays ``mean``, ``std`` (the dataset's state
 normalisation, part of the policy), ``w0, b0, ..., wK, bK`` (the linear layers, ``y = x @ w + b``,
-ReLU between them, tanh after the last) and ``meta`` (a JSON string: the run's config, so ``learn
-eval`` reports the algorithm and seed and runs on the run's scenario). :class:`NumpyPolicy` needs
-only numpy:
+ReLU between them, tanh after the last), ``meta`` (a JSON string: the run's config, so ``learn
+eval`` reports the algorithm and seed and runs on the run's scenario) and ``features`` (a 0/1 scalar:
+the policy reads observations of ``gym.make("LayeredTraffic-v0", features=True)``, 765 numbers;
+files without it: 720, no features). :class:`NumpyPolicy` needs only numpy:
 
     policy = NumpyPolicy("policy.npz")
-    action = policy.act(observation)          # (720,) float32 -> (9,) float32 in [-1, 1]
+    env = gym.make("LayeredTraffic-v0", features=policy.features)
+    action = policy.act(observation)          # (policy.obs_dim,) float32 -> (9,) float32 in [-1, 1]
 
 With the runtime shield (``learn.mdp.shield``, docs/shield.md) the runner decides from the state:
 
@@ -43,6 +45,7 @@ class NumpyPolicy:
                 layers = len([k for k in npz.files if k[0] == "w" and k[1:].isdigit()])
                 self.weights = [(npz[f"w{k}"], npz[f"b{k}"]) for k in range(layers)]
                 self.meta = json.loads(str(npz["meta"])) if "meta" in npz.files else {}
+                self.features = bool(npz["features"]) if "features" in npz.files else False
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as e:
             raise NumpyPolicyError(f"{path}: not a policy written by `learn export` ({type(e).__name__}: {e})"
                                    ) from None
@@ -78,7 +81,7 @@ def export_policy(run: Path, output: Path) -> None:
     policy, config = load_torch_policy(run)
     actor = policy.actor
     arrays = {"mean": actor.normalizer.mean.numpy(), "std": actor.normalizer.std.numpy(),
-              "meta": np.array(json.dumps({"config": config.to_dict()}))}
+              "meta": np.array(json.dumps({"config": config.to_dict()})), "features": np.array(config.features)}
     linears = [m for m in actor.net if hasattr(m, "weight")]
     for k, layer in enumerate(linears):
         arrays[f"w{k}"] = layer.weight.detach().numpy().T.copy()

@@ -33,6 +33,7 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from learn.mdp.dynamics import Cars, crosses, move, observe, on_road
+from learn.mdp.features import augment
 from learn.mdp.layout import Layout
 
 
@@ -151,10 +152,13 @@ class StatePolicy(Protocol):
 
 
 class ShieldedPolicy:
-    """A policy of observations made a controller of states: observe, act, shield."""
+    """A policy of observations made a controller of states: observe (with the optional features
+    when the policy was trained with them: its ``features`` attribute), act, shield."""
 
     def __init__(self, policy: StatePolicy, layout: Layout) -> None:
         self.policy, self.layout, self.shield = policy, layout, Shield(layout)
+        self.features = bool(getattr(policy, "features", False))
 
     def decide(self, cars: Cars) -> Decision:
-        return self.shield.filter(cars, self.policy.act(observe(self.layout, cars)))
+        obs = observe(self.layout, cars)
+        return self.shield.filter(cars, self.policy.act(augment(self.layout, obs) if self.features else obs))
