@@ -147,7 +147,7 @@ def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs
     per_run = {}
     for (algo, seed), path in runs.items():
         policy, config = load_torch_policy(path)
-        test = summarize(run_episodes(policy.act, TEST_SEED, test_episodes, config.scenario, config.features))
+        test = summarize(run_episodes(policy.act, TEST_SEED, test_episodes, config.scenario, features=config.features))
         rows = _eval_rows(path)
         per_run[f"{algo}-seed{seed}"] = {"algo": algo, "seed": seed, "final_eval": rows[-1],
                                          "best_eval_success": max(r["success_rate"] for r in rows),

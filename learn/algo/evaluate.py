@@ -82,7 +82,7 @@ def summarize(outcomes: Outcomes) -> Summary:
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
-                 scenario: str | None = None, shield: bool = False, features: bool = False) -> Outcomes:
+                 scenario: str | None = None, *, shield: bool = False, features: bool = False) -> Outcomes:
     """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``,
     through :class:`learn.mdp.shield.Shield` if ``shield``.
 

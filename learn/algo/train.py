@@ -208,7 +208,7 @@ class Trainer:
 
     def _evaluate(self, writer) -> None:
         c = self.config
-        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario, c.features))
+        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario, features=c.features))
         row = {"step": self.step, "episodes": self.episodes, "success_rate": s.success_rate,
                "success_low": s.success_low, "success_high": s.success_high, "collision_rate": s.collision_rate,
                "mean_return": s.mean_return, "mean_length": s.mean_length,
