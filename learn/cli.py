@@ -20,7 +20,7 @@ import time
 import numpy as np
 from PIL import Image
 
-from learn import compare, experiment, play
+from learn import compare, dagger, experiment, play
 from learn.algo import export, plot, train
 from learn.data import dataset
 from learn.data.dataset_format import check_output
@@ -48,7 +48,7 @@ def _parser() -> argparse.ArgumentParser:
     rollout.add_argument("--num-envs", type=positive_int, default=64, help="environments side by side")
     rollout.add_argument("--seed", type=seed_number, default=0, help="first reset seed")
     dataset.add_parser(sub)
-    for module in (train, compare, plot, play, export, experiment):  # the learning commands (section 6)
+    for module in (train, compare, plot, play, export, experiment, dagger):  # the learning commands (section 6)
         module.add_parser(sub)
     for command in sub.choices.values():
         command.formatter_class = HelpFormatter

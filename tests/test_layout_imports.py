@@ -29,7 +29,7 @@ ALLOWED = {
 """What each subpackage may import from learn (besides the package ``learn`` itself, which only
 registers the env)."""
 
-TOP = {"learn", "learn.cli", "learn.compare", "learn.experiment", "learn.play"}
+TOP = {"learn", "learn.cli", "learn.compare", "learn.dagger", "learn.experiment", "learn.play"}
 """The modules above the three subpackages."""
 
 

@@ -19,7 +19,7 @@ import os
 import sys
 import time
 from collections import Counter, deque
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from fractions import Fraction
 from functools import cache
 from multiprocessing.connection import Connection, wait
@@ -40,7 +40,7 @@ from learn.data.dataset_format import (
     write_episode,
 )
 from learn.data.solver import MARGIN, solve_state
-from learn.mdp.initial import sample_instance
+from learn.mdp.initial import InitialState, sample_instance
 from learn.mdp.layout import Layout, resolve_layout
 from traffic.console import Progress, positive_int, positive_seconds, seed_number
 from traffic.params import PARAM_NAMES
@@ -69,7 +69,19 @@ def solve_task(index: int, seed: int, timeout: float, margin: str, scenario: str
     """Solve instance ``index`` (env seed ``seed``): its record, plus its episode's arrays if solved."""
     layout = _layout(scenario)
     state, _ = sample_instance(layout, np.random.default_rng(seed))
-    outcome = solve_state(state, timeout, layout, Fraction(margin), greedy)
+    return _result(index, seed, solve_state(state, timeout, layout, Fraction(margin), greedy))
+
+
+def solve_state_task(index: int, seed: int, state: dict[str, list], timeout: float, margin: str,
+                     scenario: str | None, greedy: bool = False) -> dict[str, Any]:
+    """:func:`solve_task` from a given state (``present``, ``position``, ``speed``, one value per car;
+    ``env.reset(options={"state": state})`` starts there), e.g. one visited mid-episode (learn.dagger)."""
+    layout = _layout(scenario)
+    outcome = solve_state(InitialState.coerce(layout, state), timeout, layout, Fraction(margin), greedy)
+    return _result(index, seed, outcome)
+
+
+def _result(index: int, seed: int, outcome) -> dict[str, Any]:
     episode = outcome.episode
     record = {"index": index, "seed": seed, "status": outcome.status, "seconds": round(outcome.seconds, 6),
               "steps": None if episode is None else len(episode)}
@@ -95,15 +107,17 @@ def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
 # a long-lived worker would make an episode depend on which instances shared its process.
 
 
-def _run_one(conn: Connection, task: tuple) -> None:
+def _run_one(conn: Connection, task: tuple, function: Callable[..., dict[str, Any]]) -> None:
     try:
-        conn.send(solve_task(*task))
+        conn.send(function(*task))
     except BrokenPipeError:  # the parent is gone (killed): stop quietly
         pass
 
 
-def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[dict[str, Any]]:
-    """Results of ``solve_task(*task)`` in completion order, ``workers`` processes at once."""
+def run_local(tasks: Iterable[tuple], workers: int, timeout: float,
+              function: Callable[..., dict[str, Any]] = solve_task) -> Iterable[dict[str, Any]]:
+    """Results of ``function(*task)`` (:func:`solve_task` or :func:`solve_state_task`: a task starts
+    with index and seed) in completion order, ``workers`` processes at once."""
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(["learn.data.dataset"])
     pending = deque(tasks)
@@ -113,7 +127,7 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[
             while pending and len(running) < workers:
                 task = pending.popleft()
                 conn, child = ctx.Pipe(duplex=False)
-                process = ctx.Process(target=_run_one, args=(child, task), daemon=True)
+                process = ctx.Process(target=_run_one, args=(child, task, function), daemon=True)
                 process.start()
                 child.close()
                 running[conn] = (process, task, time.monotonic())
@@ -148,8 +162,9 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float) -> Iterable[
 # --- Ray: the same tasks as Ray tasks ------------------------------------------------------------
 
 
-def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) -> Iterable[dict[str, Any]]:
-    """Results of ``solve_task(*task)`` as Ray tasks; an overrunning task is cancelled (its worker
+def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int,
+            function: Callable[..., dict[str, Any]] = solve_task) -> Iterable[dict[str, Any]]:
+    """Results of ``function(*task)`` as Ray tasks; an overrunning task is cancelled (its worker
     killed). ``address`` ``local`` starts a local Ray instance with ``workers`` CPUs. Every task
     gets a fresh worker process (``max_calls=1``), as locally, so the results are the same."""
     import ray
@@ -159,7 +174,7 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int) 
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(solve_task)
+    remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(function)
     slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
     pending = deque(tasks)
     running: dict[Any, tuple[tuple, float]] = {}
@@ -282,7 +297,8 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
 
 
 def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
-    """Replay every stored episode in ``LayeredTraffic-v0`` from ``reset(seed=record's seed)``:
+    """Replay every stored episode in ``LayeredTraffic-v0`` from ``reset(seed=record's seed)`` (a record with a
+    ``state``, a DAgger label: from that state):
     observations to 1e-6, rewards (float32) and ends exactly, a last reward of at least the success
     reward; and one episode file per solved record, of the recorded length. Returns the problems."""
     from learn.mdp.env import LayeredTrafficEnv
@@ -310,7 +326,8 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
 
 
 def _replay(env, record: dict[str, Any], ep: dict[str, np.ndarray]) -> list[str]:
-    obs, _ = env.reset(seed=record["seed"])
+    """A record with a ``state`` (a DAgger label, learn.dagger) starts there, any other from its seed."""
+    obs, _ = env.reset(seed=record["seed"], options={"state": record["state"]} if "state" in record else None)
     if len(ep["rewards"]) != record["steps"]:
         return [f"{len(ep['rewards'])} transitions, record says {record['steps']}"]
     for t, action in enumerate(ep["actions"]):

@@ -1,0 +1,464 @@
+"""DAgger with the solver as the expert (section 6; issue 13): ``learn dagger``.
+
+Ross, Gordon and Bagnell's DAgger (2011) trains on the states the learner itself visits, labelled
+by the expert. Here the expert is the layered solver (sections 4 and 5, ``learn.data.solver``) and a
+label is a whole solver episode from the visited state, so it joins the dataset as one more
+episode of the same format (docs/dataset-format.md). Round 0 trains a policy on a copy of a solver
+dataset; every later round r
+
+a. **rollouts**: plays the policy of round r-1 (deterministic) from ``states`` fresh initial states
+   ``reset(seed=rollout_seed(seed, r, i))``;
+b. **plan**: picks the states to label: in each failed rollout the states ``before`` steps before
+   the failure (a collision: its step; a stall, i.e. the step limit: the start of the final
+   standstill, or the end if the cars never all stop), plus ``sample`` states drawn uniformly from
+   all visited states (seeded); a state is a mid-episode one as an ``InitialState`` (cars on the
+   road present, finished ones absent: the observation, the rewards and the success of the rest of
+   the episode are the same, only the step limit counts afresh);
+c. **labels**: solves each planned state (``learn.data.dataset.solve_state_task``: one fresh worker
+   process per state, killed on overrun, ``workers`` at once; Ray tasks with ``--ray``);
+d. **aggregate**: the solved labels join ``OUT/data``; their records carry ``state``, so
+   ``learn dataset --verify OUT/data`` replays them from there;
+e. **train**: a new ``learn.algo.train.Trainer`` run on the aggregate, from scratch;
+f. **eval**: the policy on the held-out states ``reset(seed=eval_seed + i)`` (learn eval's
+   convention): success with a Wilson interval, collisions, stalls.
+
+Layout of ``OUT`` (docs/dagger.md)::
+
+    config.json                     the parameters (checked on resume; ``rounds`` may grow)
+    data/                           the aggregated dataset: the copy of --dataset, then the labels
+    round-RRR/rollouts.json         (a) and (b): outcomes of the rollouts, the planned states
+    round-RRR/labels/               (c) a dataset directory of the labels (records carry the state)
+    round-RRR/aggregated.json       (d) done
+    round-RRR/train/                (e) the Trainer's run directory (checkpoint.pt, policy.pt, ...)
+    round-RRR/trained.json          (e) done
+    round-RRR/eval.json             (f) the held-out evaluation
+    summary.json                    one row per finished round
+
+Every file is written atomically and each step is skipped when its output exists, so a killed run
+continues with the same command (paths are stored absolute: from any directory) from the last
+finished step: within labelling, from the last finished state; within training, from the Trainer's
+last checkpoint (exact). Only measured seconds differ from an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass
+from fractions import Fraction
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learn.algo.config import Config
+from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
+from learn.algo.policy import load_torch_policy
+from learn.algo.train import CHECKPOINT_FILE, Trainer, check_device
+from learn.data.dataset import (
+    _append,
+    _prepare,
+    run_local,
+    run_ray,
+    solve_state_task,
+)
+from learn.data.dataset import summarize as summarize_records
+from learn.data.dataset_format import (
+    DatasetError,
+    atomic_write_bytes,
+    atomic_write_json,
+    check_output,
+    episode_path,
+    read_records,
+    write_episode,
+)
+from learn.data.solver import MARGIN
+from learn.mdp.dynamics import on_road
+from learn.mdp.env import LayeredTrafficEnv
+from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
+from traffic.scenario import ScenarioError
+
+GENERATOR = "learn.dagger (a copy of a solver dataset, then DAgger labels)"
+
+
+class Interrupted(Exception):
+    """Training stopped on Ctrl-C/SIGTERM after writing its checkpoint."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What determines a DAgger run (workers, Ray and progress do not)."""
+
+    dataset: str
+    """The source dataset (absolute); copied once into OUT/data."""
+    rounds: int
+    states: int
+    before: tuple[int, ...]
+    sample: int
+    timeout: float
+    margin: str
+    greedy: bool
+    seed: int
+    eval_episodes: int
+    eval_seed: int
+    scenario: str | None
+    train: dict[str, Any]
+    """The learn.algo.config.Config of every round's training (its dataset is OUT/data)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self) | {"before": list(self.before), "command": "learn dagger"}
+
+
+def rollout_seed(seed: int, round_: int, index: int) -> int:
+    """The reset seed of rollout ``index`` of round ``round_`` (a stream apart from the dataset's)."""
+    return int(np.random.SeedSequence([seed, 1, round_, index]).generate_state(1, np.uint32)[0])
+
+
+# --- (a) and (b): rollouts and the states to label -------------------------------------------------
+
+
+def rollout(policy, seed: int, scenario: str | None) -> dict[str, Any]:
+    """One deterministic episode of ``policy`` from ``reset(seed=seed)``: its outcome and the state
+    (cars on the road, positions, speeds) before every step."""
+    env = LayeredTrafficEnv(scenario)
+    obs, _ = env.reset(seed=seed)
+    states = []
+    while True:
+        cars = env.cars
+        states.append({"present": on_road(cars).tolist(), "position": cars.position.tolist(),
+                       "speed": cars.speed.tolist()})
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        if terminated or truncated:
+            outcome = "success" if info["success"] else "collision" if info["collision"] else "stall"
+            return {"seed": seed, "outcome": outcome, "steps": len(states), "states": states}
+
+
+def failure_step(episode: dict[str, Any]) -> int | None:
+    """Where a failed rollout went wrong, as the index F of a state (``states[F - k]`` is k steps
+    before it): a collision: F = ``steps``, the state the colliding step led to; a stall (the step
+    limit): the first state of the final standstill (every car on the road at speed 0), or
+    ``steps`` if the cars never all stop. None for a success."""
+    if episode["outcome"] == "success":
+        return None
+    states, end = episode["states"], episode["steps"]
+    if episode["outcome"] == "collision" or not _standing(states[-1]):
+        return end
+    t = end - 1
+    while t > 0 and _standing(states[t - 1]):
+        t -= 1
+    return t
+
+
+def _standing(state: dict[str, list]) -> bool:
+    return all(v == 0 for v, here in zip(state["speed"], state["present"], strict=True) if here)
+
+
+def plan(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int,
+         rng: np.random.Generator) -> list[dict[str, Any]]:
+    """The states to label, in rollout and step order, without duplicates: ``before`` steps before
+    each failure (:func:`failure_step`; the first state at most), and ``sample`` visited states
+    drawn uniformly without replacement from all rollouts."""
+    why: dict[tuple[int, int], str] = {}
+    for i, episode in enumerate(episodes):
+        t = failure_step(episode)
+        for k in before if t is not None else ():
+            why.setdefault((i, max(0, t - k)), f"{episode['outcome']}-{k}")
+    visited = [(i, t) for i, episode in enumerate(episodes) for t in range(episode["steps"])]
+    for j in rng.choice(len(visited), size=min(sample, len(visited)), replace=False):
+        why.setdefault(visited[int(j)], "sample")
+    return [{"rollout": i, "seed": episodes[i]["seed"], "step": t, "why": why[(i, t)],
+             "state": episodes[i]["states"][t]} for i, t in sorted(why)]
+
+
+# --- the dataset copy and the aggregation (d) ------------------------------------------------------
+
+
+def _link(source: Path, target: Path) -> None:
+    """``target`` as a hard link to ``source`` (a copy across file systems). Both sides only ever
+    replace files (atomic writes), never rewrite them in place, so neither changes the other."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.unlink(missing_ok=True)
+    try:
+        os.link(source, target)
+    except OSError:
+        shutil.copyfile(source, target)
+
+
+def copy_dataset(source: Path, data: Path) -> int:
+    """Copy the finished instances of ``source`` (a dataset that may still be growing: complete
+    lines of records.jsonl only) into ``data``, atomically (a temporary directory, then a rename);
+    the number of records copied."""
+    records_path = source / "records.jsonl"
+    if not records_path.is_file():
+        raise DatasetError(f"{records_path}: no such file (is {source} a dataset directory?)")
+    text = records_path.read_bytes()
+    tmp = data.with_name(f".{data.name}.tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    (tmp / "episodes").mkdir(parents=True)
+    atomic_write_bytes(tmp / "records.jsonl", text[: text.rfind(b"\n") + 1])
+    records = sorted(read_records(tmp), key=lambda r: r["index"])
+    if not any(r["status"] == "solved" for r in records):
+        raise DatasetError(f"{source}: no solved instance yet (nothing to train on)")
+    for record in records:
+        if record["status"] == "solved":
+            if not episode_path(source, record["index"]).is_file():
+                raise DatasetError(f"{episode_path(source, record['index'])}: missing (record {record['index']}"
+                                   " is solved)")
+            _link(episode_path(source, record["index"]), episode_path(tmp, record["index"]))
+    try:
+        source_config = json.loads((source / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        source_config = None
+    atomic_write_json(tmp / "config.json", {"generator": GENERATOR, "source": str(source),
+                                            "source_config": source_config, "source_records": len(records)})
+    _write_records(tmp, records)
+    os.replace(tmp, data)
+    return len(records)
+
+
+def _write_records(directory: Path, records: list[dict[str, Any]]) -> None:
+    records = sorted(records, key=lambda r: r["index"])
+    atomic_write_bytes(directory / "records.jsonl",
+                       "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode())
+    labels = sum("state" in r for r in records)
+    atomic_write_json(directory / "summary.json", summarize_records(records, len(records)) | {"labels": labels})
+
+
+def aggregate(data: Path, labels: Path, first_index: int) -> dict[str, Any]:
+    """Put the solved labels of ``labels`` into ``data``: its records below ``first_index`` (the
+    dataset before this round) plus the solved label records, their episode files linked. Redoing
+    it gives the same directory."""
+    solved = [r for r in read_records(labels) if r["status"] == "solved"]
+    for record in solved:
+        _link(episode_path(labels, record["index"]), episode_path(data, record["index"]))
+    kept = [r for r in read_records(data) if r["index"] < first_index]
+    _write_records(data, kept + solved)
+    return {"labels": len(solved), "transitions": sum(r["steps"] for r in solved),
+            "episodes": sum(r["status"] == "solved" for r in kept) + len(solved)}
+
+
+# --- (c) labels ----------------------------------------------------------------------------------
+
+
+def label(directory: Path, planned: list[dict[str, Any]], first_index: int, settings: Settings, workers: int,
+          ray_address: str | None, progress: bool) -> dict[str, Any]:
+    """Solve the planned states into the dataset directory ``directory`` (label j gets index
+    ``first_index + j``); continues where a killed run stopped. Returns the labels' summary."""
+    config = {"generator": "learn.dagger labels", "first_index": first_index, "states": len(planned),
+              "timeout_seconds": settings.timeout, "margin": settings.margin, "greedy": settings.greedy,
+              "scenario": settings.scenario}
+    done = _prepare(directory, config)
+    tasks = [(first_index + j, p["seed"], p["state"], settings.timeout, settings.margin, settings.scenario,
+              settings.greedy) for j, p in enumerate(planned) if first_index + j not in done]
+    results = (run_ray(tasks, ray_address, settings.timeout, workers, solve_state_task) if ray_address
+               else run_local(tasks, workers, settings.timeout, solve_state_task))
+    with Progress(f"learn dagger: labels {directory}", total=len(planned), unit="states", enabled=progress) as bar:
+        bar.update(len(planned) - len(tasks))
+        for result in results:
+            record = result["record"]
+            j = record["index"] - first_index
+            record |= {"state": planned[j]["state"], "rollout": planned[j]["rollout"], "step": planned[j]["step"],
+                       "why": planned[j]["why"]}
+            if result["arrays"] is not None:
+                write_episode(directory, record["index"], result["arrays"])
+            _append(directory / "records.jsonl", record)
+            bar.update(bar.done + 1)
+    records = read_records(directory)
+    _write_records(directory, records)
+    return summarize_records(records, len(planned))
+
+
+# --- (e) training and (f) evaluation --------------------------------------------------------------
+
+
+def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
+    """Train (or resume) the round's policy in ``run``; Interrupted after Ctrl-C (checkpoint saved)."""
+    trainer = Trainer.resume(run) if (run / CHECKPOINT_FILE).is_file() else Trainer(config, run)
+    if trainer.train(progress=progress) == "interrupted":
+        raise Interrupted(f"training in {run} interrupted at step {trainer.step} (checkpoint written)")
+    return {"steps": trainer.step, "train_seconds": round(trainer.elapsed, 3), "expert_transitions":
+            trainer.buffer.n_expert}
+
+
+def evaluate(run: Path, settings: Settings) -> dict[str, Any]:
+    """The round's policy on ``reset(seed=eval_seed + i)``, i < eval_episodes."""
+    policy, _ = load_torch_policy(run)
+    outcomes = run_episodes(policy.act, settings.eval_seed, settings.eval_episodes, settings.scenario)
+    stalls = ~outcomes.success & ~outcomes.collision
+    return asdict(summarize(outcomes)) | {"stall_rate": float(stalls.mean()), "first_reset_seed": settings.eval_seed}
+
+
+# --- the rounds ----------------------------------------------------------------------------------
+
+
+def _load(path: Path) -> dict[str, Any]:
+    return json.loads(path.read_text())
+
+
+def _say(progress: bool, text: str) -> None:
+    if progress:
+        print(f"learn dagger: {text}", file=sys.stderr, flush=True)
+
+
+def _prepare_out(out: Path, settings: Settings) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    path, config = out / "config.json", settings.to_dict()
+    if path.exists():
+        try:
+            old = _load(path)
+        except json.JSONDecodeError as e:
+            raise DatasetError(f"{path}: not JSON ({e.msg})") from None
+        differ = sorted(k for k in set(old) | set(config) if k != "rounds" and old.get(k) != config.get(k))
+        if differ:
+            raise ValueError(f"{out}: a DAgger run with other parameters ({', '.join(differ)}); rerun it with its"
+                             " own (see its config.json) or use another --out")
+    atomic_write_json(path, config)
+
+
+def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,
+        progress: bool = True) -> dict[str, Any]:
+    """Run (or continue) the DAgger rounds 0 .. rounds - 1 in ``out``; the summary (also
+    ``out/summary.json``)."""
+    out = out.resolve()
+    _prepare_out(out, settings)
+    data = out / "data"
+    if not data.is_dir():
+        n = copy_dataset(Path(settings.dataset), data)
+        _say(progress, f"copied {n} records of {settings.dataset} into {data}")
+    config = Config.from_dict(settings.train)
+    rows = []
+    for r in range(settings.rounds):
+        began = time.perf_counter()
+        here = out / f"round-{r:03d}"
+        row: dict[str, Any] = {"round": r}
+        if r > 0:
+            row |= _dagger_step(out, r, settings, workers, ray_address, progress)
+        if not (here / "trained.json").exists():
+            _say(progress, f"round {r}: training {config.steps} steps on {data}")
+            atomic_write_json(here / "trained.json", train(here / "train", config, progress))
+        row |= _load(here / "trained.json")
+        if not (here / "eval.json").exists():
+            atomic_write_json(here / "eval.json", evaluate(here / "train", settings))
+        row["eval"] = _load(here / "eval.json")
+        row["session_seconds"] = round(time.perf_counter() - began, 3)
+        e = row["eval"]
+        _say(progress, f"round {r}: held-out success {e['success_rate']:.3f} ({e['success_low']:.3f}-"
+                       f"{e['success_high']:.3f}), collisions {e['collision_rate']:.3f}, stalls {e['stall_rate']:.3f}"
+                       f" over {e['episodes']} states")
+        rows.append(row)
+    summary = {"out": str(out), "rounds": rows, "dataset": _load(data / "summary.json")}
+    atomic_write_json(out / "summary.json", summary)
+    return summary
+
+
+def _dagger_step(out: Path, r: int, settings: Settings, workers: int, ray_address: str | None,
+                 progress: bool) -> dict[str, Any]:
+    """Steps (a) to (d) of round ``r``: rollouts of round r-1's policy, plan, labels, aggregation."""
+    here, data = out / f"round-{r:03d}", out / "data"
+    if not (here / "rollouts.json").exists():
+        policy, _ = load_torch_policy(out / f"round-{r - 1:03d}" / "train")
+        episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario)
+                    for i in range(settings.states)]
+        rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 2, r]))
+        planned = plan(episodes, settings.before, settings.sample, rng)
+        first = 1 + max(rec["index"] for rec in read_records(data))
+        outcomes = {k: sum(e["outcome"] == k for e in episodes) for k in ("success", "collision", "stall")}
+        atomic_write_json(here / "rollouts.json", {
+            "first_index": first, "outcomes": outcomes,
+            "rollouts": [{k: e[k] for k in ("seed", "outcome", "steps")} for e in episodes], "planned": planned})
+    plan_ = _load(here / "rollouts.json")
+    _say(progress, f"round {r}: rollouts {plan_['outcomes']}; {len(plan_['planned'])} states to label")
+    if not (here / "aggregated.json").exists():
+        labels = label(here / "labels", plan_["planned"], plan_["first_index"], settings, workers, ray_address,
+                       progress)
+        atomic_write_json(here / "aggregated.json", aggregate(data, here / "labels", plan_["first_index"])
+                          | {"label_summary": labels})
+    done = _load(here / "aggregated.json")
+    return {"rollouts": plan_["outcomes"], "planned": len(plan_["planned"]), "labelled": done["labels"],
+            "label_transitions": done["transitions"], "label_statuses": done["label_summary"]["statuses"],
+            "label_seconds_median": done["label_summary"]["seconds_median"]}
+
+
+# --- command line ---------------------------------------------------------------------------------
+
+
+def _steps_list(text: str) -> tuple[int, ...]:
+    try:
+        values = tuple(sorted({int(v) for v in text.split(",")}))
+    except ValueError:
+        values = ()
+    if not values or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected whole numbers >= 1 separated by commas (e.g. 2,5), not {text!r}")
+    return values
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("dagger", help="DAgger: roll the policy out, label visited states with the solver,"
+                              " aggregate, retrain (docs/dagger.md)", formatter_class=HelpFormatter,
+                              description="DAgger with the solver as the expert; rerun the same command to continue "
+                              "a killed run.")
+    p.add_argument("--dataset", metavar="DIR", required=True, help="solver dataset to start from (copied, not changed)")
+    p.add_argument("--out", metavar="OUT", required=True, help="run directory (created, or continued)")
+    p.add_argument("--rounds", type=positive_int, default=3, help="rounds, round 0 included (a rerun may raise it)")
+    p.add_argument("--steps", type=positive_int, required=True, help="training steps of every round")
+    p.add_argument("--states", type=positive_int, default=50, help="rollouts (fresh initial states) per round")
+    p.add_argument("--before", type=_steps_list, default=(2, 5),
+                   help="label the states this many steps before each failure (comma-separated)")
+    p.add_argument("--sample", type=int, default=10, help="also label this many visited states drawn uniformly")
+    p.add_argument("--timeout", type=positive_seconds, default=20.0, help="solver seconds per state")
+    p.add_argument("--workers", type=positive_int, default=1, help="local solver processes")
+    p.add_argument("--ray", metavar="ADDRESS", help="solve as Ray tasks on ADDRESS (`local`: a local instance)")
+    p.add_argument("--margin", type=Fraction, default=MARGIN, help="added to the security distance of the labels")
+    p.add_argument("--greedy", action="store_true", help="greedy solver episodes (learn dataset --greedy)")
+    p.add_argument("--seed", type=seed_number, default=0, help="seed of the rollouts, the sample and the training")
+    p.add_argument("--eval-episodes", type=positive_int, default=100, help="held-out states after each round")
+    p.add_argument("--eval-seed", type=seed_number, default=TEST_SEED, help="first reset seed of the held-out states")
+    p.add_argument("--config", metavar="FILE", help="JSON object of learn.algo.config.Config fields for training")
+    p.add_argument("--threads", type=positive_int, help="torch threads (default: the config's)")
+    p.add_argument("--device", help="cpu or cuda (default: the config's)")
+    p.add_argument("--no-progress", action="store_true", help="no progress lines")
+    p.set_defaults(func=main)
+
+
+def settings_of(args: argparse.Namespace) -> Settings:
+    """The run's settings from the command line; ValueError on bad input."""
+    from learn.algo.train import _config_file
+
+    out, source = Path(args.out).resolve(), Path(args.dataset).resolve()
+    if not source.is_dir():
+        raise DatasetError(f"--dataset {args.dataset}: not a directory")
+    if args.sample < 0:
+        raise ValueError(f"--sample {args.sample}: expected a whole number >= 0")
+    if args.margin < MARGIN:
+        raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
+    if out == source or source in out.parents:
+        raise ValueError(f"--out {args.out}: inside --dataset {args.dataset}; the source dataset is only read")
+    scenario = str(Path(args.scenario).resolve()) if getattr(args, "scenario", None) else None
+    base = _config_file(args.config) if args.config else {}
+    flags = {"dataset": str(out / "data"), "steps": args.steps, "seed": args.seed, "scenario": scenario}
+    flags |= {k: v for k, v in (("torch_threads", args.threads), ("device", args.device)) if v is not None}
+    config = Config.from_dict(base).replace(**flags)
+    check_device(config.device)
+    return Settings(str(source), args.rounds, args.states, tuple(args.before), args.sample, args.timeout,
+                    str(args.margin), args.greedy, args.seed, args.eval_episodes, args.eval_seed, scenario,
+                    config.to_dict())
+
+
+def main(args: argparse.Namespace) -> int:
+    """``learn dagger``: 0 done, 2 bad input, 130 interrupted (rerun to continue)."""
+    try:
+        check_output(args.out, directory=True)
+        summary = run(Path(args.out), settings_of(args), args.workers, args.ray, not args.no_progress)
+    except Interrupted as e:
+        print(f"learn dagger: {e}; rerun the same command to continue", file=sys.stderr)
+        return 130
+    except (OSError, ValueError, ScenarioError) as e:  # DatasetError and CheckpointError are ValueErrors
+        print(f"learn dagger: error: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary))
+    return 0
+
