@@ -13,7 +13,8 @@ b. **plan**: picks the states to label: in each failed rollout the states ``befo
    standstill, or the end if the cars never all stop), plus ``sample`` states drawn uniformly from
    all visited states (seeded); a state is a mid-episode one as an ``InitialState`` (cars on the
    road present, finished ones absent: the observation, the rewards and the success of the rest of
-   the episode are the same, only the step limit counts afresh);
+   the episode are the same, only the step limit counts afresh), rounded to 1/``GRID``
+   (:func:`solver_state`);
 c. **labels**: solves each planned state (``learn.data.dataset.solve_state_task``: one fresh worker
    process per state, killed on overrun, ``workers`` at once; Ray tasks with ``--ray``);
 d. **aggregate**: the solved labels join ``OUT/data``; their records carry ``state``, so
@@ -79,9 +80,13 @@ from learn.data.dataset_format import (
 from learn.data.solver import MARGIN
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.initial import InitialState
+from learn.mdp.layout import Layout, resolve_layout
 from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
+GRID = 1000
+"""Labelled states are rounded to multiples of 1/GRID (:func:`solver_state`)."""
 GENERATOR = "learn.dagger (a copy of a solver dataset, then DAgger labels)"
 
 
@@ -157,11 +162,31 @@ def _standing(state: dict[str, list]) -> bool:
     return all(v == 0 for v, here in zip(state["speed"], state["present"], strict=True) if here)
 
 
-def plan(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int,
-         rng: np.random.Generator) -> list[dict[str, Any]]:
+def solver_state(layout: Layout, state: dict[str, list]) -> dict[str, list] | None:
+    """A visited state on the grid of 1/``GRID`` (positions, speeds), as the solver can take it;
+    None if the rounding breaks the security distance. A mid-episode float such as
+    61.68775957226753 is 6168775957226753/10^14 to the exact solver, whose plan search then exceeds
+    its integer range (traffic.plan: at most 2**56 units); the label is an episode from the
+    rounded state, which differs from the visited one by at most 1/(2 GRID)."""
+    present = np.array(state["present"], dtype=bool)
+    position = np.round(np.array(state["position"]) * GRID) / GRID
+    position = np.where(present & (position >= layout.goal), position - 1 / GRID, position)
+    speed = np.clip(np.round(np.array(state["speed"]) * GRID) / GRID, 0, layout.max_speed)
+    rounded = {"present": present.tolist(), "position": np.where(present, position, 0.0).tolist(),
+               "speed": np.where(present, speed, 0.0).tolist()}
+    try:
+        InitialState.coerce(layout, rounded)
+    except ValueError:
+        return None
+    return rounded
+
+
+def plan(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int, rng: np.random.Generator,
+         layout: Layout) -> list[dict[str, Any]]:
     """The states to label, in rollout and step order, without duplicates: ``before`` steps before
     each failure (:func:`failure_step`; the first state at most), and ``sample`` visited states
-    drawn uniformly without replacement from all rollouts."""
+    drawn uniformly without replacement from all rollouts; each as :func:`solver_state` (a state
+    that rounding makes unsafe is left out)."""
     why: dict[tuple[int, int], str] = {}
     for i, episode in enumerate(episodes):
         t = failure_step(episode)
@@ -170,8 +195,9 @@ def plan(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int,
     visited = [(i, t) for i, episode in enumerate(episodes) for t in range(episode["steps"])]
     for j in rng.choice(len(visited), size=min(sample, len(visited)), replace=False):
         why.setdefault(visited[int(j)], "sample")
-    return [{"rollout": i, "seed": episodes[i]["seed"], "step": t, "why": why[(i, t)],
-             "state": episodes[i]["states"][t]} for i, t in sorted(why)]
+    picked = [{"rollout": i, "seed": episodes[i]["seed"], "step": t, "why": why[(i, t)],
+               "state": solver_state(layout, episodes[i]["states"][t])} for i, t in sorted(why)]
+    return [p for p in picked if p["state"] is not None]
 
 
 # --- the dataset copy and the aggregation (d) ------------------------------------------------------
@@ -364,7 +390,7 @@ def _dagger_step(out: Path, r: int, settings: Settings, workers: int, ray_addres
         episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario)
                     for i in range(settings.states)]
         rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 2, r]))
-        planned = plan(episodes, settings.before, settings.sample, rng)
+        planned = plan(episodes, settings.before, settings.sample, rng, resolve_layout(settings.scenario))
         first = 1 + max(rec["index"] for rec in read_records(data))
         outcomes = {k: sum(e["outcome"] == k for e in episodes) for k in ("success", "collision", "stall")}
         atomic_write_json(here / "rollouts.json", {
@@ -406,7 +432,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--rounds", type=positive_int, default=3, help="rounds, round 0 included (a rerun may raise it)")
     p.add_argument("--steps", type=positive_int, required=True, help="training steps of every round")
     p.add_argument("--states", type=positive_int, default=50, help="rollouts (fresh initial states) per round")
-    p.add_argument("--before", type=_steps_list, default=(2, 5),
+    p.add_argument("--before", type=_steps_list, default=(5, 10),
                    help="label the states this many steps before each failure (comma-separated)")
     p.add_argument("--sample", type=int, default=10, help="also label this many visited states drawn uniformly")
     p.add_argument("--timeout", type=positive_seconds, default=20.0, help="solver seconds per state")

@@ -1,0 +1,206 @@
+"""``learn dagger`` (learn/dagger.py): solver labels of visited states, aggregation, resume, bad input.
+
+One small real run (a scripted dataset of 30 instances, a tiny network, 2 rounds, 2 rollouts, at most
+3 solver instances) is shared by the tests; the resume test runs it again, killed in the middle.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from learn_data import TINY, scripted_dataset
+
+from learn.algo.policy import load_torch_policy
+from learn.cli import main
+from learn.dagger import GRID, failure_step, plan, solver_state
+from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
+from learn.mdp.dynamics import on_road
+from learn.mdp.env import LayeredTrafficEnv
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _args(source: Path, out: Path, config: Path, **changes) -> list[str]:
+    options = {"--rounds": 2, "--steps": 120, "--states": 2, "--before": "6", "--sample": 1, "--timeout": 20,
+               "--workers": 2, "--eval-episodes": 6, "--config": config} | changes
+    return ["dagger", "--dataset", str(source), "--out", str(out), "--no-progress",
+            *[str(x) for kv in options.items() for x in kv]]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    base = tmp_path_factory.mktemp("dagger")
+    source = scripted_dataset(base / "source", 30)
+    config = base / "tiny.json"
+    config.write_text(json.dumps(TINY | {"eval_interval": 120}))
+    out = base / "out"
+    assert main(_args(source, out, config)) == 0
+    return source, out, config
+
+
+def _solved_labels(out: Path) -> list[dict]:
+    return [r for r in read_records(out / "round-001" / "labels") if r["status"] == "solved"]
+
+
+def test_labels_are_solver_episodes_of_visited_states_that_replay_with_success(run):
+    source, out, _ = run
+    labels = read_records(out / "round-001" / "labels")
+    planned = json.loads((out / "round-001" / "rollouts.json").read_text())["planned"]
+    assert len(labels) == len(planned) >= 1
+    solved = _solved_labels(out)
+    assert solved, [r["status"] for r in labels]
+    policy, _ = load_torch_policy(out / "round-000" / "train")
+    for record in solved:
+        # The state is the one round 0's policy visits at that step from the rollout's reset seed
+        # (on the grid of 1/GRID: at most 1/(2 GRID) away).
+        env = LayeredTrafficEnv()
+        obs, _ = env.reset(seed=record["seed"])
+        for _ in range(record["step"]):
+            obs, *_ = env.step(policy.act(obs))
+        state, road = record["state"], on_road(env.cars)
+        assert road.tolist() == state["present"]
+        for key in ("position", "speed"):
+            assert np.abs(getattr(env.cars, key)[road] - np.array(state[key])[road]).max() <= 0.5 / GRID + 1e-12
+        # Its episode replays from that state, with the solver's success (+2000), observation for observation.
+        episode = read_episode(episode_path(out / "data", record["index"]))
+        assert np.abs(episode["observations"][0] - obs).max() <= 1e-3
+        replay = LayeredTrafficEnv()
+        obs, _ = replay.reset(options={"state": state})
+        total = 0.0
+        for t, action in enumerate(episode["actions"]):
+            assert np.abs(obs - episode["observations"][t]).max() <= 1e-6
+            obs, reward, terminated, truncated, info = replay.step(action)
+            total += reward
+        assert terminated and info["success"] and not info["collision"]
+        assert total >= 2000 and len(episode["actions"]) == record["steps"]
+    assert main(["dataset", "--verify", str(out / "data")]) == 0
+
+
+def test_aggregation_grows_the_dataset_by_exactly_the_labels(run):
+    source, out, _ = run
+    before, after = load_dataset(source), load_dataset(out / "data")
+    solved = _solved_labels(out)
+    assert after.episodes == before.episodes + len(solved)
+    assert len(after) == len(before) + sum(r["steps"] for r in solved)
+    for record in read_records(source):  # the source's episodes, unchanged, and nothing else of it moved
+        if record["status"] == "solved":
+            assert episode_path(out / "data", record["index"]).read_bytes() == \
+                episode_path(source, record["index"]).read_bytes()
+    trained = [json.loads((out / f"round-{r:03d}" / "trained.json").read_text()) for r in (0, 1)]
+    assert [t["expert_transitions"] for t in trained] == [len(before), len(after)]
+    summary = json.loads((out / "summary.json").read_text())
+    assert [row["round"] for row in summary["rounds"]] == [0, 1]
+    assert summary["rounds"][1]["labelled"] == len(solved)
+    ev = summary["rounds"][1]["eval"]
+    assert ev["episodes"] == 6 and ev["success_rate"] + ev["collision_rate"] + ev["stall_rate"] == pytest.approx(1)
+
+
+def _without_seconds(path: Path) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in read_records(path)]
+
+
+def test_a_killed_run_continues_to_the_same_result(run, tmp_path):
+    source, reference, config = run
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "learn.cli", *_args(source, out, config)]
+    process = subprocess.Popen(command, cwd=ROOT, start_new_session=True, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    records = out / "round-001" / "labels" / "records.jsonl"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and process.poll() is None:
+        if records.exists() and records.read_bytes().count(b"\n") >= 1:
+            break
+        time.sleep(0.05)
+    assert process.poll() is None, "the run ended before it could be killed"
+    os.killpg(process.pid, signal.SIGKILL)  # the command and its solver workers, as a crash would
+    process.wait()
+    assert not (out / "round-001" / "aggregated.json").exists()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    finished = subprocess.run(command, cwd=elsewhere, capture_output=True, text=True, timeout=600)
+    assert finished.returncode == 0, finished.stderr
+    assert _without_seconds(out / "data") == _without_seconds(reference / "data")
+    for record in read_records(reference / "data"):
+        if record["status"] == "solved":
+            assert episode_path(out / "data", record["index"]).read_bytes() == \
+                episode_path(reference / "data", record["index"]).read_bytes()
+    for name in ("rollouts.json", "eval.json"):
+        assert (out / "round-001" / name).read_text() == (reference / "round-001" / name).read_text()
+    mine, theirs = (torch.load(d / "round-001" / "train" / "policy.pt", weights_only=True)["actor"]
+                    for d in (out, reference))
+    assert all(torch.equal(mine[k], theirs[k]) for k in theirs)
+
+
+def test_bad_input_exits_2(run, tmp_path, capsys):
+    source, out, config = run
+    file = tmp_path / "file"
+    file.write_text("x")
+    cases = [
+        (_args(tmp_path / "missing", tmp_path / "o1", config), "not a directory"),
+        (_args(source, file, config), "not a directory"),
+        (_args(source, out, config, **{"--states": 3}), "other parameters (states)"),
+        (_args(source, source / "inside", config), "inside --dataset"),
+        (_args(tmp_path, tmp_path / "o2", config), "records.jsonl: no such file"),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        assert message in capsys.readouterr().err
+    for flag, value in (("--before", "0"), ("--before", "two"), ("--steps", "0")):
+        with pytest.raises(SystemExit) as exit_:
+            main(_args(source, tmp_path / "o3", config, **{flag: value}))
+        assert exit_.value.code == 2
+    assert not (tmp_path / "o1").exists() and not (tmp_path / "o2" / "data").exists()
+
+
+def _episode(outcome: str, speeds: list[float]) -> dict:
+    """A rollout record whose states are one real initial state with all speeds set to ``speeds[t]``."""
+    env = LayeredTrafficEnv()
+    env.reset(seed=3)
+    cars = env.cars
+    return {"outcome": outcome, "steps": len(speeds), "seed": 7,
+            "states": [{"present": cars.present.tolist(), "position": cars.position.tolist(),
+                        "speed": np.where(cars.present, v, 0.0).tolist()} for v in speeds]}
+
+
+def test_failure_states_and_sample():
+    layout = LayeredTrafficEnv().layout
+    assert failure_step(_episode("success", [1, 1])) is None
+    assert failure_step(_episode("collision", [1, 1, 0, 0])) == 4  # the state the colliding step led to
+    assert failure_step(_episode("stall", [1, 1, 0.5, 0, 0, 0])) == 3  # the final standstill starts at 3
+    assert failure_step(_episode("stall", [1, 0, 0, 0.1])) == 4  # never all stopped at the end
+    episodes = [_episode("collision", [1] * 10), _episode("stall", [1, 1, 1, 0, 0]), _episode("success", [1])]
+    rng = np.random.default_rng(0)
+    picked = plan(episodes, (2, 5), 0, rng, layout)
+    assert [(p["rollout"], p["step"], p["why"]) for p in picked] == [
+        (0, 5, "collision-5"), (0, 8, "collision-2"), (1, 0, "stall-5"), (1, 1, "stall-2")]
+    everything = plan(episodes, (2,), 100, rng, layout)  # more samples than visited states: each state once
+    assert [(p["rollout"], p["step"]) for p in everything] == [(i, t) for i, n in enumerate((10, 5, 1))
+                                                                 for t in range(n)]
+    assert everything[0]["state"] == episodes[0]["states"][0]  # a reset state is on the grid already
+
+
+def test_a_visited_state_is_rounded_to_the_grid_the_solver_takes():
+    layout = LayeredTrafficEnv().layout
+    state = _episode("stall", [1])["states"][0]
+    k = state["present"].index(True)
+    state["position"][k] += 0.123456789  # a mid-episode float
+    state["speed"][k] = 0.76698123
+    rounded = solver_state(layout, state)
+    assert rounded["position"][k] == pytest.approx(state["position"][k], abs=0.5 / GRID)
+    assert rounded["speed"][k] == 0.767 and Fraction(repr(rounded["position"][k])).denominator <= GRID
+    paths = [car.path for car in layout.scenario.cars]
+    j, i = next((j, i) for j in range(len(paths)) for i in range(j) if paths[i] == paths[j]
+                and state["present"][i] and state["present"][j])
+    unsafe = dict(state, position=list(state["position"]))
+    unsafe["position"][j] = unsafe["position"][i]  # two cars of one path at one place: not a state to label
+    assert solver_state(layout, unsafe) is None
