@@ -145,12 +145,14 @@ def test_bad_input_exits_2(run, tmp_path, capsys):
     source, out, config = run
     file = tmp_path / "file"
     file.write_text("x")
+    empty = tmp_path / "empty"
+    empty.mkdir()
     cases = [
         (_args(tmp_path / "missing", tmp_path / "o1", config), "not a directory"),
         (_args(source, file, config), "not a directory"),
         (_args(source, out, config, **{"--states": 3}), "other parameters (states)"),
         (_args(source, source / "inside", config), "inside --dataset"),
-        (_args(tmp_path, tmp_path / "o2", config), "records.jsonl: no such file"),
+        (_args(empty, tmp_path / "o2", config), "records.jsonl: no such file"),
     ]
     for argv, message in cases:
         assert main(argv) == 2, argv
