@@ -19,3 +19,16 @@ def scripted_dataset(directory: Path, instances: int = 30) -> Path:
 
 def tiny_config(**changes) -> Config:
     return Config(**(TINY | changes))
+
+
+def learn(capsys, *argv) -> tuple[int, str, str]:
+    """``learn ARGV``: exit code, stdout, stderr (usage errors included; never a traceback)."""
+    from learn import cli
+
+    try:
+        rc = cli.main(list(argv))
+    except SystemExit as exc:
+        rc = exc.code
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return rc, out, err

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from learn_data import scripted_dataset, tiny_config
+from learn_data import learn, scripted_dataset, tiny_config
 
 from learn import cli
 from learn.algo import plot
@@ -26,16 +26,6 @@ from learn.mdp.render import RED, draw, too_close
 from traffic.console import Progress
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def learn(capsys, *argv) -> tuple[int, str, str]:
-    try:
-        rc = cli.main(list(argv))
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    return rc, out, err
 
 
 @pytest.fixture(scope="module")

@@ -8,23 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from learn_data import scripted_dataset, tiny_config
+from learn_data import learn, scripted_dataset, tiny_config
 
-from learn import cli
 from learn.algo.export import NumpyPolicy, export_policy
 from learn.algo.train import Trainer
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def learn(capsys, *argv) -> tuple[int, str, str]:
-    try:
-        rc = cli.main(list(argv))
-    except SystemExit as exc:
-        rc = exc.code
-    out, err = capsys.readouterr()
-    assert "Traceback" not in err
-    return rc, out, err
 
 
 @pytest.fixture(scope="module")
