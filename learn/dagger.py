@@ -61,8 +61,8 @@ from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
 from learn.algo.policy import load_torch_policy
 from learn.algo.train import CHECKPOINT_FILE, Trainer, check_device
 from learn.data.dataset import (
-    _append,
-    _prepare,
+    append_record,
+    open_dataset_dir,
     run_local,
     run_ray,
     solve_state_task,
@@ -277,7 +277,7 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
     config = {"generator": "learn.dagger labels", "first_index": first_index, "states": len(planned),
               "timeout_seconds": settings.timeout, "margin": settings.margin, "greedy": settings.greedy,
               "scenario": settings.scenario}
-    done = _prepare(directory, config)
+    done = open_dataset_dir(directory, config)
     tasks = [(first_index + j, p["seed"], p["state"], settings.timeout, settings.margin, settings.scenario,
               settings.greedy) for j, p in enumerate(planned) if first_index + j not in done]
     results = (run_ray(tasks, ray_address, settings.timeout, workers, solve_state_task) if ray_address
@@ -291,7 +291,7 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
                        "why": planned[j]["why"]}
             if result["arrays"] is not None:
                 write_episode(directory, record["index"], result["arrays"])
-            _append(directory / "records.jsonl", record)
+            append_record(directory / "records.jsonl", record)
             bar.update(bar.done + 1)
     records = read_records(directory)
     _write_records(directory, records)
@@ -452,7 +452,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def settings_of(args: argparse.Namespace) -> Settings:
     """The run's settings from the command line; ValueError on bad input."""
-    from learn.algo.train import _config_file
+    from learn.algo.train import read_config_file
 
     out, source = Path(args.out).resolve(), Path(args.dataset).resolve()
     if not source.is_dir():
@@ -464,7 +464,7 @@ def settings_of(args: argparse.Namespace) -> Settings:
     if out == source or source in out.parents:
         raise ValueError(f"--out {args.out}: inside --dataset {args.dataset}; the source dataset is only read")
     scenario = str(Path(args.scenario).resolve()) if getattr(args, "scenario", None) else None
-    base = _config_file(args.config) if args.config else {}
+    base = read_config_file(args.config) if args.config else {}
     flags = {"dataset": str(out / "data"), "steps": args.steps, "seed": args.seed, "scenario": scenario}
     flags |= {k: v for k, v in (("torch_threads", args.threads), ("device", args.device)) if v is not None}
     config = Config.from_dict(base).replace(**flags)

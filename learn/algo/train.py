@@ -424,7 +424,7 @@ def main(args: argparse.Namespace) -> int:
         else:
             if (out / CHECKPOINT_FILE).exists():
                 raise ValueError(f"{out} already holds a run; pass --resume to continue it or choose another --out")
-            base = _config_file(args.config) if args.config else {}
+            base = read_config_file(args.config) if args.config else {}
             if "steps" not in flags and "steps" not in base:
                 raise ValueError("--steps N is required for a new run (the paper trains 3000000 steps, hours on"
                                  " a GPU; try --steps 20000 first)")
@@ -446,7 +446,7 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
-def _config_file(path: str) -> dict:
+def read_config_file(path: str) -> dict:
     """The Config fields of a --config file; relative dataset and scenario paths are taken from the
     current directory and stored absolute."""
     try:

@@ -211,7 +211,7 @@ def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
             "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}
 
 
-def _prepare(out: Path, config: dict[str, Any]) -> set[int]:
+def open_dataset_dir(out: Path, config: dict[str, Any]) -> set[int]:
     """Create or reopen ``out``; the indices already finished. A reopened directory must have been
     made with the same parameters (``instances`` may grow)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -238,7 +238,7 @@ def _prepare(out: Path, config: dict[str, Any]) -> set[int]:
     return {int(r["index"]) for r in read_records(out)}
 
 
-def _append(path: Path, record: dict[str, Any]) -> None:
+def append_record(path: Path, record: dict[str, Any]) -> None:
     with open(path, "a") as f:
         f.write(json.dumps(record, sort_keys=True) + "\n")
         f.flush()
@@ -272,7 +272,7 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
     if margin < MARGIN:
         raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
     out = Path(out)
-    done = _prepare(out, config_of(instances, seed, timeout, scenario, margin, greedy))
+    done = open_dataset_dir(out, config_of(instances, seed, timeout, scenario, margin, greedy))
     tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario, greedy)
              for i in range(instances) if i not in done]
     results = (run_ray(tasks, ray_address, timeout, workers) if ray_address else run_local(tasks, workers, timeout))
@@ -285,7 +285,7 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
                 write_episode(out, record["index"], result["arrays"])
             else:
                 episode_path(out, record["index"]).unlink(missing_ok=True)
-            _append(out / "records.jsonl", record)
+            append_record(out / "records.jsonl", record)
             total += 1
             solved += record["status"] == "solved"
             bar.update(bar.done + 1, f"{solved / total:.0%} of this session's solved")
