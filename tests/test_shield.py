@@ -1,7 +1,8 @@
 """The runtime shield (learn.mdp.shield, docs/shield.md): from a recoverable initial state a shielded
-episode never collides, whatever the policy; the exact validator (traffic.validate.check_motions,
-the specification's rules on the float trajectory as rationals) confirms it on whole episodes; the
-unshielded policies do collide from the same states, so the shield really intervenes."""
+episode never collides, whatever the policy, and from a live one every state stays live; the exact
+validator (traffic.validate.check_motions, the specification's rules on the float trajectory as
+rationals) confirms it on whole episodes; the unshielded policies do collide from the same states,
+so the shield really intervenes; with progress it stalls far less than without."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from learn.algo.evaluate import run_episodes
 from learn.mdp.dynamics import Cars, crosses, move, on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.layout import default_layout
-from learn.mdp.shield import Shield, ShieldedPolicy, brake_horizon, braking_safety, recoverable
+from learn.mdp.shield import Shield, ShieldedPolicy, brake_horizon, braking_safety, live, recoverable
 from traffic.validate import check_motions
 
 LAYOUT = default_layout()
@@ -84,18 +85,40 @@ def test_full_brake_keeps_a_recoverable_state_recoverable():
     assert set(np.unique(safety)) <= set(range(brake_horizon(LAYOUT) + 2)) and len(np.unique(safety)) > 2
 
 
-def test_the_shield_keeps_a_safe_action_and_returns_a_recoverable_one():
+def test_full_brake_keeps_a_live_state_live():
+    """The same lemma for liveness: the braking continuation of the next state ends where the
+    current one's does."""
+    cars = random_states(np.random.default_rng(5), 3000)
+    ok = live(LAYOUT, cars)
+    assert 100 < ok.sum() < recoverable(LAYOUT, cars).sum()  # some recoverable states are not live
+    assert live(LAYOUT, move(LAYOUT, Cars(*(f[ok] for f in cars)), -np.ones(9))).all()
+
+
+@pytest.mark.parametrize("progress", [True, False])
+def test_the_shield_keeps_a_safe_action_and_returns_a_safe_one(progress):
+    """Kept exactly when the next state is live (recoverable without progress), and the next state is."""
+    good = live if progress else recoverable
     cars = random_states(np.random.default_rng(6), 1500)
-    cars = Cars(*(f[recoverable(LAYOUT, cars)] for f in cars))
+    cars = Cars(*(f[good(LAYOUT, cars)] for f in cars))
     proposed = np.random.default_rng(7).uniform(-1, 1, cars.position.shape).astype(np.float32)
-    decision = Shield(LAYOUT).filter(cars, proposed)
+    decision = Shield(LAYOUT, progress).filter(cars, proposed)
     kept = ~decision.overridden
-    assert decision.safe.all() and kept.sum() > 100 and decision.overridden.sum() > 20
+    assert decision.safe.all() and decision.live.all() and kept.sum() > 100 and decision.overridden.sum() > 20
     assert np.array_equal(decision.action[kept], proposed[kept])  # bit for bit
-    assert recoverable(LAYOUT, move(LAYOUT, cars, decision.action)).all()
-    assert not recoverable(LAYOUT, move(LAYOUT, Cars(*(f[~kept] for f in cars)), proposed[~kept])).any()
-    one = Shield(LAYOUT).filter(Cars(*(f[0] for f in cars)), proposed[0])  # one state, unbatched
+    assert good(LAYOUT, move(LAYOUT, cars, decision.action)).all()
+    assert not good(LAYOUT, move(LAYOUT, Cars(*(f[~kept] for f in cars)), proposed[~kept])).any()
+    one = Shield(LAYOUT, progress).filter(Cars(*(f[0] for f in cars)), proposed[0])  # one state, unbatched
     assert one.action.shape == (9,) and one.overridden.shape == () and np.array_equal(one.action, decision.action[0])
+
+
+def test_progress_ends_the_stalls_of_full_throttle():
+    """Full throttle behind the shield, 40 states: without progress most episodes end standing
+    (cars stopped short of a merge node, waiting for each other); with it most succeed."""
+    plain = run_episodes(full_throttle, 0, 40, shield=True, progress=False)
+    ahead = run_episodes(full_throttle, 0, 40, shield=True)
+    assert not (ahead.collision & ahead.recoverable).any() and not (plain.collision & plain.recoverable).any()
+    assert plain.stalled.sum() >= 15 and ahead.stalled.sum() <= 6
+    assert ahead.success.sum() >= plain.success.sum() + 12 and ahead.live.mean() > 0.8
 
 
 def test_the_shield_changes_as_little_as_it_can():
@@ -141,7 +164,7 @@ def play(seed: int, shielded: bool) -> tuple[list[Cars], dict]:
         action = np.ones(9, np.float32)
         if shielded:
             decision = guard.filter(env.cars, action)
-            assert bool(decision.safe)  # the invariant: every next state recoverable
+            assert bool(decision.safe) and bool(decision.live)  # the invariant: every next state live
             action = decision.action
         _, _, terminated, truncated, info = env.step(action)
         states.append(env.cars)
@@ -150,7 +173,7 @@ def play(seed: int, shielded: bool) -> tuple[list[Cars], dict]:
 
 
 INTERVENE = (1, 2, 4, 9, 10)
-"""Initial states reset(seed=S), all recoverable, where full throttle collides and the shield must
+"""Initial states reset(seed=S), all live, where full throttle collides and the shield must
 intervene (found by running the first 60 seeds; 2026-12-15)."""
 
 

@@ -65,14 +65,14 @@ def decision_states(seed: int = 13) -> tuple[Cars, np.ndarray]:
 def test_the_shield_decides_as_recorded():
     recorded = np.load(RECORDED)
     cars, proposed = Cars(*(recorded[f] for f in Cars._fields)), recorded["proposed"]
-    decision = Shield(LAYOUT).filter(cars, proposed)
+    decision = Shield(LAYOUT, progress=False).filter(cars, proposed)
     assert np.array_equal(decision.action, recorded["action"])  # bit for bit
     assert np.array_equal(decision.overridden, recorded["overridden"])
     assert np.array_equal(decision.safe, recorded["safe"])
     replaced, safe = recorded["overridden"], recorded["safe"]
     assert (~replaced).sum() > 100 and (replaced & safe).sum() > 30 and (replaced & ~safe).sum() > 20
     for k in range(0, len(proposed), 37):  # one state at a time decides the same
-        one = Shield(LAYOUT).filter(Cars(*(f[k] for f in cars)), proposed[k])
+        one = Shield(LAYOUT, progress=False).filter(Cars(*(f[k] for f in cars)), proposed[k])
         assert np.array_equal(one.action, recorded["action"][k])
 
 

@@ -16,6 +16,8 @@ from learn import compare
 from learn.algo import evaluate, train
 from learn.algo.config import Config
 from learn.algo.train import Trainer
+from learn.mdp.dynamics import move
+from learn.mdp.shield import live
 
 STEPS = 240
 
@@ -51,6 +53,7 @@ def _assert_same(a, b, path="state"):
 @pytest.mark.parametrize("algo, options", [
     ("td3bc", {}), ("td3", {}), ("td3bc", {"bc_mask": True}), ("td3bc", {"bc_on": "expert"}),
     ("td3bc", {"expert_share": 0.5}), ("td3bc", {"features": True, "bc_mask": True}), ("td3", {"features": True}),
+    ("td3", {"shield": True}),
 ])
 def test_resume_continues_the_same_run(algo, options, data, tmp_path):
     config = tiny_config(algo=algo, dataset=str(data) if algo == "td3bc" else None, steps=STEPS, start_steps=50,
@@ -90,6 +93,27 @@ def test_ctrl_c_mid_episode_leaves_a_checkpoint_that_resumes_exactly(data, tmp_p
     assert resumed.step == 97 and len(resumed.episode_actions) == seen["episode_len"]
     resumed.train(progress=False)
     _assert_same(_state(whole), _state(resumed))
+
+
+def test_a_shielded_run_executes_and_stores_the_shields_decisions(tmp_path):
+    """Uniformly random actions (start_steps) behind the shield: the buffer stores the action the
+    env executed, the shield's decision on the random proposal, and from a live state the next one
+    is live."""
+    trainer = Trainer(tiny_config(algo="td3", steps=300, start_steps=300, shield=True), tmp_path)
+    layout = trainer.env.unwrapped.layout
+    replaced = 0
+    for _ in range(300):
+        before, state = trainer.env.unwrapped.cars, trainer.rng.bit_generator.state
+        proposal = trainer._action()
+        trainer.rng.bit_generator.state = state  # _env_step draws the same proposal again
+        trainer._env_step()
+        stored = trainer.buffer.data["act"][trainer.buffer.ptr - 1]
+        decision = trainer.shield.filter(before, proposal)
+        assert np.array_equal(stored, decision.action)
+        replaced += bool(decision.overridden)
+        if live(layout, before):
+            assert live(layout, move(layout, before, stored))
+    assert replaced > 20 and trainer.episodes >= 1
 
 
 def test_run_directory_contents(data, tmp_path):

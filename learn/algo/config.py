@@ -56,6 +56,10 @@ class Config:
     batch is drawn from the expert transitions, the rest from the online ones (needs keep_expert)."""
     features: bool = False
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers, not 720)."""
+    shield: bool = False
+    """Train behind the runtime shield (``learn.mdp.shield``, ours): every action the env executes,
+    and the buffer stores, is the shield's decision on the actor's noisy action; the evaluations
+    during training are shielded too. For a policy meant to run with ``--shield``."""
 
     # TD3 (Fujimoto et al. 2018).
     policy_noise: float = 0.2
@@ -130,8 +134,8 @@ class Config:
                 problems.append(f"expert_share must be None or a fraction in (0, 1), got {self.expert_share!r}")
             elif not self.keep_expert:
                 problems.append("expert_share draws from the expert transitions: it needs keep_expert")
-        if not isinstance(self.bc_mask, bool) or not isinstance(self.features, bool):
-            problems.append("bc_mask and features must be true or false")
+        if not all(isinstance(getattr(self, f), bool) for f in ("bc_mask", "features", "shield")):
+            problems.append("bc_mask, features and shield must be true or false")
         if problems:
             raise ValueError("; ".join(problems))
 

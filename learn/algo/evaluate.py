@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from learn.mdp.dynamics import Cars
-from learn.mdp.shield import Shield, recoverable
+from learn.mdp.shield import Shield, live, recoverable
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
 
 TEST_SEED = 2_000_000
@@ -25,8 +25,8 @@ training episodes) and from the evaluations during training (``Config.eval_seed`
 @dataclass(frozen=True)
 class Outcomes:
     """Per episode: success, collision, return, length, stall (the step limit without success),
-    whether the initial state is recoverable (``learn.mdp.shield``), and the decisions the shield
-    overrode (0 without a shield); arrays of the same length."""
+    whether the initial state is recoverable and whether it is live (``learn.mdp.shield``), and the
+    decisions the shield overrode (0 without a shield); arrays of the same length."""
 
     success: np.ndarray
     collision: np.ndarray
@@ -34,6 +34,7 @@ class Outcomes:
     lengths: np.ndarray
     stalled: np.ndarray
     recoverable: np.ndarray
+    live: np.ndarray
     overrides: np.ndarray
     shield: bool = False
 
@@ -54,6 +55,9 @@ class Summary:
     """Initial states that are recoverable (learn.mdp.shield): the shield's guarantee covers these."""
     collisions_from_recoverable: int
     """Collisions from recoverable initial states: 0 whenever ``shield`` (the guarantee)."""
+    live_rate: float
+    """Initial states that are live (learn.mdp.shield): some continuation finishes every car, and the
+    shield keeps it so."""
     shield: bool
     override_rate: float | None
     """With the shield, the share of decisions it replaced; None without."""
@@ -78,13 +82,14 @@ def summarize(outcomes: Outcomes) -> Summary:
     o = outcomes
     return Summary(n, wins / n, low, high, float(o.collision.mean()), float(o.returns.mean()), float(o.lengths.mean()),
                    float(o.stalled.mean()), float(o.recoverable.mean()), int((o.collision & o.recoverable).sum()),
-                   o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None)
+                   float(o.live.mean()), o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None)
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
-                 scenario: str | None = None, *, shield: bool = False, features: bool = False) -> Outcomes:
+                 scenario: str | None = None, *, shield: bool = False, features: bool = False,
+                 progress: bool = True) -> Outcomes:
     """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``,
-    through :class:`learn.mdp.shield.Shield` if ``shield``.
+    through :class:`learn.mdp.shield.Shield` if ``shield`` (its ``progress``).
 
     The episodes run side by side in :class:`LayeredTrafficVectorEnv`, whose sub-environment i is
     ``LayeredTraffic-v0`` reset with seed ``first_seed + i``; ``features``: the env's option of the same
@@ -92,19 +97,19 @@ def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, ep
     """
     env = LayeredTrafficVectorEnv(episodes, scenario=scenario, features=features)
     obs, _ = env.reset(seed=[first_seed + i for i in range(episodes)])
-    guard = Shield(env.layout) if shield else None
-    start_ok = recoverable(env.layout, env.cars)
+    guard = Shield(env.layout, progress) if shield else None
+    start_ok, start_live = recoverable(env.layout, env.cars), live(env.layout, env.cars)
     running = np.ones(episodes, dtype=bool)
     success, collision, stalled = (np.zeros(episodes, dtype=bool) for _ in range(3))
     returns, lengths, overrides = np.zeros(episodes), np.zeros(episodes, dtype=np.int64), np.zeros(episodes, np.int64)
     while running.any():
         action = policy(obs)
         if guard is not None:
-            live = np.flatnonzero(running)  # finished rows restarted: no need to shield them
-            decision = guard.filter(Cars(*(f[live] for f in env.cars)), action[live])
+            rows = np.flatnonzero(running)  # finished rows restarted: no need to shield them
+            decision = guard.filter(Cars(*(f[rows] for f in env.cars)), action[rows])
             action = np.array(action, dtype=np.float32)
-            action[live] = decision.action
-            overrides[live] += decision.overridden
+            action[rows] = decision.action
+            overrides[rows] += decision.overridden
         obs, reward, terminated, truncated, info = env.step(action)
         returns[running] += reward[running]
         lengths[running] += 1
@@ -112,4 +117,4 @@ def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, ep
         collision |= running & info["collision"]
         stalled |= running & truncated
         running &= ~(terminated | truncated)
-    return Outcomes(success, collision, returns, lengths, stalled, start_ok, overrides, shield)
+    return Outcomes(success, collision, returns, lengths, stalled, start_ok, start_live, overrides, shield)

@@ -63,6 +63,7 @@ from learn.data.dataset_format import (
     load_dataset,
 )
 from learn.mdp import features as car_features
+from learn.mdp.shield import Shield
 from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
 
 CHECKPOINT_FILE = "checkpoint.pt"
@@ -101,6 +102,7 @@ class Trainer:
         stats = self.buffer.state_stats(config.norm_min_std) if config.normalize_states else None
         self.agent = TD3(obs_dim, act_dim, config, *(stats or (None, None)))
         self.act_dim = act_dim
+        self.shield = Shield(layout) if config.shield else None
         self.step = 0
         self.episodes = 0
         self.recent: deque[bool] = deque(maxlen=config.success_window)
@@ -133,6 +135,8 @@ class Trainer:
     def _env_step(self) -> bool | None:
         """Act and store the transition; the episode's success flag when it ended, else None."""
         action = self._action()
+        if self.shield is not None:
+            action = self.shield.filter(self.env.unwrapped.cars, action).action
         next_obs, reward, terminated, truncated, info = self.env.step(action)
         self.buffer.add(self.obs, action, reward, next_obs, terminated, truncated, self.road)
         self.episode_actions.append(action)
@@ -208,7 +212,8 @@ class Trainer:
 
     def _evaluate(self, writer) -> None:
         c = self.config
-        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario, features=c.features))
+        s = summarize(run_episodes(self.agent.act, c.eval_seed, c.eval_episodes, c.scenario, features=c.features,
+                                   shield=c.shield))
         row = {"step": self.step, "episodes": self.episodes, "success_rate": s.success_rate,
                "success_low": s.success_low, "success_high": s.success_high, "collision_rate": s.collision_rate,
                "mean_return": s.mean_return, "mean_length": s.mean_length,
@@ -355,7 +360,8 @@ _OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "s
               "eval_interval": "eval_interval", "eval_episodes": "eval_episodes",
               "checkpoint_interval": "checkpoint_interval", "checkpoint_seconds": "checkpoint_seconds",
               "start_steps": "start_steps", "buffer_size": "buffer_size", "threads": "torch_threads",
-              "bc_mask": "bc_mask", "bc_on": "bc_on", "expert_share": "expert_share", "features": "features"}
+              "bc_mask": "bc_mask", "bc_on": "bc_on", "expert_share": "expert_share", "features": "features",
+              "shield": "shield"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -387,6 +393,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="draw the fraction F in (0, 1) of every batch from the dataset (default: uniform)")
     p.add_argument("--features", action="store_true", default=None,
                    help="observations with per-car features (learn.mdp.features: 765 numbers, not 720)")
+    p.add_argument("--shield", action="store_true", default=None,
+                   help="train behind the runtime shield: the env executes, and the buffer stores, the shield's"
+                        " decisions (docs/shield.md)")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.set_defaults(func=main)
 

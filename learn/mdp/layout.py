@@ -112,6 +112,15 @@ class Layout:
         p, wa, wb = (x.ravel() for x in np.indices((len(self.pairs[0]), m, m)))
         return self.pairs[0][p] * m + wa, self.pairs[1][p] * m + wb, p * width * width
 
+    @functools.cached_property
+    def ordered_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every ordered pair of cars (i, j), i != j, as two index arrays, and the rows of ``rules``
+        seen from i: (D, S, S, 4), car i on its route section sa and car j on its section sb,
+        (const, c_i, c_j, same) -- the pairs i < j as in ``rules``, then i > j swapped."""
+        a, b = self.pairs
+        swapped = np.swapaxes(self.rules, 1, 2)[..., [0, 2, 1, 3]]
+        return np.concatenate([a, b]), np.concatenate([b, a]), np.concatenate([self.rules, swapped])
+
     @property
     def n_pieces(self) -> int:
         return len(self.piece_names)

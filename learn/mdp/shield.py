@@ -29,11 +29,11 @@ be safe by accelerating a car although braking everyone collides: it is then not
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from learn.mdp.clearing import clearable, passes
 from learn.mdp.dynamics import Cars, Windows, broken_windows, crosses, move, observe, on_road, step_windows
 from learn.mdp.features import augment
 from learn.mdp.layout import Layout
@@ -46,6 +46,10 @@ class Decision(NamedTuple):
     """The shield replaced the policy's action (bool, batch shape)."""
     safe: np.ndarray
     """The next state is recoverable (bool, batch shape): always true when the state is."""
+    live: np.ndarray
+    """The next state is live: recoverable, its braking continuation ending in a clearable
+    standing state (:mod:`learn.mdp.clearing`; bool, batch shape): always true when the state is
+    (with ``Shield(progress=False)``: the same as ``safe``)."""
 
 
 def braking_safety(layout: Layout, cars: Cars) -> np.ndarray:
@@ -69,6 +73,14 @@ def braking(layout: Layout, cars: Cars) -> Cars:
 def recoverable(layout: Layout, cars: Cars) -> np.ndarray:
     """The braking continuation from ``cars`` breaks no rule at any instant (bool, batch shape)."""
     return braking_safety(layout, cars) == brake_horizon(layout) + 1
+
+
+def live(layout: Layout, cars: Cars) -> np.ndarray:
+    """Recoverable, and the braking continuation ends in a clearable standing state
+    (:mod:`learn.mdp.clearing`): some continuation finishes every car (bool, batch shape)."""
+    stacked = braking(layout, cars)
+    last = Cars(*(f[-1] for f in stacked))
+    return recoverable(layout, cars) & clearable(layout, passes(layout, last.position, last.position), on_road(last))
 
 
 def brake_horizon(layout: Layout) -> int:
@@ -126,6 +138,8 @@ class CandidateSafety:
         self.broken = broken.reshape(shape[1:] + (3, -1))
         last = Cars(*(f[-1] for f in states))
         self.moving = (on_road(last) & (last.speed > 0)).astype(np.int64)  # (R, 3, n): bit 0, the last step
+        self.end, self.end_road = last.position, on_road(last)  # (R, 3, n): where each car stands at the end
+        self._passes: np.ndarray | None = None
 
     def __call__(self, rows: np.ndarray, modes: np.ndarray) -> np.ndarray:
         """The safety of the candidates ``modes`` (T, C, n) of the states ``rows`` (T,), shape (T, C)."""
@@ -135,28 +149,46 @@ class CandidateSafety:
                   | np.bitwise_or.reduce(self.moving[at, modes, np.arange(modes.shape[-1])], axis=-1))
         return brake_horizon(self.layout) + 1 - np.frexp(unsafe)[1]
 
+    def clearable(self, rows: np.ndarray, modes: np.ndarray) -> np.ndarray:
+        """Whether the standing state at the end of each candidate's braking continuation is
+        clearable (:mod:`learn.mdp.clearing`), shape (T, C): a car's end position depends on its
+        own mode only, so "i's drive passes j" is computed once per state and pair of modes."""
+        movers, standers, _ = self.layout.ordered_pairs
+        at = rows[:, None, None]
+        if not modes.any():  # the proposals only: one pair of modes
+            passing = passes(self.layout, self.end[rows, 0], self.end[rows, 0])[:, None]
+        else:
+            if self._passes is None:  # (R, mode of the mover, mode of the stander, D)
+                self._passes = passes(self.layout, self.end[:, :, None], self.end[:, None])
+            passing = self._passes[at, modes[..., movers], modes[..., standers], np.arange(len(movers))]
+        road = self.end_road[at, modes, np.arange(modes.shape[-1])]
+        return clearable(self.layout, np.broadcast_to(passing, road.shape[:-1] + passing.shape[-1:]), road)
+
 
 class Shield:
-    """:meth:`filter` a policy's actions (one state or a batch) so that recoverable states stay so.
+    """:meth:`filter` a policy's actions (one state or a batch) so that live states stay so.
 
-    Candidates, in two stages: (1) one car changed, braked (-1) or at full throttle (+1); every car
-    braked but one, which keeps its action; full brake; (2) the cars whose "all but me braked"
-    candidate is recoverable keep their actions together, the others brake (tried when two or more
-    such cars exist). The chosen candidate is the safest (its braking continuation safe for the
-    most steps: recoverable first), then the closest to the proposal (L1 over the cars on the road),
-    then the first in this order. The braking safety of all candidates comes from one
+    A state is *live* when it is recoverable and the standing state that ends its braking
+    continuation is clearable (:mod:`learn.mdp.clearing`); with ``progress=False`` recoverable is
+    enough (the shield before clearing, kept to measure what progress brings). Candidates, in two
+    stages: (1) one car changed, braked (-1) or at full throttle (+1); every car braked but one,
+    which keeps its action; full brake; (2) the cars whose "all but me braked" candidate is live
+    keep their actions together, the others brake (tried when two or more such cars exist). The
+    chosen candidate is the safest (its braking continuation safe for the most steps: recoverable
+    first), then live, then the closest to the proposal (L1 over the cars on the road), then the
+    first in this order. The braking safety of all candidates comes from one
     :class:`CandidateSafety` of the state.
     """
 
-    def __init__(self, layout: Layout) -> None:
-        self.layout = layout
+    def __init__(self, layout: Layout, progress: bool = True) -> None:
+        self.layout, self.progress = layout, progress
         self.horizon = brake_horizon(layout)
         n = layout.n_cars
         eye = np.eye(n, dtype=np.int8)
         # (3n + 1, n) overrides, -1 brake the car, +1 full throttle, 0 keep: one car braked, one car at
         # full throttle, all cars braked but one, full brake
         self.first = np.concatenate([-eye, eye, eye - 1, -np.ones((1, n), np.int8)])
-        self.scale = 4.0 * n + 4  # > twice any change (at most 2 per car): safety first, then closeness
+        self.scale = 4.0 * n + 4  # > twice any change (at most 2 per car): safety, then live, then closeness
 
     def filter(self, cars: Cars, action: np.ndarray) -> Decision:
         n = self.layout.n_cars
@@ -166,36 +198,45 @@ class Shield:
         chosen, own = proposed.copy(), np.clip(proposed, -1, 1)
         safety = CandidateSafety(self.layout, flat, own)
         rows = np.arange(len(own))
-        safe = safety(rows, np.zeros((len(own), 1, n), np.int8))[:, 0] == self.horizon + 1
+        keep = np.zeros((len(own), 1, n), np.int8)
+        safe = safety(rows, keep)[:, 0] == self.horizon + 1
+        live = safe.copy()
+        if self.progress and safe.any():
+            live[safe] = safety.clearable(rows[safe], keep[safe])[:, 0]
         overridden = np.zeros(len(chosen), dtype=bool)
-        todo = np.flatnonzero(~safe)
+        todo = np.flatnonzero(~live)
         if len(todo):
-            chosen[todo], safe[todo] = self._alternatives(on_road(flat)[todo], own[todo],
-                                                          lambda r, modes: safety(todo[r], modes))
+            chosen[todo], safe[todo], live[todo] = self._alternatives(on_road(flat)[todo], own[todo], safety, todo)
             overridden[todo] = True
-        return Decision(chosen.reshape(np.shape(action)), overridden.reshape(batch), safe.reshape(batch))
+        return Decision(chosen.reshape(np.shape(action)), overridden.reshape(batch), safe.reshape(batch),
+                        live.reshape(batch))
 
-    def _alternatives(self, road: np.ndarray, proposed: np.ndarray,
-                      safety_of: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """The chosen action and whether it is recoverable, for rows whose proposal is not."""
+    def _alternatives(self, road: np.ndarray, proposed: np.ndarray, safety: CandidateSafety,
+                      states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The chosen action, whether it is recoverable and whether it is live, for the rows
+        ``states`` of ``safety`` whose proposal is not live."""
         chosen = np.full_like(proposed, -1.0)  # full brake, until something better is found
-        best = np.full(len(proposed), -np.inf)  # safety * scale - change of the best candidate so far
-        settled = (self.horizon + 1) * self.scale - self.scale / 2
+        best = np.full(len(proposed), -np.inf)  # (safety * 2 + live) * scale - change of the best so far
+        recoverable = 2 * (self.horizon + 1) * self.scale - self.scale / 2
 
         def attempt(overrides: np.ndarray, rows: np.ndarray, useful: np.ndarray | bool = True) -> np.ndarray:
             """Try ``overrides`` (C, n) or (R, C, n) on ``rows`` where ``useful`` (R, C); return
-            which were tried and are recoverable (R, C)."""
+            which were tried and are live (R, C)."""
             own = proposed[rows, None]
             candidates = np.where(overrides == -1, np.float32(-1), np.where(overrides == 1, np.float32(1), own))
             change = np.where(road[rows, None], np.abs(candidates - own), 0.0).sum(-1)
             tried = (change > 0) & useful  # a candidate that changes nothing is the proposal
-            safety = safety_of(rows, np.broadcast_to(overrides % 3, candidates.shape))
-            key = np.where(tried, safety * self.scale - change, -np.inf)
+            modes = np.broadcast_to(overrides % 3, candidates.shape)
+            steps = safety(states[rows], modes)
+            ok = tried & (steps == self.horizon + 1)
+            if self.progress:
+                ok &= safety.clearable(states[rows], modes)
+            key = np.where(tried, (2 * steps + ok) * self.scale - change, -np.inf)
             top = key.argmax(-1)  # per row, its best candidate (ties: the first one)
             better = np.flatnonzero(key[np.arange(len(rows)), top] > best[rows])
             best[rows[better]] = key[better, top[better]]
             chosen[rows[better]] = candidates[better, top[better]]
-            return tried & (safety == self.horizon + 1)
+            return ok
 
         n = road.shape[1]
         useful = np.ones((len(proposed), 3 * n + 1), dtype=bool)
@@ -204,7 +245,7 @@ class Shield:
         together = np.flatnonzero((alone & road).sum(-1) >= 2)
         if len(together):
             attempt(np.where(alone[together], 0, -1).astype(np.int8)[:, None], together)
-        return chosen, best >= settled
+        return chosen, best >= recoverable, best >= recoverable + self.scale
 
 
 class StatePolicy(Protocol):

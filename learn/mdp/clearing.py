@@ -1,0 +1,75 @@
+"""Standing states that can be cleared: the progress half of the runtime shield (docs/shield.md).
+
+A recoverable state (:mod:`learn.mdp.shield`) is safe, but its braking continuation may end with
+cars standing where none can ever move again: two cars stopped short of a merge node, each nearer
+to it than e less the other's distance, wait for each other forever (rule 2 of section 2: their
+distances to the node add up to at least e). The former shield stalled like this on most
+held-out states.
+
+A standing state (every car on the road at speed 0) is **clearable** when the cars on the road
+can leave one at a time: there is an order in which each car, while the cars after it stand
+where they are and those before it have finished, drives from its position to its goal without
+coming closer than e to a standing car at any instant. Then it really can be driven (each car
+accelerates and drives on, the others wait), whatever the speeds of the drive.
+
+Car i's drive *passes* car j standing at y when some position x' in [x, goal_i] of i breaks a rule
+with y: on each of i's route sections from x on, the rule of the two sections (``Layout.rules``,
+the env's own rows) is a gap linear in i's distance driven in the section, so its infimum over
+the section is at an end, or 0 where two cars on one section pass each other -- the env's own
+formula (:func:`learn.mdp.dynamics.broken_windows`) on a window covering the rest of the section.
+The state is clearable exactly when the relation "i's drive passes j" among the cars on the road
+has no cycle: i may go once every car its drive passes has gone (peel the cars passing nobody
+left, repeatedly). An order exists if and only if peeling removes every car.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from learn.mdp.layout import Layout
+
+
+def passes(layout: Layout, mover: np.ndarray, stander: np.ndarray) -> np.ndarray:
+    """For every ordered pair d of ``Layout.ordered_pairs``: car ``mover[d]`` driving from its
+    position in ``mover`` (..., n) to its goal breaks a rule with car ``stander[d]`` standing at its
+    position in ``stander`` (..., n), batch shapes broadcast; shape (..., D) bool. Positions of
+    cars off the road are ignored by the caller (any finite value may stand there)."""
+    movers, standers, table = layout.ordered_pairs
+    width = layout.rules.shape[1]
+    offset = layout.section_offset
+    x = mover[..., movers]  # (..., D)
+    y = stander[..., standers]
+    own = offset[movers]  # (D, S + m)
+    leg_x = (x[..., None] >= own).sum(-1) - 1
+    leg_y = np.minimum((y[..., None] >= offset[standers]).sum(-1) - 1, width - 1)
+    rel_y = y - np.take_along_axis(np.broadcast_to(offset[standers], y.shape + offset.shape[1:]),
+                                   leg_y[..., None], -1)[..., 0]
+    sections = np.arange(width)
+    goal = layout.goal[movers][:, None]
+    start, end = own[:, :width], np.minimum(own[:, 1:width + 1], goal)  # (D, S)
+    lo = np.maximum(x[..., None] - start, 0.0)
+    hi = end - start
+    driven = (sections >= leg_x[..., None]) & (start < goal) & (lo < hi)  # (..., D, S)
+    rows = table[np.arange(len(movers))[:, None], sections, leg_y[..., None]]  # (..., D, S, 4)
+    const, c_mover, c_stander, same = np.moveaxis(rows, -1, 0)
+    fixed = const + c_stander * rel_y[..., None]
+    g_lo, g_hi = fixed + c_mover * lo, fixed + c_mover * hi
+    low = np.where(same > 0, np.where(g_lo * g_hi < 0, 0.0, np.minimum(np.abs(g_lo), np.abs(g_hi))),
+                   np.minimum(g_lo, g_hi))
+    return (driven & (low < layout.security_distance)).any(-1)
+
+
+def clearable(layout: Layout, passing: np.ndarray, road: np.ndarray) -> np.ndarray:
+    """Whether the standing states with the :func:`passes` relation ``passing`` (..., D) and the
+    cars on the road ``road`` (..., n) can be cleared one car at a time; shape (...)."""
+    movers, standers, _ = layout.ordered_pairs
+    n = layout.n_cars
+    waits = np.zeros(passing.shape[:-1] + (n, n), dtype=bool)  # waits[i, j]: i's drive passes j
+    waits[..., movers, standers] = passing & road[..., movers] & road[..., standers]
+    left = road.copy()
+    for _ in range(n):
+        free = left & ~(waits & left[..., None, :]).any(-1)
+        if not free.any():
+            break
+        left &= ~free
+    return ~left.any(-1)
