@@ -53,7 +53,7 @@ def standing(rng, count: int, cars: int, near_nodes: bool = False) -> Cars:
 def test_passes_is_the_env_rule_on_a_simulated_drive():
     rng = np.random.default_rng(11)
     cars = standing(rng, 400, 2)
-    movers, standers, _ = LAYOUT.ordered_pairs
+    movers, standers = LAYOUT.ordered_pairs.mover, LAYOUT.ordered_pairs.stander
     computed = passes(LAYOUT, cars.position, cars.position)  # (K, D)
     pair = np.array([np.flatnonzero(row) for row in cars.present])  # the two cars of each state
     for first, second in ((0, 1), (1, 0)):

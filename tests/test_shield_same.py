@@ -10,10 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from learn.mdp.dynamics import Cars, move
+from learn.mdp.clearing import clearable, passes
+from learn.mdp.dynamics import Cars, move, on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.layout import default_layout
-from learn.mdp.shield import CandidateSafety, Shield, braking_safety, recoverable
+from learn.mdp.shield import CandidateSafety, Shield, braking, braking_safety, recoverable
 
 LAYOUT = default_layout()
 RECORDED = Path(__file__).resolve().parent / "data" / "shield_decisions.npz"
@@ -83,9 +84,12 @@ def test_candidate_safety_is_braking_safety_of_the_candidate():
     own = np.clip(proposed, -1, 1)
     modes = np.random.default_rng(3).integers(0, 3, (6,) + own.shape)
     rows = np.arange(len(own))
-    table = CandidateSafety(LAYOUT, cars, own)
+    table = CandidateSafety(LAYOUT, cars, np.stack([own, np.ones_like(own), -np.ones_like(own)], 1))
     for m in modes:
         candidate = np.choose(m, [own, np.ones_like(own), -np.ones_like(own)])
         expected = braking_safety(LAYOUT, move(LAYOUT, cars, candidate))
         assert np.array_equal(table(rows, m[:, None])[:, 0], expected)
         assert len(np.unique(expected)) > 3
+        end = Cars(*(f[-1] for f in braking(LAYOUT, move(LAYOUT, cars, candidate))))
+        cleared = clearable(LAYOUT, passes(LAYOUT, end.position, end.position), on_road(end))
+        assert np.array_equal(table.clearable(rows, m[:, None])[:, 0], cleared) and 0 < cleared.sum() < len(cleared)

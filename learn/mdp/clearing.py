@@ -18,8 +18,8 @@ the env's own rows) is a gap linear in i's distance driven in the section, so it
 the section is at an end, or 0 where two cars on one section pass each other -- the env's own
 formula (:func:`learn.mdp.dynamics.broken_windows`) on a window covering the rest of the section.
 The state is clearable exactly when the relation "i's drive passes j" among the cars on the road
-has no cycle: i may go once every car its drive passes has gone (peel the cars passing nobody
-left, repeatedly). An order exists if and only if peeling removes every car.
+has no cycle: i may go once every car its drive passes has gone, so an order is a topological
+order of the relation, and one exists if and only if it has no cycle.
 """
 
 from __future__ import annotations
@@ -34,42 +34,34 @@ def passes(layout: Layout, mover: np.ndarray, stander: np.ndarray) -> np.ndarray
     position in ``mover`` (..., n) to its goal breaks a rule with car ``stander[d]`` standing at its
     position in ``stander`` (..., n), batch shapes broadcast; shape (..., D) bool. Positions of
     cars off the road are ignored by the caller (any finite value may stand there)."""
-    movers, standers, table = layout.ordered_pairs
-    width = layout.rules.shape[1]
-    offset = layout.section_offset
-    x = mover[..., movers]  # (..., D)
-    y = stander[..., standers]
-    own = offset[movers]  # (D, S + m)
-    leg_x = (x[..., None] >= own).sum(-1) - 1
-    leg_y = np.minimum((y[..., None] >= offset[standers]).sum(-1) - 1, width - 1)
-    rel_y = y - np.take_along_axis(np.broadcast_to(offset[standers], y.shape + offset.shape[1:]),
-                                   leg_y[..., None], -1)[..., 0]
-    sections = np.arange(width)
-    goal = layout.goal[movers][:, None]
-    start, end = own[:, :width], np.minimum(own[:, 1:width + 1], goal)  # (D, S)
-    lo = np.maximum(x[..., None] - start, 0.0)
-    hi = end - start
-    driven = (sections >= leg_x[..., None]) & (start < goal) & (lo < hi)  # (..., D, S)
-    rows = table[np.arange(len(movers))[:, None], sections, leg_y[..., None]]  # (..., D, S, 4)
-    const, c_mover, c_stander, same = np.moveaxis(rows, -1, 0)
-    fixed = const + c_stander * rel_y[..., None]
+    t = layout.ordered_pairs
+    width = t.start.shape[1]
+    x = mover[..., t.mover, None]  # (..., D, 1)
+    y = stander[..., t.stander, None]
+    leg_y = np.minimum((y >= t.stander_offset).sum(-1, keepdims=True) - 1, width - 1)  # (..., D, 1)
+    rel_y = y - np.take_along_axis(np.broadcast_to(t.stander_offset, leg_y.shape[:-1] + t.stander_offset.shape[-1:]),
+                                   leg_y, -1)
+    lo = np.maximum(x - t.start, 0.0)  # (..., D, S): the stretch of each section still to drive
+    hi = t.length
+    at = np.arange(len(t.mover))[:, None], np.arange(width), leg_y
+    fixed = t.const[at] + t.c_stander[at] * rel_y
+    c_mover = t.c_mover[at]
     g_lo, g_hi = fixed + c_mover * lo, fixed + c_mover * hi
-    low = np.where(same > 0, np.where(g_lo * g_hi < 0, 0.0, np.minimum(np.abs(g_lo), np.abs(g_hi))),
+    low = np.where(t.same[at] > 0, np.where(g_lo * g_hi < 0, 0.0, np.minimum(np.abs(g_lo), np.abs(g_hi))),
                    np.minimum(g_lo, g_hi))
-    return (driven & (low < layout.security_distance)).any(-1)
+    return ((lo < hi) & (low < layout.security_distance)).any(-1)
 
 
 def clearable(layout: Layout, passing: np.ndarray, road: np.ndarray) -> np.ndarray:
     """Whether the standing states with the :func:`passes` relation ``passing`` (..., D) and the
-    cars on the road ``road`` (..., n) can be cleared one car at a time; shape (...)."""
-    movers, standers, _ = layout.ordered_pairs
+    cars on the road ``road`` (..., n) can be cleared one car at a time; shape (...).
+
+    The relation "i waits for j" (i's drive passes j, both on the road) has no cycle exactly when
+    it has no walk of n steps; squaring its adjacency matrix k times gives the walks of 2^k steps."""
+    t = layout.ordered_pairs
     n = layout.n_cars
-    waits = np.zeros(passing.shape[:-1] + (n, n), dtype=bool)  # waits[i, j]: i's drive passes j
-    waits[..., movers, standers] = passing & road[..., movers] & road[..., standers]
-    left = road.copy()
-    for _ in range(n):
-        free = left & ~(waits & left[..., None, :]).any(-1)
-        if not free.any():
-            break
-        left &= ~free
-    return ~left.any(-1)
+    walks = np.zeros(passing.shape[:-1] + (n, n), dtype=np.float32)  # walks[i, j]: i waits for j
+    walks[..., t.mover, t.stander] = passing & road[..., t.mover] & road[..., t.stander]
+    for _ in range(max(n - 1, 1).bit_length()):  # 2^k >= n
+        walks = np.minimum(walks @ walks, 1.0)
+    return ~walks.any((-2, -1))

@@ -21,6 +21,7 @@ import functools
 import os
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -47,6 +48,25 @@ def default_scenario_path() -> Path:
         f"cannot find the paper's scenario (tried {', '.join(map(str, candidates))}); "
         f"pass scenario=PATH or set ${SCENARIO_ENV}"
     )
+
+
+class OrderedPairs(NamedTuple):
+    """``Layout.ordered_pairs``: D = n (n - 1) ordered pairs of cars (mover i, stander j)."""
+
+    mover: np.ndarray
+    stander: np.ndarray
+    const: np.ndarray
+    """(D, S, S): the mover on its route section sa, the stander on its section sb: the gap is
+    ``const + c_mover * rel_mover + c_stander * rel_stander``, its absolute value where ``same``."""
+    c_mover: np.ndarray
+    c_stander: np.ndarray
+    same: np.ndarray
+    start: np.ndarray
+    """(D, S) where each route section of the mover starts."""
+    length: np.ndarray
+    """(D, S) how far the mover drives in each of its route sections before its goal (<= 0: none)."""
+    stander_offset: np.ndarray
+    """(D, S + step_sections) the stander's ``section_offset`` row."""
 
 
 @dataclass(frozen=True)
@@ -113,13 +133,17 @@ class Layout:
         return self.pairs[0][p] * m + wa, self.pairs[1][p] * m + wb, p * width * width
 
     @functools.cached_property
-    def ordered_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every ordered pair of cars (i, j), i != j, as two index arrays, and the rows of ``rules``
-        seen from i: (D, S, S, 4), car i on its route section sa and car j on its section sb,
-        (const, c_i, c_j, same) -- the pairs i < j as in ``rules``, then i > j swapped."""
+    def ordered_pairs(self) -> OrderedPairs:
+        """Every ordered pair of cars (i, j), i != j, with the rules seen from i
+        (``learn.mdp.clearing``): the pairs i < j as in ``rules``, then i > j swapped."""
         a, b = self.pairs
-        swapped = np.swapaxes(self.rules, 1, 2)[..., [0, 2, 1, 3]]
-        return np.concatenate([a, b]), np.concatenate([b, a]), np.concatenate([self.rules, swapped])
+        width = self.rules.shape[1]
+        mover, stander = np.concatenate([a, b]), np.concatenate([b, a])
+        rows = np.concatenate([self.rules, np.swapaxes(self.rules, 1, 2)[..., [0, 2, 1, 3]]])
+        start = self.section_offset[mover, :width]
+        end = np.minimum(self.section_offset[mover, 1:width + 1], self.goal[mover][:, None])
+        return OrderedPairs(mover, stander, *np.moveaxis(rows, -1, 0), start, end - start,
+                            self.section_offset[stander])
 
     @property
     def n_pieces(self) -> int:

@@ -4,26 +4,30 @@ A state is *recoverable* when the continuation "every car on the road brakes as 
 (action -1) until it stands or finishes" breaks no rule at any instant: the env's own continuous
 rule (:func:`learn.mdp.dynamics.crosses`) holds on each of its steps, computed by the env's own
 :func:`learn.mdp.dynamics.move`, and after ``horizon`` = ceil(max_speed / speed_step_down) steps
-every car on the road stands (a standing, collision-free state stays so forever). The shield
-computes the same verdicts for all its candidates at once (:class:`CandidateSafety`).
+every car on the road stands (a standing, collision-free state stays so forever). It is *live*
+when, in addition, the standing state that ends that continuation is clearable: its cars can
+leave one at a time (:mod:`learn.mdp.clearing`). The shield computes these verdicts for all its
+candidates at once (:class:`CandidateSafety`).
 
-:meth:`Shield.filter` keeps the policy's action a when the next state ``move(s, a)`` is
-recoverable; otherwise it tries alternatives (one car braked or at full throttle; all cars braked
-but one; full brake; the cars that may go alone going together) and takes the recoverable
-candidate closest to a (L1 over the cars on the road). When no candidate is recoverable it takes
-the *safest*: the one whose braking continuation stays safe for the most steps, then the closest.
+:meth:`Shield.filter` keeps the policy's action a when the next state ``move(s, a)`` is live;
+otherwise it tries alternatives (one car braked or at full throttle; all cars braked but one;
+full brake; the cars that may go alone going together) and takes the safest (recoverable first,
+else the one whose braking continuation stays safe for the most steps), then live, then the
+closest to a (L1 over the cars on the road). ``Shield(progress=False)`` asks for recoverable only.
 
 Guarantee (exact with respect to the env's float verdict, which is the exact validator's away from
 ties at a gap of exactly e; docs/env.md): the positions of a step come from the speeds before the
 action, so the step from s is collision-free whatever the action exactly when ``crosses(s)`` and
 ``collides(move(s, .))`` are false, both of which "s recoverable" contains. If s is recoverable,
 full brake leads to the second state of s's own braking continuation, whose braking continuation
-is the rest of s's (the same floats: the same function on the same numbers), hence recoverable;
-so a recoverable candidate always exists, the shield returns one, and by induction **a shielded
-episode from a recoverable initial state never collides**. From a non-recoverable state nothing is
-guaranteed (the shield then plays the candidate safe for longest). Not guaranteed: progress --
-cars may stand and wait until the step limit (a stall); the shield is conservative (a state can
-be safe by accelerating a car although braking everyone collides: it is then not recoverable).
+is the rest of s's (the same floats: the same function on the same numbers), hence recoverable,
+and live if s is (the same end); so a recoverable (live) candidate always exists, the shield
+returns one, and by induction **a shielded episode from a recoverable initial state never
+collides, and from a live one never enters a deadlock** (every state it visits has a continuation
+that finishes every car). From a non-recoverable state nothing is guaranteed (the shield then
+plays the candidate safe for longest). Not guaranteed: finishing within the step limit (a policy
+that keeps braking stalls); the shield is conservative (a state can be safe by accelerating a car
+although braking everyone collides: it is then not recoverable).
 """
 
 from __future__ import annotations
@@ -109,36 +113,39 @@ def mode_continuations(layout: Layout, cars: Cars, actions: np.ndarray) -> Cars:
 
 class CandidateSafety:
     """:func:`braking_safety` of ``move(s, candidate)`` for the candidates of states s where each
-    car keeps its proposal (mode 0), goes full throttle (mode 1) or brakes (mode 2): ``override %
-    3`` for the overrides 0, +1, -1 of :class:`Shield`.
+    car plays one of M first actions, its *modes* (the :class:`Shield`'s: 0 the proposal, 1 full
+    throttle, 2 brake, ``override % 3`` for the overrides 0, +1, -1), and whether the standing
+    state at the end of the continuation is clearable.
 
     An exact decomposition, not an approximation: ``move`` is per car, so a car's continuation
-    depends on its own state and first action only (3 continuations per car,
+    depends on its own state and first action only (M continuations per car,
     :func:`mode_continuations`), and the env's rule on a step (:func:`learn.mdp.dynamics.crosses`)
     is "some pair of cars breaks it", each pair's verdict computed from the two cars' windows only
     (:func:`learn.mdp.dynamics.broken_windows`). The verdict of each pair of cars in each pair of
     modes at each step, computed once, is then the verdict, on the same floats, of that pair in
     every candidate's stacked continuation: the same bits as :func:`braking_safety`
-    (tests/test_shield_same.py checks both).
+    (tests/test_shield_same.py checks both). Likewise a car's end position depends on its own mode
+    only, so "i's drive passes j" (:func:`learn.mdp.clearing.passes`) is computed once per pair of
+    modes.
     """
 
-    def __init__(self, layout: Layout, cars: Cars, own: np.ndarray) -> None:
-        """``cars`` and ``own`` (the proposals, clipped to [-1, 1]) of shape (R, n)."""
+    def __init__(self, layout: Layout, cars: Cars, firsts: np.ndarray) -> None:
+        """``cars`` (R, n) and the first actions ``firsts`` (R, M, n), clipped to [-1, 1]."""
         self.layout, self.pair = layout, np.arange(len(layout.pairs[0]))
-        states = mode_continuations(layout, cars, np.stack([own, np.ones_like(own), -np.ones_like(own)], 1))
-        shape = states.position.shape[:3]  # (horizon + 1, R, 3 modes)
+        states = mode_continuations(layout, cars, firsts)
+        shape = states.position.shape[:3]  # (horizon + 1, R, M modes)
         windows = Windows(*(f.reshape(shape + f.shape[1:]) for f in step_windows(layout, states)))
         state, q = broken_windows(layout, Windows(*(f[:, :, :, None] for f in windows)),
                                   Windows(*(f[:, :, None] for f in windows)))
         # the steps where it breaks, as bits: step k of the continuation is bit horizon - k, so that
         # the number of leading safe steps is horizon + 1 - the bit length (exact: horizon < 52)
-        horizon, rest = shape[0] - 1, math.prod(shape[1:]) * 3
+        horizon, rest = shape[0] - 1, math.prod(shape[1:]) * shape[2]
         broken = np.zeros((rest, len(self.pair)), dtype=np.int64)  # (R * mode of a * mode of b, pair)
         np.bitwise_or.at(broken, (state % rest, q // layout.step_sections ** 2), 1 << (horizon - state // rest))
-        self.broken = broken.reshape(shape[1:] + (3, -1))
+        self.broken = broken.reshape(shape[1:] + (shape[2], -1))
         last = Cars(*(f[-1] for f in states))
-        self.moving = (on_road(last) & (last.speed > 0)).astype(np.int64)  # (R, 3, n): bit 0, the last step
-        self.end, self.end_road = last.position, on_road(last)  # (R, 3, n): where each car stands at the end
+        self.moving = (on_road(last) & (last.speed > 0)).astype(np.int64)  # (R, M, n): bit 0, the last step
+        self.end, self.end_road = last.position, on_road(last)  # (R, M, n): where each car stands at the end
         self._passes: np.ndarray | None = None
 
     def __call__(self, rows: np.ndarray, modes: np.ndarray) -> np.ndarray:
@@ -151,18 +158,14 @@ class CandidateSafety:
 
     def clearable(self, rows: np.ndarray, modes: np.ndarray) -> np.ndarray:
         """Whether the standing state at the end of each candidate's braking continuation is
-        clearable (:mod:`learn.mdp.clearing`), shape (T, C): a car's end position depends on its
-        own mode only, so "i's drive passes j" is computed once per state and pair of modes."""
-        movers, standers, _ = self.layout.ordered_pairs
+        clearable (:mod:`learn.mdp.clearing`), shape (T, C)."""
+        pairs = self.layout.ordered_pairs
+        movers, standers = pairs.mover, pairs.stander
+        if self._passes is None:  # (R, mode of the mover, mode of the stander, D)
+            self._passes = passes(self.layout, self.end[:, :, None], self.end[:, None])
         at = rows[:, None, None]
-        if not modes.any():  # the proposals only: one pair of modes
-            passing = passes(self.layout, self.end[rows, 0], self.end[rows, 0])[:, None]
-        else:
-            if self._passes is None:  # (R, mode of the mover, mode of the stander, D)
-                self._passes = passes(self.layout, self.end[:, :, None], self.end[:, None])
-            passing = self._passes[at, modes[..., movers], modes[..., standers], np.arange(len(movers))]
-        road = self.end_road[at, modes, np.arange(modes.shape[-1])]
-        return clearable(self.layout, np.broadcast_to(passing, road.shape[:-1] + passing.shape[-1:]), road)
+        passing = self._passes[at, modes[..., movers], modes[..., standers], np.arange(len(movers))]
+        return clearable(self.layout, passing, self.end_road[at, modes, np.arange(modes.shape[-1])])
 
 
 class Shield:
@@ -196,25 +199,27 @@ class Shield:
         flat = Cars(*(np.reshape(f, (-1, n)) for f in cars))
         proposed = np.asarray(action, dtype=np.float32).reshape(-1, n)
         chosen, own = proposed.copy(), np.clip(proposed, -1, 1)
-        safety = CandidateSafety(self.layout, flat, own)
+        proposals = CandidateSafety(self.layout, flat, own[:, None])  # first the proposals alone
         rows = np.arange(len(own))
         keep = np.zeros((len(own), 1, n), np.int8)
-        safe = safety(rows, keep)[:, 0] == self.horizon + 1
+        safe = proposals(rows, keep)[:, 0] == self.horizon + 1
         live = safe.copy()
         if self.progress and safe.any():
-            live[safe] = safety.clearable(rows[safe], keep[safe])[:, 0]
+            live[safe] = proposals.clearable(rows[safe], keep[safe])[:, 0]
         overridden = np.zeros(len(chosen), dtype=bool)
         todo = np.flatnonzero(~live)
-        if len(todo):
-            chosen[todo], safe[todo], live[todo] = self._alternatives(on_road(flat)[todo], own[todo], safety, todo)
+        if len(todo):  # the candidates: each car keeps its proposal, goes full throttle or brakes
+            sub, mine = Cars(*(f[todo] for f in flat)), own[todo]
+            safety = CandidateSafety(self.layout, sub, np.stack([mine, np.ones_like(mine), -np.ones_like(mine)], 1))
+            chosen[todo], safe[todo], live[todo] = self._alternatives(on_road(sub), mine, safety)
             overridden[todo] = True
         return Decision(chosen.reshape(np.shape(action)), overridden.reshape(batch), safe.reshape(batch),
                         live.reshape(batch))
 
-    def _alternatives(self, road: np.ndarray, proposed: np.ndarray, safety: CandidateSafety,
-                      states: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The chosen action, whether it is recoverable and whether it is live, for the rows
-        ``states`` of ``safety`` whose proposal is not live."""
+    def _alternatives(self, road: np.ndarray, proposed: np.ndarray,
+                      safety: CandidateSafety) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The chosen action, whether it is recoverable and whether it is live, for states whose
+        proposal is not live (the states of ``safety``)."""
         chosen = np.full_like(proposed, -1.0)  # full brake, until something better is found
         best = np.full(len(proposed), -np.inf)  # (safety * 2 + live) * scale - change of the best so far
         recoverable = 2 * (self.horizon + 1) * self.scale - self.scale / 2
@@ -227,10 +232,10 @@ class Shield:
             change = np.where(road[rows, None], np.abs(candidates - own), 0.0).sum(-1)
             tried = (change > 0) & useful  # a candidate that changes nothing is the proposal
             modes = np.broadcast_to(overrides % 3, candidates.shape)
-            steps = safety(states[rows], modes)
+            steps = safety(rows, modes)
             ok = tried & (steps == self.horizon + 1)
             if self.progress:
-                ok &= safety.clearable(states[rows], modes)
+                ok &= safety.clearable(rows, modes)
             key = np.where(tried, (2 * steps + ok) * self.scale - change, -np.inf)
             top = key.argmax(-1)  # per row, its best candidate (ties: the first one)
             better = np.flatnonzero(key[np.arange(len(rows)), top] > best[rows])
