@@ -12,6 +12,8 @@ from learn_data import scripted_dataset
 import learn  # noqa: F401
 from learn.algo.buffer import ReplayBuffer
 from learn.data.dataset_format import DatasetError, episode_path, load_dataset
+from learn.data.scripted import write_scripted_dataset
+from learn.mdp.shield import Shield
 
 OBS, ACT = 720, 9
 
@@ -177,3 +179,26 @@ def test_bad_datasets_are_rejected_with_the_file_named(data, tmp_path):
     (broken / "episodes" / "x.npz").write_bytes(b"junk")
     with pytest.raises(DatasetError, match="six digits"):
         load_dataset(broken)
+
+
+def test_a_scripted_dataset_behind_the_shield_holds_its_decisions(tmp_path):
+    """Full throttle behind the shield: each stored action is the shield's decision on full
+    throttle in the replayed state, and more states succeed than at bare full throttle."""
+    bare = write_scripted_dataset(tmp_path / "bare", 12, seed=0)
+    summary = write_scripted_dataset(tmp_path / "shielded", 12, seed=0, shield=True)
+    assert summary["solved"] > bare["solved"] and json.loads((tmp_path / "shielded/config.json").read_text())["shield"]
+    env = gym.make("LayeredTraffic-v0")
+    guard = Shield(env.unwrapped.layout)
+    replaced = 0
+    for line in (tmp_path / "shielded/records.jsonl").read_text().splitlines():
+        record = json.loads(line)
+        if record["status"] != "solved":
+            continue
+        with np.load(episode_path(tmp_path / "shielded", record["index"])) as episode:
+            env.reset(seed=record["seed"])
+            for action in episode["actions"]:
+                decision = guard.filter(env.unwrapped.cars, np.ones(9, np.float32))
+                assert np.array_equal(action, decision.action)
+                replaced += bool(decision.overridden)
+                env.step(action)
+    assert replaced > 0

@@ -18,20 +18,24 @@ import numpy as np
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.data.dataset_format import FIELDS, atomic_write_bytes, atomic_write_json, write_episode
+from learn.mdp.shield import Shield
 
 
 def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
-                           scenario: str | None = None) -> dict:
-    """Play full throttle on ``instances`` initial states, store the successes; return the summary."""
+                           scenario: str | None = None, shield: bool = False) -> dict:
+    """Play full throttle (behind the shield if ``shield``) on ``instances`` initial states, store
+    the successes; return the summary."""
     directory = Path(directory)
     env = gym.make("LayeredTraffic-v0", scenario=scenario)
-    action = np.ones(env.action_space.shape[0], dtype=np.float32)  # full throttle
+    throttle = np.ones(env.action_space.shape[0], dtype=np.float32)  # full throttle
+    guard = Shield(env.unwrapped.layout) if shield else None
     records, seconds = [], []
     for index in range(instances):
         start = time.perf_counter()
         obs, _ = env.reset(seed=seed + index)
         steps: dict[str, list] = {k: [] for k in FIELDS}
         while True:
+            action = throttle if guard is None else guard.filter(env.unwrapped.cars, throttle).action
             next_obs, reward, terminated, truncated, info = env.step(action)
             for k, v in zip(FIELDS, (obs, action, reward, next_obs, terminated, truncated), strict=True):
                 steps[k].append(v)
@@ -49,8 +53,9 @@ def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
                "seconds_median": float(np.median(seconds)), "seconds_p90": float(np.percentile(seconds, 90)),
                "transitions": int(sum(solved_steps))}
     # "generator" keeps the name the module had when such datasets were first made (learn.data.dataset does too).
-    atomic_write_json(directory / "config.json", {"generator": "learn.scripted (full throttle, not the solver)",
-                                                  "instances": instances, "seed": seed, "scenario": scenario})
+    generator = "learn.scripted (full throttle" + (" behind the shield" if shield else "") + ", not the solver)"
+    atomic_write_json(directory / "config.json", {"generator": generator, "instances": instances, "seed": seed,
+                                                  "scenario": scenario, "shield": shield})
     atomic_write_bytes(directory / "records.jsonl", "".join(_json_line(r) for r in records).encode())
     atomic_write_json(directory / "summary.json", summary)
     return summary
