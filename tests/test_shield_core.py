@@ -1,0 +1,150 @@
+"""The shield's compiled decision (learn.mdp._shield_core, through learn.mdp.shield.Shield) against
+the numpy definitions and the documented rule (docs/shield.md, "The decision"):
+
+* its verdicts on candidates are ``braking_safety`` of the candidate's next state and the
+  clearability of its braking end (``learn.mdp.clearing``), computed on stacked states;
+* its decisions are those of a plain re-statement of the rule below (every candidate's next state
+  through ``braking_safety`` and ``live``), progress on and off;
+* without progress it decides exactly as the first numpy implementation (a batch of candidate
+  states through ``braking_safety``, main at 0c655ad): ``tests/data/shield_decisions.npz`` holds
+  240 states and proposals made by :func:`decision_states` and that implementation's decisions
+  on them (recorded 2026-12-18; the states are stored, so that a later change of the env's
+  initial states leaves the test as it is)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from learn.mdp.clearing import clearable, passes
+from learn.mdp.dynamics import Cars, move, on_road
+from learn.mdp.env import LayeredTrafficEnv
+from learn.mdp.layout import default_layout
+from learn.mdp.shield import Shield, brake_horizon, braking, braking_safety, live, recoverable
+
+LAYOUT = default_layout()
+RECORDED = Path(__file__).resolve().parent / "data" / "shield_decisions.npz"
+
+
+def rollout_states(count: int, rng: np.random.Generator) -> Cars:
+    """``count`` recoverable states (``learn.mdp.shield.recoverable``) among the last 3 states of
+    unshielded episodes from ``reset(seed=3000 + i)`` with random accelerations in [0, 1] (most end
+    in a collision, so that the shield has to replace many proposals there)."""
+    env, states = LayeredTrafficEnv(), []
+    for i in range(count):
+        env.reset(seed=3000 + i)
+        episode = [env.cars]
+        while True:
+            _, _, terminated, truncated, _ = env.step(rng.uniform(0, 1, LAYOUT.n_cars).astype(np.float32))
+            if terminated or truncated:
+                break
+            episode.append(env.cars)
+        last = Cars(*(np.stack(f) for f in zip(*episode[-3:], strict=True)))
+        states += [Cars(*(f[k] for f in last)) for k in np.flatnonzero(recoverable(LAYOUT, last))]
+        if len(states) >= count:
+            return Cars(*(np.stack(f) for f in zip(*states[:count], strict=True)))
+    raise AssertionError(f"only {len(states)} recoverable states")
+
+
+def crowded_states(count: int, rng: np.random.Generator) -> Cars:
+    """Random states with cars close together (most not recoverable), some finished or standing."""
+    n = LAYOUT.n_cars
+    present = rng.random((count, n)) < 0.8
+    finished = present & (rng.random((count, n)) < 0.1)
+    position = rng.uniform(0, 1, (count, n)) * LAYOUT.goal * 0.95
+    speed = np.where(rng.random((count, n)) < 0.15, 0.0, rng.uniform(0, LAYOUT.max_speed, (count, n)))
+    return Cars(position, speed, present, finished)
+
+
+def decision_states(seed: int = 13) -> tuple[Cars, np.ndarray]:
+    """160 recoverable rollout states and 80 crowded ones, with proposals: a third full throttle, a third
+    uniform in [-1.2, 1.2] (outside [-1, 1] too), a third random +-1."""
+    rng = np.random.default_rng(seed)
+    parts = rollout_states(160, rng), crowded_states(80, rng)
+    cars = Cars(*(np.concatenate(f) for f in zip(*parts, strict=True)))
+    count, n = cars.position.shape
+    kind = np.arange(count) % 3
+    proposed = np.where(kind[:, None] == 0, 1.0, np.where(kind[:, None] == 1, rng.uniform(-1.2, 1.2, (count, n)),
+                                                          rng.choice([-1.0, 1.0], (count, n))))
+    return cars, proposed.astype(np.float32)
+
+
+def test_the_shield_decides_as_recorded():
+    recorded = np.load(RECORDED)
+    cars, proposed = Cars(*(recorded[f] for f in Cars._fields)), recorded["proposed"]
+    decision = Shield(LAYOUT, progress=False).filter(cars, proposed)
+    assert np.array_equal(decision.action, recorded["action"])  # bit for bit
+    assert np.array_equal(decision.overridden, recorded["overridden"])
+    assert np.array_equal(decision.safe, recorded["safe"])
+    replaced, safe = recorded["overridden"], recorded["safe"]
+    assert (~replaced).sum() > 100 and (replaced & safe).sum() > 30 and (replaced & ~safe).sum() > 20
+    for k in range(0, len(proposed), 37):  # one state at a time decides the same
+        one = Shield(LAYOUT, progress=False).filter(Cars(*(f[k] for f in cars)), proposed[k])
+        assert np.array_equal(one.action, recorded["action"][k])
+
+
+def test_the_verdicts_on_candidates_are_the_definitions():
+    """Safety and clearability of 6 random mode vectors per state (0 keep, 1 full throttle, 2
+    brake) against the stacked continuation of each candidate."""
+    cars, proposed = decision_states()
+    own = np.clip(proposed, -1, 1)
+    modes = np.random.default_rng(3).integers(0, 3, (len(own), 6, LAYOUT.n_cars))
+    safety = np.zeros(modes.shape[:2], np.int_)
+    clear = np.zeros(modes.shape[:2], np.uint8)
+    Shield(LAYOUT).core.verdicts_of(cars.position, cars.speed, cars.present.view(np.uint8),
+                                    cars.finished.view(np.uint8), own, modes, safety, clear)
+    for c in range(modes.shape[1]):
+        candidate = np.choose(modes[:, c], [own, np.ones_like(own), -np.ones_like(own)])
+        expected = braking_safety(LAYOUT, move(LAYOUT, cars, candidate))
+        assert np.array_equal(safety[:, c], expected) and len(np.unique(expected)) > 3
+        end = Cars(*(f[-1] for f in braking(LAYOUT, move(LAYOUT, cars, candidate))))
+        cleared = clearable(LAYOUT, passes(LAYOUT, end.position, end.position), on_road(end))
+        assert np.array_equal(clear[:, c].astype(bool), cleared) and 0 < cleared.sum() < len(cleared)
+
+
+def rule(cars: Cars, proposed: np.ndarray, progress: bool) -> tuple[np.ndarray, bool, bool, bool]:
+    """docs/shield.md's decision on one state, every candidate's next state through the numpy
+    definitions: (action, overridden, safe, live)."""
+    n, top = LAYOUT.n_cars, brake_horizon(LAYOUT) + 1
+    good = live if progress else recoverable
+    if good(LAYOUT, move(LAYOUT, cars, proposed)):
+        return proposed, False, True, True
+    own, road = np.clip(proposed, -1, 1), on_road(cars)
+    scale = 4.0 * n + 4
+
+    def keys(overrides: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        candidates = np.where(overrides == -1, np.float32(-1), np.where(overrides == 1, np.float32(1), own))
+        change = np.where(road, np.abs(candidates - own), np.float32(0)).sum(-1)  # float32, numpy's order
+        stacked = Cars(*(np.broadcast_to(f, candidates.shape) for f in cars))
+        nxt = move(LAYOUT, stacked, candidates)
+        steps, ok = braking_safety(LAYOUT, nxt), good(LAYOUT, nxt) & (change > 0)
+        return candidates, np.where(change > 0, (2 * steps + ok) * scale - change, -np.inf), ok
+
+    eye = np.eye(n, dtype=np.int8)
+    first = np.concatenate([-eye, eye, eye - 1, -np.ones((1, n), np.int8)])
+    candidates, key, ok = keys(first)
+    key[2 * n: 3 * n] = np.where(road, key[2 * n: 3 * n], -np.inf)  # all braked but an absent car: full brake
+    alone = ok[2 * n: 3 * n] & road
+    chosen, best = np.full(n, -1, np.float32), -np.inf
+    if key.max() > best:
+        chosen, best = candidates[key.argmax()], key.max()
+    if alone.sum() >= 2:
+        together, k, _ = keys(np.where(alone, 0, -1).astype(np.int8)[None])
+        if k[0] > best:
+            chosen, best = together[0], k[0]
+    recoverable_key = 2 * top * scale - scale / 2
+    return chosen, True, bool(best >= recoverable_key), bool(best >= recoverable_key + scale)
+
+
+def test_the_decisions_follow_the_documented_rule():
+    cars, proposed = decision_states(21)
+    for progress in (True, False):
+        decision = Shield(LAYOUT, progress).filter(cars, proposed)
+        replaced = 0
+        for k in range(len(proposed)):
+            action, overridden, safe, alive = rule(Cars(*(f[k] for f in cars)), proposed[k], progress)
+            assert np.array_equal(decision.action[k], action), (progress, k)
+            assert (decision.overridden[k], decision.safe[k], decision.live[k]) == (overridden, safe, alive)
+            replaced += overridden
+        assert 50 < replaced < 200
