@@ -8,7 +8,8 @@ Policies: full throttle (scripted) and each exported ``--policy`` (``learn expor
 state of shielded episodes from ``reset(seed=TEST_SEED + i)``, i < ``--latency-episodes``, pinned to
 one CPU core, BLAS on one thread; median, p90, p99 and max, also split into decisions the shield kept and
 those it replaced. Outcomes: ``learn eval``'s rollout (``learn.algo.evaluate.run_episodes``) on
-``--episodes`` held-out states with and without the shield. A shared machine makes timings noisy:
+``--episodes`` held-out states without the shield, behind it without progress (recoverable only) and
+behind it. A shared machine makes timings noisy:
 the load average is printed with them.
 """
 
@@ -72,11 +73,13 @@ def latency(policy, episodes: int) -> dict:
 
 
 def outcomes(policy, episodes: int) -> dict:
+    """Bare, behind the shield without progress (recoverable only), behind the shield."""
     out = {}
-    for shield in (False, True):
+    for name, shield, progress in (("bare", False, True), ("shield_no_progress", True, False), ("shield", True, True)):
         began = time.perf_counter()
-        summary = summarize(run_episodes(policy.act, TEST_SEED, episodes, shield=shield, features=features(policy)))
-        out["shield" if shield else "bare"] = asdict(summary) | {"seconds": round(time.perf_counter() - began, 2)}
+        summary = summarize(run_episodes(policy.act, TEST_SEED, episodes, shield=shield, features=features(policy),
+                                         progress=progress))
+        out[name] = asdict(summary) | {"seconds": round(time.perf_counter() - began, 2)}
     return out
 
 

@@ -82,6 +82,7 @@ from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, resolve_layout
+from learn.mdp.shield import Shield
 from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
@@ -127,17 +128,20 @@ def rollout_seed(seed: int, round_: int, index: int) -> int:
 # --- (a) and (b): rollouts and the states to label -------------------------------------------------
 
 
-def rollout(policy, seed: int, scenario: str | None) -> dict[str, Any]:
-    """One deterministic episode of ``policy`` from ``reset(seed=seed)``: its outcome and the state
+def rollout(policy, seed: int, scenario: str | None, config: Config) -> dict[str, Any]:
+    """One deterministic episode of ``policy`` from ``reset(seed=seed)`` (with the config's
+    observation features, behind the shield when it trains behind it): its outcome and the state
     (cars on the road, positions, speeds) before every step."""
-    env = LayeredTrafficEnv(scenario)
+    env = LayeredTrafficEnv(scenario, features=config.features)
+    guard = Shield(env.layout) if config.shield else None
     obs, _ = env.reset(seed=seed)
     states = []
     while True:
         cars = env.cars
         states.append({"present": on_road(cars).tolist(), "position": cars.position.tolist(),
                        "speed": cars.speed.tolist()})
-        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        action = policy.act(obs)
+        obs, _, terminated, truncated, info = env.step(action if guard is None else guard.filter(cars, action).action)
         if terminated or truncated:
             outcome = "success" if info["success"] else "collision" if info["collision"] else "stall"
             return {"seed": seed, "outcome": outcome, "steps": len(states), "states": states}
@@ -315,9 +319,12 @@ def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
 
 
 def evaluate(run: Path, settings: Settings) -> dict[str, Any]:
-    """The round's policy on ``reset(seed=eval_seed + i)``, i < eval_episodes."""
+    """The round's policy on ``reset(seed=eval_seed + i)``, i < eval_episodes (behind the shield
+    when it trains behind it)."""
     policy, _ = load_torch_policy(run)
-    outcomes = run_episodes(policy.act, settings.eval_seed, settings.eval_episodes, settings.scenario)
+    config = Config.from_dict(settings.train)
+    outcomes = run_episodes(policy.act, settings.eval_seed, settings.eval_episodes, settings.scenario,
+                            shield=config.shield, features=config.features)
     stalls = ~outcomes.success & ~outcomes.collision
     return asdict(summarize(outcomes)) | {"stall_rate": float(stalls.mean()), "first_reset_seed": settings.eval_seed}
 
@@ -398,7 +405,8 @@ def _dagger_step(out: Path, r: int, settings: Settings, workers: int, ray_addres
     here, data = out / f"round-{r:03d}", out / "data"
     if not (here / "rollouts.json").exists():
         policy, _ = load_torch_policy(out / f"round-{r - 1:03d}" / "train")
-        episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario)
+        config = Config.from_dict(settings.train)
+        episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario, config)
                     for i in range(settings.states)]
         rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 2, r]))
         planned = plan(episodes, settings.before, settings.sample, rng, resolve_layout(settings.scenario))

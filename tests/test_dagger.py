@@ -20,9 +20,10 @@ import pytest
 import torch
 from learn_data import TINY, scripted_dataset
 
+from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
 from learn.cli import _parser, main
-from learn.dagger import GRID, _prepare_out, failure_step, plan, settings_of, solver_state
+from learn.dagger import GRID, _prepare_out, failure_step, plan, rollout, settings_of, solver_state
 from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
@@ -233,3 +234,16 @@ def test_episodes_option_like_learn_dataset(run, tmp_path):
         else:
             with pytest.raises(ValueError, match=r"other parameters \(episodes\)"):
                 _prepare_out(old, settings)
+
+
+def test_rollouts_run_behind_the_shield_when_training_does():
+    """reset(seed=1): full throttle collides alone (tests/test_shield.py, INTERVENE); behind the shield
+    the rollout of the same policy does not."""
+    class FullThrottle:
+        def act(self, obs):
+            return np.ones(9, np.float32)
+
+    bare = rollout(FullThrottle(), 1, None, Config())
+    shielded = rollout(FullThrottle(), 1, None, Config(shield=True))
+    assert bare["outcome"] == "collision" and shielded["outcome"] != "collision"
+    assert shielded["steps"] > bare["steps"] and shielded["states"][0] == bare["states"][0]
