@@ -85,9 +85,10 @@ def test_ctrl_c_mid_episode_leaves_a_checkpoint_that_resumes_exactly(data, tmp_p
 
     monkeypatch.setattr(Trainer, "_env_step", interrupt_at_97)
     cut = Trainer(config, tmp_path / "cut")
+    before = signal.getsignal(signal.SIGINT)  # the default, or SIG_IGN in a background job
     assert cut.train(progress=False) == "interrupted"
     assert cut.step == 97 and seen["episode_len"] > 0  # stopped in the middle of an episode
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before  # the handler is given back
     monkeypatch.setattr(Trainer, "_env_step", original)
     resumed = Trainer.resume(tmp_path / "cut")
     assert resumed.step == 97 and len(resumed.episode_actions) == seen["episode_len"]
