@@ -132,7 +132,7 @@ def _text(report: dict) -> str:
     lines.append(f"  policy{' + shield' if s['shield'] else ''}  success {_rate(s)} over {s['episodes']} episodes, "
                  f"collisions {100 * s['collision_rate']:.1f}%, stalls {100 * s['stall_rate']:.1f}%, mean return "
                  f"{s['mean_return']:.1f}, mean length {s['mean_length']:.1f}; {100 * s['recoverable_rate']:.1f}% "
-                 f"of the initial states recoverable{shielded}")
+                 f"of the initial states recoverable, {100 * s['live_rate']:.1f}% live{shielded}")
     s = report["solver"]
     if s is None:
         lines.append(f"  solver  {SOLVER_NOT_RUN}")
