@@ -20,7 +20,7 @@ import numpy as np
 from learn.mdp.clearing import clearable, passes
 from learn.mdp.dynamics import Cars, move, on_road
 from learn.mdp.env import LayeredTrafficEnv
-from learn.mdp.layout import default_layout
+from learn.mdp.layout import build_layout, default_layout
 from learn.mdp.shield import Shield, brake_horizon, braking, braking_safety, live, recoverable
 
 LAYOUT = default_layout()
@@ -103,12 +103,12 @@ def test_the_verdicts_on_candidates_are_the_definitions():
         assert np.array_equal(clear[:, c].astype(bool), cleared) and 0 < cleared.sum() < len(cleared)
 
 
-def rule(cars: Cars, proposed: np.ndarray, progress: bool) -> tuple[np.ndarray, bool, bool, bool]:
+def rule(cars: Cars, proposed: np.ndarray, progress: bool, layout=LAYOUT) -> tuple[np.ndarray, bool, bool, bool]:
     """docs/shield.md's decision on one state, every candidate's next state through the numpy
     definitions: (action, overridden, safe, live)."""
-    n, top = LAYOUT.n_cars, brake_horizon(LAYOUT) + 1
+    n, top = layout.n_cars, brake_horizon(layout) + 1
     good = live if progress else recoverable
-    if good(LAYOUT, move(LAYOUT, cars, proposed)):
+    if good(layout, move(layout, cars, proposed)):
         return proposed, False, True, True
     own, road = np.clip(proposed, -1, 1), on_road(cars)
     scale = 4.0 * n + 4
@@ -117,8 +117,8 @@ def rule(cars: Cars, proposed: np.ndarray, progress: bool) -> tuple[np.ndarray, 
         candidates = np.where(overrides == -1, np.float32(-1), np.where(overrides == 1, np.float32(1), own))
         change = np.where(road, np.abs(candidates - own), np.float32(0)).sum(-1)  # float32, numpy's order
         stacked = Cars(*(np.broadcast_to(f, candidates.shape) for f in cars))
-        nxt = move(LAYOUT, stacked, candidates)
-        steps, ok = braking_safety(LAYOUT, nxt), good(LAYOUT, nxt) & (change > 0)
+        nxt = move(layout, stacked, candidates)
+        steps, ok = braking_safety(layout, nxt), good(layout, nxt) & (change > 0)
         return candidates, np.where(change > 0, (2 * steps + ok) * scale - change, -np.inf), ok
 
     eye = np.eye(n, dtype=np.int8)
@@ -148,3 +148,22 @@ def test_the_decisions_follow_the_documented_rule():
             assert (decision.overridden[k], decision.safe[k], decision.live[k]) == (overridden, safe, alive)
             replaced += overridden
         assert 50 < replaced < 200
+
+
+def test_the_decisions_follow_the_documented_rule_on_a_smaller_network():
+    """models/traffic/four_way.yaml: 4 cars (the change is then summed in order, not pairwise),
+    crowded random states and random proposals."""
+    layout = build_layout(Path(__file__).resolve().parent.parent / "models/traffic/four_way.yaml")
+    rng = np.random.default_rng(5)
+    count, n = 300, layout.n_cars
+    present = rng.random((count, n)) < 0.9
+    cars = Cars(rng.uniform(0, 1, (count, n)) * layout.goal * 0.95, rng.uniform(0, layout.max_speed, (count, n)),
+                present, present & (rng.random((count, n)) < 0.05))
+    proposed = rng.uniform(-1.2, 1.2, (count, n)).astype(np.float32)
+    for progress in (True, False):
+        decision = Shield(layout, progress).filter(cars, proposed)
+        for k in range(count):
+            action, overridden, safe, alive = rule(Cars(*(f[k] for f in cars)), proposed[k], progress, layout)
+            assert np.array_equal(decision.action[k], action), (progress, k)
+            assert (decision.overridden[k], decision.safe[k], decision.live[k]) == (overridden, safe, alive)
+        assert 20 < decision.overridden.sum() < count - 20

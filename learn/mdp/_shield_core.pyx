@@ -14,9 +14,8 @@ from libc.math cimport INFINITY, fabs
 
 DEF NMAX = 9
 DEF MODES = 3
-DEF SMAX = 16
 DEF WMAX = 8
-DEF HMAX = 12
+DEF HMAX = 48
 
 
 cdef inline double dmin(double a, double b) nogil:
@@ -64,8 +63,8 @@ cdef class Core:
 
     def __init__(self, layout, int horizon):
         self.n, self.width, self.m, self.horizon = layout.n_cars, layout.rules.shape[1], layout.step_sections, horizon
-        if self.n > NMAX or self.width + self.m > SMAX or self.m > WMAX or horizon + 1 > HMAX:
-            raise ValueError(f"the compiled shield holds at most {NMAX} cars, {SMAX} sections and "
+        if self.n > NMAX or self.m > WMAX or horizon + 1 > HMAX:
+            raise ValueError(f"the compiled shield holds at most {NMAX} cars, {WMAX} sections within one step and "
                              f"{HMAX - 1} braking steps")
         self.pairs = len(layout.pairs[0])
         self.dt, self.up, self.down = layout.time_step, layout.speed_step_up, layout.speed_step_down
