@@ -318,11 +318,10 @@ def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
             trainer.buffer.n_expert}
 
 
-def evaluate(run: Path, settings: Settings) -> dict[str, Any]:
+def evaluate(run: Path, settings: Settings, config: Config) -> dict[str, Any]:
     """The round's policy on ``reset(seed=eval_seed + i)``, i < eval_episodes (behind the shield
     when it trains behind it)."""
     policy, _ = load_torch_policy(run)
-    config = Config.from_dict(settings.train)
     outcomes = run_episodes(policy.act, settings.eval_seed, settings.eval_episodes, settings.scenario,
                             shield=config.shield, features=config.features)
     stalls = ~outcomes.success & ~outcomes.collision
@@ -380,13 +379,13 @@ def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None
         here = out / f"round-{r:03d}"
         row: dict[str, Any] = {"round": r}
         if r > 0:
-            row |= _dagger_step(out, r, settings, workers, ray_address, progress)
+            row |= _dagger_step(out, r, settings, config, workers, ray_address, progress)
         if not (here / "trained.json").exists():
             _say(progress, f"round {r}: training {config.steps} steps on {data}")
             atomic_write_json(here / "trained.json", train(here / "train", config, progress))
         row |= _load(here / "trained.json")
         if not (here / "eval.json").exists():
-            atomic_write_json(here / "eval.json", evaluate(here / "train", settings))
+            atomic_write_json(here / "eval.json", evaluate(here / "train", settings, config))
         row["eval"] = _load(here / "eval.json")
         row["session_seconds"] = round(time.perf_counter() - began, 3)
         e = row["eval"]
@@ -399,13 +398,12 @@ def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None
     return summary
 
 
-def _dagger_step(out: Path, r: int, settings: Settings, workers: int, ray_address: str | None,
+def _dagger_step(out: Path, r: int, settings: Settings, config: Config, workers: int, ray_address: str | None,
                  progress: bool) -> dict[str, Any]:
     """Steps (a) to (d) of round ``r``: rollouts of round r-1's policy, plan, labels, aggregation."""
     here, data = out / f"round-{r:03d}", out / "data"
     if not (here / "rollouts.json").exists():
         policy, _ = load_torch_policy(out / f"round-{r - 1:03d}" / "train")
-        config = Config.from_dict(settings.train)
         episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario, config)
                     for i in range(settings.states)]
         rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 2, r]))

@@ -60,7 +60,11 @@ class Decision(NamedTuple):
 def braking_safety(layout: Layout, cars: Cars) -> np.ndarray:
     """Number of leading safe steps of the braking continuation from ``cars``, 0 to horizon + 1
     (batch shape); horizon + 1 means recoverable."""
-    stacked = braking(layout, cars)
+    return _safe_steps(layout, braking(layout, cars))
+
+
+def _safe_steps(layout: Layout, stacked: Cars) -> np.ndarray:
+    """:func:`braking_safety` of the braking continuation ``stacked`` (:func:`braking`)."""
     safe = ~crosses(layout, stacked)  # (horizon + 1, ...batch)
     last = Cars(*(f[-1] for f in stacked))
     safe[-1] &= ~(on_road(last) & (last.speed > 0)).any(-1)
@@ -85,7 +89,8 @@ def live(layout: Layout, cars: Cars) -> np.ndarray:
     (:mod:`learn.mdp.clearing`): some continuation finishes every car (bool, batch shape)."""
     stacked = braking(layout, cars)
     last = Cars(*(f[-1] for f in stacked))
-    return recoverable(layout, cars) & clearable(layout, passes(layout, last.position, last.position), on_road(last))
+    return ((_safe_steps(layout, stacked) == brake_horizon(layout) + 1)
+            & clearable(layout, passes(layout, last.position, last.position), on_road(last)))
 
 
 def brake_horizon(layout: Layout) -> int:
