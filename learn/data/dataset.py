@@ -117,6 +117,18 @@ def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
 # a long-lived worker would make an episode depend on which instances shared its process.
 
 
+def _loaded_modules() -> list[str]:
+    """The modules this process has loaded, in the order it loaded them: the fork server's preload.
+
+    Each child of the server runs the caller's main script again (multiprocessing's main-module
+    fix-up; the server's own ``"__main__"`` preload never happens in Python 3.11, which looks for
+    a key its preparation data does not have). For the ``learn`` command that script imports the
+    whole command line, torch included: about 2 s per instance, measured. With the caller's
+    modules already in the server, the re-run finds them loaded."""
+    return [name for name, module in sys.modules.items()
+            if name not in ("__main__", "__mp_main__") and getattr(module, "__spec__", None) is not None]
+
+
 def _run_one(conn: Connection, task: tuple, function: Callable[..., dict[str, Any]]) -> None:
     try:
         conn.send(function(*task))
@@ -129,7 +141,7 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float,
     """Results of ``function(*task)`` (:func:`solve_task` or :func:`solve_state_task`: a task starts
     with index and seed) in completion order, ``workers`` processes at once."""
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["learn.data.dataset"])
+    ctx.set_forkserver_preload(_loaded_modules() + ["learn.data.dataset"])
     pending = deque(tasks)
     running: dict[Connection, tuple[Any, tuple, float]] = {}
     try:
@@ -157,7 +169,8 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float,
                 yield message
             now = time.monotonic()
             for conn, (process, task, started) in list(running.items()):
-                if now > started + timeout + GRACE_SECONDS:
+                # a result already in the pipe (sent while the caller handled another) is kept
+                if now > started + timeout + GRACE_SECONDS and not conn.poll():
                     process.kill()
                     process.join()
                     conn.close()
