@@ -1,9 +1,13 @@
 """learn.data.dataset.run_local: a worker is killed only when it overruns its limit, never when its
 result is already waiting while the caller was busy with another one (regression: such a result
-was recorded as a killed timeout)."""
+was recorded as a killed timeout); workers start with the caller's modules already loaded
+(regression: each re-imported them)."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 
 from learn.data import dataset
@@ -34,3 +38,35 @@ def test_an_overrunning_worker_is_still_killed(monkeypatch):
     out = [m["record"] for m in run_local([(0, 7, 30.0)], 1, 0.3, sleep_task)]
     assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", "killed")]
     assert time.monotonic() - began < 10
+
+
+PROBE = '''
+import os
+with open(os.environ["PROBE_LOG"], "a") as log:
+    log.write(f"{os.getpid()}\\n")
+
+def task(index, seed):
+    return {"record": {"index": index, "seed": seed, "pid": os.getpid()}, "arrays": None}
+'''
+
+CALLER = '''
+import probe
+from learn.data.dataset import run_local
+
+if __name__ == "__main__":
+    print(sorted(m["record"]["index"] for m in run_local([(i, 0) for i in range(3)], 2, 30.0, probe.task)))
+'''
+
+
+def test_workers_start_with_the_callers_modules_loaded(tmp_path):
+    """The fork server imports what the caller has imported, once; a child does not import it again
+    (each child re-importing the caller's modules cost about 2 s per instance for `learn`)."""
+    (tmp_path / "probe.py").write_text(PROBE)
+    (tmp_path / "caller.py").write_text(CALLER)
+    log = tmp_path / "imports.log"
+    env = {**os.environ, "PROBE_LOG": str(log), "PYTHONPATH": os.pathsep.join([str(tmp_path), *sys.path])}
+    done = subprocess.run([sys.executable, str(tmp_path / "caller.py")], env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[0, 1, 2]"
+    assert len(log.read_text().split()) == 2  # the caller and the fork server, no child
