@@ -141,7 +141,7 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float,
     """Results of ``function(*task)`` (:func:`solve_task` or :func:`solve_state_task`: a task starts
     with index and seed) in completion order, ``workers`` processes at once."""
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(_loaded_modules() + ["learn.data.dataset"])
+    ctx.set_forkserver_preload(_loaded_modules())  # this module among them
     pending = deque(tasks)
     running: dict[Connection, tuple[Any, tuple, float]] = {}
     try:

@@ -81,7 +81,12 @@ def braking(layout: Layout, cars: Cars) -> Cars:
 
 def recoverable(layout: Layout, cars: Cars) -> np.ndarray:
     """The braking continuation from ``cars`` breaks no rule at any instant (bool, batch shape)."""
-    return braking_safety(layout, cars) == brake_horizon(layout) + 1
+    return _all_safe(layout, braking(layout, cars))
+
+
+def _all_safe(layout: Layout, stacked: Cars) -> np.ndarray:
+    """Every step of the braking continuation ``stacked`` is safe (:func:`recoverable`)."""
+    return _safe_steps(layout, stacked) == brake_horizon(layout) + 1
 
 
 def live(layout: Layout, cars: Cars) -> np.ndarray:
@@ -89,8 +94,7 @@ def live(layout: Layout, cars: Cars) -> np.ndarray:
     (:mod:`learn.mdp.clearing`): some continuation finishes every car (bool, batch shape)."""
     stacked = braking(layout, cars)
     last = Cars(*(f[-1] for f in stacked))
-    return ((_safe_steps(layout, stacked) == brake_horizon(layout) + 1)
-            & clearable(layout, passes(layout, last.position, last.position), on_road(last)))
+    return _all_safe(layout, stacked) & clearable(layout, passes(layout, last.position, last.position), on_road(last))
 
 
 def brake_horizon(layout: Layout) -> int:
