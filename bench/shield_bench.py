@@ -61,7 +61,7 @@ def latency(policy, episodes: int) -> dict:
             obs, _, terminated, truncated, _ = env.step(decision.action)
             if terminated or truncated:
                 break
-    ms, kept = np.array(times) * 1e3, ~np.array(overridden)
+    ms, kept = np.array(times) * 1e3, ~np.array(overridden, dtype=bool)
 
     def stats(x):
         return {"decisions": int(len(x)), "median_ms": float(np.median(x)),
