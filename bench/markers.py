@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from traffic.atomic import write_text_atomic
+from swa.console import write_text_atomic
 
 
 def update_block(path: Path, start: str, end: str, text: str) -> None:

@@ -28,7 +28,7 @@ from learn.mdp.dynamics import Rewards
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.layout import resolve_layout
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
-from traffic.console import HelpFormatter, positive_int, run_main, seed_number
+from swa.console import HelpFormatter, positive_int, run_main, seed_number
 from traffic.scenario import ScenarioError
 
 
@@ -94,7 +94,7 @@ def rollout(scenario: str | None, episodes: int, num_envs: int, seed: int) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_main("learn", _main, argv)
+    return run_main("learn", lambda: _main(argv))
 
 
 def _main(argv: list[str] | None) -> int:

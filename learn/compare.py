@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from learn.algo.evaluate import TEST_SEED, run_episodes, summarize, wilson_interval
-from traffic.console import Progress, positive_int, positive_seconds, seed_number
+from swa.console import Progress, positive_int, positive_seconds, seed_number
 
 SOLVER_NOT_RUN = "not run (pass --solver; the solver takes seconds to minutes per instance)"
 

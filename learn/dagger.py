@@ -50,7 +50,6 @@ import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass
-from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -70,7 +69,6 @@ from learn.data.dataset import (
 from learn.data.dataset import summarize as summarize_records
 from learn.data.dataset_format import (
     DatasetError,
-    atomic_write_bytes,
     atomic_write_json,
     check_output,
     episode_path,
@@ -83,7 +81,16 @@ from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, resolve_layout
 from learn.mdp.shield import Shield
-from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
+from swa.console import (
+    HelpFormatter,
+    Progress,
+    exact_margin,
+    nonnegative_int,
+    positive_int,
+    positive_seconds,
+    seed_number,
+    write_bytes_atomic,
+)
 from traffic.scenario import ScenarioError
 
 GRID = 1000
@@ -230,7 +237,7 @@ def copy_dataset(source: Path, data: Path) -> int:
     tmp = data.with_name(f".{data.name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / "episodes").mkdir(parents=True)
-    atomic_write_bytes(tmp / "records.jsonl", text[: text.rfind(b"\n") + 1])
+    write_bytes_atomic(tmp / "records.jsonl", text[: text.rfind(b"\n") + 1], parents=True)
     records = sorted(read_records(tmp), key=lambda r: r["index"])
     if not any(r["status"] == "solved" for r in records):
         raise DatasetError(f"{source}: no solved instance yet (nothing to train on)")
@@ -253,8 +260,8 @@ def copy_dataset(source: Path, data: Path) -> int:
 
 def _write_records(directory: Path, records: list[dict[str, Any]]) -> None:
     records = sorted(records, key=lambda r: r["index"])
-    atomic_write_bytes(directory / "records.jsonl",
-                       "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode())
+    write_bytes_atomic(directory / "records.jsonl",
+                       "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode(), parents=True)
     labels = sum("state" in r for r in records)
     atomic_write_json(directory / "summary.json", summarize_records(records, len(records)) | {"labels": labels})
 
@@ -451,11 +458,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--states", type=positive_int, default=50, help="rollouts (fresh initial states) per round")
     p.add_argument("--before", type=_steps_list, default=(5, 10),
                    help="label the states this many steps before each failure (comma-separated)")
-    p.add_argument("--sample", type=int, default=10, help="also label this many visited states drawn uniformly")
+    p.add_argument("--sample", type=nonnegative_int, default=10,
+                   help="also label this many visited states drawn uniformly")
     p.add_argument("--timeout", type=positive_seconds, default=20.0, help="solver seconds per state")
     p.add_argument("--workers", type=positive_int, default=1, help="local solver processes")
     p.add_argument("--ray", metavar="ADDRESS", help="solve as Ray tasks on ADDRESS (`local`: a local instance)")
-    p.add_argument("--margin", type=Fraction, default=MARGIN, help="added to the security distance of the labels")
+    p.add_argument("--margin", type=exact_margin, default=MARGIN, help="added to the security distance of the labels")
     p.add_argument("--episodes", choices=EPISODES, default="first",
                    help="which solver solution becomes a label's episode, as in learn dataset --episodes")
     p.add_argument("--greedy", dest="episodes", action="store_const", const="greedy",

@@ -37,9 +37,9 @@ from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
 from learn.algo.plot import plot
 from learn.algo.policy import POLICY_FILE, load_torch_policy
 from learn.algo.train import CHECKPOINT_FILE, check_device, versions
-from learn.data.dataset_format import DatasetError, atomic_write_bytes, atomic_write_json, check_output, load_dataset
+from learn.data.dataset_format import DatasetError, atomic_write_json, check_output, load_dataset
 from learn.data.scripted import write_scripted_dataset
-from traffic.console import Progress, positive_int
+from swa.console import Progress, nonnegative_int, positive_int, positive_number, write_bytes_atomic
 
 
 def _finished_step(run: Path) -> int:
@@ -91,7 +91,7 @@ def train_runs(runs: dict[Path, Config], jobs: int, progress: bool = True) -> No
                 if (run / CHECKPOINT_FILE).is_file():
                     argv = ["--resume", "--out", str(run), "--steps", str(config.steps)]
                 else:
-                    atomic_write_bytes(run.with_suffix(".config.json"), config.to_json().encode())
+                    write_bytes_atomic(run.with_suffix(".config.json"), config.to_json().encode(), parents=True)
                     argv = ["--config", str(run.with_suffix(".config.json")), "--out", str(run)]
                 with open(run.with_suffix(".log"), "ab") as log:  # progress lines of learn train go there
                     running.append((run, subprocess.Popen(
@@ -166,7 +166,7 @@ def run_experiment(out: Path, dataset: Path | None, steps: int, seeds: int, jobs
                            "cpus": os.cpu_count()},
                "versions": versions(), "config": base.to_dict()}
     atomic_write_json(out / "results.json", results)
-    atomic_write_bytes(out / "results.md", markdown(results).encode())
+    write_bytes_atomic(out / "results.md", markdown(results).encode(), parents=True)
     return results
 
 
@@ -196,9 +196,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=positive_int, default=2, help="seeds per algorithm (paper 5)")
     p.add_argument("--jobs", type=positive_int, default=2, help="runs trained at once, one CPU thread each")
     p.add_argument("--device", default="cpu", help="cpu or cuda")
-    p.add_argument("--alpha", type=float, default=Config.alpha,
+    p.add_argument("--alpha", type=positive_number, default=Config.alpha,
                    help="TD3BC's alpha (appendix E; 1.0 did better at the reduced budget, README)")
-    p.add_argument("--start-steps", type=int, default=2_000, help="TD3's random steps")
+    p.add_argument("--start-steps", type=nonnegative_int, default=2_000, help="TD3's random steps")
     p.add_argument("--eval-interval", type=positive_int, default=2_000, help="steps between evaluations")
     p.add_argument("--eval-episodes", type=positive_int, default=50, help="episodes per evaluation")
     p.add_argument("--test-episodes", type=positive_int, default=200, help="held-out states for the final test")

@@ -23,9 +23,9 @@ import numpy as np
 from PIL import Image
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.data.dataset_format import atomic_write_bytes, check_output
+from learn.data.dataset_format import check_output
 from learn.mdp.shield import Shield
-from traffic.console import seed_number
+from swa.console import seed_number, write_bytes_atomic
 
 
 def play_episode(act, seed: int, scenario: str | None = None, shield: bool = False, features: bool = False
@@ -94,6 +94,7 @@ def main(args: argparse.Namespace) -> int:
     shielded = f" with the shield ({outcome['shield_overrides']} decisions replaced)" if args.shield else ""
     caption = (f"{info['algo'] or 'policy'} (seed {info['seed']}) from reset(seed={args.seed}){shielded}: "
                f"{outcome['outcome']} after {outcome['steps']} steps, return {outcome['return']:.1f}")
-    atomic_write_bytes(output, gif if output.suffix.lower() == ".gif" else html_page(gif, str(args.run), caption))
+    write_bytes_atomic(output, gif if output.suffix.lower() == ".gif" else html_page(gif, str(args.run), caption),
+                       parents=True)
     print(f"wrote {output}: {caption}")
     return 0

@@ -10,27 +10,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import os
 import sys
-import tempfile
-import traceback
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from swa import report
-from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, Stats, check
+from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, check
+from swa.console import EXIT_BAD_INPUT, Progress, positive_int, positive_seconds, run_main, write_text_atomic
 from swa.dot import DotError, render, to_dot
 from swa.errors import ModelError
 from swa.fmt import format_model
 from swa.model import Model
 from swa.parser import load_with_warnings, parse_goal
-
-EXIT_BAD_INPUT = 2
-EXIT_INTERNAL = 70
-"""EX_SOFTWARE of sysexits.h: an internal error, never a verdict."""
-PROGRESS_AFTER_S = 2.0
 
 
 class UsageError(Exception):
@@ -44,62 +35,27 @@ def _load(path: str) -> Model:
     return model
 
 
-def _progress_printer() -> tuple[Callable[[Stats], None] | None, Callable[[], None]]:
-    """A progress callback drawing one live line on stderr (terminals only), and its eraser."""
-    if not sys.stderr.isatty():
-        return None, lambda: None
-    shown = False
-
-    def show(stats: Stats) -> None:
-        nonlocal shown
-        if stats.seconds >= PROGRESS_AFTER_S:
-            sys.stderr.write("\r\x1b[K" + report.stats_line(stats, precision=1))
-            sys.stderr.flush()
-            shown = True
-
-    def erase() -> None:
-        if shown:
-            sys.stderr.write("\r\x1b[K")
-            sys.stderr.flush()
-
-    return show, erase
-
-
-def write_atomically(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes it private; a trace is an ordinary output file
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def cmd_check(args: argparse.Namespace) -> int:
     if args.optimal and args.algorithm not in (None, *OPTIMAL_ALGORITHMS):
         raise UsageError(f"swa check: error: --algorithm {args.algorithm} cannot prove optimality; with --optimal "
                          f"use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
     model = _load(args.model)
     goal = parse_goal(args.goal, model) if args.goal is not None else None
-    show, erase = _progress_printer()
+    line = Progress("swa check")
     try:
-        result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=args.timeout,
-                       max_states=args.max_states, progress=show)
+        with line:
+            result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=args.timeout,
+                           max_states=args.max_states,
+                           progress=lambda stats: line.update(note=report.stats_line(stats, precision=1)))
     except NoGoalError as exc:
         raise UsageError(f"{args.model}: error: no goal: declare `goal P.l && ...;` in the model or pass "
                          "--goal \"P.l && ...\"") from exc
-    finally:
-        erase()
     document: dict[str, Any] | None = None
     if args.json or args.trace_out:
         document = report.to_json(result)
     if args.trace_out:
         try:
-            write_atomically(args.trace_out, json.dumps(document, indent=2) + "\n")
+            write_text_atomic(args.trace_out, json.dumps(document, indent=2) + "\n")
         except OSError as exc:
             raise UsageError(f"{args.trace_out}: error: cannot write trace: {exc.strerror or exc}") from exc
     if args.json:
@@ -128,20 +84,6 @@ def cmd_dot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(kind: Callable[[str], float | int]) -> Callable[[str], Any]:
-    """A finite, positive number (``nan``, ``inf``, 0 and negatives are refused: exit 2)."""
-    def parse(text: str) -> float | int:
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"must be a finite positive number: {text!r}")
-        return value
-
-    return parse
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="swa",
@@ -160,8 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
     p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
     p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
-    p.add_argument("--timeout", type=_positive(float), metavar="S", help="stop after S seconds (exit 3)")
-    p.add_argument("--max-states", type=_positive(int), metavar="N",
+    p.add_argument("--timeout", type=positive_seconds, metavar="S", help="stop after S seconds (exit 3)")
+    p.add_argument("--max-states", type=positive_int, metavar="N",
                    help="stop after N stored states (exit 3)")
     p.set_defaults(run=cmd_check)
 
@@ -179,6 +121,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    return run_main("swa", lambda: _run(args), traceback_shown=args.debug)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return args.run(args)
     except ModelError as exc:
@@ -188,20 +134,6 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as exc:
         print(exc, file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("swa: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:
-        # The reader (e.g. `| head`) went away: stop quietly, as a killed-by-SIGPIPE program would.
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 141
-    except Exception as exc:  # noqa: BLE001 -- any other exception is a bug: exit 70, never 0/1
-        if args.debug:
-            traceback.print_exc()
-        detail = str(exc).splitlines()[0] if str(exc) else ""
-        print(f"swa: internal error: {type(exc).__name__}{': ' + detail if detail else ''} "
-              f"(a bug of swa{'' if args.debug else '; rerun with --debug for the traceback'})", file=sys.stderr)
-        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

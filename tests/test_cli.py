@@ -12,8 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from swa import cli
+from swa import report
 from swa.check import Stats
+from swa.console import Progress
 from swa.parser import load, parse
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -219,22 +220,18 @@ def test_fmt_round_trips():
     assert parse(done.stdout) == load(ROOT / FT3)
 
 
-def test_progress_line_only_on_a_terminal_after_two_seconds(monkeypatch):
+def test_progress_line_on_a_terminal_shows_the_search_statistics():
+    """swa check's live line is the console kit's (swa/console.py), fed by the search's statistics."""
     class Terminal(io.StringIO):
         def isatty(self) -> bool:
             return True
 
     term = Terminal()
-    monkeypatch.setattr(sys, "stderr", term)
-    show, erase = cli._progress_printer()
-    show(Stats("astar", 10, 12, 0.5))
-    assert term.getvalue() == ""
-    show(Stats("astar", 50_000, 60_000, 2.5))
-    assert "astar: 50,000 states explored, 60,000 stored, 2.5 s, 20,000 states/s" in term.getvalue()
-    erase()
-    assert term.getvalue().endswith("\r\x1b[K")
-    monkeypatch.setattr(sys, "stderr", io.StringIO())
-    assert cli._progress_printer()[0] is None
+    line = Progress("swa check", stream=term)
+    line.update(note=report.stats_line(Stats("astar", 50_000, 60_000, 2.5), precision=1))
+    assert "swa check: astar: 50,000 states explored, 60,000 stored, 2.5 s, 20,000 states/s" in term.getvalue()
+    line.close()
+    assert term.getvalue().endswith("\r") and "\n" not in term.getvalue()
 
 
 # --- issue 11: flags, exit codes of internal errors ---------------------------------------------

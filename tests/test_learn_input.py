@@ -23,7 +23,7 @@ from learn.data.dataset_format import DatasetError, episode_path, load_dataset
 from learn.mdp.dynamics import Cars
 from learn.mdp.layout import default_layout
 from learn.mdp.render import RED, draw, too_close
-from traffic.console import Progress
+from swa.console import Progress
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 
 from swa import format_model
+from swa.console import HelpFormatter, positive_int, positive_seconds, run_main, search_progress
 from traffic.compile import compile_scenario
-from traffic.console import HelpFormatter, positive_int, positive_seconds, run_main, search_progress
 from traffic.geometry import GeometryError
 from traffic.network import subdivide
 from traffic.plan import solve, to_json, to_text
@@ -47,7 +47,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_main("traffic", _main, argv)
+    return run_main("traffic", lambda: _main(argv))
 
 
 def _main(argv: list[str] | None) -> int:

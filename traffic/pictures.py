@@ -26,7 +26,7 @@ import networkx as nx  # noqa: E402
 from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from traffic.atomic import write_atomic, write_text_atomic  # noqa: E402
+from swa.console import write_atomic, write_text_atomic  # noqa: E402
 from traffic.network import subdivide  # noqa: E402
 from traffic.scenario import Scenario  # noqa: E402
 from traffic.solve import Solution  # noqa: E402

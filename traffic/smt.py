@@ -13,8 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from traffic.atomic import write_text_atomic
-from traffic.console import HelpFormatter, positive_int
+from swa.console import HelpFormatter, positive_int, write_text_atomic
 from traffic.plan import Plan
 from traffic.plan import solve as plan_solve
 from traffic.refine import car_tasks, encode, horizon_cap

@@ -19,7 +19,7 @@ from fractions import Fraction
 from typing import Any
 
 from swa.check import Stats
-from traffic.console import HelpFormatter, positive_seconds, search_progress
+from swa.console import HelpFormatter, positive_seconds, search_progress
 from traffic.network import subdivide
 from traffic.plan import Plan
 from traffic.plan import solve as plan_solve

@@ -121,10 +121,10 @@ class Config:
             problems.append(f"hidden must be positive layer sizes, got {self.hidden!r}")
         if not 0 < self.tau <= 1 or not 0 <= self.discount <= 1:
             problems.append("tau must be in (0, 1] and discount in [0, 1]")
-        if not self.alpha > 0:
-            problems.append(f"alpha must be positive, got {self.alpha!r}")
-        if self.start_steps < 0 or self.norm_min_std <= 0:
-            problems.append("start_steps must be >= 0 and norm_min_std > 0")
+        if not 0 < self.alpha < float("inf"):
+            problems.append(f"alpha must be a finite positive number, got {self.alpha!r}")
+        if self.start_steps < 0 or not 0 < self.norm_min_std < float("inf"):
+            problems.append("start_steps must be >= 0 and norm_min_std a finite number > 0")
         if self.bc_on not in BC_ON:
             problems.append(f"bc_on must be one of {', '.join(BC_ON)}, not {self.bc_on!r}")
         if (self.bc_mask or self.bc_on != "all") and self.algo != "td3bc":

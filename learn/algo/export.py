@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from learn.data.dataset_format import atomic_write_bytes
+from swa.console import write_bytes_atomic
 
 
 class NumpyPolicyError(ValueError):
@@ -88,7 +88,7 @@ def export_policy(run: Path, output: Path) -> None:
         arrays[f"b{k}"] = layer.bias.detach().numpy().copy()
     data = io.BytesIO()
     np.savez(data, **arrays)
-    atomic_write_bytes(output, data.getvalue())
+    write_bytes_atomic(output, data.getvalue(), parents=True)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:

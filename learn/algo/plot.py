@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from learn.algo.config import Config
-from learn.data.dataset_format import atomic_write_bytes, check_output
+from learn.data.dataset_format import check_output
+from swa.console import rate, write_bytes_atomic
 
 
 class PlotError(ValueError):
@@ -72,7 +73,7 @@ def plot(runs: list[Path], output: Path, solver_rate: float | None = None, solve
     data = io.BytesIO()
     fig.savefig(data, format=output.suffix.lstrip(".") or "png", dpi=120)
     plt.close(fig)
-    atomic_write_bytes(output, data.getvalue())
+    write_bytes_atomic(output, data.getvalue(), parents=True)
 
 
 def figure(runs: list[Path], solver_rate: float | None = None, solver_label: str = "solver",
@@ -118,20 +119,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("plot", help="success rate against steps for several runs and seeds")
     p.add_argument("runs", nargs="+", metavar="RUN", help="run directories written by `learn train`")
     p.add_argument("-o", "--output", required=True, help="image file (.png, .svg, .pdf)")
-    p.add_argument("--solver-rate", type=_rate,
+    p.add_argument("--solver-rate", type=rate,
                    help="the solver's success rate in [0, 1] (a horizontal line; default: the dataset's solve_rate)")
     p.add_argument("--title", help="default: what the curves are")
     p.set_defaults(func=main)
-
-
-def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"{text}: expected a rate in [0, 1] (0.7 for 70%)")
-    return value
 
 
 def main(args: argparse.Namespace) -> int:

@@ -54,17 +54,19 @@ from learn.algo.config import ALGORITHMS, BC_ON, Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import POLICY_FILE, policy_state
 from learn.algo.td3 import TD3
-from learn.data.dataset_format import (
-    DatasetError,
-    Transitions,
-    atomic_write_bytes,
-    atomic_write_json,
-    check_output,
-    load_dataset,
-)
+from learn.data.dataset_format import DatasetError, Transitions, atomic_write_json, check_output, load_dataset
 from learn.mdp import features as car_features
 from learn.mdp.shield import Shield
-from traffic.console import HelpFormatter, Progress, positive_int, positive_seconds, seed_number
+from swa.console import (
+    HelpFormatter,
+    Progress,
+    nonnegative_int,
+    open_fraction,
+    positive_int,
+    positive_seconds,
+    seed_number,
+    write_bytes_atomic,
+)
 
 CHECKPOINT_FILE = "checkpoint.pt"
 LOG_INTERVAL = 1000
@@ -167,7 +169,7 @@ class Trainer:
 
         c = self.config
         self.out.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(self.out / "config.json", c.to_json().encode())
+        write_bytes_atomic(self.out / "config.json", c.to_json().encode(), parents=True)
         atomic_write_json(self.out / "versions.json", versions())
         writer = SummaryWriter(str(self.out / "tb"), purge_step=self.step or None)
         handlers = self._install_signal_handlers()
@@ -225,7 +227,7 @@ class Trainer:
         w = csv.DictWriter(text, fieldnames=CSV_FIELDS, lineterminator="\n")
         w.writeheader()
         w.writerows(self.rows)
-        atomic_write_bytes(self.out / "eval.csv", text.getvalue().encode())
+        write_bytes_atomic(self.out / "eval.csv", text.getvalue().encode(), parents=True)
 
     def _install_signal_handlers(self):
         if threading.current_thread() is not threading.main_thread():
@@ -335,7 +337,7 @@ def check_device(device: str) -> None:
 def _atomic_torch_save(obj, path: Path) -> None:
     data = io.BytesIO()
     torch.save(obj, data)
-    atomic_write_bytes(path, data.getvalue())
+    write_bytes_atomic(path, data.getvalue(), parents=True)
 
 
 def versions() -> dict[str, str]:
@@ -382,14 +384,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                 "checkpoint-interval": "none (by time only)", "start-steps": Config.start_steps,
                 "buffer-size": Config.buffer_size, "threads": Config.torch_threads}
     for flag, default in defaults.items():
-        p.add_argument(f"--{flag}", type=int if flag == "start-steps" else positive_int, help=f"default {default}")
+        p.add_argument(f"--{flag}", type=nonnegative_int if flag == "start-steps" else positive_int,
+                       help=f"default {default}")
     p.add_argument("--checkpoint-seconds", type=positive_seconds,
                    help=f"seconds between checkpoints (default {Config.checkpoint_seconds:g}; one at the end too)")
     p.add_argument("--bc-mask", action="store_true", default=None,
                    help="TD3BC: behaviour cloning over the cars on the road only (docs/learn.md)")
     p.add_argument("--bc-on", choices=BC_ON, help="TD3BC: BC and lambda over all samples (the paper) or the expert"
                                                   " ones only")
-    p.add_argument("--expert-share", type=_share, metavar="F",
+    p.add_argument("--expert-share", type=open_fraction, metavar="F",
                    help="draw the fraction F in (0, 1) of every batch from the dataset (default: uniform)")
     p.add_argument("--features", action="store_true", default=None,
                    help="observations with per-car features (learn.mdp.features: 765 numbers, not 720)")
@@ -398,16 +401,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         " decisions (docs/shield.md)")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
     p.set_defaults(func=main)
-
-
-def _share(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not 0 < value < 1:
-        raise argparse.ArgumentTypeError(f"expected a fraction strictly between 0 and 1, got {text!r}")
-    return value
 
 
 def main(args: argparse.Namespace) -> int:

@@ -12,7 +12,6 @@ which instances finished (only the measured ``seconds`` differ between runs).
 
 from __future__ import annotations
 
-import argparse
 import json
 import multiprocessing
 import os
@@ -30,7 +29,6 @@ import numpy as np
 
 from learn.data.dataset_format import (
     DatasetError,
-    atomic_write_bytes,
     atomic_write_json,
     check_episode,
     check_output,
@@ -42,7 +40,7 @@ from learn.data.dataset_format import (
 from learn.data.solver import EPISODES, MARGIN, solve_state
 from learn.mdp.initial import InitialState, sample_instance
 from learn.mdp.layout import Layout, resolve_layout
-from traffic.console import Progress, positive_int, positive_seconds, seed_number
+from swa.console import Progress, exact_margin, positive_int, positive_seconds, seed_number, write_bytes_atomic
 from traffic.params import PARAM_NAMES
 from traffic.scenario import ScenarioError
 
@@ -253,9 +251,9 @@ def open_dataset_dir(out: Path, config: dict[str, Any]) -> set[int]:
         text = records.read_bytes()
         complete = text[: text.rfind(b"\n") + 1]  # a run killed in the middle of a line
         if complete != text:
-            atomic_write_bytes(records, complete)
+            write_bytes_atomic(records, complete, parents=True)
     else:
-        atomic_write_bytes(records, b"")
+        write_bytes_atomic(records, b"", parents=True)
     for tmp in (out / "episodes").glob(".*.tmp"):  # a run killed in the middle of an atomic write
         tmp.unlink()
     return {int(r["index"]) for r in read_records(out)}
@@ -315,7 +313,8 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
             solved += record["status"] == "solved"
             bar.update(bar.done + 1, f"{solved / total:.0%} of this session's solved")
     records = sorted(read_records(out), key=lambda r: r["index"])
-    atomic_write_bytes(out / "records.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode())
+    write_bytes_atomic(out / "records.jsonl", "".join(json.dumps(r, sort_keys=True) + "\n" for r in records).encode(),
+                       parents=True)
     summary = summarize([r for r in records if r["index"] < instances], instances)
     atomic_write_json(out / "summary.json", summary)
     return summary
@@ -379,7 +378,7 @@ def add_parser(sub) -> None:
     p.add_argument("--ray", metavar="ADDRESS", help="run as Ray tasks on ADDRESS (`local`: a local instance)")
     p.add_argument("--timeout", type=positive_seconds, default=60.0, help="seconds per instance")
     p.add_argument("--seed", type=seed_number, default=0, help="dataset seed (instance seeds derive from it)")
-    p.add_argument("--margin", type=_fraction, default=MARGIN,
+    p.add_argument("--margin", type=exact_margin, default=MARGIN,
                    help="added to the security distance of the episodes, e.g. 1 or 3/2")
     p.add_argument("--episodes", choices=EPISODES, default="first",
                    help="which solution becomes the episode: z3's first model; greedy, every car as far as the "
@@ -392,13 +391,6 @@ def add_parser(sub) -> None:
                                                   "actions (docs/dataset.md, Packs)")
     p.add_argument("--unpack", metavar="FILE", help="rebuild the dataset directory --out DIR of a pack by replay")
     p.add_argument("--no-progress", action="store_true", help="no progress line")
-
-
-def _fraction(text: str) -> Fraction:
-    try:
-        return Fraction(text)
-    except (ValueError, ZeroDivisionError):
-        raise argparse.ArgumentTypeError(f"not a number: {text!r} (expected e.g. 1, 0.5 or 3/2)") from None
 
 
 def run_command(args) -> int:

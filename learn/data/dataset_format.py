@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import re
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass
@@ -23,6 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from swa.console import write_bytes_atomic
 
 OBS_DIM, ACT_DIM = 720, 9
 FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
@@ -61,23 +61,6 @@ def episode_path(directory: str | Path, index: int) -> Path:
     return Path(directory) / "episodes" / f"{index:06d}.npz"
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory and a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the file a normal mode
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def check_output(path: str | Path, directory: bool = False) -> None:
     """Raise :class:`OSError` naming ``path`` now if it cannot be created: an existing part of it is a
     regular file (or, for an output directory, ``path`` itself is). Long jobs call it before they start."""
@@ -91,14 +74,8 @@ def check_output(path: str | Path, directory: bool = False) -> None:
             return
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def atomic_write_json(path: str | Path, obj: Any) -> None:
-    atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode())
+    write_bytes_atomic(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode(), parents=True)
 
 
 def check_episode(arrays: dict[str, np.ndarray], where: str) -> int:
@@ -147,7 +124,7 @@ def write_episode(directory: str | Path, index: int, arrays: dict[str, np.ndarra
     check_episode(arrays, str(path))
     buffer = io.BytesIO()
     np.savez(buffer, **{k: arrays[k] for k in FIELDS})
-    atomic_write_bytes(path, buffer.getvalue())
+    write_bytes_atomic(path, buffer.getvalue(), parents=True)
     return path
 
 

@@ -28,7 +28,6 @@ import numpy as np
 from learn.data.dataset_format import (
     ACT_DIM,
     DatasetError,
-    atomic_write_bytes,
     atomic_write_json,
     episode_path,
     read_episode,
@@ -37,6 +36,7 @@ from learn.data.dataset_format import (
 )
 from learn.mdp.episode import episode_from_actions
 from learn.mdp.layout import resolve_layout
+from swa.console import write_bytes_atomic
 
 KEYS = ("config", "records", "indices", "offsets", "actions")
 
@@ -60,7 +60,7 @@ def pack(directory: str | Path, path: str | Path) -> dict[str, int]:
         records=np.frombuffer("".join(json.dumps(r) + "\n" for r in records).encode(), dtype=np.uint8),
         indices=np.array([r["index"] for r in solved], dtype=np.int64), offsets=offsets,
         actions=np.concatenate(actions).astype(np.float32) if actions else np.zeros((0, ACT_DIM), np.float32))
-    atomic_write_bytes(path, buffer.getvalue())
+    write_bytes_atomic(path, buffer.getvalue(), parents=True)
     return {"records": len(records), "episodes": len(solved), "transitions": int(offsets[-1])}
 
 
@@ -78,7 +78,7 @@ def unpack(path: str | Path, directory: str | Path) -> dict[str, int]:
         raise DatasetError(f"{path}: not a dataset pack ({type(error).__name__}: {error})") from None
     config = json.loads(arrays["config"].tobytes().decode())
     (directory / "episodes").mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(directory / "records.jsonl", arrays["records"].tobytes())
+    write_bytes_atomic(directory / "records.jsonl", arrays["records"].tobytes(), parents=True)
     records = read_records(directory)
     by_index = {r["index"]: r for r in records}
     layout = resolve_layout(config.get("scenario"))

@@ -17,8 +17,9 @@ import gymnasium as gym
 import numpy as np
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.data.dataset_format import FIELDS, atomic_write_bytes, atomic_write_json, write_episode
+from learn.data.dataset_format import FIELDS, atomic_write_json, write_episode
 from learn.mdp.shield import Shield
+from swa.console import write_bytes_atomic
 
 
 def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
@@ -56,7 +57,7 @@ def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
     generator = "learn.scripted (full throttle" + (" behind the shield" if shield else "") + ", not the solver)"
     atomic_write_json(directory / "config.json", {"generator": generator, "instances": instances, "seed": seed,
                                                   "scenario": scenario, "shield": shield})
-    atomic_write_bytes(directory / "records.jsonl", "".join(_json_line(r) for r in records).encode())
+    write_bytes_atomic(directory / "records.jsonl", "".join(_json_line(r) for r in records).encode(), parents=True)
     atomic_write_json(directory / "summary.json", summary)
     return summary
 
