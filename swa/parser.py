@@ -3,7 +3,7 @@
 Name resolution: inside process ``P`` an unqualified clock ``x`` is ``P``'s local clock ``P.x``
 when ``P`` declares ``x`` (anywhere in its body), otherwise the global clock ``x``; ``Q.x`` is
 kept as written. At top level (``remaining``) clocks are global names or qualified ``P.x``.
-Whether the names exist is the job of :mod:`swa.checks`, which :func:`parse` runs.
+Whether the names exist is the job of :mod:`swa.wellformed`, which :func:`parse` runs.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from lark import Lark, Token, Transformer, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 from lark.lexer import PatternStr
 
-from swa.checks import SourceMap, check_goal, check_model
 from swa.errors import Diagnostic, ModelError
 from swa.model import (
     Atom,
@@ -39,6 +38,7 @@ from swa.model import (
     SumEntry,
     Sync,
 )
+from swa.wellformed import SourceMap, check_goal, check_model
 
 MAX_DIGITS = 50
 """Longest integer literal accepted (longer ones are almost surely mistakes)."""

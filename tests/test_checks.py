@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from swa.checks import check_model
 from swa.errors import Diagnostic, ModelError
 from swa.model import Atom, Channel, Edge, Location, Model, Process
 from swa.parser import load, load_with_warnings, parse, parse_with_warnings
+from swa.wellformed import check_model
 
 BROKEN = Path(__file__).parent / "broken"
 EXPECT = re.compile(r"// expect: (\d+):(\d+): (error|warning): (.*)")

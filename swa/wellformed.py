@@ -1,4 +1,4 @@
-"""Static checks of a model: names, initial locations, invariants, handshakes, the ISWA condition.
+"""Is a model well formed? Static checks: names, initial locations, invariants, handshakes, the ISWA condition.
 
 :func:`check_model` works on any :class:`~swa.model.Model` (parsed or built in Python) and
 returns every problem found, errors and warnings, each with file, line and column. Names the
