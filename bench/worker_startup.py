@@ -3,7 +3,7 @@
     python bench/worker_startup.py [--tasks N]
 
 Imports the `learn` command line first, as the `learn` script does, then runs N trivial tasks one
-at a time through ``learn.data.dataset.run_local`` (a fresh process per task, forked from the fork
+at a time through ``learn.data.workers.run_local`` (a fresh process per task, forked from the fork
 server) and prints, per task, the seconds from asking for the process to the task's first line;
 the first includes starting the fork server. Then one JSON line: median and maximum of the rest.
 """
@@ -16,7 +16,7 @@ import statistics
 import time
 
 import learn.cli  # noqa: F401  (the caller's main module imports the command line, torch included)
-from learn.data.dataset import run_local
+from learn.data.workers import run_local
 
 
 def stamp(index: int, seed: int) -> dict:

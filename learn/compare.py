@@ -32,13 +32,14 @@ SOLVER_NOT_RUN = "not run (pass --solver; the solver takes seconds to minutes pe
 def solver_report(first_seed: int, episodes: int, timeout: float, workers: int, scenario: str | None,
                   progress: bool = True) -> dict:
     """The SWA-SMT solver on the initial states ``reset(seed=first_seed + i)``, i < episodes."""
-    from learn.data.dataset import run_local
+    from learn.data.dataset import solve_task
     from learn.data.solver import MARGIN
+    from learn.data.workers import run_local
 
     tasks = [(i, first_seed + i, timeout, str(MARGIN), scenario) for i in range(episodes)]
     results = []
     with Progress("learn eval --solver", total=episodes, unit="instances", enabled=progress) as line:
-        for result in run_local(tasks, workers, timeout):
+        for result in run_local(tasks, workers, timeout, solve_task):
             results.append(result)
             line.update(len(results), f"{sum(r['arrays'] is not None for r in results)} solved")
     results.sort(key=lambda r: r["record"]["index"])

@@ -59,13 +59,7 @@ from learn.algo.config import Config
 from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
 from learn.algo.policy import load_torch_policy
 from learn.algo.train import CHECKPOINT_FILE, Trainer, check_device
-from learn.data.dataset import (
-    append_record,
-    open_dataset_dir,
-    run_local,
-    run_ray,
-    solve_state_task,
-)
+from learn.data.dataset import append_record, open_dataset_dir, solve_state_task
 from learn.data.dataset import summarize as summarize_records
 from learn.data.dataset_format import (
     DatasetError,
@@ -76,6 +70,7 @@ from learn.data.dataset_format import (
     write_episode,
 )
 from learn.data.solver import EPISODES, MARGIN
+from learn.data.workers import run_local, run_ray
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState

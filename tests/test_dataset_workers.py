@@ -1,4 +1,4 @@
-"""learn.data.dataset.run_local: a worker is killed only when it overruns its limit, never when its
+"""learn.data.workers.run_local: a worker is killed only when it overruns its limit, never when its
 result is already waiting while the caller was busy with another one (regression: such a result
 was recorded as a killed timeout); workers start with the caller's modules already loaded
 (regression: each re-imported them)."""
@@ -10,8 +10,8 @@ import subprocess
 import sys
 import time
 
-from learn.data import dataset
-from learn.data.dataset import GRACE_SECONDS, run_local
+from learn.data import workers
+from learn.data.workers import GRACE_SECONDS, run_local
 
 
 def sleep_task(index: int, seed: int, seconds: float) -> dict:
@@ -33,7 +33,7 @@ def test_a_finished_result_is_kept_while_the_caller_is_busy():
 
 
 def test_an_overrunning_worker_is_still_killed(monkeypatch):
-    monkeypatch.setattr(dataset, "GRACE_SECONDS", 0.2)
+    monkeypatch.setattr(workers, "GRACE_SECONDS", 0.2)
     began = time.monotonic()
     out = [m["record"] for m in run_local([(0, 7, 30.0)], 1, 0.3, sleep_task)]
     assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", "killed")]
@@ -51,7 +51,7 @@ def task(index, seed):
 
 CALLER = '''
 import probe
-from learn.data.dataset import run_local
+from learn.data.workers import run_local
 
 if __name__ == "__main__":
     print(sorted(m["record"]["index"] for m in run_local([(i, 0) for i in range(3)], 2, 30.0, probe.task)))

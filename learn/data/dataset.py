@@ -13,15 +13,11 @@ which instances finished (only the measured ``seconds`` differ between runs).
 from __future__ import annotations
 
 import json
-import multiprocessing
 import os
 import sys
-import time
-from collections import Counter, deque
-from collections.abc import Callable, Iterable
+from collections import Counter
 from fractions import Fraction
 from functools import cache
-from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
@@ -38,15 +34,12 @@ from learn.data.dataset_format import (
     write_episode,
 )
 from learn.data.solver import EPISODES, MARGIN, solve_state
+from learn.data.workers import run_local, run_ray
 from learn.mdp.initial import InitialState, sample_instance
 from learn.mdp.layout import Layout, resolve_layout
 from swa.console import Progress, exact_margin, positive_int, positive_seconds, seed_number, write_bytes_atomic
 from traffic.params import PARAM_NAMES
 from traffic.scenario import ScenarioError
-
-GRACE_SECONDS = 2.0
-"""A worker still busy this long after its instance's limit is killed (the limit itself is
-enforced cooperatively by the plan search and z3; the kill catches whatever overruns it)."""
 
 RESULT_KEYS = ("index", "seed", "status", "steps")
 """The record keys that define a dataset's result (``seconds`` are measurements)."""
@@ -101,119 +94,6 @@ def record_state(layout: Layout, record: dict[str, Any]) -> InitialState:
     if "state" in record:
         return InitialState.coerce(layout, record["state"])
     return sample_instance(layout, np.random.default_rng(record["seed"]))[0]
-
-
-def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
-    return {"record": {"index": index, "seed": seed, "status": "timeout", "seconds": round(seconds, 6),
-                       "steps": None, "detail": "killed"}, "arrays": None}
-
-
-# --- local workers: a fresh process per instance, killed on overrun -------------------------------
-#
-# One process per instance, forked from a server that has imported everything: cheap, killable,
-# and deterministic. z3's models depend on what the process solved before (its term table), so
-# a long-lived worker would make an episode depend on which instances shared its process.
-
-
-def _loaded_modules() -> list[str]:
-    """The modules this process has loaded, in the order it loaded them: the fork server's preload.
-
-    Each child of the server runs the caller's main script again (multiprocessing's main-module
-    fix-up; the server's own ``"__main__"`` preload never happens in Python 3.11, which looks for
-    a key its preparation data does not have). For the ``learn`` command that script imports the
-    whole command line, torch included: about 2 s per instance, measured. With the caller's
-    modules already in the server, the re-run finds them loaded."""
-    return [name for name, module in sys.modules.items()
-            if name not in ("__main__", "__mp_main__") and getattr(module, "__spec__", None) is not None]
-
-
-def _run_one(conn: Connection, task: tuple, function: Callable[..., dict[str, Any]]) -> None:
-    try:
-        conn.send(function(*task))
-    except BrokenPipeError:  # the parent is gone (killed): stop quietly
-        pass
-
-
-def run_local(tasks: Iterable[tuple], workers: int, timeout: float,
-              function: Callable[..., dict[str, Any]] = solve_task) -> Iterable[dict[str, Any]]:
-    """Results of ``function(*task)`` (:func:`solve_task` or :func:`solve_state_task`: a task starts
-    with index and seed) in completion order, ``workers`` processes at once."""
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(_loaded_modules())  # this module among them
-    pending = deque(tasks)
-    running: dict[Connection, tuple[Any, tuple, float]] = {}
-    try:
-        while pending or running:
-            while pending and len(running) < workers:
-                task = pending.popleft()
-                conn, child = ctx.Pipe(duplex=False)
-                process = ctx.Process(target=_run_one, args=(child, task, function), daemon=True)
-                process.start()
-                child.close()
-                running[conn] = (process, task, time.monotonic())
-            deadline = min(started for _, _, started in running.values()) + timeout + GRACE_SECONDS
-            for conn in wait(list(running), timeout=max(0.0, deadline - time.monotonic())):
-                process, task, started = running.pop(conn)
-                try:
-                    message = conn.recv()
-                except EOFError:  # the process died (out of memory, a signal): recorded, not retried
-                    message = {"record": {"index": task[0], "seed": task[1], "status": "invalid", "steps": None,
-                                          "seconds": round(time.monotonic() - started, 6),
-                                          "detail": f"worker died (exit code {process.exitcode})"},
-                               "arrays": None}
-                finally:
-                    process.join()
-                    conn.close()
-                yield message
-            now = time.monotonic()
-            for conn, (process, task, started) in list(running.items()):
-                # a result already in the pipe (sent while the caller handled another) is kept
-                if now > started + timeout + GRACE_SECONDS and not conn.poll():
-                    process.kill()
-                    process.join()
-                    conn.close()
-                    del running[conn]
-                    yield _timed_out(task[0], task[1], now - started)
-    finally:
-        for process, _, _ in running.values():
-            process.kill()
-            process.join()
-
-
-# --- Ray: the same tasks as Ray tasks ------------------------------------------------------------
-
-
-def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int,
-            function: Callable[..., dict[str, Any]] = solve_task) -> Iterable[dict[str, Any]]:
-    """Results of ``function(*task)`` as Ray tasks; an overrunning task is cancelled (its worker
-    killed). ``address`` ``local`` starts a local Ray instance with ``workers`` CPUs. Every task
-    gets a fresh worker process (``max_calls=1``), as locally, so the results are the same."""
-    import ray
-
-    if not ray.is_initialized():
-        if address == "local":
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False)
-    remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(function)
-    slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
-    pending = deque(tasks)
-    running: dict[Any, tuple[tuple, float]] = {}
-    while pending or running:
-        while pending and len(running) < slots:
-            task = pending.popleft()
-            running[remote.remote(*task)] = (task, time.monotonic())
-        deadline = min(started for _, started in running.values()) + timeout + GRACE_SECONDS
-        done, _ = ray.wait(list(running), num_returns=1, timeout=max(0.0, deadline - time.monotonic()))
-        for ref in done:
-            running.pop(ref)
-            yield ray.get(ref)
-        now = time.monotonic()
-        for ref, (task, started) in list(running.items()):
-            if now > started + timeout + GRACE_SECONDS:
-                ray.cancel(ref, force=True)
-                running.pop(ref)
-                yield _timed_out(task[0], task[1], now - started)
 
 
 # --- the dataset directory -----------------------------------------------------------------------
@@ -298,7 +178,8 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
     done = open_dataset_dir(out, config_of(instances, seed, timeout, scenario, margin, episodes))
     tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario, episodes)
              for i in range(instances) if i not in done]
-    results = (run_ray(tasks, ray_address, timeout, workers) if ray_address else run_local(tasks, workers, timeout))
+    results = (run_ray(tasks, ray_address, timeout, workers, solve_task) if ray_address
+               else run_local(tasks, workers, timeout, solve_task))
     solved = total = 0
     with Progress(f"learn dataset {out}", total=instances, unit="instances", enabled=progress) as bar:
         bar.update(instances - len(tasks))
