@@ -2,7 +2,7 @@
 
     python bench/worker_startup.py [--tasks N]
 
-Imports the `learn` command line first, as the `learn` script does, then runs N trivial tasks one
+Imports what `learn dataset` imports first (its command module, torch excepted), then runs N trivial tasks one
 at a time through ``learn.data.workers.run_local`` (a fresh process per task, forked from the fork
 server) and prints, per task, the seconds from asking for the process to the task's first line;
 the first includes starting the fork server. Then one JSON line: median and maximum of the rest.
@@ -15,7 +15,7 @@ import json
 import statistics
 import time
 
-import learn.cli  # noqa: F401  (the caller's main module imports the command line, torch included)
+import learn.cli.dataset  # noqa: F401  (what the caller of `learn dataset` has loaded: the fork server's preload)
 from learn.data.workers import run_local
 
 

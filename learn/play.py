@@ -1,5 +1,5 @@
-"""``learn play RUN/|POLICY.npz --seed S -o episode.gif|html [--shield]``: one episode of a trained policy,
-drawn by the env's render().
+"""One episode of a trained policy, drawn by the env's render(), as a GIF or an HTML page (``learn play
+RUN/|POLICY.npz --seed S -o episode.gif|html [--shield]``, learn/cli/play.py).
 
 The episode starts from ``reset(seed=S)`` and follows the deterministic policy of a run directory or of
 an exported .npz, through the runtime shield (``learn.mdp.shield``) with ``--shield``. Each frame is the env's
@@ -11,21 +11,16 @@ with the same animation embedded and the outcome written under it.
 
 from __future__ import annotations
 
-import argparse
 import base64
 import html
 import io
-import sys
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from PIL import Image
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
-from learn.data.dataset_format import check_output
 from learn.mdp.shield import Shield
-from swa.console import seed_number, write_bytes_atomic
 
 
 def play_episode(act, seed: int, scenario: str | None = None, shield: bool = False, features: bool = False
@@ -64,37 +59,3 @@ def html_page(gif: bytes, title: str, caption: str) -> bytes:
     return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{html.escape(title)}</title></head>\n"
             f"<body style='font-family: sans-serif'>\n<h1>{html.escape(title)}</h1>\n"
             f"<img src='{src}' alt='episode'>\n<p>{html.escape(caption)}</p>\n</body></html>\n").encode()
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("play", help="draw one episode of a trained policy (.gif or .html)")
-    p.add_argument("run", help="a run directory written by `learn train` or a policy .npz of `learn export`")
-    p.add_argument("--seed", type=seed_number, default=0, help="reset seed of the episode")
-    p.add_argument("--shield", action="store_true", help="play through the runtime safety shield (docs/shield.md)")
-    p.add_argument("-o", "--output", required=True, help="episode.gif or episode.html")
-    p.set_defaults(func=main)
-
-
-def main(args: argparse.Namespace) -> int:
-    from learn.algo.policy import PolicyError
-    from learn.compare import load_policy
-
-    output = Path(args.output)
-    if output.suffix.lower() not in (".gif", ".html"):
-        print(f"learn play: error: {output}: the output must end in .gif or .html", file=sys.stderr)
-        return 2
-    try:
-        check_output(output)
-        act, info = load_policy(Path(args.run), getattr(args, "scenario", None))
-    except (PolicyError, OSError) as e:
-        print(f"learn play: error: {e}", file=sys.stderr)
-        return 2
-    frames, outcome = play_episode(act, args.seed, info["scenario"], args.shield, info["features"])
-    gif = gif_bytes(frames, outcome["fps"])
-    shielded = f" with the shield ({outcome['shield_overrides']} decisions replaced)" if args.shield else ""
-    caption = (f"{info['algo'] or 'policy'} (seed {info['seed']}) from reset(seed={args.seed}){shielded}: "
-               f"{outcome['outcome']} after {outcome['steps']} steps, return {outcome['return']:.1f}")
-    write_bytes_atomic(output, gif if output.suffix.lower() == ".gif" else html_page(gif, str(args.run), caption),
-                       parents=True)
-    print(f"wrote {output}: {caption}")
-    return 0

@@ -1,4 +1,5 @@
-"""``learn dagger`` (learn/dagger.py): solver labels of visited states, aggregation, resume, bad input.
+"""``learn dagger`` (learn/dagger.py, learn/cli/dagger.py): solver labels of visited states, aggregation,
+resume, bad input.
 
 One small real run (a scripted dataset of 30 instances, a tiny network, 2 rounds, 2 rollouts, at most
 3 solver instances) is shared by the tests; the resume test runs it again, killed in the middle.
@@ -22,8 +23,9 @@ from learn_data import TINY, scripted_dataset
 
 from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
-from learn.cli import _parser, main
-from learn.dagger import GRID, _prepare_out, failure_step, plan, rollout, settings_of, solver_state
+from learn.cli import build_parser, main
+from learn.cli.dagger import settings_of
+from learn.dagger import GRID, _prepare_out, failure_step, plan, rollout, solver_state
 from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
@@ -213,7 +215,7 @@ def test_episodes_option_like_learn_dataset(run, tmp_path):
     """``--episodes first|greedy|slack`` (``--greedy`` the same as ``--episodes greedy``) reaches the
     run's config and the labels' config; a run made before the option reopens as it was."""
     source, out, config = run
-    parse = _parser().parse_args
+    parse = build_parser("dagger").parse_args
     chosen = {flags: settings_of(parse(_args(source, tmp_path / "o", config) + list(flags))).episodes
               for flags in ((), ("--greedy",), ("--episodes", "slack"), ("--episodes", "greedy"))}
     assert list(chosen.values()) == ["first", "greedy", "slack", "greedy"]

@@ -1,8 +1,10 @@
-"""The ``learn`` command line: env description, render, random rollouts, bad input."""
+"""The ``learn`` command line: env description, render, random rollouts, bad input, no torch for them."""
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 
 import pytest
 from PIL import Image
@@ -34,3 +36,26 @@ def test_bad_input_exits_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as usage:
         main(["rollout", "--episodes", "0"])
     assert usage.value.code == 2 and "expected a whole number of at least 1" in capsys.readouterr().err
+
+
+NO_TORCH = """
+import sys
+from learn.cli import main
+assert main(["env", "--json"]) == 0
+for argv in (["env", "--help"], ["--help"], ["rollout", "--help"]):
+    try:
+        main(argv)
+    except SystemExit as exit_:
+        assert exit_.code == 0
+assert main(["render", "-o", sys.argv[1]]) == 0
+assert main(["rollout", "--episodes", "2", "--num-envs", "2"]) == 0
+print(sorted(name for name in ("torch", "ray", "z3") if name in sys.modules))
+"""
+
+
+def test_env_render_rollout_and_help_import_no_torch(tmp_path):
+    """learn.cli imports only the module of the command it runs: these commands start without torch."""
+    done = subprocess.run([sys.executable, "-c", NO_TORCH, str(tmp_path / "state.png")], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.splitlines()[-1] == "[]" and "usage: learn env" in done.stdout

@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import argparse
-
 import numpy as np
 import pytest
 import torch
 from learn_data import scripted_dataset, tiny_config
 
-from learn.algo import export
 from learn.algo.export import NumpyPolicy, export_policy
 from learn.algo.policy import load_torch_policy
 from learn.algo.train import Trainer
+from learn.cli import main
 from learn.data.dataset_format import load_dataset
 
 
@@ -51,9 +49,5 @@ def test_export_carries_the_dataset_normalisation(run):
 
 
 def test_export_cli(run, tmp_path, capsys):
-    parser = argparse.ArgumentParser()
-    export.add_parser(parser.add_subparsers())
-    args = parser.parse_args(["export", str(run[0]), "-o", str(tmp_path / "x.npz")])
-    assert args.func(args) == 0 and (tmp_path / "x.npz").is_file()
-    args = parser.parse_args(["export", str(tmp_path / "missing")])
-    assert args.func(args) == 2 and "no such file" in capsys.readouterr().err
+    assert main(["export", str(run[0]), "-o", str(tmp_path / "x.npz")]) == 0 and (tmp_path / "x.npz").is_file()
+    assert main(["export", str(tmp_path / "missing")]) == 2 and "no such file" in capsys.readouterr().err

@@ -3,8 +3,9 @@
 ``learn.mdp`` (the MDP of appendix D) imports neither ``learn.data`` nor ``learn.algo``;
 ``learn.data`` (solver episodes and their files) imports ``learn.mdp``; ``learn.algo`` (TD3/TD3BC,
 training, policies) imports ``learn.mdp`` and, of ``learn.data``, only the file format. The modules
-above the three (the command line and the commands that tie them together) import any of them, and
-no module imports ``learn.cli``. Every import is read with ``ast``, lazy ones inside functions too.
+above the three (:data:`TOP`: the work that ties them together) import any of them; the command line
+``learn.cli`` (one module per command, issue 25) imports any module, no module outside it imports it,
+and only it uses argparse. Every import is read with ``ast``, lazy ones inside functions too.
 """
 
 from __future__ import annotations
@@ -29,8 +30,11 @@ ALLOWED = {
 """What each subpackage may import from learn (besides the package ``learn`` itself, which only
 registers the env)."""
 
-TOP = {"learn", "learn.cli", "learn.compare", "learn.dagger", "learn.experiment", "learn.play"}
-"""The modules above the three subpackages."""
+TOP = {"learn", "learn.dagger", "learn.experiment", "learn.play", "learn.solver_baseline"}
+"""The modules above the three subpackages, below the command line."""
+
+CLI = "learn.cli"
+"""The command line: a package of one module per command (``learn.cli.COMMANDS``) and their helpers."""
 
 
 def module_name(path: Path) -> str:
@@ -70,7 +74,7 @@ def violations(name: str, source: str) -> list[str]:
     layer = next((p for p in ALLOWED if within(name, p)), None)
     bad = []
     for line, target in imported(name, ast.parse(source)):
-        if within(target, "learn.cli"):
+        if within(target, CLI) and not within(name, CLI):
             bad.append(f"{name}:{line} imports {target} (nothing imports the command line)")
         elif layer is not None and target != "learn" and not any(within(target, p) for p in ALLOWED[layer]):
             bad.append(f"{name}:{line} imports {target} ({layer} may import {', '.join(ALLOWED[layer])})")
@@ -86,10 +90,10 @@ def modules() -> dict[str, Path]:
 def test_every_module_has_a_place():
     names = modules()
     assert len(names) > 20
-    unplaced = [n for n in names if n not in TOP and not any(within(n, p) for p in ALLOWED)]
+    unplaced = [n for n in names if n not in TOP and not within(n, CLI) and not any(within(n, p) for p in ALLOWED)]
     assert unplaced == []
     packages = {n for n in names if is_package(n)}
-    assert packages == {"learn", *ALLOWED}
+    assert packages == {"learn", CLI, *ALLOWED}
     for layer in ALLOWED:  # each subpackage holds real modules, not an empty shell
         assert sum(within(n, layer) and n != layer for n in names) >= 4, layer
 
@@ -99,15 +103,36 @@ def test_imports_run_one_way():
     assert bad == []
 
 
+def test_argparse_only_in_the_command_line():
+    def uses_argparse(tree: ast.AST) -> bool:
+        return any(isinstance(node, ast.Import) and any(a.name == "argparse" for a in node.names)
+                   or isinstance(node, ast.ImportFrom) and node.module == "argparse" for node in ast.walk(tree))
+
+    holders = [name for name, path in modules().items()
+               if not within(name, CLI) and uses_argparse(ast.parse(path.read_text()))]
+    assert holders == []
+
+
+def test_one_command_line_module_per_command():
+    from learn.cli import COMMANDS, command_module
+
+    for command in COMMANDS:
+        module = command_module(command)
+        assert within(module.__name__, CLI) and callable(module.add_arguments) and callable(module.run), command
+    assert len({module for module, _ in COMMANDS.values()}) == len(COMMANDS)
+
+
 @pytest.mark.parametrize(("name", "source"), [
     ("learn.mdp.env", "from learn.algo.td3 import TD3"),
     ("learn.mdp.env", "import learn.data.dataset_format"),
     ("learn.mdp.render", "from ..data import solver"),
     ("learn.data.dataset", "def f():\n    from learn.algo.policy import load_run_policy\n"),
-    ("learn.algo.evaluate", "def f():\n    from learn.data.dataset import run_local\n"),
+    ("learn.algo.evaluate", "def f():\n    from learn.data.workers import run_local\n"),
     ("learn.algo.train", "from learn.data import solver"),
     ("learn.play", "from learn import cli"),
     ("learn.experiment", "from learn.cli import main"),
+    ("learn.dagger", "def f():\n    from learn.cli.train import read_config_file\n"),
+    ("learn.algo.train", "from learn.cli import train"),
     ("learn", "from learn.mdp.env import LayeredTrafficEnv"),
 ])
 def test_a_wrong_direction_is_caught(name, source):
@@ -118,8 +143,9 @@ def test_a_wrong_direction_is_caught(name, source):
     ("learn.mdp.env", "from . import dynamics\nfrom learn.mdp.layout import Layout\nimport traffic.scenario"),
     ("learn.data.scripted", "import learn\nfrom learn.data.dataset_format import FIELDS\nfrom learn.mdp import env"),
     ("learn.algo.buffer", "from learn.data.dataset_format import FIELDS\nfrom learn.mdp.layout import Layout"),
-    ("learn.compare", "from learn.data.dataset import run_local\nfrom learn.algo.policy import load_run_policy"),
-    ("learn.cli", "from learn import compare, experiment\nfrom learn.data import dataset"),
+    ("learn.solver_baseline", "from learn.data.workers import run_local\nfrom learn.algo.evaluate import TEST_SEED"),
+    ("learn.cli.evaluate", "from learn.solver_baseline import solver_report\nfrom learn.algo import policy_loader"),
+    ("learn.cli.dagger", "from learn import dagger\nfrom learn.cli.train import read_config_file"),
 ])
 def test_the_right_direction_passes(name, source):
     assert violations(name, source) == []

@@ -18,6 +18,7 @@ from learn.algo import plot
 from learn.algo.config import Config
 from learn.algo.evaluate import wilson_interval
 from learn.algo.train import CHECKPOINT_FILE, Trainer
+from learn.cli import env as env_command
 from learn.data.dataset import config_of
 from learn.data.dataset_format import DatasetError, episode_path, load_dataset
 from learn.mdp.dynamics import Cars
@@ -186,7 +187,7 @@ def test_help_shows_defaults(capsys, command, default):
 
 
 def test_internal_error_exits_70(capsys, monkeypatch):
-    monkeypatch.setattr(cli, "describe", lambda scenario: 1 / 0)
+    monkeypatch.setattr(env_command, "describe", lambda scenario: 1 / 0)
     rc = cli.main(["env"])
     assert rc == 70 and "learn: internal error (a bug" in capsys.readouterr().err
 
@@ -249,7 +250,7 @@ def test_dataset_and_solver_progress_lines(tmp_path, capsys, monkeypatch):
                        "--margin", "1")
     assert rc == 0 and "\r" not in err
     assert re.search(r"learn dataset \S+: 2/2 instances \(100%\)", err)
-    from learn.compare import solver_report
+    from learn.solver_baseline import solver_report
 
     report = solver_report(2_000_000, 1, 20.0, 1, None)
     err = capsys.readouterr().err

@@ -56,7 +56,7 @@ def test_unknown_episodes_are_refused():
 
 
 def test_greedy_is_an_alias_of_episodes_greedy():
-    parser = cli._parser()
+    parser = cli.build_parser("dataset")
     assert parser.parse_args(["dataset", "--greedy"]).episodes == "greedy"
     assert parser.parse_args(["dataset"]).episodes == "first"
     assert parser.parse_args(["dataset", "--episodes", "slack"]).episodes == "slack"

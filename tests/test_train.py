@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import signal
@@ -12,10 +11,10 @@ import pytest
 import torch
 from learn_data import scripted_dataset, tiny_config
 
-from learn import compare
-from learn.algo import evaluate, train
+from learn.algo import evaluate
 from learn.algo.config import Config
 from learn.algo.train import Trainer
+from learn.cli import main
 from learn.mdp.dynamics import move
 from learn.mdp.shield import live
 
@@ -130,22 +129,15 @@ def test_run_directory_contents(data, tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))  # atomic writes leave no temporary files
 
 
-def _cli(module, argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="learn")
-    module.add_parser(parser.add_subparsers())
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
 def test_cli_train_options_reach_the_config(data, tmp_path, capsys):
     run = tmp_path / "run"
     argv = ["train", "--dataset", str(data), "--steps", "20", "--out", str(run), "--eval-interval", "20",
             "--eval-episodes", "2", "--no-progress", "--bc-mask", "--bc-on", "expert", "--expert-share", "0.25",
             "--features"]
-    assert _cli(train, argv) == 0
+    assert main(argv) == 0
     config = Config.from_json(run / "config.json")
     assert (config.bc_mask, config.bc_on, config.expert_share, config.features) == (True, "expert", 0.25, True)
-    assert _cli(compare, ["eval", str(run), "--episodes", "4", "--json"]) == 0  # eval sees the 765 numbers
+    assert main(["eval", str(run), "--episodes", "4", "--json"]) == 0  # eval sees the 765 numbers
     assert json.loads(capsys.readouterr().out.split("\n", 1)[1])["policy"]["episodes"] == 4
 
 
@@ -153,17 +145,17 @@ def test_cli_train_then_eval(data, tmp_path, capsys):
     run = tmp_path / "run"
     argv = ["train", "--algo", "td3bc", "--dataset", str(data), "--steps", "80", "--seed", "3", "--out", str(run),
             "--eval-interval", "40", "--eval-episodes", "4", "--no-progress"]
-    assert _cli(train, argv) == 0
+    assert main(argv) == 0
     assert "finished at step 80" in capsys.readouterr().out
-    assert _cli(train, argv) == 2
+    assert main(argv) == 2
     assert "--resume" in capsys.readouterr().err
-    assert _cli(train, ["train", "--resume", "--out", str(run), "--steps", "100", "--no-progress"]) == 0
+    assert main(["train", "--resume", "--out", str(run), "--steps", "100", "--no-progress"]) == 0
     assert Config.from_json(run / "config.json").steps == 100
     assert "finished at step 100" in capsys.readouterr().out
-    assert _cli(compare, ["eval", str(run), "--episodes", "10", "--json"]) == 0
+    assert main(["eval", str(run), "--episodes", "10", "--json"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["policy"]["episodes"] == 10 and report["algo"] == "td3bc" and report["solver"] is None
-    assert _cli(compare, ["eval", str(run), "--episodes", "10"]) == 0
+    assert main(["eval", str(run), "--episodes", "10"]) == 0
     assert "success" in capsys.readouterr().out
 
 
@@ -181,15 +173,15 @@ def test_cli_train_then_eval(data, tmp_path, capsys):
 def test_cli_train_bad_input_exits_2(argv, message, tmp_path, capsys):
     if "cuda" in " ".join(argv) and torch.cuda.is_available():
         pytest.skip("a CUDA device is present")
-    assert _cli(train, ["train", "--out", str(tmp_path / "run"), "--no-progress", *argv]) == 2
+    assert main(["train", "--out", str(tmp_path / "run"), "--no-progress", *argv]) == 2
     assert message in capsys.readouterr().err
 
 
 def test_cli_eval_bad_input_exits_2(tmp_path, capsys):
-    assert _cli(compare, ["eval", str(tmp_path)]) == 2
+    assert main(["eval", str(tmp_path)]) == 2
     assert "no such file" in capsys.readouterr().err
     (tmp_path / "policy.pt").write_bytes(b"junk")
-    assert _cli(compare, ["eval", str(tmp_path)]) == 2
+    assert main(["eval", str(tmp_path)]) == 2
     assert "not a policy file" in capsys.readouterr().err
 
 

@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import argparse
-
 import pytest
 from learn_data import scripted_dataset, tiny_config
 from PIL import Image
 
-from learn import play
 from learn.algo import plot
 from learn.algo.train import Trainer
+from learn.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -26,18 +24,15 @@ def runs(tmp_path_factory):
     return out
 
 
-def _cli(module, argv):
-    parser = argparse.ArgumentParser()
-    module.add_parser(parser.add_subparsers())
+def _cli(argv):
     try:
-        args = parser.parse_args(argv)
+        return main(argv)
     except SystemExit as exc:  # a usage error
         return exc.code
-    return args.func(args)
 
 
 def test_plot_several_runs_and_seeds(runs, tmp_path):
-    assert _cli(plot, ["plot", *map(str, runs), "-o", str(tmp_path / "curve.png")]) == 0
+    assert _cli(["plot", *map(str, runs), "-o", str(tmp_path / "curve.png")]) == 0
     with Image.open(tmp_path / "curve.png") as image:
         assert image.size[0] > 300
     groups = {plot.read_run(r)[0].algo for r in runs}
@@ -46,15 +41,15 @@ def test_plot_several_runs_and_seeds(runs, tmp_path):
 
 
 def test_plot_bad_input_exits_2(runs, tmp_path, capsys):
-    assert _cli(plot, ["plot", str(tmp_path), "-o", str(tmp_path / "c.png")]) == 2
+    assert _cli(["plot", str(tmp_path), "-o", str(tmp_path / "c.png")]) == 2
     assert "config.json: not the config of a `learn train` run" in capsys.readouterr().err
-    assert _cli(plot, ["plot", str(runs[0]), "-o", str(tmp_path / "c.txt")]) == 2
+    assert _cli(["plot", str(runs[0]), "-o", str(tmp_path / "c.txt")]) == 2
 
 
 @pytest.mark.parametrize("suffix", [".gif", ".html"])
 def test_play_writes_an_episode(runs, tmp_path, suffix, capsys):
     out = tmp_path / f"episode{suffix}"
-    assert _cli(play, ["play", str(runs[0]), "--seed", "3", "-o", str(out)]) == 0
+    assert _cli(["play", str(runs[0]), "--seed", "3", "-o", str(out)]) == 0
     assert "after" in capsys.readouterr().out
     if suffix == ".gif":
         with Image.open(out) as image:
@@ -64,16 +59,14 @@ def test_play_writes_an_episode(runs, tmp_path, suffix, capsys):
 
 
 def test_play_bad_input_exits_2(runs, tmp_path):
-    assert _cli(play, ["play", str(runs[0]), "-o", str(tmp_path / "e.mp4")]) == 2
-    assert _cli(play, ["play", str(tmp_path), "-o", str(tmp_path / "e.gif")]) == 2
+    assert _cli(["play", str(runs[0]), "-o", str(tmp_path / "e.mp4")]) == 2
+    assert _cli(["play", str(tmp_path), "-o", str(tmp_path / "e.gif")]) == 2
 
 
 def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
-    from learn import compare, experiment
-
-    assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
-    assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--alpha", "-1"]) == 2
-    assert "alpha must be positive" in capsys.readouterr().err
-    assert _cli(experiment, ["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
-    assert _cli(compare, ["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
+    assert _cli(["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
+    assert _cli(["experiment", "--out", str(tmp_path / "e"), "--alpha", "-1"]) == 2
+    assert "argument --alpha: -1: expected a finite number above 0" in capsys.readouterr().err
+    assert _cli(["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
+    assert _cli(["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
     assert "expected a whole number of at least 1" in capsys.readouterr().err

@@ -71,3 +71,7 @@ def test_installed_wheel_checks_a_model(tmp_path):
     assert (doc["status"], doc["time"], doc["optimal"]) == ("reached", "11", True)
     unreachable = run(venv / "bin" / "swa", "check", ROOT / "models/protocol/mutex.swa", cwd=work, env=env)
     assert unreachable.returncode == 1 and "UNREACHABLE" in unreachable.stdout
+    # the learn command line is a package (learn.cli) whose command modules load on demand
+    done = run(venv / "bin" / "learn", "--scenario", ROOT / "models/traffic/paper.yaml", "env", "--json", cwd=work,
+               env=env)
+    assert done.returncode == 0 and json.loads(done.stdout)["observation"]["size"] == 720, done.stderr

@@ -2,7 +2,7 @@
 
 :func:`run_episodes` plays a deterministic policy from the initial states ``reset(seed=S + i)``, i < N;
 :func:`summarize` reduces the outcomes. A successful episode has return >= 2000 (appendix D), i.e.
-the env's ``success`` flag. The ``learn eval`` command, which also runs the solver, is ``learn.compare``.
+the env's ``success`` flag. The ``learn eval`` command, which also runs the solver, is ``learn.cli.evaluate``.
 """
 
 from __future__ import annotations

@@ -19,10 +19,8 @@ With the runtime shield (``learn.mdp.shield``, docs/shield.md) the runner decide
 
 from __future__ import annotations
 
-import argparse
 import io
 import json
-import sys
 import zipfile
 from pathlib import Path
 
@@ -89,24 +87,3 @@ def export_policy(run: Path, output: Path) -> None:
     data = io.BytesIO()
     np.savez(data, **arrays)
     write_bytes_atomic(output, data.getvalue(), parents=True)
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("export", help="write a run's policy as numpy weights (.npz) for NumpyPolicy")
-    p.add_argument("run")
-    p.add_argument("-o", "--output", help="default: RUN/policy.npz")
-    p.set_defaults(func=main)
-
-
-def main(args: argparse.Namespace) -> int:
-    from learn.algo.policy import PolicyError
-
-    run = Path(args.run)
-    output = Path(args.output) if args.output else run / "policy.npz"
-    try:
-        export_policy(run, output)
-    except (PolicyError, OSError) as e:
-        print(f"learn export: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {output}")
-    return 0

@@ -1,4 +1,5 @@
-"""``learn plot RUN... -o curve.png``: success rate against steps, the analogue of the paper's figure (section 6).
+"""Learning curves: success rate against steps, the analogue of the paper's figure (section 6; the
+command ``learn plot RUN... -o curve.png``, learn/cli/plot.py).
 
 Runs of the same algorithm (and dataset) are grouped: the line is the mean over their seeds, the band
 spans the lowest to the highest seed at each evaluation step. The solver's success rate is drawn as
@@ -8,19 +9,16 @@ of the TD3BC runs (docs/dataset-format.md).
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
 import json
-import sys
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from learn.algo.config import Config
-from learn.data.dataset_format import check_output
-from swa.console import rate, write_bytes_atomic
+from swa.console import write_bytes_atomic
 
 
 class PlotError(ValueError):
@@ -113,28 +111,3 @@ def figure(runs: list[Path], solver_rate: float | None = None, solver_label: str
     ax.set_title(title or "Success rate during training (deterministic policy)")
     fig.tight_layout()
     return fig
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("plot", help="success rate against steps for several runs and seeds")
-    p.add_argument("runs", nargs="+", metavar="RUN", help="run directories written by `learn train`")
-    p.add_argument("-o", "--output", required=True, help="image file (.png, .svg, .pdf)")
-    p.add_argument("--solver-rate", type=rate,
-                   help="the solver's success rate in [0, 1] (a horizontal line; default: the dataset's solve_rate)")
-    p.add_argument("--title", help="default: what the curves are")
-    p.set_defaults(func=main)
-
-
-def main(args: argparse.Namespace) -> int:
-    output = Path(args.output)
-    if output.suffix.lower() not in (".png", ".svg", ".pdf"):
-        print(f"learn plot: error: {output}: the output must end in .png, .svg or .pdf", file=sys.stderr)
-        return 2
-    try:
-        check_output(output)
-        plot([Path(r) for r in args.runs], output, args.solver_rate, title=args.title)
-    except (PlotError, OSError) as e:
-        print(f"learn plot: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {output}")
-    return 0

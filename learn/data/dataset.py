@@ -1,20 +1,20 @@
-"""The dataset of solver episodes on random instances (section 6): generation, resume, Ray, verify.
+"""The dataset of solver episodes on random instances (section 6): generation, resume, verify.
 
 ``generate`` draws instance ``i`` from the env's initial distribution with the seed
 :func:`instance_seed` ``(seed, i)`` (``env.reset(seed=that)`` gives the same state), solves it with
 :func:`learn.data.solver.solve_state` in a worker process that is killed when it overruns the
-per-instance limit, and stores the result in the format of :mod:`learn.data.dataset_format` (docs/
-dataset.md). Each episode file is written atomically before its record is appended and fsynced,
-so a killed run loses at most the instances in flight and rerunning the command continues; the
-records are rewritten in index order at the end, so the result does not depend on the order in
-which instances finished (only the measured ``seconds`` differ between runs).
+per-instance limit (:mod:`learn.data.workers`, or as a Ray task), and stores the result in the
+format of :mod:`learn.data.dataset_format` (docs/dataset.md). Each episode file is written
+atomically before its record is appended and fsynced, so a killed run loses at most the instances
+in flight and rerunning the command continues; the records are rewritten in index order at the
+end, so the result does not depend on the order in which instances finished (only the measured
+``seconds`` differ between runs).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import sys
 from collections import Counter
 from fractions import Fraction
 from functools import cache
@@ -27,7 +27,6 @@ from learn.data.dataset_format import (
     DatasetError,
     atomic_write_json,
     check_episode,
-    check_output,
     episode_path,
     read_episode,
     read_records,
@@ -37,9 +36,8 @@ from learn.data.solver import EPISODES, MARGIN, solve_state
 from learn.data.workers import run_local, run_ray
 from learn.mdp.initial import InitialState, sample_instance
 from learn.mdp.layout import Layout, resolve_layout
-from swa.console import Progress, exact_margin, positive_int, positive_seconds, seed_number, write_bytes_atomic
+from swa.console import Progress, write_bytes_atomic
 from traffic.params import PARAM_NAMES
-from traffic.scenario import ScenarioError
 
 RESULT_KEYS = ("index", "seed", "status", "steps")
 """The record keys that define a dataset's result (``seconds`` are measurements)."""
@@ -245,59 +243,3 @@ def _replay(env, record: dict[str, Any], ep: dict[str, np.ndarray]) -> list[str]
     if not ep["terminated"][-1] or ep["rewards"][-1] < env.rewards.success:
         return ["does not end with the success reward"]
     return []
-
-
-# --- command line: learn dataset ---------------------------------------------------------------
-
-
-def add_parser(sub) -> None:
-    """Register ``learn dataset`` on the ``learn`` command line (learn/cli.py)."""
-    p = sub.add_parser("dataset", help="solver episodes on random instances (docs/dataset.md)")
-    p.add_argument("--instances", type=positive_int, help="number of random instances")
-    p.add_argument("--out", help="dataset directory (created, or continued when it exists)")
-    p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
-    p.add_argument("--ray", metavar="ADDRESS", help="run as Ray tasks on ADDRESS (`local`: a local instance)")
-    p.add_argument("--timeout", type=positive_seconds, default=60.0, help="seconds per instance")
-    p.add_argument("--seed", type=seed_number, default=0, help="dataset seed (instance seeds derive from it)")
-    p.add_argument("--margin", type=exact_margin, default=MARGIN,
-                   help="added to the security distance of the episodes, e.g. 1 or 3/2")
-    p.add_argument("--episodes", choices=EPISODES, default="first",
-                   help="which solution becomes the episode: z3's first model; greedy, every car as far as the "
-                        "rules allow (z3 Optimize; slow); slack, the largest smallest gap at the same horizon "
-                        "(docs/dataset.md)")
-    p.add_argument("--greedy", dest="episodes", action="store_const", const="greedy",
-                   help="the same as --episodes greedy")
-    p.add_argument("--verify", metavar="DIR", help="replay every episode of DIR in the env instead")
-    p.add_argument("--pack", metavar="DIR", help="write DIR as one small file (--out FILE): config, records, "
-                                                  "actions (docs/dataset.md, Packs)")
-    p.add_argument("--unpack", metavar="FILE", help="rebuild the dataset directory --out DIR of a pack by replay")
-    p.add_argument("--no-progress", action="store_true", help="no progress line")
-
-
-def run_command(args) -> int:
-    """``learn dataset``: 0 done (or verified), 1 an episode failed its replay, 2 bad input."""
-    try:
-        if args.verify:
-            report = verify(args.verify, args.scenario)
-            print(json.dumps({k: v for k, v in report.items() if k != "problems"}))
-            for problem in report["problems"]:
-                print(f"learn dataset --verify: {problem}", file=sys.stderr)
-            return 1 if report["problems"] else 0
-        if args.pack or args.unpack:
-            if args.out is None:
-                raise ValueError("--pack DIR and --unpack FILE need --out (the pack file, the dataset directory)")
-            from learn.data.pack import pack, unpack
-
-            print(json.dumps(pack(args.pack, args.out) if args.pack else unpack(args.unpack, args.out)))
-            return 0
-        if args.instances is None or args.out is None:
-            raise ValueError("--instances and --out are required (or --verify DIR)")
-        check_output(args.out, directory=True)
-        summary = generate(args.out, args.instances, seed=args.seed, timeout=args.timeout, workers=args.workers,
-                           ray_address=args.ray, scenario=args.scenario, margin=args.margin, episodes=args.episodes,
-                           progress=not args.no_progress)
-        print(json.dumps(summary))
-    except (OSError, ValueError, ScenarioError) as error:  # DatasetError is a ValueError
-        print(f"learn dataset: {error}", file=sys.stderr)
-        return 2
-    return 0

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from learn.data.dataset import episode_arrays, record_state, summarize
 from learn.data.dataset_format import (
     ACT_DIM,
     DatasetError,
@@ -66,8 +67,6 @@ def pack(directory: str | Path, path: str | Path) -> dict[str, int]:
 
 def unpack(path: str | Path, directory: str | Path) -> dict[str, int]:
     """Rebuild the dataset directory of pack ``path`` in ``directory`` (new or empty) by replay."""
-    from learn.data.dataset import episode_arrays, record_state, summarize
-
     directory = Path(directory)
     if directory.exists() and any(directory.iterdir()):
         raise DatasetError(f"{directory}: not empty (unpack writes a new dataset directory)")
