@@ -4,24 +4,26 @@ Ross, Gordon and Bagnell's DAgger (2011) trains on the states the learner itself
 by the expert. Here the expert is the layered solver (sections 4 and 5, ``learn.data.solver``) and a
 label is a whole solver episode from the visited state, so it joins the dataset as one more
 episode of the same format (docs/dataset-format.md). Round 0 trains a policy on a copy of a solver
-dataset; every later round r
+dataset; every later round r (:func:`run_rounds` runs them, the command line is learn/cli/dagger.py)
 
 a. **rollouts**: plays the policy of round r-1 (deterministic) from ``states`` fresh initial states
    ``reset(seed=rollout_seed(seed, r, i))``;
-b. **plan**: picks the states to label: in each failed rollout the states ``before`` steps before
+b. **plan** (:func:`states_to_label`): in each failed rollout the states ``before`` steps before
    the failure (a collision: its step; a stall, i.e. the step limit: the start of the final
    standstill, or the end if the cars never all stop), plus ``sample`` states drawn uniformly from
    all visited states (seeded); a state is a mid-episode one as an ``InitialState`` (cars on the
    road present, finished ones absent: the observation, the rewards and the success of the rest of
    the episode are the same, only the step limit counts afresh), rounded to 1/``GRID``
    (:func:`solver_state`);
-c. **labels**: solves each planned state (``learn.data.dataset.solve_state_task``: one fresh worker
-   process per state, killed on overrun, ``workers`` at once; Ray tasks with ``--ray``);
-d. **aggregate**: the solved labels join ``OUT/data``; their records carry ``state``, so
+c. **labels** (:func:`label`): solves each planned state (``learn.data.dataset.solve_state_task`` in
+   ``learn.data.workers``: one fresh worker process per state, killed on overrun, ``workers`` at
+   once; Ray tasks with ``--ray``);
+d. **aggregate** (:func:`aggregate`): the solved labels join ``OUT/data``; their records carry ``state``, so
    ``learn dataset --verify OUT/data`` replays them from there;
-e. **train**: a new ``learn.algo.train.Trainer`` run on the aggregate, from scratch;
-f. **eval**: the policy on the held-out states ``reset(seed=eval_seed + i)`` (learn eval's
-   convention): success with a Wilson interval, collisions, stalls.
+e. **train** (:func:`train_round`): a new ``learn.algo.train.Trainer`` run on the aggregate, from
+   scratch;
+f. **eval** (:func:`evaluate_round`): the policy on the held-out states ``reset(seed=eval_seed + i)``
+   (learn eval's convention): success with a Wilson interval, collisions, stalls.
 
 Layout of ``OUT`` (docs/dagger.md)::
 
@@ -175,8 +177,8 @@ def solver_state(layout: Layout, state: dict[str, list]) -> dict[str, list] | No
     return rounded
 
 
-def plan(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int, rng: np.random.Generator,
-         layout: Layout) -> list[dict[str, Any]]:
+def states_to_label(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int,
+                    rng: np.random.Generator, layout: Layout) -> list[dict[str, Any]]:
     """The states to label, in rollout and step order, without duplicates: ``before`` steps before
     each failure (:func:`failure_step`; the first state at most), and ``sample`` visited states
     drawn uniformly without replacement from all rollouts; each as :func:`solver_state` (a state
@@ -298,7 +300,7 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
 # --- (e) training and (f) evaluation --------------------------------------------------------------
 
 
-def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
+def train_round(run: Path, config: Config, progress: bool) -> dict[str, Any]:
     """Train (or resume) the round's policy in ``run``; Interrupted after Ctrl-C (checkpoint saved)."""
     trainer = Trainer.resume(run) if (run / CHECKPOINT_FILE).is_file() else Trainer(config, run)
     if trainer.train(progress=progress) == "interrupted":
@@ -307,7 +309,7 @@ def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
             trainer.buffer.n_expert}
 
 
-def evaluate(run: Path, settings: Settings, config: Config) -> dict[str, Any]:
+def evaluate_round(run: Path, settings: Settings, config: Config) -> dict[str, Any]:
     """The round's policy on ``reset(seed=eval_seed + i)``, i < eval_episodes (behind the shield
     when it trains behind it)."""
     policy, _ = load_torch_policy(run)
@@ -351,8 +353,8 @@ def _prepare_out(out: Path, settings: Settings) -> None:
     atomic_write_json(path, config)
 
 
-def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,
-        progress: bool = True) -> dict[str, Any]:
+def run_rounds(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,
+               progress: bool = True) -> dict[str, Any]:
     """Run (or continue) the DAgger rounds 0 .. rounds - 1 in ``out``; the summary (also
     ``out/summary.json``)."""
     out = out.resolve()
@@ -368,13 +370,13 @@ def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None
         here = out / f"round-{r:03d}"
         row: dict[str, Any] = {"round": r}
         if r > 0:
-            row |= _dagger_step(out, r, settings, config, workers, ray_address, progress)
+            row |= _label_round(out, r, settings, config, workers, ray_address, progress)
         if not (here / "trained.json").exists():
             _say(progress, f"round {r}: training {config.steps} steps on {data}")
-            atomic_write_json(here / "trained.json", train(here / "train", config, progress))
+            atomic_write_json(here / "trained.json", train_round(here / "train", config, progress))
         row |= _load(here / "trained.json")
         if not (here / "eval.json").exists():
-            atomic_write_json(here / "eval.json", evaluate(here / "train", settings, config))
+            atomic_write_json(here / "eval.json", evaluate_round(here / "train", settings, config))
         row["eval"] = _load(here / "eval.json")
         row["session_seconds"] = round(time.perf_counter() - began, 3)
         e = row["eval"]
@@ -387,7 +389,7 @@ def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None
     return summary
 
 
-def _dagger_step(out: Path, r: int, settings: Settings, config: Config, workers: int, ray_address: str | None,
+def _label_round(out: Path, r: int, settings: Settings, config: Config, workers: int, ray_address: str | None,
                  progress: bool) -> dict[str, Any]:
     """Steps (a) to (d) of round ``r``: rollouts of round r-1's policy, plan, labels, aggregation."""
     here, data = out / f"round-{r:03d}", out / "data"
@@ -396,7 +398,7 @@ def _dagger_step(out: Path, r: int, settings: Settings, config: Config, workers:
         episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario, config)
                     for i in range(settings.states)]
         rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 2, r]))
-        planned = plan(episodes, settings.before, settings.sample, rng, resolve_layout(settings.scenario))
+        planned = states_to_label(episodes, settings.before, settings.sample, rng, resolve_layout(settings.scenario))
         first = 1 + max(rec["index"] for rec in read_records(data))
         outcomes = {k: sum(e["outcome"] == k for e in episodes) for k in ("success", "collision", "stall")}
         atomic_write_json(here / "rollouts.json", {

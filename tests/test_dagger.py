@@ -25,7 +25,7 @@ from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
 from learn.cli import build_parser, main
 from learn.cli.dagger import settings_of
-from learn.dagger import GRID, _prepare_out, failure_step, plan, rollout, solver_state
+from learn.dagger import GRID, _prepare_out, failure_step, rollout, solver_state, states_to_label
 from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
@@ -185,10 +185,10 @@ def test_failure_states_and_sample():
     assert failure_step(_episode("stall", [1, 0, 0, 0.1])) == 4  # never all stopped at the end
     episodes = [_episode("collision", [1] * 10), _episode("stall", [1, 1, 1, 0, 0]), _episode("success", [1])]
     rng = np.random.default_rng(0)
-    picked = plan(episodes, (2, 5), 0, rng, layout)
+    picked = states_to_label(episodes, (2, 5), 0, rng, layout)
     assert [(p["rollout"], p["step"], p["why"]) for p in picked] == [
         (0, 5, "collision-5"), (0, 8, "collision-2"), (1, 0, "stall-5"), (1, 1, "stall-2")]
-    everything = plan(episodes, (2,), 100, rng, layout)  # more samples than visited states: each state once
+    everything = states_to_label(episodes, (2,), 100, rng, layout)  # more samples than visited states: each state once
     assert [(p["rollout"], p["step"]) for p in everything] == [(i, t) for i, n in enumerate((10, 5, 1))
                                                                  for t in range(n)]
     assert everything[0]["state"] == episodes[0]["states"][0]  # a reset state is on the grid already

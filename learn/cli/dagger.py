@@ -8,12 +8,11 @@ import json
 import sys
 from pathlib import Path
 
-from learn import dagger
 from learn.algo.config import Config
 from learn.algo.evaluate import TEST_SEED
 from learn.algo.train import check_device
 from learn.cli.train import read_config_file
-from learn.dagger import Interrupted, Settings
+from learn.dagger import Interrupted, Settings, run_rounds
 from learn.data.dataset_format import DatasetError, check_output
 from learn.data.solver import EPISODES, MARGIN
 from swa.console import exact_margin, nonnegative_int, positive_int, positive_seconds, seed_number
@@ -84,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     """``learn dagger``: 0 done, 2 bad input, 130 interrupted (rerun to continue)."""
     try:
         check_output(args.out, directory=True)
-        summary = dagger.run(Path(args.out), settings_of(args), args.workers, args.ray, not args.no_progress)
+        summary = run_rounds(Path(args.out), settings_of(args), args.workers, args.ray, not args.no_progress)
     except Interrupted as e:
         print(f"learn dagger: {e}; rerun the same command to continue", file=sys.stderr)
         return 130
