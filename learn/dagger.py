@@ -69,7 +69,7 @@ from learn.data.dataset_format import (
     read_records,
     write_episode,
 )
-from learn.data.workers import run_local, run_ray
+from learn.data.workers import connect_ray, run_local, run_ray
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState
@@ -356,7 +356,10 @@ def _prepare_out(out: Path, settings: Settings) -> None:
 def run_rounds(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,
                progress: bool = True) -> dict[str, Any]:
     """Run (or continue) the DAgger rounds 0 .. rounds - 1 in ``out``; the summary (also
-    ``out/summary.json``)."""
+    ``out/summary.json``). With ``ray_address`` the labels are Ray tasks there (joined first: an
+    address where nothing answers is refused before anything is written)."""
+    if ray_address:
+        connect_ray(ray_address, workers)
     out = out.resolve()
     _prepare_out(out, settings)
     data = out / "data"

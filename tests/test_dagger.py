@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -27,6 +28,7 @@ from learn.cli import build_parser, main
 from learn.cli.dagger import settings_of
 from learn.dagger import GRID, _prepare_out, failure_step, rollout, solver_state, states_to_label
 from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
+from learn.data.workers import RAY_CONNECT_SECONDS
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 
@@ -249,3 +251,16 @@ def test_rollouts_run_behind_the_shield_when_training_does():
     shielded = rollout(FullThrottle(), 1, None, Config(shield=True))
     assert bare["outcome"] == "collision" and shielded["outcome"] != "collision"
     assert shielded["steps"] > bare["steps"] and shielded["states"][0] == bare["states"][0]
+
+
+def test_a_ray_address_where_nothing_answers_exits_2_before_anything_is_written(tmp_path, capsys):
+    with socket.socket() as probe:  # a port where nothing listens
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    (tmp_path / "source").mkdir()
+    began = time.monotonic()
+    assert main(["dagger", "--dataset", str(tmp_path / "source"), "--out", str(tmp_path / "out"), "--steps", "10",
+                 "--ray", f"127.0.0.1:{port}", "--no-progress"]) == 2
+    assert time.monotonic() - began < RAY_CONNECT_SECONDS + 5
+    assert f"learn dagger: error: Ray address 127.0.0.1:{port}: no Ray server answers" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -17,6 +17,7 @@ import pytest
 from learn import cli
 from learn.data.dataset import RESULT_KEYS, generate, instance_seed, verify
 from learn.data.dataset_format import load_dataset, read_records
+from learn.data.workers import check_ray_address
 
 SEED, INSTANCES, TIMEOUT = 3, 3, 300.0
 """Dataset seed 3: its first instances are all solved (64, 58 and 67 steps at time_step 1) in 1.5
@@ -89,10 +90,11 @@ def test_killed_run_resumes_to_the_clean_result(clean, tmp_path, sig):
 
 def test_ray_gives_the_local_result(clean, tmp_path):
     ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
-        out = tmp_path / "ray"
-        generate(out, INSTANCES, seed=SEED, timeout=TIMEOUT, ray_address="local", progress=False)
+        out = tmp_path / "ray"  # `--ray local --workers 2`: a new local instance of 2 CPUs
+        generate(out, INSTANCES, seed=SEED, timeout=TIMEOUT, workers=2, ray_address="local", progress=False)
+        assert ray.cluster_resources()["CPU"] == 2
+        check_ray_address(ray.get_runtime_context().gcs_address, 5.0)  # a real Ray server answers the check
     finally:
         ray.shutdown()
     assert result(out) == result(clean)

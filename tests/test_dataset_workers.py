@@ -1,17 +1,25 @@
 """learn.data.workers.run_local: a worker is killed only when it overruns its limit, never when its
 result is already waiting while the caller was busy with another one (regression: such a result
 was recorded as a killed timeout); workers start with the caller's modules already loaded
-(regression: each re-imported them)."""
+(regression: each re-imported them). A Ray address where no Ray server answers is refused within
+RAY_CONNECT_SECONDS, exit 2 (regression: ``learn dataset --ray nonsense:1`` hung)."""
 
 from __future__ import annotations
 
 import os
+import socket
 import subprocess
 import sys
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
+import pytest
+
+from learn.cli import main
 from learn.data import workers
-from learn.data.workers import GRACE_SECONDS, run_local
+from learn.data.workers import GRACE_SECONDS, RAY_CONNECT_SECONDS, RayUnreachable, check_ray_address, run_local
 
 
 def sleep_task(index: int, seed: int, seconds: float) -> dict:
@@ -70,3 +78,78 @@ def test_workers_start_with_the_callers_modules_loaded(tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[0, 1, 2]"
     assert len(log.read_text().split()) == 2  # the caller and the fork server, no child
+
+
+def closed_port() -> int:
+    """A port of 127.0.0.1 where nothing listens (bound, then released)."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextmanager
+def server(reply: bytes) -> Iterator[int]:
+    """A real TCP server on 127.0.0.1 that sends ``reply`` (b"": nothing) to every connection and
+    keeps it open; its port."""
+    listener = socket.create_server(("127.0.0.1", 0))
+    listener.settimeout(0.05)
+    stop, held = threading.Event(), []
+
+    def serve() -> None:
+        while not stop.is_set():
+            try:
+                conn, _ = listener.accept()
+            except TimeoutError:
+                continue
+            held.append(conn)
+            conn.sendall(reply)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield listener.getsockname()[1]
+    finally:
+        stop.set()
+        thread.join()
+        for conn in held:
+            conn.close()
+        listener.close()
+
+
+def test_an_address_where_nothing_answers_exits_2_in_time(tmp_path, capsys):
+    port = closed_port()
+    reasons = {"nonsense:1": "the host nonsense does not resolve", f"127.0.0.1:{port}": "(Connection refused)",
+               f"ray://127.0.0.1:{port}": "(Connection refused)"}
+    for address, reason in reasons.items():
+        began = time.monotonic()
+        assert main(["dataset", "--ray", address, "--instances", "1", "--out", str(tmp_path / "d"),
+                     "--no-progress"]) == 2
+        assert time.monotonic() - began < RAY_CONNECT_SECONDS + 5
+        err = capsys.readouterr().err
+        assert err.startswith(f"learn dataset: Ray address {address}: ") and reason in err, err
+        assert not (tmp_path / "d").exists()  # refused before anything is written
+
+
+def test_auto_checks_the_address_in_ray_address(tmp_path, capsys, monkeypatch):
+    port = closed_port()
+    monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{port}")
+    assert main(["dataset", "--ray", "auto", "--instances", "1", "--out", str(tmp_path / "d")]) == 2
+    assert f"no Ray server answers at 127.0.0.1:{port} (Connection refused)" in capsys.readouterr().err
+
+
+def test_a_server_that_is_not_ray_is_refused_within_the_limit():
+    for reply, reason in ((b"", "no answer within 0.5 s"),  # accepts, never answers (a firewall, a proxy)
+                          (b"HTTP/1.1 400 Bad Request\r\n\r\n", "is not a gRPC server")):
+        with server(reply) as port:
+            began = time.monotonic()
+            with pytest.raises(RayUnreachable, match=reason):
+                check_ray_address(f"127.0.0.1:{port}", 0.5)
+            assert time.monotonic() - began < 2
+
+
+@pytest.mark.parametrize("address", ["nonsense", "h:0", "h:65536", "http://h:1", "ray://h", "h:1:2", ""])
+def test_a_malformed_ray_address_is_a_usage_error(address, tmp_path, capsys):
+    with pytest.raises(SystemExit) as usage:
+        main(["dataset", "--ray", address, "--instances", "1", "--out", str(tmp_path / "d")])
+    assert usage.value.code == 2
+    assert "expected local, auto, HOST:PORT or ray://HOST:PORT" in capsys.readouterr().err

@@ -11,6 +11,7 @@ from pathlib import Path
 from learn.algo.config import Config
 from learn.algo.evaluate import TEST_SEED
 from learn.algo.train import check_device
+from learn.cli.arguments import RAY_HELP, ray_address
 from learn.cli.train import read_config_file
 from learn.dagger import Interrupted, Settings, run_rounds
 from learn.data.dataset_format import DatasetError, check_output
@@ -42,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also label this many visited states drawn uniformly")
     p.add_argument("--timeout", type=positive_seconds, default=20.0, help="solver seconds per state")
     p.add_argument("--workers", type=positive_int, default=1, help="local solver processes")
-    p.add_argument("--ray", metavar="ADDRESS", help="solve as Ray tasks on ADDRESS (`local`: a local instance)")
+    p.add_argument("--ray", metavar="ADDRESS", type=ray_address, help=f"solve as Ray tasks on ADDRESS: {RAY_HELP}")
     p.add_argument("--margin", type=exact_margin, default=MARGIN, help="added to the security distance of the labels")
     p.add_argument("--episodes", choices=EPISODES, default="first",
                    help="which solver solution becomes a label's episode, as in learn dataset --episodes")

@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 
+from learn.cli.arguments import RAY_HELP, ray_address
 from learn.data.dataset import generate, verify
 from learn.data.dataset_format import check_output
 from learn.data.pack import pack, unpack
@@ -18,7 +19,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--instances", type=positive_int, help="number of random instances")
     p.add_argument("--out", help="dataset directory (created, or continued when it exists)")
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
-    p.add_argument("--ray", metavar="ADDRESS", help="run as Ray tasks on ADDRESS (`local`: a local instance)")
+    p.add_argument("--ray", metavar="ADDRESS", type=ray_address, help=f"run as Ray tasks on ADDRESS: {RAY_HELP}")
     p.add_argument("--timeout", type=positive_seconds, default=60.0, help="seconds per instance")
     p.add_argument("--seed", type=seed_number, default=0, help="dataset seed (instance seeds derive from it)")
     p.add_argument("--margin", type=exact_margin, default=MARGIN,

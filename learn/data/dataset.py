@@ -33,7 +33,7 @@ from learn.data.dataset_format import (
     write_episode,
 )
 from learn.data.solver import EPISODES, MARGIN, solve_state
-from learn.data.workers import run_local, run_ray
+from learn.data.workers import connect_ray, run_local, run_ray
 from learn.mdp.initial import InitialState, sample_instance
 from learn.mdp.layout import Layout, resolve_layout
 from swa.console import Progress, write_bytes_atomic
@@ -167,11 +167,14 @@ def generate(out: str | Path, instances: int, *, seed: int = 0, timeout: float =
              margin: Fraction = MARGIN, episodes: str = "first") -> dict[str, Any]:
     """Generate (or continue) the dataset in ``out``; return its summary (also ``out/summary.json``).
     ``margin`` is added to the security distance of every episode, ``episodes`` picks its model
-    (learn.data.solver.solve_state: one of ``EPISODES``)."""
+    (learn.data.solver.solve_state: one of ``EPISODES``). ``ray_address``: Ray tasks there
+    (``learn.data.workers.connect_ray``: an address where nothing answers is refused first)."""
     if margin < MARGIN:
         raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
     if episodes not in EPISODES:
         raise ValueError(f"--episodes {episodes}: expected one of {', '.join(EPISODES)}")
+    if ray_address:
+        connect_ray(ray_address, workers)
     out = Path(out)
     done = open_dataset_dir(out, config_of(instances, seed, timeout, scenario, margin, episodes))
     tasks = [(i, instance_seed(seed, i), timeout, str(margin), scenario, episodes)

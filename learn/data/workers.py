@@ -6,12 +6,24 @@ A *task* is a tuple whose first two items are an instance's index and reset seed
 overruns its limit by :data:`GRACE_SECONDS`; :func:`run_ray` runs the same tasks as Ray tasks. Both
 yield the results in completion order, a killed task as a ``timeout`` record with ``detail:
 "killed"``. ``learn dataset``, ``learn eval --solver`` and ``learn dagger`` use them.
+
+A Ray address (:func:`ray_endpoint`) is ``local`` (a new local instance), ``auto`` (Ray's own lookup:
+``RAY_ADDRESS``, else the cluster ``ray start`` started here), ``HOST:PORT`` (a cluster's head) or
+``ray://HOST:PORT`` (Ray Client). :func:`connect_ray` refuses one whose host does not resolve, or
+does not answer the opening of a gRPC connection (the protocol of both Ray servers: HTTP/2, whose
+server replies with a SETTINGS frame), within :data:`RAY_CONNECT_SECONDS`, before Ray is started:
+``ray.init`` itself waits for minutes, also where a firewall or proxy accepts the TCP connection
+and never answers.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import os
+import re
+import socket
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Callable, Iterable
@@ -22,7 +34,19 @@ GRACE_SECONDS = 2.0
 """A worker still busy this long after its instance's limit is killed (the limit itself is
 enforced cooperatively by the plan search and z3; the kill catches whatever overruns it)."""
 
+RAY_CONNECT_SECONDS = 10.0
+"""A Ray address's host must resolve and answer the opening of a gRPC connection within this many seconds."""
+
+_HTTP2_OPENING = b"PRI * HTTP/2.0\r\n\r\nSM\r\n\r\n" + bytes([0, 0, 0, 4, 0, 0, 0, 0, 0])
+"""The client's connection preface of HTTP/2 (RFC 9113, section 3.4) and an empty SETTINGS frame."""
+
 Task = Callable[..., dict[str, Any]]
+
+_ENDPOINT = re.compile(r"(ray://)?(?P<host>[A-Za-z0-9._-]{1,253}|\[[0-9A-Fa-f:.]{2,45}\]):(?P<port>[0-9]{1,5})")
+
+
+class RayUnreachable(ValueError):
+    """A Ray address where nothing answers (the message names it)."""
 
 
 def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
@@ -105,16 +129,12 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float, function: Ta
 
 def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int,
             function: Task) -> Iterable[dict[str, Any]]:
-    """Results of ``function(*task)`` as Ray tasks; an overrunning task is cancelled (its worker
-    killed). ``address`` ``local`` starts a local Ray instance with ``workers`` CPUs. Every task
-    gets a fresh worker process (``max_calls=1``), as locally, so the results are the same."""
+    """Results of ``function(*task)`` as Ray tasks on ``address`` (:func:`connect_ray`); an overrunning
+    task is cancelled (its worker killed). Every task gets a fresh worker process (``max_calls=1``),
+    as locally, so the results are the same."""
+    connect_ray(address, workers)
     import ray
 
-    if not ray.is_initialized():
-        if address == "local":
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        else:
-            ray.init(address=address, include_dashboard=False, log_to_driver=False)
     remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(function)
     slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
     pending = deque(tasks)
@@ -134,3 +154,85 @@ def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int,
                 ray.cancel(ref, force=True)
                 running.pop(ref)
                 yield _timed_out(task[0], task[1], now - started)
+
+
+def ray_endpoint(address: str) -> tuple[str, int] | None:
+    """The host and port that a Ray address names; None for ``local`` and ``auto`` (no fixed one).
+    ValueError for anything else than ``local``, ``auto``, ``HOST:PORT`` and ``ray://HOST:PORT``."""
+    if address in ("local", "auto"):
+        return None
+    match = _ENDPOINT.fullmatch(address)
+    if match is None or not 0 < int(match["port"]) < 65536:
+        raise ValueError(f"{address!r}: expected local, auto, HOST:PORT or ray://HOST:PORT (e.g. 10.0.0.5:6379),"
+                         " a port from 1 to 65535")
+    return match["host"].strip("[]"), int(match["port"])
+
+
+def check_ray_address(address: str, seconds: float = RAY_CONNECT_SECONDS) -> None:
+    """Raise :class:`RayUnreachable` unless the host of ``address`` resolves and a server on its port
+    answers the opening of an HTTP/2 connection with a SETTINGS frame, within ``seconds`` in all
+    (``auto``: the address in ``RAY_ADDRESS``, if set; ``local``: nothing to check)."""
+    if address == "auto" and os.environ.get("RAY_ADDRESS", "") not in ("", "auto", "local"):
+        address = os.environ["RAY_ADDRESS"]
+    endpoint = ray_endpoint(address)
+    if endpoint is None:
+        return
+    host, port = endpoint
+    deadline = time.monotonic() + seconds
+    found: dict[str, Any] = {}
+
+    def resolve() -> None:
+        try:
+            found["addresses"] = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+        except (OSError, UnicodeError) as error:
+            found["error"] = error
+
+    lookup = threading.Thread(target=resolve, daemon=True)  # getaddrinfo has no timeout of its own
+    lookup.start()
+    lookup.join(seconds)
+    if "addresses" not in found:
+        reason = found["error"] if "error" in found else f"no answer within {seconds:g} s"
+        raise RayUnreachable(f"Ray address {address}: the host {host} does not resolve ({reason})")
+    reason = f"no answer within {seconds:g} s"
+    for family, kind, proto, _, where in found["addresses"]:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        try:
+            with socket.socket(family, kind, proto) as probe:
+                probe.settimeout(left)
+                probe.connect(where)
+                probe.sendall(_HTTP2_OPENING)
+                header = b""
+                while len(header) < 9 and time.monotonic() < deadline:
+                    probe.settimeout(max(deadline - time.monotonic(), 1e-3))
+                    chunk = probe.recv(9 - len(header))
+                    if not chunk:
+                        break
+                    header += chunk
+            if len(header) == 9 and header[3] == 4:  # a frame of type SETTINGS: an HTTP/2 server
+                return
+            reason = (f"the server there is not a gRPC server (it answered {header[:9]!r})" if header
+                      else "the connection closed without an answer")
+        except TimeoutError:
+            reason = f"no answer within {seconds:g} s"
+        except OSError as error:
+            reason = error.strerror or str(error)
+    raise RayUnreachable(f"Ray address {address}: no Ray server answers at {host}:{port} ({reason}); is the Ray"
+                         " cluster running there?")
+
+
+def connect_ray(address: str, workers: int) -> None:
+    """Join the Ray cluster at ``address`` (``local``: start a new local instance with ``workers``
+    CPUs) unless this process has already; :class:`RayUnreachable` (after at most
+    :data:`RAY_CONNECT_SECONDS`) if nothing answers there."""
+    if "ray" in sys.modules and sys.modules["ray"].is_initialized():
+        return
+    check_ray_address(address)
+    import ray
+
+    cpus = {"num_cpus": workers} if address == "local" else {}
+    try:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, **cpus)
+    except ConnectionError as error:  # e.g. auto with no cluster running
+        raise RayUnreachable(f"Ray address {address}: {error}") from None
