@@ -134,7 +134,8 @@ def test_auto_checks_the_address_in_ray_address(tmp_path, capsys, monkeypatch):
     port = closed_port()
     monkeypatch.setenv("RAY_ADDRESS", f"127.0.0.1:{port}")
     assert main(["dataset", "--ray", "auto", "--instances", "1", "--out", str(tmp_path / "d")]) == 2
-    assert f"no Ray server answers at 127.0.0.1:{port} (Connection refused)" in capsys.readouterr().err
+    assert (f"learn dataset: Ray address auto (RAY_ADDRESS=127.0.0.1:{port}): no Ray server answers at "
+            f"127.0.0.1:{port} (Connection refused)") in capsys.readouterr().err
 
 
 def test_a_server_that_is_not_ray_is_refused_within_the_limit():

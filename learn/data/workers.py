@@ -172,9 +172,13 @@ def check_ray_address(address: str, seconds: float = RAY_CONNECT_SECONDS) -> Non
     """Raise :class:`RayUnreachable` unless the host of ``address`` resolves and a server on its port
     answers the opening of an HTTP/2 connection with a SETTINGS frame, within ``seconds`` in all
     (``auto``: the address in ``RAY_ADDRESS``, if set; ``local``: nothing to check)."""
-    if address == "auto" and os.environ.get("RAY_ADDRESS", "") not in ("", "auto", "local"):
-        address = os.environ["RAY_ADDRESS"]
-    endpoint = ray_endpoint(address)
+    shown, named = address, os.environ.get("RAY_ADDRESS", "")
+    if address == "auto" and named not in ("", "auto", "local"):
+        address, shown = named, f"auto (RAY_ADDRESS={named})"
+    try:
+        endpoint = ray_endpoint(address)
+    except ValueError as error:
+        raise RayUnreachable(f"Ray address {shown}: {error}") from None
     if endpoint is None:
         return
     host, port = endpoint
@@ -192,7 +196,7 @@ def check_ray_address(address: str, seconds: float = RAY_CONNECT_SECONDS) -> Non
     lookup.join(seconds)
     if "addresses" not in found:
         reason = found["error"] if "error" in found else f"no answer within {seconds:g} s"
-        raise RayUnreachable(f"Ray address {address}: the host {host} does not resolve ({reason})")
+        raise RayUnreachable(f"Ray address {shown}: the host {host} does not resolve ({reason})")
     reason = f"no answer within {seconds:g} s"
     for family, kind, proto, _, where in found["addresses"]:
         left = deadline - time.monotonic()
@@ -204,7 +208,7 @@ def check_ray_address(address: str, seconds: float = RAY_CONNECT_SECONDS) -> Non
                 probe.connect(where)
                 probe.sendall(_HTTP2_OPENING)
                 header = b""
-                while len(header) < 9 and time.monotonic() < deadline:
+                while len(header) < 9:
                     probe.settimeout(max(deadline - time.monotonic(), 1e-3))
                     chunk = probe.recv(9 - len(header))
                     if not chunk:
@@ -218,7 +222,7 @@ def check_ray_address(address: str, seconds: float = RAY_CONNECT_SECONDS) -> Non
             reason = f"no answer within {seconds:g} s"
         except OSError as error:
             reason = error.strerror or str(error)
-    raise RayUnreachable(f"Ray address {address}: no Ray server answers at {host}:{port} ({reason}); is the Ray"
+    raise RayUnreachable(f"Ray address {shown}: no Ray server answers at {host}:{port} ({reason}); is the Ray"
                          " cluster running there?")
 
 
