@@ -2,8 +2,8 @@
 
     python bench/worker_startup.py [--tasks N]
 
-Imports the `learn` command line first, as the `learn` script does, then runs N trivial tasks one
-at a time through ``learn.data.dataset.run_local`` (a fresh process per task, forked from the fork
+Imports what `learn dataset` imports first (its command module, torch excepted), then runs N trivial tasks one
+at a time through ``learn.data.workers.run_local`` (a fresh process per task, forked from the fork
 server) and prints, per task, the seconds from asking for the process to the task's first line;
 the first includes starting the fork server. Then one JSON line: median and maximum of the rest.
 """
@@ -15,8 +15,8 @@ import json
 import statistics
 import time
 
-import learn.cli  # noqa: F401  (the caller's main module imports the command line, torch included)
-from learn.data.dataset import run_local
+import learn.cli.dataset  # noqa: F401  (what the caller of `learn dataset` has loaded: the fork server's preload)
+from learn.data.workers import run_local
 
 
 def stamp(index: int, seed: int) -> dict:

@@ -4,24 +4,26 @@ Ross, Gordon and Bagnell's DAgger (2011) trains on the states the learner itself
 by the expert. Here the expert is the layered solver (sections 4 and 5, ``learn.data.solver``) and a
 label is a whole solver episode from the visited state, so it joins the dataset as one more
 episode of the same format (docs/dataset-format.md). Round 0 trains a policy on a copy of a solver
-dataset; every later round r
+dataset; every later round r (:func:`run_rounds` runs them, the command line is learn/cli/dagger.py)
 
 a. **rollouts**: plays the policy of round r-1 (deterministic) from ``states`` fresh initial states
    ``reset(seed=rollout_seed(seed, r, i))``;
-b. **plan**: picks the states to label: in each failed rollout the states ``before`` steps before
+b. **plan** (:func:`states_to_label`): in each failed rollout the states ``before`` steps before
    the failure (a collision: its step; a stall, i.e. the step limit: the start of the final
    standstill, or the end if the cars never all stop), plus ``sample`` states drawn uniformly from
    all visited states (seeded); a state is a mid-episode one as an ``InitialState`` (cars on the
    road present, finished ones absent: the observation, the rewards and the success of the rest of
    the episode are the same, only the step limit counts afresh), rounded to 1/``GRID``
    (:func:`solver_state`);
-c. **labels**: solves each planned state (``learn.data.dataset.solve_state_task``: one fresh worker
-   process per state, killed on overrun, ``workers`` at once; Ray tasks with ``--ray``);
-d. **aggregate**: the solved labels join ``OUT/data``; their records carry ``state``, so
+c. **labels** (:func:`label`): solves each planned state (``learn.data.dataset.solve_state_task`` in
+   ``learn.data.workers``: one fresh worker process per state, killed on overrun, ``workers`` at
+   once; Ray tasks with ``--ray``);
+d. **aggregate** (:func:`aggregate`): the solved labels join ``OUT/data``; their records carry ``state``, so
    ``learn dataset --verify OUT/data`` replays them from there;
-e. **train**: a new ``learn.algo.train.Trainer`` run on the aggregate, from scratch;
-f. **eval**: the policy on the held-out states ``reset(seed=eval_seed + i)`` (learn eval's
-   convention): success with a Wilson interval, collisions, stalls.
+e. **train** (:func:`train_round`): a new ``learn.algo.train.Trainer`` run on the aggregate, from
+   scratch;
+f. **eval** (:func:`evaluate_round`): the policy on the held-out states ``reset(seed=eval_seed + i)``
+   (learn eval's convention): success with a Wilson interval, collisions, stalls.
 
 Layout of ``OUT`` (docs/dagger.md)::
 
@@ -43,7 +45,6 @@ last checkpoint (exact). Only measured seconds differ from an uninterrupted run.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
@@ -56,42 +57,25 @@ from typing import Any
 import numpy as np
 
 from learn.algo.config import Config
-from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
+from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import load_torch_policy
-from learn.algo.train import CHECKPOINT_FILE, Trainer, check_device
-from learn.data.dataset import (
-    append_record,
-    open_dataset_dir,
-    run_local,
-    run_ray,
-    solve_state_task,
-)
+from learn.algo.train import CHECKPOINT_FILE, Trainer
+from learn.data.dataset import append_record, open_dataset_dir, solve_state_task
 from learn.data.dataset import summarize as summarize_records
 from learn.data.dataset_format import (
     DatasetError,
     atomic_write_json,
-    check_output,
     episode_path,
     read_records,
     write_episode,
 )
-from learn.data.solver import EPISODES, MARGIN
+from learn.data.workers import connect_ray, run_local, run_ray
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, resolve_layout
 from learn.mdp.shield import Shield
-from swa.console import (
-    HelpFormatter,
-    Progress,
-    exact_margin,
-    nonnegative_int,
-    positive_int,
-    positive_seconds,
-    seed_number,
-    write_bytes_atomic,
-)
-from traffic.scenario import ScenarioError
+from swa.console import Progress, write_bytes_atomic
 
 GRID = 1000
 """Labelled states are rounded to multiples of 1/GRID (:func:`solver_state`)."""
@@ -193,8 +177,8 @@ def solver_state(layout: Layout, state: dict[str, list]) -> dict[str, list] | No
     return rounded
 
 
-def plan(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int, rng: np.random.Generator,
-         layout: Layout) -> list[dict[str, Any]]:
+def states_to_label(episodes: list[dict[str, Any]], before: tuple[int, ...], sample: int,
+                    rng: np.random.Generator, layout: Layout) -> list[dict[str, Any]]:
     """The states to label, in rollout and step order, without duplicates: ``before`` steps before
     each failure (:func:`failure_step`; the first state at most), and ``sample`` visited states
     drawn uniformly without replacement from all rollouts; each as :func:`solver_state` (a state
@@ -316,7 +300,7 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
 # --- (e) training and (f) evaluation --------------------------------------------------------------
 
 
-def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
+def train_round(run: Path, config: Config, progress: bool) -> dict[str, Any]:
     """Train (or resume) the round's policy in ``run``; Interrupted after Ctrl-C (checkpoint saved)."""
     trainer = Trainer.resume(run) if (run / CHECKPOINT_FILE).is_file() else Trainer(config, run)
     if trainer.train(progress=progress) == "interrupted":
@@ -325,7 +309,7 @@ def train(run: Path, config: Config, progress: bool) -> dict[str, Any]:
             trainer.buffer.n_expert}
 
 
-def evaluate(run: Path, settings: Settings, config: Config) -> dict[str, Any]:
+def evaluate_round(run: Path, settings: Settings, config: Config) -> dict[str, Any]:
     """The round's policy on ``reset(seed=eval_seed + i)``, i < eval_episodes (behind the shield
     when it trains behind it)."""
     policy, _ = load_torch_policy(run)
@@ -369,10 +353,13 @@ def _prepare_out(out: Path, settings: Settings) -> None:
     atomic_write_json(path, config)
 
 
-def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,
-        progress: bool = True) -> dict[str, Any]:
+def run_rounds(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,
+               progress: bool = True) -> dict[str, Any]:
     """Run (or continue) the DAgger rounds 0 .. rounds - 1 in ``out``; the summary (also
-    ``out/summary.json``)."""
+    ``out/summary.json``). With ``ray_address`` the labels are Ray tasks there (joined first: an
+    address where nothing answers is refused before anything is written)."""
+    if ray_address:
+        connect_ray(ray_address, workers)
     out = out.resolve()
     _prepare_out(out, settings)
     data = out / "data"
@@ -386,13 +373,13 @@ def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None
         here = out / f"round-{r:03d}"
         row: dict[str, Any] = {"round": r}
         if r > 0:
-            row |= _dagger_step(out, r, settings, config, workers, ray_address, progress)
+            row |= _label_round(out, r, settings, config, workers, ray_address, progress)
         if not (here / "trained.json").exists():
             _say(progress, f"round {r}: training {config.steps} steps on {data}")
-            atomic_write_json(here / "trained.json", train(here / "train", config, progress))
+            atomic_write_json(here / "trained.json", train_round(here / "train", config, progress))
         row |= _load(here / "trained.json")
         if not (here / "eval.json").exists():
-            atomic_write_json(here / "eval.json", evaluate(here / "train", settings, config))
+            atomic_write_json(here / "eval.json", evaluate_round(here / "train", settings, config))
         row["eval"] = _load(here / "eval.json")
         row["session_seconds"] = round(time.perf_counter() - began, 3)
         e = row["eval"]
@@ -405,7 +392,7 @@ def run(out: Path, settings: Settings, workers: int = 1, ray_address: str | None
     return summary
 
 
-def _dagger_step(out: Path, r: int, settings: Settings, config: Config, workers: int, ray_address: str | None,
+def _label_round(out: Path, r: int, settings: Settings, config: Config, workers: int, ray_address: str | None,
                  progress: bool) -> dict[str, Any]:
     """Steps (a) to (d) of round ``r``: rollouts of round r-1's policy, plan, labels, aggregation."""
     here, data = out / f"round-{r:03d}", out / "data"
@@ -414,7 +401,7 @@ def _dagger_step(out: Path, r: int, settings: Settings, config: Config, workers:
         episodes = [rollout(policy, rollout_seed(settings.seed, r, i), settings.scenario, config)
                     for i in range(settings.states)]
         rng = np.random.default_rng(np.random.SeedSequence([settings.seed, 2, r]))
-        planned = plan(episodes, settings.before, settings.sample, rng, resolve_layout(settings.scenario))
+        planned = states_to_label(episodes, settings.before, settings.sample, rng, resolve_layout(settings.scenario))
         first = 1 + max(rec["index"] for rec in read_records(data))
         outcomes = {k: sum(e["outcome"] == k for e in episodes) for k in ("success", "collision", "stall")}
         atomic_write_json(here / "rollouts.json", {
@@ -431,88 +418,3 @@ def _dagger_step(out: Path, r: int, settings: Settings, config: Config, workers:
     return {"rollouts": plan_["outcomes"], "planned": len(plan_["planned"]), "labelled": done["labels"],
             "label_transitions": done["transitions"], "label_statuses": done["label_summary"]["statuses"],
             "label_seconds_median": done["label_summary"]["seconds_median"]}
-
-
-# --- command line ---------------------------------------------------------------------------------
-
-
-def _steps_list(text: str) -> tuple[int, ...]:
-    try:
-        values = tuple(sorted({int(v) for v in text.split(",")}))
-    except ValueError:
-        values = ()
-    if not values or min(values) < 1:
-        raise argparse.ArgumentTypeError(f"expected whole numbers >= 1 separated by commas (e.g. 2,5), not {text!r}")
-    return values
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("dagger", help="DAgger: roll the policy out, label visited states with the solver,"
-                              " aggregate, retrain (docs/dagger.md)", formatter_class=HelpFormatter,
-                              description="DAgger with the solver as the expert; rerun the same command to continue "
-                              "a killed run.")
-    p.add_argument("--dataset", metavar="DIR", required=True, help="solver dataset to start from (copied, not changed)")
-    p.add_argument("--out", metavar="OUT", required=True, help="run directory (created, or continued)")
-    p.add_argument("--rounds", type=positive_int, default=3, help="rounds, round 0 included (a rerun may raise it)")
-    p.add_argument("--steps", type=positive_int, required=True, help="training steps of every round")
-    p.add_argument("--states", type=positive_int, default=50, help="rollouts (fresh initial states) per round")
-    p.add_argument("--before", type=_steps_list, default=(5, 10),
-                   help="label the states this many steps before each failure (comma-separated)")
-    p.add_argument("--sample", type=nonnegative_int, default=10,
-                   help="also label this many visited states drawn uniformly")
-    p.add_argument("--timeout", type=positive_seconds, default=20.0, help="solver seconds per state")
-    p.add_argument("--workers", type=positive_int, default=1, help="local solver processes")
-    p.add_argument("--ray", metavar="ADDRESS", help="solve as Ray tasks on ADDRESS (`local`: a local instance)")
-    p.add_argument("--margin", type=exact_margin, default=MARGIN, help="added to the security distance of the labels")
-    p.add_argument("--episodes", choices=EPISODES, default="first",
-                   help="which solver solution becomes a label's episode, as in learn dataset --episodes")
-    p.add_argument("--greedy", dest="episodes", action="store_const", const="greedy",
-                   help="the same as --episodes greedy")
-    p.add_argument("--seed", type=seed_number, default=0, help="seed of the rollouts, the sample and the training")
-    p.add_argument("--eval-episodes", type=positive_int, default=100, help="held-out states after each round")
-    p.add_argument("--eval-seed", type=seed_number, default=TEST_SEED, help="first reset seed of the held-out states")
-    p.add_argument("--config", metavar="FILE", help="JSON object of learn.algo.config.Config fields for training")
-    p.add_argument("--threads", type=positive_int, help="torch threads (default: the config's)")
-    p.add_argument("--device", help="cpu or cuda (default: the config's)")
-    p.add_argument("--no-progress", action="store_true", help="no progress lines")
-    p.set_defaults(func=main)
-
-
-def settings_of(args: argparse.Namespace) -> Settings:
-    """The run's settings from the command line; ValueError on bad input."""
-    from learn.algo.train import read_config_file
-
-    out, source = Path(args.out).resolve(), Path(args.dataset).resolve()
-    if not source.is_dir():
-        raise DatasetError(f"--dataset {args.dataset}: not a directory")
-    if args.sample < 0:
-        raise ValueError(f"--sample {args.sample}: expected a whole number >= 0")
-    if args.margin < MARGIN:
-        raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
-    if out == source or source in out.parents:
-        raise ValueError(f"--out {args.out}: inside --dataset {args.dataset}; the source dataset is only read")
-    scenario = str(Path(args.scenario).resolve()) if getattr(args, "scenario", None) else None
-    base = read_config_file(args.config) if args.config else {}
-    flags = {"dataset": str(out / "data"), "steps": args.steps, "seed": args.seed, "scenario": scenario}
-    flags |= {k: v for k, v in (("torch_threads", args.threads), ("device", args.device)) if v is not None}
-    config = Config.from_dict(base).replace(**flags)
-    check_device(config.device)
-    return Settings(str(source), args.rounds, args.states, tuple(args.before), args.sample, args.timeout,
-                    str(args.margin), args.episodes, args.seed, args.eval_episodes, args.eval_seed, scenario,
-                    config.to_dict())
-
-
-def main(args: argparse.Namespace) -> int:
-    """``learn dagger``: 0 done, 2 bad input, 130 interrupted (rerun to continue)."""
-    try:
-        check_output(args.out, directory=True)
-        summary = run(Path(args.out), settings_of(args), args.workers, args.ray, not args.no_progress)
-    except Interrupted as e:
-        print(f"learn dagger: {e}; rerun the same command to continue", file=sys.stderr)
-        return 130
-    except (OSError, ValueError, ScenarioError) as e:  # DatasetError and CheckpointError are ValueErrors
-        print(f"learn dagger: error: {e}", file=sys.stderr)
-        return 2
-    print(json.dumps(summary))
-    return 0
-

@@ -1,4 +1,5 @@
-"""``learn dagger`` (learn/dagger.py): solver labels of visited states, aggregation, resume, bad input.
+"""``learn dagger`` (learn/dagger.py, learn/cli/dagger.py): solver labels of visited states, aggregation,
+resume, bad input.
 
 One small real run (a scripted dataset of 30 instances, a tiny network, 2 rounds, 2 rollouts, at most
 3 solver instances) is shared by the tests; the resume test runs it again, killed in the middle.
@@ -9,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -22,9 +24,11 @@ from learn_data import TINY, scripted_dataset
 
 from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
-from learn.cli import _parser, main
-from learn.dagger import GRID, _prepare_out, failure_step, plan, rollout, settings_of, solver_state
+from learn.cli import build_parser, main
+from learn.cli.dagger import settings_of
+from learn.dagger import GRID, _prepare_out, failure_step, rollout, solver_state, states_to_label
 from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
+from learn.data.workers import RAY_CONNECT_SECONDS
 from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 
@@ -183,10 +187,10 @@ def test_failure_states_and_sample():
     assert failure_step(_episode("stall", [1, 0, 0, 0.1])) == 4  # never all stopped at the end
     episodes = [_episode("collision", [1] * 10), _episode("stall", [1, 1, 1, 0, 0]), _episode("success", [1])]
     rng = np.random.default_rng(0)
-    picked = plan(episodes, (2, 5), 0, rng, layout)
+    picked = states_to_label(episodes, (2, 5), 0, rng, layout)
     assert [(p["rollout"], p["step"], p["why"]) for p in picked] == [
         (0, 5, "collision-5"), (0, 8, "collision-2"), (1, 0, "stall-5"), (1, 1, "stall-2")]
-    everything = plan(episodes, (2,), 100, rng, layout)  # more samples than visited states: each state once
+    everything = states_to_label(episodes, (2,), 100, rng, layout)  # more samples than visited states: each state once
     assert [(p["rollout"], p["step"]) for p in everything] == [(i, t) for i, n in enumerate((10, 5, 1))
                                                                  for t in range(n)]
     assert everything[0]["state"] == episodes[0]["states"][0]  # a reset state is on the grid already
@@ -213,7 +217,7 @@ def test_episodes_option_like_learn_dataset(run, tmp_path):
     """``--episodes first|greedy|slack`` (``--greedy`` the same as ``--episodes greedy``) reaches the
     run's config and the labels' config; a run made before the option reopens as it was."""
     source, out, config = run
-    parse = _parser().parse_args
+    parse = build_parser("dagger").parse_args
     chosen = {flags: settings_of(parse(_args(source, tmp_path / "o", config) + list(flags))).episodes
               for flags in ((), ("--greedy",), ("--episodes", "slack"), ("--episodes", "greedy"))}
     assert list(chosen.values()) == ["first", "greedy", "slack", "greedy"]
@@ -247,3 +251,16 @@ def test_rollouts_run_behind_the_shield_when_training_does():
     shielded = rollout(FullThrottle(), 1, None, Config(shield=True))
     assert bare["outcome"] == "collision" and shielded["outcome"] != "collision"
     assert shielded["steps"] > bare["steps"] and shielded["states"][0] == bare["states"][0]
+
+
+def test_a_ray_address_where_nothing_answers_exits_2_before_anything_is_written(tmp_path, capsys):
+    with socket.socket() as probe:  # a port where nothing listens
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    (tmp_path / "source").mkdir()
+    began = time.monotonic()
+    assert main(["dagger", "--dataset", str(tmp_path / "source"), "--out", str(tmp_path / "out"), "--steps", "10",
+                 "--ray", f"127.0.0.1:{port}", "--no-progress"]) == 2
+    assert time.monotonic() - began < RAY_CONNECT_SECONDS + 5
+    assert f"learn dagger: error: Ray address 127.0.0.1:{port}: no Ray server answers" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
