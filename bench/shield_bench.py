@@ -8,7 +8,7 @@ Policies: full throttle (scripted) and each exported ``--policy`` (``learn expor
 state of shielded episodes from ``reset(seed=TEST_SEED + i)``, i < ``--latency-episodes``, pinned to
 one CPU core, BLAS on one thread; median, p90, p99 and max, also split into decisions the shield kept and
 those it replaced. Outcomes: ``learn eval``'s rollout (``learn.algo.evaluate.run_episodes``) on
-``--episodes`` held-out states without the shield, behind it without progress (recoverable only) and
+``--episodes`` held-out states without the shield, behind it without liveness (recoverable only) and
 behind it. A shared machine makes timings noisy:
 the load average is printed with them.
 """
@@ -31,7 +31,9 @@ import numpy as np  # noqa: E402
 from learn.algo.evaluate import TEST_SEED, run_episodes, summarize  # noqa: E402
 from learn.algo.export import NumpyPolicy  # noqa: E402
 from learn.mdp.env import LayeredTrafficEnv  # noqa: E402
+from learn.mdp.rollout import rollout  # noqa: E402
 from learn.mdp.shield import ShieldedPolicy  # noqa: E402
+from learn.mdp.wrappers import wrapped  # noqa: E402
 
 
 class FullThrottle:
@@ -45,22 +47,24 @@ def features(policy) -> bool:
 
 
 def latency(policy, episodes: int) -> dict:
-    env = LayeredTrafficEnv(features=features(policy))
-    controller = ShieldedPolicy(policy, env.layout)
+    env = wrapped(LayeredTrafficEnv(), features=features(policy))
+    controller = ShieldedPolicy(policy, env.unwrapped.layout)
     times, overridden, bare = [], [], []
+
+    def timed(obs: np.ndarray) -> np.ndarray:
+        """The policy alone, then the controller's decision from the state (the one played), timed."""
+        began = time.perf_counter()
+        policy.act(obs)
+        middle = time.perf_counter()
+        decision = controller.decide(env.unwrapped.cars)
+        times.append(time.perf_counter() - middle)
+        bare.append(middle - began)
+        overridden.append(bool(decision.overridden))
+        return decision.action
+
     for i in range(episodes):
-        obs, _ = env.reset(seed=TEST_SEED + i)
-        while True:
-            began = time.perf_counter()
-            policy.act(obs)
-            middle = time.perf_counter()
-            decision = controller.decide(env.cars)
-            times.append(time.perf_counter() - middle)
-            bare.append(middle - began)
-            overridden.append(bool(decision.overridden))
-            obs, _, terminated, truncated, _ = env.step(decision.action)
-            if terminated or truncated:
-                break
+        for _ in rollout(env, timed, *env.reset(seed=TEST_SEED + i)):
+            pass
     ms, kept = np.array(times) * 1e3, ~np.array(overridden, dtype=bool)
 
     def stats(x):
@@ -73,12 +77,12 @@ def latency(policy, episodes: int) -> dict:
 
 
 def outcomes(policy, episodes: int) -> dict:
-    """Bare, behind the shield without progress (recoverable only), behind the shield."""
+    """Bare, behind the shield without liveness (recoverable only), behind the shield."""
     out = {}
-    for name, shield, progress in (("bare", False, True), ("shield_no_progress", True, False), ("shield", True, True)):
+    for name, shield, liveness in (("bare", False, True), ("shield_no_liveness", True, False), ("shield", True, True)):
         began = time.perf_counter()
         summary = summarize(run_episodes(policy.act, TEST_SEED, episodes, shield=shield, features=features(policy),
-                                         progress=progress))
+                                         liveness=liveness))
         out[name] = asdict(summary) | {"seconds": round(time.perf_counter() - began, 2)}
     return out
 

@@ -76,11 +76,11 @@ from learn.data.dataset_format import (
     write_episode,
 )
 from learn.data.solver import EPISODES, MARGIN
-from learn.mdp.dynamics import on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, resolve_layout
-from learn.mdp.shield import Shield
+from learn.mdp.rollout import rollout as transitions
+from learn.mdp.wrappers import wrapped
 from swa.console import (
     HelpFormatter,
     Progress,
@@ -139,19 +139,13 @@ def rollout(policy, seed: int, scenario: str | None, config: Config) -> dict[str
     """One deterministic episode of ``policy`` from ``reset(seed=seed)`` (with the config's
     observation features, behind the shield when it trains behind it): its outcome and the state
     (cars on the road, positions, speeds) before every step."""
-    env = LayeredTrafficEnv(scenario, features=config.features)
-    guard = Shield(env.layout) if config.shield else None
-    obs, _ = env.reset(seed=seed)
-    states = []
-    while True:
-        cars = env.cars
-        states.append({"present": on_road(cars).tolist(), "position": cars.position.tolist(),
-                       "speed": cars.speed.tolist()})
-        action = policy.act(obs)
-        obs, _, terminated, truncated, info = env.step(action if guard is None else guard.filter(cars, action).action)
-        if terminated or truncated:
-            outcome = "success" if info["success"] else "collision" if info["collision"] else "stall"
-            return {"seed": seed, "outcome": outcome, "steps": len(states), "states": states}
+    env = wrapped(LayeredTrafficEnv(scenario), config.features, config.shield)
+    episode = list(transitions(env, policy.act, *env.reset(seed=seed)))
+    states = [{"present": t.info["on_road"].tolist(), "position": t.info["position"].tolist(),
+               "speed": t.info["speed"].tolist()} for t in episode]
+    info = episode[-1].next_info
+    outcome = "success" if info["success"] else "collision" if info["collision"] else "stall"
+    return {"seed": seed, "outcome": outcome, "steps": len(states), "states": states}
 
 
 def failure_step(episode: dict[str, Any]) -> int | None:

@@ -24,7 +24,8 @@ from PIL import Image
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.data.dataset_format import check_output
-from learn.mdp.shield import Shield
+from learn.mdp.rollout import rollout
+from learn.mdp.wrappers import wrapped
 from swa.console import seed_number, write_bytes_atomic
 
 
@@ -32,21 +33,15 @@ def play_episode(act, seed: int, scenario: str | None = None, shield: bool = Fal
                  ) -> tuple[list[np.ndarray], dict]:
     """Frames (initial state, then after every step) and the outcome of one episode of ``act``
     (observation -> action), through :class:`learn.mdp.shield.Shield` if ``shield`` (``features``:
-    the env's option, as the policy was trained)."""
-    env = gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array", features=features)
-    obs, _ = env.reset(seed=seed)
-    guard = Shield(env.unwrapped.layout) if shield else None
+    the observations with the per-car features, as the policy was trained; :mod:`learn.mdp.wrappers`)."""
+    env = wrapped(gym.make("LayeredTraffic-v0", scenario=scenario, render_mode="rgb_array"), features, shield)
+    obs, info = env.reset(seed=seed)
     frames, total, steps, overrides = [env.render()], 0.0, 0, 0
-    while True:
-        action = act(obs)
-        if guard is not None:
-            decision = guard.filter(env.unwrapped.cars, action)
-            action, overrides = decision.action, overrides + int(decision.overridden)
-        obs, reward, terminated, truncated, info = env.step(action)
+    for t in rollout(env, act, obs, info):
         frames.append(env.render())
-        total, steps = total + reward, steps + 1
-        if terminated or truncated:
-            break
+        total, steps = total + t.reward, steps + 1
+        overrides += int(t.next_info["shield"].overridden) if shield else 0
+    info = t.next_info
     outcome = "success" if info["success"] else "collision" if info["collision"] else "time limit"
     return frames, {"seed": seed, "outcome": outcome, "return": total, "steps": steps,
                     "fps": env.metadata["render_fps"], "shield_overrides": overrides if shield else None}

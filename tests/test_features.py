@@ -1,5 +1,5 @@
-"""Optional per-car observation features (learn.mdp.features, issue 13 point 4): decoded from the 720
-numbers, checked against the env's own state and dynamics."""
+"""Optional per-car observation features (learn.mdp.features, issue 13 point 4; the wrappers of
+learn.mdp.wrappers): decoded from the 720 numbers, checked against the env's own state and dynamics."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import learn  # noqa: F401
 from learn.mdp import features as F
 from learn.mdp.dynamics import Cars, min_gap
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
+from learn.mdp.wrappers import CarFeatures, VectorCarFeatures
 
 N_FEATURES = F.PER_CAR * 9
 
@@ -32,14 +33,15 @@ def _rollout(env, seed, rng):
 def test_check_env_passes_in_both_modes():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for features in (False, True):
-            check_env(gym.make("LayeredTraffic-v0", features=features).unwrapped)
+        check_env(gym.make("LayeredTraffic-v0").unwrapped)
+        warnings.filterwarnings("ignore", ".*The environment .* is different from the unwrapped version")  # wrapped
+        check_env(CarFeatures(gym.make("LayeredTraffic-v0").unwrapped))
     assert gym.make("LayeredTraffic-v0").observation_space.shape == (720,)
-    assert gym.make("LayeredTraffic-v0", features=True).observation_space.shape == (720 + N_FEATURES,)
+    assert CarFeatures(gym.make("LayeredTraffic-v0")).observation_space.shape == (720 + N_FEATURES,)
 
 
 def test_road_mask_and_decoded_cars_match_the_env_state():
-    env = gym.make("LayeredTraffic-v0", features=True)
+    env = CarFeatures(gym.make("LayeredTraffic-v0"))
     layout, rng = env.unwrapped.layout, np.random.default_rng(0)
     seen_off_road = 0
     for seed in range(12):
@@ -63,7 +65,7 @@ def test_road_mask_and_decoded_cars_match_the_env_state():
 
 def test_lookahead_gap_is_the_gap_after_a_step_at_constant_speed():
     """Action 0 keeps every speed: the next state's gap-now feature is this state's one-step-ahead feature."""
-    env = gym.make("LayeredTraffic-v0", features=True)
+    env = CarFeatures(gym.make("LayeredTraffic-v0"))
     compared = 0
     for seed in range(10):
         obs, info = env.reset(seed=seed)
@@ -81,9 +83,10 @@ def test_lookahead_gap_is_the_gap_after_a_step_at_constant_speed():
 
 
 def test_vector_env_gives_the_scalar_env_features():
-    vec = LayeredTrafficVectorEnv(3, features=True)
+    vec = VectorCarFeatures(LayeredTrafficVectorEnv(3))
+    assert vec.single_observation_space.shape == (720 + N_FEATURES,) and vec.observation_space.shape == (3, 765)
     obs, _ = vec.reset(seed=40)
-    env = gym.make("LayeredTraffic-v0", features=True)
+    env = CarFeatures(gym.make("LayeredTraffic-v0"))
     for i in range(3):
         assert np.array_equal(env.reset(seed=40 + i)[0], obs[i])
     actions = np.ones((3, 9), np.float32)
@@ -93,7 +96,13 @@ def test_vector_env_gives_the_scalar_env_features():
     for _ in range(3):
         single, *_ = env.step(actions[0])
     assert np.array_equal(single, obs[0])
-    assert np.array_equal(F.augment(vec.layout, obs[:, :720]), obs)  # a function of the 720 numbers
+    assert np.array_equal(F.augment(vec.unwrapped.layout, obs[:, :720]), obs)  # a function of the 720 numbers
+    while True:  # the last observation of a finished episode has them too
+        _, _, terminated, truncated, infos = vec.step(actions)
+        if (terminated | truncated).any():
+            final = infos["final_obs"][infos["_final_obs"]]
+            assert np.array_equal(F.augment(vec.unwrapped.layout, final[:, :720]), final)
+            break
 
 
 def test_a_short_observation_is_refused():

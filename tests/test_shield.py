@@ -2,7 +2,7 @@
 episode never collides, whatever the policy, and from a live one every state stays live; the exact
 validator (traffic.validate.check_motions, the specification's rules on the float trajectory as
 rationals) confirms it on whole episodes; the unshielded policies do collide from the same states,
-so the shield really intervenes; with progress it stalls far less than without."""
+so the shield really intervenes; with liveness it stalls far less than without."""
 
 from __future__ import annotations
 
@@ -16,7 +16,8 @@ from learn.algo.evaluate import run_episodes
 from learn.mdp.dynamics import Cars, crosses, move, on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.layout import default_layout
-from learn.mdp.shield import Shield, ShieldedPolicy, brake_horizon, braking_safety, live, recoverable
+from learn.mdp.shield import Shield, ShieldedPolicy
+from learn.mdp.shield_reference import brake_horizon, braking_safety, live, recoverable
 from traffic.validate import check_motions
 
 LAYOUT = default_layout()
@@ -94,27 +95,27 @@ def test_full_brake_keeps_a_live_state_live():
     assert live(LAYOUT, move(LAYOUT, Cars(*(f[ok] for f in cars)), -np.ones(9))).all()
 
 
-@pytest.mark.parametrize("progress", [True, False])
-def test_the_shield_keeps_a_safe_action_and_returns_a_safe_one(progress):
-    """Kept exactly when the next state is live (recoverable without progress), and the next state is."""
-    good = live if progress else recoverable
+@pytest.mark.parametrize("liveness", [True, False])
+def test_the_shield_keeps_a_safe_action_and_returns_a_safe_one(liveness):
+    """Kept exactly when the next state is live (recoverable without liveness), and the next state is."""
+    good = live if liveness else recoverable
     cars = random_states(np.random.default_rng(6), 1500)
     cars = Cars(*(f[good(LAYOUT, cars)] for f in cars))
     proposed = np.random.default_rng(7).uniform(-1, 1, cars.position.shape).astype(np.float32)
-    decision = Shield(LAYOUT, progress).filter(cars, proposed)
+    decision = Shield(LAYOUT, liveness).filter(cars, proposed)
     kept = ~decision.overridden
     assert decision.safe.all() and decision.live.all() and kept.sum() > 100 and decision.overridden.sum() > 20
     assert np.array_equal(decision.action[kept], proposed[kept])  # bit for bit
     assert good(LAYOUT, move(LAYOUT, cars, decision.action)).all()
     assert not good(LAYOUT, move(LAYOUT, Cars(*(f[~kept] for f in cars)), proposed[~kept])).any()
-    one = Shield(LAYOUT, progress).filter(Cars(*(f[0] for f in cars)), proposed[0])  # one state, unbatched
+    one = Shield(LAYOUT, liveness).filter(Cars(*(f[0] for f in cars)), proposed[0])  # one state, unbatched
     assert one.action.shape == (9,) and one.overridden.shape == () and np.array_equal(one.action, decision.action[0])
 
 
-def test_progress_ends_the_stalls_of_full_throttle():
-    """Full throttle behind the shield, 40 states: without progress most episodes end standing
+def test_liveness_ends_the_stalls_of_full_throttle():
+    """Full throttle behind the shield, 40 states: without liveness most episodes end standing
     (cars stopped short of a merge node, waiting for each other); with it most succeed."""
-    plain = run_episodes(full_throttle, 0, 40, shield=True, progress=False)
+    plain = run_episodes(full_throttle, 0, 40, shield=True, liveness=False)
     ahead = run_episodes(full_throttle, 0, 40, shield=True)
     assert not (ahead.collision & ahead.recoverable).any() and not (plain.collision & plain.recoverable).any()
     assert plain.stalled.sum() >= 15 and ahead.stalled.sum() <= 6

@@ -3,9 +3,12 @@ the numpy definitions and the documented rule (docs/shield.md, "The decision"):
 
 * its verdicts on candidates are ``braking_safety`` of the candidate's next state and the
   clearability of its braking end (``learn.mdp.clearing``), computed on stacked states;
-* its decisions are those of a plain re-statement of the rule below (every candidate's next state
-  through ``braking_safety`` and ``live``), progress on and off;
-* without progress it decides exactly as the first numpy implementation (a batch of candidate
+* its decisions are those of the numpy reference (``learn.mdp.shield_reference.decide``: a plain
+  re-statement of the rule, every candidate's next state through ``braking_safety`` and
+  ``live``), liveness on and off;
+* where the compiled core cannot be imported, the shield decides with that reference, says so
+  once, and decides as the compiled one;
+* without liveness it decides exactly as the first numpy implementation (a batch of candidate
   states through ``braking_safety``, main at 0c655ad): ``tests/data/shield_decisions.npz`` holds
   240 states and proposals made by :func:`decision_states` and that implementation's decisions
   on them (recorded 2026-12-18; the states are stored, so that a later change of the env's
@@ -13,15 +16,19 @@ the numpy definitions and the documented rule (docs/shield.md, "The decision"):
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
+from learn.mdp._shield_core import Core
 
 from learn.mdp.clearing import clearable, passes
 from learn.mdp.dynamics import Cars, move, on_road
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.layout import build_layout, default_layout
-from learn.mdp.shield import Shield, brake_horizon, braking, braking_safety, live, recoverable
+from learn.mdp.shield import Shield, compiled_core
+from learn.mdp.shield_reference import NumpyCore, brake_horizon, braking, braking_safety, decide, recoverable
 
 LAYOUT = default_layout()
 RECORDED = Path(__file__).resolve().parent / "data" / "shield_decisions.npz"
@@ -73,14 +80,14 @@ def decision_states(seed: int = 13) -> tuple[Cars, np.ndarray]:
 def test_the_shield_decides_as_recorded():
     recorded = np.load(RECORDED)
     cars, proposed = Cars(*(recorded[f] for f in Cars._fields)), recorded["proposed"]
-    decision = Shield(LAYOUT, progress=False).filter(cars, proposed)
+    decision = Shield(LAYOUT, liveness=False).filter(cars, proposed)
     assert np.array_equal(decision.action, recorded["action"])  # bit for bit
     assert np.array_equal(decision.overridden, recorded["overridden"])
     assert np.array_equal(decision.safe, recorded["safe"])
     replaced, safe = recorded["overridden"], recorded["safe"]
     assert (~replaced).sum() > 100 and (replaced & safe).sum() > 30 and (replaced & ~safe).sum() > 20
     for k in range(0, len(proposed), 37):  # one state at a time decides the same
-        one = Shield(LAYOUT, progress=False).filter(Cars(*(f[k] for f in cars)), proposed[k])
+        one = Shield(LAYOUT, liveness=False).filter(Cars(*(f[k] for f in cars)), proposed[k])
         assert np.array_equal(one.action, recorded["action"][k])
 
 
@@ -92,7 +99,7 @@ def test_the_verdicts_on_candidates_are_the_definitions():
     modes = np.random.default_rng(3).integers(0, 3, (len(own), 6, LAYOUT.n_cars))
     safety = np.zeros(modes.shape[:2], np.int_)
     clear = np.zeros(modes.shape[:2], np.uint8)
-    Shield(LAYOUT).core.verdicts_of(cars.position, cars.speed, cars.present.view(np.uint8),
+    Core(LAYOUT, brake_horizon(LAYOUT)).verdicts_of(cars.position, cars.speed, cars.present.view(np.uint8),
                                     cars.finished.view(np.uint8), own, modes, safety, clear)
     for c in range(modes.shape[1]):
         candidate = np.choose(modes[:, c], [own, np.ones_like(own), -np.ones_like(own)])
@@ -103,48 +110,14 @@ def test_the_verdicts_on_candidates_are_the_definitions():
         assert np.array_equal(clear[:, c].astype(bool), cleared) and 0 < cleared.sum() < len(cleared)
 
 
-def rule(cars: Cars, proposed: np.ndarray, progress: bool, layout=LAYOUT) -> tuple[np.ndarray, bool, bool, bool]:
-    """docs/shield.md's decision on one state, every candidate's next state through the numpy
-    definitions: (action, overridden, safe, live)."""
-    n, top = layout.n_cars, brake_horizon(layout) + 1
-    good = live if progress else recoverable
-    if good(layout, move(layout, cars, proposed)):
-        return proposed, False, True, True
-    own, road = np.clip(proposed, -1, 1), on_road(cars)
-    scale = 4.0 * n + 4
-
-    def keys(overrides: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        candidates = np.where(overrides == -1, np.float32(-1), np.where(overrides == 1, np.float32(1), own))
-        change = np.where(road, np.abs(candidates - own), np.float32(0)).sum(-1)  # float32, numpy's order
-        stacked = Cars(*(np.broadcast_to(f, candidates.shape) for f in cars))
-        nxt = move(layout, stacked, candidates)
-        steps, ok = braking_safety(layout, nxt), good(layout, nxt) & (change > 0)
-        return candidates, np.where(change > 0, (2 * steps + ok) * scale - change, -np.inf), ok
-
-    eye = np.eye(n, dtype=np.int8)
-    first = np.concatenate([-eye, eye, eye - 1, -np.ones((1, n), np.int8)])
-    candidates, key, ok = keys(first)
-    key[2 * n: 3 * n] = np.where(road, key[2 * n: 3 * n], -np.inf)  # all braked but an absent car: full brake
-    alone = ok[2 * n: 3 * n] & road
-    chosen, best = np.full(n, -1, np.float32), -np.inf
-    if key.max() > best:
-        chosen, best = candidates[key.argmax()], key.max()
-    if alone.sum() >= 2:
-        together, k, _ = keys(np.where(alone, 0, -1).astype(np.int8)[None])
-        if k[0] > best:
-            chosen, best = together[0], k[0]
-    recoverable_key = 2 * top * scale - scale / 2
-    return chosen, True, bool(best >= recoverable_key), bool(best >= recoverable_key + scale)
-
-
 def test_the_decisions_follow_the_documented_rule():
     cars, proposed = decision_states(21)
-    for progress in (True, False):
-        decision = Shield(LAYOUT, progress).filter(cars, proposed)
+    for liveness in (True, False):
+        decision = Shield(LAYOUT, liveness).filter(cars, proposed)
         replaced = 0
         for k in range(len(proposed)):
-            action, overridden, safe, alive = rule(Cars(*(f[k] for f in cars)), proposed[k], progress)
-            assert np.array_equal(decision.action[k], action), (progress, k)
+            action, overridden, safe, alive = decide(LAYOUT, Cars(*(f[k] for f in cars)), proposed[k], liveness)
+            assert np.array_equal(decision.action[k], action), (liveness, k)
             assert (decision.overridden[k], decision.safe[k], decision.live[k]) == (overridden, safe, alive)
             replaced += overridden
         assert 50 < replaced < 200
@@ -160,10 +133,33 @@ def test_the_decisions_follow_the_documented_rule_on_a_smaller_network():
     cars = Cars(rng.uniform(0, 1, (count, n)) * layout.goal * 0.95, rng.uniform(0, layout.max_speed, (count, n)),
                 present, present & (rng.random((count, n)) < 0.05))
     proposed = rng.uniform(-1.2, 1.2, (count, n)).astype(np.float32)
-    for progress in (True, False):
-        decision = Shield(layout, progress).filter(cars, proposed)
+    for liveness in (True, False):
+        decision = Shield(layout, liveness).filter(cars, proposed)
         for k in range(count):
-            action, overridden, safe, alive = rule(Cars(*(f[k] for f in cars)), proposed[k], progress, layout)
-            assert np.array_equal(decision.action[k], action), (progress, k)
+            action, overridden, safe, alive = decide(layout, Cars(*(f[k] for f in cars)), proposed[k], liveness)
+            assert np.array_equal(decision.action[k], action), (liveness, k)
             assert (decision.overridden[k], decision.safe[k], decision.live[k]) == (overridden, safe, alive)
         assert 20 < decision.overridden.sum() < count - 20
+
+
+def test_without_the_compiled_core_the_shield_decides_in_numpy_as_compiled(monkeypatch):
+    """``import learn.mdp._shield_core`` made to fail (as in a checkout that pip install has not
+    built): the shield says so once and decides with the numpy reference, bit for bit as compiled."""
+    recorded = np.load(RECORDED)
+    cars, proposed = Cars(*(recorded[f] for f in Cars._fields)), recorded["proposed"]
+    compiled = {liveness: Shield(LAYOUT, liveness).filter(cars, proposed) for liveness in (True, False)}
+    monkeypatch.setitem(sys.modules, "learn.mdp._shield_core", None)
+    compiled_core.cache_clear()
+    try:
+        with pytest.warns(UserWarning, match="compiled core is not available") as caught:
+            shields = {liveness: Shield(LAYOUT, liveness) for liveness in (True, False)}
+        assert len(caught) == 1 and all(isinstance(s.core, NumpyCore) for s in shields.values())  # said once
+        for liveness, shield in shields.items():
+            decision = shield.filter(cars, proposed)
+            for mine, theirs in zip(decision, compiled[liveness], strict=True):
+                assert np.array_equal(mine, theirs)  # bit for bit
+            assert 20 < decision.overridden.sum() < len(proposed) - 100
+        one = shields[False].filter(Cars(*(f[5] for f in cars)), proposed[5])  # one state, unbatched
+        assert one.action.shape == (9,) and np.array_equal(one.action, recorded["action"][5])
+    finally:
+        compiled_core.cache_clear()

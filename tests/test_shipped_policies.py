@@ -12,6 +12,7 @@ from learn_data import learn
 
 import learn as _learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.algo.export import NumpyPolicy
+from learn.mdp.wrappers import wrapped
 
 POLICIES = Path(__file__).resolve().parent.parent / "models" / "policies"
 
@@ -20,7 +21,7 @@ def test_shipped_policies_load_and_act():
     for name, features in (("best.npz", False), ("td3bc-paper.npz", False)):
         policy = NumpyPolicy(POLICIES / name)
         assert (policy.features, policy.obs_dim, policy.act_dim) == (features, 765 if features else 720, 9)
-        env = gym.make("LayeredTraffic-v0", features=policy.features)
+        env = wrapped(gym.make("LayeredTraffic-v0"), features=policy.features)
         obs, _ = env.reset(seed=2_000_000)
         action = policy.act(obs)
         assert action.shape == (9,) and np.all(np.abs(action) <= 1)

@@ -15,6 +15,7 @@ from learn.algo.buffer import ReplayBuffer
 from learn.algo.td3 import TD3, bc_actor_loss, smoothed_target_action, td_target
 from learn.algo.train import Trainer
 from learn.data.dataset_format import load_dataset
+from learn.mdp.wrappers import wrapped
 
 OBS, ACT = 720, 9
 
@@ -98,19 +99,19 @@ def test_target_policy_noise_is_clipped():
 
 def test_exploration_actions_are_clipped(tmp_path):
     trainer = Trainer(tiny_config(algo="td3", exploration_noise=50.0, start_steps=0), tmp_path)
-    actions = np.array([trainer._action() for _ in range(50)])
+    actions = np.array([trainer._action(trainer.obs) for _ in range(50)])
     assert actions.dtype == np.float32 and np.abs(actions).max() <= 1.0 and np.abs(actions).max() == 1.0
 
 
 def test_random_start_actions_only_without_dataset(tmp_path):
     scratch = Trainer(tiny_config(algo="td3", start_steps=100), tmp_path / "a")
-    first = scratch._action()
+    first = scratch._action(scratch.obs)
     expected = np.random.default_rng(0)
     expected.integers(2**31)  # the first episode's seed
     assert np.array_equal(first, expected.uniform(-1, 1, ACT).astype(np.float32))
     data = scripted_dataset(tmp_path / "data")
     seeded = Trainer(tiny_config(dataset=str(data), start_steps=100, exploration_noise=0.0), tmp_path / "b")
-    assert np.allclose(seeded._action(), seeded.agent.act(seeded.obs))
+    assert np.allclose(seeded._action(seeded.obs), seeded.agent.act(seeded.obs))
 
 
 def test_normalisation_from_dataset_is_inside_actor_and_critic(tmp_path):
@@ -225,5 +226,5 @@ def test_features_reach_the_networks_and_the_exported_policy(tmp_path):
     export_policy(tmp_path / "run", tmp_path / "policy.npz")
     runner = NumpyPolicy(tmp_path / "policy.npz")
     assert runner.features and runner.obs_dim == OBS + 45
-    obs, _ = gym.make("LayeredTraffic-v0", features=runner.features).reset(seed=3)
+    obs, _ = wrapped(gym.make("LayeredTraffic-v0"), features=runner.features).reset(seed=3)
     assert np.allclose(runner.act(obs), policy.act(obs), atol=1e-5)

@@ -17,7 +17,8 @@ from learn.algo import evaluate, train
 from learn.algo.config import Config
 from learn.algo.train import Trainer
 from learn.mdp.dynamics import move
-from learn.mdp.shield import live
+from learn.mdp.shield import Shield
+from learn.mdp.shield_reference import live
 
 STEPS = 240
 
@@ -102,14 +103,14 @@ def test_a_shielded_run_executes_and_stores_the_shields_decisions(tmp_path):
     is live."""
     trainer = Trainer(tiny_config(algo="td3", steps=300, start_steps=300, shield=True), tmp_path)
     layout = trainer.env.unwrapped.layout
-    replaced = 0
+    shield, replaced = Shield(layout), 0
     for _ in range(300):
         before, state = trainer.env.unwrapped.cars, trainer.rng.bit_generator.state
-        proposal = trainer._action()
+        proposal = trainer._action(trainer.obs)
         trainer.rng.bit_generator.state = state  # _env_step draws the same proposal again
         trainer._env_step()
         stored = trainer.buffer.data["act"][trainer.buffer.ptr - 1]
-        decision = trainer.shield.filter(before, proposal)
+        decision = shield.filter(before, proposal)
         assert np.array_equal(stored, decision.action)
         replaced += bool(decision.overridden)
         if live(layout, before):

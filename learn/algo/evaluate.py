@@ -13,9 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from learn.mdp.dynamics import Cars
-from learn.mdp.shield import Shield, live, recoverable
+from learn.mdp.rollout import rollout
+from learn.mdp.shield_reference import live, recoverable
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
+from learn.mdp.wrappers import wrapped
 
 TEST_SEED = 2_000_000
 """Default first seed of ``learn eval``: states apart from training (random seeds < 2^31 are drawn for
@@ -87,34 +88,28 @@ def summarize(outcomes: Outcomes) -> Summary:
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
                  scenario: str | None = None, *, shield: bool = False, features: bool = False,
-                 progress: bool = True) -> Outcomes:
+                 liveness: bool = True) -> Outcomes:
     """Play ``policy`` (a batch of observations -> a batch of actions) once from each ``reset(seed=first_seed + i)``,
-    through :class:`learn.mdp.shield.Shield` if ``shield`` (its ``progress``).
+    through :class:`learn.mdp.shield.Shield` if ``shield`` (its ``liveness``).
 
     The episodes run side by side in :class:`LayeredTrafficVectorEnv`, whose sub-environment i is
-    ``LayeredTraffic-v0`` reset with seed ``first_seed + i``; ``features``: the env's option of the same
-    name (a policy trained with features sees them).
+    ``LayeredTraffic-v0`` reset with seed ``first_seed + i`` (:func:`learn.mdp.rollout.rollout`);
+    ``features``: the observations with the per-car features (a policy trained with them sees them),
+    the wrappers of :mod:`learn.mdp.wrappers`.
     """
-    env = LayeredTrafficVectorEnv(episodes, scenario=scenario, features=features)
-    obs, _ = env.reset(seed=[first_seed + i for i in range(episodes)])
-    guard = Shield(env.layout, progress) if shield else None
-    start_ok, start_live = recoverable(env.layout, env.cars), live(env.layout, env.cars)
-    running = np.ones(episodes, dtype=bool)
+    env = wrapped(LayeredTrafficVectorEnv(episodes, scenario=scenario), features, shield, liveness)
+    obs, info = env.reset(seed=[first_seed + i for i in range(episodes)])
+    layout, cars = env.unwrapped.layout, env.unwrapped.cars
+    start_ok, start_live = recoverable(layout, cars), live(layout, cars)
     success, collision, stalled = (np.zeros(episodes, dtype=bool) for _ in range(3))
     returns, lengths, overrides = np.zeros(episodes), np.zeros(episodes, dtype=np.int64), np.zeros(episodes, np.int64)
-    while running.any():
-        action = policy(obs)
-        if guard is not None:
-            rows = np.flatnonzero(running)  # finished rows restarted: no need to shield them
-            decision = guard.filter(Cars(*(f[rows] for f in env.cars)), action[rows])
-            action = np.array(action, dtype=np.float32)
-            action[rows] = decision.action
-            overrides[rows] += decision.overridden
-        obs, reward, terminated, truncated, info = env.step(action)
-        returns[running] += reward[running]
+    for t in rollout(env, policy, obs, info):
+        running = t.running
+        returns[running] += t.reward[running]
         lengths[running] += 1
-        success |= running & info["success"]
-        collision |= running & info["collision"]
-        stalled |= running & truncated
-        running &= ~(terminated | truncated)
+        success |= running & t.next_info["success"]
+        collision |= running & t.next_info["collision"]
+        stalled |= running & t.truncated
+        if shield:
+            overrides[running] += t.next_info["shield"].overridden[running]
     return Outcomes(success, collision, returns, lengths, stalled, start_ok, start_live, overrides, shield)

@@ -4,11 +4,11 @@
 normalisation, part of the policy), ``w0, b0, ..., wK, bK`` (the linear layers, ``y = x @ w + b``,
 ReLU between them, tanh after the last), ``meta`` (a JSON string: the run's config, so ``learn
 eval`` reports the algorithm and seed and runs on the run's scenario) and ``features`` (a 0/1 scalar:
-the policy reads observations of ``gym.make("LayeredTraffic-v0", features=True)``, 765 numbers;
-files without it: 720, no features). :class:`NumpyPolicy` needs only numpy:
+the policy reads observations with the per-car features, ``learn.mdp.wrappers.CarFeatures``, 765
+numbers; files without it: 720, no features). :class:`NumpyPolicy` needs only numpy:
 
     policy = NumpyPolicy("policy.npz")
-    env = gym.make("LayeredTraffic-v0", features=policy.features)
+    env = wrapped(gym.make("LayeredTraffic-v0"), features=policy.features)   # learn.mdp.wrappers
     action = policy.act(observation)          # (policy.obs_dim,) float32 -> (9,) float32 in [-1, 1]
 
 With the runtime shield (``learn.mdp.shield``, docs/shield.md) the runner decides from the state:

@@ -56,7 +56,8 @@ from learn.algo.policy import POLICY_FILE, policy_state
 from learn.algo.td3 import TD3
 from learn.data.dataset_format import DatasetError, Transitions, atomic_write_json, check_output, load_dataset
 from learn.mdp import features as car_features
-from learn.mdp.shield import Shield
+from learn.mdp.rollout import rollout
+from learn.mdp.wrappers import wrapped
 from swa.console import (
     HelpFormatter,
     Progress,
@@ -83,7 +84,10 @@ class Trainer:
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.rng = np.random.default_rng(config.seed)
-        self.env = gym.make("LayeredTraffic-v0", scenario=config.scenario, features=config.features)
+        self.env = wrapped(gym.make("LayeredTraffic-v0", scenario=config.scenario), features=config.features)
+        """The env the policy observes (with the config's features); the replay of a resumed episode steps it."""
+        self.acting_env = wrapped(self.env, shield=config.shield)
+        """The env the policy acts in: ``env``, behind the shield when ``config.shield``."""
         space = self.env.action_space
         if not (isinstance(space, gym.spaces.Box) and np.all(space.low == -1) and np.all(space.high == 1)):
             raise ValueError(f"the actor's tanh output is [-1, 1]; the env's action space is {space}")
@@ -104,7 +108,6 @@ class Trainer:
         stats = self.buffer.state_stats(config.norm_min_std) if config.normalize_states else None
         self.agent = TD3(obs_dim, act_dim, config, *(stats or (None, None)))
         self.act_dim = act_dim
-        self.shield = Shield(layout) if config.shield else None
         self.step = 0
         self.episodes = 0
         self.recent: deque[bool] = deque(maxlen=config.success_window)
@@ -118,37 +121,39 @@ class Trainer:
     def _new_episode(self) -> None:
         self.episode_seed = int(self.rng.integers(2**31))
         self.obs, info = self.env.reset(seed=self.episode_seed)
-        self.road = info["on_road"]
         self.episode_actions: list[np.ndarray] = []
         self.episode_return = 0.0
+        self._play(info)
 
-    def _action(self) -> np.ndarray:
+    def _play(self, info: dict) -> None:
+        """Continue the running episode from ``self.obs`` (its ``info``), one transition per :meth:`_env_step`."""
+        self.transitions = rollout(self.acting_env, self._action, self.obs, info)
+
+    def _action(self, obs: np.ndarray) -> np.ndarray:
         """Uniform random before ``start_steps`` (empty buffer only), else clip(pi(s) + N(0, sigma), -1, 1)."""
         c = self.config
         if self.buffer.n_expert == 0 and self.step < c.start_steps:
             return self.rng.uniform(-1.0, 1.0, self.act_dim).astype(np.float32)
         noise = self.rng.normal(0.0, c.exploration_noise, self.act_dim)
-        return np.clip(self.agent.act(self.obs) + noise, -1.0, 1.0).astype(np.float32)
+        return np.clip(self.agent.act(obs) + noise, -1.0, 1.0).astype(np.float32)
 
     def _learning(self) -> bool:
         c = self.config
         return len(self.buffer) >= c.batch_size and (self.buffer.n_expert > 0 or self.step >= c.start_steps)
 
     def _env_step(self) -> bool | None:
-        """Act and store the transition; the episode's success flag when it ended, else None."""
-        action = self._action()
-        if self.shield is not None:
-            action = self.shield.filter(self.env.unwrapped.cars, action).action
-        next_obs, reward, terminated, truncated, info = self.env.step(action)
-        self.buffer.add(self.obs, action, reward, next_obs, terminated, truncated, self.road)
-        self.episode_actions.append(action)
-        self.episode_return += reward
-        if terminated or truncated:
+        """Act (behind the shield with ``config.shield``) and store the transition the env played;
+        the episode's success flag when it ended, else None."""
+        t = next(self.transitions)
+        self.buffer.add(t.obs, t.action, t.reward, t.next_obs, t.terminated, t.truncated, t.info["on_road"])
+        self.episode_actions.append(t.action)
+        self.episode_return += t.reward
+        if t.terminated or t.truncated:
             self.episodes += 1
-            self.recent.append(bool(info["success"]))
+            self.recent.append(bool(t.next_info["success"]))
             self._new_episode()
-            return bool(info["success"])
-        self.obs, self.road = next_obs, info["on_road"]
+            return bool(t.next_info["success"])
+        self.obs = t.next_obs
         return None
 
     def _update(self) -> dict[str, torch.Tensor] | None:
@@ -294,17 +299,16 @@ class Trainer:
         """Restore the running episode: reset with its seed and step its actions again."""
         self.episode_seed = int(episode["seed"])
         self.obs, info = self.env.reset(seed=self.episode_seed)
-        self.road = info["on_road"]
         self.episode_actions = []
         for action in episode["actions"].numpy():
             self.obs, _, terminated, truncated, info = self.env.step(action)
-            self.road = info["on_road"]
             self.episode_actions.append(action)
             if terminated or truncated:
                 raise RuntimeError("replaying the running episode ended it early: the env is not deterministic")
         if not np.array_equal(self.obs, episode["obs"].numpy()):
             raise RuntimeError("replaying the running episode gave another state: the env is not deterministic")
         self.episode_return = float(episode["return"])
+        self._play(info)
 
 
 def with_features(layout, expert: Transitions) -> Transitions:

@@ -18,8 +18,12 @@ import numpy as np
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.data.dataset_format import FIELDS, atomic_write_json, write_episode
-from learn.mdp.shield import Shield
+from learn.mdp.rollout import rollout
+from learn.mdp.wrappers import wrapped
 from swa.console import write_bytes_atomic
+
+_STORED = ("obs", "action", "reward", "next_obs", "terminated", "truncated")
+"""The fields of a :class:`learn.mdp.rollout.Transition` stored as the dataset's ``FIELDS``, in order."""
 
 
 def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
@@ -27,28 +31,20 @@ def write_scripted_dataset(directory: str | Path, instances: int, seed: int = 0,
     """Play full throttle (behind the shield if ``shield``) on ``instances`` initial states, store
     the successes; return the summary."""
     directory = Path(directory)
-    env = gym.make("LayeredTraffic-v0", scenario=scenario)
+    env = wrapped(gym.make("LayeredTraffic-v0", scenario=scenario), shield=shield)
     throttle = np.ones(env.action_space.shape[0], dtype=np.float32)  # full throttle
-    guard = Shield(env.unwrapped.layout) if shield else None
     records, seconds = [], []
     for index in range(instances):
         start = time.perf_counter()
-        obs, _ = env.reset(seed=seed + index)
-        steps: dict[str, list] = {k: [] for k in FIELDS}
-        while True:
-            action = throttle if guard is None else guard.filter(env.unwrapped.cars, throttle).action
-            next_obs, reward, terminated, truncated, info = env.step(action)
-            for k, v in zip(FIELDS, (obs, action, reward, next_obs, terminated, truncated), strict=True):
-                steps[k].append(v)
-            obs = next_obs
-            if terminated or truncated:
-                break
-        solved = bool(info["success"])
+        obs, info = env.reset(seed=seed + index)
+        episode = list(rollout(env, lambda _: throttle, obs, info))
+        solved = bool(episode[-1].next_info["success"])
         if solved:
-            write_episode(directory, index, {k: np.array(v, dtype=FIELDS[k][0]) for k, v in steps.items()})
+            write_episode(directory, index, {k: np.array([getattr(t, name) for t in episode], dtype=FIELDS[k][0])
+                                             for k, name in zip(FIELDS, _STORED, strict=True)})
         seconds.append(time.perf_counter() - start)
         records.append({"index": index, "seed": seed + index, "status": "solved" if solved else "failed",
-                        "seconds": round(seconds[-1], 6), "steps": len(steps["rewards"]) if solved else None})
+                        "seconds": round(seconds[-1], 6), "steps": len(episode) if solved else None})
     solved_steps = [r["steps"] for r in records if r["status"] == "solved"]
     summary = {"instances": instances, "solved": len(solved_steps), "solve_rate": len(solved_steps) / instances,
                "seconds_median": float(np.median(seconds)), "seconds_p90": float(np.percentile(seconds, 90)),

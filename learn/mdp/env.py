@@ -1,8 +1,8 @@
 """``LayeredTraffic-v0``: the traffic MDP of the paper's appendix D as a Gymnasium environment.
 
-Observation: 720 float32 (24 pieces x 6 slots x 5, see :func:`learn.mdp.dynamics.observe`), followed with
-``features=True`` by 5 per-car features (:mod:`learn.mdp.features`, 765 in all; off by default); action: 9
-accelerations in [-1, 1] (see :func:`learn.mdp.dynamics.scale_action`); rewards and their bound:
+Observation: 720 float32 (24 pieces x 6 slots x 5, see :func:`learn.mdp.dynamics.observe`; the wrapper
+:class:`learn.mdp.wrappers.CarFeatures` appends 5 per-car features, 765 in all); action: 9 accelerations
+in [-1, 1] (see :func:`learn.mdp.dynamics.scale_action`); rewards and their bound:
 :class:`learn.mdp.dynamics.Rewards`; initial states: :mod:`learn.mdp.initial`. docs/env.md has it all.
 """
 
@@ -15,7 +15,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from learn.mdp import features as car_features
 from learn.mdp.dynamics import Cars, Rewards, observe, on_road, step
 from learn.mdp.initial import InitialState, sample_instance
 from learn.mdp.layout import Layout, resolve_layout
@@ -29,17 +28,15 @@ class LayeredTrafficEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, scenario: Scenario | str | Path | Layout | None = None, rewards: Rewards | None = None,
-                 render_mode: str | None = None, features: bool = False) -> None:
+                 render_mode: str | None = None) -> None:
         self.layout = resolve_layout(scenario)
-        self.features = bool(features)
         self.rewards = rewards or Rewards()
         self.rewards.check_bound(self.layout.episode_steps)
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} (expected None or 'rgb_array')")
         self.render_mode = render_mode
         n = self.layout.n_cars
-        size = car_features.obs_size(self.layout, self.features)
-        self.observation_space = gym.spaces.Box(-1.0, 1.0, (size,), np.float32)
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, (self.layout.obs_size,), np.float32)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self.cars: Cars | None = None
         self.instance: Scenario | None = None
@@ -59,7 +56,7 @@ class LayeredTrafficEnv(gym.Env):
         self.cars = state.cars()
         self.steps = 0
         self.collided = False
-        return self._observe(), self._info()
+        return observe(self.layout, self.cars), self._info()
 
     def step(self, action):
         if self.cars is None:
@@ -70,16 +67,12 @@ class LayeredTrafficEnv(gym.Env):
         self.collided = bool(collision)
         truncated = not terminated and self.steps >= self.layout.episode_steps
         info = self._info() | {"success": bool(success), "collision": bool(collision)}
-        return self._observe(), float(reward), bool(terminated), bool(truncated), info
+        return observe(self.layout, self.cars), float(reward), bool(terminated), bool(truncated), info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.cars is None:
             return None
         return draw(self.layout, self.cars, self.steps, self.collided)
-
-    def _observe(self) -> np.ndarray:
-        obs = observe(self.layout, self.cars)
-        return car_features.augment(self.layout, obs) if self.features else obs
 
     def _info(self) -> dict[str, Any]:
         assert self.cars is not None

@@ -6,14 +6,15 @@ rule (:func:`learn.mdp.dynamics.crosses`) holds on each of its steps, computed b
 :func:`learn.mdp.dynamics.move`, and after ``horizon`` = ceil(max_speed / speed_step_down) steps
 every car on the road stands (a standing, collision-free state stays so forever). It is *live*
 when, in addition, the standing state that ends that continuation is clearable: its cars can
-leave one at a time (:mod:`learn.mdp.clearing`). The shield computes these verdicts for all its
-candidates at once, compiled (:class:`Shield`).
+leave one at a time (:mod:`learn.mdp.clearing`). These definitions, in numpy, and the decision
+rule written plainly are :mod:`learn.mdp.shield_reference`; the shield computes the verdicts for
+all its candidates at once, compiled (:class:`Shield`).
 
 :meth:`Shield.filter` keeps the policy's action a when the next state ``move(s, a)`` is live;
 otherwise it tries alternatives (one car braked or at full throttle; all cars braked but one;
 full brake; the cars that may go alone going together) and takes the safest (recoverable first,
 else the one whose braking continuation stays safe for the most steps), then live, then the
-closest to a (L1 over the cars on the road). ``Shield(progress=False)`` asks for recoverable only.
+closest to a (L1 over the cars on the road). ``Shield(liveness=False)`` asks for recoverable only.
 
 Guarantee (exact with respect to the env's float verdict, which is the exact validator's away from
 ties at a gap of exactly e; docs/env.md): the positions of a step come from the speeds before the
@@ -32,16 +33,16 @@ although braking everyone collides: it is then not recoverable).
 
 from __future__ import annotations
 
-import math
+import functools
+import warnings
 from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from learn.mdp._shield_core import Core
-from learn.mdp.clearing import clearable, passes
-from learn.mdp.dynamics import Cars, crosses, move, observe, on_road
+from learn.mdp.dynamics import Cars, observe
 from learn.mdp.features import augment
 from learn.mdp.layout import Layout
+from learn.mdp.shield_reference import NumpyCore, brake_horizon
 
 
 class Decision(NamedTuple):
@@ -54,60 +55,15 @@ class Decision(NamedTuple):
     live: np.ndarray
     """The next state is live: recoverable, its braking continuation ending in a clearable
     standing state (:mod:`learn.mdp.clearing`; bool, batch shape): always true when the state is
-    (with ``Shield(progress=False)``: the same as ``safe``)."""
-
-
-def braking_safety(layout: Layout, cars: Cars) -> np.ndarray:
-    """Number of leading safe steps of the braking continuation from ``cars``, 0 to horizon + 1
-    (batch shape); horizon + 1 means recoverable."""
-    return _safe_steps(layout, braking(layout, cars))
-
-
-def _safe_steps(layout: Layout, stacked: Cars) -> np.ndarray:
-    """:func:`braking_safety` of the braking continuation ``stacked`` (:func:`braking`)."""
-    safe = ~crosses(layout, stacked)  # (horizon + 1, ...batch)
-    last = Cars(*(f[-1] for f in stacked))
-    safe[-1] &= ~(on_road(last) & (last.speed > 0)).any(-1)
-    return np.cumprod(safe, axis=0).sum(0)
-
-
-def braking(layout: Layout, cars: Cars) -> Cars:
-    """The braking continuation from ``cars``: its horizon + 1 states, stacked on a new first axis."""
-    states = [cars]
-    for _ in range(brake_horizon(layout)):
-        states.append(move(layout, states[-1], -1.0))
-    return Cars(*(np.stack(f) for f in zip(*states, strict=True)))
-
-
-def recoverable(layout: Layout, cars: Cars) -> np.ndarray:
-    """The braking continuation from ``cars`` breaks no rule at any instant (bool, batch shape)."""
-    return _all_safe(layout, braking(layout, cars))
-
-
-def _all_safe(layout: Layout, stacked: Cars) -> np.ndarray:
-    """Every step of the braking continuation ``stacked`` is safe (:func:`recoverable`)."""
-    return _safe_steps(layout, stacked) == brake_horizon(layout) + 1
-
-
-def live(layout: Layout, cars: Cars) -> np.ndarray:
-    """Recoverable, and the braking continuation ends in a clearable standing state
-    (:mod:`learn.mdp.clearing`): some continuation finishes every car (bool, batch shape)."""
-    stacked = braking(layout, cars)
-    last = Cars(*(f[-1] for f in stacked))
-    return _all_safe(layout, stacked) & clearable(layout, passes(layout, last.position, last.position), on_road(last))
-
-
-def brake_horizon(layout: Layout) -> int:
-    """Braking steps that bring any speed in [0, max_speed] to 0."""
-    return math.ceil(layout.max_speed / layout.speed_step_down)
+    (with ``Shield(liveness=False)``: the same as ``safe``)."""
 
 
 class Shield:
     """:meth:`filter` a policy's actions (one state or a batch) so that live states stay so.
 
     A state is *live* when it is recoverable and the standing state that ends its braking
-    continuation is clearable (:mod:`learn.mdp.clearing`); with ``progress=False`` recoverable is
-    enough (the shield before clearing, kept to measure what progress brings). Candidates, in two
+    continuation is clearable (:mod:`learn.mdp.clearing`); with ``liveness=False`` recoverable is
+    enough (the shield before clearing, kept to measure what liveness brings). Candidates, in two
     stages: (1) one car changed, braked (-1) or at full throttle (+1), car by car; every car braked
     but one, which keeps its action; full brake; (2) the cars whose "all but me braked" candidate
     is live keep their actions together, the others brake (tried when two or more such cars
@@ -115,19 +71,22 @@ class Shield:
     recoverable first), then live, then the closest to the proposal (L1 over the cars on the road,
     summed in float32), then the first in this order.
 
-    The decision is compiled (``learn.mdp._shield_core``): in every candidate each car plays one of
-    3 first actions (its own, +1, -1) and ``move`` is per car, so each car has 3 braking
-    continuations; the env's rule on a step is "some pair of cars breaks it", each pair's verdict
-    from the two cars' windows only; a car's end position depends on its own first action only.
-    So the verdicts of the 36 pairs x 3 x 3 first actions x 6 steps and the drives of the 72
-    ordered pairs x 3 x 3 are computed once per state (those of the proposal alone first, the rest
-    only when it is not live), each with the numpy definitions' float operations, and each
-    candidate is a look-up (tests/test_shield_core.py).
+    The decision is compiled (``learn.mdp._shield_core``, imported when the first shield is made):
+    in every candidate each car plays one of 3 first actions (its own, +1, -1) and ``move`` is per
+    car, so each car has 3 braking continuations; the env's rule on a step is "some pair of cars
+    breaks it", each pair's verdict from the two cars' windows only; a car's end position depends
+    on its own first action only. So the verdicts of the 36 pairs x 3 x 3 first actions x 6 steps
+    and the drives of the 72 ordered pairs x 3 x 3 are computed once per state (those of the
+    proposal alone first, the rest only when it is not live), each with the numpy definitions'
+    float operations, and each candidate is a look-up (tests/test_shield_core.py). Where the
+    extension is not built, the shield decides with :class:`learn.mdp.shield_reference.NumpyCore`
+    (the same decisions, slower) and says so once (a ``UserWarning``).
     """
 
-    def __init__(self, layout: Layout, progress: bool = True) -> None:
-        self.layout, self.progress = layout, progress
-        self.core = Core(layout, brake_horizon(layout))
+    def __init__(self, layout: Layout, liveness: bool = True) -> None:
+        self.layout, self.liveness = layout, liveness
+        core = compiled_core()
+        self.core = NumpyCore(layout) if core is None else core(layout, brake_horizon(layout))
 
     def filter(self, cars: Cars, action: np.ndarray) -> Decision:
         n = self.layout.n_cars
@@ -137,9 +96,23 @@ class Shield:
         proposed = np.ascontiguousarray(np.reshape(action, (-1, n)), np.float32)
         chosen = np.empty_like(proposed)
         overridden, safe, live_ = (np.zeros(len(proposed), np.uint8) for _ in range(3))
-        self.core.decide(position, speed, present, finished, proposed, self.progress, chosen, overridden, safe, live_)
+        self.core.decide(position, speed, present, finished, proposed, self.liveness, chosen, overridden, safe, live_)
         return Decision(chosen.reshape(np.shape(action)), *(f.view(np.bool_).reshape(batch)
                                                             for f in (overridden, safe, live_)))
+
+
+@functools.cache
+def compiled_core() -> type | None:
+    """The compiled core's class (``learn.mdp._shield_core.Core``), or None, with one warning,
+    when the extension cannot be imported (a checkout that ``pip install`` has not built)."""
+    try:
+        from learn.mdp._shield_core import Core
+    except ImportError as e:
+        warnings.warn(f"the runtime shield's compiled core is not available ({e}): the shield decides with its "
+                      "numpy reference (learn.mdp.shield_reference), the same decisions, much slower; "
+                      "`pip install -e .` builds it (docs/shield.md)", stacklevel=3)
+        return None
+    return Core
 
 
 class StatePolicy(Protocol):

@@ -7,7 +7,8 @@ with ``seed + i`` behaves exactly like ``LayeredTrafficEnv`` reset with that see
 Autoreset is same-step (``AutoresetMode.SAME_STEP``): when sub-environment i terminates or
 truncates, ``step`` returns the first observation of its next episode in row i, and
 ``infos["final_obs"][i]`` holds the last observation of the finished one (``infos["_final_obs"]``
-marks those rows).
+marks those rows). The per-car features and the shield are the wrappers
+:class:`learn.mdp.wrappers.VectorCarFeatures` and :class:`learn.mdp.wrappers.VectorShielded`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from learn.mdp import features as car_features
 from learn.mdp.dynamics import Cars, Rewards, observe, step
 from learn.mdp.initial import sample_initial_state
 from learn.mdp.layout import Layout, resolve_layout
@@ -32,16 +32,13 @@ class LayeredTrafficVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
 
     def __init__(self, num_envs: int, scenario: Scenario | str | Path | Layout | None = None,
-                 rewards: Rewards | None = None, features: bool = False) -> None:
+                 rewards: Rewards | None = None) -> None:
         self.layout = resolve_layout(scenario)
-        self.features = bool(features)
-        """Append the per-car features of :mod:`learn.mdp.features` to each observation (as the env's option)."""
         self.rewards = rewards or Rewards()
         self.rewards.check_bound(self.layout.episode_steps)
         self.num_envs = num_envs
         n = self.layout.n_cars
-        size = car_features.obs_size(self.layout, self.features)
-        self.single_observation_space = gym.spaces.Box(-1.0, 1.0, (size,), np.float32)
+        self.single_observation_space = gym.spaces.Box(-1.0, 1.0, (self.layout.obs_size,), np.float32)
         self.single_action_space = gym.spaces.Box(-1.0, 1.0, (n,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
@@ -56,25 +53,21 @@ class LayeredTrafficVectorEnv(VectorEnv):
         seeds = seed if isinstance(seed, list) else [None if seed is None else seed + i for i in range(self.num_envs)]
         self.rngs = [seeding.np_random(s)[0] for s in seeds]
         self._restart(np.ones(self.num_envs, dtype=bool))
-        return self._observe(self.cars), {}
+        return observe(self.layout, self.cars), {}
 
     def step(self, actions):
         self.cars, rewards, terminated, success, collision = step(self.layout, self.rewards, self.cars,
                                                                   np.asarray(actions))
         self.steps += 1
         truncated = ~terminated & (self.steps >= self.layout.episode_steps)
-        obs = self._observe(self.cars)
+        obs = observe(self.layout, self.cars)
         infos: dict[str, Any] = {"success": success, "collision": collision}
         done = terminated | truncated
         if done.any():
             infos["final_obs"], infos["_final_obs"] = obs.copy(), done
             self._restart(done)
-            obs[done] = self._observe(Cars(*(a[done] for a in self.cars)))
+            obs[done] = observe(self.layout, Cars(*(a[done] for a in self.cars)))
         return obs, rewards, terminated, truncated, infos
-
-    def _observe(self, cars: Cars) -> np.ndarray:
-        obs = observe(self.layout, cars)
-        return car_features.augment(self.layout, obs) if self.features else obs
 
     def _restart(self, which: np.ndarray) -> None:
         """Draw new initial states for the sub-environments in ``which``."""
