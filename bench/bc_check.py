@@ -19,6 +19,7 @@ import torch
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.data.dataset_format import load_dataset
+from learn.mdp.rollout import rollout
 
 
 def main() -> None:
@@ -48,17 +49,17 @@ def main() -> None:
     trained = [r["seed"] for r in records if r["status"] == "solved"][: args.episodes]
     env = gym.make("LayeredTraffic-v0")
     report = {"updates": args.updates, "final_mse": round(loss.item(), 5)}
+
+    @torch.no_grad()
+    def policy(state):
+        return actor((torch.tensor(state) - mean) / std).numpy()
+
     for name, seeds in (("trained_states", trained), ("new_states", range(5000, 5000 + args.episodes))):
         success = collision = steps = 0
         for seed in seeds:
-            state, _ = env.reset(seed=seed)
-            done = False
-            while not done:
-                steps += 1
-                with torch.no_grad():
-                    action = actor((torch.tensor(state) - mean) / std).numpy()
-                state, _, terminated, truncated, info = env.step(action)
-                done = terminated or truncated
+            episode = list(rollout(env, policy, *env.reset(seed=seed)))
+            steps += len(episode)
+            info = episode[-1].next_info
             success += bool(info["success"])
             collision += bool(info["collision"])
         report[name] = {"episodes": len(seeds), "success": success, "collision": collision,
