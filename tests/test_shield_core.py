@@ -35,7 +35,7 @@ RECORDED = Path(__file__).resolve().parent / "data" / "shield_decisions.npz"
 
 
 def rollout_states(count: int, rng: np.random.Generator) -> Cars:
-    """``count`` recoverable states (``learn.mdp.shield.recoverable``) among the last 3 states of
+    """``count`` recoverable states (``learn.mdp.shield_reference.recoverable``) among the last 3 states of
     unshielded episodes from ``reset(seed=3000 + i)`` with random accelerations in [0, 1] (most end
     in a collision, so that the shield has to replace many proposals there)."""
     env, states = LayeredTrafficEnv(), []

@@ -26,8 +26,8 @@ training episodes) and from the evaluations during training (``Config.eval_seed`
 @dataclass(frozen=True)
 class Outcomes:
     """Per episode: success, collision, return, length, stall (the step limit without success),
-    whether the initial state is recoverable and whether it is live (``learn.mdp.shield``), and the
-    decisions the shield overrode (0 without a shield); arrays of the same length."""
+    whether the initial state is recoverable and whether it is live (``learn.mdp.shield_reference``),
+    and the decisions the shield overrode (0 without a shield); arrays of the same length."""
 
     success: np.ndarray
     collision: np.ndarray
@@ -53,11 +53,11 @@ class Summary:
     stall_rate: float
     """Episodes that reached the step limit without success (and so without collision)."""
     recoverable_rate: float
-    """Initial states that are recoverable (learn.mdp.shield): the shield's guarantee covers these."""
+    """Initial states that are recoverable (learn.mdp.shield_reference): the shield's guarantee covers these."""
     collisions_from_recoverable: int
     """Collisions from recoverable initial states: 0 whenever ``shield`` (the guarantee)."""
     live_rate: float
-    """Initial states that are live (learn.mdp.shield): some continuation finishes every car, and the
+    """Initial states that are live (learn.mdp.shield_reference): some continuation finishes every car, and the
     shield keeps it so."""
     shield: bool
     override_rate: float | None

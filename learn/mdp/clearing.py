@@ -1,10 +1,10 @@
-"""Standing states that can be cleared: the progress half of the runtime shield (docs/shield.md).
+"""Standing states that can be cleared: the liveness half of the runtime shield (docs/shield.md).
 
-A recoverable state (:mod:`learn.mdp.shield`) is safe, but its braking continuation may end with
-cars standing where none can ever move again: two cars stopped short of a merge node, each nearer
-to it than e less the other's distance, wait for each other forever (rule 2 of section 2: their
-distances to the node add up to at least e). The former shield stalled like this on most
-held-out states.
+A recoverable state (:mod:`learn.mdp.shield_reference`) is safe, but its braking continuation may
+end with cars standing where none can ever move again: two cars stopped short of a merge node,
+each nearer to it than e less the other's distance, wait for each other forever (rule 2 of
+section 2: their distances to the node add up to at least e). The former shield stalled like this
+on most held-out states.
 
 A standing state (every car on the road at speed 0) is **clearable** when the cars on the road
 can leave one at a time: there is an order in which each car, while the cars after it stand
