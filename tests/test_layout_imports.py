@@ -16,11 +16,10 @@ from pathlib import Path
 
 import gymnasium
 import pytest
+from import_graph import ROOT, imported, is_package
+from import_graph import modules as project_modules
 
 import learn
-
-ROOT = Path(__file__).resolve().parent.parent
-LEARN = ROOT / "learn"
 
 ALLOWED = {
     "learn.mdp": ("learn.mdp",),
@@ -37,34 +36,6 @@ CLI = "learn.cli"
 """The command line: a package of one module per command (``learn.cli.COMMANDS``) and their helpers."""
 
 
-def module_name(path: Path) -> str:
-    parts = path.relative_to(ROOT).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def is_package(name: str) -> bool:
-    return (ROOT / Path(*name.split(".")) / "__init__.py").exists()
-
-
-def imported(name: str, tree: ast.AST) -> list[tuple[int, str]]:
-    """(line, module) for every import in ``tree`` of the module ``name``, relative ones resolved."""
-    package = name if is_package(name) else name.rpartition(".")[0]
-    found = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            found += [(node.lineno, alias.name) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join(anchor + ([base] if base else []))
-            for alias in node.names:  # `from learn import cli` imports the module learn.cli
-                sub = f"{base}.{alias.name}"
-                is_module = (ROOT / Path(*sub.split("."))).with_suffix(".py").exists() or is_package(sub)
-                found.append((node.lineno, sub if is_module else base))
-    return [(line, m) for line, m in found if m == "learn" or m.startswith("learn.")]
-
-
 def within(module: str, prefix: str) -> bool:
     return module == prefix or module.startswith(prefix + ".")
 
@@ -73,7 +44,9 @@ def violations(name: str, source: str) -> list[str]:
     """The imports of module ``name`` (source text ``source``) that break the direction."""
     layer = next((p for p in ALLOWED if within(name, p)), None)
     bad = []
-    for line, target in imported(name, ast.parse(source)):
+    for line, target in imported(name, source):
+        if not within(target, "learn"):
+            continue
         if within(target, CLI) and not within(name, CLI):
             bad.append(f"{name}:{line} imports {target} (nothing imports the command line)")
         elif layer is not None and target != "learn" and not any(within(target, p) for p in ALLOWED[layer]):
@@ -84,7 +57,7 @@ def violations(name: str, source: str) -> list[str]:
 
 
 def modules() -> dict[str, Path]:
-    return {module_name(p): p for p in sorted(LEARN.rglob("*.py"))}
+    return project_modules(("learn",))
 
 
 def test_every_module_has_a_place():
