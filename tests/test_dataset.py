@@ -118,3 +118,7 @@ def test_bad_margin_exits_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         cli.main(["dataset", "--instances", "1", "--out", str(tmp_path / "x"), "--margin", "wide"])
     assert exit_.value.code == 2 and "not a number: 'wide'" in capsys.readouterr().err
+    for command in ("dataset", "dagger"):  # a fuzzer found these hanging on 10**999999999
+        with pytest.raises(SystemExit) as exit_:
+            cli.main([command, "--out", str(tmp_path / "x"), "--margin", "1e999999999"])
+        assert exit_.value.code == 2 and "exponent" in capsys.readouterr().err

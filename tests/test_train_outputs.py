@@ -67,6 +67,9 @@ def test_experiment_and_eval_flags_bad_input_exit_2(runs, tmp_path, capsys):
     assert _cli(["experiment", "--out", str(tmp_path / "e"), "--steps", "0"]) == 2
     assert _cli(["experiment", "--out", str(tmp_path / "e"), "--alpha", "-1"]) == 2
     assert "argument --alpha: -1: expected a finite number above 0" in capsys.readouterr().err
+    for alpha in ("inf", "nan", "1e999"):  # a fuzzer found --alpha inf accepted (exit 0)
+        assert _cli(["experiment", "--out", str(tmp_path / "e"), "--alpha", alpha]) == 2
+        assert "expected a finite number above 0" in capsys.readouterr().err
     assert _cli(["experiment", "--out", str(tmp_path / "e"), "--dataset", str(tmp_path / "no")]) == 2
     assert _cli(["eval", str(runs[0]), "--solver", "--workers", "0"]) == 2
     assert "expected a whole number of at least 1" in capsys.readouterr().err
