@@ -1,10 +1,15 @@
-# The two commands of the README: `make demo` and `make test`.
+# The commands of the README: `make demo` and `make test` (what CI runs); `make check` is the fast tier
+# of the development loop (docs/testing.md).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test check lint bench clean
+
+# pytest-xdist workers: one per core; `make test JOBS=0` runs the tests in this process (docs/testing.md).
+JOBS ?= auto
+PYTEST := $(BIN)/python -m pytest -n $(JOBS) --dist loadgroup
 
 $(STAMP): pyproject.toml constraints.txt learn/mdp/_shield_core.pyx
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,7 +29,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(PYTEST)
+
+check: $(STAMP)
+	$(BIN)/ruff check .
+	$(PYTEST) -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/python bench/swa_bench.py
