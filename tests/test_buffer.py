@@ -7,7 +7,6 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
-from learn_data import scripted_dataset
 
 import learn  # noqa: F401
 from learn.algo.buffer import ReplayBuffer
@@ -19,8 +18,8 @@ OBS, ACT = 720, 9
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    return scripted_dataset(tmp_path_factory.mktemp("data"))
+def data(scripted_data):
+    return scripted_data(30)
 
 
 def _online(n, seed=1):

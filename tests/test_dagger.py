@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from learn_data import TINY, scripted_dataset
+from learn_data import TINY
 
 from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
@@ -39,9 +39,9 @@ def _args(source: Path, out: Path, config: Path, **changes) -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, scripted_data):
     base = tmp_path_factory.mktemp("dagger")
-    source = scripted_dataset(base / "source", 30)
+    source = scripted_data(30)
     config = base / "tiny.json"
     config.write_text(json.dumps(TINY | {"eval_interval": 120}))
     out = base / "out"

@@ -7,15 +7,15 @@ import json
 
 import numpy as np
 import pytest
-from learn_data import learn, scripted_dataset
+from learn_data import learn
 
 from learn.data.dataset import verify
 from learn.data.dataset_format import DatasetError, episode_path, read_episode, read_records
 from learn.data.pack import pack, unpack
 
 
-def test_unpack_gives_back_the_dataset(tmp_path):
-    data = scripted_dataset(tmp_path / "data", instances=12)
+def test_unpack_gives_back_the_dataset(tmp_path, scripted_data):
+    data = scripted_data(12)
     counts = pack(data, tmp_path / "data.npz")
     records = read_records(data)
     solved = [r for r in records if r["status"] == "solved"]
@@ -34,8 +34,8 @@ def test_unpack_gives_back_the_dataset(tmp_path):
     assert json.loads((tmp_path / "again" / "summary.json").read_text())["solved"] == len(solved)
 
 
-def test_a_pack_whose_actions_do_not_succeed_is_refused(tmp_path):
-    data = scripted_dataset(tmp_path / "data", instances=12)
+def test_a_pack_whose_actions_do_not_succeed_is_refused(tmp_path, scripted_data):
+    data = scripted_data(12)
     pack(data, tmp_path / "data.npz")
     with np.load(tmp_path / "data.npz") as archive:
         arrays = {k: archive[k] for k in archive.files}
@@ -45,8 +45,8 @@ def test_a_pack_whose_actions_do_not_succeed_is_refused(tmp_path):
         unpack(tmp_path / "bad.npz", tmp_path / "again")
 
 
-def test_pack_and_unpack_on_the_command_line(tmp_path, capsys):
-    data = scripted_dataset(tmp_path / "data", instances=6)
+def test_pack_and_unpack_on_the_command_line(tmp_path, capsys, scripted_data):
+    data = scripted_data(6)
     rc, out, _ = learn(capsys, "dataset", "--pack", str(data), "--out", str(tmp_path / "p.npz"))
     assert rc == 0 and json.loads(out)["records"] == 6
     rc, out, _ = learn(capsys, "dataset", "--unpack", str(tmp_path / "p.npz"), "--out", str(tmp_path / "u"))

@@ -7,7 +7,7 @@ import argparse
 import numpy as np
 import pytest
 import torch
-from learn_data import scripted_dataset, tiny_config
+from learn_data import tiny_config
 
 from learn.algo import export
 from learn.algo.export import NumpyPolicy, export_policy
@@ -17,9 +17,9 @@ from learn.data.dataset_format import load_dataset
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, scripted_data):
     root = tmp_path_factory.mktemp("export")
-    data = scripted_dataset(root / "data")
+    data = scripted_data(30)
     config = tiny_config(dataset=str(data), steps=70, hidden=(64, 48, 32))
     Trainer(config, root / "run").train(progress=False)
     return root / "run", data

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from learn_data import learn, scripted_dataset, tiny_config
+from learn_data import learn, tiny_config
 
 from learn import cli
 from learn.algo import plot
@@ -29,8 +29,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    return scripted_dataset(tmp_path_factory.mktemp("data") / "data", instances=20)
+def data(scripted_data):
+    return scripted_data(20)
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from learn_data import learn, scripted_dataset, tiny_config
+from learn_data import learn, tiny_config
 
 from learn.algo.export import NumpyPolicy, export_policy
 from learn.algo.train import Trainer
@@ -17,9 +17,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, scripted_data):
     root = tmp_path_factory.mktemp("shield-cli")
-    data = scripted_dataset(root / "data", instances=20)
+    data = scripted_data(20)
     Trainer(tiny_config(dataset=str(data), steps=40, eval_interval=40, eval_episodes=2, seed=3),
             root / "run").train(progress=False)
     export_policy(root / "run", root / "policy.npz")

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from learn_data import scripted_dataset, tiny_config
+from learn_data import tiny_config
 
 import learn  # noqa: F401
 from learn.algo.buffer import ReplayBuffer
@@ -102,19 +102,19 @@ def test_exploration_actions_are_clipped(tmp_path):
     assert actions.dtype == np.float32 and np.abs(actions).max() <= 1.0 and np.abs(actions).max() == 1.0
 
 
-def test_random_start_actions_only_without_dataset(tmp_path):
+def test_random_start_actions_only_without_dataset(tmp_path, scripted_data):
     scratch = Trainer(tiny_config(algo="td3", start_steps=100), tmp_path / "a")
     first = scratch._action()
     expected = np.random.default_rng(0)
     expected.integers(2**31)  # the first episode's seed
     assert np.array_equal(first, expected.uniform(-1, 1, ACT).astype(np.float32))
-    data = scripted_dataset(tmp_path / "data")
+    data = scripted_data(30)
     seeded = Trainer(tiny_config(dataset=str(data), start_steps=100, exploration_noise=0.0), tmp_path / "b")
     assert np.allclose(seeded._action(), seeded.agent.act(seeded.obs))
 
 
-def test_normalisation_from_dataset_is_inside_actor_and_critic(tmp_path):
-    data = scripted_dataset(tmp_path / "data")
+def test_normalisation_from_dataset_is_inside_actor_and_critic(tmp_path, scripted_data):
+    data = scripted_data(30)
     trainer = Trainer(tiny_config(dataset=str(data)), tmp_path / "run")
     mean, std = trainer.buffer.state_stats(trainer.config.norm_min_std)
     for net in (trainer.agent.actor, trainer.agent.critic, trainer.agent.actor_target, trainer.agent.critic_target):
@@ -126,9 +126,9 @@ def test_normalisation_from_dataset_is_inside_actor_and_critic(tmp_path):
     assert np.allclose(trainer.agent.act(obs), manual.numpy(), atol=1e-6)
 
 
-def test_td3bc_imitates_the_dataset(tmp_path):
+def test_td3bc_imitates_the_dataset(tmp_path, scripted_data):
     """Full-throttle data: TD3BC's actor moves towards action +1 on the dataset's states."""
-    data = scripted_dataset(tmp_path / "data")
+    data = scripted_data(30)
     trainer = Trainer(tiny_config(dataset=str(data)), tmp_path / "run")
     states = trainer.buffer.data["obs"][: trainer.buffer.n_expert]
     before = trainer.agent.act(states).mean()
@@ -190,9 +190,9 @@ def test_bc_options_are_saved_in_config_json(tmp_path):
                              if k not in ("bc_mask", "bc_on", "expert_share", "features")}) == tiny_config()
 
 
-def test_trainer_with_bc_mask_stores_the_env_road_masks(tmp_path):
+def test_trainer_with_bc_mask_stores_the_env_road_masks(tmp_path, scripted_data):
     """Expert masks come from the observations (learn.mdp.features), online ones from info["on_road"]."""
-    data = scripted_dataset(tmp_path / "data")
+    data = scripted_data(30)
     trainer = Trainer(tiny_config(dataset=str(data), bc_mask=True, steps=40), tmp_path / "run")
     trainer.train(progress=False)
     buffer, env = trainer.buffer, gym.make("LayeredTraffic-v0")
@@ -211,11 +211,11 @@ def test_trainer_with_bc_mask_stores_the_env_road_masks(tmp_path):
     assert buffer.data["road"][online].any() and not buffer.data["road"][online].all()
 
 
-def test_features_reach_the_networks_and_the_exported_policy(tmp_path):
+def test_features_reach_the_networks_and_the_exported_policy(tmp_path, scripted_data):
     from learn.algo.export import NumpyPolicy, export_policy
     from learn.algo.policy import load_torch_policy
 
-    data = scripted_dataset(tmp_path / "data", instances=10)
+    data = scripted_data(10)
     trainer = Trainer(tiny_config(dataset=str(data), features=True, steps=20, eval_interval=20, eval_episodes=2),
                       tmp_path / "run")
     assert trainer.buffer.data["obs"].shape[1] == OBS + 45 and trainer.obs.shape == (OBS + 45,)

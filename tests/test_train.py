@@ -10,7 +10,7 @@ import signal
 import numpy as np
 import pytest
 import torch
-from learn_data import scripted_dataset, tiny_config
+from learn_data import tiny_config
 
 from learn import compare
 from learn.algo import evaluate, train
@@ -23,8 +23,8 @@ STEPS = 240
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    return scripted_dataset(tmp_path_factory.mktemp("data"))
+def data(scripted_data):
+    return scripted_data(30)
 
 
 def _state(trainer: Trainer) -> dict:

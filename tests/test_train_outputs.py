@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 import pytest
-from learn_data import scripted_dataset, tiny_config
+from learn_data import tiny_config
 from PIL import Image
 
 from learn import play
@@ -14,9 +14,9 @@ from learn.algo.train import Trainer
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def runs(tmp_path_factory, scripted_data):
     root = tmp_path_factory.mktemp("runs")
-    data = scripted_dataset(root / "data")
+    data = scripted_data(30)
     out = []
     for algo, seed in (("td3bc", 0), ("td3bc", 1), ("td3", 0)):
         config = tiny_config(algo=algo, seed=seed, dataset=str(data) if algo == "td3bc" else None, steps=60,
