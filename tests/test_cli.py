@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import re
 import subprocess
 import sys
@@ -11,8 +12,9 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from in_process import Done, run_command
 
-from swa import report
+from swa import cli, report
 from swa.check import Stats
 from swa.console import Progress
 from swa.parser import load, parse
@@ -33,9 +35,17 @@ goal P.b;
 """
 
 
-def swa(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
-    done = subprocess.run([sys.executable, "-m", "swa.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=120)
+def swa(*args: str) -> Done:
+    """``swa ARGS`` in this process (tests/in_process.py); the process itself: see swa_process."""
+    done = run_command(cli.main, args, ROOT)
+    assert "Traceback" not in done.stderr, done.stderr
+    return done
+
+
+def swa_process(*args: str, stdout: int = subprocess.PIPE) -> subprocess.CompletedProcess[str]:
+    """``python -m swa.cli ARGS``, a real process: for its exit status, its pipes and its start."""
+    done = subprocess.run([sys.executable, "-m", "swa.cli", *args], stdout=stdout, stderr=subprocess.PIPE,
+                          text=True, cwd=ROOT, timeout=120)
     assert "Traceback" not in done.stderr, done.stderr
     return done
 
@@ -48,12 +58,35 @@ def write(tmp_path: Path, name: str, text: str) -> str:
 
 # --- exit codes -------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_exit_codes():
-    assert swa("check", FT3, "--optimal").returncode == 0
-    assert swa("check", FT3).returncode == 0
-    assert swa("check", MUTEX).returncode == 1
-    assert swa("check", "models/jobshop/preemptive.swa", "--optimal", "--max-states", "50").returncode == 3
-    assert swa("check", MUTEX, "--goal", "P1.crit && P2.want").returncode == 0
+    assert swa_process("check", FT3, "--optimal").returncode == 0
+    assert swa_process("check", FT3).returncode == 0
+    assert swa_process("check", MUTEX).returncode == 1
+    assert swa_process("check", "models/jobshop/preemptive.swa", "--optimal", "--max-states", "50").returncode == 3
+    assert swa_process("check", MUTEX, "--goal", "P1.crit && P2.want").returncode == 0
+    assert swa_process("check", FT3, "--bogus").returncode == 2
+
+
+def test_help_and_a_closed_pipe_in_a_real_process():
+    done = swa_process("--help")
+    assert done.returncode == 0 and done.stdout.startswith("usage: swa ") and done.stderr == ""
+    read, write = os.pipe()
+    os.close(read)  # a reader that went away before the first line (`| head` that already quit)
+    try:
+        done = swa_process("check", FT3, "--optimal", stdout=write)
+    finally:
+        os.close(write)
+    assert (done.returncode, done.stderr) == (141, "")  # quietly, as a program killed by SIGPIPE
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", ["swa", "traffic", "learn"])
+def test_console_entry_points(command):
+    """The scripts pyproject.toml installs beside the interpreter (tests/test_wheel.py: from a wheel)."""
+    done = subprocess.run([Path(sys.executable).parent / command, "--help"], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith(f"usage: {command} ") and done.stderr == ""
 
 
 # --- the --json contract (docs/json.md) ---------------------------------------------------------

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from in_process import Done, run_command
 
+from swa import cli
 from swa.check import check
 from swa.parser import load, parse_goal
 
@@ -70,9 +70,9 @@ def test_mutex_contrast_goal_is_reachable():
     assert (result.status, result.time) == ("reached", 1)
 
 
-def swa(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "swa.cli", *args], capture_output=True, text=True,
-                          cwd=ROOT, timeout=120)
+def swa(*args: str) -> Done:
+    """``swa ARGS`` in this process (tests/in_process.py)."""
+    return run_command(cli.main, args, ROOT)
 
 
 @pytest.mark.parametrize(("path", "status", "time", "code"), EXPECTED)

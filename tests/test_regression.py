@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from in_process import run_command
 
+from swa import cli
 from swa.check import check
 from swa.parser import load
 
@@ -50,8 +50,7 @@ def test_regression_api(path):
 @pytest.mark.parametrize("path", CASES, ids=lambda p: p.stem)
 def test_regression_cli(path):
     status, time = expected(path)
-    done = subprocess.run([sys.executable, "-m", "swa.cli", "check", str(path), "--optimal", "--json"],
-                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    done = run_command(cli.main, ["check", str(path), "--optimal", "--json"], ROOT)
     assert done.returncode == (0 if status == "reached" else 1), done.stderr
     doc = json.loads(done.stdout)
     assert doc["status"] == status
