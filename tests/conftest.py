@@ -6,10 +6,16 @@ temporary directory) and is read-only: a test that changes what it gets works on
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
+if "PYTEST_XDIST_WORKER" in os.environ:
+    # One torch thread per pytest-xdist worker (read when torch is imported, after this file): the
+    # workers already fill the cores, and more threads than cores make training tests many times slower.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 @pytest.fixture(scope="session")

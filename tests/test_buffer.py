@@ -180,6 +180,7 @@ def test_bad_datasets_are_rejected_with_the_file_named(data, tmp_path):
         load_dataset(broken)
 
 
+@pytest.mark.slow
 def test_a_scripted_dataset_behind_the_shield_holds_its_decisions(tmp_path):
     """Full throttle behind the shield: each stored action is the shield's decision on full
     throttle in the replayed state, and more states succeed than at bare full throttle."""

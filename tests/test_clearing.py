@@ -9,6 +9,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import pytest
 
 from learn.mdp.clearing import clearable, passes
 from learn.mdp.dynamics import Cars, collides, crosses, move, on_road
@@ -78,6 +79,7 @@ def clears_by_some_order(cars: Cars) -> bool:
     return bool(clean.any())
 
 
+@pytest.mark.slow
 def test_clearable_is_some_order_of_clean_drives():
     rng = np.random.default_rng(12)
     parts = standing(rng, 40, 3), standing(rng, 80, 3, True), standing(rng, 80, 4, True)

@@ -38,6 +38,9 @@ def _args(source: Path, out: Path, config: Path, **changes) -> list[str]:
             *[str(x) for kv in options.items() for x in kv]]
 
 
+pytestmark = pytest.mark.xdist_group("dagger")  # the tests of its module fixture in one worker (docs/testing.md)
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory, scripted_data):
     base = tmp_path_factory.mktemp("dagger")
@@ -53,6 +56,7 @@ def _solved_labels(out: Path) -> list[dict]:
     return [r for r in read_records(out / "round-001" / "labels") if r["status"] == "solved"]
 
 
+@pytest.mark.slow
 def test_labels_are_solver_episodes_of_visited_states_that_replay_with_success(run):
     source, out, _ = run
     labels = read_records(out / "round-001" / "labels")
@@ -87,6 +91,7 @@ def test_labels_are_solver_episodes_of_visited_states_that_replay_with_success(r
     assert main(["dataset", "--verify", str(out / "data")]) == 0
 
 
+@pytest.mark.slow
 def test_aggregation_grows_the_dataset_by_exactly_the_labels(run):
     source, out, _ = run
     before, after = load_dataset(source), load_dataset(out / "data")
@@ -110,6 +115,7 @@ def _without_seconds(path: Path) -> list[dict]:
     return [{k: v for k, v in r.items() if k != "seconds"} for r in read_records(path)]
 
 
+@pytest.mark.slow
 def test_a_killed_run_continues_to_the_same_result(run, tmp_path):
     source, reference, config = run
     out = tmp_path / "out"
@@ -142,6 +148,7 @@ def test_a_killed_run_continues_to_the_same_result(run, tmp_path):
     assert all(torch.equal(mine[k], theirs[k]) for k in theirs)
 
 
+@pytest.mark.slow
 def test_bad_input_exits_2(run, tmp_path, capsys):
     source, out, config = run
     file = tmp_path / "file"
@@ -209,6 +216,7 @@ def test_a_visited_state_is_rounded_to_the_grid_the_solver_takes():
     assert solver_state(layout, unsafe) is None
 
 
+@pytest.mark.slow
 def test_episodes_option_like_learn_dataset(run, tmp_path):
     """``--episodes first|greedy|slack`` (``--greedy`` the same as ``--episodes greedy``) reaches the
     run's config and the labels' config; a run made before the option reopens as it was."""

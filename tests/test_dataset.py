@@ -36,6 +36,9 @@ def result(directory: Path) -> tuple[list[tuple], dict[str, dict[str, bytes]]]:
     return records, episodes
 
 
+pytestmark = pytest.mark.xdist_group("dataset")  # the tests of its module fixture in one worker (docs/testing.md)
+
+
 @pytest.fixture(scope="module")
 def clean(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("clean")
@@ -43,6 +46,7 @@ def clean(tmp_path_factory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_dataset_files_records_summary_and_replay(clean):
     records = read_records(clean)
     assert [r["index"] for r in records] == list(range(INSTANCES))
@@ -56,6 +60,7 @@ def test_dataset_files_records_summary_and_replay(clean):
     assert report["problems"] == [] and report["episodes"] == len(solved)
 
 
+@pytest.mark.slow
 def test_verify_catches_a_changed_action(clean, tmp_path):
     import shutil
 
@@ -70,6 +75,7 @@ def test_verify_catches_a_changed_action(clean, tmp_path):
     assert cli.main(["dataset", "--verify", str(copy)]) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_killed_run_resumes_to_the_clean_result(clean, tmp_path, sig):
     out = tmp_path / "killed"
@@ -87,6 +93,7 @@ def test_killed_run_resumes_to_the_clean_result(clean, tmp_path, sig):
     assert result(out) == result(clean)
 
 
+@pytest.mark.slow
 def test_ray_gives_the_local_result(clean, tmp_path):
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
@@ -98,6 +105,7 @@ def test_ray_gives_the_local_result(clean, tmp_path):
     assert result(out) == result(clean)
 
 
+@pytest.mark.slow
 def test_bad_input_exits_2(clean, tmp_path, capsys):
     with pytest.raises(SystemExit) as usage:
         cli.main(["dataset", "--instances", "0", "--out", str(tmp_path / "x")])

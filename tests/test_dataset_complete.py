@@ -5,6 +5,7 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
+import pytest
 
 from learn.data.complete import feasible, relaxation
 from learn.mdp.initial import InitialState, sample_instance
@@ -13,6 +14,7 @@ from learn.mdp.layout import default_layout
 LAYOUT = default_layout()
 
 
+@pytest.mark.slow
 def test_an_instance_the_layered_solver_solves_is_feasible():
     state, _ = sample_instance(LAYOUT, np.random.default_rng(0))  # solved in tests/test_solver_episodes.py
     assert feasible(state, 120.0, LAYOUT).result == "sat"

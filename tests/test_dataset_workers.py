@@ -10,6 +10,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from learn.data import dataset
 from learn.data.dataset import GRACE_SECONDS, run_local
 
@@ -21,6 +23,7 @@ def sleep_task(index: int, seed: int, seconds: float) -> dict:
             "arrays": None}
 
 
+@pytest.mark.slow
 def test_a_finished_result_is_kept_while_the_caller_is_busy():
     timeout = 0.5
     tasks = [(0, 0, 0.2), (1, 0, 1.0)]  # the second ends within its limit plus grace
@@ -34,6 +37,7 @@ def test_a_finished_result_is_kept_while_the_caller_is_busy():
 
 def test_an_overrunning_worker_is_still_killed(monkeypatch):
     monkeypatch.setattr(dataset, "GRACE_SECONDS", 0.2)
+    list(run_local([(1, 0, 0.0)], 1, 30.0, sleep_task))  # the fork server started (its imports are not timed)
     began = time.monotonic()
     out = [m["record"] for m in run_local([(0, 7, 30.0)], 1, 0.3, sleep_task)]
     assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", "killed")]
@@ -58,6 +62,7 @@ if __name__ == "__main__":
 '''
 
 
+@pytest.mark.slow
 def test_workers_start_with_the_callers_modules_loaded(tmp_path):
     """The fork server imports what the caller has imported, once; a child does not import it again
     (each child re-importing the caller's modules cost about 2 s per instance for `learn`)."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from random_models import left_shift_models
 
@@ -30,6 +31,7 @@ def member(model) -> tuple[bool, str]:
     return found.member, found.reason
 
 
+@pytest.mark.slow
 @FAST
 @given(left_shift_models())
 def test_clock_dominance_keeps_the_optimum_of_random_networks_of_the_class(model):
@@ -42,6 +44,7 @@ def test_clock_dominance_keeps_the_optimum_of_random_networks_of_the_class(model
             assert (result.status, result.time) == (plain.status, plain.time), (algorithm, strong)
 
 
+@pytest.mark.slow
 def test_job_shops_are_in_the_class_and_dominance_prunes_them():
     for jobs, factor in ((FT06, 1.5), (random_jobshop(5, 5, 1), 2)):
         model = jobshop_model(jobs, bounds=False)

@@ -201,6 +201,7 @@ def test_reset_is_reproducible_and_accepts_explicit_states():
         env.reset(options={"state": state(c9=(150.0, 0.0))})
 
 
+@pytest.mark.slow
 def test_initial_distribution_is_the_traffic_random_instances():
     rng = np.random.default_rng(1)
     draws = [sample_instance(LAYOUT, rng) for _ in range(1500)]

@@ -76,6 +76,7 @@ time_step 1 a car drives at most 9/4 per step, so these are rare (26 of the firs
 found by running them; 2026-12-15): a car crossing a node closer than e to another."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("episodes, push", [(range(12), 0.0), (range(100, 110), 0.6), (range(200, 214), -0.2),
                                             (range(300, 320), 1.0), (BETWEEN, 0.0)],
                          ids=["push-0", "push-0.6", "push--0.2", "push-1", "between"])
@@ -106,6 +107,7 @@ def near_nodes(rng: np.random.Generator, count: int):
             yield start
 
 
+@pytest.mark.slow
 def test_env_collisions_are_the_exact_validators_on_random_states():
     """One step from random states near the nodes: many more collisions between the step instants
     than in episodes (9 of 600 here, against 26 in 1,500 episodes)."""
@@ -235,6 +237,7 @@ cars:
 """
 
 
+@pytest.mark.slow
 def test_a_network_of_short_sections_crossed_several_per_step():
     """Any network: sections shorter than one step's drive (up to 4 of them touched in a step),
     two-way traffic and a crossing at c; random states, the env against check_motions."""

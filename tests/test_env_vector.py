@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
@@ -10,6 +11,7 @@ from learn.mdp.vector_env import LayeredTrafficVectorEnv
 NUM_ENVS = 16
 
 
+@pytest.mark.slow
 def test_vector_env_equals_scalar_envs_on_random_actions():
     vec = LayeredTrafficVectorEnv(NUM_ENVS)
     scalars = [LayeredTrafficEnv() for _ in range(NUM_ENVS)]

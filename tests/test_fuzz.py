@@ -81,7 +81,8 @@ def test_mutants_are_many_and_distinct():
     assert len({m for _, _, m in found}) > 0.9 * len(found)
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in Path("models/traffic").glob("*.yaml")))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in ("grid.yaml", "paper.yaml") else n
+                                  for n in sorted(p.name for p in Path("models/traffic").glob("*.yaml"))])
 def test_scenario_mutants(name, tmp_path, capsys):
     for _, k, data in (m for m in mutants("traffic/*.yaml", YAML_MUTANTS) if m[0] == name):
         path = tmp_path / f"m{k}.yaml"

@@ -156,6 +156,7 @@ def test_checkpoints_by_time_and_at_the_end(data, tmp_path, monkeypatch):
     assert saves == list(range(1, 31))  # the clock is always due: every step, and the end
 
 
+@pytest.mark.slow
 def test_resume_from_another_directory(data, tmp_path, capsys, monkeypatch):
     (tmp_path / "a").mkdir()
     shutil.copytree(data, tmp_path / "a" / "data")
@@ -230,6 +231,7 @@ def test_progress_live_on_a_terminal_plain_in_a_log(monkeypatch):
     assert quiet.text == ""  # a short job in a log prints nothing
 
 
+@pytest.mark.slow
 def test_experiment_prints_progress(data, tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("LAYERED_PROGRESS_SECONDS", "0")
     rc, out, err = learn(capsys, "experiment", "--out", str(tmp_path / "e"), "--dataset", str(data), "--steps", "40",
@@ -243,6 +245,7 @@ def test_experiment_prints_progress(data, tmp_path, capsys, monkeypatch):
     assert "\r" not in log and "learn train td3 seed 0: " in log  # the run's own progress lines
 
 
+@pytest.mark.slow
 def test_dataset_and_solver_progress_lines(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("LAYERED_PROGRESS_SECONDS", "0")
     rc, _, err = learn(capsys, "dataset", "--instances", "2", "--out", str(tmp_path / "d"), "--timeout", "20",

@@ -34,6 +34,7 @@ def wide_model(n: int) -> Model:
     return Model("wide", processes=procs, goal=tuple(GoalAtom(p.name, "b") for p in procs))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("algorithm", "optimal"), [("bfs", False), ("dfs", True), ("astar", True)])
 def test_timeout_holds_on_a_wide_model(algorithm, optimal):
     model = wide_model(1000)
@@ -45,6 +46,7 @@ def test_timeout_holds_on_a_wide_model(algorithm, optimal):
     assert result.stats.seconds <= wall
 
 
+@pytest.mark.slow
 def test_cli_timeout_holds_on_a_wide_model(tmp_path):
     path = tmp_path / "wide.swa"
     path.write_text(format_model(wide_model(1000)))

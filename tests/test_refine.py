@@ -58,6 +58,7 @@ def test_initial_speed_is_the_speed_of_the_first_step():
     assert result.trajectory.steps == 3 and result.trajectory.positions["A"][1] == 2
 
 
+@pytest.mark.slow
 def test_default_units_from_rest():
     # dt = 1, acc 1/2 per step, max speed 9/4: v = 0, 1/2, 1, 3/2, 2, 9/4, ... so p = 0, 0, 1/2,
     # 3/2, 3, 5, 29/4 at step 6, then + 9/4 per step. The paper's car 1 drives 150.4264:
@@ -87,12 +88,14 @@ def test_opposite_directions_cost_exactly_what_the_rules_force():
     assert ("10", "unsat") in {(str(a.horizon), a.result) for a in result.attempts}
 
 
+@pytest.mark.slow
 def test_the_paper_example_keeps_27_steps_safe_at_every_instant():
     # Issue 10: with the step of 3 time units the rules at every instant cost no step.
     result = refined(dt3(load("models/traffic/paper.yaml")))
     assert result.status == "solved" and result.trajectory.steps == result.lower_bound == 27
 
 
+@pytest.mark.slow
 def test_the_paper_example_at_the_default_parameters():
     # One step above the slowest car's bound (70, test_default_units_from_rest): the search proves
     # 70 steps impossible for the plan's order at the given tolerance, then finds 71 at once.
@@ -101,6 +104,7 @@ def test_the_paper_example_at_the_default_parameters():
     assert [(a.horizon, a.tolerance, a.result) for a in result.attempts] == [(70, 6, "unsat"), (71, 6, "sat")]
 
 
+@pytest.mark.slow
 def test_random_instances_are_safe_at_every_instant():
     # Every refined trajectory passes the exact continuous validator (refined() asserts it); the
     # step-only encoding failed it on most solved instances (issue 10). Six instances: the plan of

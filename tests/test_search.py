@@ -81,6 +81,7 @@ def _ucs(model: Model):
     return check(model, optimal=True, algorithm="astar", use_automatic_bound=False)
 
 
+@pytest.mark.slow
 @FAST
 @given(models())
 def test_all_algorithms_agree_on_random_models(model):
@@ -114,6 +115,7 @@ def _encode(sem: Semantics, step: Step):
     return locs, vals, chans
 
 
+@pytest.mark.slow
 @FAST
 @given(models())
 def test_automatic_bound_is_admissible_along_optimal_traces(model):
@@ -195,6 +197,7 @@ def test_extrapolation_makes_an_unbounded_clock_finite():
         assert result.stats.states_stored < 50
 
 
+@pytest.mark.slow
 @FAST
 @given(models())
 def test_extrapolation_preserves_the_optimum(model):

@@ -55,6 +55,7 @@ def test_eval_with_the_shield(run, capsys, which):
     assert rc == 0 and "policy + shield" in out and "collisions from recoverable initial states 0" in out
 
 
+@pytest.mark.slow
 def test_play_an_exported_policy_with_the_shield(run, tmp_path, capsys):
     out = tmp_path / "e.gif"
     rc, text, _ = learn(capsys, "play", str(run[1]), "--seed", "1", "--shield", "-o", str(out))

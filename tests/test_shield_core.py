@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from learn.mdp.clearing import clearable, passes
 from learn.mdp.dynamics import Cars, move, on_road
@@ -84,6 +85,7 @@ def test_the_shield_decides_as_recorded():
         assert np.array_equal(one.action, recorded["action"][k])
 
 
+@pytest.mark.slow
 def test_the_verdicts_on_candidates_are_the_definitions():
     """Safety and clearability of 6 random mode vectors per state (0 keep, 1 full throttle, 2
     brake) against the stacked continuation of each candidate."""
@@ -137,6 +139,7 @@ def rule(cars: Cars, proposed: np.ndarray, progress: bool, layout=LAYOUT) -> tup
     return chosen, True, bool(best >= recoverable_key), bool(best >= recoverable_key + scale)
 
 
+@pytest.mark.slow
 def test_the_decisions_follow_the_documented_rule():
     cars, proposed = decision_states(21)
     for progress in (True, False):

@@ -34,6 +34,7 @@ def smallest_gap(seed: int, actions: np.ndarray) -> float:
     return min(gaps[1:])
 
 
+@pytest.mark.slow
 def test_slack_episode_keeps_the_horizon_and_widens_the_smallest_gap():
     seed = 0  # a quick instance (tests/test_solver_episodes.py)
     state, _ = sample_instance(LAYOUT, np.random.default_rng(seed))
@@ -65,6 +66,7 @@ def test_greedy_is_an_alias_of_episodes_greedy():
     assert usage.value.code == 2
 
 
+@pytest.mark.slow
 def test_slack_dataset_verifies_and_does_not_resume_with_other_episodes(tmp_path, capsys):
     out = str(tmp_path / "slack")
     command = ["dataset", "--instances", "2", "--out", out, "--seed", str(SEED), "--timeout", "120", "--no-progress"]

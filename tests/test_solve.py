@@ -19,12 +19,16 @@ PARAMS = {"security_distance", "nominal_speed", "max_speed", "max_acceleration",
           "timing_tolerance", "episode_steps"}
 
 
+pytestmark = pytest.mark.xdist_group("solve")  # the tests of its module fixture in one worker (docs/testing.md)
+
+
 @pytest.fixture(scope="module")
 def paper():
     scenario = load("models/traffic/paper.yaml")
     return scenario, solve(scenario)
 
 
+@pytest.mark.slow
 def test_running_example_is_solved_and_validated(paper):
     scenario, solution = paper
     assert solution.status == "solved" and solution.exit_code == 0
@@ -35,6 +39,7 @@ def test_running_example_is_solved_and_validated(paper):
     assert "validated" in to_text(solution)
 
 
+@pytest.mark.slow
 def test_json_contract(paper):
     scenario, solution = paper
     doc = json.loads(json.dumps(to_json(solution)))
@@ -61,6 +66,7 @@ def test_json_contract(paper):
     assert tried[-1] == {"tolerance": "6", "horizon": 71, "result": "sat", "seconds": tried[-1]["seconds"]}
 
 
+@pytest.mark.slow
 def test_cli_text_json_and_plot(tmp_path, capsys):
     png = tmp_path / "plan.png"
     assert main(["solve", "models/traffic/merge.yaml", "--plot", str(png)]) == 0
@@ -74,6 +80,7 @@ def test_cli_text_json_and_plot(tmp_path, capsys):
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary file left
 
 
+@pytest.mark.slow
 def test_cli_gif(tmp_path):
     gif = tmp_path / "cars.gif"
     assert main(["solve", "models/traffic/merge.yaml", "--animate", str(gif)]) == 0

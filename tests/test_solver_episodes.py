@@ -20,7 +20,7 @@ QUICK_SEEDS = (0, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13, 14, 15, 16, 17, 18, 20, 24, 25
 """Env seeds whose instances the layered solver solves in about a second."""
 
 
-@pytest.mark.parametrize("seed", QUICK_SEEDS)
+@pytest.mark.parametrize("seed", [s if s in (5, 20) else pytest.param(s, marks=pytest.mark.slow) for s in QUICK_SEEDS])
 def test_solved_episode_replays_in_env_with_success(seed):
     state, _ = sample_instance(LAYOUT, np.random.default_rng(seed))
     outcome = solve_state(state, timeout=60.0, layout=LAYOUT)
@@ -50,6 +50,7 @@ def test_boundaries_are_piece_starts_after_the_start_and_the_goal():
     assert MARGIN > 0
 
 
+@pytest.mark.slow
 def test_greedy_episode_is_valid_and_drives_at_least_as_far_as_the_first_model():
     """The greedy re-solve keeps every constraint (validator) and the horizon, and its sum of
     positions is at least that of z3's first model (strictly more on some instance)."""
@@ -71,6 +72,7 @@ def test_greedy_episode_is_valid_and_drives_at_least_as_far_as_the_first_model()
     assert max(gains) > 0
 
 
+@pytest.mark.slow
 def test_margin_is_kept_in_the_env_episode():
     state, _ = sample_instance(LAYOUT, np.random.default_rng(QUICK_SEEDS[0]))
     outcome = solve_state(state, timeout=60.0, layout=LAYOUT, margin=Fraction(1))

@@ -7,6 +7,7 @@ must give the same status and optimal time as uniform-cost search with everythin
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from random_models import models, resource_models
@@ -27,6 +28,7 @@ def reference(model):
     return check(model, optimal=True, algorithm="astar", use_automatic_bound=False, reduce=False)
 
 
+@pytest.mark.slow
 @FAST
 @given(ANY_MODEL)
 def test_strong_search_agrees_with_the_plain_reference(model):
@@ -51,6 +53,7 @@ def _true_remaining(model, state, goal) -> int | None:
     return astar(From(model), goal, lambda s: 0, Limits(None, None, None), Counters()).time
 
 
+@pytest.mark.slow
 @FAST
 @given(resource_models())
 def test_resource_bound_is_admissible_in_every_state_of_an_optimal_trace(model):

@@ -126,6 +126,7 @@ def test_normalisation_from_dataset_is_inside_actor_and_critic(tmp_path, scripte
     assert np.allclose(trainer.agent.act(obs), manual.numpy(), atol=1e-6)
 
 
+@pytest.mark.slow
 def test_td3bc_imitates_the_dataset(tmp_path, scripted_data):
     """Full-throttle data: TD3BC's actor moves towards action +1 on the dataset's states."""
     data = scripted_data(30)

@@ -49,7 +49,8 @@ def test_wait_bounds_are_admissible_and_keep_the_optimum(index):
         assert bound(_state(full, step)) <= (result.time - step.time) * full.scale
 
 
-@pytest.mark.parametrize("name", ["merge", "opposite_start", "single_lane", "four_way", "paper"])
+@pytest.mark.parametrize("name", ["merge", "opposite_start", "single_lane", "four_way",
+                                  pytest.param("paper", marks=pytest.mark.slow)])
 def test_wait_bounds_on_shipped_scenarios(name):
     """Held points (merge: car 2 at its start), held stretches (opposite_start: C inside p_q),
     stretches and points: the optimum with the bounds is the plain one, and no bound is above the

@@ -112,6 +112,7 @@ def test_long_roads_within_the_engine_are_planned_exactly_and_refined_quickly(tm
     assert rc == 1 and json.loads(out)["status"] == "infeasible"
 
 
+@pytest.mark.slow
 def test_animation_of_huge_coordinates(tmp_path, capsys):
     rc, _, err = run(capsys, "solve", write(tmp_path, MERGE.replace("z: {x: 3,", "z: {x: 1e400,")), "--animate",
                      str(tmp_path / "a.gif"))
@@ -192,6 +193,7 @@ def test_internal_error_exits_70_never_1(capsys, monkeypatch):
     assert rc == 70 and "traffic: internal error (a bug, not an answer about the input): ZeroDivisionError" in err
 
 
+@pytest.mark.slow
 def test_plan_progress_lines_in_a_log(capsys, monkeypatch):
     monkeypatch.setenv("LAYERED_PROGRESS_SECONDS", "0")
     rc, _, err = run(capsys, "plan", "models/traffic/grid.yaml", "--timeout", "1.2")  # swa reports every 0.5 s

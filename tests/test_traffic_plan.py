@@ -110,6 +110,7 @@ def test_opposite_waits_for_length_plus_security_distance():
     assert [(w.section, w.start, w.end) for w in b.waits] == [("p_q", 8, 28)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["dfs", "astar"])
 def test_paper_optimum(algorithm):
     plan, doc = checked(load("models/traffic/paper.yaml"), algorithm)
@@ -117,6 +118,7 @@ def test_paper_optimum(algorithm):
     assert [len(c["path"]) for c in doc["cars"]] == [7, 7, 7, 7, 7, 7, 7, 7, 7]
 
 
+@pytest.mark.slow
 def test_plans_of_random_paper_instances_pass_the_checker():
     """Every plan of 20 random instances of the running example drives safely at every instant."""
     statuses = [checked(scenario, timeout=60, max_states=20000)[0].status

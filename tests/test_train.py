@@ -50,6 +50,7 @@ def _assert_same(a, b, path="state"):
         assert a == b, path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo, options", [
     ("td3bc", {}), ("td3", {}), ("td3bc", {"bc_mask": True}), ("td3bc", {"bc_on": "expert"}),
     ("td3bc", {"expert_share": 0.5}), ("td3bc", {"features": True, "bc_mask": True}), ("td3", {"features": True}),
@@ -68,6 +69,7 @@ def test_resume_continues_the_same_run(algo, options, data, tmp_path):
     _assert_same(_state(whole), _state(resumed))
 
 
+@pytest.mark.slow
 def test_ctrl_c_mid_episode_leaves_a_checkpoint_that_resumes_exactly(data, tmp_path, monkeypatch):
     config = tiny_config(dataset=str(data), steps=STEPS)
     whole = Trainer(config, tmp_path / "whole")
@@ -117,6 +119,7 @@ def test_a_shielded_run_executes_and_stores_the_shields_decisions(tmp_path):
     assert replaced > 20 and trainer.episodes >= 1
 
 
+@pytest.mark.slow
 def test_run_directory_contents(data, tmp_path):
     config = tiny_config(dataset=str(data), steps=130)
     Trainer(config, tmp_path).train(progress=False)
@@ -137,6 +140,7 @@ def _cli(module, argv: list[str]) -> int:
     return args.func(args)
 
 
+@pytest.mark.slow
 def test_cli_train_options_reach_the_config(data, tmp_path, capsys):
     run = tmp_path / "run"
     argv = ["train", "--dataset", str(data), "--steps", "20", "--out", str(run), "--eval-interval", "20",
@@ -149,6 +153,7 @@ def test_cli_train_options_reach_the_config(data, tmp_path, capsys):
     assert json.loads(capsys.readouterr().out.split("\n", 1)[1])["policy"]["episodes"] == 4
 
 
+@pytest.mark.slow
 def test_cli_train_then_eval(data, tmp_path, capsys):
     run = tmp_path / "run"
     argv = ["train", "--algo", "td3bc", "--dataset", str(data), "--steps", "80", "--seed", "3", "--out", str(run),

@@ -12,6 +12,8 @@ from learn import play
 from learn.algo import plot
 from learn.algo.train import Trainer
 
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("train_outputs")]  # behind three trainings (docs/testing.md)
+
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory, scripted_data):

@@ -18,6 +18,7 @@ import zipfile
 from pathlib import Path
 
 import lark
+import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ["pyproject.toml", "README.md", "swa", "grammars", "traffic", "learn"]
@@ -30,6 +31,7 @@ def run(*cmd: str | Path, cwd: Path, env: dict[str, str] | None = None) -> subpr
     return done
 
 
+@pytest.mark.slow
 def test_installed_wheel_checks_a_model(tmp_path):
     src = tmp_path / "src"
     src.mkdir()
