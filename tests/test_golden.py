@@ -8,8 +8,9 @@ whole ``--json`` documents of the three command lines, compared with stored copi
   fewer) states than before fails here even when its answers stay right;
 * ``golden/json/<command>.json``: a whole document, with only the times masked (:data:`MASK`).
 
-The commands run in this process (tests/in_process.py). When a change of the counts or of a document
-is meant, rewrite the files from the current code and commit them with the change that explains them::
+The commands run in this process (tests/in_process.py), ``traffic solve`` in a new one (:data:`FRESH`).
+When a change of the counts or of a document is meant, rewrite the files from the current code and
+commit them with the change that explains them::
 
     GOLDEN_UPDATE=1 ./.venv/bin/python -m pytest tests/test_golden.py
 """
@@ -19,6 +20,8 @@ from __future__ import annotations
 import importlib
 import json
 import os
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -70,9 +73,14 @@ def assert_golden(path: Path, document: Any) -> None:
         f"differs from {path.relative_to(ROOT)}; if meant, GOLDEN_UPDATE=1 rewrites it (tests/test_golden.py)"
 
 
-def command_json(module: str, *argv: str) -> dict[str, Any]:
-    """The ``--json`` document that ``module.main(argv)`` prints (exit 0, or 1 for a proven negative answer)."""
-    done = run_command(importlib.import_module(module).main, argv, ROOT)
+def command_json(module: str, *argv: str, fresh: bool = False) -> dict[str, Any]:
+    """The ``--json`` document that ``module.main(argv)`` prints (exit 0, or 1 for a proven negative
+    answer): in this process, or with ``fresh`` in a new one (``python -m module``)."""
+    if fresh:
+        done = subprocess.run([sys.executable, "-m", module, *argv], capture_output=True, text=True, cwd=ROOT,
+                              timeout=120)
+    else:
+        done = run_command(importlib.import_module(module).main, argv, ROOT)
     assert done.returncode in (0, 1), done.stderr
     return json.loads(done.stdout)
 
@@ -103,6 +111,9 @@ def test_every_golden_count_file_is_a_shipped_model():
     assert sorted((GOLDEN / "states").glob("*.json")) == sorted(counts_file(m) for m in shipped())
 
 
+FRESH = {"traffic-solve-crossing"}
+"""The documents made in a new process: which model z3 returns depends on what the process solved
+before (learn/data/dataset.py, "local workers"), so a solve in a test worker may give other speeds."""
 DOCUMENTS = {
     "swa-check-ft3": ("swa.cli", "check", "models/jobshop/ft3.swa", "--optimal", "--json"),
     "swa-check-order": ("swa.cli", "check", "models/fifo/order.swa", "--optimal", "--json"),
@@ -118,7 +129,7 @@ DOCUMENTS = {
                                   for n in DOCUMENTS])
 def test_json_documents(name):
     module, *argv = DOCUMENTS[name]
-    assert_golden(GOLDEN / "json" / f"{name}.json", masked(command_json(module, *argv)))
+    assert_golden(GOLDEN / "json" / f"{name}.json", masked(command_json(module, *argv, fresh=name in FRESH)))
 
 
 def test_every_golden_document_is_checked():
