@@ -7,7 +7,6 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
-from learn_data import scripted_dataset
 
 import learn  # noqa: F401
 from learn.algo.buffer import ReplayBuffer
@@ -19,8 +18,8 @@ OBS, ACT = 720, 9
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
-    return scripted_dataset(tmp_path_factory.mktemp("data"))
+def data(scripted_data):
+    return scripted_data(30)
 
 
 def _online(n, seed=1):
@@ -181,6 +180,7 @@ def test_bad_datasets_are_rejected_with_the_file_named(data, tmp_path):
         load_dataset(broken)
 
 
+@pytest.mark.slow
 def test_a_scripted_dataset_behind_the_shield_holds_its_decisions(tmp_path):
     """Full throttle behind the shield: each stored action is the shield's decision on full
     throttle in the replayed state, and more states succeed than at bare full throttle."""

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from learn_data import TINY, scripted_dataset
+from learn_data import TINY
 
 from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
@@ -42,10 +42,13 @@ def _args(source: Path, out: Path, config: Path, **changes) -> list[str]:
             *[str(x) for kv in options.items() for x in kv]]
 
 
+pytestmark = pytest.mark.xdist_group("dagger")  # the tests of its module fixture in one worker (docs/testing.md)
+
+
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, scripted_data):
     base = tmp_path_factory.mktemp("dagger")
-    source = scripted_dataset(base / "source", 30)
+    source = scripted_data(30)
     config = base / "tiny.json"
     config.write_text(json.dumps(TINY | {"eval_interval": 120}))
     out = base / "out"
@@ -57,6 +60,7 @@ def _solved_labels(out: Path) -> list[dict]:
     return [r for r in read_records(out / "round-001" / "labels") if r["status"] == "solved"]
 
 
+@pytest.mark.slow
 def test_labels_are_solver_episodes_of_visited_states_that_replay_with_success(run):
     source, out, _ = run
     labels = read_records(out / "round-001" / "labels")
@@ -91,6 +95,7 @@ def test_labels_are_solver_episodes_of_visited_states_that_replay_with_success(r
     assert main(["dataset", "--verify", str(out / "data")]) == 0
 
 
+@pytest.mark.slow
 def test_aggregation_grows_the_dataset_by_exactly_the_labels(run):
     source, out, _ = run
     before, after = load_dataset(source), load_dataset(out / "data")
@@ -114,6 +119,7 @@ def _without_seconds(path: Path) -> list[dict]:
     return [{k: v for k, v in r.items() if k != "seconds"} for r in read_records(path)]
 
 
+@pytest.mark.slow
 def test_a_killed_run_continues_to_the_same_result(run, tmp_path):
     source, reference, config = run
     out = tmp_path / "out"
@@ -146,6 +152,7 @@ def test_a_killed_run_continues_to_the_same_result(run, tmp_path):
     assert all(torch.equal(mine[k], theirs[k]) for k in theirs)
 
 
+@pytest.mark.slow
 def test_bad_input_exits_2(run, tmp_path, capsys):
     source, out, config = run
     file = tmp_path / "file"
@@ -213,6 +220,7 @@ def test_a_visited_state_is_rounded_to_the_grid_the_solver_takes():
     assert solver_state(layout, unsafe) is None
 
 
+@pytest.mark.slow
 def test_episodes_option_like_learn_dataset(run, tmp_path):
     """``--episodes first|greedy|slack`` (``--greedy`` the same as ``--episodes greedy``) reaches the
     run's config and the labels' config; a run made before the option reopens as it was."""

@@ -29,6 +29,7 @@ def sleep_task(index: int, seed: int, seconds: float) -> dict:
             "arrays": None}
 
 
+@pytest.mark.slow
 def test_a_finished_result_is_kept_while_the_caller_is_busy():
     timeout = 0.5
     tasks = [(0, 0, 0.2), (1, 0, 1.0)]  # the second ends within its limit plus grace
@@ -42,6 +43,7 @@ def test_a_finished_result_is_kept_while_the_caller_is_busy():
 
 def test_an_overrunning_worker_is_still_killed(monkeypatch):
     monkeypatch.setattr(workers, "GRACE_SECONDS", 0.2)
+    list(run_local([(1, 0, 0.0)], 1, 30.0, sleep_task))  # the fork server started (its imports are not timed)
     began = time.monotonic()
     out = [m["record"] for m in run_local([(0, 7, 30.0)], 1, 0.3, sleep_task)]
     assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", "killed")]
@@ -66,6 +68,7 @@ if __name__ == "__main__":
 '''
 
 
+@pytest.mark.slow
 def test_workers_start_with_the_callers_modules_loaded(tmp_path):
     """The fork server imports what the caller has imported, once; a child does not import it again
     (each child re-importing the caller's modules cost about 2 s per instance for `learn`)."""

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from learn_data import learn, scripted_dataset, tiny_config
+from learn_data import learn, tiny_config
 
 from learn.algo.export import NumpyPolicy, export_policy
 from learn.algo.train import Trainer
@@ -17,9 +17,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def run(tmp_path_factory, scripted_data):
     root = tmp_path_factory.mktemp("shield-cli")
-    data = scripted_dataset(root / "data", instances=20)
+    data = scripted_data(20)
     Trainer(tiny_config(dataset=str(data), steps=40, eval_interval=40, eval_episodes=2, seed=3),
             root / "run").train(progress=False)
     export_policy(root / "run", root / "policy.npz")
@@ -55,6 +55,7 @@ def test_eval_with_the_shield(run, capsys, which):
     assert rc == 0 and "policy + shield" in out and "collisions from recoverable initial states 0" in out
 
 
+@pytest.mark.slow
 def test_play_an_exported_policy_with_the_shield(run, tmp_path, capsys):
     out = tmp_path / "e.gif"
     rc, text, _ = learn(capsys, "play", str(run[1]), "--seed", "1", "--shield", "-o", str(out))

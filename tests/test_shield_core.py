@@ -91,6 +91,7 @@ def test_the_shield_decides_as_recorded():
         assert np.array_equal(one.action, recorded["action"][k])
 
 
+@pytest.mark.slow
 def test_the_verdicts_on_candidates_are_the_definitions():
     """Safety and clearability of 6 random mode vectors per state (0 keep, 1 full throttle, 2
     brake) against the stacked continuation of each candidate."""
