@@ -1,8 +1,17 @@
-"""``traffic compile NET.yaml [-o NET.swa]`` and ``traffic plan NET.yaml [--json] ...``.
+"""The ``traffic`` command: ``compile``, ``plan``, ``solve`` and ``smt`` over the package's Python API.
 
-Exit codes (docs/design.md): 0 plan found / model written, 1 no collision-free plan (proven), 2 bad
-input or usage, 3 a resource limit was hit (the best plan found so far is printed, not proven
-optimal); 70 an internal error, e.g. a plan that fails the independent plan checker (a bug).
+* ``traffic compile NET.yaml [-o NET.swa]``: the .swa model of a scenario (:mod:`traffic.compile`);
+* ``traffic plan NET.yaml [--json] ...``: the time-optimal high-level plan (:mod:`traffic.plan`),
+  checked by the independent plan checker (:mod:`traffic.plan_check`);
+* ``traffic solve NET.yaml [--json] [--plot FILE.png|.svg] [--animate FILE.gif|.html]``: plan,
+  refinement and validation (:mod:`traffic.solve`), pictures (:mod:`traffic.pictures`);
+* ``traffic smt NET.yaml [--horizon N] [-o NET.smt2]``: the refinement problem as SMT-LIB 2
+  (:mod:`traffic.smt`).
+
+Exit codes (docs/design.md): 0 plan found / solved / file written, 1 no collision-free plan or no
+refinement (proven), 2 bad input or usage, 3 a resource limit was hit (the best plan found so far
+is printed, not proven optimal); 70 an internal error, e.g. a plan that fails the independent plan
+checker or a trajectory that fails the validator (a bug).
 """
 
 from __future__ import annotations
@@ -13,16 +22,29 @@ import sys
 from pathlib import Path
 
 from swa import format_model
-from swa.console import HelpFormatter, positive_int, positive_seconds, run_main, search_progress
+from swa.console import (
+    HelpFormatter,
+    positive_int,
+    positive_seconds,
+    run_main,
+    search_progress,
+    write_text_atomic,
+)
 from traffic.compile import compile_scenario
 from traffic.geometry import GeometryError
-from traffic.network import subdivide
 from traffic.plan import solve, to_json, to_text
-from traffic.plan_check import check_plan
 from traffic.realize import RealizeError
 from traffic.scenario import Scenario, ScenarioError, load
-from traffic.smt import add_smt_parser
-from traffic.solve import add_solve_parser
+from traffic.smt import smt2
+from traffic.solve import plan_problems
+from traffic.solve import solve as solve_scenario
+from traffic.solve import to_json as solution_json
+from traffic.solve import to_text as solution_text
+
+PLOT_SUFFIXES = (".png", ".svg")
+ANIMATION_SUFFIXES = (".gif", ".html")
+SCENARIO_HELP = "scenario YAML (docs/traffic.md)"
+JSON_HELP = "print the JSON contract of docs/traffic.md"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -30,19 +52,33 @@ def _parser() -> argparse.ArgumentParser:
                                      formatter_class=HelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     comp = sub.add_parser("compile", help="write the .swa model of a scenario", formatter_class=HelpFormatter)
-    comp.add_argument("scenario", help="scenario YAML (docs/traffic.md)")
+    comp.add_argument("scenario", help=SCENARIO_HELP)
     comp.add_argument("-o", "--output", help="output file (default: standard output)")
     plan = sub.add_parser("plan", help="the time-optimal high-level plan", formatter_class=HelpFormatter)
-    plan.add_argument("scenario", help="scenario YAML (docs/traffic.md)")
-    plan.add_argument("--json", action="store_true", help="print the JSON contract of docs/traffic.md")
+    plan.add_argument("scenario", help=SCENARIO_HELP)
+    plan.add_argument("--json", action="store_true", help=JSON_HELP)
     plan.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search")
     plan.add_argument("--timeout", type=positive_seconds,
                       help="seconds before giving up: exit 3 with the best plan found (default: none)")
     plan.add_argument("--max-states", type=positive_int,
                       help="states before giving up: exit 3 with the best plan found (default: none)")
     plan.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-    add_solve_parser(sub)  # traffic solve, traffic smt: handlers in traffic/solve.py, traffic/smt.py
-    add_smt_parser(sub)
+    solve_ = sub.add_parser("solve", help="plan, refine into speeds per time step, validate",
+                            formatter_class=HelpFormatter)
+    solve_.add_argument("scenario", help=SCENARIO_HELP)
+    solve_.add_argument("--json", action="store_true", help=JSON_HELP)
+    solve_.add_argument("--plot", metavar="FILE", help="space-time diagram (.png or .svg)")
+    solve_.add_argument("--animate", metavar="FILE", help="animation on the network (.gif or .html)")
+    solve_.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search")
+    solve_.add_argument("--timeout", type=positive_seconds,
+                        help="seconds for plan and refinement together: exit 3, with the best plan found"
+                             " (default: none)")
+    solve_.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    smt = sub.add_parser("smt", help="write the refinement problem as SMT-LIB 2", formatter_class=HelpFormatter)
+    smt.add_argument("scenario", help=SCENARIO_HELP)
+    smt.add_argument("--horizon", type=positive_int, metavar="N",
+                     help="number of steps (default: the largest useful one)")
+    smt.add_argument("-o", "--output", help="output file (default: standard output)")
     return parser
 
 
@@ -54,11 +90,7 @@ def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
         scenario = load(args.scenario)
-        if hasattr(args, "handler"):
-            return args.handler(scenario, args)
-        if args.command == "compile":
-            return _compile(scenario, args.output)
-        return _plan(scenario, args)
+        return COMMANDS[args.command](scenario, args)
     except ScenarioError as exc:
         for diagnostic in exc.diagnostics:
             print(diagnostic, file=sys.stderr)
@@ -68,15 +100,15 @@ def _main(argv: list[str] | None) -> int:
         return 2
 
 
-def _compile(scenario: Scenario, output: str | None) -> int:
+def _compile(scenario: Scenario, args: argparse.Namespace) -> int:
     text = format_model(compile_scenario(scenario))
-    if output is None:
+    if args.output is None:
         sys.stdout.write(text)
         return 0
     try:
-        Path(output).write_text(text, encoding="utf-8")
+        Path(args.output).write_text(text, encoding="utf-8")
     except OSError as exc:
-        print(f"{output}: cannot write: {exc.strerror}", file=sys.stderr)
+        print(f"{args.output}: cannot write: {exc.strerror}", file=sys.stderr)
         return 2
     return 0
 
@@ -90,16 +122,62 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
     except RealizeError as exc:
         print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
         return 70
-    document = to_json(plan)
-    if plan.cars:
-        behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
-        e = scenario.params.security_distance / scenario.params.nominal_speed
-        problems = check_plan(document, e, behind, scenario=scenario)
-        if problems:
-            print("internal error: the plan fails the plan checker:", *problems, sep="\n  ", file=sys.stderr)
-            return 70
-    sys.stdout.write(json.dumps(document, indent=2) + "\n" if args.json else to_text(plan))
+    problems = plan_problems(scenario, plan) if plan.cars else []
+    if problems:
+        print("internal error: the plan fails the plan checker:", *problems, sep="\n  ", file=sys.stderr)
+        return 70
+    sys.stdout.write(json.dumps(to_json(plan), indent=2) + "\n" if args.json else to_text(plan))
     return plan.exit_code
+
+
+def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
+    for option, value, suffixes in (("--plot", args.plot, PLOT_SUFFIXES),
+                                    ("--animate", args.animate, ANIMATION_SUFFIXES)):
+        if value is not None and not value.lower().endswith(suffixes):
+            print(f"{option} {value}: expected a file ending in {' or '.join(suffixes)}", file=sys.stderr)
+            return 2
+    line, show = search_progress(f"traffic solve {scenario.name}", not args.no_progress)
+    with line:
+        solution = solve_scenario(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
+                                  phase=lambda name: line.update(note=name, force=True))
+    if solution.status == "invalid":
+        print("internal error: a solution failed its independent check:", *solution.problems,
+              sep="\n  ", file=sys.stderr)
+    sys.stdout.write(json.dumps(solution_json(solution), indent=2) + "\n" if args.json
+                     else solution_text(solution))
+    if solution.status == "solved" and (args.plot or args.animate):
+        from traffic import pictures  # matplotlib is slow to import: only when drawing
+
+        try:
+            if args.plot:
+                pictures.space_time(solution, args.plot)
+            if args.animate:
+                pictures.animate(solution, args.animate)
+        except OSError as exc:
+            print(f"cannot write: {exc}", file=sys.stderr)
+            return 2
+    return solution.exit_code
+
+
+def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
+    plan = solve(scenario)
+    if plan.status != "reached":
+        print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
+        return plan.exit_code
+    text = smt2(scenario, plan, args.horizon)
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        write_text_atomic(args.output, text)
+    except OSError as exc:
+        print(f"{args.output}: cannot write: {exc.strerror}", file=sys.stderr)
+        return 2
+    return 0
+
+
+COMMANDS = {"compile": _compile, "plan": _plan, "solve": _solve, "smt": _smt}
+"""Each command's handler: the loaded scenario and the arguments -> the exit code."""
 
 
 if __name__ == "__main__":

@@ -1,21 +1,16 @@
-"""``traffic smt NET.yaml [--horizon N] [-o NET.smt2]``: the refinement problem (paper, section 5)
-as an SMT-LIB 2 script (QF_LRA), the very text the refinement gives z3.
+"""The refinement problem (paper, section 5) as an SMT-LIB 2 script (QF_LRA), the very text the
+refinement gives z3: what ``traffic smt`` writes (its command line: :mod:`traffic.cli`).
 
 The script is satisfiable iff the scenario's time-optimal plan has a refinement with every car at
 its goal by step N, at the scenario's timing tolerance. ``p.<car>.<k>`` is the position of a car
 at step k, ``v.<car>.<k>`` its speed from step k to k + 1 (docs/traffic.md, "Refinement").
-Without ``--horizon``: the largest horizon where approximate timing still matters (at most the
+Without a horizon (``--horizon``): the largest horizon where approximate timing still matters (at most the
 episode limit).
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
-
-from swa.console import HelpFormatter, positive_int, write_text_atomic
 from traffic.plan import Plan
-from traffic.plan import solve as plan_solve
 from traffic.refine import car_tasks, encode, horizon_cap
 from traffic.scenario import Scenario
 
@@ -36,30 +31,3 @@ def smt2(scenario: Scenario, plan: Plan, horizon: int | None = None) -> str:
         "(set-logic QF_LRA)",
     ]
     return "\n".join(header) + "\n" + enc.script() + "(check-sat)\n"
-
-
-def add_smt_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``traffic smt``; its handler takes the loaded scenario and the arguments."""
-    p = subparsers.add_parser("smt", help="write the refinement problem as SMT-LIB 2", formatter_class=HelpFormatter)
-    p.add_argument("scenario", help="scenario YAML (docs/traffic.md)")
-    p.add_argument("--horizon", type=positive_int, metavar="N",
-                   help="number of steps (default: the largest useful one)")
-    p.add_argument("-o", "--output", help="output file (default: standard output)")
-    p.set_defaults(handler=run_smt)
-
-
-def run_smt(scenario: Scenario, args: argparse.Namespace) -> int:
-    plan = plan_solve(scenario)
-    if plan.status != "reached":
-        print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
-        return plan.exit_code
-    text = smt2(scenario, plan, args.horizon)
-    if args.output is None:
-        sys.stdout.write(text)
-        return 0
-    try:
-        write_text_atomic(args.output, text)
-    except OSError as exc:
-        print(f"{args.output}: cannot write: {exc.strerror}", file=sys.stderr)
-        return 2
-    return 0

@@ -1,17 +1,13 @@
 """End to end (paper, sections 4 and 5): compile, time-optimal plan, refinement, validation.
 
-``traffic solve NET.yaml [--json] [--plot FILE.png|.svg] [--animate FILE.gif|.html]``. Status
-``solved`` (exit 0), ``infeasible`` (exit 1: no refinement of the optimal plan within the episode
-limit), ``timeout`` (exit 3), ``invalid`` (exit 70: the plan or the trajectory failed its
-independent checker, a bug; the problems are printed on stderr). The JSON form is a documented
-contract (docs/traffic.md, "Solve JSON").
+What ``traffic solve`` runs (its command line: :mod:`traffic.cli`). Status ``solved`` (exit 0),
+``infeasible`` (exit 1: no refinement of the optimal plan within the episode limit), ``timeout``
+(exit 3), ``invalid`` (exit 70: the plan or the trajectory failed its independent checker, a bug).
+The JSON form is a documented contract (docs/traffic.md, "Solve JSON").
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, fields
@@ -19,7 +15,6 @@ from fractions import Fraction
 from typing import Any
 
 from swa.check import Stats
-from swa.console import HelpFormatter, positive_seconds, search_progress
 from traffic.network import subdivide
 from traffic.plan import Plan
 from traffic.plan import solve as plan_solve
@@ -32,8 +27,6 @@ from traffic.trajectory import Trajectory
 from traffic.validate import Violation, validate
 
 EXIT = {"solved": 0, "infeasible": 1, "timeout": 3, "invalid": 70}
-PLOT_SUFFIXES = (".png", ".svg")
-ANIMATION_SUFFIXES = (".gif", ".html")
 
 
 @dataclass(frozen=True)
@@ -69,10 +62,10 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     plan = plan_solve(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
     plan_s = time.perf_counter() - began
     if plan.status != "reached":
-        problems = tuple(_plan_problems(scenario, plan)) if plan.cars else ()
+        problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
         status = "invalid" if problems else "timeout" if plan.status == "limit" else "infeasible"
         return Solution(status, scenario, plan, None, problems, (), plan_s, 0)
-    problems = tuple(_plan_problems(scenario, plan))
+    problems = tuple(plan_problems(scenario, plan))
     if problems:
         return Solution("invalid", scenario, plan, None, problems, (), plan_s, 0)
     left = None if timeout is None else max(0.001, timeout - plan_s)
@@ -90,7 +83,9 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     return Solution(status, scenario, plan, refinement, tuple(map(str, violations)), violations, plan_s, validate_s)
 
 
-def _plan_problems(scenario: Scenario, plan: Plan) -> list[str]:
+def plan_problems(scenario: Scenario, plan: Plan) -> list[str]:
+    """What the independent plan checker (:mod:`traffic.plan_check`) finds wrong with ``plan``,
+    motions included (empty: sound)."""
     behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
     return check_plan(plan_json(plan), scenario.params.security_distance / scenario.params.nominal_speed, behind,
                       scenario=scenario)
@@ -194,49 +189,3 @@ def to_text(solution: Solution) -> str:
             cells.append(f"{'--':>13}" if arrived else f"{float(p):7.2f} ({float(v):.2f})")
         lines.append(f"{k:>4} {_num(k * traj.time_step):>6}  " + " ".join(cells))
     return "\n".join(lines) + "\n"
-
-
-# --- command line ------------------------------------------------------------------------------
-
-
-def add_solve_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``traffic solve``; its handler takes the loaded scenario and the arguments."""
-    p = subparsers.add_parser("solve", help="plan, refine into speeds per time step, validate",
-                              formatter_class=HelpFormatter)
-    p.add_argument("scenario", help="scenario YAML (docs/traffic.md)")
-    p.add_argument("--json", action="store_true", help="print the JSON contract of docs/traffic.md")
-    p.add_argument("--plot", metavar="FILE", help="space-time diagram (.png or .svg)")
-    p.add_argument("--animate", metavar="FILE", help="animation on the network (.gif or .html)")
-    p.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search")
-    p.add_argument("--timeout", type=positive_seconds,
-                   help="seconds for plan and refinement together: exit 3, with the best plan found (default: none)")
-    p.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-    p.set_defaults(handler=run_solve)
-
-
-def run_solve(scenario: Scenario, args: argparse.Namespace) -> int:
-    for option, value, suffixes in (("--plot", args.plot, PLOT_SUFFIXES), ("--animate", args.animate,
-                                                                            ANIMATION_SUFFIXES)):
-        if value is not None and not value.lower().endswith(suffixes):
-            print(f"{option} {value}: expected a file ending in {' or '.join(suffixes)}", file=sys.stderr)
-            return 2
-    line, show = search_progress(f"traffic solve {scenario.name}", not args.no_progress)
-    with line:
-        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
-                         phase=lambda name: line.update(note=name, force=True))
-    if solution.status == "invalid":
-        print("internal error: a solution failed its independent check:", *solution.problems,
-              sep="\n  ", file=sys.stderr)
-    sys.stdout.write(json.dumps(to_json(solution), indent=2) + "\n" if args.json else to_text(solution))
-    if solution.status == "solved" and (args.plot or args.animate):
-        from traffic import pictures  # matplotlib is slow to import: only when drawing
-
-        try:
-            if args.plot:
-                pictures.space_time(solution, args.plot)
-            if args.animate:
-                pictures.animate(solution, args.animate)
-        except OSError as exc:
-            print(f"cannot write: {exc}", file=sys.stderr)
-            return 2
-    return solution.exit_code
