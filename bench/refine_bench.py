@@ -1,7 +1,7 @@
 """Refinement benchmark (issue 4): the z3 refinement of section 5 on every shipped scenario and on
 random instances of the running example (``traffic.random_instances``, appendix D's distribution).
 
-Per instance: the time-optimal plan (``traffic.plan.solve``, dfs, with a time limit), then
+Per instance: the time-optimal plan (``traffic.plan.find_plan``, dfs, with a time limit), then
 ``traffic.refine.refine`` (timed: Python encoding and z3 separately), then the independent
 validator. Everything runs in this one process, one instance after the other.
 
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from markers import update_block
 
-from traffic.plan import solve as plan_solve
+from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import refine
 from traffic.scenario import Scenario, load
@@ -37,7 +37,7 @@ START, END = "<!-- refine-bench:start -->", "<!-- refine-bench:end -->"
 
 def run(scenario: Scenario, plan_timeout: float, refine_timeout: float) -> dict:
     began = time.perf_counter()
-    plan = plan_solve(scenario, timeout=plan_timeout)
+    plan = find_plan(scenario, timeout=plan_timeout)
     row = {"name": scenario.name, "cars": len(scenario.cars), "plan_s": time.perf_counter() - began,
            "plan": plan.status}
     if plan.status != "reached":

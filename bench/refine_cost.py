@@ -34,7 +34,7 @@ from markers import update_block
 from learn.data.complete import relaxation
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import build_layout
-from traffic.plan import solve as plan_solve
+from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import refine
 from traffic.scenario import Scenario, load
@@ -78,7 +78,7 @@ def lower_bound(base: Scenario, scenario: Scenario, upper: int, timeout: float) 
 
 
 def run(base: Scenario, scenario: Scenario, steps_module, timeout: float) -> dict:
-    plan = plan_solve(scenario, timeout=timeout)
+    plan = find_plan(scenario, timeout=timeout)
     row = {"name": scenario.name, "plan": plan.status}
     if plan.status != "reached":
         return row

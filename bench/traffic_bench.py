@@ -17,7 +17,7 @@ import statistics
 import time
 from pathlib import Path
 
-from traffic.plan import solve
+from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.scenario import load
 
@@ -36,7 +36,7 @@ def cpu() -> str:
 
 def run(scenario, algorithm: str, timeout: float) -> tuple[str, str, int, float]:
     began = time.perf_counter()
-    plan = solve(scenario, algorithm=algorithm, timeout=timeout)
+    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout)
     seconds = time.perf_counter() - began
     value = "-" if plan.time is None else f"{float(plan.time):.4f}"
     status = "proven" if plan.status == "reached" and plan.proven_optimal else plan.status

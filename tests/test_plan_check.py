@@ -8,7 +8,7 @@ from fractions import Fraction
 
 import pytest
 
-from traffic.plan import solve, to_json
+from traffic.plan import find_plan, to_json
 from traffic.plan_check import check_motion
 from traffic.scenario import load
 
@@ -65,7 +65,7 @@ def test_driving_through_a_standing_car_is_rejected():
 
 def test_motion_must_match_the_plan():
     scenario = load("models/traffic/single_lane.yaml")
-    doc = to_json(solve(scenario))
+    doc = to_json(find_plan(scenario))
     y = next(c for c in doc["cars"] if c["waits"])
     assert y["motion"] == [["0", "0"], ["2", "2"], ["25", "2"], ["53", "30"]]  # stands e before q (or p)
     assert check_motion(doc, scenario) == []
@@ -85,7 +85,7 @@ def test_motion_must_match_the_plan():
 @pytest.mark.parametrize("name", ["single_lane", "opposite_start", "four_way", "merge", "crossing"])
 def test_planned_motions_pass_and_stand_e_before_the_point(name):
     scenario = load(f"models/traffic/{name}.yaml")
-    doc = to_json(solve(scenario, timeout=30))
+    doc = to_json(find_plan(scenario, timeout=30))
     assert check_motion(doc, scenario) == []
     e = scenario.params.security_distance
     waits = 0

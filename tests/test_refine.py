@@ -6,7 +6,7 @@ from fractions import Fraction as F
 import pytest
 import z3
 
-from traffic.plan import solve as plan
+from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import car_tasks, encode, lower_bound, min_steps, refine, tolerances
 from traffic.scenario import load, parse
@@ -35,7 +35,7 @@ def dt3(scenario):
 
 
 def refined(scenario, **options):
-    result = refine(scenario, plan(scenario, timeout=30), **options)
+    result = refine(scenario, find_plan(scenario, timeout=30), **options)
     if result.trajectory is not None:
         assert validate(scenario, result.trajectory) == []
     return result
@@ -64,7 +64,7 @@ def test_default_units_from_rest():
     # 29/4 + 9/4 * 63 = 149 < 150.4264 <= 151.25, so 6 + 64 = 70 steps; car 9 drives 138:
     # 29/4 + 9/4 * 58 = 137.75 < 138 <= 140, so 65.
     scenario = load("models/traffic/paper.yaml")
-    tasks = {t.id: t for t in car_tasks(scenario, plan(scenario))}
+    tasks = {t.id: t for t in car_tasks(scenario, find_plan(scenario))}
     assert min_steps(tasks["1"], scenario.params) == 70
     assert min_steps(tasks["9"], scenario.params) == 65
     assert lower_bound(tuple(tasks.values()), scenario.params) == 70
@@ -108,7 +108,7 @@ def test_random_instances_are_safe_at_every_instant():
     base = load("models/traffic/paper.yaml")
     solved = 0
     for instance in random_instances(base, 6, seed=0):
-        p = plan(instance, timeout=20)
+        p = find_plan(instance, timeout=20)
         if p.status != "reached":
             continue
         result = refine(instance, p, timeout=30)
@@ -154,13 +154,13 @@ def test_margin_is_kept_on_top_of_the_security_distance():
 
 def test_timeout_is_reported():
     scenario = load("models/traffic/merge.yaml")
-    assert refine(scenario, plan(scenario), timeout=0).status == "timeout"
+    assert refine(scenario, find_plan(scenario), timeout=0).status == "timeout"
 
 
 @pytest.mark.parametrize("name", ["crossing", "merge"])
 def test_one_step_less_is_unsat(name):
     scenario = load(f"models/traffic/{name}.yaml")
-    p = plan(scenario)
+    p = find_plan(scenario)
     result = refine(scenario, p)
     tasks = car_tasks(scenario, p)
     assert result.status == "solved"

@@ -10,7 +10,7 @@ from fractions import Fraction as F
 import pytest
 import z3
 
-from traffic.plan import solve as plan
+from traffic.plan import find_plan
 from traffic.refine import (
     RESOLUTION,
     SLACK,
@@ -37,7 +37,7 @@ PLAIN = {  # sha256 (first 16 hex digits) and length of encode(...).script() bef
 @pytest.mark.parametrize("name, horizon, tolerance, margin, free", list(PLAIN))
 def test_without_the_option_the_encoding_text_is_unchanged(name, horizon, tolerance, margin, free):
     scenario = load(f"models/traffic/{name}.yaml")
-    tasks = car_tasks(scenario, None if free else plan(scenario, timeout=30))
+    tasks = car_tasks(scenario, None if free else find_plan(scenario, timeout=30))
     tau = scenario.params.timing_tolerance if tolerance == "tau" else None
     text = encode(tasks, scenario.params, horizon, tau, margin, free).script()
     assert (hashlib.sha256(text.encode()).hexdigest()[:16], len(text)) == PLAIN[name, horizon, tolerance, margin, free]
@@ -49,7 +49,7 @@ def widest_of(name: str):
     """The fastest refinement's horizon k, the slack encoding there (largest slack e), its solver,
     z3's first model at k and the widest model."""
     scenario = load(f"models/traffic/{name}.yaml")
-    p = plan(scenario, timeout=30)
+    p = find_plan(scenario, timeout=30)
     refined = refine(scenario, p)
     k = refined.trajectory.steps
     enc = encode(car_tasks(scenario, p), scenario.params, k, refined.tolerance, slack=scenario.params.security_distance)
@@ -97,7 +97,7 @@ def test_widest_model_has_at_least_the_slack_the_first_model_allows(name):
 
 def test_a_passed_deadline_returns_the_given_model():
     scenario = load("models/traffic/crossing.yaml")
-    p = plan(scenario, timeout=30)
+    p = find_plan(scenario, timeout=30)
     k = refine(scenario, p).trajectory.steps
     enc = encode(car_tasks(scenario, p), scenario.params, k, scenario.params.timing_tolerance, slack=F(3))
     solver = z3.Solver()
@@ -111,6 +111,6 @@ def test_a_passed_deadline_returns_the_given_model():
 
 def test_widest_needs_a_slack_encoding():
     scenario = load("models/traffic/crossing.yaml")
-    enc = encode(car_tasks(scenario, plan(scenario, timeout=30)), scenario.params, 30, None)
+    enc = encode(car_tasks(scenario, find_plan(scenario, timeout=30)), scenario.params, 30, None)
     with pytest.raises(ValueError, match="slack encoding"):
         widest(z3.Solver(), enc, 30, None, None)

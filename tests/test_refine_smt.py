@@ -4,7 +4,7 @@ import pytest
 import z3
 
 from traffic.cli import main
-from traffic.plan import solve as plan
+from traffic.plan import find_plan
 from traffic.refine import refine
 from traffic.scenario import load
 from traffic.smt import smt2
@@ -13,7 +13,7 @@ from traffic.smt import smt2
 @pytest.fixture(scope="module")
 def opposite():
     scenario = load("models/traffic/opposite.yaml")
-    p = plan(scenario)
+    p = find_plan(scenario)
     return scenario, p, refine(scenario, p)
 
 

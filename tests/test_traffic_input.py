@@ -10,7 +10,7 @@ import pytest
 from traffic import cli
 from traffic.cli import main
 from traffic.network import subdivide
-from traffic.plan import solve as plan_solve
+from traffic.plan import find_plan
 from traffic.plan_check import check_plan
 from traffic.scenario import MAX_DEPTH, ScenarioError, load
 from traffic.solve import Solution
@@ -171,7 +171,7 @@ def test_plan_limit_before_any_plan(capsys):
 
 def test_solve_reports_the_best_plan_after_a_plan_timeout(capsys):
     scenario = load("models/traffic/paper.yaml")
-    plan = plan_solve(scenario, max_states=300)
+    plan = find_plan(scenario, max_states=300)
     solution = Solution("timeout", scenario, plan, None, (), (), 0.1, 0.0)
     text = solve_text(solution)
     assert "best found, NOT proven optimal" in text and "car 9: done at" in text

@@ -14,7 +14,7 @@ from swa.cli import main as swa_main
 from traffic.cli import main
 from traffic.compile import compile_scenario
 from traffic.network import subdivide
-from traffic.plan import solve, to_json
+from traffic.plan import find_plan, to_json
 from traffic.plan_check import check_plan
 from traffic.random_instances import random_instance, random_instances
 from traffic.scenario import load, spacing_conflicts
@@ -30,7 +30,7 @@ KEYS = {"status", "optimal_time", "proven_optimal", "cars", "stats"}
 
 def checked(scenario, algorithm="dfs", timeout=30, max_states=None):
     """Solve, then run the independent plan checker (motions included) on the JSON form."""
-    plan = solve(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states)
+    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states)
     doc = to_json(plan)
     behind = {c: (p, "fwd" if f else "bwd") for c, (p, f) in subdivide(scenario).behind.items()}
     e = scenario.params.security_distance / scenario.params.nominal_speed
@@ -133,7 +133,7 @@ def test_both_algorithms_agree_on_random_instances():
         assert dfs.status == "unreachable" or dfs.proven_optimal and astar.proven_optimal
     # instance 4: cars 1 and 3 stand 2.3 and 1.4 before the merge node: whichever moves first,
     # their distances through it drop below e, so no plan exists (a proof)
-    assert [solve(s).status for s in random_instances(base, 6, seed=3, presence=1.0)].count("unreachable") == 1
+    assert [find_plan(s).status for s in random_instances(base, 6, seed=3, presence=1.0)].count("unreachable") == 1
 
 
 def test_random_instances_are_seeded_and_spaced():

@@ -32,14 +32,13 @@ from swa.console import (
 )
 from traffic.compile import compile_scenario
 from traffic.geometry import GeometryError
-from traffic.plan import solve, to_json, to_text
+from traffic.plan import find_plan
+from traffic.plan import to_json as plan_json
+from traffic.plan import to_text as plan_text
 from traffic.realize import RealizeError
 from traffic.scenario import Scenario, ScenarioError, load
 from traffic.smt import smt2
-from traffic.solve import plan_problems
-from traffic.solve import solve as solve_scenario
-from traffic.solve import to_json as solution_json
-from traffic.solve import to_text as solution_text
+from traffic.solve import plan_problems, solve, to_json, to_text
 
 PLOT_SUFFIXES = (".png", ".svg")
 ANIMATION_SUFFIXES = (".gif", ".html")
@@ -117,7 +116,7 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
     line, show = search_progress(f"traffic plan {scenario.name}", not args.no_progress)
     try:
         with line:
-            plan = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
+            plan = find_plan(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
                          progress=show)
     except RealizeError as exc:
         print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
@@ -126,7 +125,7 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
     if problems:
         print("internal error: the plan fails the plan checker:", *problems, sep="\n  ", file=sys.stderr)
         return 70
-    sys.stdout.write(json.dumps(to_json(plan), indent=2) + "\n" if args.json else to_text(plan))
+    sys.stdout.write(json.dumps(plan_json(plan), indent=2) + "\n" if args.json else plan_text(plan))
     return plan.exit_code
 
 
@@ -138,13 +137,12 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
             return 2
     line, show = search_progress(f"traffic solve {scenario.name}", not args.no_progress)
     with line:
-        solution = solve_scenario(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
-                                  phase=lambda name: line.update(note=name, force=True))
+        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
+                         phase=lambda name: line.update(note=name, force=True))
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)
-    sys.stdout.write(json.dumps(solution_json(solution), indent=2) + "\n" if args.json
-                     else solution_text(solution))
+    sys.stdout.write(json.dumps(to_json(solution), indent=2) + "\n" if args.json else to_text(solution))
     if solution.status == "solved" and (args.plot or args.animate):
         from traffic import pictures  # matplotlib is slow to import: only when drawing
 
@@ -160,7 +158,7 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
 
 
 def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
-    plan = solve(scenario)
+    plan = find_plan(scenario)
     if plan.status != "reached":
         print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
         return plan.exit_code

@@ -72,7 +72,7 @@ that a plan is searched with: swa marks "no bound" with 2**61 and 2**62, so a la
 be read as infinite. A scenario beyond it is refused (:class:`ScenarioError`) rather than answered."""
 
 
-def solve(
+def find_plan(
     scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
     progress: Callable[[Stats], None] | None = None,
 ) -> Plan:

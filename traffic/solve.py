@@ -16,8 +16,7 @@ from typing import Any
 
 from swa.check import Stats
 from traffic.network import subdivide
-from traffic.plan import Plan
-from traffic.plan import solve as plan_solve
+from traffic.plan import Plan, find_plan
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
 from traffic.plan_check import check_plan
@@ -59,7 +58,7 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     a timeout in the plan search the solution keeps the best plan found (``plan.status`` ``limit``),
     unrefined."""
     began = time.perf_counter()
-    plan = plan_solve(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
+    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
     plan_s = time.perf_counter() - began
     if plan.status != "reached":
         problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
