@@ -8,7 +8,8 @@ import z3
 
 from traffic.plan import find_plan
 from traffic.random_instances import random_instances
-from traffic.refine import car_tasks, encode, lower_bound, min_steps, refine, tolerances
+from traffic.refine import car_tasks, encode, refine, tolerances
+from traffic.refine.bounds import lower_bound, min_steps
 from traffic.scenario import load, parse
 from traffic.validate import validate
 

@@ -11,16 +11,10 @@ import pytest
 import z3
 
 from traffic.plan import find_plan
-from traffic.refine import (
-    RESOLUTION,
-    SLACK,
-    _check,
-    car_tasks,
-    encode,
-    refine,
-    trajectory_of,
-    widest,
-)
+from traffic.refine import car_tasks, encode, refine, trajectory_of, widest
+from traffic.refine.checks import check_horizon
+from traffic.refine.objectives import RESOLUTION
+from traffic.refine.terms import SLACK
 from traffic.scenario import load
 from traffic.validate import validate
 
@@ -55,7 +49,7 @@ def widest_of(name: str):
     enc = encode(car_tasks(scenario, p), scenario.params, k, refined.tolerance, slack=scenario.params.security_distance)
     solver = z3.Solver()
     solver.from_string(enc.script())
-    assert _check(solver, enc, k, None).result == "sat"
+    assert check_horizon(solver, enc, k, None).result == "sat"
     first = solver.model()
     return scenario, enc, k, first, widest(solver, enc, k, first, None)
 
@@ -102,7 +96,7 @@ def test_a_passed_deadline_returns_the_given_model():
     enc = encode(car_tasks(scenario, p), scenario.params, k, scenario.params.timing_tolerance, slack=F(3))
     solver = z3.Solver()
     solver.from_string(enc.script())
-    assert _check(solver, enc, k, None).result == "sat"
+    assert check_horizon(solver, enc, k, None).result == "sat"
     first = solver.model()
     cut = widest(solver, enc, k, first, deadline=0.0)
     assert cut.model is first and cut.bound is None and [a.result for a in cut.attempts] == ["unknown"]

@@ -42,7 +42,8 @@ import z3
 from learn.mdp.episode import Episode, episode_from_speeds
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, resolve_layout
-from traffic.refine import Encoding, car_tasks, encode, num, trajectory_of, widest
+from traffic.refine import Encoding, car_tasks, encode, trajectory_of, widest
+from traffic.refine.terms import num
 from traffic.scenario import Scenario
 from traffic.solve import solve
 from traffic.trajectory import Trajectory

@@ -1,0 +1,67 @@
+"""Objectives over the refinement's solutions at a fixed horizon (paper, section 5): of the models
+of a slack encoding, the one with the largest slack (:func:`widest`; docs/dataset.md, "Slack
+episodes")."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+
+import z3
+
+from traffic.refine.checks import Attempt, timed_check
+from traffic.refine.encoding import Encoding
+from traffic.refine.terms import SLACK
+
+RESOLUTION = Fraction(1, 64)
+"""The bisection of :func:`widest` stops when the largest slack is known to within this."""
+
+
+@dataclass(frozen=True)
+class Widest:
+    """The result of :func:`widest`."""
+
+    model: z3.ModelRef
+    slack: Fraction
+    """The model's value of :data:`SLACK`: every safety distance from step 2 on is at least gap + this."""
+    bound: Fraction | None
+    """The smallest slack proven unsatisfiable at the horizon (no model reaches it): at most
+    ``slack + resolution`` when the bisection finished; None when no check was unsat (``slack`` is
+    the encoding's largest, or the deadline cut the search)."""
+    attempts: tuple[Attempt, ...]
+
+
+def widest(solver: z3.Solver, enc: Encoding, horizon: int, model: z3.ModelRef, deadline: float | None,
+           resolution: Fraction = RESOLUTION) -> Widest:
+    """The model with the largest slack at ``horizon`` (section 5's problem with more room: the
+    largest smallest gap beyond ``gap`` from step 2 on), by bisection on :data:`SLACK` with plain
+    checks under assumption literals (``slack >= s``, every car at its goal at ``horizon``), so that
+    z3 keeps what it learnt.
+
+    ``solver`` holds ``enc`` (a slack encoding, :func:`traffic.refine.encoding.encode` with ``slack``) and any extra
+    constraints of the caller; ``model`` is one of its models at ``horizon`` (e.g. z3's first):
+    the search starts from its slack and never returns less. The largest slack, ``enc.slack``, is
+    tried first (the optimum of most instances at the dataset's scale, docs/dataset.md, "Slack
+    episodes"); then each sat answer raises the lower end to the new model's slack (at least the
+    middle), each unsat lowers the upper end, until they are ``resolution`` apart. ``deadline``
+    (``time.monotonic()``) cuts the search: the best model so far is returned."""
+    if enc.slack is None:
+        raise ValueError("widest needs a slack encoding (encode(..., slack=...))")
+    goal = z3.And([z3.Real(enc.positions[c][horizon]) >= z3.RealVal(g) for c, g in enc.goals.items()])
+    attempts: list[Attempt] = []
+    low, high, bound = _slack_of(model), enc.slack, None
+    while low < high and (not attempts or high - low > resolution):
+        middle = high if not attempts else (low + high) / 2  # the largest first: often reached
+        attempts.append(timed_check(solver, enc, horizon, deadline, goal, z3.Real(SLACK) >= z3.RealVal(middle)))
+        if attempts[-1].result == "sat":
+            model = solver.model()
+            low = _slack_of(model)  # >= middle
+        elif attempts[-1].result == "unsat":
+            high = bound = middle
+        else:
+            break
+    return Widest(model, low, bound, tuple(attempts))
+
+
+def _slack_of(model: z3.ModelRef) -> Fraction:
+    return model.eval(z3.Real(SLACK), model_completion=True).as_fraction()
