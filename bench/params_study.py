@@ -30,7 +30,7 @@ from pathlib import Path
 from markers import update_block
 
 from traffic.random_instances import random_instances
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 from traffic.solve import solve
 
 SETS: dict[str, dict[str, Fraction]] = {

@@ -27,7 +27,8 @@ from markers import update_block
 from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import refine
-from traffic.scenario import Scenario, load
+from traffic.scenario import Scenario
+from traffic.scenario_yaml import load
 from traffic.trajectory import Trajectory
 from traffic.validate import validate
 

@@ -37,7 +37,8 @@ from learn.mdp.layout import build_layout
 from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import refine
-from traffic.scenario import Scenario, load
+from traffic.scenario import Scenario
+from traffic.scenario_yaml import load
 from traffic.validate import validate
 
 SHIPPED = ("paper", "crossing", "opposite", "merge", "single_lane", "opposite_start", "four_way")

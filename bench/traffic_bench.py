@@ -19,7 +19,7 @@ from pathlib import Path
 
 from traffic.plan import find_plan
 from traffic.random_instances import random_instances
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 
 ROOT = Path(__file__).resolve().parent.parent
 DOC = ROOT / "docs" / "benchmarks.md"

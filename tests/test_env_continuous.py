@@ -21,7 +21,7 @@ from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.episode import episode_from_speeds
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, build_layout, default_layout
-from traffic.scenario import load, parse
+from traffic.scenario_yaml import load, parse
 from traffic.validate import check_motions
 
 LAYOUT = default_layout()

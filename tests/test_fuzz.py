@@ -13,7 +13,8 @@ import pytest
 import swa
 from swa.cli import main as swa_main
 from traffic.cli import main as traffic_main
-from traffic.scenario import ScenarioError, load
+from traffic.scenario import ScenarioError
+from traffic.scenario_yaml import load
 
 SEED = 12
 YAML_MUTANTS = 30

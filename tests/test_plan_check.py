@@ -10,7 +10,7 @@ import pytest
 
 from traffic.plan import find_plan, to_json
 from traffic.plan_check import check_motion
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 
 
 def straight(car_id: str, pieces: list[tuple[str, str, int]], t0: int = 0, start: int = 0) -> dict:

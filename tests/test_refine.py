@@ -10,7 +10,7 @@ from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import car_tasks, encode, refine, tolerances
 from traffic.refine.bounds import lower_bound, min_steps
-from traffic.scenario import load, parse
+from traffic.scenario_yaml import load, parse
 from traffic.validate import validate
 
 

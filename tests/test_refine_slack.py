@@ -15,7 +15,7 @@ from traffic.refine import car_tasks, encode, refine, trajectory_of, widest
 from traffic.refine.checks import check_horizon
 from traffic.refine.objectives import RESOLUTION
 from traffic.refine.terms import SLACK
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 from traffic.validate import validate
 
 PLAIN = {  # sha256 (first 16 hex digits) and length of encode(...).script() before the slack option (commit 153f2c7)

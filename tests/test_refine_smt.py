@@ -6,7 +6,7 @@ import z3
 from traffic.cli import main
 from traffic.plan import find_plan
 from traffic.refine import refine
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 from traffic.smt import smt2
 
 

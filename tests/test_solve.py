@@ -6,7 +6,7 @@ from fractions import Fraction
 import pytest
 
 from traffic.cli import main
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 from traffic.solve import solve, to_json, to_text
 from traffic.validate import validate
 

@@ -95,7 +95,7 @@ def test_shipped_scenarios_replay_in_their_env_without_collision(name):
     (merge.yaml starts two cars exactly e apart, which the episodes' float-safety margin refuses.)"""
     from learn.mdp.initial import InitialState
     from learn.mdp.layout import build_layout
-    from traffic.scenario import load
+    from traffic.scenario_yaml import load
 
     scenario = load(f"models/traffic/{name}.yaml")
     layout = build_layout(scenario)

@@ -13,7 +13,7 @@ from swa.search import Counters, Limits, dfs
 from swa.semantics import Semantics
 from traffic.compile import compile_scenario
 from traffic.random_instances import random_instances
-from traffic.scenario import load
+from traffic.scenario_yaml import load
 
 INSTANCES = random_instances(load("models/traffic/paper.yaml"), 11, seed=3)
 PLAIN_PROVES = {2, 4, 5, 7, 8, 9, 10}

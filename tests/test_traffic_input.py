@@ -12,7 +12,8 @@ from traffic.cli import main
 from traffic.network import subdivide
 from traffic.plan import find_plan
 from traffic.plan_check import check_plan
-from traffic.scenario import MAX_DEPTH, ScenarioError, load
+from traffic.scenario import ScenarioError
+from traffic.scenario_yaml import MAX_DEPTH, load
 from traffic.solve import Solution
 from traffic.solve import to_json as solve_json
 from traffic.solve import to_text as solve_text

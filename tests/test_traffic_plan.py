@@ -17,7 +17,8 @@ from traffic.network import subdivide
 from traffic.plan import find_plan, to_json
 from traffic.plan_check import check_plan
 from traffic.random_instances import random_instance, random_instances
-from traffic.scenario import load, spacing_conflicts
+from traffic.scenario import spacing_conflicts
+from traffic.scenario_yaml import load
 
 HAND = {"crossing": 43, "opposite": 53, "merge": 33, "single_lane": 53, "opposite_start": 53, "four_way": 49}
 """Optima derived by hand in the files' header comments (issue 10: the last three, and no_passing)."""

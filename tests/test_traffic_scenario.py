@@ -5,7 +5,8 @@ from fractions import Fraction
 import pytest
 
 from traffic.cli import main
-from traffic.scenario import ScenarioError, load, parse
+from traffic.scenario import ScenarioError
+from traffic.scenario_yaml import load, parse
 
 GOOD = """\
 nodes: {a: {x: 0, y: 0}, m: ~, z: ~}

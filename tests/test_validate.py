@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from traffic.scenario import load, parse
+from traffic.scenario_yaml import load, parse
 from traffic.trajectory import Trajectory
 from traffic.validate import check_motions, validate
 

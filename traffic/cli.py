@@ -36,7 +36,8 @@ from traffic.plan import find_plan
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
 from traffic.realize import RealizeError
-from traffic.scenario import Scenario, ScenarioError, load
+from traffic.scenario import Scenario, ScenarioError
+from traffic.scenario_yaml import load
 from traffic.smt import smt2
 from traffic.solve import plan_problems, solve, to_json, to_text
 

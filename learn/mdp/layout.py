@@ -26,7 +26,8 @@ from typing import NamedTuple
 import numpy as np
 
 from traffic.network import Network, subdivide
-from traffic.scenario import Scenario, load
+from traffic.scenario import Scenario
+from traffic.scenario_yaml import load
 
 SCENARIO_ENV = "LAYERED_TRAFFIC_SCENARIO"
 """Environment variable naming the scenario YAML when the default cannot be found."""
