@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from fractions import Fraction
 from typing import Any
 
@@ -31,7 +31,8 @@ EXIT = {"solved": 0, "infeasible": 1, "timeout": 3, "invalid": 70}
 @dataclass(frozen=True)
 class Solution:
     status: str
-    """``solved``, ``infeasible``, ``timeout`` or ``invalid`` (see the module docstring)."""
+    """``solved``, ``infeasible``, ``timeout`` or ``invalid`` (see the module docstring); ``refined``
+    only from :func:`plan_and_refine`: a trajectory not yet validated (no exit code)."""
     scenario: Scenario
     plan: Plan
     refinement: Refinement | None
@@ -53,10 +54,30 @@ class Solution:
 def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
           margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
           phase: Callable[[str], None] | None = None) -> Solution:
-    """The pipeline; ``timeout`` (seconds) covers plan and refinement together. ``progress`` gets the
-    plan search's statistics (``swa.check``), ``phase`` the name of each later phase as it starts. On
-    a timeout in the plan search the solution keeps the best plan found (``plan.status`` ``limit``),
-    unrefined."""
+    """The pipeline: :func:`plan_and_refine` (same arguments), then the independent validator on
+    the refined trajectory (status ``solved`` or ``invalid``)."""
+    solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, margin=margin, progress=progress,
+                               phase=phase)
+    if solution.status != "refined":
+        return solution
+    if phase is not None:
+        phase("refined; validating")
+    began = time.perf_counter()
+    violations = tuple(validate(scenario, solution.trajectory))
+    validate_s = time.perf_counter() - began
+    return replace(solution, status="invalid" if violations else "solved", problems=tuple(map(str, violations)),
+                   violations=violations, validate_seconds=validate_s)
+
+
+def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
+                    margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
+                    phase: Callable[[str], None] | None = None) -> Solution:
+    """The pipeline up to the validator: the plan, its check, its refinement (status ``refined``
+    when it has a trajectory, for a caller that validates the trajectory it keeps, e.g. one solved
+    again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together.
+    ``progress`` gets the plan search's statistics (``swa.check``), ``phase`` the name of each later
+    phase as it starts. On a timeout in the plan search the solution keeps the best plan found
+    (``plan.status`` ``limit``), unrefined."""
     began = time.perf_counter()
     plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
     plan_s = time.perf_counter() - began
@@ -71,15 +92,8 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     if phase is not None:
         phase(f"plan found ({plan.stats.states_explored} states); refining with z3")
     refinement = refine(scenario, plan, margin=margin, timeout=left)
-    if refinement.trajectory is None:
-        return Solution(refinement.status, scenario, plan, refinement, (), (), plan_s, 0)
-    if phase is not None:
-        phase("refined; validating")
-    began = time.perf_counter()
-    violations = tuple(validate(scenario, refinement.trajectory))
-    validate_s = time.perf_counter() - began
-    status = "invalid" if violations else "solved"
-    return Solution(status, scenario, plan, refinement, tuple(map(str, violations)), violations, plan_s, validate_s)
+    status = "refined" if refinement.trajectory is not None else refinement.status
+    return Solution(status, scenario, plan, refinement, (), (), plan_s, 0)
 
 
 def plan_problems(scenario: Scenario, plan: Plan) -> list[str]:

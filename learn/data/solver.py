@@ -1,9 +1,11 @@
 """One initial state of the MDP solved by the layered solver and turned into an episode (section 6).
 
 ``solve_state`` builds the traffic scenario of the state (``InitialState.to_scenario``), runs
-``traffic.solve.solve`` (time-optimal plan, z3 refinement, independent validation; sections 4
-and 5) and turns the refined speeds into an MDP episode with ``learn.mdp.episode.episode_from_speeds``
-(appendix D: the actions are the speed differences).
+``traffic.solve.plan_and_refine`` (time-optimal plan, its check, z3 refinement; sections 4 and 5),
+solves the refinement again for float safety (below), validates that trajectory with the
+independent validator (once: the one that becomes the episode) and turns its speeds into an MDP
+episode with ``learn.mdp.episode.episode_from_speeds`` (appendix D: the actions are the speed
+differences).
 
 Float safety (docs/dataset.md, "Float rounding"). The refinement is exact (rationals); the env
 computes in float64 with float32 actions, so its positions drift from the exact ones by at most
@@ -12,22 +14,23 @@ a gap of exactly e becoming e - 1e-9 (a collision), and a car exactly on a piece
 its goal landing on the other side (another rule applies, or the car finishes a step late). So
 
 1. the refinement runs with ``MARGIN`` added to the security distance (``margin`` of
-   ``traffic.solve.solve``), and
-2. its problem is solved again at the same timing tolerance (``traffic.refine.encode``) with
-   every position after step 1 (fixed by the initial state) kept ``MARGIN`` away from every piece
-   boundary of the car's route and from its goal (the "robust" solve), at the refinement's
+   ``traffic.solve.plan_and_refine``), and
+2. its problem is solved again at the same timing tolerance (``traffic.refine.refine_with_clearance``)
+   with every position after step 1 (fixed by the initial state) kept ``MARGIN`` away from every
+   piece boundary of the car's route and from its goal (the "robust" solve), at the refinement's
    horizon (the fewest steps), else at most ``ROBUST_EXTRA_STEPS`` steps later,
 
 so the env's float trajectory stays on the same pieces, finishes at the same steps and keeps
 every gap above e; the episode is still checked to succeed in exactly the refined number of steps.
 
 Episodes (docs/dataset.md, "Greedy episodes", "Slack episodes" and "Safety margin"): the robust
-solve returns z3's first model (``first``: the paper's solver solutions), the model that drives
-every car as far and as early as the rules allow (``greedy``: z3's Optimize, 2-18 s more per
-instance at the default 85-step scale, measured), or the model with the largest smallest gap at
-the same horizon (``slack``: ``traffic.refine.widest`` on the refinement's own encoding with its
-slack option, section 5); a caller may add more than ``MARGIN`` to the security distance
-(``margin``).
+solve returns the model of one of ``traffic.refine.OBJECTIVES``: z3's first model (``first``: the
+paper's solver solutions), the model that drives every car as far and as early as the rules allow
+(``greedy``: z3's Optimize, 2-18 s more per instance at the default 85-step scale, measured), or
+the model with the largest smallest gap at the same horizon (``slack``: ``traffic.refine.widest``
+on the refinement's own encoding with its slack option, section 5); a caller may add more than
+``MARGIN`` to the security distance (``margin``). The SMT problem is ``traffic.refine``'s alone:
+this module gives it values (margins, boundaries, the objective).
 """
 
 from __future__ import annotations
@@ -37,15 +40,13 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-import z3
 
 from learn.mdp.episode import Episode, episode_from_speeds
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import Layout, resolve_layout
-from traffic.refine import Encoding, car_tasks, encode, trajectory_of, widest
-from traffic.refine.terms import num
+from traffic.refine import OBJECTIVES, refine_with_clearance
 from traffic.scenario import Scenario
-from traffic.solve import solve
+from traffic.solve import plan_and_refine
 from traffic.trajectory import Trajectory
 from traffic.validate import validate
 
@@ -55,8 +56,9 @@ MARGIN = Fraction(1, 100)
 ROBUST_EXTRA_STEPS = 2
 """Horizons tried beyond the refinement's when no robust solution exists at its own."""
 
-EPISODES = ("first", "greedy", "slack")
-"""Which model of the robust solve becomes the episode (:func:`robust_resolve`)."""
+EPISODES = OBJECTIVES
+"""Which model of the robust solve becomes the episode (:func:`robust_resolve`): one of the
+objectives of ``traffic.refine``."""
 
 STATUSES = ("solved", "infeasible", "timeout", "fragile", "invalid")
 """``infeasible``: no plan, or no refinement of the optimal plan (traffic.solve); ``timeout``;
@@ -86,8 +88,8 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     layout = resolve_layout(layout)
     began = time.perf_counter()
     scenario = state.to_scenario(layout)
-    solution = solve(scenario, timeout=timeout, margin=margin)
-    if solution.status != "solved":
+    solution = plan_and_refine(scenario, timeout=timeout, margin=margin)
+    if solution.status != "refined":
         return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution))
     left = max(0.001, timeout - (time.perf_counter() - began))
     trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left, episodes)
@@ -134,59 +136,17 @@ def boundaries(layout: Layout, scenario: Scenario) -> dict[str, tuple[Fraction, 
 def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fraction,
                    timeout: float, episodes: str = "first") -> tuple[Trajectory | None, str]:
     """The refinement's problem (security distance plus ``margin``) at its solution's tolerance,
-    plus: every position after step 0 at least ``MARGIN`` away from the boundaries of
+    plus: every position after step 1 at least ``MARGIN`` away from the boundaries of
     :func:`boundaries`; at the solution's horizon, else up to ``ROBUST_EXTRA_STEPS`` steps later
-    (within the episode limit).
+    (within the episode limit): ``traffic.refine.refine_with_clearance``.
 
-    ``episodes``: ``first``, z3's first model; ``greedy``, of the solutions at that horizon the one
-    with the largest sum of all positions at all steps (z3's Optimize; the first solution found if
-    it runs out of time). Any model of the constraints is a valid episode, but z3 returns an
-    arbitrary one, so two similar states get unrelated actions; the greedy one drives every car as
-    far as the rules let it, as early as they let it, which a state-feedback policy can imitate
-    (docs/dataset.md, "Greedy episodes"). ``slack``: the encoding with a slack variable (up to the
-    security distance) and, of the solutions at that horizon, the one with the largest slack, i.e.
-    every gap from step 2 on as far above the security distance plus ``margin`` as the horizon
-    allows (``traffic.refine.widest``; the best found when the time runs out; docs/dataset.md,
-    "Slack episodes")."""
-    if episodes not in EPISODES:
-        raise ValueError(f"episodes {episodes!r}: expected one of {', '.join(EPISODES)}")
-    deadline = time.monotonic() + timeout
-    params, steps = scenario.params, solution.trajectory.steps
-    horizon = min(params.episode_steps, steps + ROBUST_EXTRA_STEPS)
-    enc = encode(car_tasks(scenario, solution.plan), params, horizon, solution.refinement.tolerance, margin,
-                 slack=params.security_distance if episodes == "slack" else None)
-    solver = z3.Solver()
-    robust = []
-    for car, cuts in boundaries(layout, scenario).items():
-        for term in enc.positions[car][2:]:  # p[1] = p[0] + dt * v[0] is fixed by the initial state
-            robust += [f"(assert (or (<= {term} {num(b - MARGIN)}) (>= {term} {num(b + MARGIN)})))" for b in cuts]
-    solver.from_string(enc.script() + "\n".join(robust))
-    verdict = "unsat"
-    for k in range(steps, horizon + 1):
-        solver.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
-        verdict = str(solver.check(z3.parse_smt2_string(f"(assert {enc.at_goal(k)})", decls=_reals(enc))[0]))
-        if verdict == "sat":
-            model = solver.model()
-            if episodes == "greedy":
-                model = _greedy(enc, solver.assertions(), k, deadline) or model
-            elif episodes == "slack":
-                model = widest(solver, enc, k, model, deadline).model
-            return trajectory_of(enc, model, params.time_step), verdict
-        if verdict == "unknown":
-            break
-    return None, verdict
-
-
-def _greedy(enc: Encoding, assertions, k: int, deadline: float) -> z3.ModelRef | None:
-    """A model of ``assertions`` and goal at step ``k`` maximising the sum of positions, or None."""
-    optimize = z3.Optimize()
-    optimize.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
-    optimize.add(assertions)
-    optimize.add(z3.parse_smt2_string(f"(assert {enc.at_goal(k)})", decls=_reals(enc))[0])
-    optimize.maximize(z3.Sum([z3.Real(t) for terms in enc.positions.values() for t in terms[1:k + 1]
-                              if t[0].isalpha()]))
-    return optimize.model() if optimize.check() == z3.sat else None
-
-
-def _reals(enc: Encoding) -> dict[str, z3.ArithRef]:
-    return {t: z3.Real(t) for terms in enc.positions.values() for t in terms[1:]}
+    ``episodes`` (one of :data:`EPISODES`): ``first``, z3's first model; ``greedy``, of the
+    solutions at that horizon the one with the largest sum of all positions at all steps (z3's
+    Optimize; the first solution found if it runs out of time), which a state-feedback policy can
+    imitate (docs/dataset.md, "Greedy episodes"); ``slack``, the encoding with a slack variable (up
+    to the security distance) and, of the solutions at that horizon, the one with the largest
+    slack, i.e. every gap from step 2 on as far above the security distance plus ``margin`` as the
+    horizon allows (the best found when the time runs out; docs/dataset.md, "Slack episodes")."""
+    return refine_with_clearance(scenario, solution.plan, solution.refinement, margin=margin,
+                                 boundaries=boundaries(layout, scenario), clearance=MARGIN,
+                                 extra_steps=ROBUST_EXTRA_STEPS, objective=episodes, timeout=timeout)

@@ -10,16 +10,18 @@ outside it builds z3 terms or SMT-LIB text for it. Its parts, each with one job:
 * :mod:`~traffic.refine.encoding`: the problem for one horizon and tolerance, and a model's trajectory;
 * :mod:`~traffic.refine.checks`: z3 checks within a deadline, recorded as attempts;
 * :mod:`~traffic.refine.horizon`: the search for the fewest steps, relaxing the timing tolerance;
-* :mod:`~traffic.refine.objectives`: the widest (largest slack) model at a horizon.
+* :mod:`~traffic.refine.objectives`: which model at a horizon: z3's first, greedy, widest (largest slack);
+* :mod:`~traffic.refine.clearance`: the problem again with positions kept clear of given boundaries.
 
 Details and deviations: docs/traffic.md, "Refinement".
 """
 
 from traffic.refine.checks import Attempt
+from traffic.refine.clearance import refine_with_clearance
 from traffic.refine.encoding import Encoding, encode, trajectory_of
 from traffic.refine.horizon import Refinement, horizon_cap, refine, tolerances
-from traffic.refine.objectives import Widest, widest
+from traffic.refine.objectives import OBJECTIVES, Widest, widest
 from traffic.refine.tasks import CarTask, car_tasks
 
-__all__ = ["Attempt", "CarTask", "Encoding", "Refinement", "Widest", "car_tasks", "encode", "horizon_cap", "refine",
-           "tolerances", "trajectory_of", "widest"]
+__all__ = ["OBJECTIVES", "Attempt", "CarTask", "Encoding", "Refinement", "Widest", "car_tasks", "encode", "horizon_cap",
+           "refine", "refine_with_clearance", "tolerances", "trajectory_of", "widest"]

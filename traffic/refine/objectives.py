@@ -1,9 +1,12 @@
-"""Objectives over the refinement's solutions at a fixed horizon (paper, section 5): of the models
-of a slack encoding, the one with the largest slack (:func:`widest`; docs/dataset.md, "Slack
-episodes")."""
+"""Objectives over the refinement's solutions at a fixed horizon (paper, section 5): which of the
+models becomes the answer (:data:`OBJECTIVES`; docs/dataset.md, "Greedy episodes" and "Slack
+episodes"). Any model of the constraints is a valid trajectory, but z3 returns an arbitrary one,
+so two similar problems get unrelated answers; the objectives pick a model by what it does.
+"""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from fractions import Fraction
 
@@ -12,6 +15,46 @@ import z3
 from traffic.refine.checks import Attempt, timed_check
 from traffic.refine.encoding import Encoding
 from traffic.refine.terms import SLACK
+
+OBJECTIVES = ("first", "greedy", "slack")
+"""``first``: z3's first model; ``greedy``: the one with the largest sum of all positions at all
+steps, every car as far and as early as the rules allow (:func:`greedy`); ``slack``: the one with
+the largest slack, every gap from step 2 on as far above the encoding's distance as the horizon
+allows (:func:`widest`, a slack encoding)."""
+
+
+def chosen(objective: str, solver: z3.Solver, enc: Encoding, horizon: int, model: z3.ModelRef,
+           deadline: float) -> z3.ModelRef:
+    """The model of ``objective`` (one of :data:`OBJECTIVES`) at ``horizon``, given ``model``, one of
+    ``solver``'s there: itself (``first``), or the best found by ``deadline`` (``time.monotonic()``),
+    never worse than it."""
+    if objective == "greedy":
+        return greedy(solver, enc, horizon, deadline) or model
+    if objective == "slack":
+        return widest(solver, enc, horizon, model, deadline).model
+    return model
+
+
+def goal_at(enc: Encoding, horizon: int) -> z3.BoolRef:
+    """Every car at its goal at step ``horizon``, as a z3 formula over the encoding's positions."""
+    return z3.parse_smt2_string(f"(assert {enc.at_goal(horizon)})", decls=_reals(enc))[0]
+
+
+def greedy(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float) -> z3.ModelRef | None:
+    """A model of ``solver``'s assertions with every car at its goal at ``horizon`` maximising the
+    sum of all positions (z3's Optimize, within ``deadline``), or None."""
+    assertions = solver.assertions()
+    optimize = z3.Optimize()
+    optimize.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
+    optimize.add(assertions)
+    optimize.add(goal_at(enc, horizon))
+    optimize.maximize(z3.Sum([z3.Real(t) for terms in enc.positions.values() for t in terms[1:horizon + 1]
+                              if t[0].isalpha()]))
+    return optimize.model() if optimize.check() == z3.sat else None
+
+
+def _reals(enc: Encoding) -> dict[str, z3.ArithRef]:
+    return {t: z3.Real(t) for terms in enc.positions.values() for t in terms[1:]}
 
 RESOLUTION = Fraction(1, 64)
 """The bisection of :func:`widest` stops when the largest slack is known to within this."""
