@@ -6,13 +6,14 @@
   (speed 0) drawn thick, each car's start and arrival marked;
 * :func:`animate`: the cars moving on the network drawn from the nodes' x/y (nodes without
   coordinates are placed by networkx's spring layout), as a GIF (Pillow) or an HTML page
-  (matplotlib's ``to_jshtml``).
+  (matplotlib's ``to_jshtml``, its player's button icons drawn inline: :func:`offline_page`).
 
-Files are written atomically.
+Files are written atomically; a page needs no network.
 """
 
 from __future__ import annotations
 
+import re
 from collections import Counter
 from fractions import Fraction
 from pathlib import Path
@@ -34,6 +35,22 @@ from traffic.solve import Solution  # noqa: E402
 FRAMES_PER_STEP = 2
 FPS = 4
 DPI = 80
+
+BUTTON_ICONS = {
+    "minus": "M2 7h12v2H2z",
+    "plus": "M2 7h12v2H2zM7 2h2v12H7z",
+    "fast-backward": "M1 2h2v12H1zM9 2L3 8l6 6zM15 2L9 8l6 6z",
+    "step-backward": "M2.5 2H5v12H2.5zM13 2L5 8l8 6z",
+    "play fa-flip-horizontal": "M12 2L2 8l10 6z",
+    "pause": "M3 2h4v12H3zM9 2h4v12H9z",
+    "play": "M4 2l10 6-10 6z",
+    "step-forward": "M3 2l8 6-8 6zM11 2h2.5v12H11z",
+    "fast-forward": "M1 2l6 6-6 6zM7 2l6 6-6 6zM13 2h2v12h-2z",
+}
+"""The icons of the player's buttons as 16 x 16 SVG paths, keyed by matplotlib's font-awesome names."""
+_SVG = '<svg width="16" height="16" viewBox="0 0 16 16" aria-hidden="true"><path fill="currentColor" d="{}"/></svg>'
+_ICON = re.compile(r'<i class="fa fa-([a-z -]+)"></i>')
+_ICON_FONT = re.compile(r'<link rel="stylesheet"\s+href="[^"]*font-awesome[^"]*">\s*')
 
 
 def _colors(scenario: Scenario) -> dict[str, tuple]:
@@ -206,7 +223,25 @@ def animate(solution: Solution, target: str | Path) -> None:
 
     anim = FuncAnimation(fig, frame, frames=traj.steps * FRAMES_PER_STEP + 1, interval=1000 / FPS, blit=False)
     if str(target).lower().endswith(".html"):
-        write_text_atomic(target, anim.to_jshtml(fps=FPS))
+        write_text_atomic(target, offline_page(anim.to_jshtml(fps=FPS)))
     else:
         write_atomic(target, lambda tmp: anim.save(tmp, writer=PillowWriter(fps=FPS), dpi=DPI))
     plt.close(fig)
+
+
+def offline_page(page: str) -> str:
+    """matplotlib's ``to_jshtml`` page with the icons of its player's buttons drawn inline (SVG)
+    instead of loaded from a CDN as a web font, so that the page works with no network: without
+    the font the buttons are blank. Raises RuntimeError when the page does not have the expected
+    form (another matplotlib) or still names anything to fetch."""
+    page, fonts = _ICON_FONT.subn("", page)
+
+    def svg(match: re.Match[str]) -> str:
+        if match[1] not in BUTTON_ICONS:
+            raise RuntimeError(f"matplotlib's animation page has an unknown button icon {match[1]!r}")
+        return _SVG.format(BUTTON_ICONS[match[1]])
+
+    page, icons = _ICON.subn(svg, page)
+    if fonts != 1 or icons != len(BUTTON_ICONS) or "://" in page:
+        raise RuntimeError("matplotlib's animation page is not the expected one: it may need a network")
+    return page
