@@ -12,8 +12,8 @@ from both sides of the rules "at every instant" (docs/traffic.md, "Semantics"):
   car at its goal at step N (the episode limit). It shares no code with ``traffic.refine``. Every
   episode that is safe at every instant is safe at the steps, so ``unsat`` proves that no
   successful episode exists;
-* the refinement's *sufficient* conditions for safety at every instant (``traffic.refine.encode``
-  with ``free_order``: a Boolean per pair of cars and shared section or node chooses who goes
+* the refinement's *sufficient* conditions for safety at every instant (``traffic.refine``'s
+  ``free_order_trajectory``: a Boolean per pair of cars and shared section or node chooses who goes
   first, no approximate timing). ``sat`` gives an episode, which is checked with the exact
   validator (``traffic.validate``) before it is believed: a successful episode exists.
 
@@ -31,7 +31,7 @@ import z3
 
 from learn.mdp.initial import InitialState
 from learn.mdp.layout import LINEAR, NONE, OPPOSITE, SAME_DIRECTION, Layout, resolve_layout
-from traffic import refine
+from traffic.refine import free_order_trajectory
 from traffic.validate import validate
 
 
@@ -132,15 +132,10 @@ def feasible(state: InitialState, timeout: float, layout: Layout | None = None,
     began = time.perf_counter()
     if relaxation(state, timeout, layout, horizon).result == "unsat":
         return Verdict("unsat", time.perf_counter() - began)
-    left = timeout - (time.perf_counter() - began)
     scenario = state.to_scenario(layout)
-    enc = refine.encode(refine.car_tasks(scenario, None), scenario.params, horizon, None, free_order=True)
-    solver = z3.Solver()
-    solver.set(timeout=max(1, int(left * 1000)))
-    solver.from_string(enc.script() + f"(assert {enc.at_goal(horizon)})\n")
-    if left <= 0 or solver.check() != z3.sat:
+    trajectory = free_order_trajectory(scenario, horizon, timeout - (time.perf_counter() - began))
+    if trajectory is None:
         return Verdict("unknown", time.perf_counter() - began)
-    trajectory = refine.trajectory_of(enc, solver.model(), scenario.params.time_step)
     problems = validate(scenario, trajectory)
     if problems:
         raise AssertionError(f"free-order refinement broke a rule: {problems[0]}")
