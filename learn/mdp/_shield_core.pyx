@@ -90,7 +90,7 @@ cdef class Core:
     cdef void continuations(self, double[::1] p, double[::1] v, const unsigned char[::1] present,
                             const unsigned char[::1] finished, double* first, int k) nogil:
         """Mode k's next state move(s, first) (learn.mdp.dynamics.move) and its braking continuation
-        (learn.mdp.shield.braking), for every car (those off the road drive on; no rule sees them)."""
+        (learn.mdp.shield_reference.braking), for every car (those off the road drive on; no rule sees them)."""
         cdef int c, h
         cdef double a, dv, speed
         cdef bint road, reached
@@ -289,18 +289,18 @@ cdef class Core:
                 clear[r, c] = self.clearable(mode)
 
     def decide(self, double[:, ::1] position, double[:, ::1] speed, const unsigned char[:, ::1] present,
-               const unsigned char[:, ::1] finished, const float[:, ::1] proposed, bint progress,
+               const unsigned char[:, ::1] finished, const float[:, ::1] proposed, bint liveness,
                float[:, ::1] action, unsigned char[::1] overridden, unsigned char[::1] safe,
                unsigned char[::1] live):
         """:meth:`learn.mdp.shield.Shield.filter` on each state r (``action`` etc. are written)."""
         cdef int r
         with nogil:
             for r in range(position.shape[0]):
-                self.decide_one(position[r], speed[r], present[r], finished[r], proposed[r], progress,
+                self.decide_one(position[r], speed[r], present[r], finished[r], proposed[r], liveness,
                                 action[r], &overridden[r], &safe[r], &live[r])
 
     cdef void decide_one(self, double[::1] p, double[::1] v, const unsigned char[::1] present,
-                         const unsigned char[::1] finished, const float[::1] proposed, bint progress,
+                         const unsigned char[::1] finished, const float[::1] proposed, bint liveness,
                          float[::1] action, unsigned char* overridden, unsigned char* safe,
                          unsigned char* live) nogil:
         cdef int i, c, k, count
@@ -328,7 +328,7 @@ cdef class Core:
         self.modes_done = 0
         self.tables(1)
         safe[0] = self.safety(mode) == self.horizon + 1
-        live[0] = safe[0] and (not progress or self.clearable(mode))
+        live[0] = safe[0] and (not liveness or self.clearable(mode))
         overridden[0] = not live[0]
         if live[0]:
             for i in range(self.n):
@@ -351,7 +351,7 @@ cdef class Core:
                     over[i] = 0 if i == c - 2 * self.n else -1
                 else:
                     over[i] = -1
-            key = self.attempt(over, own, road, progress, &ok, cand)
+            key = self.attempt(over, own, road, liveness, &ok, cand)
             if c >= 2 * self.n and c < 3 * self.n:
                 alone[c - 2 * self.n] = ok and road[c - 2 * self.n]
                 if not road[c - 2 * self.n]:
@@ -367,7 +367,7 @@ cdef class Core:
         if count >= 2:
             for i in range(self.n):
                 over[i] = 0 if alone[i] else -1
-            key = self.attempt(over, own, road, progress, &ok, cand)
+            key = self.attempt(over, own, road, liveness, &ok, cand)
             if key > best:
                 best = key
                 for i in range(self.n):
@@ -375,7 +375,7 @@ cdef class Core:
         safe[0] = best >= recoverable
         live[0] = best >= recoverable + self.scale
 
-    cdef double attempt(self, int* over, float* own, bint* road, bint progress, bint* ok, float* cand) nogil:
+    cdef double attempt(self, int* over, float* own, bint* road, bint liveness, bint* ok, float* cand) nogil:
         """A candidate's key (safety, then live, then closeness; -inf when it changes nothing), its
         action in ``cand`` and whether it is live in ``ok``."""
         cdef int i, j, steps
@@ -404,5 +404,5 @@ cdef class Core:
             ok[0] = False
             return -INFINITY
         steps = self.safety(mode)
-        ok[0] = steps == self.horizon + 1 and (not progress or self.clearable(mode))
+        ok[0] = steps == self.horizon + 1 and (not liveness or self.clearable(mode))
         return (2 * steps + ok[0]) * self.scale - change
