@@ -16,7 +16,8 @@ from typing import Any
 
 from swa import report
 from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, check
-from swa.console import EXIT_BAD_INPUT, Progress, positive_int, positive_seconds, run_main, write_text_atomic
+from swa.cli_arguments import positive_int, positive_seconds
+from swa.console import EXIT_BAD_INPUT, Progress, run_main, write_text_atomic
 from swa.dot import DotError, render, to_dot
 from swa.errors import ModelError
 from swa.fmt import format_model

@@ -36,9 +36,10 @@ def _type_checking_only(tree: ast.AST) -> set[int]:
     return ids
 
 
-def imported(name: str, source: str) -> list[tuple[int, str]]:
-    """(line, module) for every import of the project's packages in module ``name``'s ``source``,
-    relative ones resolved; ``from a import b`` is the module ``a.b`` when that is a module."""
+def imported(name: str, source: str, project_only: bool = True) -> list[tuple[int, str]]:
+    """(line, module) for every import in module ``name``'s ``source``, relative ones resolved;
+    ``from a import b`` is the module ``a.b`` when that is a module; only the project's packages
+    unless ``project_only`` is false."""
     tree = ast.parse(source)
     skip = _type_checking_only(tree)
     package = name if is_package(name) else name.rpartition(".")[0]
@@ -56,7 +57,7 @@ def imported(name: str, source: str) -> list[tuple[int, str]]:
             for alias in node.names:
                 sub = f"{base}.{alias.name}"
                 found.append((node.lineno, sub if is_module(sub) else base))
-    return [(line, m) for line, m in found if m.split(".")[0] in PACKAGES]
+    return [(line, m) for line, m in found if not project_only or m.split(".")[0] in PACKAGES]
 
 
 def graph(packages: tuple[str, ...] = PACKAGES) -> dict[str, set[str]]:

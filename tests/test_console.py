@@ -1,5 +1,5 @@
-"""The console kit shared by swa, traffic and learn (swa/console.py): argument types that refuse
-quickly what cannot be meant, the atomic writer, the exit codes of what escapes a command."""
+"""The console kit shared by swa, traffic and learn (swa/console.py, swa/cli_arguments.py): argument
+types that refuse quickly what cannot be meant, the atomic writer, the exit codes of what escapes a command."""
 
 from __future__ import annotations
 
@@ -11,30 +11,30 @@ from fractions import Fraction
 
 import pytest
 
-from swa import console
+from swa import cli_arguments, console
 
 
 @pytest.mark.parametrize("text", ["1e999999999", "-1e999999999", "1e-999999999", "9" * 200, "1/0", "wide", "", "inf"])
 def test_exact_number_refuses_fast(text):
     start = time.process_time()
     with pytest.raises(argparse.ArgumentTypeError):
-        console.exact_number(text)
+        cli_arguments.exact_number(text)
     assert time.process_time() - start < 0.5
 
 
 @pytest.mark.parametrize(("text", "value"), [("1", Fraction(1)), ("3/2", Fraction(3, 2)), ("0.25", Fraction(1, 4)),
                                              ("1e-3", Fraction(1, 1000)), ("2E2", Fraction(200)), (" 5 ", Fraction(5))])
 def test_exact_number_reads_exactly(text, value):
-    assert console.exact_number(text) == value
+    assert cli_arguments.exact_number(text) == value
 
 
 def test_margin_is_not_negative():
-    assert console.exact_margin("0") == 0
+    assert cli_arguments.exact_margin("0") == 0
     with pytest.raises(argparse.ArgumentTypeError, match="cannot be negative"):
-        console.exact_margin("-1/2")
+        cli_arguments.exact_margin("-1/2")
 
 
-@pytest.mark.parametrize("kind", [console.positive_seconds, console.positive_number, console.nonnegative_number])
+@pytest.mark.parametrize("kind", [cli_arguments.positive_seconds, cli_arguments.positive_number])
 @pytest.mark.parametrize("text", ["inf", "-inf", "nan", "-5", "1e999999999", "x" * 500])
 def test_limits_are_finite(kind, text):
     with pytest.raises(argparse.ArgumentTypeError):
@@ -42,12 +42,12 @@ def test_limits_are_finite(kind, text):
 
 
 def test_whole_numbers():
-    assert console.positive_int("7") == 7 and console.seed_number("0") == 0
+    assert cli_arguments.positive_int("7") == 7 and cli_arguments.seed_number("0") == 0
     for bad in ("0", "-3", "1.5", "1e3", "9" * 500):
         with pytest.raises(argparse.ArgumentTypeError):
-            console.positive_int(bad)
+            cli_arguments.positive_int(bad)
     with pytest.raises(argparse.ArgumentTypeError):
-        console.seed_number(str(2**32))
+        cli_arguments.seed_number(str(2**32))
 
 
 def test_write_atomic_keeps_the_mode_of_the_file_it_replaces(tmp_path):

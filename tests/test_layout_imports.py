@@ -4,13 +4,13 @@
 ``learn.data`` (solver episodes and their files) imports ``learn.mdp``; ``learn.algo`` (TD3/TD3BC,
 training, policies) imports ``learn.mdp`` and, of ``learn.data``, only the file format. The modules
 above the three (:data:`TOP`: the work that ties them together) import any of them; the command line
-``learn.cli`` (one module per command, issue 25) imports any module, no module outside it imports it,
-and only it uses argparse. Every import is read with ``ast``, lazy ones inside functions too.
+``learn.cli`` (one module per command, issue 25) imports any module, no module outside it imports it
+(only command lines use argparse: tests/test_import_graph.py). Every import is read with ``ast``,
+lazy ones inside functions too.
 """
 
 from __future__ import annotations
 
-import ast
 import tomllib
 from pathlib import Path
 
@@ -74,16 +74,6 @@ def test_every_module_has_a_place():
 def test_imports_run_one_way():
     bad = [v for name, path in modules().items() for v in violations(name, path.read_text())]
     assert bad == []
-
-
-def test_argparse_only_in_the_command_line():
-    def uses_argparse(tree: ast.AST) -> bool:
-        return any(isinstance(node, ast.Import) and any(a.name == "argparse" for a in node.names)
-                   or isinstance(node, ast.ImportFrom) and node.module == "argparse" for node in ast.walk(tree))
-
-    holders = [name for name, path in modules().items()
-               if not within(name, CLI) and uses_argparse(ast.parse(path.read_text()))]
-    assert holders == []
 
 
 def test_one_command_line_module_per_command():

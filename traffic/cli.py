@@ -19,17 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from swa import format_model
-from swa.console import (
-    HelpFormatter,
-    positive_int,
-    positive_seconds,
-    run_main,
-    search_progress,
-    write_text_atomic,
-)
+from swa.cli_arguments import HelpFormatter, positive_int, positive_seconds
+from swa.console import run_main, search_progress, write_text_atomic
 from traffic.compile import compile_scenario
 from traffic.geometry import GeometryError
 from traffic.plan import find_plan
@@ -106,7 +99,7 @@ def _compile(scenario: Scenario, args: argparse.Namespace) -> int:
         sys.stdout.write(text)
         return 0
     try:
-        Path(args.output).write_text(text, encoding="utf-8")
+        write_text_atomic(args.output, text)
     except OSError as exc:
         print(f"{args.output}: cannot write: {exc.strerror}", file=sys.stderr)
         return 2

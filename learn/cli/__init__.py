@@ -17,7 +17,8 @@ import importlib
 import sys
 from types import ModuleType
 
-from swa.console import HelpFormatter, run_main
+from swa.cli_arguments import HelpFormatter
+from swa.console import run_main
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "env": ("env", "describe the environment"),

@@ -16,7 +16,7 @@ from learn.cli.train import read_config_file
 from learn.dagger import Interrupted, Settings, run_rounds
 from learn.data.dataset_format import DatasetError, check_output
 from learn.data.solver import EPISODES, MARGIN
-from swa.console import exact_margin, nonnegative_int, positive_int, positive_seconds, seed_number
+from swa.cli_arguments import exact_margin, nonnegative_int, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
 

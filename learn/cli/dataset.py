@@ -11,7 +11,7 @@ from learn.data.dataset import generate, verify
 from learn.data.dataset_format import check_output
 from learn.data.pack import pack, unpack
 from learn.data.solver import EPISODES, MARGIN
-from swa.console import exact_margin, positive_int, positive_seconds, seed_number
+from swa.cli_arguments import exact_margin, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
 

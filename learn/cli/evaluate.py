@@ -22,7 +22,7 @@ from learn.algo.evaluate import TEST_SEED, run_episodes, summarize
 from learn.algo.policy import PolicyError
 from learn.algo.policy_loader import load_policy
 from learn.solver_baseline import solver_report
-from swa.console import positive_int, positive_seconds, seed_number
+from swa.cli_arguments import positive_int, positive_seconds, seed_number
 
 SOLVER_NOT_RUN = "not run (pass --solver; the solver takes seconds to minutes per instance)"
 

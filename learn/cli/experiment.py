@@ -11,7 +11,7 @@ from learn.algo.config import Config
 from learn.algo.train import check_device
 from learn.data.dataset_format import DatasetError, check_output, load_dataset
 from learn.experiment import RunFailed, markdown, run_experiment
-from swa.console import nonnegative_int, positive_int, positive_number
+from swa.cli_arguments import nonnegative_int, positive_int, positive_number
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

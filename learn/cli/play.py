@@ -11,7 +11,8 @@ from learn.algo.policy import PolicyError
 from learn.algo.policy_loader import load_policy
 from learn.data.dataset_format import check_output
 from learn.play import gif_bytes, html_page, play_episode
-from swa.console import seed_number, write_bytes_atomic
+from swa.cli_arguments import seed_number
+from swa.console import write_bytes_atomic
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from learn.algo.plot import PlotError, plot
 from learn.data.dataset_format import check_output
-from swa.console import rate
+from swa.cli_arguments import rate
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -9,7 +9,7 @@ from PIL import Image
 from learn.cli.bad_input import BAD_INPUT, bad_input
 from learn.data.dataset_format import check_output
 from learn.mdp.env import LayeredTrafficEnv
-from swa.console import seed_number
+from swa.cli_arguments import seed_number
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

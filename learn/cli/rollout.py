@@ -11,7 +11,7 @@ import numpy as np
 
 from learn.cli.bad_input import BAD_INPUT, bad_input
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
-from swa.console import positive_int, seed_number
+from swa.cli_arguments import positive_int, seed_number
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

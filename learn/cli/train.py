@@ -15,7 +15,7 @@ from pathlib import Path
 from learn.algo.config import ALGORITHMS, BC_ON, Config
 from learn.algo.train import CHECKPOINT_FILE, Trainer, check_device
 from learn.data.dataset_format import check_output
-from swa.console import nonnegative_int, open_fraction, positive_int, positive_seconds, seed_number
+from swa.cli_arguments import nonnegative_int, open_fraction, positive_int, positive_seconds, seed_number
 
 _OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "seed", "device": "device",
               "eval_interval": "eval_interval", "eval_episodes": "eval_episodes",
