@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from swa.bounds import combined_bound
+from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
@@ -55,7 +56,7 @@ class Result:
 
     @property
     def exit_code(self) -> int:
-        return {"reached": 0, "unreachable": 1, "limit": 3}[self.status]
+        return {"reached": EXIT_OK, "unreachable": EXIT_NEGATIVE, "limit": EXIT_LIMIT}[self.status]
 
 
 class NoGoalError(ValueError):

@@ -13,6 +13,7 @@ from typing import Any
 
 import swa
 from swa.check import Stats
+from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.errors import Diagnostic
 from swa.model import Model
 from swa.semantics import Semantics
@@ -63,7 +64,7 @@ class Plan:
 
     @property
     def exit_code(self) -> int:
-        return {"reached": 0, "unreachable": 1, "limit": 3}[self.status]
+        return {"reached": EXIT_OK, "unreachable": EXIT_NEGATIVE, "limit": EXIT_LIMIT}[self.status]
 
 
 ENGINE_LIMIT = 2**56

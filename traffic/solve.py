@@ -15,6 +15,7 @@ from fractions import Fraction
 from typing import Any
 
 from swa.check import Stats
+from swa.console import EXIT_INTERNAL, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from traffic.network import subdivide
 from traffic.plan import Plan, find_plan
 from traffic.plan import to_json as plan_json
@@ -25,7 +26,7 @@ from traffic.scenario import Scenario
 from traffic.trajectory import Trajectory
 from traffic.validate import Violation, validate
 
-EXIT = {"solved": 0, "infeasible": 1, "timeout": 3, "invalid": 70}
+EXIT = {"solved": EXIT_OK, "infeasible": EXIT_NEGATIVE, "timeout": EXIT_LIMIT, "invalid": EXIT_INTERNAL}
 
 
 @dataclass(frozen=True)
