@@ -12,6 +12,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
+from swa.console import write_atomic, write_text_atomic
 from swa.model import Atom, Edge, Location, Model, Process
 
 FORMATS = {".svg": "svg", ".png": "png"}
@@ -87,10 +88,11 @@ def to_dot(model: Model) -> str:
 
 
 def render(dot_text: str, path: Path) -> None:
-    """Write ``dot_text`` to ``path``: as is for ``.dot``, rendered by Graphviz for ``.svg``/``.png``."""
+    """Write ``dot_text`` to ``path``: as is for ``.dot``, rendered by Graphviz for ``.svg``/``.png``;
+    atomically (:func:`swa.console.write_atomic`)."""
     suffix = path.suffix.lower()
     if suffix == ".dot":
-        path.write_text(dot_text)
+        write_text_atomic(path, dot_text)
         return
     if suffix not in FORMATS:
         raise DotError(f"{path}: unknown output format {suffix!r}; use .dot, .svg or .png")
@@ -98,7 +100,11 @@ def render(dot_text: str, path: Path) -> None:
     if exe is None:
         raise DotError("Graphviz's 'dot' program was not found on PATH; install Graphviz "
                        "(e.g. apt-get install graphviz) or write a .dot file instead")
-    done = subprocess.run([exe, f"-T{FORMATS[suffix]}", "-o", str(path)], input=dot_text.encode(),
-                          capture_output=True, check=False)
-    if done.returncode != 0:
-        raise DotError(f"dot failed (exit {done.returncode}): {done.stderr.decode(errors='replace').strip()}")
+
+    def draw(tmp: Path) -> None:
+        done = subprocess.run([exe, f"-T{FORMATS[suffix]}", "-o", str(tmp)], input=dot_text.encode(),
+                              capture_output=True, check=False)
+        if done.returncode != 0:
+            raise DotError(f"dot failed (exit {done.returncode}): {done.stderr.decode(errors='replace').strip()}")
+
+    write_atomic(path, draw)
