@@ -81,12 +81,16 @@ def test_widest_model_is_valid_keeps_its_slack_and_is_maximal(name):
 
 @pytest.mark.parametrize("name", ["crossing", "opposite"])
 def test_widest_model_has_at_least_the_slack_the_first_model_allows(name):
-    """The first model's trajectory (positions and speeds fixed) admits no slack above the widest's."""
+    """The first model's trajectory (positions and speeds fixed) admits no slack up to the bound the
+    widest proved unreachable: the widest is maximal within the bisection's resolution, so the
+    first trajectory may admit a slack between the widest's and that bound (z3's first model depends
+    on what the process solved before, so which one it is varies), never one at the bound."""
     _, enc, k, first, best = widest_of(name)
     fixed = [z3.Real(t) == first.eval(z3.Real(t), model_completion=True)
              for terms in (*enc.positions.values(), *enc.speeds.values()) for t in terms[1:]]
     assert fresh(enc, k, *fixed) == z3.sat
-    assert fresh(enc, k, *fixed, z3.Real(SLACK) > best.slack) == z3.unsat
+    assert best.bound is not None and best.bound <= best.slack + RESOLUTION
+    assert fresh(enc, k, *fixed, z3.Real(SLACK) >= best.bound) == z3.unsat
 
 
 def test_a_passed_deadline_returns_the_given_model():
