@@ -95,13 +95,18 @@ def _main(argv: list[str] | None) -> int:
 
 def _compile(scenario: Scenario, args: argparse.Namespace) -> int:
     text = format_model(compile_scenario(scenario))
-    if args.output is None:
+    return _output(text, args.output)
+
+
+def _output(text: str, output: str | None) -> int:
+    """``text`` to standard output, or written atomically to ``output`` (exit 2 when it cannot be)."""
+    if output is None:
         sys.stdout.write(text)
         return 0
     try:
-        write_text_atomic(args.output, text)
+        write_text_atomic(output, text)
     except OSError as exc:
-        print(f"{args.output}: cannot write: {exc.strerror}", file=sys.stderr)
+        print(f"{output}: cannot write: {exc.strerror}", file=sys.stderr)
         return 2
     return 0
 
@@ -111,7 +116,7 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
     try:
         with line:
             plan = find_plan(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
-                         progress=show)
+                             progress=show)
     except RealizeError as exc:
         print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
         return 70
@@ -157,15 +162,7 @@ def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
         print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
         return plan.exit_code
     text = smt2(scenario, plan, args.horizon)
-    if args.output is None:
-        sys.stdout.write(text)
-        return 0
-    try:
-        write_text_atomic(args.output, text)
-    except OSError as exc:
-        print(f"{args.output}: cannot write: {exc.strerror}", file=sys.stderr)
-        return 2
-    return 0
+    return _output(text, args.output)
 
 
 COMMANDS = {"compile": _compile, "plan": _plan, "solve": _solve, "smt": _smt}
