@@ -6,7 +6,11 @@
 * ``traffic solve NET.yaml [--json] [--plot FILE.png|.svg] [--animate FILE.gif|.html]``: plan,
   refinement and validation (:mod:`traffic.solve`), pictures (:mod:`traffic.pictures`);
 * ``traffic smt NET.yaml [--horizon N] [-o NET.smt2]``: the refinement problem as SMT-LIB 2
-  (:mod:`traffic.smt`).
+  (:mod:`traffic.smt`);
+* ``traffic import NET.net.xml --routes ROUTES.rou.xml -o NET.yaml``: a SUMO network as a scenario
+  (:mod:`traffic.sumo_import`); ``traffic sumo SOLUTION.json --net NET.net.xml [--fcd FCD.xml]
+  [--json]``: a solution driven in SUMO (:mod:`traffic.sumo_replay`; exit 4: SUMO reported an
+  incident).
 
 Exit codes (docs/design.md): 0 plan found / solved / file written, 1 no collision-free plan or no
 refinement (proven), 2 bad input or usage, 3 a resource limit was hit (the best plan found so far
@@ -25,6 +29,7 @@ from swa.cli_arguments import HelpFormatter, positive_int, positive_seconds
 from swa.console import run_main, search_progress, write_text_atomic
 from traffic.compile import compile_scenario
 from traffic.geometry import GeometryError
+from traffic.params import PARAM_NAMES
 from traffic.plan import find_plan
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
@@ -33,6 +38,8 @@ from traffic.scenario import Scenario, ScenarioError
 from traffic.scenario_yaml import load
 from traffic.smt import smt2
 from traffic.solve import plan_problems, solve, to_json, to_text
+from traffic.sumo_import import SumoError, import_sumo
+from traffic.sumo_replay import EXIT_INCIDENT, replay
 
 PLOT_SUFFIXES = (".png", ".svg")
 ANIMATION_SUFFIXES = (".gif", ".html")
@@ -72,7 +79,67 @@ def _parser() -> argparse.ArgumentParser:
     smt.add_argument("--horizon", type=positive_int, metavar="N",
                      help="number of steps (default: the largest useful one)")
     smt.add_argument("-o", "--output", help="output file (default: standard output)")
+    _sumo_parsers(sub)
     return parser
+
+
+# --- SUMO in and out (docs/traffic.md, "SUMO") ---------------------------------------------------
+
+SUMO_COMMANDS = ("import", "sumo")
+"""The commands whose input is not a scenario YAML."""
+
+
+def _sumo_parsers(sub: argparse._SubParsersAction) -> None:
+    imp = sub.add_parser("import", help="a SUMO network and routes as a scenario YAML", formatter_class=HelpFormatter)
+    imp.add_argument("net", help="SUMO network (.net.xml, one lane per direction, no internal links)")
+    imp.add_argument("--routes", required=True,
+                     help="SUMO routes (.rou.xml): vehicles with fixed routes, departing at 0")
+    imp.add_argument("-o", "--output", required=True, help="scenario YAML to write")
+    imp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                     help=f"a parameter of the scenario ({', '.join(PARAM_NAMES)}); default: docs/traffic.md")
+    rep = sub.add_parser("sumo", help="drive a solution in SUMO and report its collisions",
+                         formatter_class=HelpFormatter)
+    rep.add_argument("solution", help="the JSON of `traffic solve --json` on the imported scenario")
+    rep.add_argument("--net", required=True, help="the SUMO network the scenario was imported from")
+    rep.add_argument("--fcd", metavar="FILE", help="write SUMO's FCD output (opens in sumo-gui)")
+    rep.add_argument("--json", action="store_true", help=JSON_HELP)
+
+
+def _import(_: None, args: argparse.Namespace) -> int:
+    params = dict(item.partition("=")[::2] for item in args.param)
+    unknown = sorted(set(params) - set(PARAM_NAMES))
+    if unknown or any("=" not in item for item in args.param):
+        print(f"--param {unknown[0] if unknown else args.param[0]}: expected NAME=VALUE with NAME one of"
+              f" {', '.join(PARAM_NAMES)}", file=sys.stderr)
+        return 2
+    try:
+        text = import_sumo(args.net, args.routes, params)
+    except SumoError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return _output(text, args.output)
+
+
+def _sumo(_: None, args: argparse.Namespace) -> int:
+    try:
+        with open(args.solution, encoding="utf-8") as stream:
+            solution = json.load(stream)
+        result = replay(solution, args.net, args.fcd)
+    except OSError as exc:
+        print(f"{exc.filename}: cannot read: {exc.strerror}", file=sys.stderr)
+        return 2
+    except (ValueError, KeyError, TypeError) as exc:
+        print(f"{args.solution}: not the JSON of `traffic solve --json`: {exc}", file=sys.stderr)
+        return 2
+    except SumoError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    sys.stdout.write(json.dumps(result.to_json(), indent=2) + "\n" if args.json else result.to_text())
+    if not result.faithful:
+        print(f"internal error: SUMO drove a car {result.max_position_error:.3g} away from its trajectory",
+              file=sys.stderr)
+        return 70
+    return 0 if result.clean else EXIT_INCIDENT
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -82,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
     try:
-        scenario = load(args.scenario)
+        scenario = None if args.command in SUMO_COMMANDS else load(args.scenario)
         return COMMANDS[args.command](scenario, args)
     except ScenarioError as exc:
         for diagnostic in exc.diagnostics:
@@ -165,7 +232,7 @@ def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
     return _output(text, args.output)
 
 
-COMMANDS = {"compile": _compile, "plan": _plan, "solve": _solve, "smt": _smt}
+COMMANDS = {"compile": _compile, "plan": _plan, "solve": _solve, "smt": _smt, "import": _import, "sumo": _sumo}
 """Each command's handler: the loaded scenario and the arguments -> the exit code."""
 
 
