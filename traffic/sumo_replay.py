@@ -86,7 +86,7 @@ def replay(solution: dict[str, Any], net_path: str | Path, fcd: str | Path | Non
         raise SumoError(f"the solution's status is {solution.get('status')!r} (expected 'solved': a trajectory)")
     params = {key: Fraction(value) for key, value in solution["parameters"].items() if key != "timing_tolerance"
               and value is not None}
-    cars = _cars(solution, edge_table(read_net(net_path)), net_path)
+    cars = _cars(solution, edge_table(read_net(net_path)), net_path, params["time_step"])
     import libsumo  # only when replaying: it loads SUMO's simulation library
 
     with tempfile.TemporaryDirectory(prefix="traffic-sumo-") as work:
@@ -108,7 +108,7 @@ def replay(solution: dict[str, Any], net_path: str | Path, fcd: str | Path | Non
     return Replay(int(solution["steps"]), collisions, brakes, teleports, error, tuple(incidents))
 
 
-def _cars(solution: dict[str, Any], edges: dict, net_path: str | Path) -> list[_Car]:
+def _cars(solution: dict[str, Any], edges: dict, net_path: str | Path, time_step: Fraction) -> list[_Car]:
     """Each car with the SUMO edges from the one holding its start to the one holding its goal."""
     out = []
     for car in solution["cars"]:
@@ -129,8 +129,12 @@ def _cars(solution: dict[str, Any], edges: dict, net_path: str | Path) -> list[_
             route.append(edge.getID())
             last = offset
             offset += length
-        out.append(_Car(car["id"], tuple(route), start - first, goal - last, start,
-                        tuple(map(Fraction, car["positions"])), tuple(map(Fraction, car["speeds"]))))
+        positions, speeds = tuple(map(Fraction, car["positions"])), tuple(map(Fraction, car["speeds"]))
+        for k in range(len(positions) - 1):
+            if positions[k + 1] != positions[k] + time_step * speeds[k]:
+                raise SumoError(f"car {car['id']}: positions[{k + 1}] is not positions[{k}] + time_step *"
+                                f" speeds[{k}] (expected the trajectory of `traffic solve --json`)")
+        out.append(_Car(car["id"], tuple(route), start - first, goal - last, start, positions, speeds))
     return out
 
 
