@@ -95,8 +95,7 @@ def replay(solution: dict[str, Any], net_path: str | Path, fcd: str | Path | Non
         command = ["sumo", "--net-file", str(net_path), "--route-files", str(routes),
                    "--step-length", str(float(params["time_step"])), "--collision.action", "warn",
                    "--collision.check-junctions", "true", "--collision.mingap-factor", "0",
-                   "--statistic-output", str(stats), "--no-step-log", "true", "--no-warnings", "true",
-                   "--time-to-teleport", "-1"]
+                   "--statistic-output", str(stats), "--no-step-log", "true", "--no-warnings", "true"]
         if fcd is not None:
             command += ["--fcd-output", str(fcd)]
         libsumo.start(command)
@@ -124,6 +123,10 @@ def _cars(solution: dict[str, Any], edges: dict, net_path: str | Path, time_step
                 raise SumoError(f"{net_path}: car {car['id']}: no edge from junction {piece['from']} to"
                                 f" {piece['to']} (section {piece['section']}; expected the network it was"
                                 " imported from)")
+            if Fraction(repr(edge.getLanes()[0].getLength())) != length:
+                raise SumoError(f"{net_path}: car {car['id']}: edge {edge.getID()} is {edge.getLanes()[0].getLength()}"
+                                f" long, section {piece['section']} {length} (expected the network it was imported"
+                                " from)")
             if not route:
                 first = offset
             route.append(edge.getID())
@@ -158,6 +161,7 @@ def _drive(libsumo: Any, cars: list[_Car], steps: int) -> tuple[list[str], float
     """Step SUMO through the trajectory; SUMO's collisions (a line each) and the largest position error."""
     libsumo.simulationStep()  # inserts every car at time 0
     collisions: list[str] = []
+    pairs: set[tuple[str, str]] = set()
     error = 0.0
     driving = {car.id: car for car in cars}
     missing = sorted(set(driving) - set(libsumo.vehicle.getIDList()))
@@ -169,8 +173,10 @@ def _drive(libsumo: Any, cars: list[_Car], steps: int) -> tuple[list[str], float
         for car_id, car in driving.items():
             libsumo.vehicle.setSpeed(car_id, float(car.speeds[k]))
         libsumo.simulationStep()
-        for c in libsumo.simulation.getCollisions():
-            collisions.append(f"step {k + 1}: {c.collider} hit {c.victim} ({c.type}) on {c.lane} at {c.pos:.2f}")
+        for c in libsumo.simulation.getCollisions():  # SUMO repeats a collision while it lasts: its first step
+            if (c.collider, c.victim) not in pairs:
+                pairs.add((c.collider, c.victim))
+                collisions.append(f"step {k + 1}: {c.collider} hit {c.victim} ({c.type}) on {c.lane} at {c.pos:.2f}")
         present = set(libsumo.vehicle.getIDList())
         for car_id in list(driving):
             car = driving[car_id]
