@@ -17,11 +17,13 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-
-import sumolib
+from typing import TYPE_CHECKING
 
 from traffic.scenario import ScenarioError
 from traffic.scenario_yaml import parse
+
+if TYPE_CHECKING:
+    import sumolib
 
 
 class SumoError(Exception):
@@ -41,6 +43,8 @@ def car_name(sumo_id: str) -> str:
 
 def read_net(path: str | Path) -> sumolib.net.Net:
     """The network with its internal edges (so they can be refused); :class:`SumoError` if unreadable."""
+    import sumolib  # only for SUMO files: it takes a third of a second to import
+
     if not Path(path).is_file():
         raise SumoError(f"{path}: no such file")
     try:

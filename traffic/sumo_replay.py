@@ -22,7 +22,7 @@ from xml.sax.saxutils import quoteattr
 
 from traffic.sumo_import import SumoError, edge_table, read_net
 
-VEHICLE_TYPE = "traffic_car"
+VEHICLE_TYPE = "DEFAULT_VEHTYPE"
 EXIT_INCIDENT = 4
 """``traffic sumo``: SUMO reported a collision, an emergency brake or a teleport. Not exit 1: SUMO
 computes in floating point with its own tolerances, so its report is a finding to investigate,
