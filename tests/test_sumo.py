@@ -2,8 +2,8 @@
 
 The shipped networks of models/traffic/sumo/ are made again from their README's commands, imported,
 solved and driven in SUMO (libsumo) with 0 collisions; what cannot be mapped is refused with exit 2
-naming the element; SUMO's collision and emergency-brake checks are shown to fire, and to fire at
-exactly the security distance.
+naming the element; SUMO's collision and emergency-brake checks are shown to fire, the collision
+check for cars more than 0.0005 closer than the security distance.
 """
 
 from __future__ import annotations
@@ -157,24 +157,25 @@ def test_every_shipped_network_solves_and_replays_without_incident(network, tmp_
     assert seen == {c["id"] for c in json.loads((tmp_path / "s.json").read_text())["cars"]}
 
 
-def test_sumo_reports_a_collision_exactly_below_the_security_distance():
-    """w2 starts 5 behind w1 on WC (e = 3); in the first step w1 stands and w2 drives d: SUMO reports
-    a collision for d = 2.01 (2.99 apart), none for d = 2 (exactly e apart)."""
+def test_sumo_reports_cars_closer_than_the_security_distance():
+    """w2 starts 5 behind w1 on WC (e = 3); in the first step w1 stands and w2 drives d. SUMO, with
+    vehicles e + 0.0005 long, reports 2.99 and 2.9994 apart, not 2.9996 nor exactly e apart."""
     base = solved("crossing")
     first = {c["id"]: (c["speeds"][0], c["positions"][:2]) for c in base["cars"]}
     assert first["w1"] == ("0", ["5", "5"]) and first["w2"] == ("0", ["0", "0"])
-    results = {}
-    for drive in ("2", "201/100"):
+    collisions = {}
+    for drive in ("2", "20004/10000", "20006/10000", "201/100"):
         solution = json.loads(json.dumps(base))
         solution["steps"] = 1
         for car in solution["cars"]:
             car["positions"], car["speeds"] = car["positions"][:2], car["speeds"][:2]
         solution["cars"][1]["speeds"][0] = drive
         solution["cars"][1]["positions"][1] = drive
-        results[drive] = replay(solution, SUMO_MODELS / "crossing.net.xml")
-    assert results["2"].collisions == 0 and results["2"].clean
-    assert results["201/100"].collisions == 1
-    assert results["201/100"].incidents == ("step 1: w2 hit w1 (collision) on WC_0 at 2.01",)
+        result = replay(solution, SUMO_MODELS / "crossing.net.xml")
+        collisions[drive] = result.collisions
+        if drive == "201/100":
+            assert result.incidents == ("step 1: w2 hit w1 (collision) on WC_0 at 2.01",)
+    assert collisions == {"2": 0, "20004/10000": 0, "20006/10000": 1, "201/100": 1}
 
 
 def test_sumo_command_exits_4_on_an_incident(tmp_path):

@@ -27,6 +27,10 @@ EXIT_INCIDENT = 4
 """``traffic sumo``: SUMO reported a collision, an emergency brake or a teleport. Not exit 1: SUMO
 computes in floating point with its own tolerances, so its report is a finding to investigate,
 not a proof that the solution is unsafe (docs/traffic.md, "SUMO")."""
+SUMO_TOLERANCE = 0.001
+"""SUMO's NUMERICAL_EPS: it reports a collision only when a gap is below minus this much. The vehicles
+are half of it longer than e: SUMO then reports cars closer than e - 0.0005, and cars exactly e apart
+(floating-point positions) stay 0.0005 clear of a report (docs/traffic.md, "SUMO")."""
 POSITION_TOLERANCE = 1e-6
 """Largest position difference (distance units) accepted between SUMO's car and the trajectory."""
 
@@ -143,7 +147,7 @@ def _cars(solution: dict[str, Any], edges: dict, net_path: str | Path, time_step
 
 def _routes_xml(cars: list[_Car], params: dict[str, Fraction]) -> str:
     """One vehicle type (length e, no minimum gap, our acceleration bounds) and the cars at time 0."""
-    e, decel = float(params["security_distance"]), float(params["max_deceleration"])
+    e, decel = float(params["security_distance"]) + SUMO_TOLERANCE / 2, float(params["max_deceleration"])
     lines = ["<routes>",
              f'    <vType id="{VEHICLE_TYPE}" length="{e!r}" minGap="0" accel="{float(params["max_acceleration"])!r}"'
              f' decel="{decel!r}" emergencyDecel="{decel!r}" maxSpeed="{float(params["max_speed"])!r}"'
