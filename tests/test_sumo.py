@@ -199,6 +199,14 @@ def test_sumo_command_refuses_what_it_cannot_replay(tmp_path):
     (tmp_path / "s.json").write_text(json.dumps(solution))
     done = traffic("sumo", "s.json", "--net", SUMO_MODELS / "grid3x2.net.xml", cwd=tmp_path)
     assert done.returncode == 2 and "car w1: no edge from junction W to C (section WC" in done.stderr
+    grid = solved("grid3x2")
+    (tmp_path / "g.json").write_text(json.dumps(grid))
+    net = (SUMO_MODELS / "grid3x2.net.xml").read_text()
+    (tmp_path / "cut.net.xml").write_text(re.sub(r'<connection from="A0A1" to="A1B1"[^>]*/>', "", net))
+    done = traffic("sumo", "g.json", "--net", "cut.net.xml", cwd=tmp_path)
+    assert done.returncode == 2, done.stderr
+    assert "SUMO cannot drive the solution: Vehicle 'a' has no valid route. No connection between edge 'A0A1'" \
+        in done.stderr
     solution["cars"][0]["speeds"][3] = "9/4"
     (tmp_path / "p.json").write_text(json.dumps(solution))
     done = traffic("sumo", "p.json", "--net", SUMO_MODELS / "crossing.net.xml", cwd=tmp_path)

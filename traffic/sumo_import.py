@@ -207,7 +207,7 @@ def _number(element: ET.Element, key: str, default: str, path: str | Path) -> Fr
         value = Fraction(-1)
     if value < 0:
         raise SumoError(f"{path}: {element.tag} {element.get('id', '?')}: {key}={text!r} (expected a number"
-                        " >= 0: a position or speed of its own)")
+                        " >= 0; SUMO's keywords such as random, free, max or base have no counterpart)")
     return value
 
 

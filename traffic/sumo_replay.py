@@ -102,11 +102,14 @@ def replay(solution: dict[str, Any], net_path: str | Path, fcd: str | Path | Non
                    "--statistic-output", str(stats), "--no-step-log", "true", "--no-warnings", "true"]
         if fcd is not None:
             command += ["--fcd-output", str(fcd)]
-        libsumo.start(command)
         try:
-            incidents, error = _drive(libsumo, cars, int(solution["steps"]))
-        finally:
-            libsumo.close()
+            libsumo.start(command)
+            try:
+                incidents, error = _drive(libsumo, cars, int(solution["steps"]))
+            finally:
+                libsumo.close()
+        except (libsumo.TraCIException, libsumo.FatalTraCIError) as exc:
+            raise SumoError(f"{net_path}: SUMO cannot drive the solution: {exc}") from None
         collisions, brakes, teleports = _statistics(stats)
     return Replay(int(solution["steps"]), collisions, brakes, teleports, error, tuple(incidents))
 
