@@ -25,7 +25,7 @@ import json
 import sys
 
 from swa import format_model
-from swa.cli_arguments import HelpFormatter, positive_int, positive_seconds
+from swa.cli_arguments import HelpFormatter, exact_number, positive_int, positive_seconds
 from swa.console import run_main, search_progress, write_text_atomic
 from traffic.compile import compile_scenario
 from traffic.geometry import GeometryError
@@ -95,7 +95,7 @@ def _sumo_parsers(sub: argparse._SubParsersAction) -> None:
     imp.add_argument("--routes", required=True,
                      help="SUMO routes (.rou.xml): vehicles with fixed routes, departing at 0")
     imp.add_argument("-o", "--output", required=True, help="scenario YAML to write")
-    imp.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+    imp.add_argument("--param", action="append", type=_parameter, metavar="NAME=VALUE",
                      help=f"a parameter of the scenario ({', '.join(PARAM_NAMES)}); default: docs/traffic.md")
     rep = sub.add_parser("sumo", help="drive a solution in SUMO and report its collisions",
                          formatter_class=HelpFormatter)
@@ -105,15 +105,18 @@ def _sumo_parsers(sub: argparse._SubParsersAction) -> None:
     rep.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
+def _parameter(text: str) -> tuple[str, str]:
+    """An argparse type: ``NAME=VALUE``, a parameter of docs/traffic.md and an exact number."""
+    name, _, value = text.partition("=")
+    if name not in PARAM_NAMES:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected NAME=VALUE with NAME one of {', '.join(PARAM_NAMES)}")
+    exact_number(value)
+    return name, value.strip()
+
+
 def _import(_: None, args: argparse.Namespace) -> int:
-    params = dict(item.partition("=")[::2] for item in args.param)
-    unknown = sorted(set(params) - set(PARAM_NAMES))
-    if unknown or any("=" not in item for item in args.param):
-        print(f"--param {unknown[0] if unknown else args.param[0]}: expected NAME=VALUE with NAME one of"
-              f" {', '.join(PARAM_NAMES)}", file=sys.stderr)
-        return 2
     try:
-        text = import_sumo(args.net, args.routes, params)
+        text = import_sumo(args.net, args.routes, dict(args.param or []))
     except SumoError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
