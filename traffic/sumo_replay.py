@@ -37,6 +37,8 @@ POSITION_TOLERANCE = 1e-6
 
 @dataclass(frozen=True)
 class _Car:
+    """A car of the solution as SUMO drives it: its edges and its trajectory."""
+
     id: str
     edges: tuple[str, ...]
     depart: Fraction
