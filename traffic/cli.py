@@ -10,8 +10,8 @@
 
 Exit codes (docs/design.md): 0 plan found / solved / file written, 1 no collision-free plan or no
 refinement (proven), 2 bad input or usage, 3 a resource limit was hit (the best plan found so far
-is printed, not proven optimal); 70 an internal error, e.g. a plan that fails the independent plan
-checker or a trajectory that fails the validator (a bug).
+is printed, not proven optimal); 70 an internal error, e.g. a compiled model that fails swa's static
+checks, a plan that fails the independent plan checker or a trajectory that fails the validator (a bug).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import sys
 from swa import format_model
 from swa.cli_arguments import HelpFormatter, positive_int, positive_seconds
 from swa.console import run_main, search_progress, write_text_atomic
-from traffic.compile import compile_scenario
+from traffic.compile import CompileError, compile_scenario
 from traffic.geometry import GeometryError
 from traffic.plan import find_plan
 from traffic.plan import to_json as plan_json
@@ -91,6 +91,10 @@ def _main(argv: list[str] | None) -> int:
     except GeometryError as exc:  # any command: a scenario the construction does not support
         print(f"{args.scenario}: error: {exc}", file=sys.stderr)
         return 2
+    except CompileError as exc:  # any command: the model we built fails swa's static checks (a bug)
+        print(f"{args.scenario}: internal error: the compiled model fails swa's checks:", *exc.diagnostics,
+              sep="\n  ", file=sys.stderr)
+        return 70
 
 
 def _compile(scenario: Scenario, args: argparse.Namespace) -> int:

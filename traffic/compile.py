@@ -20,6 +20,16 @@ sound at every instant for cars driven at nominal speed with instantaneous stops
   ``keepExploring`` (appendix B), and one conditional bound per car and controller ahead of it
   that currently keeps the car back (:func:`_wait_bounds`).
 
+The model is an initialized stopwatch automaton (the class whose explicit-valuation semantics is
+exact; ``swa check`` refuses any other, :func:`swa.wellformed.check_model`): every edge where a clock
+starts or stops resets it or pins it with an equality guard. ``x`` stops only in ``at_`` (where the
+car may wait), in the urgent ``go_`` steps and in ``done``; every edge of a passage (``at_`` ->
+``go_`` -> ... -> ``on_``, ``arrived`` -> ... -> ``done``) carries ``x == position`` and every edge
+out of ``on_`` carries ``x == end``. The pins on the later steps of a passage change no run: its
+first step fires only with ``x == position`` and ``x`` is stopped in the ``go_`` steps, so ``x`` still
+equals ``position`` there. A controller's ``y`` stops only in ``free`` and ``held_``, and every edge
+out of those resets it (:func:`checked` runs the same checks on the model built in memory).
+
 Why every plan of this model is safe at every instant (the waits realised e, 2e, ... before the
 point, :mod:`traffic.realize`) and where it departs from the paper: docs/traffic.md.
 """
@@ -28,6 +38,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+from swa.errors import Diagnostic
 from swa.model import (
     Atom,
     BoundTerm,
@@ -43,6 +54,7 @@ from swa.model import (
     Reset,
     Sync,
 )
+from swa.wellformed import check_model
 from traffic.geometry import Geometry, analyse
 from traffic.network import Leg, Network, subdivide
 from traffic.scenario import Scenario
@@ -58,11 +70,29 @@ def queue_name(piece: str, forward: bool) -> str:
     return f"q_{piece}_{DIRECTIONS[forward]}"
 
 
+class CompileError(Exception):
+    """The construction built a model that swa's static checks refuse: a bug of this module (exit 70)."""
+
+    def __init__(self, diagnostics: list[Diagnostic]) -> None:
+        self.diagnostics = list(diagnostics)
+        super().__init__("\n".join(str(d) for d in self.diagnostics))
+
+
+def checked(model: Model) -> Model:
+    """``model`` once it passes the static checks that ``swa check`` runs on a model's text
+    (:func:`swa.wellformed.check_model`: names, handshakes, the ISWA condition); else :class:`CompileError`."""
+    errors = [d for d in check_model(model, f"<compiled {model.name}>") if d.severity == "error"]
+    if errors:
+        raise CompileError(errors)
+    return model
+
+
 def compile_scenario(scenario: Scenario, network: Network | None = None,
                      geometry: Geometry | None = None) -> Model:
     """The swa model of ``scenario`` (its time-optimal trace is the high-level plan).
 
-    Raises :class:`traffic.geometry.GeometryError` for a scenario the construction does not support.
+    Raises :class:`traffic.geometry.GeometryError` for a scenario the construction does not support,
+    :class:`CompileError` if the model built fails swa's static checks (:func:`checked`).
     """
     network = network or subdivide(scenario)
     g = geometry or analyse(scenario, network)
@@ -78,7 +108,7 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
         for lane, members in lanes.items()
     )
     events = sorted({e.sync.label for p in (*cars, *points, *controllers) for e in p.edges if e.sync})
-    return Model(
+    return checked(Model(
         name=scenario.name,
         events=tuple(events),
         channels=channels,
@@ -88,7 +118,7 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
             Remaining(tuple(BoundTerm(_total(ls) / speed, f"{car_process(c)}.x") for c, ls in network.routes.items())),
             *_wait_bounds(g, speed, gap),
         ),
-    )
+    ))
 
 
 def point_process(point: str) -> str:
@@ -210,7 +240,7 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
         for k in range(max(1, len(syncs))):
             edges.append(Edge(
                 steps[k], steps[k + 1] if syncs else target,
-                guard=(Atom(x, "==", position),) if k == 0 else (),
+                guard=(Atom(x, "==", position),),
                 sync=syncs[k] if syncs else None,
                 channel_ops=ops if k == 0 else (),
             ))
