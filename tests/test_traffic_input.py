@@ -96,13 +96,21 @@ def test_oversized_literals_are_refused_on_the_text(tmp_path, capsys, command, o
     assert rc == 2 and message in err and LOCATED.match(err)
 
 
-def test_numbers_beyond_the_engine_are_refused_not_answered(tmp_path, capsys):
+@pytest.mark.parametrize("old, new, key", [
+    ("length: 20}", "length: 1e20}", "sections[2].length: 100000000000000000000 makes"),
+    ("length: 20}", "length: 1/99999999999999999989}", "sections[2].length: 1/99999999999999999989 makes"),
+    ("security_distance: 3",
+     "security_distance: 3\n  max_speed: 10\n  nominal_speed: 99999999999999999989/10000000000000000000",
+     "params.nominal_speed: 99999999999999999989/10000000000000000000 makes"),
+])
+def test_numbers_beyond_the_engine_are_refused_naming_the_key(tmp_path, capsys, old, new, key):
     """1e20 is a fine literal, but the plan search's integers would read it as "no bound"."""
-    path = write(tmp_path, MERGE.replace("length: 20}", "length: 1e20}"))
+    assert old in MERGE
+    path = write(tmp_path, MERGE.replace(old, new, 1))
     assert run(capsys, "compile", path)[0] == 0
     for command in ("plan", "solve", "smt"):
         rc, _, err = run(capsys, command, path)
-        assert rc == 2 and "too large or too finely divided for the plan search" in err
+        assert rc == 2 and key in err and "too large or too finely divided for the plan search" in err, err
 
 
 def test_long_roads_within_the_engine_are_planned_exactly_and_refined_quickly(tmp_path, capsys):
@@ -227,3 +235,13 @@ def test_unsupported_scenario_exits_2_in_every_command(tmp_path, capsys):
     for command in COMMANDS:
         rc, _, err = run(capsys, command, path)
         assert rc == 2 and "not supported" in err, command
+
+
+def test_smt_timeout_limits_the_plan_search(tmp_path, capsys):
+    output = tmp_path / "grid.smt2"
+    rc, out, err = run(capsys, "smt", "models/traffic/grid.yaml", "--timeout", "0.3", "-o", str(output))
+    assert rc == 3 and out == "" and not output.exists()
+    assert err == "no plan to refine: the plan search hit --timeout 0.3 s before proving an optimal plan; nothing" \
+                  " written\n"
+    rc, out, _ = run(capsys, "smt", "models/traffic/merge.yaml", "--timeout", "30")
+    assert rc == 0 and "plan time 33" in out and out.endswith("(check-sat)\n")

@@ -5,7 +5,7 @@
   checked by the independent plan checker (:mod:`traffic.plan_check`);
 * ``traffic solve NET.yaml [--json] [--plot FILE.png|.svg] [--animate FILE.gif|.html]``: plan,
   refinement and validation (:mod:`traffic.solve`), pictures (:mod:`traffic.pictures`);
-* ``traffic smt NET.yaml [--horizon N] [-o NET.smt2]``: the refinement problem as SMT-LIB 2
+* ``traffic smt NET.yaml [--horizon N] [--timeout S] [-o NET.smt2]``: the refinement problem as SMT-LIB 2
   (:mod:`traffic.smt`).
 
 Exit codes (docs/design.md): 0 plan found / solved / file written, 1 no collision-free plan or no
@@ -71,6 +71,9 @@ def _parser() -> argparse.ArgumentParser:
     smt.add_argument("scenario", help=SCENARIO_HELP)
     smt.add_argument("--horizon", type=positive_int, metavar="N",
                      help="number of steps (default: the largest useful one)")
+    smt.add_argument("--timeout", type=positive_seconds,
+                     help="seconds for the plan search: exit 3 when it has not proven a plan by then"
+                          " (default: none)")
     smt.add_argument("-o", "--output", help="output file (default: standard output)")
     return parser
 
@@ -161,7 +164,11 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
 
 
 def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
-    plan = find_plan(scenario)
+    plan = find_plan(scenario, timeout=args.timeout)
+    if plan.status == "limit":
+        print(f"no plan to refine: the plan search hit --timeout {args.timeout:g} s before proving an optimal"
+              " plan; nothing written", file=sys.stderr)
+        return plan.exit_code
     if plan.status != "reached":
         print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
         return plan.exit_code

@@ -97,11 +97,30 @@ def _check_engine_range(scenario: Scenario, model: Model) -> None:
     sem = Semantics(model)
     largest = max(sem.max_const, default=0)
     if largest > ENGINE_LIMIT:
+        key, value = _size_culprit(scenario, fine=sem.scale ** 2 > largest)
         raise ScenarioError([Diagnostic(scenario.source, 0, 0,
-                                        f"its numbers are too large or too finely divided for the plan search: with"
-                                        f" the common denominator {sem.scale} of all distances the largest"
-                                        f" becomes {largest:.3e} units (expected at most 2**56); use fewer"
-                                        " decimals or shorter lengths")])
+                                        f"{key}: {value} makes its numbers too large or too finely divided for the"
+                                        f" plan search: with the common denominator {sem.scale} of all distances"
+                                        f" the largest becomes {largest:.3e} units (expected at most 2**56); use"
+                                        " fewer decimals or shorter lengths")])
+
+
+def _size_culprit(scenario: Scenario, fine: bool) -> tuple[str, Fraction]:
+    """The YAML key (docs/traffic.md, "Input format") behind a model beyond :data:`ENGINE_LIMIT`: with
+    ``fine`` (the common denominator is the larger factor) the most finely divided distance, or the
+    nominal speed when dividing by it divides more finely still; else the longest section (or e)."""
+    params = scenario.params
+    distances = {"params.security_distance": params.security_distance,
+                 **{f"sections[{i}].length": sec.length for i, sec in enumerate(scenario.sections)},
+                 **{f"cars[{i}].{end}": getattr(car, end) for i, car in enumerate(scenario.cars)
+                    for end in ("start", "goal")}}
+    if not fine:  # a path position is at most the sum of its sections' lengths
+        key = max((k for k in distances if not k.startswith("cars")), key=lambda k: distances[k])
+        return key, distances[key]
+    key = max(distances, key=lambda k: distances[k].denominator)
+    if params.nominal_speed.numerator > distances[key].denominator:
+        return "params.nominal_speed", params.nominal_speed
+    return key, distances[key]
 
 
 def plan_cars(network: Network, trace: tuple[swa.Step, ...]) -> tuple[CarPlan, ...]:
