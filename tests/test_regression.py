@@ -2,6 +2,8 @@
 
 A model's ``// expect: reached T`` or ``// expect: unreachable`` line is the answer worked out by
 hand from the model's text; every algorithm must give it, through the API and through the CLI.
+A scenario ``plan_*.yaml`` (issue 23: plans the automaton admitted that cannot be driven) has a
+``# expect:`` line: both plan searches give that answer and the plan checker accepts their plans.
 """
 
 from __future__ import annotations
@@ -17,13 +19,17 @@ from in_process import run_command
 from swa import cli
 from swa.check import check
 from swa.parser import load
+from traffic.plan import find_plan
+from traffic.scenario_yaml import load as load_scenario
+from traffic.solve import plan_problems
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = sorted((ROOT / "tests" / "regression").glob("*.swa"))
+PLANS = sorted((ROOT / "tests" / "regression").glob("plan_*.yaml"))
 
 
 def expected(path: Path) -> tuple[str, Fraction | None]:
-    match = re.search(r"^// expect: (reached (\S+)|unreachable)$", path.read_text(), re.MULTILINE)
+    match = re.search(r"^(?://|#) expect: (reached (\S+)|unreachable)$", path.read_text(), re.MULTILINE)
     assert match, f"{path.name} has no '// expect:' line"
     return ("reached", Fraction(match.group(2))) if match.group(2) else ("unreachable", None)
 
@@ -55,3 +61,13 @@ def test_regression_cli(path):
     doc = json.loads(done.stdout)
     assert doc["status"] == status
     assert doc["time"] == (None if time is None else str(time))
+
+
+@pytest.mark.parametrize("path", PLANS, ids=lambda p: p.stem)
+def test_regression_plans(path):
+    status, time = expected(path)
+    scenario = load_scenario(path)
+    for algorithm in ("dfs", "astar"):
+        plan = find_plan(scenario, algorithm=algorithm, timeout=30)
+        assert (plan.status, plan.time, plan.proven_optimal) == (status, time, True), algorithm
+        assert plan_problems(scenario, plan) == [], algorithm

@@ -18,7 +18,9 @@ realisation of a plan as motions (:mod:`traffic.realize`):
   no other section is used (nobody can wait aside). One controller per stretch keeps the two
   directions apart; nobody waits inside a stretch; a car starting inside one holds it.
 * **standing places**: a car waiting to pass point w stands e, 2e, ... before w on the piece
-  that ends at w, never less than e from a point another car uses; ``capacity`` is how many fit.
+  that ends at w, never less than e from a point another car uses and never on the piece's entry
+  point (a car standing there has not left the point its plan says it passed: issue 23);
+  ``capacity`` is how many fit.
 """
 
 from __future__ import annotations
@@ -348,4 +350,7 @@ def _queues(scenario: Scenario, g: Geometry) -> None:
         lower = max([entry_along] + [a + e for a, point in behind[:-1] if len(g.users.get(point, ())) >= 2]
                     + ([e] if entry_along == 0 and len(g.users.get(behind[0][1], ())) >= 2 else []))
         exit_along = entry_along + piece.length
-        g.capacity[lane] = int((exit_along - lower) // e) if exit_along - lower >= e else 0
+        places = int((exit_along - lower) // e) if exit_along - lower >= e else 0
+        if places and lower == entry_along and (exit_along - lower) % e == 0:
+            places -= 1  # the last place would be the entry point itself (module docstring)
+        g.capacity[lane] = places
