@@ -1,0 +1,36 @@
+"""Issue 23: on random small scenarios (traffic/random_networks.py) the automaton admits only plans
+that can be driven: the plan checker (motions included) accepts every plan of DFS and of A*, and
+both prove the same optimum. bench/plan_fuzz.py runs the same check on 1,000 (docs/benchmarks.md)."""
+
+from __future__ import annotations
+
+import pytest
+
+from traffic.geometry import GeometryError
+from traffic.plan import find_plan
+from traffic.random_networks import random_scenarios
+from traffic.solve import plan_problems
+
+COUNT = 200
+SEED = 23
+
+
+@pytest.mark.slow
+def test_every_plan_of_random_small_scenarios_can_be_driven():
+    unsupported = 0
+    answers = set()
+    for scenario in random_scenarios(COUNT, SEED):
+        try:
+            plans = [find_plan(scenario, algorithm=algorithm, timeout=10) for algorithm in ("dfs", "astar")]
+        except GeometryError:  # a scenario the construction refuses (exit 2)
+            unsupported += 1
+            continue
+        for plan in plans:
+            assert plan.status != "limit", scenario.name
+            problems = plan_problems(scenario, plan) if plan.cars else []
+            assert problems == [], (scenario.name, plan.stats.algorithm)
+        dfs, astar = plans
+        assert (dfs.status, dfs.time) == (astar.status, astar.time), scenario.name
+        assert dfs.status == "unreachable" or dfs.proven_optimal and astar.proven_optimal, scenario.name
+        answers.add(plans[0].status)
+    assert unsupported <= COUNT // 20 and answers == {"reached", "unreachable"}
