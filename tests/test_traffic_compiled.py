@@ -11,6 +11,7 @@ import pytest
 
 import swa
 import traffic.compile
+from traffic import random_networks
 from traffic.cli import main
 from traffic.compile import CompileError, checked, compile_scenario
 from traffic.random_instances import random_instances
@@ -18,13 +19,15 @@ from traffic.scenario_yaml import load
 
 SHIPPED = sorted(Path("models/traffic").glob("*.yaml"))
 RANDOM = 200
-"""Random instances (traffic.random_instances), spread over the shipped scenarios."""
+"""Random scenarios: half of them random small networks (traffic.random_networks), half random
+instances (traffic.random_instances) spread over the shipped scenarios."""
 
 
 def random_scenarios() -> list:
     bases = [load(path) for path in SHIPPED]
-    per_base = -(-RANDOM // len(bases))
-    return [s for k, base in enumerate(bases) for s in random_instances(base, per_base, seed=23 + k)][:RANDOM]
+    per_base = -(-RANDOM // 2 // len(bases))
+    instances = [s for k, base in enumerate(bases) for s in random_instances(base, per_base, seed=23 + k)]
+    return random_networks.random_scenarios(RANDOM // 2, seed=23) + instances[:RANDOM // 2]
 
 
 def assert_swa_accepts_its_text(scenario) -> None:
