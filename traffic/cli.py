@@ -5,7 +5,7 @@
   checked by the independent plan checker (:mod:`traffic.plan_check`);
 * ``traffic solve NET.yaml [--json] [--plot FILE.png|.svg] [--animate FILE.gif|.html]``: plan,
   refinement and validation (:mod:`traffic.solve`), pictures (:mod:`traffic.pictures`);
-* ``traffic smt NET.yaml [--horizon N] [-o NET.smt2]``: the refinement problem as SMT-LIB 2
+* ``traffic smt NET.yaml [--horizon N] [--timeout S] [-o NET.smt2]``: the refinement problem as SMT-LIB 2
   (:mod:`traffic.smt`);
 * ``traffic import NET.net.xml --routes ROUTES.rou.xml -o NET.yaml``: a SUMO network as a scenario
   (:mod:`traffic.sumo_import`); ``traffic sumo SOLUTION.json --net NET.net.xml [--fcd FCD.xml]
@@ -14,8 +14,8 @@
 
 Exit codes (docs/design.md): 0 plan found / solved / file written, 1 no collision-free plan or no
 refinement (proven), 2 bad input or usage, 3 a resource limit was hit (the best plan found so far
-is printed, not proven optimal); 70 an internal error, e.g. a plan that fails the independent plan
-checker or a trajectory that fails the validator (a bug).
+is printed, not proven optimal); 70 an internal error, e.g. a compiled model that fails swa's static
+checks, a plan that fails the independent plan checker or a trajectory that fails the validator (a bug).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import sys
 from swa import format_model
 from swa.cli_arguments import HelpFormatter, exact_number, positive_int, positive_seconds
 from swa.console import run_main, search_progress, write_text_atomic
-from traffic.compile import compile_scenario
+from traffic.compile import CompileError, compile_scenario
 from traffic.geometry import GeometryError
 from traffic.params import PARAM_NAMES
 from traffic.plan import find_plan
@@ -78,6 +78,9 @@ def _parser() -> argparse.ArgumentParser:
     smt.add_argument("scenario", help=SCENARIO_HELP)
     smt.add_argument("--horizon", type=positive_int, metavar="N",
                      help="number of steps (default: the largest useful one)")
+    smt.add_argument("--timeout", type=positive_seconds,
+                     help="seconds for the plan search: exit 3 when it has not proven a plan by then"
+                          " (default: none)")
     smt.add_argument("-o", "--output", help="output file (default: standard output)")
     _sumo_parsers(sub)
     return parser
@@ -161,6 +164,10 @@ def _main(argv: list[str] | None) -> int:
     except GeometryError as exc:  # any command: a scenario the construction does not support
         print(f"{args.scenario}: error: {exc}", file=sys.stderr)
         return 2
+    except CompileError as exc:  # any command: the model we built fails swa's static checks (a bug)
+        print(f"{args.scenario}: internal error: the compiled model fails swa's checks:", *exc.diagnostics,
+              sep="\n  ", file=sys.stderr)
+        return 70
 
 
 def _compile(scenario: Scenario, args: argparse.Namespace) -> int:
@@ -227,7 +234,11 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
 
 
 def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
-    plan = find_plan(scenario)
+    plan = find_plan(scenario, timeout=args.timeout)
+    if plan.status == "limit":
+        print(f"no plan to refine: the plan search hit --timeout {args.timeout:g} s before proving an optimal"
+              " plan; nothing written", file=sys.stderr)
+        return plan.exit_code
     if plan.status != "reached":
         print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
         return plan.exit_code
