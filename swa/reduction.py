@@ -13,17 +13,20 @@ reduced system fires only the enabled steps of ``T`` at ``s`` (a *persistent set
 2. every step of ``T`` is *independent* of every edge of every other process: it writes no clock
    they read (guards, invariants) or write, reads no clock they write, and uses none of their
    channels;
-3. no goal state can occur before ``T`` fires: ``P`` is in the goal at another location than
-   ``l``, or neither ``P`` nor any partner of ``T`` is in the goal at all (then the goal does not
-   depend on the steps of ``T``).
+3. ``P`` is in the goal at another location than ``l``: every run to a goal state moves ``P``
+   out of ``l``, so it fires a step of ``T``, and no goal state occurs before it does. (A ``P``
+   that is not in the goal at all is not reduced: a goal can then be reached while ``P`` never
+   moves, and the reduced system, firing only ``T`` — a self-loop of ``P``, say — would never
+   reach it; found by tests/test_strength.py, kept as tests/regression/forced_loop_off_goal.swa.)
 
-**Soundness.** Take any run from ``s`` to a goal state. Until a step of ``T`` fires, time cannot
+**Soundness.** Take any run from ``s`` to a goal state; by condition 3 it fires a step of
+``T``. Until the first one fires, time cannot
 pass, ``P`` and the frozen partners stay where they are, and the other processes' steps
 (``w``) neither change the enabledness of a step of ``T`` (condition 2: no clock, channel or
 location it depends on changes) nor, by the same independence, depend on it. So the run is
 ``w a rest`` with ``a`` in ``T`` enabled at ``s``, and ``a w rest`` is a run too, reaching the
-same states after ``a w`` as after ``w a``, at the same instant; by condition 3 no goal state is
-skipped (a goal state inside ``w`` stays one after ``a``, or cannot exist). By induction on the
+same states after ``a w`` as after ``w a``, at the same instant; no goal state is skipped (none
+exists while ``P`` is at ``l``, condition 3), and the run left after ``a`` is one step shorter. By induction on the
 length of a time-optimal run, the reduced system reaches every goal at the least time of the
 full one. The reduction depends on the state only (no search history), so the searches'
 dominance by time applies unchanged. If ``T`` has no enabled step, nothing is reduced.
@@ -130,7 +133,7 @@ class Reduced:
                         partners.add(q)
             if not all(self._frozen(q, locs, p) for q in partners):
                 continue
-            if g is None and any(q in self.goal for q in partners):
+            if g is None:  # condition 3: only a process the goal needs elsewhere (module docstring)
                 continue
             others = [self.total[o] for o in range(len(locs)) if o != p and o not in partners]
             r_all = w_all = c_all = 0
