@@ -19,11 +19,11 @@ from learn.data.dataset import RESULT_KEYS, generate, instance_seed, verify
 from learn.data.dataset_format import load_dataset, read_records
 from learn.data.workers import check_ray_address
 
-SEED, INSTANCES, TIMEOUT = 3, 3, 300.0
-"""Dataset seed 3: its first instances are all solved (64, 58 and 67 steps at time_step 1) in 1.5
-to 9 s each (2026-12-15, 2 cores beside other jobs), far from the limit even on a loaded machine (a
-timeout there would break the comparison). Three instances: the killed run stops after the first
-and before the last."""
+SEED, INSTANCES, TIMEOUT = 19, 2, 300.0
+"""Dataset seed 19: its first two instances are solved (42 and 61 steps at time_step 1) in 0.5 and
+1.4 CPU-s (2026-12-20; seed 3's first three took 8.6 CPU-s together), far from the limit even on a
+loaded machine (a timeout there would break the comparison). Two instances: the killed run stops
+after the first and before the last."""
 
 
 def result(directory: Path) -> tuple[list[tuple], dict[str, dict[str, bytes]]]:

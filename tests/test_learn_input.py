@@ -249,8 +249,8 @@ def test_experiment_prints_progress(data, tmp_path, capsys, monkeypatch):
 @pytest.mark.slow
 def test_dataset_and_solver_progress_lines(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("LAYERED_PROGRESS_SECONDS", "0")
-    rc, _, err = learn(capsys, "dataset", "--instances", "2", "--out", str(tmp_path / "d"), "--timeout", "20",
-                       "--margin", "1")
+    rc, _, err = learn(capsys, "dataset", "--instances", "2", "--seed", "19", "--out", str(tmp_path / "d"),
+                       "--timeout", "20", "--margin", "1")  # seed 19: two quick instances (tests/test_dataset.py)
     assert rc == 0 and "\r" not in err
     assert re.search(r"learn dataset \S+: 2/2 instances \(100%\)", err)
     from learn.solver_baseline import solver_report

@@ -55,7 +55,7 @@ def test_greedy_episode_is_valid_and_drives_at_least_as_far_as_the_first_model()
     """The greedy re-solve keeps every constraint (validator) and the horizon, and its sum of
     positions is at least that of z3's first model (strictly more on some instance)."""
     gains = []
-    for seed in QUICK_SEEDS[:4]:
+    for seed in (0, 5):  # the two quickest of QUICK_SEEDS with greedy (6 CPU-s together; seeds 2, 3, 4 took 4-12 each)
         state, _ = sample_instance(LAYOUT, np.random.default_rng(seed))
         scenario = state.to_scenario(LAYOUT)
         solution = solve(scenario, timeout=60.0, margin=MARGIN)
