@@ -213,7 +213,7 @@ def test_sumo_command_refuses_what_it_cannot_replay(tmp_path):
     assert done.returncode == 2 and "car w1: positions[4] is not positions[3] + time_step * speeds[3]" in done.stderr
     (tmp_path / "u.json").write_text(json.dumps({**solution, "status": "infeasible"}))
     done = traffic("sumo", "u.json", "--net", SUMO_MODELS / "crossing.net.xml", cwd=tmp_path)
-    assert done.returncode == 2 and "status is 'infeasible' (expected 'solved'" in done.stderr
+    assert done.returncode == 2 and "status is 'infeasible' with no validated trajectory" in done.stderr
 
 
 @pytest.mark.slow

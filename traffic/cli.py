@@ -71,8 +71,11 @@ def _parser() -> argparse.ArgumentParser:
     solve_.add_argument("--animate", metavar="FILE", help="animation on the network (.gif or .html)")
     solve_.add_argument("--algorithm", choices=("dfs", "astar"), default="dfs", help="plan search")
     solve_.add_argument("--timeout", type=positive_seconds,
-                        help="seconds for plan and refinement together: exit 3, with the best plan found"
-                             " (default: none)")
+                        help="seconds for plan and refinement together; the plan search gets at most half:"
+                             " at its limit, the best plan found is refined and validated, exit 3 (default: none)")
+    solve_.add_argument("--max-states", type=positive_int,
+                        help="states of the plan search; at the limit the best plan found is refined and validated,"
+                             " exit 3 (default: none)")
     solve_.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
     smt = sub.add_parser("smt", help="write the refinement problem as SMT-LIB 2", formatter_class=HelpFormatter)
     smt.add_argument("scenario", help=SCENARIO_HELP)
@@ -213,13 +216,13 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
             return 2
     line, show = search_progress(f"traffic solve {scenario.name}", not args.no_progress)
     with line:
-        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
-                         phase=lambda name: line.update(note=name, force=True))
+        solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
+                         progress=show, phase=lambda name: line.update(note=name, force=True), anytime=True)
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)
     sys.stdout.write(json.dumps(to_json(solution), indent=2) + "\n" if args.json else to_text(solution))
-    if solution.status == "solved" and (args.plot or args.animate):
+    if solution.validated and (args.plot or args.animate):
         from traffic import pictures  # matplotlib is slow to import: only when drawing
 
         try:

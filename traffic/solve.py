@@ -4,6 +4,12 @@ What ``traffic solve`` runs (its command line: :mod:`traffic.cli`). Status ``sol
 ``infeasible`` (exit 1: no refinement of the optimal plan within the episode limit), ``timeout``
 (exit 3), ``invalid`` (exit 70: the plan or the trajectory failed its independent checker, a bug).
 The JSON form is a documented contract (docs/traffic.md, "Solve JSON").
+
+*Anytime* (``anytime=True``, what ``traffic solve --timeout`` does): the plan search gets at most
+:data:`PLAN_SHARE` of the time limit, and when it stops at the limit with a plan, that best plan (not
+proven optimal) is checked, refined in the time left and validated like an optimal one. The status
+stays ``timeout`` (exit 3: nothing is proven), with a validated trajectory. Refining a plan that is
+not optimal and failing proves nothing either: that is ``timeout`` too, never ``infeasible``.
 """
 
 from __future__ import annotations
@@ -28,12 +34,16 @@ from traffic.validate import Violation, validate
 
 EXIT = {"solved": EXIT_OK, "infeasible": EXIT_NEGATIVE, "timeout": EXIT_LIMIT, "invalid": EXIT_INTERNAL}
 
+PLAN_SHARE = 0.5
+"""The share of an anytime run's time limit the plan search may take; the refinement gets the rest."""
+
 
 @dataclass(frozen=True)
 class Solution:
     status: str
     """``solved``, ``infeasible``, ``timeout`` or ``invalid`` (see the module docstring); ``refined``
-    only from :func:`plan_and_refine`: a trajectory not yet validated (no exit code)."""
+    only from :func:`plan_and_refine`: a trajectory not yet validated (no exit code). A ``timeout``
+    may carry a validated trajectory of the best plan found (anytime): then :attr:`validated`."""
     scenario: Scenario
     plan: Plan
     refinement: Refinement | None
@@ -51,14 +61,20 @@ class Solution:
     def exit_code(self) -> int:
         return EXIT[self.status]
 
+    @property
+    def validated(self) -> bool:
+        """A trajectory that passed the validator: ``solved``, or ``timeout`` with the best plan's."""
+        return self.status in ("solved", "timeout") and self.trajectory is not None
 
-def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
+
+def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
           margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
-          phase: Callable[[str], None] | None = None) -> Solution:
+          phase: Callable[[str], None] | None = None, anytime: bool = False) -> Solution:
     """The pipeline: :func:`plan_and_refine` (same arguments), then the independent validator on
-    the refined trajectory (status ``solved`` or ``invalid``)."""
-    solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, margin=margin, progress=progress,
-                               phase=phase)
+    the refined trajectory (status ``solved``, or ``timeout`` for the best plan of an anytime run, or
+    ``invalid``)."""
+    solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states, margin=margin,
+                               progress=progress, phase=phase, anytime=anytime)
     if solution.status != "refined":
         return solution
     if phase is not None:
@@ -66,34 +82,38 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     began = time.perf_counter()
     violations = tuple(validate(scenario, solution.trajectory))
     validate_s = time.perf_counter() - began
-    return replace(solution, status="invalid" if violations else "solved", problems=tuple(map(str, violations)),
-                   violations=violations, validate_seconds=validate_s)
+    status = "invalid" if violations else "solved" if solution.plan.proven_optimal else "timeout"
+    return replace(solution, status=status, problems=tuple(map(str, violations)), violations=violations,
+                   validate_seconds=validate_s)
 
 
 def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
-                    margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
-                    phase: Callable[[str], None] | None = None) -> Solution:
+                    max_states: int | None = None, margin: Fraction = Fraction(0),
+                    progress: Callable[[Stats], None] | None = None, phase: Callable[[str], None] | None = None,
+                    anytime: bool = False) -> Solution:
     """The pipeline up to the validator: the plan, its check, its refinement (status ``refined``
     when it has a trajectory, for a caller that validates the trajectory it keeps, e.g. one solved
-    again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together.
+    again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together, ``max_states``
+    bounds the plan search.
     ``progress`` gets the plan search's statistics (``swa.check``), ``phase`` the name of each later
     phase as it starts. On a timeout in the plan search the solution keeps the best plan found
-    (``plan.status`` ``limit``), unrefined."""
+    (``plan.status`` ``limit``): unrefined, or with ``anytime`` refined (the module docstring)."""
     began = time.perf_counter()
-    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
+    plan_timeout = timeout * PLAN_SHARE if anytime and timeout is not None else timeout
+    plan = find_plan(scenario, algorithm=algorithm, timeout=plan_timeout, max_states=max_states, progress=progress)
     plan_s = time.perf_counter() - began
-    if plan.status != "reached":
-        problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
-        status = "invalid" if problems else "timeout" if plan.status == "limit" else "infeasible"
-        return Solution(status, scenario, plan, None, problems, (), plan_s, 0)
-    problems = tuple(plan_problems(scenario, plan))
+    problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
     if problems:
         return Solution("invalid", scenario, plan, None, problems, (), plan_s, 0)
+    best_at_limit = anytime and plan.status == "limit" and bool(plan.cars)
+    if plan.status != "reached" and not best_at_limit:
+        return Solution("timeout" if plan.status == "limit" else "infeasible", scenario, plan, None, (), (), plan_s, 0)
     left = None if timeout is None else max(0.001, timeout - plan_s)
     if phase is not None:
-        phase(f"plan found ({plan.stats.states_explored} states); refining with z3")
+        found = "best plan at the limit" if best_at_limit else "plan found"
+        phase(f"{found} ({plan.stats.states_explored} states); refining with z3")
     refinement = refine(scenario, plan, margin=margin, timeout=left)
-    status = "refined" if refinement.trajectory is not None else refinement.status
+    status = "refined" if refinement.trajectory is not None else "timeout" if best_at_limit else refinement.status
     return Solution(status, scenario, plan, refinement, (), (), plan_s, 0)
 
 
@@ -147,7 +167,7 @@ def to_json(solution: Solution) -> dict[str, Any]:
             }
             for car in sc.cars
         ],
-        "valid": solution.status == "solved",
+        "valid": solution.validated,
         "problems": list(solution.problems),
         "stats": {
             "plan_seconds": round(solution.plan_seconds, 6),
@@ -179,16 +199,18 @@ def to_text(solution: Solution) -> str:
     if ref is not None:
         tried = ", ".join(f"{a.horizon}:{a.result}" for a in ref.attempts)
         timing += f", {ref.encode_seconds + ref.solve_seconds:.2f} s refinement (horizons {tried})"
-    if traj is None or solution.status != "solved":
+    if not solution.validated:
         what = {"infeasible": "no refinement of the optimal plan within the episode limit",
                 "timeout": "time limit hit", "invalid": "INTERNAL ERROR: a check failed"}[solution.status]
         text = f"{solution.status}: {what}; {plan}; {timing}\n"
         if solution.plan.status == "limit" and solution.plan.cars:
-            text += "the best plan found before the limit, unrefined:\n" + plan_text(solution.plan)
+            refined = "unrefined" if traj is None else "its trajectory failed the validator"
+            text += f"the best plan found before the limit ({refined}):\n" + plan_text(solution.plan)
         return text
     tolerance = "dropped" if ref.tolerance is None else _num(ref.tolerance)
+    verdict = "solved" if solution.status == "solved" else "timeout: the best plan found, refined"
     lines = [
-        f"solved: {traj.steps} steps of {_num(traj.time_step)} ({_num(traj.steps * traj.time_step)} time units);"
+        f"{verdict}: {traj.steps} steps of {_num(traj.time_step)} ({_num(traj.steps * traj.time_step)} time units);"
         f" {plan}; timing tolerance {tolerance}; {timing}",
         "validated: rules of section 2 at every instant, speed and acceleration bounds, initial state, goals",
         "position (speed) of each car per step; a car at its goal has left the road (--)",

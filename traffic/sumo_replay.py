@@ -87,9 +87,11 @@ class Replay:
 
 
 def replay(solution: dict[str, Any], net_path: str | Path, fcd: str | Path | None = None) -> Replay:
-    """Drive ``solution`` (the JSON of ``traffic solve --json``, status ``solved``) on the network."""
-    if solution.get("status") != "solved":
-        raise SumoError(f"the solution's status is {solution.get('status')!r} (expected 'solved': a trajectory)")
+    """Drive ``solution`` (the JSON of ``traffic solve --json`` with a validated trajectory: ``valid``
+    true, status ``solved``, or ``timeout`` for the best plan of a run with ``--timeout``) on the network."""
+    if solution.get("valid") is not True or solution.get("status") not in ("solved", "timeout"):
+        raise SumoError(f"the solution's status is {solution.get('status')!r} with no validated trajectory"
+                        " (expected \"valid\": true)")
     params = {key: Fraction(value) for key, value in solution["parameters"].items() if key != "timing_tolerance"
               and value is not None}
     cars = _cars(solution, edge_table(read_net(net_path)), net_path, params["time_step"])
