@@ -60,7 +60,7 @@ from learn.algo.config import Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import load_torch_policy
 from learn.algo.train import CHECKPOINT_FILE, Trainer
-from learn.data.dataset import append_record, open_dataset_dir, solve_state_task
+from learn.data.dataset import BUDGET, append_record, open_dataset_dir, solve_state_task
 from learn.data.dataset import summarize as summarize_records
 from learn.data.dataset_format import (
     DatasetError,
@@ -97,6 +97,7 @@ class Settings:
     before: tuple[int, ...]
     sample: int
     timeout: float
+    """CPU seconds of the solver per label (``learn.data.solver.solve_state``)."""
     margin: str
     episodes: str
     """Which solver solution becomes a label's episode (``learn.data.solver.EPISODES``)."""
@@ -108,7 +109,7 @@ class Settings:
     """The learn.algo.config.Config of every round's training (its dataset is OUT/data)."""
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self) | {"before": list(self.before), "command": "learn dagger"}
+        return asdict(self) | {"before": list(self.before), "budget": BUDGET, "command": "learn dagger"}
 
 
 def rollout_seed(seed: int, round_: int, index: int) -> int:
@@ -265,7 +266,8 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
     """Solve the planned states into the dataset directory ``directory`` (label j gets index
     ``first_index + j``); continues where a killed run stopped. Returns the labels' summary."""
     config = {"generator": "learn.dagger labels", "first_index": first_index, "states": len(planned),
-              "timeout_seconds": settings.timeout, "margin": settings.margin, "episodes": settings.episodes,
+              "timeout_seconds": settings.timeout, "budget": BUDGET, "margin": settings.margin,
+              "episodes": settings.episodes,
               "scenario": settings.scenario}
     path = directory / "config.json"
     if path.exists() and _with_episodes(_load(path)) == config:  # labelling begun before --episodes

@@ -76,6 +76,7 @@ def check(
     reduce: bool = True,
     clock_dominance: bool = True,
     measure_memory: bool = False,
+    clock: Callable[[], float] = time.perf_counter,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
 
@@ -87,6 +88,8 @@ def check(
     :mod:`swa.reduction`) and ``clock_dominance=False`` (time dominance only, :mod:`swa.dominance`)
     give the plain reference search the strong one is cross-checked against. ``measure_memory``
     fills ``stats.store_bytes`` (dfs, astar; a walk over every stored state at the end).
+    ``clock`` measures ``timeout`` and ``stats.seconds``: wall-clock seconds by default,
+    ``time.thread_time`` for CPU seconds of the calling thread (:class:`swa.search.Limits`).
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -106,7 +109,7 @@ def check(
         if progress is not None:
             progress(Stats(algorithm, c.explored, c.stored, seconds))
 
-    limits = Limits(timeout, max_states, report)  # the time limit counts compiling and bounds too
+    limits = Limits(timeout, max_states, report, clock)  # the time limit counts compiling and bounds too
     sem = Semantics(model)
     cgoal = sem.compile_goal(goal)
     explore = Reduced(sem, cgoal) if reduce else sem
@@ -119,7 +122,7 @@ def check(
         search = dfs if algorithm == "dfs" else astar
         store = store_for(sem, cgoal, clock_dominance)
         found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store)
-    stats = Stats(algorithm, counters.explored, counters.stored, time.perf_counter() - limits.start,
+    stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.__dict__) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()
     if found.time is not None:

@@ -49,14 +49,19 @@ class Limits:
 
     :meth:`tick` is called for every state expanded *and every successor generated*, so the
     clock is read (every 16 calls) even inside the expansion of one state with a huge successor
-    set: the time limit holds whatever the width of the model.
+    set: the time limit holds whatever the width of the model. ``clock`` (seconds) measures the
+    time limit, the progress interval and :meth:`elapsed`: wall-clock time by default, or e.g.
+    ``time.thread_time`` for a limit in CPU seconds of the searching thread (one that does not
+    depend on the machine's load).
     """
 
     CLOCK_EVERY = 16
 
     def __init__(self, timeout: float | None, max_states: int | None,
-                 progress: Callable[[Counters, float], None] | None) -> None:
-        self.start = time.perf_counter()
+                 progress: Callable[[Counters, float], None] | None,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        self.clock = clock
+        self.start = clock()
         self.deadline = None if timeout is None else self.start + timeout
         self.max_states = max_states
         self.progress = progress
@@ -70,12 +75,16 @@ class Limits:
         self.calls += 1
         if self.calls % self.CLOCK_EVERY:
             return
-        now = time.perf_counter()
+        now = self.clock()
         if self.progress is not None and now >= self.next_progress:
             self.progress(c, now - self.start)
             self.next_progress = now + 0.5
         if self.deadline is not None and now >= self.deadline:
             raise LimitReached("timeout")
+
+    def elapsed(self) -> float:
+        """Seconds of :attr:`clock` since the limits were set."""
+        return self.clock() - self.start
 
 
 def _path(parents: dict, key: State) -> tuple[Action, ...]:

@@ -1,6 +1,7 @@
 """learn.data.workers.run_local: a worker is killed only when it overruns its limit, never when its
 result is already waiting while the caller was busy with another one (regression: such a result
-was recorded as a killed timeout); workers start with the caller's modules already loaded
+was recorded as a killed timeout); a worker is ended at its CPU limit, and one that waits at the
+wall-clock backstop; workers start with the caller's modules already loaded
 (regression: each re-imported them). A Ray address where no Ray server answers is refused within
 RAY_CONNECT_SECONDS, exit 2 (regression: ``learn dataset --ray nonsense:1`` hung)."""
 
@@ -19,7 +20,15 @@ import pytest
 
 from learn.cli import main
 from learn.data import workers
-from learn.data.workers import GRACE_SECONDS, RAY_CONNECT_SECONDS, RayUnreachable, check_ray_address, run_local
+from learn.data.workers import (
+    CPU_KILLED,
+    GRACE_SECONDS,
+    RAY_CONNECT_SECONDS,
+    WALL_KILLED,
+    RayUnreachable,
+    check_ray_address,
+    run_local,
+)
 
 
 def sleep_task(index: int, seed: int, seconds: float) -> dict:
@@ -41,13 +50,32 @@ def test_a_finished_result_is_kept_while_the_caller_is_busy():
     assert [(r["index"], r["status"], r.get("detail")) for r in out] == [(0, "solved", None), (1, "solved", None)]
 
 
-def test_an_overrunning_worker_is_still_killed(monkeypatch):
+def burn_task(index: int, seed: int, seconds: float) -> dict:
+    """A task of ``seconds`` CPU seconds."""
+    end = time.process_time() + seconds
+    while time.process_time() < end:
+        pass
+    return {"record": {"index": index, "seed": seed, "status": "solved", "steps": 1, "seconds": seconds},
+            "arrays": None}
+
+
+def test_a_waiting_worker_is_killed_by_the_wall_clock_backstop(monkeypatch):
     monkeypatch.setattr(workers, "GRACE_SECONDS", 0.2)
+    monkeypatch.setattr(workers, "WALL_FACTOR", 1.0)
     list(run_local([(1, 0, 0.0)], 1, 30.0, sleep_task))  # the fork server started (its imports are not timed)
     began = time.monotonic()
     out = [m["record"] for m in run_local([(0, 7, 30.0)], 1, 0.3, sleep_task)]
-    assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", "killed")]
+    assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", WALL_KILLED)]
     assert time.monotonic() - began < 10
+
+
+def test_a_computing_worker_is_ended_at_its_cpu_limit(monkeypatch):
+    """The limit is CPU seconds (learn's budgets do not depend on the load): the kernel ends the
+    worker after timeout + GRACE_SECONDS CPU seconds (rounded up to a whole second)."""
+    monkeypatch.setattr(workers, "GRACE_SECONDS", 0.2)
+    out = [m["record"] for m in run_local([(0, 7, 30.0)], 1, 0.3, burn_task)]
+    assert [(r["index"], r["seed"], r["status"], r["detail"]) for r in out] == [(0, 7, "timeout", CPU_KILLED)]
+    assert out[0]["seconds"] < 10
 
 
 PROBE = '''

@@ -73,3 +73,14 @@ def test_api_refuses_max_states_that_is_not_a_positive_integer(bad):
 def test_api_refuses_bfs_with_optimal():
     with pytest.raises(ValueError, match="optimal"):
         check(wide_model(2), optimal=True, algorithm="bfs")
+
+
+def test_the_time_limit_reads_the_given_clock():
+    """``clock`` measures the limit (learn gives ``time.thread_time``: CPU seconds): a clock that
+    advances one second per reading stops a search that otherwise finishes at once."""
+    model = wide_model(6)
+    assert check(model, algorithm="dfs", optimal=True, timeout=3.0).status == "reached"
+    readings = iter(range(10**6))
+    result = check(model, algorithm="dfs", optimal=True, timeout=3.0, clock=lambda: float(next(readings)))
+    assert result.status == "limit" and result.limit == "timeout"
+    assert result.stats.seconds == 4.0  # start 0; the limit seen at 3; stats read the clock once more

@@ -2,6 +2,7 @@
 solved again clear of boundaries; the only owner of the SMT problem (learn gives it values)."""
 
 import ast
+import time
 from dataclasses import replace
 from fractions import Fraction as F
 from pathlib import Path
@@ -13,6 +14,7 @@ from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.refine import OBJECTIVES, car_tasks, encode, refine, refine_with_clearance, tolerances
 from traffic.refine.bounds import lower_bound, min_steps
+from traffic.refine.deadline import Deadline, bounded
 from traffic.scenario_yaml import load, parse
 from traffic.validate import validate
 
@@ -164,6 +166,31 @@ def test_margin_is_kept_on_top_of_the_security_distance():
 def test_timeout_is_reported():
     scenario = load("models/traffic/merge.yaml")
     assert refine(scenario, find_plan(scenario), timeout=0).status == "timeout"
+    assert refine(scenario, find_plan(scenario, cpu_time=True), timeout=0, cpu_time=True).status == "timeout"
+
+
+def pigeonhole(holes: int) -> z3.Solver:
+    """holes + 1 pigeons in ``holes`` holes: unsat, and hard for z3 from about 10 holes."""
+    solver = z3.Solver()
+    p = [[z3.Bool(f"p{i}_{j}") for j in range(holes)] for i in range(holes + 1)]
+    solver.add([z3.Or(row) for row in p])
+    solver.add([z3.Or(z3.Not(p[i][j]), z3.Not(p[k][j])) for j in range(holes) for i in range(holes + 1)
+                for k in range(i + 1, holes + 1)])
+    return solver
+
+
+def test_a_cpu_deadline_interrupts_z3_mid_check():
+    """learn's budgets are CPU seconds of the solving thread; z3's own timeout is wall-clock, so
+    traffic.refine.deadline interrupts the check from a watchdog on the thread's CPU clock."""
+    solver = pigeonhole(11)
+    began = time.thread_time()
+    with bounded(solver, Deadline.after(0.2, cpu=True)):
+        verdict = solver.check()
+    used = time.thread_time() - began
+    assert verdict == z3.unknown and solver.reason_unknown() == "interrupted"
+    assert 0.2 <= used < 1.0, used
+    with bounded(solver, Deadline.after(60, cpu=True)):  # no interrupt left over for the next check
+        assert pigeonhole(4).check() == z3.unsat
 
 
 @pytest.mark.parametrize("name", ["crossing", "merge"])

@@ -13,6 +13,7 @@ import z3
 from traffic.plan import find_plan
 from traffic.refine import car_tasks, encode, refine, trajectory_of, widest
 from traffic.refine.checks import check_horizon
+from traffic.refine.deadline import Deadline
 from traffic.refine.objectives import RESOLUTION
 from traffic.refine.terms import SLACK
 from traffic.scenario_yaml import load
@@ -102,7 +103,7 @@ def test_a_passed_deadline_returns_the_given_model():
     solver.from_string(enc.script())
     assert check_horizon(solver, enc, k, None).result == "sat"
     first = solver.model()
-    cut = widest(solver, enc, k, first, deadline=0.0)
+    cut = widest(solver, enc, k, first, deadline=Deadline.after(0.0, cpu=True))
     assert cut.model is first and cut.bound is None and [a.result for a in cut.attempts] == ["unknown"]
     assert cut.slack == first.eval(z3.Real(SLACK), model_completion=True).as_fraction()
 

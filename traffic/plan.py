@@ -6,6 +6,7 @@ contract (docs/traffic.md, "Plan JSON").
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from fractions import Fraction
@@ -75,16 +76,18 @@ be read as infinite. A scenario beyond it is refused (:class:`ScenarioError`) ra
 
 def find_plan(
     scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
-    progress: Callable[[Stats], None] | None = None,
+    progress: Callable[[Stats], None] | None = None, cpu_time: bool = False,
 ) -> Plan:
     """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*. On a limit the plan
-    is the best one found so far (``status`` ``limit``, not proven optimal), or none."""
+    is the best one found so far (``status`` ``limit``, not proven optimal), or none. ``timeout``:
+    wall-clock seconds, or CPU seconds of the calling thread with ``cpu_time`` (``time.thread_time``:
+    the search's ``clock``, :class:`swa.search.Limits`)."""
     network = subdivide(scenario)
     geometry = analyse(scenario, network)
     model = compile_scenario(scenario, network, geometry)
     _check_engine_range(scenario, model)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
-                       progress=progress)
+                       progress=progress, clock=time.thread_time if cpu_time else time.perf_counter)
     cars = plan_cars(network, result.trace) if result.time is not None else ()
     if cars:
         params = scenario.params

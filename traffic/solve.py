@@ -22,6 +22,7 @@ from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
 from traffic.plan_check import check_plan
 from traffic.refine import Refinement, refine
+from traffic.refine.deadline import Deadline
 from traffic.scenario import Scenario
 from traffic.trajectory import Trajectory
 from traffic.validate import Violation, validate
@@ -72,15 +73,17 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
 
 def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
                     margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
-                    phase: Callable[[str], None] | None = None) -> Solution:
+                    phase: Callable[[str], None] | None = None, cpu_time: bool = False) -> Solution:
     """The pipeline up to the validator: the plan, its check, its refinement (status ``refined``
     when it has a trajectory, for a caller that validates the trajectory it keeps, e.g. one solved
-    again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together.
+    again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together:
+    wall-clock seconds, or CPU seconds of the calling thread with ``cpu_time``
+    (:mod:`traffic.refine.deadline`).
     ``progress`` gets the plan search's statistics (``swa.check``), ``phase`` the name of each later
     phase as it starts. On a timeout in the plan search the solution keeps the best plan found
     (``plan.status`` ``limit``), unrefined."""
-    began = time.perf_counter()
-    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
+    began, deadline = time.perf_counter(), Deadline.after(timeout, cpu_time)
+    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress, cpu_time=cpu_time)
     plan_s = time.perf_counter() - began
     if plan.status != "reached":
         problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
@@ -89,10 +92,10 @@ def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: floa
     problems = tuple(plan_problems(scenario, plan))
     if problems:
         return Solution("invalid", scenario, plan, None, problems, (), plan_s, 0)
-    left = None if timeout is None else max(0.001, timeout - plan_s)
+    left = None if deadline is None else max(0.001, deadline.left())
     if phase is not None:
         phase(f"plan found ({plan.stats.states_explored} states); refining with z3")
-    refinement = refine(scenario, plan, margin=margin, timeout=left)
+    refinement = refine(scenario, plan, margin=margin, timeout=left, cpu_time=cpu_time)
     status = "refined" if refinement.trajectory is not None else refinement.status
     return Solution(status, scenario, plan, refinement, (), (), plan_s, 0)
 

@@ -41,7 +41,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="label the states this many steps before each failure (comma-separated)")
     p.add_argument("--sample", type=nonnegative_int, default=10,
                    help="also label this many visited states drawn uniformly")
-    p.add_argument("--timeout", type=positive_seconds, default=20.0, help="solver seconds per state")
+    p.add_argument("--timeout", type=positive_seconds, default=20.0,
+                   help="CPU seconds of the solver per state (its worker's solving thread; load-independent)")
     p.add_argument("--workers", type=positive_int, default=1, help="local solver processes")
     p.add_argument("--ray", metavar="ADDRESS", type=ray_address, help=f"solve as Ray tasks on ADDRESS: {RAY_HELP}")
     p.add_argument("--margin", type=exact_margin, default=MARGIN, help="added to the security distance of the labels")

@@ -20,7 +20,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", help="dataset directory (created, or continued when it exists)")
     p.add_argument("--workers", type=positive_int, default=1, help="local worker processes")
     p.add_argument("--ray", metavar="ADDRESS", type=ray_address, help=f"run as Ray tasks on ADDRESS: {RAY_HELP}")
-    p.add_argument("--timeout", type=positive_seconds, default=60.0, help="seconds per instance")
+    p.add_argument("--timeout", type=positive_seconds, default=60.0,
+                   help="CPU seconds of the solver per instance (its worker's solving thread; load-independent)")
     p.add_argument("--seed", type=seed_number, default=0, help="dataset seed (instance seeds derive from it)")
     p.add_argument("--margin", type=exact_margin, default=MARGIN,
                    help="added to the security distance of the episodes, e.g. 1 or 3/2")

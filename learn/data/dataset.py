@@ -39,6 +39,11 @@ from learn.mdp.layout import Layout, resolve_layout
 from swa.console import Progress, write_bytes_atomic
 from traffic.params import PARAM_NAMES
 
+BUDGET = "cpu"
+"""The kind of the solver's limit ``timeout_seconds`` in a dataset's config (docs/dataset-format.md):
+``cpu``, CPU seconds of the worker's solving thread (:func:`learn.data.solver.solve_state`); a
+config without the key was made with wall-clock seconds (``wall``, before issue 24)."""
+
 RESULT_KEYS = ("index", "seed", "status", "steps")
 """The record keys that define a dataset's result (``seconds`` are measurements)."""
 
@@ -73,7 +78,7 @@ def solve_state_task(index: int, seed: int, state: dict[str, list], timeout: flo
 def _result(index: int, seed: int, outcome) -> dict[str, Any]:
     episode = outcome.episode
     record = {"index": index, "seed": seed, "status": outcome.status, "seconds": round(outcome.seconds, 6),
-              "steps": None if episode is None else len(episode)}
+              "cpu_seconds": round(outcome.cpu_seconds, 6), "steps": None if episode is None else len(episode)}
     if outcome.detail:
         record["detail"] = outcome.detail
     return {"record": record, "arrays": None if episode is None else episode_arrays(episode)}
@@ -104,7 +109,7 @@ def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
     # "generator" is compared on resume: it keeps the name the module had when datasets were first made.
     params = _layout(scenario).scenario.params
     return {"generator": "learn.dataset (traffic.solve: plan + refinement + validation; learn.solver)",
-            "instances": instances, "seed": seed, "timeout_seconds": timeout, "margin": str(margin),
+            "instances": instances, "seed": seed, "timeout_seconds": timeout, "budget": BUDGET, "margin": str(margin),
             "episodes": episodes,
             "parameters": {name: str(getattr(params, name)) for name in PARAM_NAMES},
             "scenario": scenario, "instance_seed": "SeedSequence([seed, index]).generate_state(1, uint32)[0]"}

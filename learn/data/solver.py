@@ -71,13 +71,20 @@ validator rejected a trajectory: a bug, never expected."""
 class Outcome:
     status: str
     seconds: float
+    """Wall-clock seconds of the whole solve (a measurement: depends on the machine's load)."""
     episode: Episode | None
     detail: str = ""
+    cpu_seconds: float | None = None
+    """CPU seconds of the solving thread that the budget counted (plan search, refinement, robust
+    solve): the same solve within any budget of at least this many CPU seconds gives the same
+    outcome (docs/dataset.md, "Budgets"); the validation and the env replay after it are not counted."""
 
 
 def solve_state(state: InitialState, timeout: float, layout: Layout | None = None,
                 margin: Fraction = MARGIN, episodes: str = "first") -> Outcome:
-    """Solve one initial state within ``timeout`` seconds (cooperative limits of plan and z3).
+    """Solve one initial state within ``timeout`` CPU seconds of the calling thread (cooperative
+    limits of the plan search and z3: ``traffic.refine.deadline``; a budget that does not depend on
+    the machine's load).
 
     ``margin`` (at least ``MARGIN``) is added to the security distance; a larger one gives
     episodes with room for a policy's small errors (docs/dataset.md, "Safety margin"). Positions
@@ -86,23 +93,27 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     if margin < MARGIN:
         raise ValueError(f"margin {margin} is below the float-safety margin {MARGIN}")
     layout = resolve_layout(layout)
-    began = time.perf_counter()
+    began, cpu_began = time.perf_counter(), time.thread_time()
     scenario = state.to_scenario(layout)
-    solution = plan_and_refine(scenario, timeout=timeout, margin=margin)
+    solution = plan_and_refine(scenario, timeout=timeout, margin=margin, cpu_time=True)
     if solution.status != "refined":
-        return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution))
-    left = max(0.001, timeout - (time.perf_counter() - began))
+        return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution),
+                       time.thread_time() - cpu_began)
+    left = max(0.001, timeout - (time.thread_time() - cpu_began))
     trajectory, verdict = robust_resolve(scenario, solution, layout, margin, left, episodes)
+    cpu_seconds = time.thread_time() - cpu_began
     if trajectory is None:
-        return Outcome("timeout" if verdict == "unknown" else "fragile", time.perf_counter() - began, None)
+        return Outcome("timeout" if verdict == "unknown" else "fragile", time.perf_counter() - began, None,
+                       cpu_seconds=cpu_seconds)
     violations = validate(scenario, trajectory)
     if violations:
-        return Outcome("invalid", time.perf_counter() - began, None, str(violations[0]))
+        return Outcome("invalid", time.perf_counter() - began, None, str(violations[0]), cpu_seconds)
     episode = episode_from_speeds(state, speed_matrix(layout, trajectory), layout)
     if not episode.success or len(episode) != trajectory.steps:
         return Outcome("fragile", time.perf_counter() - began, None,
-                       f"env replay: success={episode.success}, {len(episode)} steps, refined {trajectory.steps}")
-    return Outcome("solved", time.perf_counter() - began, episode)
+                       f"env replay: success={episode.success}, {len(episode)} steps, refined {trajectory.steps}",
+                       cpu_seconds)
+    return Outcome("solved", time.perf_counter() - began, episode, cpu_seconds=cpu_seconds)
 
 
 def _phase(solution) -> str:
@@ -146,7 +157,8 @@ def robust_resolve(scenario: Scenario, solution, layout: Layout, margin: Fractio
     imitate (docs/dataset.md, "Greedy episodes"); ``slack``, the encoding with a slack variable (up
     to the security distance) and, of the solutions at that horizon, the one with the largest
     slack, i.e. every gap from step 2 on as far above the security distance plus ``margin`` as the
-    horizon allows (the best found when the time runs out; docs/dataset.md, "Slack episodes")."""
+    horizon allows (the best found when the time runs out; docs/dataset.md, "Slack episodes").
+    ``timeout``: CPU seconds of the calling thread."""
     return refine_with_clearance(scenario, solution.plan, solution.refinement, margin=margin,
                                  boundaries=boundaries(layout, scenario), clearance=MARGIN,
-                                 extra_steps=ROBUST_EXTRA_STEPS, objective=episodes, timeout=timeout)
+                                 extra_steps=ROBUST_EXTRA_STEPS, objective=episodes, timeout=timeout, cpu_time=True)

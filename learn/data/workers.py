@@ -2,10 +2,13 @@
 
 A *task* is a tuple whose first two items are an instance's index and reset seed; its function
 (``learn.data.dataset.solve_task`` or ``solve_state_task``) returns ``{"record": ..., "arrays": ...}``
-(docs/dataset-format.md). :func:`run_local` runs each task in a fresh process and kills one that
-overruns its limit by :data:`GRACE_SECONDS`; :func:`run_ray` runs the same tasks as Ray tasks. Both
-yield the results in completion order, a killed task as a ``timeout`` record with ``detail:
-"killed"``. ``learn dataset``, ``learn eval --solver`` and ``learn dagger`` use them.
+(docs/dataset-format.md). :func:`run_local` runs each task in a fresh process and ends one that
+overruns its limit (CPU seconds) by :data:`GRACE_SECONDS` CPU seconds (the kernel's ``RLIMIT_CPU``,
+which a loaded machine does not bring forward), or that runs :data:`WALL_FACTOR` times as many
+wall-clock seconds; :func:`run_ray` runs the same tasks as Ray tasks, with the same limits. Both
+yield the results in completion order, an ended task as a ``timeout`` record with ``detail``
+:data:`CPU_KILLED` or :data:`WALL_KILLED`. ``learn dataset``, ``learn eval --solver`` and ``learn
+dagger`` use them.
 
 A Ray address (:func:`ray_endpoint`) is ``local`` (a new local instance), ``auto`` (Ray's own lookup:
 ``RAY_ADDRESS``, else the cluster ``ray start`` started here), ``HOST:PORT`` (a cluster's head) or
@@ -18,9 +21,12 @@ and never answers.
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import re
+import resource
+import signal
 import socket
 import sys
 import threading
@@ -31,8 +37,14 @@ from multiprocessing.connection import Connection, wait
 from typing import Any
 
 GRACE_SECONDS = 2.0
-"""A worker still busy this long after its instance's limit is killed (the limit itself is
-enforced cooperatively by the plan search and z3; the kill catches whatever overruns it)."""
+"""A worker process that has used this many CPU seconds more than its instance's limit is killed
+(the limit itself, in CPU seconds of the solving thread, is enforced cooperatively by the plan
+search and z3: learn.data.solver; the kill, the kernel's ``RLIMIT_CPU``, catches whatever overruns it)."""
+
+WALL_FACTOR = 10.0
+"""A worker still running after this many times its limit plus :data:`GRACE_SECONDS` in wall-clock
+seconds is killed too: a backstop for one that waits without computing, far enough that a loaded
+machine (which stretches the wall-clock time of a CPU budget) does not reach it."""
 
 RAY_CONNECT_SECONDS = 10.0
 """A Ray address's host must resolve and answer the opening of a gRPC connection within this many seconds."""
@@ -49,9 +61,29 @@ class RayUnreachable(ValueError):
     """A Ray address where nothing answers (the message names it)."""
 
 
-def _timed_out(index: int, seed: int, seconds: float) -> dict[str, Any]:
+def _timed_out(index: int, seed: int, seconds: float, detail: str) -> dict[str, Any]:
     return {"record": {"index": index, "seed": seed, "status": "timeout", "seconds": round(seconds, 6),
-                       "steps": None, "detail": "killed"}, "arrays": None}
+                       "cpu_seconds": None, "steps": None, "detail": detail}, "arrays": None}
+
+
+CPU_KILLED = "killed: over its CPU limit"
+WALL_KILLED = "killed: over the wall-clock backstop"
+
+
+def _limit_cpu(seconds: float) -> None:
+    """Let the kernel end this process (SIGXCPU) once it has used ``seconds`` more CPU seconds; no core file."""
+    soft = math.ceil(time.process_time() + seconds)
+    _, hard = resource.getrlimit(resource.RLIMIT_CPU)
+    if hard != resource.RLIM_INFINITY:
+        soft = min(soft, hard - 1)
+    resource.setrlimit(resource.RLIMIT_CPU, (soft, soft + 1))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, resource.getrlimit(resource.RLIMIT_CORE)[1]))
+
+
+def _cpu_limited(cpu_limit: float, function: Task, *task: Any) -> dict[str, Any]:
+    """``function(*task)`` in a process that the kernel ends after ``cpu_limit`` more CPU seconds."""
+    _limit_cpu(cpu_limit)
+    return function(*task)
 
 
 # --- local workers: a fresh process per instance, killed on overrun -------------------------------
@@ -73,38 +105,45 @@ def _loaded_modules() -> list[str]:
             if name not in ("__main__", "__mp_main__") and getattr(module, "__spec__", None) is not None]
 
 
-def _run_one(conn: Connection, task: tuple, function: Task) -> None:
+def _run_one(conn: Connection, task: tuple, function: Task, cpu_limit: float) -> None:
     try:
-        conn.send(function(*task))
+        conn.send(_cpu_limited(cpu_limit, function, *task))
     except BrokenPipeError:  # the parent is gone (killed): stop quietly
         pass
 
 
 def run_local(tasks: Iterable[tuple], workers: int, timeout: float, function: Task) -> Iterable[dict[str, Any]]:
-    """Results of ``function(*task)`` in completion order, ``workers`` processes at once."""
+    """Results of ``function(*task)`` in completion order, ``workers`` processes at once; ``timeout``
+    (CPU seconds) is each task's limit: its process is ended after ``timeout + GRACE_SECONDS`` CPU
+    seconds, or that many wall-clock seconds times ``WALL_FACTOR``."""
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(_loaded_modules())  # this module and the function's among them
     pending = deque(tasks)
     running: dict[Connection, tuple[Any, tuple, float]] = {}
+    cpu_limit = timeout + GRACE_SECONDS
+    wall_limit = WALL_FACTOR * cpu_limit
     try:
         while pending or running:
             while pending and len(running) < workers:
                 task = pending.popleft()
                 conn, child = ctx.Pipe(duplex=False)
-                process = ctx.Process(target=_run_one, args=(child, task, function), daemon=True)
+                process = ctx.Process(target=_run_one, args=(child, task, function, cpu_limit), daemon=True)
                 process.start()
                 child.close()
                 running[conn] = (process, task, time.monotonic())
-            deadline = min(started for _, _, started in running.values()) + timeout + GRACE_SECONDS
+            deadline = min(started for _, _, started in running.values()) + wall_limit
             for conn in wait(list(running), timeout=max(0.0, deadline - time.monotonic())):
                 process, task, started = running.pop(conn)
                 try:
                     message = conn.recv()
-                except EOFError:  # the process died (out of memory, a signal): recorded, not retried
-                    message = {"record": {"index": task[0], "seed": task[1], "status": "invalid", "steps": None,
-                                          "seconds": round(time.monotonic() - started, 6),
-                                          "detail": f"worker died (exit code {process.exitcode})"},
-                               "arrays": None}
+                except EOFError:  # the process died (its CPU limit, out of memory, a signal): not retried
+                    process.join()
+                    message = (_timed_out(task[0], task[1], time.monotonic() - started, CPU_KILLED)
+                               if process.exitcode == -signal.SIGXCPU else
+                               {"record": {"index": task[0], "seed": task[1], "status": "invalid", "steps": None,
+                                           "seconds": round(time.monotonic() - started, 6), "cpu_seconds": None,
+                                           "detail": f"worker died (exit code {process.exitcode})"},
+                                "arrays": None})
                 finally:
                     process.join()
                     conn.close()
@@ -112,12 +151,12 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float, function: Ta
             now = time.monotonic()
             for conn, (process, task, started) in list(running.items()):
                 # a result already in the pipe (sent while the caller handled another) is kept
-                if now > started + timeout + GRACE_SECONDS and not conn.poll():
+                if now > started + wall_limit and not conn.poll():
                     process.kill()
                     process.join()
                     conn.close()
                     del running[conn]
-                    yield _timed_out(task[0], task[1], now - started)
+                    yield _timed_out(task[0], task[1], now - started, WALL_KILLED)
     finally:
         for process, _, _ in running.values():
             process.kill()
@@ -129,31 +168,39 @@ def run_local(tasks: Iterable[tuple], workers: int, timeout: float, function: Ta
 
 def run_ray(tasks: Iterable[tuple], address: str, timeout: float, workers: int,
             function: Task) -> Iterable[dict[str, Any]]:
-    """Results of ``function(*task)`` as Ray tasks on ``address`` (:func:`connect_ray`); an overrunning
-    task is cancelled (its worker killed). Every task gets a fresh worker process (``max_calls=1``),
-    as locally, so the results are the same."""
+    """Results of ``function(*task)`` as Ray tasks on ``address`` (:func:`connect_ray`), with the
+    limits of :func:`run_local`: a task's worker process is ended by the kernel after ``timeout +
+    GRACE_SECONDS`` CPU seconds, and cancelled (its worker killed) after ``WALL_FACTOR`` times that
+    in wall-clock seconds. Every task gets a fresh worker process (``max_calls=1``), as locally, so
+    the results are the same."""
     connect_ray(address, workers)
     import ray
+    from ray.exceptions import WorkerCrashedError
 
-    remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(function)
+    remote = ray.remote(max_retries=0, num_cpus=1, max_calls=1)(_cpu_limited)
     slots = max(1, int(ray.cluster_resources().get("CPU", 1)))
+    cpu_limit = timeout + GRACE_SECONDS
+    wall_limit = WALL_FACTOR * cpu_limit
     pending = deque(tasks)
     running: dict[Any, tuple[tuple, float]] = {}
     while pending or running:
         while pending and len(running) < slots:
             task = pending.popleft()
-            running[remote.remote(*task)] = (task, time.monotonic())
-        deadline = min(started for _, started in running.values()) + timeout + GRACE_SECONDS
+            running[remote.remote(cpu_limit, function, *task)] = (task, time.monotonic())
+        deadline = min(started for _, started in running.values()) + wall_limit
         done, _ = ray.wait(list(running), num_returns=1, timeout=max(0.0, deadline - time.monotonic()))
         for ref in done:
-            running.pop(ref)
-            yield ray.get(ref)
+            task, started = running.pop(ref)
+            try:
+                yield ray.get(ref)
+            except WorkerCrashedError:  # the kernel ended it at its CPU limit
+                yield _timed_out(task[0], task[1], time.monotonic() - started, CPU_KILLED)
         now = time.monotonic()
         for ref, (task, started) in list(running.items()):
-            if now > started + timeout + GRACE_SECONDS:
+            if now > started + wall_limit:
                 ray.cancel(ref, force=True)
                 running.pop(ref)
-                yield _timed_out(task[0], task[1], now - started)
+                yield _timed_out(task[0], task[1], now - started, WALL_KILLED)
 
 
 def ray_endpoint(address: str) -> tuple[str, int] | None:

@@ -10,6 +10,7 @@ from fractions import Fraction
 
 import z3
 
+from traffic.refine.deadline import Deadline, bounded
 from traffic.refine.encoding import Encoding
 
 
@@ -20,22 +21,21 @@ class Attempt:
     result: str
     """``sat``, ``unsat`` or ``unknown`` (z3 gave up: time limit)."""
     seconds: float
+    """Wall-clock seconds of the check."""
 
 
-def check_horizon(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float | None) -> Attempt:
+def check_horizon(solver: z3.Solver, enc: Encoding, horizon: int, deadline: Deadline | None) -> Attempt:
     """Is there a solution with every car at its goal by step ``horizon``? (an assumption literal,
     so that the solver keeps what it learnt between horizons)"""
     solver.from_string(f"(declare-fun goal.{horizon} () Bool) (assert (=> goal.{horizon} {enc.at_goal(horizon)}))")
     return timed_check(solver, enc, horizon, deadline, z3.Bool(f"goal.{horizon}"))
 
 
-def timed_check(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float | None, *assumptions) -> Attempt:
+def timed_check(solver: z3.Solver, enc: Encoding, horizon: int, deadline: Deadline | None, *assumptions) -> Attempt:
     """``solver.check(*assumptions)`` within ``deadline`` (``unknown`` at once when it has passed)."""
-    if deadline is not None:
-        left = deadline - time.monotonic()
-        if left <= 0:
-            return Attempt(enc.tolerance, horizon, "unknown", 0.0)
-        solver.set(timeout=max(1, int(left * 1000)))
+    if deadline is not None and deadline.left() <= 0:
+        return Attempt(enc.tolerance, horizon, "unknown", 0.0)
     began = time.perf_counter()
-    verdict = solver.check(*assumptions)
+    with bounded(solver, deadline):
+        verdict = solver.check(*assumptions)
     return Attempt(enc.tolerance, horizon, str(verdict), time.perf_counter() - began)

@@ -11,13 +11,13 @@ and returns the model of an objective (:data:`traffic.refine.objectives.OBJECTIV
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping
 from fractions import Fraction
 
 import z3
 
 from traffic.plan import Plan
+from traffic.refine.deadline import Deadline, bounded
 from traffic.refine.encoding import encode, trajectory_of
 from traffic.refine.horizon import Refinement
 from traffic.refine.objectives import OBJECTIVES, chosen, goal_at
@@ -29,17 +29,18 @@ from traffic.trajectory import Trajectory
 
 def refine_with_clearance(scenario: Scenario, plan: Plan, refinement: Refinement, *, margin: Fraction,
                           boundaries: Mapping[str, tuple[Fraction, ...]], clearance: Fraction, extra_steps: int,
-                          objective: str, timeout: float) -> tuple[Trajectory | None, str]:
+                          objective: str, timeout: float, cpu_time: bool = False) -> tuple[Trajectory | None, str]:
     """The trajectory of ``objective``'s model (one of :data:`~traffic.refine.objectives.OBJECTIVES`)
     of the problem of ``refinement`` (a solved refinement of ``plan`` with security distance plus
     ``margin``) with every position after step 1 of each car outside ``(b - clearance, b +
     clearance)`` for each of its ``boundaries`` b, at the refinement's horizon, else the first of the
     ``extra_steps`` steps after it (within the episode limit) that has one; and the last verdict
-    (``sat``, ``unsat``: none, ``unknown``: out of the ``timeout`` seconds). ``slack`` solves the
-    slack encoding with a largest slack of the security distance."""
+    (``sat``, ``unsat``: none, ``unknown``: out of the ``timeout`` seconds, wall-clock or CPU
+    seconds of the calling thread with ``cpu_time``). ``slack`` solves the slack encoding with a
+    largest slack of the security distance."""
     if objective not in OBJECTIVES:
         raise ValueError(f"objective {objective!r}: expected one of {', '.join(OBJECTIVES)}")
-    deadline = time.monotonic() + timeout
+    deadline = Deadline.after(timeout, cpu_time)
     params, steps = scenario.params, refinement.trajectory.steps
     horizon = min(params.episode_steps, steps + extra_steps)
     enc = encode(car_tasks(scenario, plan), params, horizon, refinement.tolerance, margin,
@@ -52,8 +53,10 @@ def refine_with_clearance(scenario: Scenario, plan: Plan, refinement: Refinement
     solver.from_string(enc.script() + "\n".join(clear))
     verdict = "unsat"
     for k in range(steps, horizon + 1):
-        solver.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
-        verdict = str(solver.check(goal_at(enc, k)))
+        if deadline.left() <= 0:
+            return None, "unknown"
+        with bounded(solver, deadline):
+            verdict = str(solver.check(goal_at(enc, k)))
         if verdict == "sat":
             model = chosen(objective, solver, enc, k, solver.model(), deadline)
             return trajectory_of(enc, model, params.time_step), verdict

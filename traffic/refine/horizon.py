@@ -20,6 +20,7 @@ from traffic.params import Params
 from traffic.plan import Plan
 from traffic.refine.bounds import lower_bound
 from traffic.refine.checks import Attempt, check_horizon
+from traffic.refine.deadline import Deadline
 from traffic.refine.encoding import Encoding, encode, trajectory_of
 from traffic.refine.tasks import CarTask, car_tasks
 from traffic.scenario import Scenario
@@ -58,16 +59,17 @@ class Refinement:
 
 
 def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
-           timeout: float | None = None) -> Refinement:
+           timeout: float | None = None, cpu_time: bool = False) -> Refinement:
     """The fastest refinement of ``plan`` at the first tolerance of :func:`tolerances` that has one.
 
     When the given tolerance has none, one check of the loosest problem (no approximate timing, the
     episode limit) tells whether relaxing can help at all: every tighter problem implies it, so
-    ``unsat`` there proves the plan infeasible at once."""
+    ``unsat`` there proves the plan infeasible at once. ``timeout``: wall-clock seconds, or CPU
+    seconds of the calling thread with ``cpu_time`` (:mod:`traffic.refine.deadline`)."""
     params = scenario.params
     tasks = car_tasks(scenario, plan)
     bound = lower_bound(tasks, params)
-    deadline = None if timeout is None else time.monotonic() + timeout
+    deadline = Deadline.after(timeout, cpu_time)
     attempts: list[Attempt] = []
     encode_s = 0.0
     status, trajectory, tolerance = "infeasible", None, None
@@ -101,7 +103,7 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
                       sum(a.seconds for a in attempts))
 
 
-def _search(solver_for, cap: int, bound: int, deadline: float | None, attempts: list[Attempt],
+def _search(solver_for, cap: int, bound: int, deadline: Deadline | None, attempts: list[Attempt],
             time_step: Fraction) -> tuple[str, Trajectory | None]:
     """The fewest steps from ``bound`` up to ``cap``. The bound first, then one step more (together
     the answer of most instances: docs/benchmarks.md, refinement), on the problem encoded up to

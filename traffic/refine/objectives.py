@@ -6,13 +6,13 @@ so two similar problems get unrelated answers; the objectives pick a model by wh
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 from fractions import Fraction
 
 import z3
 
 from traffic.refine.checks import Attempt, timed_check
+from traffic.refine.deadline import Deadline, bounded
 from traffic.refine.encoding import Encoding
 from traffic.refine.terms import SLACK
 
@@ -24,9 +24,9 @@ allows (:func:`widest`, a slack encoding)."""
 
 
 def chosen(objective: str, solver: z3.Solver, enc: Encoding, horizon: int, model: z3.ModelRef,
-           deadline: float) -> z3.ModelRef:
+           deadline: Deadline) -> z3.ModelRef:
     """The model of ``objective`` (one of :data:`OBJECTIVES`) at ``horizon``, given ``model``, one of
-    ``solver``'s there: itself (``first``), or the best found by ``deadline`` (``time.monotonic()``),
+    ``solver``'s there: itself (``first``), or the best found by ``deadline``,
     never worse than it."""
     if objective == "greedy":
         return greedy(solver, enc, horizon, deadline) or model
@@ -40,17 +40,20 @@ def goal_at(enc: Encoding, horizon: int) -> z3.BoolRef:
     return z3.parse_smt2_string(f"(assert {enc.at_goal(horizon)})", decls=_reals(enc))[0]
 
 
-def greedy(solver: z3.Solver, enc: Encoding, horizon: int, deadline: float) -> z3.ModelRef | None:
+def greedy(solver: z3.Solver, enc: Encoding, horizon: int, deadline: Deadline) -> z3.ModelRef | None:
     """A model of ``solver``'s assertions with every car at its goal at ``horizon`` maximising the
     sum of all positions (z3's Optimize, within ``deadline``), or None."""
     assertions = solver.assertions()
+    if deadline.left() <= 0:
+        return None
     optimize = z3.Optimize()
-    optimize.set(timeout=max(1, int((deadline - time.monotonic()) * 1000)))
     optimize.add(assertions)
     optimize.add(goal_at(enc, horizon))
     optimize.maximize(z3.Sum([z3.Real(t) for terms in enc.positions.values() for t in terms[1:horizon + 1]
                               if t[0].isalpha()]))
-    return optimize.model() if optimize.check() == z3.sat else None
+    with bounded(optimize, deadline):
+        found = optimize.check() == z3.sat
+    return optimize.model() if found else None
 
 
 def _reals(enc: Encoding) -> dict[str, z3.ArithRef]:
@@ -74,7 +77,7 @@ class Widest:
     attempts: tuple[Attempt, ...]
 
 
-def widest(solver: z3.Solver, enc: Encoding, horizon: int, model: z3.ModelRef, deadline: float | None,
+def widest(solver: z3.Solver, enc: Encoding, horizon: int, model: z3.ModelRef, deadline: Deadline | None,
            resolution: Fraction = RESOLUTION) -> Widest:
     """The model with the largest slack at ``horizon`` (section 5's problem with more room: the
     largest smallest gap beyond ``gap`` from step 2 on), by bisection on :data:`SLACK` with plain
@@ -87,7 +90,7 @@ def widest(solver: z3.Solver, enc: Encoding, horizon: int, model: z3.ModelRef, d
     tried first (the optimum of most instances at the dataset's scale, docs/dataset.md, "Slack
     episodes"); then each sat answer raises the lower end to the new model's slack (at least the
     middle), each unsat lowers the upper end, until they are ``resolution`` apart. ``deadline``
-    (``time.monotonic()``) cuts the search: the best model so far is returned."""
+    cuts the search: the best model so far is returned."""
     if enc.slack is None:
         raise ValueError("widest needs a slack encoding (encode(..., slack=...))")
     goal = z3.And([z3.Real(enc.positions[c][horizon]) >= z3.RealVal(g) for c, g in enc.goals.items()])
