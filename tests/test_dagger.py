@@ -116,7 +116,7 @@ def test_aggregation_grows_the_dataset_by_exactly_the_labels(run):
 
 
 def _without_seconds(path: Path) -> list[dict]:
-    return [{k: v for k, v in r.items() if k != "seconds"} for r in read_records(path)]
+    return [{k: v for k, v in r.items() if k not in ("seconds", "cpu_seconds")} for r in read_records(path)]
 
 
 @pytest.mark.slow

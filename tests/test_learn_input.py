@@ -253,11 +253,14 @@ def test_dataset_and_solver_progress_lines(tmp_path, capsys, monkeypatch):
                        "--margin", "1")
     assert rc == 0 and "\r" not in err
     assert re.search(r"learn dataset \S+: 2/2 instances \(100%\)", err)
-    from learn.solver_baseline import solver_report
+    from learn.solver_baseline import solve_states, solver_report
 
-    report = solver_report(2_000_000, 1, 20.0, 1, None)
+    report = solver_report(solve_states(2_000_000, 1, 20.0, 1, None))
     err = capsys.readouterr().err
     assert report["episodes"] == 1 and "\r" not in err and "learn eval --solver: 1/1 instances (100%)" in err
+    assert report["budget"] == "cpu" and [b["cpu_seconds"] for b in report["success_at_budget"]] == [1, 2, 5, 10, 20]
+    solved = [b["solved"] for b in report["success_at_budget"]]
+    assert solved == sorted(solved) and solved[-1] == report["statuses"].get("solved", 0)
 
 
 def _cars(layout, gap: float) -> Cars:
@@ -329,3 +332,14 @@ def test_a_dataset_of_other_traffic_parameters_is_not_continued(tmp_path, capsys
     (out / "config.json").write_text(json.dumps(config))
     assert cli.main(["dataset", "--instances", "1", "--out", str(out), "--timeout", "1", "--no-progress"]) == 2
     assert "other parameters (parameters)" in capsys.readouterr().err
+
+
+def test_a_dataset_of_wall_clock_budgets_is_not_continued(tmp_path, capsys):
+    # before issue 24 config.json had no "budget": its timeout_seconds were wall-clock seconds
+    out = tmp_path / "old"
+    out.mkdir()
+    config = config_of(1, 0, 1.0, None)
+    del config["budget"]
+    (out / "config.json").write_text(json.dumps(config))
+    assert cli.main(["dataset", "--instances", "1", "--out", str(out), "--timeout", "1", "--no-progress"]) == 2
+    assert "other parameters (budget)" in capsys.readouterr().err

@@ -2,7 +2,8 @@
 
 :func:`run_episodes` plays a deterministic policy from the initial states ``reset(seed=S + i)``, i < N;
 :func:`summarize` reduces the outcomes. A successful episode has return >= 2000 (appendix D), i.e.
-the env's ``success`` flag. The ``learn eval`` command, which also runs the solver, is ``learn.cli.evaluate``.
+the env's ``success`` flag. The ``learn eval`` command, which also runs the solver and the rule-based
+baselines (``learn.algo.rules``) and compares them pairwise (``learn.algo.paired``), is ``learn.cli.evaluate``.
 """
 
 from __future__ import annotations
@@ -61,7 +62,9 @@ class Summary:
     shield keeps it so."""
     shield: bool
     override_rate: float | None
-    """With the shield, the share of decisions it replaced; None without."""
+    """With the shield, the share of decisions (steps) it replaced; None without."""
+    overrides_per_episode: float | None
+    """With the shield, the decisions it replaced per episode; None without."""
 
 
 def wilson_interval(successes: int, n: int, z: float = 1.959964) -> tuple[float, float]:
@@ -83,7 +86,8 @@ def summarize(outcomes: Outcomes) -> Summary:
     o = outcomes
     return Summary(n, wins / n, low, high, float(o.collision.mean()), float(o.returns.mean()), float(o.lengths.mean()),
                    float(o.stalled.mean()), float(o.recoverable.mean()), int((o.collision & o.recoverable).sum()),
-                   float(o.live.mean()), o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None)
+                   float(o.live.mean()), o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None,
+                   float(o.overrides.sum() / n) if o.shield else None)
 
 
 def run_episodes(policy: Callable[[np.ndarray], np.ndarray], first_seed: int, episodes: int,
