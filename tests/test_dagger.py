@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _args(source: Path, out: Path, config: Path, **changes) -> list[str]:
-    options = {"--rounds": 2, "--steps": 120, "--states": 2, "--before": "6", "--sample": 1, "--timeout": 20,
+    options = {"--rounds": 2, "--steps": 120, "--states": 2, "--before": "6", "--sample": 1, "--timeout": 5,
                "--workers": 2, "--eval-episodes": 6, "--config": config} | changes
     return ["dagger", "--dataset", str(source), "--out", str(out), "--no-progress",
             *[str(x) for kv in options.items() for x in kv]]
