@@ -22,7 +22,8 @@ PLAIN = {  # sha256 (first 16 hex digits) and length of encode(...).script() bef
     ("crossing", 20, "tau", F(0), False): ("18e1bd09ad13260b", 28525),
     ("crossing", 30, None, F(1, 100), False): ("a9c2be61c824b4b2", 65609),
     ("crossing", 25, None, F(0), True): ("d1bd2e2983b44430", 77298),
-    ("merge", 30, None, F(1, 100), False): ("c580b26ed901121f", 210456),
+    # merge: rule 2 now binds a car in the step it reaches its goal node too (tests/regression/solve_goal_merge.yaml)
+    ("merge", 30, None, F(1, 100), False): ("50e647e85eb90a5e", 213912),
     ("four_way", 20, "tau", F(0), False): ("e0ee238fbd980c0b", 72736),
     ("opposite", 30, None, F(1, 100), False): ("48ade64e2c1512af", 58157),
 }

@@ -4,6 +4,8 @@ A model's ``// expect: reached T`` or ``// expect: unreachable`` line is the ans
 hand from the model's text; every algorithm must give it, through the API and through the CLI.
 A scenario ``plan_*.yaml`` (issue 23: plans the automaton admitted that cannot be driven) has a
 ``# expect:`` line: both plan searches give that answer and the plan checker accepts their plans.
+A scenario ``solve_*.yaml`` (a solution that failed its validation) has ``# expect: solved N plan T``:
+``traffic solve`` gives a validated solution of N steps of the plan of time T.
 """
 
 from __future__ import annotations
@@ -21,11 +23,12 @@ from swa.check import check
 from swa.parser import load
 from traffic.plan import find_plan
 from traffic.scenario_yaml import load as load_scenario
-from traffic.solve import plan_problems
+from traffic.solve import plan_problems, solve
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = sorted((ROOT / "tests" / "regression").glob("*.swa"))
 PLANS = sorted((ROOT / "tests" / "regression").glob("plan_*.yaml"))
+SOLVES = sorted((ROOT / "tests" / "regression").glob("solve_*.yaml"))
 
 
 def expected(path: Path) -> tuple[str, Fraction | None]:
@@ -71,3 +74,11 @@ def test_regression_plans(path):
         plan = find_plan(scenario, algorithm=algorithm, timeout=30)
         assert (plan.status, plan.time, plan.proven_optimal) == (status, time, True), algorithm
         assert plan_problems(scenario, plan) == [], algorithm
+
+
+@pytest.mark.parametrize("path", SOLVES, ids=lambda p: p.stem)
+def test_regression_solves(path):
+    steps, time = re.search(r"^# expect: solved (\d+) plan (\S+)$", path.read_text(), re.MULTILINE).groups()
+    solution = solve(load_scenario(path), timeout=30)
+    assert (solution.status, solution.problems) == ("solved", ())
+    assert (solution.trajectory.steps, solution.plan.time) == (int(steps), Fraction(time))

@@ -117,6 +117,12 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
     when ``u_s >= 0``, ``u_f - u_s <= -u_f - u_s`` when ``u_f <= 0``). Only the steps during which
     both can be less than ``gap`` from the node get constraints: further away no rule can bind
     (in a slack encoding ``gap + slack``: the zone grows with the variable, :func:`_near`).
+
+    A car whose goal is the node reaches it in a crossing step too: it leaves the road only at the
+    instant it is there, and until then its distance to the node still counts, so the crossing form
+    binds it as any other (two cars arriving at their shared goal node from two sections at one
+    instant are 0 apart through it in the limit: ``tests/regression/goal_merge.yaml``). Only the
+    order is not asked of a second car whose goal is the node: once there it is off the road.
     """
     nf, ns = f.nodes[node], s.nodes[node]
     zf, zs = _zone(f, nf, gap.widest), _zone(s, ns, gap.widest)
@@ -142,8 +148,7 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
             continue
         ends = (k, k + 1)
         first_ahead = [ahead(pf[j], ps[j], gap.base + nf - ns, tshift, gap.slack(j)) for j in ends]
-        crossing = [f"(and {lt(p[k], n, tn)} {ge(p[k + 1], n, tn)})"
-                    for t, p, n, tn in ((f, pf, nf, tf), (s, ps, ns, ts)) if n < t.goal] or ["false"]
+        crossing = [f"(and {lt(p[k], n, tn)} {ge(p[k + 1], n, tn)})" for p, n, tn in ((pf, nf, tf), (ps, ns, ts))]
         cases = [
             (f"(or {' '.join(crossing)})", first_ahead),
             (f"(and {lt(pf[k + 1], nf, tf)} {lt(ps[k + 1], ns, ts)})",
