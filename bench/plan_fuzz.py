@@ -2,10 +2,12 @@
 passes the plan checker (motions included) and both prove the same optimum; tests/test_traffic_fuzz.py
 runs the same check on 200.
 
-    .venv/bin/python bench/plan_fuzz.py [--count 1000] [--seed 0] [--timeout 10]
+    .venv/bin/python bench/plan_fuzz.py [--count 1000] [--seed 0] [--timeout 10] [--tight]
 
-Writes its table into docs/benchmarks.md between the plan-fuzz markers; exits 1 when any plan is
-rejected or the two searches disagree (the scenarios are listed).
+``--tight``: the construction whose lanes count only the cars that stand (docs/traffic.md, "Tight
+queues"). Writes its table into docs/benchmarks.md between the plan-fuzz markers (plan-fuzz-tight
+with ``--tight``); exits 1 when any plan is rejected or the two searches disagree (the scenarios are
+listed).
 """
 
 from __future__ import annotations
@@ -33,11 +35,11 @@ START, END = "<!-- plan-fuzz:start -->", "<!-- plan-fuzz:end -->"
 ALGORITHMS = ("dfs", "astar")
 
 
-def outcome(scenario, algorithm: str, timeout: float) -> tuple[str, str | None, list[str], float]:
+def outcome(scenario, algorithm: str, timeout: float, tight: bool) -> tuple[str, str | None, list[str], float]:
     """(status, optimum, plan checker's problems, seconds) of one plan search."""
     began = time.perf_counter()
     try:
-        plan = find_plan(scenario, algorithm=algorithm, timeout=timeout)
+        plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, tight=tight)
     except RealizeError as exc:
         return "undrivable", None, [str(exc)], time.perf_counter() - began
     seconds = time.perf_counter() - began
@@ -50,6 +52,7 @@ def main() -> int:
     parser.add_argument("--count", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--timeout", type=float, default=10)
+    parser.add_argument("--tight", action="store_true")
     args = parser.parse_args()
     tally = {"reached": 0, "unreachable": 0, "limit": 0, "unsupported": 0}
     rejected: dict[str, int] = dict.fromkeys(ALGORITHMS, 0)
@@ -58,7 +61,7 @@ def main() -> int:
     began = time.perf_counter()
     for scenario in random_scenarios(args.count, args.seed):
         try:
-            runs = {a: outcome(scenario, a, args.timeout) for a in ALGORITHMS}
+            runs = {a: outcome(scenario, a, args.timeout, args.tight) for a in ALGORITHMS}
         except GeometryError:
             tally["unsupported"] += 1
             continue
@@ -72,7 +75,8 @@ def main() -> int:
             bad.append(f"{scenario.name}: dfs and astar disagree: {sorted(map(str, answers))}")
         tally["limit" if any(r[0] == "limit" for r in runs.values()) else runs["dfs"][0]] += 1
     total = time.perf_counter() - began
-    lines = ["## Random small scenarios: every plan can be driven (`bench/plan_fuzz.py`, issue 23)", "",
+    title = "tight queues, `--tight`" if args.tight else "issue 23"
+    lines = [f"## Random small scenarios: every plan can be driven (`bench/plan_fuzz.py`, {title})", "",
              f"{datetime.date.today()}, {cpu()}, Python {platform.python_version()}, one core; {args.count}"
              f" scenarios of `traffic/random_networks.py` (seed {args.seed}: 3 to 5 nodes, 2 or 3 paths, 2 to 4"
              f" cars), timeout {args.timeout:g} s per search, {total:.0f} s in all.", "",
@@ -84,7 +88,8 @@ def main() -> int:
              f" {statistics.median(seconds['dfs']):.4f} / {statistics.median(seconds['astar']):.4f} |"
              f" {max(seconds['dfs']):.2f} / {max(seconds['astar']):.2f} |", ""]
     print("\n".join(lines), *bad, sep="\n")
-    update_block(DOC, START, END, "\n".join(lines))
+    marks = (START.replace("fuzz", "fuzz-tight"), END.replace("fuzz", "fuzz-tight")) if args.tight else (START, END)
+    update_block(DOC, *marks, "\n".join(lines))
     return 1 if bad else 0
 
 

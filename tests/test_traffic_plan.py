@@ -19,9 +19,13 @@ from traffic.plan_check import check_plan
 from traffic.random_instances import random_instance, random_instances
 from traffic.scenario import spacing_conflicts
 from traffic.scenario_yaml import load
+from traffic.solve import plan_problems
 
-HAND = {"crossing": 43, "opposite": 53, "merge": 33, "single_lane": 53, "opposite_start": 53, "four_way": 49}
+HAND = {"crossing": 43, "opposite": 53, "merge": 33, "single_lane": 53, "opposite_start": 53, "four_way": 49,
+        "column": 26, "queue": 23}
 """Optima derived by hand in the files' header comments (issue 10: the last three, and no_passing)."""
+TIGHT = {"column": 20, "queue": 22}
+"""Optima with lanes that count only the cars that stand (``tight``), by hand in the files (issue 23)."""
 UNREACHABLE = {"no_passing"}
 MEASURED = {"paper": Fraction("153.4264"), "grid": None}
 """paper: proven here (DFS, 2 s); grid: a stress scenario for the benchmarks (no plan within 20 s
@@ -45,6 +49,19 @@ def checked(scenario, algorithm="dfs", timeout=30, max_states=None):
 def test_every_shipped_scenario_has_an_expected_answer():
     shipped = {p.stem for p in Path("models/traffic").glob("*.yaml")}
     assert shipped == set(HAND) | UNREACHABLE | set(MEASURED)
+
+
+@pytest.mark.parametrize("name", sorted(TIGHT))
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_tight_queues_reach_the_hand_optima(name, algorithm):
+    """column: five cars e apart drive at once, nobody waits (the lower bound); queue: a car really
+    queues behind one waiting for a crossing car, and the plan is not below the hand value."""
+    scenario = load(f"models/traffic/{name}.yaml")
+    plan = find_plan(scenario, algorithm=algorithm, timeout=30, tight=True)
+    assert plan.proven_optimal and plan.time == TIGHT[name]
+    assert plan_problems(scenario, plan) == []
+    if name == "column":
+        assert all(car.waits == () for car in plan.cars)
 
 
 @pytest.mark.parametrize("name", sorted(UNREACHABLE))

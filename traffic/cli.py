@@ -28,7 +28,8 @@ from swa import format_model
 from swa.cli_arguments import HelpFormatter, exact_number, positive_int, positive_seconds
 from swa.console import run_main, search_progress, write_text_atomic
 from traffic.compile import CompileError, compile_scenario
-from traffic.geometry import GeometryError
+from traffic.geometry import GeometryError, analyse
+from traffic.network import subdivide
 from traffic.params import PARAM_NAMES
 from traffic.plan import find_plan
 from traffic.plan import to_json as plan_json
@@ -47,6 +48,10 @@ SCENARIO_HELP = "scenario YAML (docs/traffic.md)"
 JSON_HELP = "print the JSON contract of docs/traffic.md"
 
 
+TIGHT_HELP = ("lanes count only the cars that stand or will stand on them: cars driving in a column never wait"
+              " (docs/traffic.md, \"Tight queues\"; more plans, a longer search)")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="traffic", description="Traffic scenarios to stopwatch automata and plans.",
                                      formatter_class=HelpFormatter)
@@ -54,6 +59,7 @@ def _parser() -> argparse.ArgumentParser:
     comp = sub.add_parser("compile", help="write the .swa model of a scenario", formatter_class=HelpFormatter)
     comp.add_argument("scenario", help=SCENARIO_HELP)
     comp.add_argument("-o", "--output", help="output file (default: standard output)")
+    comp.add_argument("--tight", action="store_true", help=TIGHT_HELP)
     plan = sub.add_parser("plan", help="the time-optimal high-level plan", formatter_class=HelpFormatter)
     plan.add_argument("scenario", help=SCENARIO_HELP)
     plan.add_argument("--json", action="store_true", help=JSON_HELP)
@@ -63,6 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--max-states", type=positive_int,
                       help="states before giving up: exit 3 with the best plan found (default: none)")
     plan.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    plan.add_argument("--tight", action="store_true", help=TIGHT_HELP)
     solve_ = sub.add_parser("solve", help="plan, refine into speeds per time step, validate",
                             formatter_class=HelpFormatter)
     solve_.add_argument("scenario", help=SCENARIO_HELP)
@@ -74,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
                         help="seconds for plan and refinement together: exit 3, with the best plan found"
                              " (default: none)")
     solve_.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    solve_.add_argument("--tight", action="store_true", help=TIGHT_HELP)
     smt = sub.add_parser("smt", help="write the refinement problem as SMT-LIB 2", formatter_class=HelpFormatter)
     smt.add_argument("scenario", help=SCENARIO_HELP)
     smt.add_argument("--horizon", type=positive_int, metavar="N",
@@ -171,7 +179,8 @@ def _main(argv: list[str] | None) -> int:
 
 
 def _compile(scenario: Scenario, args: argparse.Namespace) -> int:
-    text = format_model(compile_scenario(scenario))
+    network = subdivide(scenario)
+    text = format_model(compile_scenario(scenario, network, analyse(scenario, network, args.tight)))
     return _output(text, args.output)
 
 
@@ -193,7 +202,7 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
     try:
         with line:
             plan = find_plan(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
-                             progress=show)
+                             progress=show, tight=args.tight)
     except RealizeError as exc:
         print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
         return 70
@@ -214,7 +223,7 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
     line, show = search_progress(f"traffic solve {scenario.name}", not args.no_progress)
     with line:
         solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, progress=show,
-                         phase=lambda name: line.update(note=name, force=True))
+                         phase=lambda name: line.update(note=name, force=True), tight=args.tight)
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)

@@ -70,6 +70,20 @@ def queue_name(piece: str, forward: bool) -> str:
     return f"q_{piece}_{DIRECTIONS[forward]}"
 
 
+def stand_name(piece: str, forward: bool) -> str:
+    return f"s_{piece}_{DIRECTIONS[forward]}"
+
+
+STANDING = "standing"
+"""The one symbol of a stand count (a counter: its cars leave in any order)."""
+
+
+def driven_piece(location: str) -> str | None:
+    """The piece a car drives in ``location`` (``on_p`` or ``by_p``), else None."""
+    kind, _, piece = location.partition("_")
+    return piece if kind in ("on", "by") else None
+
+
 class CompileError(Exception):
     """The construction built a model that swa's static checks refuse: a bug of this module (exit 70)."""
 
@@ -104,8 +118,10 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
     stretches = {st.name: st for st in g.stretch_of.values()}
     controllers = tuple(_stretch(st, speed, gap) for _, st in sorted(stretches.items()))
     channels = tuple(
-        Channel(queue_name(*lane), min(len(members), g.capacity[lane]), tuple(car_process(c) for c in members))
-        for lane, members in lanes.items()
+        channel for lane, members in lanes.items()
+        for channel in (Channel(queue_name(*lane), _queue_size(g, lane, members),
+                                tuple(car_process(c) for c in members)),
+                        *((Channel(stand_name(*lane), g.capacity[lane], (STANDING,)),) if g.crowded(lane) else ()))
     )
     events = sorted({e.sync.label for p in (*cars, *points, *controllers) for e in p.edges if e.sync})
     return checked(Model(
@@ -205,7 +221,7 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
                     total - entry,
                     (LocationSet(name, tuple(before)), LocationSet(proc, states)),
                 ))
-            before.append(f"on_{leg.piece}")
+            before += [f"on_{leg.piece}"] + ([f"by_{leg.piece}"] if g.crowded((leg.piece, leg.forward)) else [])
     return tuple(out)
 
 
@@ -221,6 +237,13 @@ def _total(legs: tuple[Leg, ...]) -> Fraction:
 
 
 def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
+    """The car's automaton. On a lane with a stand count (:meth:`Geometry.crowded`) the car drives
+    in ``on_p`` while it is counted among the cars that stand or may stand there (it may wait at
+    the lane's exit: in ``at_`` of its next piece or in ``arrived``) and in ``by_p`` while it is not
+    (it drives the lane through and makes its next passage the instant it reaches the exit, ``x ==
+    end``). A car entering the lane is counted when there is room; when there is none it enters
+    ``by_p``, or takes the count of a counted car still driving in ``on_p`` (``evict_<lane>``:
+    that car goes on in ``by_p``). So a car is left uncounted only when the count is full."""
     name = car_process(car_id)
     x = f"{name}.x"
     legs = g.network.routes[car_id]
@@ -232,18 +255,32 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
             return Location(loc, initial=initial, stopped=(x,))
         return Location(loc, initial=initial, invariant=(Atom(x, "<=", position),))
 
-    def passage(source: str, target: str, index: int, position: Fraction, ops: tuple) -> None:
+    def passage(index: int, position: Fraction, previous, here, target: str) -> None:
+        """Every way to make passage ``index`` at ``position`` from ``at_`` (``arrived``: the goal,
+        ``here`` None) and, after a lane driven through, from ``by_`` of the previous piece; into
+        ``target`` (``on_``) and, on a lane with a stand count, into ``by_`` of ``here``."""
         syncs = _passage_syncs(g, car_id, index)
-        steps = [source] + [f"go{index}_{k}" for k in range(1, len(syncs))] + [target]
-        for k in range(1, len(syncs)):
-            locations.append(Location(steps[k], urgent=True, stopped=(x,)))
-        for k in range(max(1, len(syncs))):
-            edges.append(Edge(
-                steps[k], steps[k + 1] if syncs else target,
-                guard=(Atom(x, "==", position),),
-                sync=syncs[k] if syncs else None,
-                channel_ops=ops if k == 0 else (),
-            ))
+        sources = [("", f"at_{legs[index].piece}" if here else "arrived", True)]
+        if index > 0 and g.crowded(previous):
+            sources.append(("b", f"by_{legs[index - 1].piece}", False))
+        ways = [("", target, ())]  # (tag, target, steps before the passage: (sync, channel ops))
+        if here is not None and g.crowded(here):
+            full = _full_test(stand_name(*here), g.capacity[here])
+            ways += [("t", f"by_{legs[index].piece}", ()),
+                     ("e", target, ((Sync(f"evict_{stand_name(*here)[2:]}", True), full),))]
+        for source_tag, source, counted in sources:
+            pops = _lane_ops(g, lanes, previous, name, push=False, counted=counted)
+            for way_tag, goal, before in ways:
+                pushes = _lane_ops(g, lanes, here, name, push=True, counted=goal == target) if here else ()
+                chain = [*before, *((sync, ()) for sync in syncs)] or [(None, ())]
+                k0 = len(before) if syncs else 0  # the step that pops the lane behind and pushes this one
+                test = full if way_tag == "t" else ()
+                chain[k0] = (chain[k0][0], chain[k0][1] + test + pops + pushes)
+                tag = source_tag + way_tag
+                steps = [source] + [f"go{index}{tag}_{k}" for k in range(1, len(chain))] + [goal]
+                locations.extend(Location(step, urgent=True, stopped=(x,)) for step in steps[1:-1])
+                edges.extend(Edge(steps[k], steps[k + 1], guard=(Atom(x, "==", position),), sync=sync,
+                                  channel_ops=ops) for k, (sync, ops) in enumerate(chain))
 
     previous = None
     for k, leg in enumerate(legs):
@@ -251,23 +288,43 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
         here = (leg.piece, leg.forward)
         locations.append(stand(f"at_{leg.piece}", k, start, initial=k == 0))
         locations.append(Location(f"on_{leg.piece}", invariant=(Atom(x, "<=", end),)))
-        ops = ((ChannelOp(queue_name(*previous), False, name),) if previous in lanes else ()) + (
-            (ChannelOp(queue_name(*here), True, name),) if here in lanes else ())
-        passage(f"at_{leg.piece}", f"on_{leg.piece}", k, start, ops)
+        if g.crowded(here):
+            locations.append(Location(f"by_{leg.piece}", invariant=(Atom(x, "<=", end),)))
+            edges.append(Edge(f"on_{leg.piece}", f"by_{leg.piece}", sync=Sync(f"evict_{stand_name(*here)[2:]}", False),
+                              channel_ops=(ChannelOp(stand_name(*here), False, STANDING),)))
+        passage(k, start, previous, here, f"on_{leg.piece}")
         previous = here
         if k < len(legs) - 1:
             edges.append(Edge(f"on_{leg.piece}", f"at_{legs[k + 1].piece}", guard=(Atom(x, "==", end),)))
     last = legs[-1]
     end = _total(legs) / speed
-    ops = (ChannelOp(queue_name(last.piece, last.forward), False, name),) if (last.piece, last.forward) in lanes else ()
-    if ops or _passage_syncs(g, car_id, len(legs)):
+    if previous in lanes or _passage_syncs(g, car_id, len(legs)):
         edges.append(Edge(f"on_{last.piece}", "arrived", guard=(Atom(x, "==", end),)))
         locations.append(stand("arrived", len(legs), end))
-        passage("arrived", "done", len(legs), end, ops)
+        passage(len(legs), end, previous, None, "done")
     else:
         edges.append(Edge(f"on_{last.piece}", "done", guard=(Atom(x, "==", end),)))
     locations.append(Location("done", stopped=(x,)))
     return Process(name, (x,), tuple(locations), tuple(edges))
+
+
+def _queue_size(g: Geometry, lane, members) -> int:
+    """A queue holds every car on its lane: all its drivers with a stand count, else as many as can stand."""
+    return len(members) if g.crowded(lane) else min(len(members), g.capacity[lane])
+
+
+def _lane_ops(g: Geometry, lanes, lane, car: str, push: bool, counted: bool) -> tuple[ChannelOp, ...]:
+    """Push onto (or pop from) the lane's queue, and its stand count when the car is counted."""
+    if lane not in lanes:
+        return ()
+    count = (ChannelOp(stand_name(*lane), push, STANDING),) if counted and g.crowded(lane) else ()
+    return (ChannelOp(queue_name(*lane), push, car), *count)
+
+
+def _full_test(channel: str, capacity: int) -> tuple[ChannelOp, ...]:
+    """Channel operations enabled only while the stand count ``channel`` is full (and leaving it so)."""
+    return (*(ChannelOp(channel, False, STANDING) for _ in range(capacity)),
+            *(ChannelOp(channel, True, STANDING) for _ in range(capacity)))
 
 
 def _held_states(holds) -> tuple[str, ...]:

@@ -81,6 +81,8 @@ class Geometry:
     """directed piece -> how many cars may stand on it (places e, 2e, ... before its exit)."""
     start_lane: dict[str, Lane] = field(default_factory=dict)
     """car -> the directed piece ending at its start (the car stands at its exit)."""
+    tight: bool = False
+    """Whether lanes count only the cars that stand or will stand on them (:meth:`crowded`)."""
 
     def direction(self, leg: Leg) -> str:
         """``fwd`` or ``bwd``: how ``leg`` drives its stretch (from the stretch's first node or not)."""
@@ -103,11 +105,18 @@ class Geometry:
         standing at its exit at time 0 holds that point: nobody passes it before it departs.)"""
         return len(self.drivers(lane)) >= 2 and self.capacity.get(lane, 0) >= 1
 
+    def crowded(self, lane: Lane | None) -> bool:
+        """Whether the lane needs a stand count besides its queue: more cars drive it than can
+        stand on it. Only the cars that stand or will stand on it are counted then; the others
+        drive it through without waiting before its exit (docs/traffic.md, "Soundness")."""
+        return self.tight and lane is not None and self.fifo(lane) and self.capacity[lane] < len(self.drivers(lane))
+
     def drivers(self, lane: Lane) -> list[str]:
         return [c for c in self.lanes.get(lane, []) if self.start_lane.get(c) != lane]
 
 
-def analyse(scenario: Scenario, network: Network) -> Geometry:
+def analyse(scenario: Scenario, network: Network, tight: bool = False) -> Geometry:
+    """The geometry of ``scenario``; ``tight``: lanes count only the cars that stand (:meth:`Geometry.crowded`)."""
     e = scenario.params.security_distance
     pieces_of: dict[str, list] = defaultdict(list)
     for p in network.pieces:
@@ -180,7 +189,7 @@ def analyse(scenario: Scenario, network: Network) -> Geometry:
             controlled.add(name)
     holds = {n: tuple(h) for n, h in holds.items() if n in controlled}
     geometry = Geometry(scenario, network, points, route_points, dict(users), controlled, holds, goal_near, stretch_of,
-                        start_lane=start_lane)
+                        start_lane=start_lane, tight=tight)
     _queues(scenario, geometry)
     return geometry
 

@@ -17,7 +17,7 @@ from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.errors import Diagnostic
 from swa.model import Model
 from swa.semantics import Semantics
-from traffic.compile import car_process, compile_scenario
+from traffic.compile import car_process, compile_scenario, driven_piece
 from traffic.geometry import analyse
 from traffic.network import Network, subdivide
 from traffic.realize import Motion, realize
@@ -75,12 +75,13 @@ be read as infinite. A scenario beyond it is refused (:class:`ScenarioError`) ra
 
 def find_plan(
     scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
-    progress: Callable[[Stats], None] | None = None,
+    progress: Callable[[Stats], None] | None = None, tight: bool = False,
 ) -> Plan:
     """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*. On a limit the plan
-    is the best one found so far (``status`` ``limit``, not proven optimal), or none."""
+    is the best one found so far (``status`` ``limit``, not proven optimal), or none. ``tight``: lanes
+    count only the cars that stand or will stand on them (docs/traffic.md, "Tight queues")."""
     network = subdivide(scenario)
-    geometry = analyse(scenario, network)
+    geometry = analyse(scenario, network, tight)
     model = compile_scenario(scenario, network, geometry)
     _check_engine_range(scenario, model)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
@@ -130,10 +131,13 @@ def plan_cars(network: Network, trace: tuple[swa.Step, ...]) -> tuple[CarPlan, .
     done: dict[str, Fraction] = {}
     for step in trace:
         for move in step.moves:
-            if move.target.startswith("on_"):
-                enter[move.process, move.target[3:]] = step.time
-            if move.source.startswith("on_"):
-                leave[move.process, move.source[3:]] = step.time
+            piece = driven_piece(move.source)
+            if piece is not None and piece == driven_piece(move.target):
+                continue  # driving on: a car that gives up its stand count (``on_p`` -> ``by_p``)
+            if driven_piece(move.target):
+                enter[move.process, driven_piece(move.target)] = step.time
+            if driven_piece(move.source):
+                leave[move.process, driven_piece(move.source)] = step.time
             if move.target == "done":
                 done[move.process] = step.time
     out = []

@@ -54,11 +54,11 @@ class Solution:
 
 def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
           margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
-          phase: Callable[[str], None] | None = None) -> Solution:
+          phase: Callable[[str], None] | None = None, tight: bool = False) -> Solution:
     """The pipeline: :func:`plan_and_refine` (same arguments), then the independent validator on
     the refined trajectory (status ``solved`` or ``invalid``)."""
     solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, margin=margin, progress=progress,
-                               phase=phase)
+                               phase=phase, tight=tight)
     if solution.status != "refined":
         return solution
     if phase is not None:
@@ -72,7 +72,7 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
 
 def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
                     margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
-                    phase: Callable[[str], None] | None = None) -> Solution:
+                    phase: Callable[[str], None] | None = None, tight: bool = False) -> Solution:
     """The pipeline up to the validator: the plan, its check, its refinement (status ``refined``
     when it has a trajectory, for a caller that validates the trajectory it keeps, e.g. one solved
     again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together.
@@ -80,7 +80,7 @@ def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: floa
     phase as it starts. On a timeout in the plan search the solution keeps the best plan found
     (``plan.status`` ``limit``), unrefined."""
     began = time.perf_counter()
-    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress)
+    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, progress=progress, tight=tight)
     plan_s = time.perf_counter() - began
     if plan.status != "reached":
         problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
