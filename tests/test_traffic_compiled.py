@@ -14,6 +14,8 @@ import traffic.compile
 from traffic import random_networks
 from traffic.cli import main
 from traffic.compile import CompileError, checked, compile_scenario
+from traffic.geometry import analyse
+from traffic.network import subdivide
 from traffic.random_instances import random_instances
 from traffic.scenario_yaml import load
 
@@ -30,22 +32,24 @@ def random_scenarios() -> list:
     return random_networks.random_scenarios(RANDOM // 2, seed=23) + instances[:RANDOM // 2]
 
 
-def assert_swa_accepts_its_text(scenario) -> None:
-    text = swa.format_model(compile_scenario(scenario))
+def assert_swa_accepts_its_text(scenario, tight: bool = False) -> None:
+    network = subdivide(scenario)
+    text = swa.format_model(compile_scenario(scenario, network, analyse(scenario, network, tight)))
     swa.parse(text, f"{scenario.name}.swa")  # raises swa.ModelError on any error `swa check` reports
 
 
+@pytest.mark.parametrize("tight", [False, True], ids=["counting", "tight"])
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
-def test_every_shipped_scenario_compiles_to_a_model_swa_accepts(path):
-    assert_swa_accepts_its_text(load(path))
+def test_every_shipped_scenario_compiles_to_a_model_swa_accepts(path, tight):
+    assert_swa_accepts_its_text(load(path), tight)
 
 
 @pytest.mark.slow
 def test_random_scenarios_compile_to_models_swa_accepts():
     found = random_scenarios()
     assert len(found) == RANDOM and len({s.cars for s in found}) > 0.9 * RANDOM
-    for scenario in found:
-        assert_swa_accepts_its_text(scenario)
+    for k, scenario in enumerate(found):
+        assert_swa_accepts_its_text(scenario, tight=k % 2 == 1)
 
 
 def _unpinned(process):

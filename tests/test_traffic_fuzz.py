@@ -12,16 +12,20 @@ from traffic.random_networks import random_scenarios
 from traffic.solve import plan_problems
 
 COUNT = 200
+TIGHT_COUNT = 40
+"""Tight queues (docs/traffic.md, "Tight queues"): fewer here, 1,000 in bench/plan_fuzz.py --tight."""
 SEED = 23
 
 
 @pytest.mark.slow
-def test_every_plan_of_random_small_scenarios_can_be_driven():
+@pytest.mark.parametrize("tight", [False, True], ids=["counting", "tight"])
+def test_every_plan_of_random_small_scenarios_can_be_driven(tight):
     unsupported = 0
     answers = set()
-    for scenario in random_scenarios(COUNT, SEED):
+    count = TIGHT_COUNT if tight else COUNT
+    for scenario in random_scenarios(count, SEED):
         try:
-            plans = [find_plan(scenario, algorithm=algorithm, timeout=10) for algorithm in ("dfs", "astar")]
+            plans = [find_plan(scenario, algorithm=a, timeout=10, tight=tight) for a in ("dfs", "astar")]
         except GeometryError:  # a scenario the construction refuses (exit 2)
             unsupported += 1
             continue
@@ -33,4 +37,4 @@ def test_every_plan_of_random_small_scenarios_can_be_driven():
         assert (dfs.status, dfs.time) == (astar.status, astar.time), scenario.name
         assert dfs.status == "unreachable" or dfs.proven_optimal and astar.proven_optimal, scenario.name
         answers.add(plans[0].status)
-    assert unsupported <= COUNT // 20 and answers == {"reached", "unreachable"}
+    assert unsupported <= count // 20 and answers == {"reached", "unreachable"}

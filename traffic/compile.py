@@ -16,6 +16,10 @@ sound at every instant for cars driven at nominal speed with instantaneous stops
   enters the piece and pops itself when it leaves its exit, so its capacity bounds the cars on
   the piece and they leave in the order they entered (a car standing at a lane's exit at time 0
   holds that point instead: nobody passes it before it departs);
+* with ``tight`` geometry (:func:`traffic.geometry.analyse`), on a lane whose drivers outnumber its
+  standing places, a second channel ``s_<piece>_<dir>`` counts only the cars that may stand there
+  (driving in ``on_``); the others drive it in ``by_`` and pass its exit the instant they reach it
+  (:func:`_car`; the soundness argument: docs/traffic.md, "Tight queues");
 * goal: every car ``done``; declared bounds: ``remaining >= max(total_i - car_i.x)``, the paper's
   ``keepExploring`` (appendix B), and one conditional bound per car and controller ahead of it
   that currently keeps the car back (:func:`_wait_bounds`).
