@@ -18,7 +18,6 @@ from swa import report
 from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, check
 from swa.cli_arguments import positive_int, positive_seconds
 from swa.console import EXIT_BAD_INPUT, Progress, run_main, write_text_atomic
-from swa.dot import DotError, render, to_dot
 from swa.errors import ModelError
 from swa.fmt import format_model
 from swa.model import Model
@@ -72,6 +71,8 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 
 
 def cmd_dot(args: argparse.Namespace) -> int:
+    from swa.dot import DotError, render, to_dot  # not on the path of `swa check` (it starts Graphviz)
+
     text = to_dot(_load(args.model))
     if args.output is None:
         sys.stdout.write(text)

@@ -9,18 +9,14 @@ Whether the names exist is the job of :mod:`swa.wellformed`, which :func:`parse`
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, replace
+from bisect import bisect_right
 from fractions import Fraction
 from functools import cache
-from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
-from lark import Lark, Token, Transformer, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
-from lark.lexer import PatternStr
-
 from swa.errors import Diagnostic, ModelError
+from swa.lalr import Parser, Rejected, Token, line_starts
 from swa.model import (
     Atom,
     BoundTerm,
@@ -40,6 +36,9 @@ from swa.model import (
 )
 from swa.wellformed import SourceMap, check_goal, check_model
 
+BOM = "\ufeff"
+"""The byte-order mark: not part of the text (a file's is dropped when it is read)."""
+
 MAX_DIGITS = 50
 """Longest integer literal accepted (longer ones are almost surely mistakes)."""
 
@@ -54,25 +53,36 @@ _TERMINAL_WORDS = {
 
 
 @cache
-def _lark() -> Lark:
-    grammar = (files("swa.grammars") / "swa.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", propagate_positions=True, start=["start", "goal_expr"])
+def _parser() -> Parser:
+    """The parser of the language, on the tables of ``grammars/swa.lark`` (:mod:`swa.lalr_table`)."""
+    from swa.lalr_table import table
+
+    return Parser(table())
+
+
+@cache
+def _lark():
+    """lark's own parser of the language: asked only for the diagnostic of a syntax error."""
+    from swa.lalr_table import lark_parser
+
+    return lark_parser()
+
+
+@cache
+def _name_pattern() -> re.Pattern[str]:
+    return re.compile(_parser().table["terminals"]["NAME"][0])
 
 
 @cache
 def keywords() -> frozenset[str]:
     """The keywords of the language (contextual: where only a name may follow, they are names)."""
-    name = re.compile(_lark().get_terminal("NAME").pattern.to_regexp())
-    return frozenset(
-        t.pattern.value
-        for t in _lark().terminals
-        if isinstance(t.pattern, PatternStr) and name.fullmatch(t.pattern.value)
-    )
+    literals = (literal for _, literal in _parser().table["terminals"].values() if literal is not None)
+    return frozenset(word for word in literals if _name_pattern().fullmatch(word))
 
 
 def is_name(text: str) -> bool:
     """Whether ``text`` can be written as a NAME (keywords can: the lexer is contextual)."""
-    return bool(re.fullmatch(_lark().get_terminal("NAME").pattern.to_regexp(), text))
+    return bool(_name_pattern().fullmatch(text))
 
 
 # --- syntax errors ---------------------------------------------------------------------------
@@ -81,11 +91,11 @@ def is_name(text: str) -> bool:
 def _describe_terminal(name: str) -> str:
     if name in _TERMINAL_WORDS:
         return _TERMINAL_WORDS[name]
-    pattern = _lark().get_terminal(name).pattern
-    return f"'{pattern.value}'" if isinstance(pattern, PatternStr) else name
+    literal = _parser().table["terminals"][name][1]
+    return name if literal is None else f"'{literal}'"
 
 
-def _expected(exc: UnexpectedInput) -> str:
+def _expected(exc) -> str:
     parser = getattr(exc, "interactive_parser", None)
     names = parser.accepts() if parser is not None else getattr(exc, "allowed", None) or set()
     words = sorted({_describe_terminal(n) for n in names})
@@ -100,7 +110,10 @@ def _end_of(text: str) -> tuple[int, int]:
     return body.count("\n") + 1, len(body) - (body.rfind("\n") + 1) + 1
 
 
-def _syntax_diagnostic(exc: UnexpectedInput, text: str, filename: str) -> Diagnostic:
+def _syntax_diagnostic(exc, text: str, filename: str) -> Diagnostic:
+    """The diagnostic of lark's ``UnexpectedInput`` ``exc``."""
+    from lark.exceptions import UnexpectedCharacters, UnexpectedToken
+
     if isinstance(exc, UnexpectedCharacters):
         line, column, offset = exc.line, exc.column, exc.pos_in_stream
         what = f"unexpected character {exc.char!r}"
@@ -120,41 +133,37 @@ def _syntax_diagnostic(exc: UnexpectedInput, text: str, filename: str) -> Diagno
     return Diagnostic(filename, line, column, f"syntax error: {what}{_expected(exc)}")
 
 
-# --- tree to model ---------------------------------------------------------------------------
+# --- values of the rules ---------------------------------------------------------------------
+
+_Ref = tuple[str, Pos]
+"""A clock reference as written (``x`` or ``Q.x``) and where."""
+
+_Item = tuple[str, Any, int]
+"""A declaration or attribute: its kind, its value and the offset where it starts, before it is
+placed in the model."""
 
 
-@dataclass(frozen=True)
-class _Ref:
-    """A clock reference as written: ``x`` or ``Q.x``."""
+class _Builder:
+    """Builds the model bottom-up as the parser reduces (one method per rule of the grammar, called
+    by :mod:`swa.lalr` with the offset where the rule's text begins and the rule's children);
+    records errors the model cannot represent. Clocks are resolved per process (a process may
+    declare its clocks after their use), so locations and edges stay raw tuples until then."""
 
-    name: str
-    pos: Pos
-
-
-@dataclass(frozen=True)
-class _Item:
-    """A declaration or attribute, tagged with its kind, before it is placed in the model."""
-
-    kind: str
-    value: Any
-    pos: Pos
-
-
-def _pos(meta_or_token: object) -> Pos:
-    return Pos(getattr(meta_or_token, "line", 0) or 0, getattr(meta_or_token, "column", 0) or 0)
-
-
-@v_args(meta=True)
-class _Builder(Transformer):
-    """Builds the model bottom-up; records errors the model cannot represent."""
-
-    def __init__(self, filename: str) -> None:
-        super().__init__()
+    def __init__(self, filename: str, text: str) -> None:
         self.filename = filename
+        self.line_starts = line_starts(text)
         self.diagnostics: list[Diagnostic] = []
         self.source = SourceMap()
         self.processes = 0
-        """Processes built so far (the transformer goes through the file in order)."""
+        """Processes built so far (the parser goes through the file in order)."""
+        self.constants: dict[str, Fraction] = {}
+        """The value of each integer or decimal, by its text (models repeat a few constants)."""
+
+    def at(self, offset: int | None) -> Pos:
+        if offset is None:
+            return Pos(1, 1)
+        line = bisect_right(self.line_starts, offset)
+        return Pos(line, offset - self.line_starts[line - 1] + 1)
 
     def _error(self, pos: Pos, message: str) -> None:
         self.diagnostics.append(Diagnostic(self.filename, pos.line, pos.column, message))
@@ -162,232 +171,236 @@ class _Builder(Transformer):
     # numbers
     def _int(self, token: Token) -> int | None:
         """The integer, or None (reported) when it has too many digits."""
-        if len(token) > MAX_DIGITS:
-            self._error(_pos(token), f"constant too long: {len(token)} digits (at most {MAX_DIGITS})")
+        text, offset = token
+        if len(text) > MAX_DIGITS:
+            self._error(self.at(offset), f"constant too long: {len(text)} digits (at most {MAX_DIGITS})")
             return None
-        return int(token)
+        return int(text)
 
-    def decimal(self, meta, children) -> Fraction:
-        token = children[0]
-        digits = len(token) - 1
-        if digits > MAX_DIGITS:
-            self._error(_pos(token), f"constant too long: {digits} digits (at most {MAX_DIGITS})")
-            return Fraction(0)
-        return Fraction(str(token))
+    def decimal(self, begin: int, children: list) -> Fraction:
+        ((text, offset),) = children
+        value = self.constants.get(text)
+        if value is None:
+            if len(text) - 1 > MAX_DIGITS:
+                self._error(self.at(offset), f"constant too long: {len(text) - 1} digits (at most {MAX_DIGITS})")
+                return Fraction(0)
+            value = self.constants[text] = Fraction(text)
+        return value
 
-    def rational(self, meta, children) -> Fraction:
+    def rational(self, begin: int, children: list) -> Fraction:
         num, den = (self._int(t) for t in children)
         if num is None or den is None:
             return Fraction(0)
         if den == 0:
-            self._error(_pos(children[1]), "denominator is zero")
+            self._error(self.at(children[1][1]), "denominator is zero")
             return Fraction(0)
         return Fraction(num, den)
 
-    def integer(self, meta, children) -> Fraction:
-        return Fraction(self._int(children[0]) or 0)
+    def integer(self, begin: int, children: list) -> Fraction:
+        ((text, offset),) = children
+        value = self.constants.get(text)
+        if value is None:
+            number = self._int((text, offset))
+            if number is None:
+                return Fraction(0)
+            value = self.constants[text] = Fraction(number)
+        return value
 
     # constraints
-    def clock_ref(self, meta, children) -> _Ref:
-        return _Ref(".".join(str(t) for t in children), _pos(meta))
+    def clock_ref(self, begin: int, children: list) -> _Ref:
+        name = children[0][0] if len(children) == 1 else f"{children[0][0]}.{children[1][0]}"
+        return name, self.at(begin)
 
-    def clock_list(self, meta, children) -> list[_Ref]:
+    def clock_list(self, begin: int, children: list) -> list[_Ref]:
         return children
 
-    def name_list(self, meta, children) -> list[Token]:
+    def name_list(self, begin: int, children: list) -> list[Token]:
         return children
 
-    def atom(self, meta, children) -> Atom:
-        ref, op, const = children
+    def atom(self, begin: int, children: list) -> tuple[str, str, Fraction, Pos]:
+        """``(clock as written, op, constant, pos)``: the clock is resolved by :meth:`process`."""
+        (clock, pos), (op, op_offset), const = children
         if op in ("<", ">"):
             weak = f"{op}="
             self._error(
-                _pos(op),
-                f"strict inequality '{ref.name} {op} ...' is not supported: under the non-lazy "
+                self.at(op_offset),
+                f"strict inequality '{clock} {op} ...' is not supported: under the non-lazy "
                 f"(event-driven) semantics a strict bound has no earliest instant at which it "
                 f"holds; use '{weak}' instead",
             )
             op = weak
-        return Atom(ref.name, str(op), const, ref.pos)
+        return clock, op, const, pos
 
-    def conjunction(self, meta, children) -> tuple[Atom, ...]:
-        return tuple(children)
-
-    def assignment(self, meta, children) -> Reset:
-        ref, value = children
-        return Reset(ref.name, value, ref.pos)
-
-    # items of bodies and of the model: tagged with their kind
-    def invariant(self, meta, children) -> _Item:
-        return _Item("invariant", children[0], _pos(meta))
-
-    def stop(self, meta, children) -> _Item:
-        return _Item("stop", children[0], _pos(meta))
-
-    def guard(self, meta, children) -> _Item:
-        return _Item("guard", children[0], _pos(meta))
-
-    def sync(self, meta, children) -> _Item:
-        label, direction = children
-        return _Item("sync", Sync(str(label), direction == "!", _pos(meta)), _pos(meta))
-
-    def push(self, meta, children) -> _Item:
-        return _Item("op", ChannelOp(str(children[0]), True, str(children[1]), _pos(meta)), _pos(meta))
-
-    def pop(self, meta, children) -> _Item:
-        return _Item("op", ChannelOp(str(children[0]), False, str(children[1]), _pos(meta)), _pos(meta))
-
-    def reset(self, meta, children) -> _Item:
-        return _Item("reset", tuple(children), _pos(meta))
-
-    def body(self, meta, children) -> list[_Item]:
+    def conjunction(self, begin: int, children: list) -> list:
         return children
 
-    def no_body(self, meta, children) -> list[_Item]:
+    def assignment(self, begin: int, children: list) -> tuple[str, Fraction, Pos]:
+        (clock, pos), value = children
+        return clock, value, pos
+
+    # items of bodies and of the model: tagged with their kind
+    def invariant(self, begin: int, children: list) -> _Item:
+        return "invariant", children[0], begin
+
+    def stop(self, begin: int, children: list) -> _Item:
+        return "stop", children[0], begin
+
+    def guard(self, begin: int, children: list) -> _Item:
+        return "guard", children[0], begin
+
+    def sync(self, begin: int, children: list) -> _Item:
+        (label, _), (direction, _) = children
+        return "sync", Sync(label, direction == "!", self.at(begin)), begin
+
+    def push(self, begin: int, children: list) -> _Item:
+        return "op", ChannelOp(children[0][0], True, children[1][0], self.at(begin)), begin
+
+    def pop(self, begin: int, children: list) -> _Item:
+        return "op", ChannelOp(children[0][0], False, children[1][0], self.at(begin)), begin
+
+    def reset(self, begin: int, children: list) -> _Item:
+        return "reset", children, begin
+
+    def body(self, begin: int, children: list) -> list[_Item]:
+        return children
+
+    def no_body(self, begin: int, children: list) -> list[_Item]:
         return []
 
-    def loc_flag(self, meta, children) -> Token:
-        return children[0]
+    def loc_flag(self, begin: int, children: list) -> str:
+        return children[0][0]
 
-    def location(self, meta, children) -> _Item:
+    def location(self, begin: int, children: list) -> _Item:
         name, *flags, attrs = children
-        stops = [r for refs in _of(attrs, "stop") for r in refs]
-        loc = Location(
-            str(name),
-            initial="initial" in flags,
-            urgent="urgent" in flags,
-            invariant=tuple(a for atoms in _of(attrs, "invariant") for a in atoms),
-            stopped=tuple(r.name for r in stops),
-            pos=_pos(name),
-        )
-        return _Item("location", (loc, stops), _pos(meta))
+        invariant = [atom for kind, atoms, _ in attrs if kind == "invariant" for atom in atoms]
+        stops = [ref for kind, refs, _ in attrs if kind == "stop" for ref in refs]
+        return "location", (name, flags, invariant, stops), begin
 
-    def edge(self, meta, children) -> _Item:
+    def edge(self, begin: int, children: list) -> _Item:
         source, target, attrs = children
         syncs = _of(attrs, "sync")
         for extra in syncs[1:]:
             self._error(extra.pos, "an edge has at most one 'sync' (one handshake label)")
-        edge = Edge(
-            str(source),
-            str(target),
-            guard=tuple(a for atoms in _of(attrs, "guard") for a in atoms),
-            sync=syncs[0] if syncs else None,
-            channel_ops=tuple(_of(attrs, "op")),
-            resets=tuple(r for resets in _of(attrs, "reset") for r in resets),
-            pos=_pos(meta),
-        )
-        return _Item("edge", (edge, source, target), _pos(meta))
+        guard = [atom for kind, atoms, _ in attrs if kind == "guard" for atom in atoms]
+        resets = [reset for kind, resets, _ in attrs if kind == "reset" for reset in resets]
+        edge = (source, target, guard, syncs[0] if syncs else None, tuple(_of(attrs, "op")), resets, self.at(begin))
+        return "edge", edge, begin
 
-    def clock_decl(self, meta, children) -> _Item:
-        return _Item("clock", children[0], _pos(meta))
+    def clock_decl(self, begin: int, children: list) -> _Item:
+        return "clock", children[0], begin
 
-    def event_decl(self, meta, children) -> _Item:
-        return _Item("event", children[0], _pos(meta))
+    def event_decl(self, begin: int, children: list) -> _Item:
+        return "event", children[0], begin
 
-    def process(self, meta, children) -> _Item:
-        name, *items = children
-        proc = str(name)
-        declared = [token for names in _of(items, "clock") for token in names]
-        local = {str(token) for token in declared}
-
-        def resolve(clock: str) -> str:
-            return f"{proc}.{clock}" if clock in local else clock
-
+    def process(self, begin: int, children: list) -> _Item:
+        (proc, name_offset), *items = children
+        declared = [token for kind, names, _ in items if kind == "clock" for token in names]
+        local = {text: f"{proc}.{text}" for text, _ in declared}
+        """The process's own clocks, qualified (a clock not declared here is global)."""
         number, self.processes = self.processes, self.processes + 1
-        self.source.extend(("clock", number), [_pos(token) for token in declared])
+        at, source = self.at, self.source
+        source.extend(("clock", number), [at(offset) for _, offset in declared])
         locations = []
-        for loc, stops in _of(items, "location"):
-            self.source.extend(("stop", number, len(locations)), [r.pos for r in stops])
-            locations.append(
-                replace(
-                    loc,
-                    invariant=tuple(replace(a, clock=resolve(a.clock)) for a in loc.invariant),
-                    stopped=tuple(resolve(c) for c in loc.stopped),
-                )
-            )
         edges = []
-        for edge, source, target in _of(items, "edge"):
-            self.source.extend(("edge", number, len(edges)), [_pos(source), _pos(target)])
-            edges.append(
-                replace(
-                    edge,
-                    guard=tuple(replace(a, clock=resolve(a.clock)) for a in edge.guard),
-                    resets=tuple(replace(r, clock=resolve(r.clock)) for r in edge.resets),
-                )
-            )
-        clocks = tuple(f"{proc}.{token}" for token in declared)
-        return _Item("process", Process(proc, clocks, tuple(locations), tuple(edges), _pos(name)), _pos(meta))
+        for kind, value, _ in items:
+            if kind == "location":
+                (name, offset), flags, invariant, stops = value
+                source.extend(("stop", number, len(locations)), [pos for _, pos in stops])
+                locations.append(Location(
+                    name,
+                    initial="initial" in flags,
+                    urgent="urgent" in flags,
+                    invariant=tuple(Atom(local.get(clock, clock), op, const, at_)
+                                    for clock, op, const, at_ in invariant),
+                    stopped=tuple(local.get(clock, clock) for clock, _ in stops),
+                    pos=at(offset),
+                ))
+            elif kind == "edge":
+                (source_name, source_at), (target, target_at), guard, sync, ops, resets, pos = value
+                source.extend(("edge", number, len(edges)), [at(source_at), at(target_at)])
+                edges.append(Edge(
+                    source_name,
+                    target,
+                    guard=tuple(Atom(local.get(clock, clock), op, const, at_) for clock, op, const, at_ in guard),
+                    sync=sync,
+                    channel_ops=ops,
+                    resets=tuple(Reset(local.get(clock, clock), value, at_) for clock, value, at_ in resets),
+                    pos=pos,
+                ))
+        clocks = tuple(f"{proc}.{text}" for text, _ in declared)
+        process = Process(proc, clocks, tuple(locations), tuple(edges), at(name_offset))
+        return "process", process, begin
 
-    def channel_decl(self, meta, children) -> _Item:
-        name, capacity, symbols = children
+    def channel_decl(self, begin: int, children: list) -> _Item:
+        (name, offset), capacity, symbols = children
         size = self._int(capacity)
-        channel = Channel(str(name), 1 if size is None else size, tuple(str(s) for s in symbols), _pos(name))
-        return _Item("channel", (channel, symbols), _pos(meta))
+        channel = Channel(name, 1 if size is None else size, tuple(s for s, _ in symbols), self.at(offset))
+        return "channel", (channel, symbols), begin
 
     # goal and declared bound
-    def goal_atom(self, meta, children) -> GoalAtom:
-        return GoalAtom(str(children[0]), str(children[1]), _pos(meta))
+    def goal_atom(self, begin: int, children: list) -> GoalAtom:
+        return GoalAtom(children[0][0], children[1][0], self.at(begin))
 
-    def goal_expr(self, meta, children) -> tuple[GoalAtom, ...]:
+    def goal_expr(self, begin: int, children: list) -> tuple[GoalAtom, ...]:
         return tuple(children)
 
-    def goal(self, meta, children) -> _Item:
-        return _Item("goal", children[0], _pos(meta))
+    def goal(self, begin: int, children: list) -> _Item:
+        return "goal", children[0], begin
 
-    def bound_term(self, meta, children) -> BoundTerm:
+    def bound_term(self, begin: int, children: list) -> BoundTerm:
         const, *ref = children
-        return BoundTerm(const, ref[0].name if ref else None, _pos(meta))
+        return BoundTerm(const, ref[0][0] if ref else None, self.at(begin))
 
-    def bound_max(self, meta, children) -> tuple[BoundTerm, ...]:
+    def bound_max(self, begin: int, children: list) -> tuple[BoundTerm, ...]:
         return tuple(children)
 
-    def sum_entry(self, meta, children) -> SumEntry:
-        process, location, term = children
-        return SumEntry(str(process), str(location), term, _pos(meta))
+    def sum_entry(self, begin: int, children: list) -> SumEntry:
+        (process, _), (location, _), term = children
+        return SumEntry(process, location, term, self.at(begin))
 
-    def bound_sum(self, meta, children) -> list[SumEntry]:
+    def bound_sum(self, begin: int, children: list) -> list[SumEntry]:
         return list(children)  # a list: `remaining` tells it from the max form's tuple
 
-    def bound_offset(self, meta, children) -> Fraction:
+    def bound_offset(self, begin: int, children: list) -> Fraction:
         return children[0]
 
-    def cond_in(self, meta, children) -> LocationSet:
-        return LocationSet(str(children[0]), tuple(str(n) for n in children[1]), _pos(meta))
+    def cond_in(self, begin: int, children: list) -> LocationSet:
+        return LocationSet(children[0][0], tuple(n for n, _ in children[1]), self.at(begin))
 
-    def cond_at(self, meta, children) -> LocationSet:
-        return LocationSet(str(children[0]), (str(children[1]),), _pos(meta))
+    def cond_at(self, begin: int, children: list) -> LocationSet:
+        return LocationSet(children[0][0], (children[1][0],), self.at(begin))
 
-    def bound_when(self, meta, children) -> tuple[LocationSet, ...]:
+    def bound_when(self, begin: int, children: list) -> tuple[LocationSet, ...]:
         return tuple(children)
 
-    def remaining(self, meta, children) -> _Item:
+    def remaining(self, begin: int, children: list) -> _Item:
         terms, *rest = children
         offset = next((c for c in rest if isinstance(c, Fraction)), Fraction(0))
         when = next((c for c in rest if isinstance(c, tuple)), ())
         entries: tuple[SumEntry, ...] = ()
         if isinstance(terms, list):
             terms, entries = (), tuple(terms)
-        return _Item("remaining", Remaining(terms, offset, when, _pos(meta), sum=entries), _pos(meta))
+        return "remaining", Remaining(terms, offset, when, self.at(begin), sum=entries), begin
 
-    def system(self, meta, children) -> _Item:
-        return _Item("system", str(children[0]), _pos(meta))
+    def system(self, begin: int, children: list) -> _Item:
+        return "system", children[0][0], begin
 
-    def start(self, meta, children) -> Model:
+    def start(self, begin: int | None, children: list) -> Model:
         single: dict[str, object] = {}
         for kind, what in (("system", "system name"), ("goal", "goal")):
-            found = [item for item in children if item.kind == kind]
-            for item in found[1:]:
-                self._error(item.pos, f"the {what} is given twice (at most one per model)")
+            found = [item for item in children if item[0] == kind]
+            for _, _, offset in found[1:]:
+                self._error(self.at(offset), f"the {what} is given twice (at most one per model)")
             if found:
-                single[kind] = found[0].value
+                single[kind] = found[0][1]
         names = {}
         for kind in ("clock", "event"):
             declared = [token for tokens in _of(children, kind) for token in tokens]
-            self.source.extend((kind,), [_pos(token) for token in declared])
-            names[kind] = tuple(str(token) for token in declared)
+            self.source.extend((kind,), [self.at(offset) for _, offset in declared])
+            names[kind] = tuple(text for text, _ in declared)
         channels = []
         for channel, symbols in _of(children, "channel"):
-            self.source.extend(("symbol", len(channels)), [_pos(s) for s in symbols])
+            self.source.extend(("symbol", len(channels)), [self.at(offset) for _, offset in symbols])
             channels.append(channel)
         return Model(
             name=single.get("system") or _default_name(self.filename),
@@ -402,7 +415,7 @@ class _Builder(Transformer):
 
 
 def _of(items: list[_Item], kind: str) -> list:
-    return [item.value for item in items if item.kind == kind]
+    return [value for kind_, value, _ in items if kind_ == kind]
 
 
 def _default_name(filename: str) -> str:
@@ -416,11 +429,22 @@ def _default_name(filename: str) -> str:
 # --- public API ------------------------------------------------------------------------------
 
 
-def _tree(text: str, start: str, filename: str):
+def _build(text: str, start: str, filename: str) -> tuple[Any, _Builder]:
+    """The value of ``text`` derived from ``start`` and the builder that made it; a syntax error
+    raises :class:`ModelError` with lark's diagnostic."""
+    for contextual in (False, True):  # the fast scanning first (swa.lalr.Parser.parse)
+        builder = _Builder(filename, text)
+        try:
+            return _parser().parse(text, start, builder, contextual), builder
+        except Rejected:
+            pass
+    from lark.exceptions import UnexpectedInput
+
     try:
-        return _lark().parse(text, start=start)
+        _lark().parse(text, start=start)
     except UnexpectedInput as exc:
         raise ModelError([_syntax_diagnostic(exc, text, filename)]) from None
+    raise AssertionError(f"{filename}: lark accepts the text that the table-driven parser rejects")
 
 
 def _split(diagnostics: list[Diagnostic]) -> tuple[list[Diagnostic], list[Diagnostic]]:
@@ -430,8 +454,7 @@ def _split(diagnostics: list[Diagnostic]) -> tuple[list[Diagnostic], list[Diagno
 
 def parse_with_warnings(text: str, filename: str = "<string>") -> tuple[Model, list[Diagnostic]]:
     """Parse and check a model; raise :class:`ModelError` on errors, return the warnings."""
-    builder = _Builder(filename)
-    model = builder.transform(_tree(text, "start", filename))
+    model, builder = _build(text.removeprefix(BOM), "start", filename)
     errors, warnings = _split(builder.diagnostics + check_model(model, filename, builder.source))
     if errors:
         raise ModelError(errors)
@@ -471,8 +494,7 @@ def load(path: str | Path) -> Model:
 
 def parse_goal(text: str, model: Model, filename: str = "<goal>") -> tuple[GoalAtom, ...]:
     """Parse a goal such as ``P.l && Q.m`` (the ``--goal`` override) against ``model``."""
-    builder = _Builder(filename)
-    goal = builder.transform(_tree(text, "goal_expr", filename))
+    goal, builder = _build(text, "goal_expr", filename)
     errors, _ = _split(builder.diagnostics + check_goal(goal, model, filename))
     if errors:
         raise ModelError(errors)
