@@ -11,21 +11,24 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from swa import report
-from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, check
+from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, check
 from swa.cli_arguments import positive_int, positive_seconds
-from swa.console import EXIT_BAD_INPUT, Progress, run_main, write_text_atomic
-from swa.errors import ModelError
+from swa.console import EXIT_BAD_INPUT, EXIT_LIMIT, Progress, run_main, write_text_atomic
+from swa.deadline import TimeUp, alarm
+from swa.errors import Diagnostic, ModelError
 from swa.fmt import format_model
-from swa.model import Model
+from swa.model import GoalAtom, Model
 from swa.parser import load_with_warnings, parse_goal
 
 
 class UsageError(Exception):
-    """Bad input that is not a model diagnostic (missing goal, missing Graphviz, unwritable output)."""
+    """Bad input that is not a model diagnostic (missing Graphviz, unwritable output, flags)."""
 
 
 def _load(path: str) -> Model:
@@ -39,20 +42,43 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.optimal and args.algorithm not in (None, *OPTIMAL_ALGORITHMS):
         raise UsageError(f"swa check: error: --algorithm {args.algorithm} cannot prove optimality; with --optimal "
                          f"use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
-    model = _load(args.model)
-    goal = parse_goal(args.goal, model) if args.goal is not None else None
-    line = Progress("swa check")
+    # --timeout bounds the whole command: the search watches the clock itself (with the time left
+    # after reading the model); the alarm, a little later, stops what does not (docs/json.md)
+    began = time.perf_counter()
+    model: Model | None = None
+    goal: tuple[GoalAtom, ...] | None = None
     try:
-        with line:
-            result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=args.timeout,
-                           max_states=args.max_states,
-                           progress=lambda stats: line.update(note=report.stats_line(stats, precision=1)))
-    except NoGoalError as exc:
-        raise UsageError(f"{args.model}: error: no goal: declare `goal P.l && ...;` in the model or pass "
-                         "--goal \"P.l && ...\"") from exc
+        with alarm(None if args.timeout is None else args.timeout * 1.05 + 0.05):
+            model = _load(args.model)
+            goal = parse_goal(args.goal, model) if args.goal is not None else model.goal
+            if not goal:
+                raise ModelError([Diagnostic(args.model, model.pos.line, model.pos.column,
+                                             "no goal: declare `goal P.l && ...;` in the model or pass "
+                                             "--goal \"P.l && ...\"")])
+            line = Progress("swa check")
+            with line:
+                left = None if args.timeout is None else max(0.0, args.timeout - (time.perf_counter() - began))
+                result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=left,
+                               max_states=args.max_states,
+                               progress=lambda stats: line.update(note=report.stats_line(stats, precision=1)))
+    except TimeUp:
+        return _unfinished(args, model, goal)
     document: dict[str, Any] | None = None
     if args.json or args.trace_out:
         document = report.to_json(result)
+    _output(args, document, lambda: report.to_text(result))
+    return result.exit_code
+
+
+def _unfinished(args: argparse.Namespace, model: Model | None, goal: tuple[GoalAtom, ...] | None) -> int:
+    """The report and exit code when the time limit rang before the search gave a result."""
+    document = report.unfinished_json(model, goal) if args.json or args.trace_out else None
+    _output(args, document, lambda: report.unfinished_text(model, goal, args.timeout))
+    return EXIT_LIMIT
+
+
+def _output(args: argparse.Namespace, document: dict[str, Any] | None, text: Callable[[], str]) -> None:
+    """The result on stdout (``document`` as JSON with ``--json``, else ``text()``) and in ``--trace-out``."""
     if args.trace_out:
         try:
             write_text_atomic(args.trace_out, json.dumps(document, indent=2) + "\n")
@@ -61,8 +87,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(document, indent=2))
     else:
-        sys.stdout.write(report.to_text(result))
-    return result.exit_code
+        sys.stdout.write(text())
 
 
 def cmd_fmt(args: argparse.Namespace) -> int:
@@ -104,7 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
     p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
     p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
-    p.add_argument("--timeout", type=positive_seconds, metavar="S", help="stop after S seconds (exit 3)")
+    p.add_argument("--timeout", type=positive_seconds, metavar="S",
+                   help="stop after S seconds, reading the model included (exit 3)")
     p.add_argument("--max-states", type=positive_int, metavar="N",
                    help="stop after N stored states (exit 3)")
     p.set_defaults(run=cmd_check)

@@ -467,17 +467,20 @@ def parse(text: str, filename: str = "<string>") -> Model:
 
 
 def read_source(path: str | Path) -> str:
-    """The text of a model file; unreadable or non-UTF-8 files raise :class:`ModelError`."""
+    """The text of a model file, without its byte-order mark; unreadable or non-UTF-8 files raise
+    :class:`ModelError` (the column of a bad byte counts characters, as every column does)."""
     name = str(path)
     try:
         data = Path(path).read_bytes()
     except OSError as exc:
         raise ModelError([Diagnostic(name, 0, 0, f"cannot read file: {exc.strerror or exc}")]) from None
+    data = data.removeprefix(BOM.encode())
     try:
-        return data.decode("utf-8-sig")
+        return data.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = data.count(b"\n", 0, exc.start) + 1
-        column = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        before = data[data.rfind(b"\n", 0, exc.start) + 1:exc.start]
+        column = len(before.decode("utf-8")) + 1  # in characters, as every column (not bytes)
         message = f"file is not UTF-8 text (byte 0x{data[exc.start]:02x})"
         raise ModelError([Diagnostic(name, line, column, message)]) from None
 

@@ -10,7 +10,7 @@ from fractions import Fraction
 from typing import Any
 
 from swa.check import Result, Stats
-from swa.model import GoalAtom
+from swa.model import GoalAtom, Model
 from swa.trace import Step
 
 
@@ -73,6 +73,33 @@ def to_json(result: Result) -> dict[str, Any]:
         "trace": [_step(s) for s in result.trace],
         "stats": _stats(result.stats),
     }
+
+
+def unfinished_json(model: Model | None, goal: tuple[GoalAtom, ...] | None) -> dict[str, Any]:
+    """The ``--json`` document when the time limit rang before the search gave a result (while the
+    model was read, checked or compiled): the keys of :func:`to_json`, ``model``, ``goal`` (when
+    known), ``initial`` and ``stats`` null."""
+    return {
+        "model": None if model is None else model.name,
+        "goal": None if goal is None else goal_text(goal),
+        "status": "limit",
+        "reachable": None,
+        "optimal": False,
+        "time": None,
+        "time_float": None,
+        "limit": "timeout",
+        "initial": None,
+        "trace": [],
+        "stats": None,
+    }
+
+
+def unfinished_text(model: Model | None, goal: tuple[GoalAtom, ...] | None, seconds: float) -> str:
+    """The human report of the same case."""
+    head = [] if model is None or goal is None else [f"model {model.name}, goal {goal_text(goal)}"]
+    what = "reading the model" if model is None else "the search"
+    return "\n".join(head + [f"LIMIT (timeout): {seconds:g} s ran out before {what} ended, "
+                             "reachability unknown"]) + "\n"
 
 
 def verdict(result: Result) -> str:

@@ -92,6 +92,20 @@ def test_file_that_is_not_utf8(tmp_path: Path) -> None:
     assert str(info.value) == f"{path}:2:9: error: file is not UTF-8 text (byte 0xff)"
 
 
+def test_columns_after_a_byte_order_mark_count_characters(tmp_path: Path) -> None:
+    path = tmp_path / "bom.swa"
+    path.write_bytes("\ufeffclock é;".encode() + b" \xff")
+    with pytest.raises(ModelError) as info:
+        load(path)
+    assert str(info.value) == f"{path}:1:10: error: file is not UTF-8 text (byte 0xff)"
+    path.write_bytes("\ufeffclock $x;".encode())
+    with pytest.raises(ModelError) as info:
+        load(path)
+    assert str(info.value).startswith(f"{path}:1:7: error: syntax error: unexpected character '$'")
+    with pytest.raises(ModelError, match="^<string>:1:7: error: syntax error: unexpected character"):
+        parse("\ufeffclock $x;")
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ModelError, match="cannot read file"):
         load(tmp_path / "absent.swa")

@@ -219,8 +219,10 @@ def test_bad_goal_missing_file_missing_goal_and_flags(tmp_path):
     assert done.returncode == 2 and DIAGNOSTIC.search(done.stderr)
     done = swa("check", str(tmp_path / "missing.swa"))
     assert done.returncode == 2 and "missing.swa" in done.stderr and "error" in done.stderr
-    done = swa("check", write(tmp_path, "nogoal.swa", "system n;\nprocess P { location a initial; }\n"))
+    nogoal = write(tmp_path, "nogoal.swa", "system n;\nprocess P { location a initial; }\n")
+    done = swa("check", nogoal)
     assert done.returncode == 2 and "no goal" in done.stderr and "--goal" in done.stderr
+    assert done.stderr.startswith(f"{nogoal}:1:1: error: no goal: declare")  # where the model begins
     for flags in (["--algorithm", "magic"], ["--timeout", "-1"], ["--max-states", "many"], ["--bogus"],
                   ["--timeout", "nan"], ["--timeout", "inf"], ["--timeout", "0"], ["--max-states", "0"],
                   ["--max-states", "-5"]):

@@ -9,6 +9,7 @@ process in ``b`` (2^1000 states; one expansion has up to 1000 successors). The c
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -16,8 +17,11 @@ from fractions import Fraction
 from pathlib import Path
 
 import pytest
+from in_process import run_command
 
 from swa.check import check
+from swa.cli import main as swa_main
+from swa.deadline import TimeUp, alarm
 from swa.fmt import format_model
 from swa.model import Atom, Edge, GoalAtom, Location, Model, Process
 
@@ -56,6 +60,33 @@ def test_cli_timeout_holds_on_a_wide_model(tmp_path):
     wall = time.perf_counter() - began
     assert done.returncode == 3 and "LIMIT (timeout)" in done.stdout, done.stderr
     assert wall <= TIMEOUT * 1.5 + 3.0, wall  # plus interpreter start-up and parsing the 1000 processes
+
+
+def test_cli_timeout_bounds_reading_the_model(tmp_path):
+    """--timeout counts reading and checking the model too (issue 22): a model that takes seconds to
+    read is stopped after the limit (the alarm of swa/deadline.py), exit 3, nothing proven."""
+    path = tmp_path / "many.swa"
+    body = "clock x; location a initial; location b; edge a -> b { guard x >= 1; }"
+    path.write_text("".join(f"process P{i} {{ {body} }}\n" for i in range(3000)) + "goal P0.b;\n")
+    began = time.perf_counter()
+    done = run_command(swa_main, ["check", str(path), "--timeout", "0.05", "--json"], ROOT)
+    wall = time.perf_counter() - began
+    assert done.returncode == 3, done.stderr
+    doc = json.loads(done.stdout)
+    assert (doc["status"], doc["limit"], doc["model"], doc["reachable"], doc["stats"]) == ("limit", "timeout", None,
+                                                                                          None, None)
+    assert wall <= 1.0, wall
+    done = run_command(swa_main, ["check", str(path), "--timeout", "0.05"], ROOT)
+    assert done.stdout == "LIMIT (timeout): 0.05 s ran out before reading the model ended, reachability unknown\n"
+
+
+def test_alarm_rings_once_in_its_block():
+    with pytest.raises(TimeUp), alarm(0.01):
+        while True:
+            pass
+    with alarm(0.01):
+        pass
+    time.sleep(0.03)  # disarmed at the end of its block: nothing rings here
 
 
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -1.0])

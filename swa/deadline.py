@@ -1,0 +1,42 @@
+"""A time limit on a whole command, for the parts that do not watch the clock themselves.
+
+The search reads the clock as it goes (``swa.search.Limits``) and stops with its best answer.
+Reading, checking and compiling a model do not; :func:`alarm` bounds them with the process's
+real-time timer (``SIGALRM``): when it rings, :class:`TimeUp` is raised wherever the main thread
+is. Only a command line uses it (one timer per process, main thread only); elsewhere, or where
+the platform has no such timer, it does nothing.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+
+class TimeUp(BaseException):
+    """The time limit rang. A ``BaseException``, as ``KeyboardInterrupt`` is, so that no
+    ``except Exception`` on the way mistakes it for a failure of the code it interrupts."""
+
+
+@contextmanager
+def alarm(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`TimeUp` in the main thread after ``seconds`` (None: never) until the block ends."""
+    if seconds is None or not hasattr(signal, "setitimer"):
+        yield
+        return
+
+    def ring(signum, frame) -> None:
+        raise TimeUp
+
+    try:
+        previous = signal.signal(signal.SIGALRM, ring)
+    except ValueError:  # not the main thread: no timer
+        yield
+        return
+    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-6))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
