@@ -1,4 +1,4 @@
-"""The ``swa`` command: a thin shell over the Python API (``check``, ``fmt``, ``dot``).
+"""The ``swa`` command: a thin shell over the Python API (``check``, ``jobshop``, ``fmt``, ``dot``).
 
 Exit codes: 0 goal reached, 1 goal *proved* unreachable (and nothing else), 2 bad input or usage,
 3 a resource limit was hit, 70 an internal error (a bug of the checker: one line on stderr, the
@@ -39,9 +39,37 @@ def _load(path: str) -> Model:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    def read() -> tuple[Model, tuple[GoalAtom, ...]]:
+        model = _load(args.model)
+        goal = parse_goal(args.goal, model) if args.goal is not None else model.goal
+        if not goal:
+            raise ModelError([Diagnostic(args.model, model.pos.line, model.pos.column,
+                                         "no goal: declare `goal P.l && ...;` in the model or pass "
+                                         "--goal \"P.l && ...\"")])
+        return model, goal
+
+    return _check(args, read)
+
+
+def cmd_jobshop(args: argparse.Namespace) -> int:
+    from swa.jobshop import jobshop_model, read_jobshop  # not on the path of `swa check`
+
+    def read() -> tuple[Model, tuple[GoalAtom, ...]]:
+        name, jobs = read_jobshop(args.instance)
+        model = jobshop_model(jobs, name=name, bounds=not args.no_bounds)
+        return model, model.goal
+
+    if args.to_swa:
+        sys.stdout.write(format_model(read()[0]))
+        return 0
+    return _check(args, read)
+
+
+def _check(args: argparse.Namespace, read: Callable[[], tuple[Model, tuple[GoalAtom, ...]]]) -> int:
+    """Read the model and its goal with ``read()``, check it as the options say and report."""
     if args.optimal and args.algorithm not in (None, *OPTIMAL_ALGORITHMS):
-        raise UsageError(f"swa check: error: --algorithm {args.algorithm} cannot prove optimality; with --optimal "
-                         f"use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
+        raise UsageError(f"swa {args.command}: error: --algorithm {args.algorithm} cannot prove optimality; with "
+                         f"--optimal use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
     # --timeout bounds the whole command: the search watches the clock itself (with the time left
     # after reading the model); the alarm, a little later, stops what does not (docs/json.md)
     began = time.perf_counter()
@@ -49,13 +77,8 @@ def cmd_check(args: argparse.Namespace) -> int:
     goal: tuple[GoalAtom, ...] | None = None
     try:
         with alarm(None if args.timeout is None else args.timeout * 1.05 + 0.05):
-            model = _load(args.model)
-            goal = parse_goal(args.goal, model) if args.goal is not None else model.goal
-            if not goal:
-                raise ModelError([Diagnostic(args.model, model.pos.line, model.pos.column,
-                                             "no goal: declare `goal P.l && ...;` in the model or pass "
-                                             "--goal \"P.l && ...\"")])
-            line = Progress("swa check")
+            model, goal = read()
+            line = Progress(f"swa {args.command}")
             with line:
                 left = None if args.timeout is None else max(0.0, args.timeout - (time.perf_counter() - began))
                 result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=left,
@@ -123,17 +146,20 @@ def build_parser() -> argparse.ArgumentParser:
                                    "70 internal error.")
     p.add_argument("model", help="the .swa model file")
     p.add_argument("--goal", help='goal overriding the model\'s, e.g. "P.done && Q.idle"')
-    p.add_argument("--optimal", action="store_true",
-                   help="find the time-optimal trace (with dfs or astar); without it, stop at the first goal found")
-    p.add_argument("--algorithm", choices=ALGORITHMS,
-                   help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
-    p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
-    p.add_argument("--timeout", type=positive_seconds, metavar="S",
-                   help="stop after S seconds, reading the model included (exit 3)")
-    p.add_argument("--max-states", type=positive_int, metavar="N",
-                   help="stop after N stored states (exit 3)")
+    _check_options(p)
     p.set_defaults(run=cmd_check)
+
+    p = sub.add_parser("jobshop", help="the shortest schedule of a job shop in the standard text format",
+                       description="Check a job-shop instance written in the standard text format (OR-Library, "
+                                   "JSPLIB: a line 'jobs machines', then per job its 'machine duration' pairs, "
+                                   "machines from 0; '#' starts a comment line) as the model of swa.jobshop; "
+                                   "--optimal gives the optimal makespan. Exit codes as swa check.")
+    p.add_argument("instance", help="the instance file, e.g. la01.txt")
+    p.add_argument("--to-swa", action="store_true", help="print the model in the swa language instead of checking it")
+    p.add_argument("--no-bounds", action="store_true",
+                   help="without the declared lower bounds (remaining >= ...): the model models/jobshop/*.swa have")
+    _check_options(p)
+    p.set_defaults(run=cmd_jobshop)
 
     p = sub.add_parser("fmt", help="pretty-print a model")
     p.add_argument("model", help="the .swa model file")
@@ -145,6 +171,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write FILE.dot, FILE.svg or FILE.png instead of printing")
     p.set_defaults(run=cmd_dot)
     return parser
+
+
+def _check_options(p: argparse.ArgumentParser) -> None:
+    """The options of a check: optimality, algorithm, output, limits."""
+    p.add_argument("--optimal", action="store_true",
+                   help="find the time-optimal trace (with dfs or astar); without it, stop at the first goal found")
+    p.add_argument("--algorithm", choices=ALGORITHMS,
+                   help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
+    p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
+    p.add_argument("--timeout", type=positive_seconds, metavar="S",
+                   help="stop after S seconds, reading the model included (exit 3)")
+    p.add_argument("--max-states", type=positive_int, metavar="N",
+                   help="stop after N stored states (exit 3)")
 
 
 def main(argv: list[str] | None = None) -> int:

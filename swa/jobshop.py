@@ -22,6 +22,11 @@ term: the durations of its operations left on that machine, minus ``x`` while on
 under way), and per job, its remaining processing. Both are admissible: a machine processes
 one operation at a time, a job one operation at a time.
 
+:func:`read_jobshop` reads an instance in the standard text format (OR-Library, JSPLIB): a line
+``jobs machines``, then one line per job of ``machine duration`` pairs in the job's order, machines
+numbered from 0; lines starting with ``#`` and blank lines are comments. ``swa jobshop FILE``
+checks it (docs/models.md).
+
 ``preemptive=True`` adds locations ``pre<k>`` where the job holds no machine and its clock is
 stopped, so an operation may be interrupted and resumed later with its progress kept. Every
 edge where ``x`` switches between running and stopped pins it with an equality (``x == c`` for
@@ -32,9 +37,13 @@ event points are integers, so this allows preemption at every integer instant.
 from __future__ import annotations
 
 import random
+import re
 from fractions import Fraction
+from pathlib import Path
 
+from swa.errors import Diagnostic, ModelError
 from swa.model import Atom, BoundTerm, Edge, GoalAtom, Location, Model, Process, Remaining, Reset, SumEntry, Sync
+from swa.parser import MAX_DIGITS, default_name, read_source
 
 Job = list[tuple[int, int]]
 """A job: its operations as ``(machine index, duration)``, machines numbered from 0."""
@@ -132,3 +141,68 @@ def random_jobshop(n_jobs: int, n_machines: int, seed: int, max_duration: int = 
         rng.shuffle(order)
         jobs.append([(m, rng.randint(1, max_duration)) for m in order])
     return jobs
+
+
+def read_jobshop(path: str | Path) -> tuple[str, list[Job]]:
+    """The model name (the file's stem) and the jobs of an instance file in the standard text
+    format; bad input raises :class:`ModelError` naming the file, line and column."""
+    return default_name(str(path)), parse_jobshop(read_source(path), str(path))
+
+
+def parse_jobshop(text: str, filename: str = "<string>") -> list[Job]:
+    """The jobs of an instance in the standard text format (see the module's docstring)."""
+    lines = text.splitlines()
+    rows = [(number, _numbers(line, number, filename)) for number, line in enumerate(lines, start=1)
+            if line.strip() and not line.lstrip().startswith("#")]
+
+    def fail(line: int, column: int, message: str) -> ModelError:
+        return ModelError([Diagnostic(filename, line, column, message)])
+
+    def after(line: int) -> int:
+        """The column just after the last character of ``line``."""
+        return len(lines[line - 1].rstrip()) + 1
+
+    if not rows:
+        raise fail(1, 1, "no instance: expected a line 'jobs machines', then one line per job")
+    (header_line, header), job_rows = rows[0], rows[1:]
+    if len(header) != 2:
+        raise fail(header_line, header[2][1] if len(header) > 2 else after(header_line),
+                   f"expected the header 'jobs machines' (two integers), found {len(header)}")
+    (n_jobs, jobs_at), (n_machines, machines_at) = header
+    if n_jobs < 1 or n_machines < 1:
+        raise fail(header_line, jobs_at if n_jobs < 1 else machines_at,
+                   "the instance needs at least one job and one machine")
+    if len(job_rows) > n_jobs:
+        line, values = job_rows[n_jobs]
+        raise fail(line, values[0][1], f"the header announces {n_jobs} jobs: this line is one more")
+    if len(job_rows) < n_jobs:
+        last = job_rows[-1][0] if job_rows else header_line
+        raise fail(last, after(last), f"unexpected end of file: the header announces {n_jobs} jobs, "
+                                      f"the file has {len(job_rows)}")
+    jobs = []
+    for line, values in job_rows:
+        if len(values) != 2 * n_machines:
+            raise fail(line, values[2 * n_machines][1] if len(values) > 2 * n_machines else after(line),
+                       f"expected {n_machines} 'machine duration' pairs (the header's machines), "
+                       f"found {len(values)} numbers")
+        job = []
+        for (machine, machine_at), (duration, duration_at) in zip(values[::2], values[1::2], strict=True):
+            if machine >= n_machines:
+                raise fail(line, machine_at, f"machine {machine} out of range: machines are 0 .. {n_machines - 1}")
+            if duration < 1:
+                raise fail(line, duration_at, f"duration {duration}: durations are positive integers")
+            job.append((machine, duration))
+        jobs.append(job)
+    return jobs
+
+
+def _numbers(line: str, number: int, filename: str) -> list[tuple[int, int]]:
+    """The integers of a line with their columns; anything else raises :class:`ModelError`."""
+    values = []
+    for word in re.finditer(r"\S+", line):
+        text, column = word.group(), word.start() + 1
+        if not (text.isascii() and text.isdigit() and len(text) <= MAX_DIGITS):
+            what = "a non-negative integer" if len(text) <= MAX_DIGITS else f"at most {MAX_DIGITS} digits"
+            raise ModelError([Diagnostic(filename, number, column, f"expected {what}, found '{text[:20]}'")])
+        values.append((int(text), column))
+    return values

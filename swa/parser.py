@@ -403,7 +403,7 @@ class _Builder:
             self.source.extend(("symbol", len(channels)), [self.at(offset) for _, offset in symbols])
             channels.append(channel)
         return Model(
-            name=single.get("system") or _default_name(self.filename),
+            name=single.get("system") or default_name(self.filename),
             clocks=names["clock"],
             events=names["event"],
             channels=tuple(channels),
@@ -418,7 +418,8 @@ def _of(items: list[_Item], kind: str) -> list:
     return [value for kind_, value, _ in items if kind_ == kind]
 
 
-def _default_name(filename: str) -> str:
+def default_name(filename: str) -> str:
+    """The name of a model read from ``filename`` that declares none: the file's stem made a NAME."""
     stem = "" if filename.startswith("<") else Path(filename).stem
     name = re.sub(r"\W", "_", stem, flags=re.ASCII)
     if name[:1].isdigit():

@@ -10,15 +10,19 @@
 from __future__ import annotations
 
 import itertools
+import json
 from pathlib import Path
 
 import pytest
+from in_process import run_command
 
 from swa.check import check
-from swa.jobshop import FT06, jobshop_model, random_jobshop
-from swa.parser import load
+from swa.cli import main as swa_main
+from swa.jobshop import FT06, jobshop_model, random_jobshop, read_jobshop
+from swa.parser import load, parse
 
-MODELS = Path(__file__).resolve().parent.parent / "models" / "jobshop"
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = ROOT / "models" / "jobshop"
 
 FT3 = [[(0, 3), (1, 2), (2, 2)], [(0, 2), (2, 1), (1, 4)], [(1, 4), (2, 3), (0, 1)]]
 
@@ -154,3 +158,62 @@ def test_declared_load_bounds_are_admissible_and_round_trip(preemptive):
         for algorithm in ("dfs", "astar"):
             result = check(model, optimal=True, algorithm=algorithm, use_automatic_bound=False)
             assert (result.optimal, result.time) == (True, expected)
+
+
+# --- the standard text format (swa.jobshop.read_jobshop, `swa jobshop`) --------------------------
+
+FT3_TEXT = """#+++++++++++++++++++++++++++++
+# ft3: the 3 x 3 instance of models/jobshop/ft3.swa
+#+++++++++++++++++++++++++++++
+3 3
+0 3 1 2 2 2
+
+0 2 2 1 1 4
+1 4  2 3  0 1
+"""
+
+
+def test_standard_text_format_gives_the_model_of_the_swa_file(tmp_path):
+    path = tmp_path / "ft3.txt"
+    path.write_text(FT3_TEXT)
+    name, jobs = read_jobshop(path)
+    assert (name, jobs) == ("ft3", FT3)
+    assert jobshop_model(jobs, name=name, bounds=False) == load(MODELS / "ft3.swa")
+
+
+@pytest.mark.parametrize("flags", [[], ["--no-bounds", "--algorithm", "dfs"]])
+def test_swa_jobshop_finds_the_optimum_of_the_swa_file(tmp_path, flags):
+    path = tmp_path / "ft3.txt"
+    path.write_text(FT3_TEXT)
+    done = run_command(swa_main, ["jobshop", str(path), "--optimal", "--json", *flags], ROOT)
+    doc = json.loads(done.stdout)
+    expected = check(load(MODELS / "ft3.swa"), optimal=True)
+    assert (done.returncode, doc["model"], doc["optimal"], doc["time"]) == (0, "ft3", True, str(expected.time))
+    assert expected.time == brute_force_makespan(FT3)
+
+
+def test_swa_jobshop_prints_the_model_in_the_swa_language(tmp_path):
+    path = tmp_path / "ft3.txt"
+    path.write_text(FT3_TEXT)
+    done = run_command(swa_main, ["jobshop", str(path), "--to-swa", "--no-bounds"], ROOT)
+    assert done.returncode == 0 and parse(done.stdout, "ft3.swa") == load(MODELS / "ft3.swa")
+
+
+@pytest.mark.parametrize(("text", "where", "message"), [
+    ("# only a comment\n", "1:1", "no instance"),
+    ("3\n", "1:2", "expected the header 'jobs machines'"),
+    ("2 2\n0 1 1 1\n", "2:8", "unexpected end of file: the header announces 2 jobs, the file has 1"),
+    ("1 2\n0 1 1 1\n1 1 0 1\n", "3:1", "the header announces 1 jobs: this line is one more"),
+    ("1 2\n0 1 1 x\n", "2:7", "expected a non-negative integer, found 'x'"),
+    ("1 2\n0 1 -1 1\n", "2:5", "expected a non-negative integer, found '-1'"),
+    ("1 2\n0 1 2 3\n", "2:5", "machine 2 out of range: machines are 0 .. 1"),
+    ("1 2\n0 1 1 0\n", "2:7", "duration 0: durations are positive integers"),
+    ("1 2\n0 1 1\n", "2:6", "expected 2 'machine duration' pairs"),
+    ("0 2\n", "1:1", "the instance needs at least one job and one machine"),
+])
+def test_bad_instance_names_file_line_and_column(tmp_path, text, where, message):
+    path = tmp_path / "bad.txt"
+    path.write_text(text)
+    done = run_command(swa_main, ["jobshop", str(path), "--optimal"], ROOT)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.startswith(f"{path}:{where}: error: {message}"), done.stderr
