@@ -122,8 +122,11 @@ class Parser:
                 token = (text[begin:pos], begin)
                 if unless and kind in unless:
                     kind = unless[kind].get(token[0], kind)
-                if not contextual and kind in alternatives:
-                    kind = next((k for k in alternatives[kind] if k in states[state]), kind)
+                if not contextual and kind in alternatives and kind not in states[state]:
+                    for other in alternatives[kind]:
+                        if other in states[state]:
+                            kind = other
+                            break
                 break
             # the reductions it calls for, then its shift
             actions = states[state]
