@@ -48,6 +48,7 @@ def test_installed_wheel_checks_a_model(tmp_path):
     sources = {p.relative_to(ROOT).as_posix() for package in ("swa", "traffic", "learn")
                for p in (ROOT / package).rglob("*.py")}
     assert sources - shipped == set()
+    assert {"swa/grammars/swa.lark", "swa/grammars/swa_lalr.json"} <= shipped  # the grammar and its tables
 
     venv = tmp_path / "venv"
     run(sys.executable, "-m", "venv", "--without-pip", venv, cwd=tmp_path)
