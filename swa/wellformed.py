@@ -82,6 +82,7 @@ class _Checker:
         self.all_clocks = set(model.all_clocks)
         self.processes = {p.name: p for p in reversed(model.processes)}  # the first declaration wins
         self.channels = {c.name: c for c in reversed(model.channels)}
+        self.events = set(model.events)
 
     def run(self) -> list[Diagnostic]:
         model = self.model
@@ -247,7 +248,7 @@ class _Checker:
             if reset.clock in seen:
                 report.add(reset.pos, f"clock '{_show(reset.clock, proc)}' is reset twice on one edge")
             seen.add(reset.clock)
-        if edge.sync is not None and edge.sync.label not in self.model.events:
+        if edge.sync is not None and edge.sync.label not in self.events:
             report.add(edge.sync.pos, f"undeclared event '{edge.sync.label}' "
                                       f"(declare it with 'event {edge.sync.label};')")
         for op in edge.channel_ops:
@@ -289,9 +290,11 @@ class _Checker:
                 if edge.sync is not None:
                     side = senders if edge.sync.send else receivers
                     side.setdefault(edge.sync.label, []).append((proc.name, edge.sync.pos))
+        seen: set[str] = set()
         for index, event in enumerate(self.model.events):
-            if event in self.model.events[:index]:
+            if event in seen:
                 continue
+            seen.add(event)
             send, receive = senders.get(event, []), receivers.get(event, [])
             where = {p for p, _ in send + receive}
             if not send and not receive:
