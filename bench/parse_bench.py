@@ -76,8 +76,8 @@ def run(tree: Path, args: list[str], cache: Path | None) -> tuple[float, subproc
         env["PYTHONPYCACHEPREFIX"] = tempfile.mkdtemp(prefix="nopyc-")  # empty: nothing cached to read
     else:
         env["PYTHONPYCACHEPREFIX"] = str(cache)
-    began = time.perf_counter()
-    done = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=ROOT)
+    began = time.perf_counter()  # (in the tree's folder: `python -c` puts the working folder first on the path)
+    done = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=tree)
     return time.perf_counter() - began, done
 
 
@@ -97,6 +97,7 @@ def main() -> None:
         model, big = folder / "many.swa", folder / "big.swa"
         model.write_text(many_processes(1000))
         big.write_text(many_processes(1100))
+        size, big_size = model.stat().st_size / 1000, big.stat().st_size / 1000
         ft3 = str(ROOT / "models" / "jobshop" / "ft3.swa")
         rows: dict[str, dict[str, float]] = {name: {} for name in trees}
         for name, tree in trees.items():
@@ -114,14 +115,13 @@ def main() -> None:
         for name, tree in trees.items():
             seconds, done = run(tree, ["-c", CHECK, "check", str(big), "--timeout", "1"], caches[name])
             rows[name]["timeout"], rows[name]["timeout_exit"] = seconds, done.returncode
-    size = model.stat().st_size / 1000
     python = statistics.median(times[("python", "pyc")])
     print(f"Measured {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC on {platform.platform()}, CPU: "
           f"{cpu_name()}, Python {platform.python_version()}, load average {load_before:.1f} before and "
           f"{os.getloadavg()[0]:.1f} after (`python bench/parse_bench.py --runs {args.runs}`); "
           f"`python -c pass` {python:.3f} s.\n")
     print(f"| code | load, first (KB/s) | load, next (KB/s, wall / CPU) | `swa check ft3`, .pyc cached (s) "
-          f"| `swa check ft3`, no .pyc (s) | `--timeout 1`, {big.stat().st_size / 1000:.0f} KB model (s, exit) |")
+          f"| `swa check ft3`, no .pyc (s) | `--timeout 1`, {big_size:.0f} KB model (s, exit) |")
     print("|---|---:|---:|---:|---:|---:|")
     for name, r in rows.items():
         print(f"| {name} | {size / r['first']:,.0f} | {size / r['wall']:,.0f} / {size / r['cpu']:,.0f} "
