@@ -310,9 +310,9 @@ class _Builder:
                     name,
                     initial="initial" in flags,
                     urgent="urgent" in flags,
-                    invariant=tuple(Atom(local.get(clock, clock), op, const, at_)
-                                    for clock, op, const, at_ in invariant),
-                    stopped=tuple(local.get(clock, clock) for clock, _ in stops),
+                    invariant=tuple([Atom(local.get(clock, clock), op, const, at_)
+                                     for clock, op, const, at_ in invariant]),
+                    stopped=tuple([local.get(clock, clock) for clock, _ in stops]),
                     pos=at(offset),
                 ))
             elif kind == "edge":
@@ -321,13 +321,13 @@ class _Builder:
                 edges.append(Edge(
                     source_name,
                     target,
-                    guard=tuple(Atom(local.get(clock, clock), op, const, at_) for clock, op, const, at_ in guard),
+                    guard=tuple([Atom(local.get(clock, clock), op, const, at_) for clock, op, const, at_ in guard]),
                     sync=sync,
                     channel_ops=ops,
-                    resets=tuple(Reset(local.get(clock, clock), value, at_) for clock, value, at_ in resets),
+                    resets=tuple([Reset(local.get(clock, clock), value, at_) for clock, value, at_ in resets]),
                     pos=pos,
                 ))
-        clocks = tuple(f"{proc}.{text}" for text, _ in declared)
+        clocks = tuple([f"{proc}.{text}" for text, _ in declared])
         process = Process(proc, clocks, tuple(locations), tuple(edges), at(name_offset))
         return "process", process, begin
 
