@@ -1,4 +1,4 @@
-"""The ``swa`` command: a thin shell over the Python API (``check``, ``fmt``, ``dot``).
+"""The ``swa`` command: a thin shell over the Python API (``check``, ``jobshop``, ``fmt``, ``dot``).
 
 Exit codes: 0 goal reached, 1 goal *proved* unreachable (and nothing else), 2 bad input or usage,
 3 a resource limit was hit, 70 an internal error (a bug of the checker: one line on stderr, the
@@ -11,22 +11,24 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from swa import report
-from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, NoGoalError, check
+from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, check
 from swa.cli_arguments import positive_int, positive_seconds
-from swa.console import EXIT_BAD_INPUT, Progress, run_main, write_text_atomic
-from swa.dot import DotError, render, to_dot
-from swa.errors import ModelError
+from swa.console import EXIT_BAD_INPUT, EXIT_LIMIT, Progress, run_main, write_text_atomic
+from swa.deadline import TimeUp, alarm
+from swa.errors import Diagnostic, ModelError
 from swa.fmt import format_model
-from swa.model import Model
+from swa.model import GoalAtom, Model
 from swa.parser import load_with_warnings, parse_goal
 
 
 class UsageError(Exception):
-    """Bad input that is not a model diagnostic (missing goal, missing Graphviz, unwritable output)."""
+    """Bad input that is not a model diagnostic (missing Graphviz, unwritable output, flags)."""
 
 
 def _load(path: str) -> Model:
@@ -37,23 +39,69 @@ def _load(path: str) -> Model:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    def read() -> tuple[Model, tuple[GoalAtom, ...]]:
+        model = _load(args.model)
+        goal = parse_goal(args.goal, model) if args.goal is not None else model.goal
+        if not goal:
+            raise ModelError([Diagnostic(args.model, model.pos.line, model.pos.column,
+                                         "no goal: declare `goal P.l && ...;` in the model or pass "
+                                         "--goal \"P.l && ...\"")])
+        return model, goal
+
+    return _check(args, read)
+
+
+def cmd_jobshop(args: argparse.Namespace) -> int:
+    from swa.jobshop import jobshop_model, read_jobshop  # not on the path of `swa check`
+
+    def read() -> tuple[Model, tuple[GoalAtom, ...]]:
+        name, jobs = read_jobshop(args.instance)
+        model = jobshop_model(jobs, name=name, bounds=not args.no_bounds)
+        return model, model.goal
+
+    if args.to_swa:
+        sys.stdout.write(format_model(read()[0]))
+        return 0
+    return _check(args, read)
+
+
+def _check(args: argparse.Namespace, read: Callable[[], tuple[Model, tuple[GoalAtom, ...]]]) -> int:
+    """Read the model and its goal with ``read()``, check it as the options say and report."""
     if args.optimal and args.algorithm not in (None, *OPTIMAL_ALGORITHMS):
-        raise UsageError(f"swa check: error: --algorithm {args.algorithm} cannot prove optimality; with --optimal "
-                         f"use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
-    model = _load(args.model)
-    goal = parse_goal(args.goal, model) if args.goal is not None else None
-    line = Progress("swa check")
+        raise UsageError(f"swa {args.command}: error: --algorithm {args.algorithm} cannot prove optimality; with "
+                         f"--optimal use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
+    # --timeout bounds the whole command: the search watches the clock itself (with the time left
+    # after reading the model); the alarm, a little later, stops what does not (docs/json.md)
+    began = time.perf_counter()
+    model: Model | None = None
+    goal: tuple[GoalAtom, ...] | None = None
     try:
-        with line:
-            result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=args.timeout,
-                           max_states=args.max_states,
-                           progress=lambda stats: line.update(note=report.stats_line(stats, precision=1)))
-    except NoGoalError as exc:
-        raise UsageError(f"{args.model}: error: no goal: declare `goal P.l && ...;` in the model or pass "
-                         "--goal \"P.l && ...\"") from exc
+        with alarm(None if args.timeout is None else args.timeout * 1.05 + 0.05):
+            model, goal = read()
+            line = Progress(f"swa {args.command}")
+            with line:
+                left = None if args.timeout is None else max(0.0, args.timeout - (time.perf_counter() - began))
+                result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=left,
+                               max_states=args.max_states,
+                               progress=lambda stats: line.update(note=report.stats_line(stats, precision=1)))
+    except TimeUp:
+        return _unfinished(args, model, goal)
     document: dict[str, Any] | None = None
     if args.json or args.trace_out:
         document = report.to_json(result)
+    _output(args, document, lambda: report.to_text(result))
+    return result.exit_code
+
+
+def _unfinished(args: argparse.Namespace, model: Model | None, goal: tuple[GoalAtom, ...] | None) -> int:
+    """The report and exit code when the time limit rang before the search gave a result."""
+    document = report.unfinished_json(model, goal) if args.json or args.trace_out else None
+    _output(args, document, lambda: report.unfinished_text(model, goal, args.timeout))
+    return EXIT_LIMIT
+
+
+def _output(args: argparse.Namespace, document: dict[str, Any] | None, text: Callable[[], str]) -> None:
+    """The result on stdout (``document`` as JSON with ``--json``, else ``text()``) and in ``--trace-out``."""
     if args.trace_out:
         try:
             write_text_atomic(args.trace_out, json.dumps(document, indent=2) + "\n")
@@ -62,8 +110,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(document, indent=2))
     else:
-        sys.stdout.write(report.to_text(result))
-    return result.exit_code
+        sys.stdout.write(text())
 
 
 def cmd_fmt(args: argparse.Namespace) -> int:
@@ -72,6 +119,8 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 
 
 def cmd_dot(args: argparse.Namespace) -> int:
+    from swa.dot import DotError, render, to_dot  # not on the path of `swa check` (it starts Graphviz)
+
     text = to_dot(_load(args.model))
     if args.output is None:
         sys.stdout.write(text)
@@ -97,16 +146,20 @@ def build_parser() -> argparse.ArgumentParser:
                                    "70 internal error.")
     p.add_argument("model", help="the .swa model file")
     p.add_argument("--goal", help='goal overriding the model\'s, e.g. "P.done && Q.idle"')
-    p.add_argument("--optimal", action="store_true",
-                   help="find the time-optimal trace (with dfs or astar); without it, stop at the first goal found")
-    p.add_argument("--algorithm", choices=ALGORITHMS,
-                   help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
-    p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
-    p.add_argument("--timeout", type=positive_seconds, metavar="S", help="stop after S seconds (exit 3)")
-    p.add_argument("--max-states", type=positive_int, metavar="N",
-                   help="stop after N stored states (exit 3)")
+    _check_options(p)
     p.set_defaults(run=cmd_check)
+
+    p = sub.add_parser("jobshop", help="the shortest schedule of a job shop in the standard text format",
+                       description="Check a job-shop instance written in the standard text format (OR-Library, "
+                                   "JSPLIB: a line 'jobs machines', then per job its 'machine duration' pairs, "
+                                   "machines from 0; '#' starts a comment line) as the model of swa.jobshop; "
+                                   "--optimal gives the optimal makespan. Exit codes as swa check.")
+    p.add_argument("instance", help="the instance file, e.g. la01.txt")
+    p.add_argument("--to-swa", action="store_true", help="print the model in the swa language instead of checking it")
+    p.add_argument("--no-bounds", action="store_true",
+                   help="without the declared lower bounds (remaining >= ...): the model models/jobshop/*.swa have")
+    _check_options(p)
+    p.set_defaults(run=cmd_jobshop)
 
     p = sub.add_parser("fmt", help="pretty-print a model")
     p.add_argument("model", help="the .swa model file")
@@ -118,6 +171,20 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write FILE.dot, FILE.svg or FILE.png instead of printing")
     p.set_defaults(run=cmd_dot)
     return parser
+
+
+def _check_options(p: argparse.ArgumentParser) -> None:
+    """The options of a check: optimality, algorithm, output, limits."""
+    p.add_argument("--optimal", action="store_true",
+                   help="find the time-optimal trace (with dfs or astar); without it, stop at the first goal found")
+    p.add_argument("--algorithm", choices=ALGORITHMS,
+                   help="search algorithm (default: bfs, or astar with --optimal; bfs cannot prove optimality)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON (docs/json.md)")
+    p.add_argument("--trace-out", metavar="FILE", help="also write the JSON result to FILE")
+    p.add_argument("--timeout", type=positive_seconds, metavar="S",
+                   help="stop after S seconds, reading the model included (exit 3)")
+    p.add_argument("--max-states", type=positive_int, metavar="N",
+                   help="stop after N stored states (exit 3)")
 
 
 def main(argv: list[str] | None = None) -> int:
