@@ -1,8 +1,10 @@
 """``learn dagger`` (learn/dagger.py, learn/cli/dagger.py): solver labels of visited states, aggregation,
 resume, bad input.
 
-One small real run (a scripted dataset of 30 instances, a tiny network, 2 rounds, 2 rollouts, at most
-3 solver instances) is shared by the tests; the resume test runs it again, killed in the middle.
+One small real run (a scripted dataset of 30 instances, a tiny network, 2 rounds, 2 rollouts, the
+states 6 steps before each failure and none sampled: 2 solver instances at 5 CPU-s, one solved in
+about 2.2 CPU-s, one out of time) is shared by the tests; the resume test runs it again, killed in
+the middle.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _args(source: Path, out: Path, config: Path, **changes) -> list[str]:
-    options = {"--rounds": 2, "--steps": 120, "--states": 2, "--before": "6", "--sample": 1, "--timeout": 5,
+    options = {"--rounds": 2, "--steps": 120, "--states": 2, "--before": "6", "--sample": 0, "--timeout": 5,
                "--workers": 2, "--eval-episodes": 6, "--config": config} | changes
     return ["dagger", "--dataset", str(source), "--out", str(out), "--no-progress",
             *[str(x) for kv in options.items() for x in kv]]
