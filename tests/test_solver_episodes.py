@@ -16,8 +16,10 @@ from traffic.solve import solve
 from traffic.validate import validate
 
 LAYOUT = default_layout()
-QUICK_SEEDS = (0, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13, 14, 15, 16, 17, 18, 20, 24, 25, 28)
-"""Env seeds whose instances the layered solver solves in about a second."""
+QUICK_SEEDS = (0, 2, 3, 4, 5, 7, 8, 9, 13, 15, 20, 28)
+"""Env seeds whose instances the layered solver solves in about a second (0.8-2.7 s each in
+``make test``; seeds 6, 10, 14, 16, 17, 18, 24 and 25, 3-6 s each, were dropped to keep the suite
+under 5 minutes: the dataset and DAgger tests replay more solver episodes)."""
 
 
 @pytest.mark.parametrize("seed", [s if s in (5, 20) else pytest.param(s, marks=pytest.mark.slow) for s in QUICK_SEEDS])

@@ -19,7 +19,7 @@ from learn.mdp.dynamics import move
 from learn.mdp.shield import Shield
 from learn.mdp.shield_reference import live
 
-STEPS = 240
+STEPS = 120  # its half ends on an evaluation (every 60 steps, tests/learn_data.py): the rows agree
 
 
 @pytest.fixture(scope="module")
