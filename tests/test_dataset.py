@@ -16,7 +16,7 @@ import pytest
 
 from learn import cli
 from learn.data.dataset import RESULT_KEYS, generate, instance_seed, verify
-from learn.data.dataset_format import load_dataset, read_records
+from learn.data.dataset_format import DatasetError, load_dataset, read_records
 from learn.data.workers import check_ray_address
 
 SEED, INSTANCES, TIMEOUT = 19, 2, 300.0
@@ -130,3 +130,25 @@ def test_bad_margin_exits_2(tmp_path, capsys):
         with pytest.raises(SystemExit) as exit_:
             cli.main([command, "--out", str(tmp_path / "x"), "--margin", "1e999999999"])
         assert exit_.value.code == 2 and "exponent" in capsys.readouterr().err
+
+
+def test_a_dataset_of_another_scenario_has_its_widths(tmp_path, capsys):
+    # The crossing (2 cars): observations of 50 numbers, 2 actions; verified in its own env by default
+    # (config.json names the scenario), refused with exit 2 against the paper's.
+    crossing = str(Path(__file__).resolve().parent.parent / "models" / "traffic" / "crossing.yaml")
+    out = tmp_path / "crossing"
+    generate(out, 2, seed=0, timeout=60.0, scenario=crossing, progress=False)
+    data = load_dataset(out)
+    assert data.observations.shape[1:] == (50,) and data.actions.shape[1:] == (2,) and data.episodes == 2
+    assert verify(out)["problems"] == [] and cli.main(["dataset", "--verify", str(out)]) == 0
+    capsys.readouterr()
+    assert cli.main(["--scenario", "models/traffic/paper.yaml", "dataset", "--verify", str(out)]) == 2
+    assert "observations of 50 numbers and 2 actions, but the env of" in capsys.readouterr().err
+    first = next((out / "episodes").glob("*.npz"))
+    with np.load(first) as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    arrays["observations"] = np.zeros((len(arrays["rewards"]), 720), np.float32)
+    arrays["next_observations"] = np.zeros((len(arrays["rewards"]), 720), np.float32)
+    np.savez(first, **arrays)  # one episode of other widths than the other
+    with pytest.raises(DatasetError, match="observations is float32"):
+        load_dataset(out)

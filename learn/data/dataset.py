@@ -27,6 +27,7 @@ from learn.data.dataset_format import (
     DatasetError,
     atomic_write_json,
     check_episode,
+    episode_dims,
     episode_path,
     read_episode,
     read_records,
@@ -211,12 +212,15 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
     """Replay every stored episode in ``LayeredTraffic-v0`` from ``reset(seed=record's seed)`` (a record with a
     ``state``, a DAgger label: from that state):
     observations to 1e-6, rewards (float32) and ends exactly, a last reward of at least the success
-    reward; and one episode file per solved record, of the recorded length. Returns the problems."""
+    reward; and one episode file per solved record, of the recorded length. Returns the problems.
+    ``scenario``: the env's (default: the one the dataset's config.json names, as ``--unpack`` does)."""
     from learn.mdp.env import LayeredTrafficEnv
 
     out = Path(out)
     records = read_records(out)
+    scenario = scenario if scenario is not None else _made_on(out)
     env = LayeredTrafficEnv(scenario)
+    dims = (env.observation_space.shape[0], env.action_space.shape[0])
     problems: list[str] = []
     episodes = transitions = 0
     for record in records:
@@ -229,11 +233,25 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
             problems.append(f"{path}: missing (record {record['index']} is solved)")
             continue
         ep = read_episode(path)
-        check_episode(ep, str(path))
+        own = episode_dims(ep)
+        if own not in (None, dims):
+            made_on = _made_on(out) or "the paper example"
+            raise DatasetError(f"{path}: observations of {own[0]} numbers and {own[1]} actions, but the env of"
+                               f" {scenario or 'the paper example'} has {dims[0]} and {dims[1]}: verify with the"
+                               f" scenario the dataset was made on (its config.json: {made_on})")
+        check_episode(ep, str(path), dims)
         problems += [f"{path}: {p}" for p in _replay(env, record, ep)]
         episodes += 1
         transitions += len(ep["rewards"])
     return {"episodes": episodes, "transitions": transitions, "problems": problems}
+
+
+def _made_on(out: Path) -> str | None:
+    """The scenario a dataset's config.json names (None: the paper example, or no readable config)."""
+    try:
+        return json.loads((out / "config.json").read_text()).get("scenario")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def _replay(env, record: dict[str, Any], ep: dict[str, np.ndarray]) -> list[str]:

@@ -25,14 +25,17 @@ import numpy as np
 from swa.console import write_bytes_atomic
 
 OBS_DIM, ACT_DIM = 720, 9
-FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
-    "observations": (np.float32, (OBS_DIM,)),
-    "actions": (np.float32, (ACT_DIM,)),
+"""The widths of the paper's layout (9 cars); a dataset of another scenario has its own (``dims``)."""
+FIELDS: dict[str, tuple[type, tuple[str, ...]]] = {
+    "observations": (np.float32, ("obs",)),
+    "actions": (np.float32, ("act",)),
     "rewards": (np.float32, ()),
-    "next_observations": (np.float32, (OBS_DIM,)),
+    "next_observations": (np.float32, ("obs",)),
     "terminated": (np.bool_, ()),
     "truncated": (np.bool_, ()),
 }
+"""Each array's dtype and the widths of one transition: ``obs`` (the observation's size), ``act``
+(the action's, one per car), the same in every episode of a dataset."""
 RECORD_KEYS = ("index", "seed", "status", "seconds", "steps")
 EPISODE_NAME = re.compile(r"^(\d{6})\.npz$")
 
@@ -78,17 +81,29 @@ def atomic_write_json(path: str | Path, obj: Any) -> None:
     write_bytes_atomic(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode(), parents=True)
 
 
-def check_episode(arrays: dict[str, np.ndarray], where: str) -> int:
-    """Raise :class:`DatasetError` unless ``arrays`` is one well-formed episode; return its length T."""
+def episode_dims(arrays: dict[str, np.ndarray]) -> tuple[int, int] | None:
+    """The (observation, action) widths of an episode's arrays, or None if they are not 2-D."""
+    obs, act = arrays.get("observations"), arrays.get("actions")
+    if obs is None or act is None or obs.ndim != 2 or act.ndim != 2:
+        return None
+    return obs.shape[1], act.shape[1]
+
+
+def check_episode(arrays: dict[str, np.ndarray], where: str, dims: tuple[int, int] | None = None) -> int:
+    """Raise :class:`DatasetError` unless ``arrays`` is one well-formed episode; return its length T.
+    ``dims``: the (observation, action) widths it must have (those of the dataset's scenario, or of
+    its other episodes); by default its own, which every array must share."""
     missing = [k for k in FIELDS if k not in arrays]
     if missing:
         raise DatasetError(f"{where}: missing arrays {', '.join(missing)}")
     length = len(arrays["rewards"])
+    own = episode_dims(arrays)
+    widths = dict(zip(("obs", "act"), dims or own or (OBS_DIM, ACT_DIM), strict=True))
     for name, (dtype, tail) in FIELDS.items():
-        a = arrays[name]
-        if a.dtype != dtype or a.shape != (length, *tail):
+        a, shape = arrays[name], (length, *(widths[w] for w in tail))
+        if a.dtype != dtype or a.shape != shape:
             raise DatasetError(f"{where}: {name} is {a.dtype}{list(a.shape)}, expected "
-                               f"{np.dtype(dtype)}{[length, *tail]}")
+                               f"{np.dtype(dtype)}{list(shape)}")
     if length == 0:
         raise DatasetError(f"{where}: an episode has at least one transition")
     for name in ("observations", "actions", "rewards", "next_observations"):
@@ -171,6 +186,7 @@ def load_dataset(directory: str | Path) -> Transitions:
     files = sorted(p for p in (directory / "episodes").glob("*.npz"))
     parts: dict[str, list[np.ndarray]] = {k: [] for k in FIELDS}
     lengths: dict[int, int] = {}
+    dims: tuple[int, int] | None = None  # the first episode's: the others must have the same
     for path in files:
         match = EPISODE_NAME.match(path.name)
         if not match:
@@ -178,7 +194,8 @@ def load_dataset(directory: str | Path) -> Transitions:
         if int(match.group(1)) not in indices:
             raise DatasetError(f"{path}: no record with index {int(match.group(1))} in records.jsonl")
         arrays = read_episode(path)
-        lengths[int(match.group(1))] = check_episode(arrays, str(path))
+        lengths[int(match.group(1))] = check_episode(arrays, str(path), dims)
+        dims = dims or episode_dims(arrays)
         for k in FIELDS:
             parts[k].append(arrays[k])
     if not files:
