@@ -59,12 +59,10 @@ def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:
 def load_run_policy(run: Path, scenario: str | None) -> tuple[TorchPolicy, Config]:
     """:func:`load_torch_policy`, refusing a ``learn --scenario`` other than the run's own: a policy's
     inputs and outputs are those of the scenario it was trained on."""
-    from learn.mdp.layout import default_scenario_path
+    from learn.mdp.distributions import option, scenario_file
 
     policy, config = load_torch_policy(run)
-    if scenario is not None:
-        own = Path(config.scenario or default_scenario_path()).resolve()
-        if Path(scenario).resolve() != own:
-            raise PolicyError(f"--scenario {scenario}: {run} was trained on {own}; a policy runs on its own scenario"
-                              " (leave out --scenario)")
+    if scenario is not None and scenario_file(scenario) != scenario_file(config.scenario):
+        raise PolicyError(f"{option(scenario)}: {run} was trained on {scenario_file(config.scenario)}; a policy runs"
+                          " on its own scenario (leave out --scenario, or name a distribution on it)")
     return policy, config

@@ -14,8 +14,9 @@ import numpy as np
 
 from learn.algo.export import NumpyPolicy, NumpyPolicyError
 from learn.algo.policy import PolicyError, load_run_policy
+from learn.mdp.distributions import option, scenario_file
 from learn.mdp.features import obs_size
-from learn.mdp.layout import default_scenario_path, resolve_layout
+from learn.mdp.layout import resolve_layout
 
 
 def load_policy(path: Path, scenario: str | None) -> tuple[Callable[[np.ndarray], np.ndarray], dict]:
@@ -23,7 +24,7 @@ def load_policy(path: Path, scenario: str | None) -> tuple[Callable[[np.ndarray]
     scenario, features}); a scenario other than the policy's own is refused. Raises ``PolicyError``."""
     if path.is_dir() or path.suffix != ".npz":
         policy, config = load_run_policy(path, scenario)
-        return policy.act, {"algo": config.algo, "seed": config.seed, "scenario": config.scenario,
+        return policy.act, {"algo": config.algo, "seed": config.seed, "scenario": scenario or config.scenario,
                             "features": config.features}
     try:
         exported = NumpyPolicy(path)
@@ -31,9 +32,10 @@ def load_policy(path: Path, scenario: str | None) -> tuple[Callable[[np.ndarray]
         raise PolicyError(str(e)) from None
     config = exported.meta.get("config", {})
     own = config.get("scenario", scenario)
-    if scenario is not None and Path(scenario).resolve() != Path(own or default_scenario_path()).resolve():
-        raise PolicyError(f"--scenario {scenario}: {path} was trained on {own or default_scenario_path()}; a policy "
-                          "runs on its own scenario (leave out --scenario)")
+    if scenario is not None and scenario_file(scenario) != scenario_file(own):
+        raise PolicyError(f"{option(scenario)}: {path} was trained on {scenario_file(own)}; a policy runs on its own "
+                          "scenario (leave out --scenario, or name a distribution on it)")
+    own = scenario or own
     try:
         layout = resolve_layout(own)
     except (OSError, ValueError) as e:

@@ -17,6 +17,7 @@ import importlib
 import sys
 from types import ModuleType
 
+from learn.mdp.distributions import DISTRIBUTIONS
 from swa.cli_arguments import HelpFormatter
 from swa.console import run_main
 
@@ -43,8 +44,12 @@ def command_module(command: str) -> ModuleType:
 
 
 def _global_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", help="scenario YAML (default: models/traffic/paper.yaml); a run's own"
-                                           " scenario for eval, play and export")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--scenario", help="scenario YAML (default: models/traffic/paper.yaml); a run's own"
+                                          " scenario for eval, play and export")
+    where.add_argument("--distribution", choices=tuple(DISTRIBUTIONS),
+                       help="a named initial-state distribution (a scenario and how its initial states are drawn,"
+                            " docs/env.md \"Distributions\"; default: a run's own, else paper)")
 
 
 def command_of(argv: list[str]) -> str | None:
@@ -79,4 +84,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     args = build_parser(command_of(argv)).parse_args(argv)
+    if args.distribution is not None:  # every command's scenario argument takes a distribution's name
+        args.scenario = args.distribution
     return command_module(args.command).run(args)

@@ -16,6 +16,7 @@ from learn.cli.train import read_config_file
 from learn.dagger import Interrupted, Settings, run_rounds
 from learn.data.dataset_format import DatasetError, check_output
 from learn.data.solver import EPISODES, MARGIN
+from learn.mdp.distributions import absolute
 from swa.cli_arguments import exact_margin, nonnegative_int, positive_int, positive_seconds, seed_number
 from traffic.scenario import ScenarioError
 
@@ -70,7 +71,7 @@ def settings_of(args: argparse.Namespace) -> Settings:
         raise ValueError(f"--margin must be at least {MARGIN} (the float-safety margin, docs/dataset.md)")
     if out == source or source in out.parents:
         raise ValueError(f"--out {args.out}: inside --dataset {args.dataset}; the source dataset is only read")
-    scenario = str(Path(args.scenario).resolve()) if args.scenario else None
+    scenario = absolute(args.scenario)
     base = read_config_file(args.config) if args.config else {}
     flags = {"dataset": str(out / "data"), "steps": args.steps, "seed": args.seed, "scenario": scenario}
     flags |= {k: v for k, v in (("torch_threads", args.threads), ("device", args.device)) if v is not None}

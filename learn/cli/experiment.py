@@ -11,6 +11,7 @@ from learn.algo.config import Config
 from learn.algo.train import check_device
 from learn.data.dataset_format import DatasetError, check_output, load_dataset
 from learn.experiment import RunFailed, markdown, run_experiment
+from learn.mdp.distributions import absolute
 from swa.cli_arguments import nonnegative_int, positive_int, positive_number
 
 
@@ -39,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
         base = Config(device=args.device, alpha=args.alpha, start_steps=args.start_steps,
                       eval_interval=args.eval_interval, eval_episodes=args.eval_episodes,
                       checkpoint_interval=max(args.eval_interval, args.steps // 10),
-                      scenario=str(Path(args.scenario).resolve()) if args.scenario else None)
+                      scenario=absolute(args.scenario))
         dataset = Path(args.dataset) if args.dataset else None
         if dataset is not None:
             load_dataset(dataset)  # fail early on a bad dataset

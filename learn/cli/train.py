@@ -15,6 +15,7 @@ from pathlib import Path
 from learn.algo.config import ALGORITHMS, BC_ON, Config
 from learn.algo.train import CHECKPOINT_FILE, Trainer, check_device
 from learn.data.dataset_format import check_output
+from learn.mdp.distributions import absolute
 from swa.cli_arguments import nonnegative_int, open_fraction, positive_int, positive_seconds, seed_number
 
 _OVERRIDES = {"algo": "algo", "dataset": "dataset", "steps": "steps", "seed": "seed", "device": "device",
@@ -66,9 +67,10 @@ def run(args: argparse.Namespace) -> int:
     flags = {field: getattr(args, name) for name, field in _OVERRIDES.items() if getattr(args, name) is not None}
     if args.scenario:  # the global option of `learn --scenario YAML`
         flags["scenario"] = args.scenario
-    for key in ("dataset", "scenario"):  # absolute, so that --resume works from any directory
-        if key in flags:
-            flags[key] = str(Path(flags[key]).resolve())
+    if "dataset" in flags:  # absolute, so that --resume works from any directory
+        flags["dataset"] = str(Path(flags["dataset"]).resolve())
+    if "scenario" in flags:  # a YAML path absolute, a distribution's name as is
+        flags["scenario"] = absolute(flags["scenario"])
     try:
         if "device" in flags:
             check_device(flags["device"])
@@ -115,7 +117,8 @@ def read_config_file(path: str) -> dict:
         raise ValueError(f"{path}:{e.lineno}:{e.colno}: not JSON ({e.msg})") from None
     if not isinstance(base, dict):
         raise ValueError(f"{path}: expected a JSON object of Config fields")
-    for key in ("dataset", "scenario"):
-        if isinstance(base.get(key), str):
-            base[key] = str(Path(base[key]).resolve())
+    if isinstance(base.get("dataset"), str):
+        base["dataset"] = str(Path(base["dataset"]).resolve())
+    if isinstance(base.get("scenario"), str):
+        base["scenario"] = absolute(base["scenario"])
     return base

@@ -88,7 +88,8 @@ def sample_instance(layout: Layout, rng: np.random.Generator) -> tuple[InitialSt
     """A random instance of the layout's scenario that is safe under the env's rules."""
     draws = random.Random(int(rng.integers(2**63)))
     for _ in range(MAX_TRIES):
-        scenario = random_instance(layout.scenario, draws)
+        s = layout.sampling
+        scenario = random_instance(layout.scenario, draws, presence=s.presence, reach=s.reach, resolution=s.resolution)
         state = InitialState.from_scenario(layout, scenario)
         if not collides(layout, state.cars()):
             return state, scenario

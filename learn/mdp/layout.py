@@ -25,6 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from learn.mdp.distributions import Sampling, distribution_layout, is_distribution_name
 from traffic.network import Network, subdivide
 from traffic.scenario import Scenario
 from traffic.scenario_yaml import load
@@ -115,6 +116,8 @@ class Layout:
     max_deceleration: float
     time_step: float
     episode_steps: int
+    sampling: Sampling = Sampling()
+    """How initial states are drawn on this layout (:mod:`learn.mdp.distributions`); the paper's by default."""
 
     @property
     def n_cars(self) -> int:
@@ -172,9 +175,12 @@ def default_layout() -> Layout:
 
 
 def resolve_layout(scenario: Layout | Scenario | str | Path | None) -> Layout:
-    """A layout as given, the paper's (None), or built from a Scenario or YAML path."""
+    """A layout as given, the paper's (None), a named distribution's (a string without ``/`` not
+    ending in ``.yaml``, see :mod:`learn.mdp.distributions`), or built from a Scenario or YAML path."""
     if isinstance(scenario, Layout):
         return scenario
+    if is_distribution_name(scenario):
+        return distribution_layout(str(scenario))
     return default_layout() if scenario is None else build_layout(scenario)
 
 
