@@ -36,9 +36,8 @@ def measure(name: str, episodes: int, solver_episodes: int, timeout: float, work
            "ft_mean_steps": throttle.mean_length}
     if solver_episodes:
         states = [sample_initial_state(layout, np.random.default_rng(seed + i)) for i in range(solver_episodes)]
-        scenario = str(layout_path(name))
         tasks = [(i, seed + i, {"present": s.present.tolist(), "position": s.position.tolist(),
-                                "speed": s.speed.tolist()}, timeout, str(MARGIN), scenario)
+                                "speed": s.speed.tolist()}, timeout, str(MARGIN), name)
                  for i, s in enumerate(states)]
         steps = [r["record"]["steps"] for r in run_local(tasks, workers, timeout, solve_state_task)]
         solved = sum(s is not None for s in steps)
@@ -47,10 +46,6 @@ def measure(name: str, episodes: int, solver_episodes: int, timeout: float, work
                 "solver_low": low, "solver_high": high,
                 "solver_median_steps": float(np.median([s for s in steps if s is not None])) if solved else None}
     return row
-
-
-def layout_path(name: str):
-    return DISTRIBUTIONS[name].scenario_path()
 
 
 def main() -> None:

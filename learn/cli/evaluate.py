@@ -81,7 +81,8 @@ def run(args: argparse.Namespace) -> int:
                            not args.no_progress) if args.solver else None)
     rows = {name: _row(outcomes, reference, solver) for name, outcomes in played.items()}
     report = {"run": None if args.run is None else str(args.run), "algo": info["algo"], "seed": info["seed"],
-              "scenario": scenario, "first_reset_seed": args.seed, "shield": args.shield, "policy": rows.pop("policy", None),
+              "scenario": scenario, "first_reset_seed": args.seed, "shield": args.shield,
+              "policy": rows.pop("policy", None),
               "baselines": rows, "solver": None if solver is None else solver_report(solver)}
     if args.json:
         print(json.dumps(report, indent=2))

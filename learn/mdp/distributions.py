@@ -37,6 +37,8 @@ class Distribution:
     """The file name under models/traffic/."""
     sampling: Sampling
     doc: str
+    episode_steps: int | None = None
+    """The episode limit, when not the scenario's own (``params.episode_steps``): a deadline."""
 
     def scenario_path(self) -> Path:
         from learn.mdp.layout import default_scenario_path  # it imports this module
@@ -59,6 +61,12 @@ DISTRIBUTIONS = {d.name: d for d in (
     Distribution("four-way-dense", "four_way.yaml", Sampling(presence=1.0, reach=Fraction(1, 2)),
                  "four_way.yaml, all four cars present, starting before the node (first half of the path): "
                  "every car must cross o, at most one at a time, e apart."),
+    Distribution("coordination", "four_way.yaml", Sampling(presence=1.0, reach=Fraction(1, 2)),
+                 "The benchmark where coordination pays (issue 24): four-way-dense with a deadline of 21 steps. "
+                 "The four cars must pass o one after the other, e apart; in what order and at what speeds "
+                 "decides whether the last one arrives in time. Full throttle behind the shield (first come, "
+                 "first served) misses the deadline in about half of the states, the solver at 5 CPU seconds "
+                 "in about one in eight (docs/env.md, \"Distributions\").", episode_steps=21),
 )}
 """Every distribution by name; ``paper`` is the default."""
 
@@ -83,9 +91,13 @@ def is_distribution_name(spec: object) -> bool:
 def distribution_layout(name: str) -> Layout:
     """The layout of a distribution's scenario, drawing its initial states with its sampling."""
     from learn.mdp.layout import build_layout  # it imports this module
+    from traffic.scenario_yaml import load
 
     d = distribution(name)
-    return replace(build_layout(d.scenario_path()), sampling=d.sampling)
+    scenario = load(d.scenario_path())
+    if d.episode_steps is not None:
+        scenario = replace(scenario, params=replace(scenario.params, episode_steps=d.episode_steps))
+    return replace(build_layout(scenario), sampling=d.sampling)
 
 
 def scenario_file(spec: str | Path | None) -> Path:
