@@ -45,6 +45,7 @@ def test_every_distribution_draws_safe_states_of_its_sampling(name):
         assert np.all(state.position < float(sampling.reach) * layout.goal.max() + 1e-9)
 
 
+@pytest.mark.slow
 def test_a_run_records_its_distribution_and_eval_uses_it(tmp_path, scripted_data, capsys):
     run = tmp_path / "run"
     Trainer(tiny_config(dataset=str(scripted_data(20)), steps=20, eval_interval=20, eval_episodes=2,
