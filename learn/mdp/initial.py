@@ -1,10 +1,11 @@
 """Initial states of the MDP (paper, appendix D): the traffic layer's random instances.
 
 One implementation of the distribution: :func:`traffic.random_instances.random_instance` on the
-paper's scenario (each car present with probability 0.8, at least one; a start on a grid of
-tenths in the first two thirds of its path, the cars of one path in the order of their goals; a
-speed in tenths of [0, nominal speed]; redrawn until ``traffic.scenario.spacing_conflicts`` finds
-none). The env draws such an instance from a ``random.Random`` seeded by its own ``np_random``
+layout's scenario with the layout's :class:`learn.mdp.distributions.Sampling` (the paper's: each car
+present with probability 0.8, at least one; a start on a grid of tenths in the first two thirds of
+its path, the cars of one path in the order of their goals; a speed in tenths of [0, nominal
+speed]; redrawn until ``traffic.scenario.spacing_conflicts`` finds none; the named distributions
+of :mod:`learn.mdp.distributions` change the scenario and these parameters). The env draws such an instance from a ``random.Random`` seeded by its own ``np_random``
 and, as a safeguard in floats, redraws while the instance breaks one of the env's three rules
 (:func:`learn.mdp.dynamics.collides`; ``spacing_conflicts`` checks the same rules exactly, rule 2
 through any shared node included), so every initial state is safe; collisions after the first
