@@ -59,3 +59,10 @@ def test_a_run_records_its_distribution_and_eval_uses_it(tmp_path, scripted_data
     assert rc == 2 and "--distribution four-way-dense" in err and "runs on its own scenario" in err
     rc, _, err = learn(capsys, "--distribution", "nowhere", "eval", str(run))
     assert rc == 2 and "invalid choice" in err
+
+
+def test_scenario_stays_a_file_and_an_unknown_distribution_is_bad_input(tmp_path, capsys):
+    rc, _, err = learn(capsys, "--scenario", str(tmp_path.name), "env")  # no "/", no ".yaml": still a file
+    assert rc == 2 and "cannot read the file" in err
+    with pytest.raises(ValueError, match="unknown distribution 'nowhere'"):
+        resolve_layout("nowhere")

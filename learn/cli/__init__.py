@@ -17,7 +17,7 @@ import importlib
 import sys
 from types import ModuleType
 
-from learn.mdp.distributions import DISTRIBUTIONS
+from learn.mdp.distributions import DISTRIBUTIONS, is_distribution_name
 from swa.cli_arguments import HelpFormatter
 from swa.console import run_main
 
@@ -86,4 +86,6 @@ def _main(argv: list[str]) -> int:
     args = build_parser(command_of(argv)).parse_args(argv)
     if args.distribution is not None:  # every command's scenario argument takes a distribution's name
         args.scenario = args.distribution
+    elif is_distribution_name(args.scenario):  # --scenario is a file, whatever its name
+        args.scenario = f"./{args.scenario}"
     return command_module(args.command).run(args)

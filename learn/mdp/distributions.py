@@ -74,11 +74,11 @@ DEFAULT = "paper"
 
 
 def distribution(name: str) -> Distribution:
-    """The distribution called ``name``; ``KeyError`` naming the known ones."""
+    """The distribution called ``name``; ``ValueError`` naming the known ones."""
     try:
         return DISTRIBUTIONS[name]
     except KeyError:
-        raise KeyError(f"unknown distribution {name!r} (known: {', '.join(DISTRIBUTIONS)})") from None
+        raise ValueError(f"unknown distribution {name!r} (known: {', '.join(DISTRIBUTIONS)})") from None
 
 
 def is_distribution_name(spec: object) -> bool:

@@ -5,11 +5,11 @@ layout's scenario with the layout's :class:`learn.mdp.distributions.Sampling` (t
 present with probability 0.8, at least one; a start on a grid of tenths in the first two thirds of
 its path, the cars of one path in the order of their goals; a speed in tenths of [0, nominal
 speed]; redrawn until ``traffic.scenario.spacing_conflicts`` finds none; the named distributions
-of :mod:`learn.mdp.distributions` change the scenario and these parameters). The env draws such an instance from a ``random.Random`` seeded by its own ``np_random``
-and, as a safeguard in floats, redraws while the instance breaks one of the env's three rules
-(:func:`learn.mdp.dynamics.collides`; ``spacing_conflicts`` checks the same rules exactly, rule 2
-through any shared node included), so every initial state is safe; collisions after the first
-step remain possible, as in the paper.
+of :mod:`learn.mdp.distributions` change the scenario and these parameters). The env draws such
+an instance from a ``random.Random`` seeded by its own ``np_random`` and, as a safeguard in floats,
+redraws while the instance breaks one of the env's three rules (:func:`learn.mdp.dynamics.collides`;
+``spacing_conflicts`` checks the same rules exactly, rule 2 through any shared node included), so
+every initial state is safe; collisions after the first step remain possible, as in the paper.
 """
 
 from __future__ import annotations
