@@ -22,8 +22,9 @@ from learn.algo.rules import rule_policy
 from learn.data.dataset import solve_state_task
 from learn.data.solver import MARGIN
 from learn.data.workers import run_local
-from learn.mdp.distributions import DISTRIBUTIONS, distribution_layout
+from learn.mdp.distributions import DISTRIBUTIONS
 from learn.mdp.initial import sample_initial_state
+from learn.mdp.layout import distribution_layout
 
 
 def measure(name: str, episodes: int, solver_episodes: int, timeout: float, workers: int, seed: int) -> dict:

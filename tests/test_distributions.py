@@ -10,10 +10,10 @@ import pytest
 from learn_data import learn, tiny_config
 
 from learn.algo.train import Trainer
-from learn.mdp.distributions import DISTRIBUTIONS, distribution_layout
+from learn.mdp.distributions import DISTRIBUTIONS
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.initial import InitialState, sample_initial_state
-from learn.mdp.layout import resolve_layout
+from learn.mdp.layout import distribution_layout, resolve_layout
 
 PAPER_STATES = {  # drawn before distributions existed (commit f16e69b): the default must keep them
     0: ([1, 1, 1, 0, 1, 0, 0, 1, 1], [10.7, 23.8, 96.0, 0.0, 70.2, 0.0, 0.0, 89.6, 94.7],

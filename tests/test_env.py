@@ -250,7 +250,7 @@ def test_render_returns_an_rgb_image():
 
 
 def test_scenario_from_a_path_or_the_environment_variable(monkeypatch, tmp_path):
-    from learn.mdp.layout import SCENARIO_ENV, default_scenario_path
+    from learn.mdp.distributions import SCENARIO_ENV, default_scenario_path
 
     path = default_scenario_path()
     env = gym.make("LayeredTraffic-v0", scenario=str(path))

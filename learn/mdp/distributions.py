@@ -1,5 +1,6 @@
 """Named initial-state distributions of the MDP: a scenario plus the sampling parameters of
-:class:`learn.mdp.layout.Sampling` (docs/env.md, "Distributions").
+:class:`Sampling` (docs/env.md, "Distributions"). It imports no other module of learn: the layout
+(:mod:`learn.mdp.layout`) applies a distribution (:func:`learn.mdp.layout.distribution_layout`).
 
 ``paper`` is appendix D's (the default, unchanged); the others were studied for issue 24 as
 benchmarks where coordination pays (``bench/coordination_distributions.py``, the table in
@@ -8,14 +9,27 @@ docs/env.md). ``learn --distribution NAME`` selects one for dataset, train, eval
 
 from __future__ import annotations
 
-import functools
-from dataclasses import dataclass, replace
+import os
+from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from learn.mdp.layout import Layout
+SCENARIO_ENV = "LAYERED_TRAFFIC_SCENARIO"
+"""Environment variable naming the scenario YAML when the default cannot be found."""
+
+def default_scenario_path() -> Path:
+    """``models/traffic/paper.yaml``: from $LAYERED_TRAFFIC_SCENARIO, the source checkout, or the
+    working directory, in this order."""
+    candidates = [Path(p) for p in (os.environ.get(SCENARIO_ENV),) if p]
+    candidates += [Path(__file__).resolve().parents[2] / "models/traffic/paper.yaml",
+                   Path.cwd() / "models/traffic/paper.yaml"]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"cannot find the paper's scenario (tried {', '.join(map(str, candidates))}); "
+        f"pass scenario=PATH or set ${SCENARIO_ENV}"
+    )
 
 
 @dataclass(frozen=True)
@@ -41,8 +55,6 @@ class Distribution:
     """The episode limit, when not the scenario's own (``params.episode_steps``): a deadline."""
 
     def scenario_path(self) -> Path:
-        from learn.mdp.layout import default_scenario_path  # it imports this module
-
         return default_scenario_path().parent / self.scenario
 
 
@@ -87,23 +99,8 @@ def is_distribution_name(spec: object) -> bool:
     return isinstance(spec, str) and "/" not in spec and not spec.endswith((".yaml", ".yml"))
 
 
-@functools.cache
-def distribution_layout(name: str) -> Layout:
-    """The layout of a distribution's scenario, drawing its initial states with its sampling."""
-    from learn.mdp.layout import build_layout  # it imports this module
-    from traffic.scenario_yaml import load
-
-    d = distribution(name)
-    scenario = load(d.scenario_path())
-    if d.episode_steps is not None:
-        scenario = replace(scenario, params=replace(scenario.params, episode_steps=d.episode_steps))
-    return replace(build_layout(scenario), sampling=d.sampling)
-
-
 def scenario_file(spec: str | Path | None) -> Path:
     """The resolved scenario YAML of a scenario argument: a distribution's name, a path, or None (the paper's)."""
-    from learn.mdp.layout import default_scenario_path  # it imports this module
-
     if is_distribution_name(spec):
         return distribution(str(spec)).scenario_path().resolve()
     return Path(spec or default_scenario_path()).resolve()

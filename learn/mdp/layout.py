@@ -18,38 +18,19 @@ look-ups plus arithmetic. The piece legs (``leg_*``) give the observation's plac
 from __future__ import annotations
 
 import functools
-import os
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
-from learn.mdp.distributions import Sampling, distribution_layout, is_distribution_name
+from learn.mdp.distributions import Sampling, default_scenario_path, distribution, is_distribution_name
 from traffic.network import Network, subdivide
 from traffic.scenario import Scenario
 from traffic.scenario_yaml import load
 
-SCENARIO_ENV = "LAYERED_TRAFFIC_SCENARIO"
-"""Environment variable naming the scenario YAML when the default cannot be found."""
-
 NONE, SAME_DIRECTION, OPPOSITE, LINEAR = 0, 1, 2, 3
 """Pair kinds: no rule; rule 1 (|rel_i - rel_j| >= e); rule 3 (forbidden); rule 2 (linear gap >= e)."""
-
-
-def default_scenario_path() -> Path:
-    """``models/traffic/paper.yaml``: from $LAYERED_TRAFFIC_SCENARIO, the source checkout, or the
-    working directory, in this order."""
-    candidates = [Path(p) for p in (os.environ.get(SCENARIO_ENV),) if p]
-    candidates += [Path(__file__).resolve().parents[2] / "models/traffic/paper.yaml",
-                   Path.cwd() / "models/traffic/paper.yaml"]
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise FileNotFoundError(
-        f"cannot find the paper's scenario (tried {', '.join(map(str, candidates))}); "
-        f"pass scenario=PATH or set ${SCENARIO_ENV}"
-    )
 
 
 class OrderedPairs(NamedTuple):
@@ -331,3 +312,13 @@ def _pair_tables(routes, pieces, leg_length: np.ndarray, width: int):
                 ci[i, j, ka, kb] = -1.0 if node == exit_a else 1.0
                 cj[i, j, ka, kb] = -1.0 if node == exit_b else 1.0
     return kind, const, ci, cj
+
+
+@functools.cache
+def distribution_layout(name: str) -> Layout:
+    """The layout of a distribution's scenario, drawing its initial states with its sampling."""
+    d = distribution(name)
+    scenario = load(d.scenario_path())
+    if d.episode_steps is not None:
+        scenario = replace(scenario, params=replace(scenario.params, episode_steps=d.episode_steps))
+    return replace(build_layout(scenario), sampling=d.sampling)
