@@ -14,7 +14,7 @@ from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
-from swa.search import Counters, Limits, astar, bfs, dfs
+from swa.search import DIVE_AFTER, Counters, Limits, astar, bfs, dfs
 from swa.semantics import Semantics
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
@@ -84,7 +84,8 @@ def check(
     time-optimal trace; ``bfs`` cannot (ValueError). Without it, every algorithm stops at the
     first goal state it finds (default ``bfs``) and the time is that of the trace found.
     ``timeout`` (seconds) must be finite and >= 0, ``max_states`` an integer >= 1 (ValueError).
-    ``use_automatic_bound=False``, ``reduce=False`` (no partial-order reduction,
+    ``use_automatic_bound=False`` (no automatic bounds and no anytime dive, :mod:`swa.search`),
+    ``reduce=False`` (no partial-order reduction,
     :mod:`swa.reduction`) and ``clock_dominance=False`` (time dominance only, :mod:`swa.dominance`)
     give the plain reference search the strong one is cross-checked against. ``measure_memory``
     fills ``stats.store_bytes`` (dfs, astar; a walk over every stored state at the end).
@@ -121,7 +122,8 @@ def check(
         bound = combined_bound(sem, cgoal, use_automatic_bound)
         search = dfs if algorithm == "dfs" else astar
         store = store_for(sem, cgoal, clock_dominance)
-        found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store)
+        found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
+                       dive_after=DIVE_AFTER if use_automatic_bound else None)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.__dict__) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()

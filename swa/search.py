@@ -6,6 +6,21 @@ time it is *dominated* and not explored again (docs/design.md); in the left-shif
 :mod:`swa.dominance` the optimal searches also drop a state whose activities started no earlier
 than those of a stored one. Each returns a :class:`Found` with the
 actions leading to the best goal state, which :mod:`swa.trace` turns into a replayed trace.
+
+**Anytime dive.** With ``dive_after=N``, an optimal search that has explored ``N`` states
+without finishing runs :func:`_dive` once: beam searches of widths 1, 2, 4, ..., 64
+(:data:`DIVE_WIDTHS`) from the initial state that keep, at every depth, the states with the
+least time + bound (ties: least time), for a good goal fast (searches that end sooner never
+pay for it). Its best goal becomes the *incumbent* ``U`` (if better than the DFS's own): the
+DFS cuts every state with time + bound ``>= U`` (as it does for a goal it found itself), A*
+pushes no successor with time + bound ``>= U`` and, once the least estimate in its queue
+reaches ``U`` (or the queue runs dry), answers ``U``. **Soundness:** the dive only follows
+successors of the (reduced) transition system from the initial state, so ``U`` is the time of
+a real run (its actions are replayed by :mod:`swa.trace` like any other); the bound is
+admissible, so a cut state has no goal below ``U``, and the search returns either a goal
+found below ``U`` (the least, as without the dive) or ``U`` itself when none exists. The dive
+shares no store with the search: no dominance decision depends on it. It stops early once
+``U`` meets the initial state's bound (then ``U`` is optimal, and the search proves it at once).
 """
 
 from __future__ import annotations
@@ -38,6 +53,25 @@ class Found:
     complete: bool
     """True when the search space was exhausted (so ``time`` is proven optimal / unreachability proven)."""
     limit: str | None
+
+
+@dataclass
+class Incumbent:
+    """The best goal found so far: its time (scaled; INF while none) and the actions to it."""
+
+    time: float = INF
+    actions: tuple[Action, ...] = ()
+
+    def found(self, complete: bool, limit: str | None) -> Found:
+        """The search's outcome with this incumbent as its best goal."""
+        return Found(None if self.time == INF else int(self.time), self.actions, complete, limit)
+
+
+DIVE_WIDTHS = (1, 2, 4, 8, 16, 32, 64)
+"""The beam widths of :func:`_dive`, tried in order."""
+
+DIVE_AFTER = 10_000
+"""The explored states after which :func:`swa.check.check`'s optimal searches dive (module docstring)."""
 
 
 class LimitReached(Exception):
@@ -130,7 +164,7 @@ def bfs(sem: Semantics, goal, limits: Limits, c: Counters) -> Found:
 
 
 def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: bool = False,
-          store: Store | None = None) -> Found:
+          store: Store | None = None, dive_after: int | None = None) -> Found:
     """Best-first search on global time + an admissible bound (uniform cost when the bound is 0).
 
     States are re-opened when reached earlier than before, so an admissible (not necessarily
@@ -139,6 +173,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     max-of-remaining bounds create, this heads for a goal instead of widening the frontier.
     With ``first``, the search stops at the first goal state generated (not proven optimal).
     ``store`` holds the states met and decides dominance (default: by time, :mod:`swa.dominance`).
+    ``dive_after``: the explored states after which it dives, unless ``first`` (module docstring).
     """
     is_goal = sem.goal_test(goal)
     s0 = sem.initial()
@@ -147,6 +182,8 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     h0 = bound(s0)
     if h0 == INF:
         return Found(None, (), True, None)
+    incumbent = Incumbent()
+    dive_at = None if first else dive_after
     best = TimeStore() if store is None else store
     best.add(s0, 0)
     parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
@@ -156,7 +193,12 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     try:
         while heap:
             limits.tick(c)
-            _, neg_t, _, s = heapq.heappop(heap)
+            if dive_at is not None and c.explored >= dive_at:
+                dive_at = None
+                _dive(sem, is_goal, bound, h0, incumbent, limits, c)
+            f, neg_t, _, s = heapq.heappop(heap)
+            if f >= incumbent.time:
+                break  # every estimate left is no better than the incumbent
             t = -neg_t
             if not best.current(s, t):
                 continue
@@ -164,6 +206,8 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
                 return Found(t, _path(parents, s), True, None)
             c.explored += 1
             for action, nxt, nt, h in _promising(sem, is_goal, bound, best, s, t, limits, c):
+                if nt + h >= incumbent.time:
+                    continue
                 best.add(nxt, nt, action is not None)
                 c.stored = len(best)
                 parents[nxt] = (s, action)
@@ -172,12 +216,12 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
                 heapq.heappush(heap, (nt + h, -nt, tie, nxt))
                 tie += 1
     except LimitReached as hit:
-        return Found(None, (), False, hit.args[0])
-    return Found(None, (), True, None)
+        return incumbent.found(False, hit.args[0])
+    return incumbent.found(True, None)
 
 
 def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: bool = False,
-        store: Store | None = None) -> Found:
+        store: Store | None = None, dive_after: int | None = None) -> Found:
     """The paper's depth-first branch-and-bound (appendix B, Algorithm "Time optimal reachability").
 
     ``explored`` holds each state with the earliest time it was explored at; a successor it
@@ -185,16 +229,17 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
     ``keepExploring`` is the admissible bound: a state whose time plus bound
     cannot beat the best solution so far is cut. Children are tried in order of time + bound,
     so good solutions come early and the cut bites sooner. With ``first``, the search stops at
-    the first goal state reached (not proven optimal). ``store`` as for :func:`astar`.
+    the first goal state reached (not proven optimal). ``store`` and ``dive_after`` as for :func:`astar`.
     """
     is_goal = sem.goal_test(goal)
     s0 = sem.initial()
     if is_goal(s0[0]):
         return Found(0, (), True, None)
-    if bound(s0) == INF:
+    h0 = bound(s0)
+    if h0 == INF:
         return Found(None, (), True, None)
-    best_time: float = INF
-    best_actions: tuple[Action, ...] = ()
+    best = Incumbent()
+    dive_at = None if first else dive_after
     explored = TimeStore() if store is None else store
     explored.add(s0, 0)
     c.stored = 1
@@ -203,6 +248,9 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
         stack: list[list] = [[s0, 0, _ordered(sem, is_goal, s0, 0, bound, explored, limits, c), 0, None]]
         while stack:
             limits.tick(c)
+            if dive_at is not None and c.explored >= dive_at:
+                dive_at = None
+                _dive(sem, is_goal, bound, h0, best, limits, c)
             frame = stack[-1]
             children = frame[2]
             if frame[3] >= len(children):
@@ -210,12 +258,12 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
                 continue
             f, nt, action, nxt = children[frame[3]]
             frame[3] += 1
-            if f >= best_time:
+            if f >= best.time:
                 stack.pop()  # children are sorted by f: none of the rest can do better
                 continue
             if is_goal(nxt[0]):
-                best_time = nt
-                best_actions = tuple(fr[4] for fr in stack[1:]) + (action,)
+                best.time = nt
+                best.actions = tuple(fr[4] for fr in stack[1:]) + (action,)
                 if first:
                     break
                 continue
@@ -226,8 +274,49 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
             c.explored += 1
             stack.append([nxt, nt, _ordered(sem, is_goal, nxt, nt, bound, explored, limits, c), 0, action])
     except LimitReached as hit:
-        return Found(None if best_time == INF else int(best_time), best_actions, False, hit.args[0])
-    return Found(None if best_time == INF else int(best_time), best_actions, True, None)
+        return best.found(False, hit.args[0])
+    return best.found(True, None)
+
+
+def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incumbent, limits: Limits,
+          c: Counters) -> None:
+    """The anytime dive (module docstring): beam searches of the widths :data:`DIVE_WIDTHS` from
+    the initial state (whose bound is ``h0``), improving ``best``; each expanded state counts as
+    explored. A state met again in a beam no earlier than before is dropped (each beam ends:
+    a state comes back only earlier), and so is one whose time + bound cannot beat ``best``.
+    A beam that never had to drop a state for its width ends the dive: a wider one would run
+    the same."""
+    s0 = sem.initial()
+    for width in DIVE_WIDTHS:
+        if best.time <= h0:
+            return
+        truncated = False
+        seen = {s0: 0}
+        level: list[tuple[float, int, State, tuple[Action, ...]]] = [(h0, 0, s0, ())]
+        while level:
+            below: dict[State, tuple[float, int, tuple[Action, ...]]] = {}
+            for _, t, s, actions in level:
+                limits.tick(c)
+                c.explored += 1
+                for action, nxt, d in sem.successors(s):
+                    limits.tick(c)
+                    nt = t + d
+                    if is_goal(nxt[0]):
+                        if nt < best.time:
+                            best.time, best.actions = nt, actions + (action,)
+                        continue
+                    known = seen.get(nxt)
+                    if known is not None and known <= nt:
+                        continue
+                    seen[nxt] = nt
+                    f = nt + bound(nxt)
+                    if f < best.time:
+                        below[nxt] = (f, nt, actions + (action,))
+            ranked = sorted(below.items(), key=lambda item: (item[1][0], item[1][1]))
+            truncated = truncated or len(ranked) > width
+            level = [(f, nt, nxt, actions) for nxt, (f, nt, actions) in ranked[:width] if f < best.time]
+        if not truncated:
+            return  # a wider beam would keep the same states
 
 
 def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound, explored: Store,

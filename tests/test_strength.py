@@ -12,12 +12,15 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from random_models import models, resource_models
 
-from swa.bounds import resource_bound
+from swa.bounds import combined_bound, resource_bound
 from swa.check import check
+from swa.dominance import store_for
 from swa.jobshop import jobshop_model, random_jobshop
+from swa.reduction import Reduced
 from swa.resources import resources
-from swa.search import Counters, Limits, astar
+from swa.search import Counters, Limits, astar, dfs
 from swa.semantics import Semantics
+from swa.trace import realize, replay
 
 FAST = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 ANY_MODEL = st.one_of(models(), resource_models())
@@ -36,6 +39,27 @@ def test_strong_search_agrees_with_the_plain_reference(model):
     for algorithm in ("dfs", "astar"):
         strong = check(model, optimal=True, algorithm=algorithm)
         assert (strong.status, strong.time) == (plain.status, plain.time), algorithm
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(ANY_MODEL)
+def test_the_anytime_dive_keeps_the_optimum(model):
+    """dfs and astar that dive at once (``dive_after=0``) prove the reference's optimum, and the
+    trace they return (the dive's or their own) replays to that time."""
+    plain = reference(model)
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    for search in (dfs, astar):
+        found = search(Reduced(sem, goal), goal, combined_bound(sem, goal), Limits(None, None, None), Counters(),
+                       store=store_for(sem, goal, True), dive_after=0)
+        assert found.complete, search.__name__
+        if found.time is None:
+            assert plain.status == "unreachable", search.__name__
+        else:
+            assert plain.status == "reached" and sem.fraction(found.time) == plain.time, search.__name__
+            trace = realize(model, found.actions)
+            replay(model, trace)
+            assert trace[-1].time == plain.time if trace else plain.time == 0
 
 
 def _state_of(sem: Semantics, step):
