@@ -13,6 +13,9 @@ import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+RETRY_SECONDS = 0.01
+"""How soon the alarm rings again after a ring whose exception did not stop the block."""
+
 
 class TimeUp(BaseException):
     """The time limit rang. A ``BaseException``, as ``KeyboardInterrupt`` is, so that no
@@ -27,6 +30,10 @@ def alarm(seconds: float | None) -> Iterator[None]:
         return
 
     def ring(signum, frame) -> None:
+        # Raised where the main thread happens to be: inside a garbage-collector callback or a
+        # __del__, Python prints the exception and goes on. The timer is set again first, so that
+        # a swallowed TimeUp rings again RETRY_SECONDS later, until one stops the block.
+        signal.setitimer(signal.ITIMER_REAL, RETRY_SECONDS)
         raise TimeUp
 
     try:
