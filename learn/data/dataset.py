@@ -218,7 +218,8 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
 
     out = Path(out)
     records = read_records(out)
-    scenario = scenario if scenario is not None else _made_on(out)
+    made_on = _made_on(out)
+    scenario = scenario if scenario is not None else made_on
     env = LayeredTrafficEnv(scenario)
     dims = (env.observation_space.shape[0], env.action_space.shape[0])
     problems: list[str] = []
@@ -235,10 +236,9 @@ def verify(out: str | Path, scenario: str | None = None) -> dict[str, Any]:
         ep = read_episode(path)
         own = episode_dims(ep)
         if own not in (None, dims):
-            made_on = _made_on(out) or "the paper example"
             raise DatasetError(f"{path}: observations of {own[0]} numbers and {own[1]} actions, but the env of"
                                f" {scenario or 'the paper example'} has {dims[0]} and {dims[1]}: verify with the"
-                               f" scenario the dataset was made on (its config.json: {made_on})")
+                               f" scenario the dataset was made on (its config.json: {made_on or 'the paper example'})")
         check_episode(ep, str(path), dims)
         problems += [f"{path}: {p}" for p in _replay(env, record, ep)]
         episodes += 1
