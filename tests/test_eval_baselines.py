@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from learn_data import learn
 
+from learn.algo.evaluate import Outcomes, summarize
 from learn.algo.paired import mcnemar_exact, paired
 from learn.algo.rules import RULES, rule_policy
 from learn.solver_baseline import SolverOutcomes
@@ -66,3 +67,17 @@ def test_eval_baselines_without_a_policy(capsys):
 def test_eval_needs_a_policy_or_a_baseline(capsys):
     rc, _, err = learn(capsys, "eval", "--episodes", "2")
     assert rc == 2 and "--baseline" in err
+
+
+def test_collision_from_recoverable_rate_is_over_the_recoverable_states():
+    collision = np.array([True, True, False, False, True])
+    recoverable = np.array([True, False, True, True, False])
+    n = len(collision)
+    outcomes = Outcomes(~collision, collision, np.zeros(n), np.ones(n, np.int64), np.zeros(n, bool), recoverable,
+                        recoverable, np.zeros(n, np.int64))
+    s = summarize(outcomes)
+    assert (s.collision_rate, s.collisions_from_recoverable, s.collision_from_recoverable_rate) == (0.6, 1, 1 / 3)
+    none = summarize(Outcomes(*(getattr(outcomes, f) for f in ("success", "collision", "returns", "lengths",
+                                                                "stalled")), np.zeros(n, bool), np.zeros(n, bool),
+                              outcomes.overrides))
+    assert none.collision_from_recoverable_rate == 0.0

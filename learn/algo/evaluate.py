@@ -57,6 +57,9 @@ class Summary:
     """Initial states that are recoverable (learn.mdp.shield_reference): the shield's guarantee covers these."""
     collisions_from_recoverable: int
     """Collisions from recoverable initial states: 0 whenever ``shield`` (the guarantee)."""
+    collision_from_recoverable_rate: float
+    """``collisions_from_recoverable`` / the recoverable initial states (0 when none is): how often a
+    controller collides where some controller need not (issue 24's bare target)."""
     live_rate: float
     """Initial states that are live (learn.mdp.shield_reference): some continuation finishes every car, and the
     shield keeps it so."""
@@ -86,6 +89,7 @@ def summarize(outcomes: Outcomes) -> Summary:
     o = outcomes
     return Summary(n, wins / n, low, high, float(o.collision.mean()), float(o.returns.mean()), float(o.lengths.mean()),
                    float(o.stalled.mean()), float(o.recoverable.mean()), int((o.collision & o.recoverable).sum()),
+                   float((o.collision & o.recoverable).sum() / max(1, int(o.recoverable.sum()))),
                    float(o.live.mean()), o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None,
                    float(o.overrides.sum() / n) if o.shield else None)
 

@@ -123,8 +123,9 @@ def _text(report: dict) -> str:
 
 def _controller(name: str, s: dict) -> list[str]:
     shielded = (f", shield replaced {100 * s['override_rate']:.1f}% of decisions ({s['overrides_per_episode']:.1f} "
-                f"per episode), collisions from recoverable initial states {s['collisions_from_recoverable']}"
-                if s["shield"] else "")
+                f"per episode)" if s["shield"] else "")
+    shielded += (f", collisions from recoverable initial states {s['collisions_from_recoverable']} "
+                 f"({100 * s['collision_from_recoverable_rate']:.1f}% of them)")
     lines = [f"  {name}{' + shield' if s['shield'] else ''}  success {_rate(s)} over {s['episodes']} episodes, "
              f"collisions {100 * s['collision_rate']:.1f}%, stalls {100 * s['stall_rate']:.1f}%, mean return "
              f"{s['mean_return']:.1f}, mean length {s['mean_length']:.1f}; {100 * s['recoverable_rate']:.1f}% "
