@@ -17,6 +17,10 @@ from pathlib import Path
 from typing import Any
 
 ALGORITHMS = ("td3", "td3bc")
+"""The algorithms of ``learn train`` (:class:`learn.algo.train.Trainer`)."""
+POLICY_ALGORITHMS = ALGORITHMS + ("distil",)
+"""What a policy file's config may name: also ``distil``, behaviour cloning by ``learn distil``
+(``learn.distil``), whose policies carry a Config but are not a Trainer's runs."""
 BC_ON = ("all", "expert")
 
 
@@ -107,7 +111,7 @@ class Config:
 
     def _check(self) -> None:
         problems = []
-        if self.algo not in ALGORITHMS:
+        if self.algo not in POLICY_ALGORITHMS:
             problems.append(f"algo must be one of {', '.join(ALGORITHMS)}, not {self.algo!r}")
         positive = ("steps", "batch_size", "policy_delay", "buffer_size", "eval_interval", "eval_episodes",
                     "success_window", "torch_threads") + (("checkpoint_interval",) if self.checkpoint_interval else ())

@@ -47,7 +47,7 @@ import torch
 
 import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.algo.buffer import ReplayBuffer
-from learn.algo.config import Config
+from learn.algo.config import ALGORITHMS, Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import POLICY_FILE, policy_state
 from learn.algo.td3 import TD3
@@ -68,6 +68,8 @@ class Trainer:
     """The state of one run; :meth:`train` advances it, :meth:`save` and :meth:`resume` persist it."""
 
     def __init__(self, config: Config, out: Path) -> None:
+        if config.algo not in ALGORITHMS:
+            raise ValueError(f"algo {config.algo!r} is not trained by learn train (one of {', '.join(ALGORITHMS)})")
         self.config, self.out = config, out
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)

@@ -34,6 +34,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "experiment": ("experiment", "TD3 from scratch vs TD3BC + dataset, several seeds (section 6)"),
     "dagger": ("dagger", "DAgger: roll the policy out, label visited states with the solver, aggregate, retrain"
                          " (docs/dagger.md)"),
+    "distil": ("distil", "DAgger with the shielded rule as the expert and behaviour cloning: a network safe without"
+                         " the shield (docs/dagger.md)"),
 }
 """Command name -> (its module in this package, its line in ``learn --help``), in the order listed."""
 

@@ -1,0 +1,56 @@
+"""``learn distil``: DAgger with the shielded rule as the expert, trained by behaviour cloning, for a
+network that is safe without the shield (issue 24; the rounds: ``learn.distil``; docs/dagger.md).
+Rerun the same command to continue a killed run."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from learn.distil import RULES, DistilConfig, run_rounds
+from learn.mdp.distributions import absolute
+from swa.cli_arguments import nonnegative_int, positive_int, positive_number, seed_number
+from traffic.scenario import ScenarioError
+
+_DEFAULT = DistilConfig()
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.description = ("DAgger with the shielded rule as the expert and behaviour cloning; rerun the same command to "
+                     "continue a killed run. `learn export OUT` writes the last round's policy as .npz.")
+    p.add_argument("--out", metavar="OUT", required=True, help="run directory (created, or continued)")
+    p.add_argument("--rounds", type=positive_int, default=_DEFAULT.rounds,
+                   help="rounds, round 0 (the expert's rollouts) included (a rerun may raise it)")
+    p.add_argument("--episodes", type=positive_int, default=_DEFAULT.episodes, help="rollouts per round")
+    p.add_argument("--updates", type=positive_int, default=_DEFAULT.updates, help="Adam steps per round")
+    p.add_argument("--rule", choices=RULES, default=_DEFAULT.rule, help="the rule the expert shields")
+    p.add_argument("--margin", type=nonnegative_int, default=_DEFAULT.margin,
+                   help="steps of look-ahead of the expert's early braking (0: the shielded rule itself)")
+    p.add_argument("--brake-weight", type=positive_number, default=_DEFAULT.brake_weight,
+                   help="weight of a braking label in the loss (the others weigh 1)")
+    p.add_argument("--no-features", dest="features", action="store_false",
+                   help="the paper's 720-number observation, without the per-car features")
+    p.add_argument("--seed", type=seed_number, default=_DEFAULT.seed, help="seed of the rollouts and the training")
+    p.add_argument("--eval-episodes", type=positive_int, default=_DEFAULT.eval_episodes,
+                   help="evaluation states after each round")
+    p.add_argument("--eval-seed", type=seed_number, default=_DEFAULT.eval_seed,
+                   help="first reset seed of the evaluation states")
+    p.add_argument("--threads", type=positive_int, default=_DEFAULT.torch_threads, help="torch threads")
+    p.add_argument("--no-progress", action="store_true", help="no progress lines")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``learn distil``: 0 done, 2 bad input."""
+    try:
+        config = DistilConfig(rounds=args.rounds, episodes=args.episodes, updates=args.updates, rule=args.rule,
+                              margin=args.margin, brake_weight=args.brake_weight, features=args.features,
+                              seed=args.seed, eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
+                              scenario=absolute(args.scenario), torch_threads=args.threads)
+        summary = run_rounds(Path(args.out), config, not args.no_progress)
+    except (OSError, ValueError, ScenarioError) as e:
+        print(f"learn distil: error: {e}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary))
+    return 0

@@ -1,0 +1,323 @@
+"""DAgger with a shielded rule as the expert, trained by behaviour cloning: ``learn distil`` (issue 24,
+point 5; docs/dagger.md, "Distilling the shield").
+
+The runtime shield (:mod:`learn.mdp.shield`) makes full throttle safe; this trains a network that
+is safe *without* it, by imitating the shielded rule on the states the network itself visits
+(Ross, Gordon and Bagnell's DAgger, 2011). The expert is a function of the state, so every visited
+state gets a label at the cost of a few shield decisions, not a solver call:
+
+* **The expert** (:func:`expert_action`): the rule's action (full throttle: +1 for every car)
+  through the shield, braking early: a car that the shield would brake within the next
+  ``margin`` steps of the shielded rule brakes now (its proposal becomes -1), and the proposal
+  goes through the shield once more. The action is always the shield's decision, so the expert
+  keeps the shield's guarantee (docs/shield.md: from a recoverable initial state it never
+  collides, from a live one it never deadlocks); braking early leaves a learner that brakes up to
+  ``margin`` steps late still ahead of the shield's last moment.
+* **Round 0**: the expert plays ``episodes`` initial states; **round r >= 1**: the bare network of
+  round r-1 plays ``episodes`` fresh ones (deterministic, no shield: the states it really reaches,
+  collisions included). Every visited state of a car on the road is labelled by the expert.
+* **Training**: the aggregate of every round's labelled states; the network (the paper's actor,
+  ``learn.algo.td3.Actor``: tanh of an MLP, 3 x 256) continues from the previous round for
+  ``updates`` Adam steps. The loss of one car's action a = tanh(z) against the label y is the
+  Bernoulli cross-entropy of p = (y + 1) / 2 against sigmoid(2 z) (:func:`bc_loss`), minimised
+  exactly at tanh(z) = y for any y in [-1, 1], without the vanishing gradient of a squared error
+  behind a saturated tanh; components of braking labels (y < 0) weigh ``brake_weight``: a missed
+  brake can collide, a needless one only costs time.
+* **Evaluation**: after each round, bare and behind the shield, on ``reset(seed=eval_seed + i)``.
+
+Layout of ``OUT``::
+
+    config.json               the :class:`DistilConfig` (checked on resume; ``rounds`` may grow)
+    round-RRR/states.npz      the round's visited states (cars) and their labels
+    round-RRR/train.pt        the network and Adam's state after the round's training
+    round-RRR/policy.pt       the round's policy (``learn.algo.policy``: learn eval, play, export read it)
+    round-RRR/eval.json       the round's evaluation, bare and shielded
+    policy.pt                 the last finished round's policy (``learn export OUT``)
+    summary.json              one row per finished round
+
+Every file is written atomically and each step is skipped when its output exists, so a killed run
+continues with the same command from the last finished step; a round's training is seeded by
+(seed, round) and starts from the previous round's ``train.pt``, so it comes out the same.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from learn.algo.config import Config
+from learn.algo.evaluate import run_episodes, summarize
+from learn.algo.policy import POLICY_FILE, policy_state
+from learn.algo.rules import rule_policy
+from learn.algo.td3 import Actor, Normalizer
+from learn.dagger import rollout_seed
+from learn.data.dataset_format import atomic_write_json
+from learn.mdp.dynamics import Cars, move, observe
+from learn.mdp.features import augment
+from learn.mdp.layout import Layout
+from learn.mdp.shield import Shield
+from learn.mdp.vector_env import LayeredTrafficVectorEnv
+from swa.console import write_bytes_atomic
+
+RULES = ("full-throttle", "half")
+"""The rules the expert can shield (``learn.algo.rules``)."""
+
+
+@dataclass(frozen=True)
+class DistilConfig:
+    """Every parameter of a ``learn distil`` run (ours; the network is the paper's actor, appendix E)."""
+
+    rounds: int = 8
+    episodes: int = 2000
+    """Rollouts (fresh initial states) per round: the expert's in round 0, the network's after."""
+    updates: int = 6000
+    """Adam steps of training per round."""
+    rule: str = "full-throttle"
+    margin: int = 2
+    """Steps of look-ahead of the expert's early braking (0: the shielded rule itself)."""
+    brake_weight: float = 5.0
+    features: bool = True
+    """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
+    hidden: tuple[int, ...] = (256, 256, 256)
+    learning_rate: float = 1e-3
+    batch_size: int = 256
+    norm_min_std: float = 0.1
+    """Floor of the observation std of the normaliser (as ``learn.algo.config.Config``)."""
+    seed: int = 0
+    eval_episodes: int = 200
+    eval_seed: int = 1_000_000
+    """The training evaluations' states (``Config.eval_seed``), apart from learn eval's held-out ones."""
+    scenario: str | None = None
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        problems = [f"{name} must be a positive whole number, got {getattr(self, name)!r}"
+                    for name in ("rounds", "episodes", "updates", "batch_size", "eval_episodes", "torch_threads")
+                    if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0)]
+        if self.rule not in RULES:
+            problems.append(f"rule must be one of {', '.join(RULES)}, not {self.rule!r}")
+        if not (isinstance(self.margin, int) and 0 <= self.margin <= 20):
+            problems.append(f"margin must be a whole number of steps from 0 to 20, got {self.margin!r}")
+        for name in ("brake_weight", "learning_rate", "norm_min_std"):
+            if not 0 < getattr(self, name) < float("inf"):
+                problems.append(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
+        if not self.hidden or min(self.hidden) <= 0:
+            problems.append(f"hidden must be positive layer sizes, got {self.hidden!r}")
+        if problems:
+            raise ValueError("; ".join(problems))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self) | {"hidden": list(self.hidden), "command": "learn distil"}
+
+    def policy_config(self) -> Config:
+        """The ``learn.algo.config.Config`` its policy files carry (algo ``distil``: not a Trainer's run)."""
+        return Config(algo="distil", steps=self.rounds * self.updates, seed=self.seed, hidden=self.hidden,
+                      features=self.features, scenario=self.scenario, eval_seed=self.eval_seed,
+                      torch_threads=self.torch_threads)
+
+
+# --- the expert ------------------------------------------------------------------------------------
+
+
+def expert_action(layout: Layout, shield: Shield, cars: Cars, proposal: np.ndarray, margin: int) -> np.ndarray:
+    """The shield's decision on ``proposal`` (the rule's actions, a batch of states), braking early:
+    the cars the shield brakes (action < 0) at this step or at any of the next ``margin`` steps of
+    the shielded rule propose -1 instead, until no new car joins them (at most ``layout.n_cars``
+    times); the result is the shield's decision on that proposal, so it is safe wherever the
+    shield's decisions are."""
+    proposal = np.asarray(proposal, np.float32)
+    current = proposal
+    for _ in range(layout.n_cars):
+        chosen = shield.filter(cars, current).action
+        braked, ahead = chosen < 0, cars
+        action = chosen
+        for _ in range(margin):
+            ahead = move(layout, ahead, action)
+            action = shield.filter(ahead, proposal).action
+            braked |= action < 0
+        early = np.where(braked, np.float32(-1), proposal)
+        if np.array_equal(early, current):
+            return chosen
+        current = np.minimum(current, early)
+    return shield.filter(cars, current).action
+
+
+# --- rollouts --------------------------------------------------------------------------------------
+
+
+def observations(layout: Layout, cars: Cars, features: bool) -> np.ndarray:
+    obs = observe(layout, cars)
+    return augment(layout, obs) if features else obs
+
+
+def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dict[str, np.ndarray]:
+    """The states visited from ``reset(seed=s)`` for each of ``seeds`` by the expert (``policy`` None)
+    or by the bare network, with the expert's label of each: arrays ``position``, ``speed``,
+    ``present``, ``finished`` (the cars), ``label``, and ``outcome`` per episode (0 success, 1
+    collision, 2 stall)."""
+    env = LayeredTrafficVectorEnv(len(seeds), scenario=config.scenario)
+    layout, shield = env.layout, Shield(env.layout)
+    rule = rule_policy(config.rule, layout.n_cars, 0)
+    obs, _ = env.reset(seed=list(seeds))
+    running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
+    kept: list[tuple[np.ndarray, ...]] = []
+    while running.any():
+        cars = env.cars
+        label = expert_action(layout, shield, cars, rule(obs), config.margin)
+        kept.append(tuple(np.asarray(f)[running] for f in cars) + (label[running],))
+        if policy is None:
+            action = label
+        else:
+            with torch.no_grad():
+                action = policy(torch.as_tensor(observations(layout, cars, config.features))).numpy()
+        obs, _, terminated, truncated, info = env.step(action)
+        outcome[running & info["success"]] = 0
+        outcome[running & info["collision"]] = 1
+        running &= ~(terminated | truncated)
+    fields = ("position", "speed", "present", "finished", "label")
+    return {name: np.concatenate([k[i] for k in kept]) for i, name in enumerate(fields)} | {"outcome": outcome}
+
+
+# --- training --------------------------------------------------------------------------------------
+
+
+def bc_loss(z: torch.Tensor, label: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """The weighted mean over components of the Bernoulli cross-entropy of p = (label + 1) / 2
+    against sigmoid(2 z): for the action tanh(z) = 2 sigmoid(2 z) - 1 its minimum is tanh(z) = label."""
+    loss = torch.nn.functional.binary_cross_entropy_with_logits(2 * z, (label + 1) / 2, reduction="none")
+    return (loss * weight).sum() / weight.sum().clamp(min=1)
+
+
+def train_round(actor: Actor, optimizer: torch.optim.Optimizer, obs: torch.Tensor, label: torch.Tensor,
+                weight: torch.Tensor, config: DistilConfig, round_: int) -> float:
+    """``config.updates`` Adam steps on uniform batches of the aggregate; the last batch's loss."""
+    generator = torch.Generator().manual_seed(config.seed * 1_000_003 + round_)
+    loss = torch.zeros(())
+    for _ in range(config.updates):
+        batch = torch.randint(0, len(obs), (config.batch_size,), generator=generator)
+        loss = bc_loss(actor.net(actor.normalizer(obs[batch])), label[batch], weight[batch])
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    return float(loss.detach())
+
+
+# --- the rounds ------------------------------------------------------------------------------------
+
+
+def _save_torch(path: Path, state: dict[str, Any]) -> None:
+    data = io.BytesIO()
+    torch.save(state, data)
+    write_bytes_atomic(path, data.getvalue(), parents=True)
+
+
+def _save_states(path: Path, states: dict[str, np.ndarray]) -> None:
+    data = io.BytesIO()
+    np.savez_compressed(data, **states)
+    write_bytes_atomic(path, data.getvalue(), parents=True)
+
+
+def _prepare_out(out: Path, config: DistilConfig) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    path, wanted = out / "config.json", config.to_dict()
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{path}: not JSON ({e.msg})") from None
+        differ = sorted(k for k in set(old) | set(wanted) if k != "rounds" and old.get(k) != wanted.get(k))
+        if differ:
+            raise ValueError(f"{out}: a distil run with other parameters ({', '.join(differ)}); rerun it with its "
+                             "own (see its config.json) or use another --out")
+    atomic_write_json(path, wanted)
+
+
+def _aggregate(out: Path, rounds: int, layout: Layout, config: DistilConfig) -> tuple[torch.Tensor, ...]:
+    """Observations, labels and weights of every labelled car component of rounds 0 .. rounds - 1."""
+    parts = [dict(np.load(out / f"round-{r:03d}" / "states.npz")) for r in range(rounds)]
+    cars = Cars(*(np.concatenate([p[f] for p in parts]) for f in ("position", "speed", "present", "finished")))
+    label = np.concatenate([p["label"] for p in parts])
+    road = cars.present & ~cars.finished
+    weight = road * np.where(label < 0, config.brake_weight, 1.0)
+    obs = observations(layout, cars, config.features)
+    return tuple(torch.as_tensor(np.asarray(a, np.float32)) for a in (obs, label, weight))
+
+
+def _say(progress: bool, text: str) -> None:
+    if progress:
+        print(f"learn distil: {text}", file=sys.stderr, flush=True)
+
+
+def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[str, Any]:
+    """Run (or continue) rounds 0 .. rounds - 1 in ``out``; the summary (also ``out/summary.json``)."""
+    torch.set_num_threads(config.torch_threads)
+    out = out.resolve()
+    _prepare_out(out, config)
+    layout = LayeredTrafficVectorEnv(1, scenario=config.scenario).layout
+    actor: Actor | None = None
+    rows = []
+    for r in range(config.rounds):
+        began, here = time.process_time(), out / f"round-{r:03d}"
+        if not (here / "states.npz").exists():
+            seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
+            _save_states(here / "states.npz", collect(config, seeds, actor))
+        if not (here / "train.pt").exists():
+            obs, label, weight = _aggregate(out, r + 1, layout, config)
+            if actor is None:  # round 0: a fresh network, normalised by round 0's observations
+                torch.manual_seed(config.seed)
+                std = np.maximum(obs.numpy().std(0), config.norm_min_std)
+                actor = Actor(obs.shape[1], layout.n_cars, config.hidden, Normalizer(obs.numpy().mean(0), std))
+            optimizer = torch.optim.Adam(actor.parameters(), lr=config.learning_rate)
+            if r > 0:
+                optimizer.load_state_dict(torch.load(out / f"round-{r - 1:03d}" / "train.pt")["optimizer"])
+            _say(progress, f"round {r}: training {config.updates} updates on {len(obs)} states")
+            loss = train_round(actor, optimizer, obs, label, weight, config, r)
+            _save_torch(here / "policy.pt", policy_state(actor, config.policy_config(), (r + 1) * config.updates))
+            _save_torch(here / "train.pt", {"actor": actor.state_dict(), "optimizer": optimizer.state_dict(),
+                                            "loss": loss, "states": len(obs)})
+        actor = _load_actor(here / "train.pt", layout, config)
+        if not (here / "eval.json").exists():
+            atomic_write_json(here / "eval.json", _evaluate(actor, config) | {
+                "loss": torch.load(here / "train.pt")["loss"], "cpu_seconds": round(time.process_time() - began, 3),
+                "outcomes": _outcomes(np.load(here / "states.npz")["outcome"])})
+        row = {"round": r} | json.loads((here / "eval.json").read_text())
+        _say(progress, f"round {r}: bare success {row['bare']['success_rate']:.3f}, collisions "
+                       f"{row['bare']['collision_rate']:.3f}; shielded success {row['shield']['success_rate']:.3f}")
+        rows.append(row)
+    write_bytes_atomic(out / POLICY_FILE, (out / f"round-{config.rounds - 1:03d}" / POLICY_FILE).read_bytes())
+    summary = {"out": str(out), "rounds": rows}
+    atomic_write_json(out / "summary.json", summary)
+    return summary
+
+
+def _load_actor(path: Path, layout: Layout, config: DistilConfig) -> Actor:
+    state = torch.load(path)["actor"]
+    obs_dim = state["normalizer.mean"].shape[0]
+    actor = Actor(obs_dim, layout.n_cars, config.hidden, Normalizer(np.zeros(obs_dim), np.ones(obs_dim)))
+    actor.load_state_dict(state)
+    return actor
+
+
+def _outcomes(outcome: np.ndarray) -> dict[str, int]:
+    return {name: int((outcome == k).sum()) for k, name in enumerate(("success", "collision", "stall"))}
+
+
+def _evaluate(actor: Actor, config: DistilConfig) -> dict[str, Any]:
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return actor(torch.as_tensor(obs)).numpy()
+
+    return {name: dataclasses.asdict(summarize(run_episodes(act, config.eval_seed, config.eval_episodes,
+                                                            config.scenario, shield=shield,
+                                                            features=config.features)))
+            for name, shield in (("bare", False), ("shield", True))}
