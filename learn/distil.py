@@ -85,6 +85,10 @@ class DistilConfig:
     margin: int = 2
     """Steps of look-ahead of the expert's early braking (0: the shielded rule itself)."""
     brake_weight: float = 5.0
+    failure_weight: float = 1.0
+    """Weight of the states of the ``failure_steps`` last steps before a collision of the network's
+    rollouts (where it went wrong), on top of ``brake_weight`` (1: none)."""
+    failure_steps: int = 6
     features: bool = True
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -102,13 +106,14 @@ class DistilConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         problems = [f"{name} must be a positive whole number, got {getattr(self, name)!r}"
-                    for name in ("rounds", "episodes", "updates", "batch_size", "eval_episodes", "torch_threads")
+                    for name in ("rounds", "episodes", "updates", "batch_size", "eval_episodes", "torch_threads",
+                                 "failure_steps")
                     if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0)]
         if self.rule not in RULES:
             problems.append(f"rule must be one of {', '.join(RULES)}, not {self.rule!r}")
         if not (isinstance(self.margin, int) and 0 <= self.margin <= 20):
             problems.append(f"margin must be a whole number of steps from 0 to 20, got {self.margin!r}")
-        for name in ("brake_weight", "learning_rate", "norm_min_std"):
+        for name in ("brake_weight", "failure_weight", "learning_rate", "norm_min_std"):
             if not 0 < getattr(self, name) < float("inf"):
                 problems.append(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
         if not self.hidden or min(self.hidden) <= 0:
@@ -163,18 +168,23 @@ def observations(layout: Layout, cars: Cars, features: bool) -> np.ndarray:
 def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dict[str, np.ndarray]:
     """The states visited from ``reset(seed=s)`` for each of ``seeds`` by the expert (``policy`` None)
     or by the bare network, with the expert's label of each: arrays ``position``, ``speed``,
-    ``present``, ``finished`` (the cars), ``label``, and ``outcome`` per episode (0 success, 1
-    collision, 2 stall)."""
+    ``present``, ``finished`` (the cars), ``label``, ``episode`` (its index in ``seeds``) and ``step``,
+    ``to_collision`` (the steps from the state to
+    the step that collided, 0 for that step's state; -1 in an episode without collision), and
+    ``outcome`` per episode (0 success, 1 collision, 2 stall)."""
     env = LayeredTrafficVectorEnv(len(seeds), scenario=config.scenario)
     layout, shield = env.layout, Shield(env.layout)
     rule = rule_policy(config.rule, layout.n_cars, 0)
     obs, _ = env.reset(seed=list(seeds))
     running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
     kept: list[tuple[np.ndarray, ...]] = []
+    rows, step = np.arange(len(seeds)), 0
     while running.any():
         cars = env.cars
         label = expert_action(layout, shield, cars, rule(obs), config.margin)
-        kept.append(tuple(np.asarray(f)[running] for f in cars) + (label[running],))
+        kept.append(tuple(np.asarray(f)[running] for f in cars) + (label[running], rows[running],
+                                                                     np.full(running.sum(), step)))
+        step += 1
         if policy is None:
             action = label
         else:
@@ -184,8 +194,12 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
         outcome[running & info["success"]] = 0
         outcome[running & info["collision"]] = 1
         running &= ~(terminated | truncated)
-    fields = ("position", "speed", "present", "finished", "label")
-    return {name: np.concatenate([k[i] for k in kept]) for i, name in enumerate(fields)} | {"outcome": outcome}
+    fields = ("position", "speed", "present", "finished", "label", "episode", "step")
+    states = {name: np.concatenate([k[i] for k in kept]) for i, name in enumerate(fields)}
+    length = np.bincount(states["episode"], minlength=len(seeds))
+    collided = outcome[states["episode"]] == 1
+    to_collision = np.where(collided, length[states["episode"]] - 1 - states["step"], -1).astype(np.int16)
+    return states | {"to_collision": to_collision, "outcome": outcome}
 
 
 # --- training --------------------------------------------------------------------------------------
@@ -248,7 +262,9 @@ def _aggregate(out: Path, rounds: int, layout: Layout, config: DistilConfig) -> 
     cars = Cars(*(np.concatenate([p[f] for p in parts]) for f in ("position", "speed", "present", "finished")))
     label = np.concatenate([p["label"] for p in parts])
     road = cars.present & ~cars.finished
+    near = np.concatenate([p["to_collision"] for p in parts])
     weight = road * np.where(label < 0, config.brake_weight, 1.0)
+    weight *= np.where((near >= 0) & (near < config.failure_steps), config.failure_weight, 1.0)[:, None]
     obs = observations(layout, cars, config.features)
     return tuple(torch.as_tensor(np.asarray(a, np.float32)) for a in (obs, label, weight))
 

@@ -31,6 +31,18 @@ def test_the_expert_keeps_the_shields_guarantee_and_margin_zero_is_the_shielded_
     assert set(np.unique(states["label"][road])) <= {-1.0, 1.0} and (states["label"][road] < 0).any()
 
 
+def test_states_before_a_collision_count_down_to_it():
+    full_throttle = lambda obs: torch.ones((len(obs), 9))  # noqa: E731  (bare: it collides)
+    states = collect(DistilConfig(margin=0), SEEDS[:6], full_throttle)
+    assert (states["outcome"] == 1).any()
+    for e, outcome in enumerate(states["outcome"]):
+        mine = states["episode"] == e
+        steps = states["step"][mine]
+        assert np.array_equal(steps, np.arange(mine.sum()))
+        expected = steps[::-1] if outcome == 1 else np.full(mine.sum(), -1)
+        assert np.array_equal(states["to_collision"][mine], expected)
+
+
 def test_the_loss_is_least_where_the_action_is_the_label():
     label = torch.tensor([-0.8, -0.2, 0.0, 0.5, 0.9])
     z = torch.atanh(label).requires_grad_()

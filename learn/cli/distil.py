@@ -30,6 +30,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="steps of look-ahead of the expert's early braking (0: the shielded rule itself)")
     p.add_argument("--brake-weight", type=positive_number, default=_DEFAULT.brake_weight,
                    help="weight of a braking label in the loss (the others weigh 1)")
+    p.add_argument("--failure-weight", type=positive_number, default=_DEFAULT.failure_weight,
+                   help="weight of the states just before a collision of the network's rollouts (1: none)")
+    p.add_argument("--failure-steps", type=positive_int, default=_DEFAULT.failure_steps,
+                   help="how many steps before a collision --failure-weight covers")
     p.add_argument("--no-features", dest="features", action="store_false",
                    help="the paper's 720-number observation, without the per-car features")
     p.add_argument("--seed", type=seed_number, default=_DEFAULT.seed, help="seed of the rollouts and the training")
@@ -45,7 +49,9 @@ def run(args: argparse.Namespace) -> int:
     """``learn distil``: 0 done, 2 bad input."""
     try:
         config = DistilConfig(rounds=args.rounds, episodes=args.episodes, updates=args.updates, rule=args.rule,
-                              margin=args.margin, brake_weight=args.brake_weight, features=args.features,
+                              margin=args.margin, brake_weight=args.brake_weight,
+                              failure_weight=args.failure_weight, failure_steps=args.failure_steps,
+                              features=args.features,
                               seed=args.seed, eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                               scenario=absolute(args.scenario), torch_threads=args.threads)
         summary = run_rounds(Path(args.out), config, not args.no_progress)
