@@ -303,7 +303,7 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     if not tables:
         return None
 
-    plans: dict[tuple[int, ...], tuple | None] = {}
+    plans: dict[tuple[int, ...], tuple | None] = {}  # per location vector: (plan, compiled plan)
 
     def plan(locs: tuple[int, ...]) -> tuple | None:
         """What depends on the locations only: per process, its dwell spec (for the time left in
@@ -331,43 +331,64 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
                 per_resource.append(tuple(entries))
         return tuple(specs), tuple(per_resource)
 
+    def compiled(locs: tuple[int, ...]) -> tuple | None:
+        """The plan of ``locs`` and its compiled form (None where the core is off or a constant
+        leaves int64)."""
+        p = plan(locs)
+        if p is None:
+            return None
+        try:
+            return p, sem.core.ResourcePlan(*p) if sem.core else None
+        except OverflowError:
+            return p, None
+
     def bound(state: State) -> float:
         locs, vals, _ = state
         p = plans.get(locs, False)
         if p is False:
-            p = plans[locs] = plan(locs)
+            p = plans[locs] = compiled(locs)
         if p is None:
             return INF
-        specs, per_resource = p
-        rests = []
-        for spec in specs:
-            rest = 0
-            for x, c in spec:
-                if c - vals[x] > rest:
-                    rest = c - vals[x]
-            rests.append(rest)
-        best = 0
-        for entries in per_resource:
-            jobs = []
-            for k, held, s, head, tail in entries:
-                if held:
-                    s += rests[k]
-                    if s > 0:
-                        jobs.append((0, s, tail))
-                elif s > 0:
-                    jobs.append((rests[k] + head, s, tail))
-            # max over the sets {head >= h and tail >= q} (sorted by tail, descending): they
-            # reach the max over all subsets
-            for h, _, _ in jobs:
-                total = 0
-                for h2, s, q in jobs:
-                    if h2 >= h:
-                        total += s
-                        if h + total + q > best:
-                            best = h + total + q
-        return best
+        if p[1] is not None:
+            v = p[1].value(vals)
+            if v is not None:
+                return v
+        return _resource_value(p[0], vals)
 
     return bound
+
+
+def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
+    """The resource bound of a state with clock values ``vals`` from its location vector's plan
+    (the reference of ``swa._core.ResourcePlan.value``)."""
+    specs, per_resource = plan
+    rests = []
+    for spec in specs:
+        rest = 0
+        for x, c in spec:
+            if c - vals[x] > rest:
+                rest = c - vals[x]
+        rests.append(rest)
+    best = 0
+    for entries in per_resource:
+        jobs = []
+        for k, held, s, head, tail in entries:
+            if held:
+                s += rests[k]
+                if s > 0:
+                    jobs.append((0, s, tail))
+            elif s > 0:
+                jobs.append((rests[k] + head, s, tail))
+        # max over the sets {head >= h and tail >= q} (sorted by tail, descending): they
+        # reach the max over all subsets
+        for h, _, _ in jobs:
+            total = 0
+            for h2, s, q in jobs:
+                if h2 >= h:
+                    total += s
+                    if h + total + q > best:
+                        best = h + total + q
+    return best
 
 
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:

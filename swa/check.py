@@ -76,6 +76,7 @@ def check(
     reduce: bool = True,
     clock_dominance: bool = True,
     measure_memory: bool = False,
+    compiled: bool = True,
     clock: Callable[[], float] = time.perf_counter,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
@@ -89,6 +90,8 @@ def check(
     :mod:`swa.reduction`) and ``clock_dominance=False`` (time dominance only, :mod:`swa.dominance`)
     give the plain reference search the strong one is cross-checked against. ``measure_memory``
     fills ``stats.store_bytes`` (dfs, astar; a walk over every stored state at the end).
+    ``compiled=False`` runs the pure-Python engine alone (the reference the compiled core,
+    :mod:`swa._core`, is cross-checked against: same answers, same state counts).
     ``clock`` measures ``timeout`` and ``stats.seconds``: wall-clock seconds by default,
     ``time.thread_time`` for CPU seconds of the calling thread (:class:`swa.search.Limits`).
     """
@@ -111,7 +114,7 @@ def check(
             progress(Stats(algorithm, c.explored, c.stored, seconds))
 
     limits = Limits(timeout, max_states, report, clock)  # the time limit counts compiling and bounds too
-    sem = Semantics(model)
+    sem = Semantics(model, compiled=compiled)
     cgoal = sem.compile_goal(goal)
     explore = Reduced(sem, cgoal) if reduce else sem
     counters = Counters()

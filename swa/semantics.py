@@ -22,6 +22,11 @@ from operator import itemgetter
 
 from swa.model import Atom, Model
 
+try:
+    from swa import _core as core_module
+except ImportError:  # a checkout that pip has not built: the pure-Python path runs (docs/benchmarks.md)
+    core_module = None
+
 State = tuple[tuple[int, ...], tuple[int, ...], tuple[tuple[int, ...], ...]]
 Action = tuple[tuple[int, int], ...] | None
 """A discrete action: ``((process, edge index), ...)`` (two pairs for a handshake); None is a delay."""
@@ -73,10 +78,15 @@ def _scale_of(model: Model) -> int:
 
 
 class Semantics:
-    """A model compiled for fast exploration. Pure: it never mutates a state."""
+    """A model compiled for fast exploration. Pure: it never mutates a state.
 
-    def __init__(self, model: Model, extrapolate: bool = True) -> None:
+    ``core`` is the compiled hot path (:mod:`swa._core`) that the bounds, stores and successors
+    use where they can, or None (``compiled=False``, or the extension is not built): the
+    pure-Python reference then runs everywhere, with the same answers and state counts."""
+
+    def __init__(self, model: Model, extrapolate: bool = True, compiled: bool = True) -> None:
         self.model = model
+        self.core = core_module if compiled else None
         self.scale = _scale_of(model)
         self.clocks = model.all_clocks
         cidx = {c: i for i, c in enumerate(self.clocks)}
