@@ -14,7 +14,7 @@ from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
-from swa.search import DIVE_AFTER, Counters, Limits, astar, bfs, dfs
+from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, astar, bfs, dfs
 from swa.semantics import Semantics
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
@@ -115,20 +115,16 @@ def check(
 
     limits = Limits(timeout, max_states, report, clock)  # the time limit counts compiling and bounds too
     sem = Semantics(model, compiled=compiled)
-    cgoal = sem.compile_goal(goal)
-    explore = Reduced(sem, cgoal) if reduce else sem
-    counters = Counters()
-    store = TimeStore()
-    if algorithm == "bfs":
-        found = bfs(explore, cgoal, limits, counters)
-    else:
-        bound = combined_bound(sem, cgoal, use_automatic_bound)
-        search = dfs if algorithm == "dfs" else astar
-        store = store_for(sem, cgoal, clock_dominance)
-        found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
-                       dive_after=DIVE_AFTER if use_automatic_bound else None)
+    overflow = sem.core.WordOverflow if sem.core else ()
+    try:
+        counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
+                                         clock_dominance)
+    except overflow:  # a time past int64 in a compiled store: the exact engine, from the start
+        sem = Semantics(model, compiled=False)
+        counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
+                                         clock_dominance)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
-                  store.relation, deep_size(store.__dict__) if measure_memory and len(store) else None)
+                  store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()
     if found.time is not None:
         trace = realize(model, found.actions)
@@ -154,3 +150,19 @@ def check(
         stats=stats,
         limit=found.limit,
     )
+
+
+def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal: bool, limits: Limits,
+            use_automatic_bound: bool, reduce: bool, clock_dominance: bool) -> tuple[Counters, Store, Found]:
+    """One run of ``algorithm`` on ``sem`` (the options as for :func:`check`)."""
+    cgoal = sem.compile_goal(goal)
+    explore = Reduced(sem, cgoal) if reduce else sem
+    counters = Counters()
+    if algorithm == "bfs":
+        return counters, TimeStore(), bfs(explore, cgoal, limits, counters)
+    bound = combined_bound(sem, cgoal, use_automatic_bound)
+    search = dfs if algorithm == "dfs" else astar
+    store = store_for(sem, cgoal, clock_dominance)
+    found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
+                   dive_after=DIVE_AFTER if use_automatic_bound else None)
+    return counters, store, found

@@ -93,6 +93,10 @@ class TimeStore:
         """Whether ``state`` at ``t`` is still stored (not superseded by an earlier arrival)."""
         return self.times.get(state) == t
 
+    def containers(self) -> object:
+        """What the store holds (for :func:`swa.memory.deep_size`)."""
+        return self.times
+
     def __len__(self) -> int:
         return len(self.times)
 
@@ -148,6 +152,10 @@ class ClockStore:
 
     def current(self, state: State, t: int) -> bool:
         return self.live.get(state) == t
+
+    def containers(self) -> object:
+        """What the store holds (for :func:`swa.memory.deep_size`)."""
+        return self.buckets, self.live
 
     def __len__(self) -> int:
         return len(self.live)
@@ -295,11 +303,14 @@ def _has_cycle(sem: Semantics, p: int) -> bool:
 
 def store_for(sem: Semantics, goal: tuple[tuple[int, int], ...],
               clock_dominance: bool = True) -> TimeStore | ClockStore:
-    """The strongest sound store for ``sem``: :class:`ClockStore` in the left-shift class."""
+    """The strongest sound store for ``sem``: :class:`ClockStore` in the left-shift class. With the
+    compiled core (``sem.core``) and clocks extrapolated below int64, its packed-key counterpart
+    (``swa._core.ClockStore``, ``swa._core.TimeStore``: the same decisions)."""
     member = left_shift_class(sem, goal) if clock_dominance else None
+    packer = sem.core.packer_for(sem) if sem.core else None
     if member is not None and member.member:
-        return ClockStore(sem, member.used)
-    return TimeStore()
+        return ClockStore(sem, member.used) if packer is None else sem.core.ClockStore(sem, member.used, packer)
+    return TimeStore() if packer is None else sem.core.TimeStore(packer)
 
 
 __all__ = ["ClassCheck", "ClockStore", "TimeStore", "left_shift_class", "store_for"]

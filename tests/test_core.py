@@ -9,13 +9,15 @@ from __future__ import annotations
 
 from fractions import Fraction
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from random_models import jobshop_model, left_shift_models, models, resource_models
+from random_models import left_shift_models, models, resource_models
 
-from swa import _core
+from swa import _core, jobshop
 from swa.bounds import resource_bound
 from swa.check import check
+from swa.dominance import TimeStore, store_for
 from swa.semantics import Semantics
 
 
@@ -52,7 +54,8 @@ def test_a_job_shop_with_constants_past_int64_takes_the_exact_path():
 
 
 def _shop(k: int):
-    return jobshop_model([[(0, 2 * k), (1, 3 * k)], [(1, 2 * k), (0, k)]])
+    """A 2 x 2 job shop (:mod:`swa.jobshop`: in the left-shift class) with durations times ``k``."""
+    return jobshop.jobshop_model([[(0, 2 * k), (1, 3 * k)], [(1, 2 * k), (0, k)]], bounds=False)
 
 
 def test_a_sum_past_int64_in_a_plan_falls_back_to_python():
@@ -68,3 +71,45 @@ def test_a_clock_value_past_int64_falls_back_to_python():
     assert plan.value((2,)) == 4
     assert plan.value((-(2**63) - 1,)) is None
     assert plan.value((Fraction(1),)) is None
+
+
+def test_times_past_int64_in_a_compiled_store_rerun_on_the_exact_engine():
+    """Durations of 2**61 fit the packed keys, but a job of five of them ends past 2**63: the
+    compiled clock store raises WordOverflow and :func:`swa.check.check` answers with the exact
+    engine."""
+    k = 2**61
+    long = jobshop.jobshop_model([[(0, k), (1, k), (0, k), (1, k), (0, k)], [(1, k)]], bounds=False)
+    sem = Semantics(long)
+    store = store_for(sem, sem.compile_goal(long.goal))
+    assert store.relation == "clock" and isinstance(store, _core.ClockStore)
+    with pytest.raises(_core.WordOverflow):
+        store.add(sem.initial(), 2**63)
+    assert check(long, optimal=True).time == 5 * k
+    _same(long)
+
+
+def test_compiled_stores_decide_as_the_python_stores():
+    """The packed-key stores against :mod:`swa.dominance`'s, used as the searches use them (a state
+    is added when not covered), on every state of a small job shop."""
+    model = jobshop.jobshop_model([[(0, 2), (1, 3)], [(1, 2), (0, 1)], [(0, 1), (1, 1)]], bounds=False)
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    for pure, fast in ((store_for(Semantics(model, compiled=False), goal), store_for(sem, goal)),
+                       (TimeStore(), _core.TimeStore(_core.packer_for(sem)))):
+        assert type(fast).__name__ == type(pure).__name__ and type(fast) is not type(pure)
+        frontier = [(sem.initial(), 0)]
+        for store in (pure, fast):
+            store.add(sem.initial(), 0)
+        while frontier:
+            state, t = frontier.pop()
+            for action, nxt, d in sem.successors(state):
+                discrete = action is not None
+                covered = pure.covers(nxt, t + d, discrete)
+                assert fast.covers(nxt, t + d, discrete) == covered
+                if not covered:
+                    for store in (pure, fast):
+                        store.add(nxt, t + d, discrete)
+                    frontier.append((nxt, t + d))
+                assert fast.current(nxt, t + d) == pure.current(nxt, t + d)
+                assert len(fast) == len(pure)
+        assert len(pure) > 20
