@@ -440,3 +440,275 @@ cdef class ClockStore:
 
     def __len__(self) -> int:
         return self.count
+
+
+DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF
+
+
+cdef class Move:
+    """One compiled edge of :class:`swa.semantics.CEdge`: guard ``(clock, low, high)`` and resets
+    in int64 arrays (``high`` of no upper bound: the largest int64, above every value)."""
+
+    cdef int p, target, n_guard, n_resets
+    cdef long long *gx
+    cdef long long *glo
+    cdef long long *ghi
+    cdef long long *rx
+    cdef long long *rv
+    cdef bint shared
+    cdef tuple ops
+    cdef object index
+
+    def __cinit__(self, int p, edge):
+        cdef int i
+        self.p, self.target, self.index = p, edge.target, edge.index
+        self.n_guard, self.n_resets = len(edge.guard), len(edge.resets)
+        self.gx = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
+        self.glo = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
+        self.ghi = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
+        self.rx = <long long *>malloc(max(self.n_resets, 1) * sizeof(long long))
+        self.rv = <long long *>malloc(max(self.n_resets, 1) * sizeof(long long))
+        if not (self.gx and self.glo and self.ghi and self.rx and self.rv):
+            raise MemoryError()
+        for i, (x, lo, hi) in enumerate(edge.guard):
+            self.gx[i], self.glo[i] = word(x), word(lo)
+            self.ghi[i] = NO_BOUND if type(hi) is float else word(hi)
+        for i, (x, r) in enumerate(edge.resets):
+            self.rx[i], self.rv[i] = word(x), word(r)
+        self.shared = edge.resets_shared
+        self.ops = edge.ops
+
+    def __dealloc__(self):
+        free(self.gx)
+        free(self.glo)
+        free(self.ghi)
+        free(self.rx)
+        free(self.rv)
+
+    cdef inline bint enabled(self, const long long *v) noexcept:
+        cdef int i
+        cdef long long value
+        for i in range(self.n_guard):
+            value = v[self.gx[i]]
+            if value < self.glo[i] or value > self.ghi[i]:
+                return False
+        return True
+
+
+cdef class _Locations:
+    """Per location vector: the candidate moves (local ones, handshake pairs, with their actions)
+    and what a delay needs, from :meth:`swa.semantics.Semantics._config`."""
+
+    cdef list local
+    cdef list local_actions
+    cdef list pairs
+    cdef list pair_actions
+    cdef bint urgent
+    cdef int n_atoms, n_invariants
+    cdef long long *atom_x
+    cdef long long *atom_c
+    cdef long long *inv_x
+    cdef long long *inv_c
+    cdef char *running
+
+    def __cinit__(self, cfg, dict moves, int n_clocks):
+        cdef int i
+        self.local = [moves[p, e.index] for p, e in cfg.local]
+        self.local_actions = [((p, e.index),) for p, e in cfg.local]
+        self.pairs = [(moves[p, es.index], moves[q, er.index]) for p, es, q, er in cfg.pairs]
+        self.pair_actions = [((p, es.index), (q, er.index)) for p, es, q, er in cfg.pairs]
+        self.urgent = cfg.urgent
+        self.n_atoms, self.n_invariants = len(cfg.atoms), len(cfg.invariants)
+        self.atom_x = <long long *>malloc(max(self.n_atoms, 1) * sizeof(long long))
+        self.atom_c = <long long *>malloc(max(self.n_atoms, 1) * sizeof(long long))
+        self.inv_x = <long long *>malloc(max(self.n_invariants, 1) * sizeof(long long))
+        self.inv_c = <long long *>malloc(max(self.n_invariants, 1) * sizeof(long long))
+        self.running = <char *>malloc(max(n_clocks, 1))
+        if not (self.atom_x and self.atom_c and self.inv_x and self.inv_c and self.running):
+            raise MemoryError()
+        for i, (x, c) in enumerate(cfg.atoms):
+            self.atom_x[i], self.atom_c[i] = word(x), word(c)
+        for i, (x, c) in enumerate(cfg.invariants):
+            self.inv_x[i], self.inv_c[i] = word(x), word(c)
+        for i in range(n_clocks):
+            self.running[i] = cfg.running[i]
+
+    def __dealloc__(self):
+        free(self.atom_x)
+        free(self.atom_c)
+        free(self.inv_x)
+        free(self.inv_c)
+        free(self.running)
+
+
+cdef class Successors:
+    """:meth:`swa.semantics.Semantics.successors` on int64 clock values: the same successors in
+    the same order (discrete ones, then the delay), as a list. Built only for a model whose
+    scaled constants are int64 and whose clocks are extrapolated (:func:`successors_for`)."""
+
+    cdef object sem
+    cdef dict moves
+    cdef dict configs
+    cdef int n_clocks
+    cdef long long *max_const
+    cdef list inv_offset
+    cdef long long *inv_x
+    cdef long long *inv_c
+    cdef long long *v
+    cdef long long *w
+    cdef tuple capacity
+
+    def __cinit__(self, sem):
+        cdef int i, k = 0
+        self.sem = sem
+        self.n_clocks = len(sem.clocks)
+        self.moves = {(p, e.index): Move(p, e) for p in range(len(sem.edges)) for e in sem.edges[p]}
+        self.configs = {}
+        self.capacity = tuple(sem.capacity)
+        self.max_const = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
+        self.v = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
+        self.w = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
+        n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
+        self.inv_x = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
+        self.inv_c = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
+        if not (self.max_const and self.v and self.w and self.inv_x and self.inv_c):
+            raise MemoryError()
+        for i in range(self.n_clocks):
+            self.max_const[i] = word(sem.max_const[i])
+        self.inv_offset = []
+        for per_loc in sem.invariant:
+            offsets = []
+            for inv in per_loc:
+                offsets.append(k)
+                for x, c in inv:
+                    self.inv_x[k], self.inv_c[k] = word(x), word(c)
+                    k += 1
+            offsets.append(k)
+            self.inv_offset.append(offsets)
+
+    def __dealloc__(self):
+        free(self.max_const)
+        free(self.v)
+        free(self.w)
+        free(self.inv_x)
+        free(self.inv_c)
+
+    cdef _Locations config(self, tuple locs):
+        cfg = self.configs.get(locs)
+        if cfg is None:
+            cfg = self.configs[locs] = _Locations(self.sem._config(locs), self.moves, self.n_clocks)
+        return <_Locations>cfg
+
+    cdef bint holds(self, tuple locs, int p) except -1:
+        """The invariant of ``p``'s location in ``locs`` on the values ``w``."""
+        offsets = <list>self.inv_offset[p]
+        cdef Py_ssize_t loc = <object>PyTuple_GET_ITEM(locs, p)
+        cdef Py_ssize_t k = <Py_ssize_t>offsets[loc], end = <Py_ssize_t>offsets[loc + 1]
+        while k < end:
+            if self.w[self.inv_x[k]] > self.inv_c[k]:
+                return False
+            k += 1
+        return True
+
+    cdef object fire(self, tuple state, Move a, Move b):
+        """``Semantics._fire`` for the move ``a`` (and its partner ``b``, or None)."""
+        cdef int i, p
+        cdef bint reset = False, shared = False
+        cdef Move m
+        locs, vals, chans = state
+        newchans = None
+        for m in ((a,) if b is None else (a, b)):
+            if m.ops:
+                if newchans is None:
+                    newchans = list(chans)
+                for ch, push, sym in m.ops:
+                    q = newchans[ch]
+                    if push:
+                        if len(q) >= self.capacity[ch]:
+                            return None
+                        newchans[ch] = q + (sym,)
+                    else:
+                        if not q or q[0] != sym:
+                            return None
+                        newchans[ch] = q[1:]
+        for i in range(self.n_clocks):
+            self.w[i] = self.v[i]
+        for m in ((a,) if b is None else (a, b)):
+            for i in range(m.n_resets):
+                self.w[m.rx[i]] = m.rv[i]
+                reset = True
+            shared = shared or (m.n_resets > 0 and m.shared)
+        newlocs = list(locs)
+        newlocs[a.p] = a.target
+        if b is not None:
+            newlocs[b.p] = b.target
+        tl = tuple(newlocs)
+        if shared:
+            for p in range(len(tl)):
+                if not self.holds(tl, p):
+                    return None
+        else:
+            if not self.holds(tl, a.p) or (b is not None and not self.holds(tl, b.p)):
+                return None
+        tv = tuple([self.w[i] for i in range(self.n_clocks)]) if reset else vals
+        return (tl, tv, chans if newchans is None else tuple(newchans))
+
+    def successors(self, tuple state) -> list:
+        """Every successor ``(action, state, delay)`` of ``state``, in the order of
+        :meth:`swa.semantics.Semantics.successors`."""
+        cdef int i, k
+        cdef long long d, best = NO_BOUND, value
+        cdef Move a, b
+        locs, vals = <tuple>state[0], <tuple>state[1]
+        cdef _Locations cfg = self.config(locs)
+        for i in range(self.n_clocks):
+            self.v[i] = word(<object>PyTuple_GET_ITEM(vals, i))
+        out = []
+        for k in range(len(cfg.local)):
+            a = <Move>cfg.local[k]
+            if a.enabled(self.v):
+                nxt = self.fire(state, a, None)
+                if nxt is not None:
+                    out.append((cfg.local_actions[k], nxt, 0))
+        for k in range(len(cfg.pairs)):
+            a, b = <tuple>cfg.pairs[k]
+            if a.enabled(self.v) and b.enabled(self.v):
+                nxt = self.fire(state, a, b)
+                if nxt is not None:
+                    out.append((cfg.pair_actions[k], nxt, 0))
+        if cfg.urgent:
+            return out
+        for i in range(cfg.n_invariants):
+            if self.v[cfg.inv_x[i]] >= cfg.inv_c[i]:
+                return out
+        for i in range(cfg.n_atoms):
+            d = cfg.atom_c[i] - self.v[cfg.atom_x[i]]
+            if 0 < d < best:
+                best = d
+        if best == NO_BOUND:
+            return out
+        newvals = []
+        for i in range(self.n_clocks):
+            value = self.v[i]
+            if cfg.running[i]:
+                value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
+            newvals.append(value)
+        out.append((None, (locs, tuple(newvals), state[2]), best))
+        return out
+
+
+def successors_for(sem) -> Successors | None:
+    """The compiled successors of ``sem``, or None when a scaled constant or a clock's largest
+    constant is not below 2**62 (or the clocks are not extrapolated): then values and sums might
+    leave int64, and the pure-Python successors run."""
+    constants = list(sem.max_const)
+    for per_loc in sem.invariant:
+        for inv in per_loc:
+            constants += [c for _, c in inv]
+    for edges in sem.edges:
+        for e in edges:
+            constants += [c for _, lo, hi in e.guard for c in (lo, hi) if type(c) is not float]
+            constants += [r for _, r in e.resets]
+    if any(type(c) is not int or not -2 <= c < 2**62 for c in constants):
+        return None
+    return Successors(sem)

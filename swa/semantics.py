@@ -82,7 +82,9 @@ class Semantics:
 
     ``core`` is the compiled hot path (:mod:`swa._core`) that the bounds, stores and successors
     use where they can, or None (``compiled=False``, or the extension is not built): the
-    pure-Python reference then runs everywhere, with the same answers and state counts."""
+    pure-Python reference then runs everywhere, with the same answers and state counts. With the
+    core, and every scaled constant below 2**62, :meth:`successors` is ``swa._core.Successors``'
+    (a list instead of a generator: its C loop is too fast for a limit to wait on)."""
 
     def __init__(self, model: Model, extrapolate: bool = True, compiled: bool = True) -> None:
         self.model = model
@@ -154,6 +156,9 @@ class Semantics:
             self.sync_edges.append(tuple(tuple(es) for es in synced))
             self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
         self._configs: dict[tuple[int, ...], _Config] = {}
+        compiled_successors = self.core.successors_for(self) if self.core else None
+        if compiled_successors is not None:  # the same successors, in the same order, on int64 values
+            self.successors = compiled_successors.successors
 
     # -- extrapolation -------------------------------------------------------------------
     def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
