@@ -34,7 +34,7 @@ dominance by time applies unchanged. If ``T`` has no enabled step, nothing is re
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable
 
 from swa.resources import resources
 from swa.semantics import Action, CEdge, Semantics, State
@@ -83,6 +83,13 @@ class Reduced:
                 if e.label >= 0:
                     self.partners.setdefault((e.label, e.send), []).append((p, i, e))
         self.resources = {r.process: r for r in resources(sem)}
+        self.holders = {q: dict(r.holders) for q, r in self.resources.items()}
+        self.leaving = [[[e for s, e in self.edges[p] if s == loc] for loc in range(len(sem.location_names[p]))]
+                        for p in range(n)]
+        # per edge: its partner edges (q, j) in other processes, and the partner processes
+        self.partner_edges = [[[(q, j) for q, j, _ in self.partners.get((e.label, not e.send), ()) if q != p]
+                               if e.label >= 0 else None for _, e in self.edges[p]] for p in range(n)]
+        self.candidates = [[self._candidate(p, loc) for loc in range(len(sem.location_names[p]))] for p in range(n)]
         s0 = Semantics.initial(sem)
         self.active = sem.invariants_hold(s0[0], s0[1])
         self._plans: dict[tuple[int, ...], tuple] = {}
@@ -90,55 +97,59 @@ class Reduced:
     def __getattr__(self, name: str):
         return getattr(self.sem, name)
 
+    def _candidate(self, p: int, loc: int) -> tuple | None:
+        """What does not depend on the other processes: ``(blocking invariant atoms, urgent,
+        outgoing edge indices)`` of ``p`` at ``loc``, or None when ``p`` never forces there (it is at
+        its goal location, not in the goal (condition 3), blocks no time, or has no edge)."""
+        sem = self.sem
+        g = self.goal.get(p)
+        if g is None or g == loc:
+            return None
+        local = {sem.clock_index[c] for c in sem.processes[p].clocks}
+        blocking = tuple((x, c) for x, c in sem.invariant[p][loc] if x in local and x not in sem.stopped[p][loc])
+        urgent = sem.urgent[p][loc]
+        out = tuple(i for i, (s, _) in enumerate(self.edges[p]) if s == loc)
+        if not (blocking or urgent) or not out:
+            return None
+        return blocking, urgent, out
+
     def _frozen(self, q: int, locs: tuple[int, ...], p: int) -> bool:
-        here = [e for s, e in self.edges[q] if s == locs[q]]
+        here = self.leaving[q][locs[q]]
         if not here:
             return True
         res = self.resources.get(q)
         if res is None or locs[q] not in res.held:
             return False
-        holding = dict(res.holders).get(p)
+        holding = self.holders[q].get(p)
         return (holding is not None and locs[p] in holding
                 and all(e.target not in res.held for e in here))
 
     def _plan(self, locs: tuple[int, ...]) -> tuple:
         """Per process that may force: ``(p, blocking invariant atoms, urgent)``, for ``locs``."""
-        sem = self.sem
         plan = []
         for p, loc in enumerate(locs):
-            g = self.goal.get(p)
-            if g == loc:
+            candidate = self.candidates[p][loc]
+            if candidate is None:
                 continue
-            local = {sem.clock_index[c] for c in sem.processes[p].clocks}
-            blocking = tuple((x, c) for x, c in sem.invariant[p][loc] if x in local and x not in sem.stopped[p][loc])
-            urgent = sem.urgent[p][loc]
-            if not blocking and not urgent:
-                continue
-            out = [i for i, (s, _) in enumerate(self.edges[p]) if s == loc]
-            if not out:
-                continue
+            blocking, urgent, out = candidate
             partners: set[int] = set()
             steps = []
             for i in out:
-                e = self.edges[p][i][1]
-                if e.label < 0:
+                others = self.partner_edges[p][i]
+                if others is None:
                     steps.append([self.print[p][i]])
                     continue
-                for q, j, _ in self.partners.get((e.label, not e.send), ()):
-                    if q != p and self.edges[q][j][0] == locs[q]:
-                        partners.add(q)
+                for q, j in others:
+                    partners.add(q)
+                    if self.edges[q][j][0] == locs[q]:
                         steps.append([self.print[p][i], self.print[q][j]])
-                for q, _, _ in self.partners.get((e.label, not e.send), ()):
-                    if q != p:
-                        partners.add(q)
             if not all(self._frozen(q, locs, p) for q in partners):
                 continue
-            if g is None:  # condition 3: only a process the goal needs elsewhere (module docstring)
-                continue
-            others = [self.total[o] for o in range(len(locs)) if o != p and o not in partners]
             r_all = w_all = c_all = 0
-            for r, w, c in others:
-                r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
+            for o in range(len(locs)):
+                if o != p and o not in partners:
+                    r, w, c = self.total[o]
+                    r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
             independent = True
             for step in steps:
                 r = w = c = 0
@@ -151,18 +162,21 @@ class Reduced:
                 plan.append((p, blocking, urgent))
         return tuple(plan)
 
-    def successors(self, state: State) -> Iterator[tuple[Action, State, int]]:
+    def successors(self, state: State) -> Iterable[tuple[Action, State, int]]:
         """The steps of the first process that forces (module docstring), else every successor."""
         if self.active:
             locs, vals, _ = state
             plan = self._plans.get(locs)
             if plan is None:
                 plan = self._plans[locs] = self._plan(locs)
+            everything = None
             for p, blocking, urgent in plan:
                 if urgent or any(vals[x] >= c for x, c in blocking):
-                    forced = [s for s in self.sem.successors(state) if s[0] is not None and any(
-                        q == p for q, _ in s[0])]
+                    if everything is None:
+                        everything = list(self.sem.successors(state))
+                    forced = [s for s in everything if s[0] is not None and any(q == p for q, _ in s[0])]
                     if forced:
-                        yield from forced
-                        return
-        yield from self.sem.successors(state)
+                        return forced
+            if everything is not None:
+                return everything
+        return self.sem.successors(state)
