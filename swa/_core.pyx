@@ -322,7 +322,7 @@ cdef class ClockStore:
     cdef _Split split_of(self, tuple locs):
         split = self.splits.get(locs)
         if split is None:
-            running = self.sem._config(locs).running
+            running = self.sem.running(locs)
             n = len(running)
             split = _Split(n, [i for i in range(n) if not running[i] and i in self.used],
                            [i for i in range(n) if running[i] and i in self.used],
@@ -510,6 +510,7 @@ cdef class _Locations:
     cdef long long *inv_x
     cdef long long *inv_c
     cdef char *running
+    cdef tuple running_clocks
 
     def __cinit__(self, cfg, dict moves, int n_clocks):
         cdef int i
@@ -532,6 +533,7 @@ cdef class _Locations:
             self.inv_x[i], self.inv_c[i] = word(x), word(c)
         for i in range(n_clocks):
             self.running[i] = cfg.running[i]
+        self.running_clocks = cfg.running
 
     def __dealloc__(self):
         free(self.atom_x)
@@ -596,8 +598,12 @@ cdef class Successors:
     cdef _Locations config(self, tuple locs):
         cfg = self.configs.get(locs)
         if cfg is None:
-            cfg = self.configs[locs] = _Locations(self.sem._config(locs), self.moves, self.n_clocks)
+            cfg = self.configs[locs] = _Locations(self.sem._build_config(locs), self.moves, self.n_clocks)
         return <_Locations>cfg
+
+    def running(self, tuple locs) -> tuple:
+        """As :meth:`swa.semantics.Semantics.running` (from this object's tables, one per location vector)."""
+        return self.config(locs).running_clocks
 
     cdef bint holds(self, tuple locs, int p) except -1:
         """The invariant of ``p``'s location in ``locs`` on the values ``w``."""

@@ -303,7 +303,7 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     if not tables:
         return None
 
-    plans: dict[tuple[int, ...], tuple | None] = {}  # per location vector: (plan, compiled plan)
+    plans: dict[tuple[int, ...], tuple | object | None] = {}  # per location vector: its plan, compiled or not
 
     def plan(locs: tuple[int, ...]) -> tuple | None:
         """What depends on the locations only: per process, its dwell spec (for the time left in
@@ -331,16 +331,16 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
                 per_resource.append(tuple(entries))
         return tuple(specs), tuple(per_resource)
 
-    def compiled(locs: tuple[int, ...]) -> tuple | None:
-        """The plan of ``locs`` and its compiled form (None where the core is off or a constant
-        leaves int64)."""
+    def compiled(locs: tuple[int, ...]) -> tuple | object | None:
+        """The plan of ``locs`` in its compiled form, or (where the core is off or a constant
+        leaves int64) as it is."""
         p = plan(locs)
-        if p is None:
-            return None
+        if p is None or not sem.core:
+            return p
         try:
-            return p, sem.core.ResourcePlan(*p) if sem.core else None
+            return sem.core.ResourcePlan(*p)
         except OverflowError:
-            return p, None
+            return p
 
     def bound(state: State) -> float:
         locs, vals, _ = state
@@ -349,11 +349,12 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
             p = plans[locs] = compiled(locs)
         if p is None:
             return INF
-        if p[1] is not None:
-            v = p[1].value(vals)
+        if p.__class__ is not tuple:
+            v = p.value(vals)
             if v is not None:
                 return v
-        return _resource_value(p[0], vals)
+            p = plan(locs)  # a sum past int64: the exact Python path
+        return _resource_value(p, vals)
 
     return bound
 

@@ -119,7 +119,7 @@ class ClockStore:
         locs, vals, chans = state
         split = self._split.get(locs)
         if split is None:
-            running = self.sem._config(locs).running
+            running = self.sem.running(locs)
             split = self._split[locs] = (_getter([i for i, r in enumerate(running) if not r and i in self.used]),
                                          _getter([i for i, r in enumerate(running) if r and i in self.used]))
         stopped, started = split

@@ -159,6 +159,7 @@ class Semantics:
         compiled_successors = self.core.successors_for(self) if self.core else None
         if compiled_successors is not None:  # the same successors, in the same order, on int64 values
             self.successors = compiled_successors.successors
+            self.running = compiled_successors.running
 
     # -- extrapolation -------------------------------------------------------------------
     def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
@@ -200,6 +201,10 @@ class Semantics:
                 if vals[x] > c:
                     return False
         return True
+
+    def running(self, locs: tuple[int, ...]) -> tuple[bool, ...]:
+        """Per clock, whether it runs in ``locs`` (no process there stops it)."""
+        return self._config(locs).running
 
     def _config(self, locs: tuple[int, ...]) -> _Config:
         """What depends on the locations only, computed once per location vector."""
