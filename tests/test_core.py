@@ -8,6 +8,7 @@ constants leave int64 (where the core declines and the exact Python path runs).
 from __future__ import annotations
 
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -18,7 +19,10 @@ from swa import _core, jobshop
 from swa.bounds import resource_bound
 from swa.check import check
 from swa.dominance import TimeStore, store_for
+from swa.parser import load
 from swa.semantics import Semantics
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _same(model, **options) -> None:
@@ -113,3 +117,15 @@ def test_compiled_stores_decide_as_the_python_stores():
                 assert fast.current(nxt, t + d) == pure.current(nxt, t + d)
                 assert len(fast) == len(pure)
         assert len(pure) > 20
+
+
+SHIPPED = sorted(str(p.relative_to(ROOT)) for p in [*(ROOT / "models").rglob("*.swa"),
+                                                     *(ROOT / "tests" / "regression").glob("*.swa")]
+                 if p.name != "ft06.swa")
+"""The shipped models (ft06 left out: a second per engine) and the regression models (constants of 19
+to 50 digits, denominators around 2**62: either side of the core's int64 boundary)."""
+
+
+@pytest.mark.parametrize("path", SHIPPED)
+def test_compiled_and_pure_python_engines_agree_on_shipped_models(path):
+    _same(load(ROOT / path))

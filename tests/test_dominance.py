@@ -21,8 +21,9 @@ FAST = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCh
 
 
 def reference(model):
+    """Uniform cost, no bound, no reduction, time dominance, on the pure-Python engine."""
     return check(model, optimal=True, algorithm="astar", use_automatic_bound=False, reduce=False,
-                 clock_dominance=False)
+                 clock_dominance=False, compiled=False)
 
 
 def member(model) -> tuple[bool, str]:

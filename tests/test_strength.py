@@ -27,8 +27,9 @@ ANY_MODEL = st.one_of(models(), resource_models())
 
 
 def reference(model):
-    """Uniform-cost search with no bound and no reduction: the plain definition of the optimum."""
-    return check(model, optimal=True, algorithm="astar", use_automatic_bound=False, reduce=False)
+    """Uniform-cost search with no bound and no reduction on the pure-Python engine (no compiled
+    core): the plain definition of the optimum."""
+    return check(model, optimal=True, algorithm="astar", use_automatic_bound=False, reduce=False, compiled=False)
 
 
 @pytest.mark.slow
