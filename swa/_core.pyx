@@ -497,7 +497,8 @@ cdef class Move:
 
 cdef class _Locations:
     """Per location vector: the candidate moves (local ones, handshake pairs, with their actions)
-    and what a delay needs, from :meth:`swa.semantics.Semantics._config`."""
+    and what a delay needs, as :meth:`swa.semantics.Semantics._build_config` finds them (same
+    moves in the same order), from the per-location tables of :class:`Successors`."""
 
     cdef list local
     cdef list local_actions
@@ -505,42 +506,55 @@ cdef class _Locations:
     cdef list pair_actions
     cdef bint urgent
     cdef int n_atoms, n_invariants
+    cdef long long *block
     cdef long long *atom_x
     cdef long long *atom_c
     cdef long long *inv_x
     cdef long long *inv_c
-    cdef char *running
+    cdef long long *running
     cdef tuple running_clocks
 
-    def __cinit__(self, cfg, dict moves, int n_clocks):
-        cdef int i
-        self.local = [moves[p, e.index] for p, e in cfg.local]
-        self.local_actions = [((p, e.index),) for p, e in cfg.local]
-        self.pairs = [(moves[p, es.index], moves[q, er.index]) for p, es, q, er in cfg.pairs]
-        self.pair_actions = [((p, es.index), (q, er.index)) for p, es, q, er in cfg.pairs]
-        self.urgent = cfg.urgent
-        self.n_atoms, self.n_invariants = len(cfg.atoms), len(cfg.invariants)
-        self.atom_x = <long long *>malloc(max(self.n_atoms, 1) * sizeof(long long))
-        self.atom_c = <long long *>malloc(max(self.n_atoms, 1) * sizeof(long long))
-        self.inv_x = <long long *>malloc(max(self.n_invariants, 1) * sizeof(long long))
-        self.inv_c = <long long *>malloc(max(self.n_invariants, 1) * sizeof(long long))
-        self.running = <char *>malloc(max(n_clocks, 1))
-        if not (self.atom_x and self.atom_c and self.inv_x and self.inv_c and self.running):
+    def __cinit__(self, Successors succ, tuple locs):
+        cdef int i, p, n_clocks = succ.n_clocks
+        self.local, self.local_actions, self.pairs, self.pair_actions = [], [], [], []
+        senders, receivers, atoms, invariants, stopped = [], [], [], [], set()
+        self.urgent = False
+        for p, loc in enumerate(locs):
+            for move, action in succ.local_moves[p][loc]:
+                self.local.append(move)
+                self.local_actions.append(action)
+            for entry in succ.sync_moves[p][loc]:
+                (senders if entry[1] else receivers).append((p, entry))
+            self.urgent = self.urgent or succ.urgent_at[p][loc]
+            stopped.update(succ.stopped_at[p][loc])
+            atoms += succ.atoms_at[p][loc]
+            invariants += succ.invariant_at[p][loc]
+        for p, (sender, _, label, index) in senders:
+            for q, (receiver, _, label2, index2) in receivers:
+                if p != q and label == label2:
+                    self.pairs.append((sender, receiver))
+                    self.pair_actions.append(((p, index), (q, index2)))
+        atoms = [a for a in atoms if a[0] not in stopped]
+        invariants = [a for a in invariants if a[0] not in stopped]
+        self.n_atoms, self.n_invariants = len(atoms), len(invariants)
+        self.block = <long long *>malloc((2 * self.n_atoms + 2 * self.n_invariants + n_clocks + 1) * sizeof(long long))
+        if self.block == NULL:
             raise MemoryError()
-        for i, (x, c) in enumerate(cfg.atoms):
-            self.atom_x[i], self.atom_c[i] = word(x), word(c)
-        for i, (x, c) in enumerate(cfg.invariants):
-            self.inv_x[i], self.inv_c[i] = word(x), word(c)
+        self.atom_x = self.block
+        self.atom_c = self.atom_x + self.n_atoms
+        self.inv_x = self.atom_c + self.n_atoms
+        self.inv_c = self.inv_x + self.n_invariants
+        self.running = self.inv_c + self.n_invariants
+        for i, (x, c) in enumerate(atoms):
+            self.atom_x[i], self.atom_c[i] = x, c
+        for i, (x, c) in enumerate(invariants):
+            self.inv_x[i], self.inv_c[i] = x, c
         for i in range(n_clocks):
-            self.running[i] = cfg.running[i]
-        self.running_clocks = cfg.running
+            self.running[i] = i not in stopped
+        self.running_clocks = tuple([i not in stopped for i in range(n_clocks)])
 
     def __dealloc__(self):
-        free(self.atom_x)
-        free(self.atom_c)
-        free(self.inv_x)
-        free(self.inv_c)
-        free(self.running)
+        free(self.block)
 
 
 cdef class Successors:
@@ -559,12 +573,23 @@ cdef class Successors:
     cdef long long *v
     cdef long long *w
     cdef tuple capacity
+    cdef list local_moves, sync_moves, urgent_at, stopped_at, atoms_at, invariant_at
 
     def __cinit__(self, sem):
         cdef int i, k = 0
         self.sem = sem
         self.n_clocks = len(sem.clocks)
         self.moves = {(p, e.index): Move(p, e) for p in range(len(sem.edges)) for e in sem.edges[p]}
+        n = len(sem.processes)
+        # per process and location (the pieces of Semantics._build_config)
+        self.local_moves = [[[(self.moves[p, e.index], ((p, e.index),)) for e in es] for es in sem.local_edges[p]]
+                            for p in range(n)]
+        self.sync_moves = [[[(self.moves[p, e.index], e.send, e.label, e.index) for e in es]
+                            for es in sem.sync_edges[p]] for p in range(n)]
+        self.urgent_at = [list(sem.urgent[p]) for p in range(n)]
+        self.stopped_at = [list(sem.stopped[p]) for p in range(n)]
+        self.atoms_at = [[[(word(x), word(c)) for x, c in atoms] for atoms in sem.atoms[p]] for p in range(n)]
+        self.invariant_at = [[[(word(x), word(c)) for x, c in inv] for inv in sem.invariant[p]] for p in range(n)]
         self.configs = {}
         self.capacity = tuple(sem.capacity)
         self.max_const = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
@@ -598,7 +623,7 @@ cdef class Successors:
     cdef _Locations config(self, tuple locs):
         cfg = self.configs.get(locs)
         if cfg is None:
-            cfg = self.configs[locs] = _Locations(self.sem._build_config(locs), self.moves, self.n_clocks)
+            cfg = self.configs[locs] = _Locations(self, locs)
         return <_Locations>cfg
 
     def running(self, tuple locs) -> tuple:
