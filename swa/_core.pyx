@@ -743,3 +743,31 @@ def successors_for(sem) -> Successors | None:
     if any(type(c) is not int or not -2 <= c < 2**62 for c in constants):
         return None
     return Successors(sem)
+
+
+def forced(tuple plan, tuple state, successors):
+    """:func:`swa.reduction.forced`, compiled: the same answer (Python integers compared exactly)."""
+    cdef tuple vals = <tuple>state[1]
+    cdef bint hit
+    everything = None
+    for p, blocking, urgent in plan:
+        hit = urgent
+        if not hit:
+            for x, c in blocking:
+                if vals[x] >= c:
+                    hit = True
+                    break
+        if hit:
+            if everything is None:
+                everything = list(successors(state))
+            steps = []
+            for s in everything:
+                action = s[0]
+                if action is not None:
+                    for q, _ in action:
+                        if q == p:
+                            steps.append(s)
+                            break
+            if steps:
+                return steps
+    return everything

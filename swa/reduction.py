@@ -34,7 +34,7 @@ dominance by time applies unchanged. If ``T`` has no enabled step, nothing is re
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 
 from swa.resources import resources
 from swa.semantics import Action, CEdge, Semantics, State
@@ -93,6 +93,7 @@ class Reduced:
         s0 = Semantics.initial(sem)
         self.active = sem.invariants_hold(s0[0], s0[1])
         self._plans: dict[tuple[int, ...], tuple] = {}
+        self._forced = sem.core.forced if sem.core else forced
 
     def __getattr__(self, name: str):
         return getattr(self.sem, name)
@@ -165,18 +166,27 @@ class Reduced:
     def successors(self, state: State) -> Iterable[tuple[Action, State, int]]:
         """The steps of the first process that forces (module docstring), else every successor."""
         if self.active:
-            locs, vals, _ = state
-            plan = self._plans.get(locs)
+            plan = self._plans.get(state[0])
             if plan is None:
-                plan = self._plans[locs] = self._plan(locs)
-            everything = None
-            for p, blocking, urgent in plan:
-                if urgent or any(vals[x] >= c for x, c in blocking):
-                    if everything is None:
-                        everything = list(self.sem.successors(state))
-                    forced = [s for s in everything if s[0] is not None and any(q == p for q, _ in s[0])]
-                    if forced:
-                        return forced
-            if everything is not None:
-                return everything
+                plan = self._plans[state[0]] = self._plan(state[0])
+            if plan:
+                found = self._forced(plan, state, self.sem.successors)
+                if found is not None:
+                    return found
         return self.sem.successors(state)
+
+
+def forced(plan: tuple, state: State, successors: Callable[[State], Iterable]) -> list | None:
+    """The successors of ``state`` by the first process of ``plan`` that forces (blocks time: it is
+    urgent or an invariant of its plan is reached), if it has any; every successor when a process
+    forces but none has; None when no process forces. (The reference of ``swa._core.forced``.)"""
+    vals = state[1]
+    everything = None
+    for p, blocking, urgent in plan:
+        if urgent or any(vals[x] >= c for x, c in blocking):
+            if everything is None:
+                everything = list(successors(state))
+            steps = [s for s in everything if s[0] is not None and any(q == p for q, _ in s[0])]
+            if steps:
+                return steps
+    return everything
