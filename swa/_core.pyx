@@ -11,6 +11,7 @@ pure-Python reference answers, or nothing.
 from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.stdlib cimport free, malloc
+from math import inf as INFINITE
 
 
 cdef extern from *:
@@ -771,3 +772,94 @@ def forced(tuple plan, tuple state, successors):
             if steps:
                 return steps
     return everything
+
+
+cdef class Bound:
+    """:func:`swa.bounds.combined_bound` with the automatic (clock) bound of
+    :func:`swa.bounds.automatic_bound` evaluated on int64 tables, then the other ``parts`` (Python
+    callables: the resource and the declared bounds); the same value. ``reference`` (the Python
+    combined bound) answers a state whose clock values are no int64. Raises OverflowError when a
+    table's constant is not below 2**62."""
+
+    cdef int n_tables
+    cdef long long *proc
+    cdef long long *clock
+    cdef long long *base
+    cdef long long *start
+    cdef long long *length
+    cdef long long *value
+    cdef long long *marks
+    cdef long long *row
+    cdef tuple parts
+    cdef object reference
+
+    def __cinit__(self, list tables, list parts, reference):
+        cdef Py_ssize_t i, k, e = 0, m = 0
+        cdef Py_ssize_t n_entries = sum(len(rows) for _, _, rows in tables)
+        cdef Py_ssize_t n_marks = sum(len(r[0]) for _, _, rows in tables for r in rows if type(r) is tuple)
+        self.parts, self.reference = tuple(parts), reference
+        self.n_tables = len(tables)
+        self.proc = <long long *>malloc(max(self.n_tables, 1) * 3 * sizeof(long long))
+        self.start = <long long *>malloc(max(n_entries, 1) * 3 * sizeof(long long))
+        self.marks = <long long *>malloc(max(n_marks, 1) * 2 * sizeof(long long))
+        if not (self.proc and self.start and self.marks):
+            raise MemoryError()
+        self.clock, self.base = self.proc + self.n_tables, self.proc + 2 * self.n_tables
+        self.length, self.value = self.start + n_entries, self.start + 2 * n_entries
+        self.row = self.marks + n_marks
+        for i, (p, x, rows) in enumerate(tables):
+            self.proc[i], self.clock[i], self.base[i] = p, x, e
+            for r in rows:
+                if type(r) is tuple:
+                    self.start[e], self.length[e] = m, len(r[0])
+                    for k in range(len(r[0])):
+                        self.marks[m], self.row[m] = table_word(r[0][k]), table_word(r[1][k])
+                        m += 1
+                else:
+                    self.start[e], self.value[e] = -1, table_word(r)
+                e += 1
+
+    def __dealloc__(self):
+        free(self.proc)
+        free(self.start)
+        free(self.marks)
+
+    def __call__(self, tuple state):
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef Py_ssize_t t, e, lo, hi, mid
+        cdef long long best = 0, d, v
+        for t in range(self.n_tables):
+            e = self.base[t] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.proc[t]))
+            if self.start[e] < 0:
+                d = self.value[e]
+            else:
+                if self.clock[t] >= PyTuple_GET_SIZE(vals) or not as_word(
+                        <object>PyTuple_GET_ITEM(vals, self.clock[t]), &v):
+                    return self.reference(state)
+                lo, hi = self.start[e], self.start[e] + self.length[e]
+                while lo < hi:  # bisect_left: the first mark >= v
+                    mid = (lo + hi) // 2
+                    if self.marks[mid] < v:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                d = self.row[lo]
+            if d == NO_BOUND:
+                return INFINITE
+            if d > best:
+                best = d
+        result = best
+        for part in self.parts:
+            w = part(state)
+            if w > result:
+                result = w
+        return result
+
+
+cdef long long table_word(object v) except? -1:
+    """A bound table's entry: an int below 2**62, or math.inf as NO_BOUND (else OverflowError)."""
+    if v == INFINITE:
+        return NO_BOUND
+    if type(v) is not int or not -2**62 < v < 2**62:
+        raise OverflowError("a bound table's constant is not below 2**62")
+    return v

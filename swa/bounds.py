@@ -114,6 +114,24 @@ def _clock_table(sem: Semantics, p: int, goal_loc: int, x: int | None) -> tuple[
 
 def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
     """The automatic admissible bound (module docstring), in scaled time units."""
+    tables = _automatic_tables(sem, goal)
+
+    def bound(state: State) -> float:
+        locs, vals, _ = state
+        best = 0
+        for p, x, rows in tables:
+            row = rows[locs[p]]
+            d = row if row.__class__ is not tuple else row[1][bisect_left(row[0], vals[x])]
+            if d > best:
+                best = d
+        return best
+
+    return bound
+
+
+def _automatic_tables(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> list[tuple[int, int, list]]:
+    """Per goal process ``p`` and clock ``x`` it owns: ``(p, x, rows)``, ``rows[loc]`` either the
+    bound at ``loc`` or ``(marks, cost per mark)`` for :func:`automatic_bound`."""
     resetters: dict[int, set[int]] = {}
     for p in range(len(sem.processes)):
         for es in list(sem.local_edges[p]) + list(sem.sync_edges[p]):
@@ -133,18 +151,7 @@ def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
             marks, dist = _clock_table(sem, p, g, x)
             rows = [row[0] if len(set(row)) == 1 else (marks, row) for row in dist]
             tables.append((p, 0 if x is None else x, rows))
-
-    def bound(state: State) -> float:
-        locs, vals, _ = state
-        best = 0
-        for p, x, rows in tables:
-            row = rows[locs[p]]
-            d = row if row.__class__ is not tuple else row[1][bisect_left(row[0], vals[x])]
-            if d > best:
-                best = d
-        return best
-
-    return bound
+    return tables
 
 
 def declared_bound(sem: Semantics) -> Bound | None:
@@ -393,7 +400,8 @@ def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
 
 
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
-    """The largest of the automatic bounds (clocks, resources) and the declared bound."""
+    """The largest of the automatic bounds (clocks, resources) and the declared bound; with the
+    compiled core (``sem.core``), ``swa._core.Bound`` (the same values)."""
     automatic = (automatic_bound(sem, goal), resource_bound(sem, goal)) if use_automatic else ()
     parts = [b for b in (*automatic, declared_bound(sem)) if b]
     if not parts:
@@ -409,4 +417,9 @@ def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automa
                 best = v
         return best
 
+    if sem.core and use_automatic:
+        try:
+            return sem.core.Bound(_automatic_tables(sem, goal), parts[1:], bound)
+        except OverflowError:  # a constant of the tables past int64: the Python bound
+            pass
     return bound

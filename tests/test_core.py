@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from random_models import left_shift_models, models, resource_models
 
 from swa import _core, jobshop
-from swa.bounds import resource_bound
+from swa.bounds import combined_bound, resource_bound
 from swa.check import check
 from swa.dominance import TimeStore, store_for
 from swa.parser import load
@@ -53,6 +53,12 @@ def test_a_job_shop_with_constants_past_int64_takes_the_exact_path():
         sem = Semantics(huge, compiled=compiled)
         values.append(resource_bound(sem, sem.compile_goal(huge.goal))(sem.initial()))
     assert values[0] == values[1] > 2**63
+    for model, compiled_bound in ((huge, False), (_shop(1), True)):
+        sem = Semantics(model)
+        goal = sem.compile_goal(model.goal)
+        bound = combined_bound(sem, goal)
+        assert isinstance(bound, _core.Bound) == compiled_bound
+        assert bound(sem.initial()) == combined_bound(Semantics(model, compiled=False), goal)(sem.initial())
     assert check(huge, optimal=True).time == small.time * k
     _same(huge)
 
