@@ -99,9 +99,12 @@ class Reduced:
         return getattr(self.sem, name)
 
     def _candidate(self, p: int, loc: int) -> tuple | None:
-        """What does not depend on the other processes: ``(blocking invariant atoms, urgent,
-        outgoing edge indices)`` of ``p`` at ``loc``, or None when ``p`` never forces there (it is at
-        its goal location, not in the goal (condition 3), blocks no time, or has no edge)."""
+        """What does not depend on the other processes' locations: ``(blocking invariant atoms,
+        urgent, partner processes, local steps independent, handshake steps)`` of ``p`` at ``loc``
+        (a handshake step ``(q, j, independent)`` counts when ``q`` is at the source of its edge
+        ``j``; independence: condition 2 against every process but ``p`` and its partners), or None
+        when ``p`` never forces there (it is at its goal location, not in the goal (condition 3),
+        blocks no time, or has no edge)."""
         sem = self.sem
         g = self.goal.get(p)
         if g is None or g == loc:
@@ -109,10 +112,26 @@ class Reduced:
         local = {sem.clock_index[c] for c in sem.processes[p].clocks}
         blocking = tuple((x, c) for x, c in sem.invariant[p][loc] if x in local and x not in sem.stopped[p][loc])
         urgent = sem.urgent[p][loc]
-        out = tuple(i for i, (s, _) in enumerate(self.edges[p]) if s == loc)
+        out = [i for i, (s, _) in enumerate(self.edges[p]) if s == loc]
         if not (blocking or urgent) or not out:
             return None
-        return blocking, urgent, out
+        partners = sorted({q for i in out for q, _ in self.partner_edges[p][i] or ()})
+        r_all = w_all = c_all = 0
+        for o in range(len(self.total)):
+            if o != p and o not in partners:
+                r, w, c = self.total[o]
+                r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
+
+        def independent(*prints: tuple[int, int, int]) -> bool:
+            r = w = c = 0
+            for rr, ww, cc in prints:
+                r, w, c = r | rr, w | ww, c | cc
+            return not (w & (r_all | w_all) or r & w_all or c & c_all)
+
+        local_ok = all(independent(self.print[p][i]) for i in out if self.partner_edges[p][i] is None)
+        handshakes = tuple((q, j, independent(self.print[p][i], self.print[q][j]))
+                           for i in out for q, j in self.partner_edges[p][i] or ())
+        return blocking, urgent, tuple(partners), local_ok, handshakes
 
     def _frozen(self, q: int, locs: tuple[int, ...], p: int) -> bool:
         here = self.leaving[q][locs[q]]
@@ -132,34 +151,10 @@ class Reduced:
             candidate = self.candidates[p][loc]
             if candidate is None:
                 continue
-            blocking, urgent, out = candidate
-            partners: set[int] = set()
-            steps = []
-            for i in out:
-                others = self.partner_edges[p][i]
-                if others is None:
-                    steps.append([self.print[p][i]])
-                    continue
-                for q, j in others:
-                    partners.add(q)
-                    if self.edges[q][j][0] == locs[q]:
-                        steps.append([self.print[p][i], self.print[q][j]])
-            if not all(self._frozen(q, locs, p) for q in partners):
+            blocking, urgent, partners, local_ok, handshakes = candidate
+            if not local_ok or not all(self._frozen(q, locs, p) for q in partners):
                 continue
-            r_all = w_all = c_all = 0
-            for o in range(len(locs)):
-                if o != p and o not in partners:
-                    r, w, c = self.total[o]
-                    r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
-            independent = True
-            for step in steps:
-                r = w = c = 0
-                for rr, ww, cc in step:
-                    r, w, c = r | rr, w | ww, c | cc
-                if w & (r_all | w_all) or r & w_all or c & c_all:
-                    independent = False
-                    break
-            if independent:
+            if all(ok for q, j, ok in handshakes if self.edges[q][j][0] == locs[q]):
                 plan.append((p, blocking, urgent))
         return tuple(plan)
 
