@@ -142,6 +142,41 @@ cdef class ResourcePlan:
         return best
 
 
+cdef class ResourceBound:
+    """:func:`swa.bounds.resource_bound`'s bound with each location vector's plan (from ``plan``)
+    kept as a :class:`ResourcePlan`; ``value`` (:func:`swa.bounds._resource_value`) evaluates a plan
+    with a constant or a sum past int64. The same values."""
+
+    cdef dict plans
+    cdef object plan, value
+
+    def __cinit__(self, plan, value):
+        self.plans, self.plan, self.value = {}, plan, value
+
+    cdef object evaluate(self, tuple state):
+        locs = <tuple>state[0]
+        p = self.plans.get(locs, False)
+        if p is False:
+            p = self.plan(locs)
+            if p is not None:
+                try:
+                    p = ResourcePlan(*p)
+                except OverflowError:
+                    pass
+            self.plans[locs] = p
+        if p is None:
+            return INFINITE
+        if type(p) is ResourcePlan:
+            v = (<ResourcePlan>p).value(<tuple>state[1])
+            if v is not None:
+                return v
+            p = self.plan(locs)  # a sum past int64: the exact Python path
+        return self.value(p, state[1])
+
+    def __call__(self, tuple state):
+        return self.evaluate(state)
+
+
 class WordOverflow(ArithmeticError):
     """A time or a clock value left the machine words of a compiled store: the search is run again
     on the pure-Python engine (:func:`swa.check.check`)."""
@@ -850,7 +885,7 @@ cdef class Bound:
                 best = d
         result = best
         for part in self.parts:
-            w = part(state)
+            w = (<ResourceBound>part).evaluate(state) if type(part) is ResourceBound else part(state)
             if w > result:
                 result = w
         return result

@@ -310,7 +310,7 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     if not tables:
         return None
 
-    plans: dict[tuple[int, ...], tuple | object | None] = {}  # per location vector: its plan, compiled or not
+    plans: dict[tuple[int, ...], tuple | None] = {}
 
     def plan(locs: tuple[int, ...]) -> tuple | None:
         """What depends on the locations only: per process, its dwell spec (for the time left in
@@ -338,29 +338,16 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
                 per_resource.append(tuple(entries))
         return tuple(specs), tuple(per_resource)
 
-    def compiled(locs: tuple[int, ...]) -> tuple | object | None:
-        """The plan of ``locs`` in its compiled form, or (where the core is off or a constant
-        leaves int64) as it is."""
-        p = plan(locs)
-        if p is None or not sem.core:
-            return p
-        try:
-            return sem.core.ResourcePlan(*p)
-        except OverflowError:
-            return p
+    if sem.core:
+        return sem.core.ResourceBound(plan, _resource_value)
 
     def bound(state: State) -> float:
         locs, vals, _ = state
         p = plans.get(locs, False)
         if p is False:
-            p = plans[locs] = compiled(locs)
+            p = plans[locs] = plan(locs)
         if p is None:
             return INF
-        if p.__class__ is not tuple:
-            v = p.value(vals)
-            if v is not None:
-                return v
-            p = plan(locs)  # a sum past int64: the exact Python path
         return _resource_value(p, vals)
 
     return bound
@@ -368,7 +355,8 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
 
 def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
     """The resource bound of a state with clock values ``vals`` from its location vector's plan
-    (the reference of ``swa._core.ResourcePlan.value``)."""
+    (the reference of ``swa._core.ResourcePlan.value``; ``swa._core.ResourceBound`` keeps the plans
+    compiled)."""
     specs, per_resource = plan
     rests = []
     for spec in specs:
