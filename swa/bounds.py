@@ -311,6 +311,11 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         return None
 
     plans: dict[tuple[int, ...], tuple | None] = {}
+    # per resource, per holder j: per location of j, None (no entry), False (goal out of reach) or
+    # (dwell spec, held, s, head, tail)
+    cells = [tuple((j, tuple(_cell(loc, g, in_s, s_static, head_static, tail_static, current)
+                             for loc in range(len(in_s))))
+                   for j, g, in_s, s_static, head_static, tail_static, current in rows) for rows in tables]
 
     def plan(locs: tuple[int, ...]) -> tuple | None:
         """What depends on the locations only: per process, its dwell spec (for the time left in
@@ -319,20 +324,18 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         slot: dict[int, int] = {}
         specs = []
         per_resource = []
-        for rows in tables:
+        for rows in cells:
             entries = []
-            for j, g, in_s, s_static, head_static, tail_static, current in rows:
-                loc = locs[j]
-                if loc == g:
+            for j, row in rows:
+                cell = row[locs[j]]
+                if cell is None:
                     continue
-                if s_static[loc] == INF:
+                if cell is False:
                     return None
-                if s_static[loc] <= 0 and not (in_s[loc] and current[loc]):
-                    continue
                 if j not in slot:
                     slot[j] = len(specs)
-                    specs.append(current[loc])
-                entries.append((slot[j], in_s[loc], s_static[loc], head_static[loc], tail_static[loc]))
+                    specs.append(cell[0])
+                entries.append((slot[j], *cell[1:]))
             entries.sort(key=lambda e: -e[4])
             if entries:
                 per_resource.append(tuple(entries))
@@ -351,6 +354,19 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         return _resource_value(p, vals)
 
     return bound
+
+
+def _cell(loc: int, g: int, in_s, s_static, head_static, tail_static, current) -> tuple | bool | None:
+    """What a holder at ``loc`` adds to a resource's plan (:func:`resource_bound`): None when it is
+    at its goal ``g`` or owes the resource nothing, False when the goal is out of its reach, else
+    ``(dwell spec, held, s, head, tail)``."""
+    if loc == g:
+        return None
+    if s_static[loc] == INF:
+        return False
+    if s_static[loc] <= 0 and not (in_s[loc] and current[loc]):
+        return None
+    return current[loc], in_s[loc], s_static[loc], head_static[loc], tail_static[loc]
 
 
 def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
