@@ -85,13 +85,15 @@ def run_one(spec: str, algorithm: str, engine: str, timeout: float, memory_state
         "peak_mib": rss_after / 1024,
         "rss_per_explored": (rss_after - rss_before) * 1024 / max(stats.states_explored, 1),
         "bytes_per_stored": sample.store_bytes / sample.states_stored if sample.store_bytes else None,
+        "engine_root": str(Path(sys.modules["swa"].__file__).parent.parent),
     }
 
 
 def measure(spec: str, algorithm: str, engine: str, args: argparse.Namespace) -> dict:
     root = args.baseline if engine == "baseline" else str(ROOT)
-    code = (f"import sys; sys.path.insert(0, {root!r}); sys.path.insert(1, {str(ROOT)!r}); "
-            "import json; from bench.core_bench import run_one; "
+    # this script from ROOT, then (ahead of ROOT, which importing it puts first) the engine's swa and traffic
+    code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); import json; from bench.core_bench import run_one; "
+            f"sys.path.insert(0, {root!r}); "
             f"print(json.dumps(run_one({spec!r}, {algorithm!r}, {engine!r}, {args.timeout!r}, "
             f"{args.memory_states!r})))")
     child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root, check=True)
