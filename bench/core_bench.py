@@ -28,9 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-from bench.swa_bench import cpu_name  # noqa: E402
+from bench.swa_bench import cpu_name, write_doc  # noqa: E402
 
-DOC = ROOT / "docs" / "benchmarks.md"
 START, END = "<!-- core-bench:start -->", "<!-- core-bench:end -->"
 SHARED = ROOT.parent / "shared" / "data" / "jobshop"
 INSTANCES = ["ft06", "random:5:5:0", "random:5:5:1", "random:5:5:2", "random:5:5:3", "la01", "traffic:paper"]
@@ -129,13 +128,6 @@ def table(rows: list[dict], args: argparse.Namespace) -> str:
     return "\n".join(lines)
 
 
-def write_doc(text: str) -> None:
-    doc = DOC.read_text()
-    head, rest = doc.split(START, 1)
-    _, tail = rest.split(END, 1)
-    DOC.write_text(f"{head}{START}\n{text}\n{END}{tail}")
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--timeout", type=float, default=20.0, help="CPU seconds per run")
@@ -157,7 +149,7 @@ def main() -> None:
     text = table(rows, args)
     print(text)
     if not args.no_write:
-        write_doc(text)
+        write_doc(text, START, END)
 
 
 if __name__ == "__main__":

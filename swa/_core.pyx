@@ -609,6 +609,7 @@ cdef class Successors:
     cdef long long *v
     cdef long long *w
     cdef tuple capacity
+    cdef object channel_ops
     cdef list local_moves, sync_moves, urgent_at, stopped_at, atoms_at, invariant_at
 
     def __cinit__(self, sem):
@@ -628,6 +629,8 @@ cdef class Successors:
         self.invariant_at = [[[(word(x), word(c)) for x, c in inv] for inv in sem.invariant[p]] for p in range(n)]
         self.configs = {}
         self.capacity = tuple(sem.capacity)
+        from swa.semantics import channel_ops
+        self.channel_ops = channel_ops
         self.max_const = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
         self.v = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
         self.w = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
@@ -683,21 +686,10 @@ cdef class Successors:
         cdef bint reset = False, shared = False
         cdef Move m
         locs, vals, chans = state
-        newchans = None
-        for m in ((a,) if b is None else (a, b)):
-            if m.ops:
-                if newchans is None:
-                    newchans = list(chans)
-                for ch, push, sym in m.ops:
-                    q = newchans[ch]
-                    if push:
-                        if len(q) >= self.capacity[ch]:
-                            return None
-                        newchans[ch] = q + (sym,)
-                    else:
-                        if not q or q[0] != sym:
-                            return None
-                        newchans[ch] = q[1:]
+        if a.ops or (b is not None and b.ops):
+            chans = self.channel_ops(chans, [a.ops] if b is None else [a.ops, b.ops], self.capacity)
+            if chans is None:
+                return None
         for i in range(self.n_clocks):
             self.w[i] = self.v[i]
         for m in ((a,) if b is None else (a, b)):
@@ -718,7 +710,7 @@ cdef class Successors:
             if not self.holds(tl, a.p) or (b is not None and not self.holds(tl, b.p)):
                 return None
         tv = tuple([self.w[i] for i in range(self.n_clocks)]) if reset else vals
-        return (tl, tv, chans if newchans is None else tuple(newchans))
+        return (tl, tv, chans)
 
     def successors(self, tuple state) -> list:
         """Every successor ``(action, state, delay)`` of ``state``, in the order of

@@ -263,22 +263,14 @@ class Semantics:
         locs, vals, chans = state
         newlocs = list(locs)
         newvals = None
-        newchans = None
         shared = False
-        for p, e in moves:
+        for _, e in moves:
             if e.ops:
-                if newchans is None:
-                    newchans = list(chans)
-                for ch, push, sym in e.ops:
-                    q = newchans[ch]
-                    if push:
-                        if len(q) >= self.capacity[ch]:
-                            return None
-                        newchans[ch] = q + (sym,)
-                    else:
-                        if not q or q[0] != sym:
-                            return None
-                        newchans[ch] = q[1:]
+                chans = channel_ops(chans, [m.ops for _, m in moves], self.capacity)
+                if chans is None:
+                    return None
+                break
+        for p, e in moves:
             if e.resets:
                 if newvals is None:
                     newvals = list(vals)
@@ -290,7 +282,7 @@ class Semantics:
         tv = vals if newvals is None else tuple(newvals)
         if not self.invariants_hold(tl, tv, None if shared else (p for p, _ in moves)):
             return None
-        return (tl, tv, chans if newchans is None else tuple(newchans))
+        return (tl, tv, chans)
 
     def _delay(self, state: State, cfg: _Config) -> tuple[State, int] | None:
         """The delay to the next event point, or None when no positive delay is possible.
@@ -337,6 +329,25 @@ class Semantics:
     # -- decoding ------------------------------------------------------------------------
     def fraction(self, v: int) -> Fraction:
         return Fraction(v, self.scale)
+
+
+def channel_ops(chans: tuple[tuple[int, ...], ...], ops: list[tuple[tuple[int, bool, int], ...]],
+                capacity: tuple[int, ...]) -> tuple[tuple[int, ...], ...] | None:
+    """The channels after the operations ``ops`` of the edges of one step, in order, or None when
+    one cannot happen (a push onto a full channel, a pop of another symbol than the head)."""
+    out = list(chans)
+    for edge_ops in ops:
+        for ch, push, sym in edge_ops:
+            q = out[ch]
+            if push:
+                if len(q) >= capacity[ch]:
+                    return None
+                out[ch] = q + (sym,)
+            else:
+                if not q or q[0] != sym:
+                    return None
+                out[ch] = q[1:]
+    return tuple(out)
 
 
 def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:
