@@ -14,6 +14,9 @@ from libc.stdlib cimport free, malloc
 from math import inf as INFINITE
 
 
+DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
+
+
 cdef extern from *:
     bint add_overflow "__builtin_add_overflow"(long long a, long long b, long long *out) nogil
     bint sub_overflow "__builtin_sub_overflow"(long long a, long long b, long long *out) nogil
@@ -33,34 +36,24 @@ cdef class ResourcePlan:
 
     ``specs``: per process slot, its dwell spec ``((clock, c_min), ...)``; ``per_resource``: per
     resource, its entries ``(slot, held, s, head, tail)`` sorted by tail, descending. Raises
-    OverflowError when a constant is no int64 (then the plan stays in Python)."""
+    OverflowError when a constant is no int64 (then the plan stays in Python). :class:`ResourceBound`
+    builds its plans in place (:meth:`allocate`)."""
 
     cdef int n_slots, n_spec, n_res, n_entries
+    cdef long long *block
     cdef long long *spec_x
     cdef long long *spec_c
-    cdef int *spec_end
-    cdef int *res_end
+    cdef long long *spec_end
+    cdef long long *res_end
     cdef long long *entry
     cdef long long *rests
     cdef long long *jobs
 
-    def __cinit__(self, tuple specs, tuple per_resource):
+    def __init__(self, tuple specs, tuple per_resource):
         cdef long long w
         cdef int i = 0, k
-        self.n_slots = len(specs)
-        self.n_spec = sum(len(s) for s in specs)
-        self.n_res = len(per_resource)
-        self.n_entries = sum(len(es) for es in per_resource)
-        self.spec_x = <long long *>malloc(max(self.n_spec, 1) * sizeof(long long))
-        self.spec_c = <long long *>malloc(max(self.n_spec, 1) * sizeof(long long))
-        self.spec_end = <int *>malloc(max(self.n_slots, 1) * sizeof(int))
-        self.res_end = <int *>malloc(max(self.n_res, 1) * sizeof(int))
-        self.entry = <long long *>malloc(max(self.n_entries, 1) * 5 * sizeof(long long))
-        self.rests = <long long *>malloc(max(self.n_slots, 1) * sizeof(long long))
-        self.jobs = <long long *>malloc(max(self.n_entries, 1) * 3 * sizeof(long long))
-        if not (self.spec_x and self.spec_c and self.spec_end and self.res_end and self.entry and self.rests
-                and self.jobs):
-            raise MemoryError()
+        self.allocate(len(specs), sum(len(s) for s in specs), len(per_resource),
+                      sum(len(es) for es in per_resource))
         for k, spec in enumerate(specs):
             for x, c in spec:
                 if not (as_word(x, &self.spec_x[i]) and as_word(c, &self.spec_c[i])):
@@ -80,14 +73,23 @@ cdef class ResourcePlan:
                 i += 1
             self.res_end[k] = i
 
+    cdef int allocate(self, int n_slots, int n_spec, int n_res, int n_entries) except -1:
+        """One block for the arrays (and the scratch of :meth:`value`)."""
+        self.n_slots, self.n_spec, self.n_res, self.n_entries = n_slots, n_spec, n_res, n_entries
+        self.block = <long long *>malloc((2 * n_spec + 2 * n_slots + n_res + 8 * n_entries + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.spec_x = self.block
+        self.spec_c = self.spec_x + n_spec
+        self.spec_end = self.spec_c + n_spec
+        self.res_end = self.spec_end + n_slots
+        self.entry = self.res_end + n_res
+        self.rests = self.entry + 5 * n_entries
+        self.jobs = self.rests + n_slots
+        return 0
+
     def __dealloc__(self):
-        free(self.spec_x)
-        free(self.spec_c)
-        free(self.spec_end)
-        free(self.res_end)
-        free(self.entry)
-        free(self.rests)
-        free(self.jobs)
+        free(self.block)
 
     def value(self, tuple vals):
         """The bound of the state with clock values ``vals`` (as the Python loop computes it), or
@@ -143,26 +145,155 @@ cdef class ResourcePlan:
 
 
 cdef class ResourceBound:
-    """:func:`swa.bounds.resource_bound`'s bound with each location vector's plan (from ``plan``)
-    kept as a :class:`ResourcePlan`; ``value`` (:func:`swa.bounds._resource_value`) evaluates a plan
-    with a constant or a sum past int64. The same values."""
+    """:func:`swa.bounds.resource_bound`'s bound, each location vector's plan built in C from the
+    per-location ``cells`` of the resources' holders (as ``plan`` builds it in Python) and kept as a
+    :class:`ResourcePlan`; ``plan`` and ``value`` (:func:`swa.bounds._resource_value`) answer where a
+    constant or a sum leaves int64. The same values."""
 
     cdef dict plans
     cdef object plan, value
+    cdef bint in_c
+    cdef int n_res, n_procs
+    cdef long long *block
+    cdef long long *hold_start   # per resource: its first holder (n_res + 1)
+    cdef long long *hold_j       # per holder: its process
+    cdef long long *hold_base    # per holder: the index of its location 0's cell
+    cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
+    cdef long long *cell         # per cell: held, s, head, tail, spec start, spec end
+    cdef long long *spec         # (clock, c_min) pairs
+    cdef long long *scratch      # slot per process, slot's cell, entries of one resource
 
-    def __cinit__(self, plan, value):
-        self.plans, self.plan, self.value = {}, plan, value
+    def __cinit__(self, plan, value, list cells, int n_procs):
+        self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
+        try:
+            self.in_c = self.fill(cells)
+        except OverflowError:
+            self.in_c = False
+
+    cdef bint fill(self, list cells) except -1:
+        cdef Py_ssize_t n_holders = sum(len(rows) for rows in cells)
+        cdef Py_ssize_t n_cells = sum(len(row) for rows in cells for _, row in rows)
+        cdef Py_ssize_t n_spec = sum(len(c[0]) for rows in cells for _, row in rows for c in row if c)
+        cdef Py_ssize_t h = 0, k = 0, m = 0, r
+        self.n_res = len(cells)
+        self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + 7 * n_cells + 2 * n_spec
+                                          + 2 * self.n_procs + 5 * n_holders + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.hold_start = self.block
+        self.hold_j = self.hold_start + self.n_res + 1
+        self.hold_base = self.hold_j + n_holders
+        self.kind = self.hold_base + n_holders
+        self.cell = self.kind + n_cells
+        self.spec = self.cell + 6 * n_cells
+        self.scratch = self.spec + 2 * n_spec
+        for r, rows in enumerate(cells):
+            self.hold_start[r] = h
+            for j, row in rows:
+                self.hold_j[h], self.hold_base[h] = j, k
+                h += 1
+                for c in row:
+                    if c is None:
+                        self.kind[k] = 0
+                    elif c is False:
+                        self.kind[k] = 1
+                    else:
+                        self.kind[k] = 2
+                        self.cell[6 * k] = bool(c[1])
+                        for f in range(2, 5):
+                            self.cell[6 * k + f - 1] = table_word(c[f])
+                            if self.cell[6 * k + f - 1] == NO_BOUND:
+                                raise OverflowError("an infinite entry")
+                        self.cell[6 * k + 4] = m
+                        for x, cm in c[0]:
+                            self.spec[2 * m], self.spec[2 * m + 1] = table_word(x), table_word(cm)
+                            m += 1
+                        self.cell[6 * k + 5] = m
+                    k += 1
+        self.hold_start[self.n_res] = h
+        return True
+
+    def __dealloc__(self):
+        free(self.block)
+
+    cdef object build(self, tuple locs):
+        """The plan of ``locs`` (:func:`swa.bounds.resource_bound`'s ``plan``), or None."""
+        cdef long long *slot_of = self.scratch
+        cdef long long *slot_cell = self.scratch + self.n_procs
+        cdef long long *order = slot_cell + self.n_procs
+        cdef Py_ssize_t r, h, k, j, a, b, n_slots = 0, n_spec = 0, n_entries = 0, n_res = 0, count, t
+        cdef ResourcePlan p
+        for j in range(self.n_procs):
+            slot_of[j] = -1
+        # first pass: slots, sizes, the goal out of reach
+        for r in range(self.n_res):
+            count = 0
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                j = self.hold_j[h]
+                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, j))
+                if self.kind[k] == 1:
+                    return None
+                if self.kind[k] == 2:
+                    if slot_of[j] < 0:
+                        slot_of[j] = n_slots
+                        slot_cell[n_slots] = k
+                        n_slots += 1
+                        n_spec += self.cell[6 * k + 5] - self.cell[6 * k + 4]
+                    count += 1
+            n_entries += count
+            n_res += count > 0
+        p = ResourcePlan.__new__(ResourcePlan)
+        p.allocate(n_slots, n_spec, n_res, n_entries)
+        t = 0
+        for a in range(n_slots):
+            k = slot_cell[a]
+            for b in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
+                p.spec_x[t], p.spec_c[t] = self.spec[2 * b], self.spec[2 * b + 1]
+                t += 1
+            p.spec_end[a] = t
+        t = 0
+        n_res = 0
+        for r in range(self.n_res):
+            count = 0
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
+                if self.kind[k] == 2:
+                    # stable insertion by tail, descending (as list.sort with the key -tail)
+                    a = count
+                    while a > 0 and self.tail_of(order[a - 1], locs) < self.cell[6 * k + 3]:
+                        order[a] = order[a - 1]
+                        a -= 1
+                    order[a] = h
+                    count += 1
+            if count == 0:
+                continue
+            for a in range(count):
+                h = order[a]
+                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
+                p.entry[5 * t] = slot_of[self.hold_j[h]]
+                for b in range(4):
+                    p.entry[5 * t + 1 + b] = self.cell[6 * k + b]
+                t += 1
+            p.res_end[n_res] = t
+            n_res += 1
+        return p
+
+    cdef inline long long tail_of(self, Py_ssize_t h, tuple locs):
+        return self.cell[6 * (self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))) + 3]
 
     cdef object evaluate(self, tuple state):
         locs = <tuple>state[0]
         p = self.plans.get(locs, False)
         if p is False:
-            p = self.plan(locs)
-            if p is not None:
-                try:
-                    p = ResourcePlan(*p)
-                except OverflowError:
-                    pass
+            if self.in_c:
+                p = self.build(locs)
+            else:
+                p = self.plan(locs)
+                if p is not None:
+                    try:
+                        p = ResourcePlan(*p)
+                    except OverflowError:
+                        pass
             self.plans[locs] = p
         if p is None:
             return INFINITE
@@ -477,8 +608,6 @@ cdef class ClockStore:
     def __len__(self) -> int:
         return self.count
 
-
-DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF
 
 
 cdef class Move:

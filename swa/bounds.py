@@ -342,7 +342,7 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         return tuple(specs), tuple(per_resource)
 
     if sem.core:
-        return sem.core.ResourceBound(plan, _resource_value)
+        return sem.core.ResourceBound(plan, _resource_value, cells, len(sem.processes))
 
     def bound(state: State) -> float:
         locs, vals, _ = state

@@ -135,3 +135,24 @@ to 50 digits, denominators around 2**62: either side of the core's int64 boundar
 @pytest.mark.parametrize("path", SHIPPED)
 def test_compiled_and_pure_python_engines_agree_on_shipped_models(path):
     _same(load(ROOT / path))
+
+
+def test_compiled_bounds_equal_the_python_bounds_in_every_state():
+    """The resource bound's plans built in C, and the combined bound, against the Python ones on
+    every reachable state of a 3 x 3 job shop."""
+    model = jobshop.jobshop_model(jobshop.random_jobshop(3, 3, 1), bounds=False)
+    fast, pure = Semantics(model), Semantics(model, compiled=False)
+    goal = fast.compile_goal(model.goal)
+    pairs = [(resource_bound(fast, goal), resource_bound(pure, goal)),
+             (combined_bound(fast, goal), combined_bound(pure, goal))]
+    assert isinstance(pairs[0][0], _core.ResourceBound) and isinstance(pairs[1][0], _core.Bound)
+    seen, frontier = {fast.initial()}, [fast.initial()]
+    while frontier:
+        state = frontier.pop()
+        for compiled_bound, python_bound in pairs:
+            assert compiled_bound(state) == python_bound(state)
+        for _, nxt, _ in fast.successors(state):
+            if nxt not in seen:
+                seen.add(nxt)
+                frontier.append(nxt)
+    assert len(seen) > 500
