@@ -152,10 +152,17 @@ class Reduced:
             if candidate is None:
                 continue
             blocking, urgent, partners, local_ok, handshakes = candidate
-            if not local_ok or not all(self._frozen(q, locs, p) for q in partners):
+            if not local_ok:
                 continue
-            if all(ok for q, j, ok in handshakes if self.edges[q][j][0] == locs[q]):
-                plan.append((p, blocking, urgent))
+            for q in partners:
+                if not self._frozen(q, locs, p):
+                    break
+            else:
+                for q, j, ok in handshakes:
+                    if not ok and self.edges[q][j][0] == locs[q]:
+                        break
+                else:
+                    plan.append((p, blocking, urgent))
         return tuple(plan)
 
     def successors(self, state: State) -> Iterable[tuple[Action, State, int]]:
