@@ -23,7 +23,7 @@ from operator import itemgetter
 from swa.model import Atom, Model
 
 try:
-    from swa import _core as core_module
+    import swa._core as core_module
 except ImportError:  # a checkout that pip has not built: the pure-Python path runs (docs/benchmarks.md)
     core_module = None
 
