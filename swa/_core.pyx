@@ -467,6 +467,7 @@ cdef class ClockStore:
     cdef Packer packer
     cdef dict buckets
     cdef dict splits
+    cdef dict by_running
     cdef Py_ssize_t count
     cdef public str relation
     cdef unsigned char *buf
@@ -477,6 +478,7 @@ cdef class ClockStore:
         self.packer = packer
         self.buckets = {}
         self.splits = {}
+        self.by_running = {}
         self.count = 0
         self.relation = "clock"
         self.buf = <unsigned char *>malloc(packer.size + 1)
@@ -489,11 +491,13 @@ cdef class ClockStore:
     cdef _Split split_of(self, tuple locs):
         split = self.splits.get(locs)
         if split is None:
-            running = self.sem.running(locs)
-            n = len(running)
-            split = _Split(n, [i for i in range(n) if not running[i] and i in self.used],
-                           [i for i in range(n) if running[i] and i in self.used],
-                           [i for i in range(n) if i not in self.used])
+            running = tuple(self.sem.running(locs))
+            split = self.by_running.get(running)  # one split per pattern of running clocks
+            if split is None:
+                n = len(running)
+                split = self.by_running[running] = _Split(
+                    n, [i for i in range(n) if not running[i] and i in self.used],
+                    [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
             self.splits[locs] = split
         return <_Split>split
 
@@ -665,10 +669,10 @@ cdef class _Locations:
     and what a delay needs, as :meth:`swa.semantics.Semantics._build_config` finds them (same
     moves in the same order), from the per-location tables of :class:`Successors`."""
 
-    cdef list local
-    cdef list local_actions
-    cdef list pairs
-    cdef list pair_actions
+    cdef tuple local
+    cdef tuple local_actions
+    cdef tuple pairs
+    cdef tuple pair_actions
     cdef bint urgent
     cdef int n_atoms, n_invariants
     cdef long long *block
@@ -681,13 +685,13 @@ cdef class _Locations:
 
     def __cinit__(self, Successors succ, tuple locs):
         cdef int i, p, n_clocks = succ.n_clocks
-        self.local, self.local_actions, self.pairs, self.pair_actions = [], [], [], []
+        local, local_actions, pairs, pair_actions = [], [], [], []
         senders, receivers, atoms, invariants, stopped = [], [], [], [], set()
         self.urgent = False
         for p, loc in enumerate(locs):
             for move, action in succ.local_moves[p][loc]:
-                self.local.append(move)
-                self.local_actions.append(action)
+                local.append(move)
+                local_actions.append(action)
             for entry in succ.sync_moves[p][loc]:
                 (senders if entry[1] else receivers).append((p, entry))
             self.urgent = self.urgent or succ.urgent_at[p][loc]
@@ -696,9 +700,15 @@ cdef class _Locations:
             invariants += succ.invariant_at[p][loc]
         for p, (sender, _, label, index) in senders:
             for q, (receiver, _, label2, index2) in receivers:
-                if p != q and label == label2:
-                    self.pairs.append((sender, receiver))
-                    self.pair_actions.append(((p, index), (q, index2)))
+                if p != q and label == label2:  # one tuple per pair of edges, shared by the location vectors
+                    key = (p, index, q, index2)
+                    pair = succ.pair_cache.get(key)
+                    if pair is None:
+                        pair = succ.pair_cache[key] = ((sender, receiver), ((p, index), (q, index2)))
+                    pairs.append(pair[0])
+                    pair_actions.append(pair[1])
+        self.local, self.local_actions = tuple(local), tuple(local_actions)
+        self.pairs, self.pair_actions = tuple(pairs), tuple(pair_actions)
         atoms = [a for a in atoms if a[0] not in stopped]
         invariants = [a for a in invariants if a[0] not in stopped]
         self.n_atoms, self.n_invariants = len(atoms), len(invariants)
@@ -716,7 +726,8 @@ cdef class _Locations:
             self.inv_x[i], self.inv_c[i] = x, c
         for i in range(n_clocks):
             self.running[i] = i not in stopped
-        self.running_clocks = tuple([i not in stopped for i in range(n_clocks)])
+        running = tuple([i not in stopped for i in range(n_clocks)])
+        self.running_clocks = succ.running_cache.setdefault(running, running)
 
     def __dealloc__(self):
         free(self.block)
@@ -740,6 +751,7 @@ cdef class Successors:
     cdef tuple capacity
     cdef object channel_ops
     cdef list local_moves, sync_moves, urgent_at, stopped_at, atoms_at, invariant_at
+    cdef dict pair_cache, running_cache
 
     def __cinit__(self, sem):
         cdef int i, k = 0
@@ -757,6 +769,7 @@ cdef class Successors:
         self.atoms_at = [[[(word(x), word(c)) for x, c in atoms] for atoms in sem.atoms[p]] for p in range(n)]
         self.invariant_at = [[[(word(x), word(c)) for x, c in inv] for inv in sem.invariant[p]] for p in range(n)]
         self.configs = {}
+        self.pair_cache, self.running_cache = {}, {}
         self.capacity = tuple(sem.capacity)
         from swa.semantics import channel_ops
         self.channel_ops = channel_ops
