@@ -114,6 +114,24 @@ def _clock_table(sem: Semantics, p: int, goal_loc: int, x: int | None) -> tuple[
 
 def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
     """The automatic admissible bound (module docstring), in scaled time units."""
+    tables = _automatic_tables(sem, goal)
+
+    def bound(state: State) -> float:
+        locs, vals, _ = state
+        best = 0
+        for p, x, rows in tables:
+            row = rows[locs[p]]
+            d = row if row.__class__ is not tuple else row[1][bisect_left(row[0], vals[x])]
+            if d > best:
+                best = d
+        return best
+
+    return bound
+
+
+def _automatic_tables(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> list[tuple[int, int, list]]:
+    """Per goal process ``p`` and clock ``x`` it owns: ``(p, x, rows)``, ``rows[loc]`` either the
+    bound at ``loc`` or ``(marks, cost per mark)`` for :func:`automatic_bound`."""
     resetters: dict[int, set[int]] = {}
     for p in range(len(sem.processes)):
         for es in list(sem.local_edges[p]) + list(sem.sync_edges[p]):
@@ -133,18 +151,7 @@ def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
             marks, dist = _clock_table(sem, p, g, x)
             rows = [row[0] if len(set(row)) == 1 else (marks, row) for row in dist]
             tables.append((p, 0 if x is None else x, rows))
-
-    def bound(state: State) -> float:
-        locs, vals, _ = state
-        best = 0
-        for p, x, rows in tables:
-            row = rows[locs[p]]
-            d = row if row.__class__ is not tuple else row[1][bisect_left(row[0], vals[x])]
-            if d > best:
-                best = d
-        return best
-
-    return bound
+    return tables
 
 
 def declared_bound(sem: Semantics) -> Bound | None:
@@ -304,6 +311,11 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         return None
 
     plans: dict[tuple[int, ...], tuple | None] = {}
+    # per resource, per holder j: per location of j, None (no entry), False (goal out of reach) or
+    # (dwell spec, held, s, head, tail)
+    cells = [tuple((j, tuple(_cell(loc, g, in_s, s_static, head_static, tail_static, current)
+                             for loc in range(len(in_s))))
+                   for j, g, in_s, s_static, head_static, tail_static, current in rows) for rows in tables]
 
     def plan(locs: tuple[int, ...]) -> tuple | None:
         """What depends on the locations only: per process, its dwell spec (for the time left in
@@ -312,24 +324,25 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
         slot: dict[int, int] = {}
         specs = []
         per_resource = []
-        for rows in tables:
+        for rows in cells:
             entries = []
-            for j, g, in_s, s_static, head_static, tail_static, current in rows:
-                loc = locs[j]
-                if loc == g:
+            for j, row in rows:
+                cell = row[locs[j]]
+                if cell is None:
                     continue
-                if s_static[loc] == INF:
+                if cell is False:
                     return None
-                if s_static[loc] <= 0 and not (in_s[loc] and current[loc]):
-                    continue
                 if j not in slot:
                     slot[j] = len(specs)
-                    specs.append(current[loc])
-                entries.append((slot[j], in_s[loc], s_static[loc], head_static[loc], tail_static[loc]))
+                    specs.append(cell[0])
+                entries.append((slot[j], *cell[1:]))
             entries.sort(key=lambda e: -e[4])
             if entries:
                 per_resource.append(tuple(entries))
         return tuple(specs), tuple(per_resource)
+
+    if sem.core:
+        return sem.core.ResourceBound(plan, _resource_value, cells, len(sem.processes))
 
     def bound(state: State) -> float:
         locs, vals, _ = state
@@ -338,40 +351,61 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
             p = plans[locs] = plan(locs)
         if p is None:
             return INF
-        specs, per_resource = p
-        rests = []
-        for spec in specs:
-            rest = 0
-            for x, c in spec:
-                if c - vals[x] > rest:
-                    rest = c - vals[x]
-            rests.append(rest)
-        best = 0
-        for entries in per_resource:
-            jobs = []
-            for k, held, s, head, tail in entries:
-                if held:
-                    s += rests[k]
-                    if s > 0:
-                        jobs.append((0, s, tail))
-                elif s > 0:
-                    jobs.append((rests[k] + head, s, tail))
-            # max over the sets {head >= h and tail >= q} (sorted by tail, descending): they
-            # reach the max over all subsets
-            for h, _, _ in jobs:
-                total = 0
-                for h2, s, q in jobs:
-                    if h2 >= h:
-                        total += s
-                        if h + total + q > best:
-                            best = h + total + q
-        return best
+        return _resource_value(p, vals)
 
     return bound
 
 
+def _cell(loc: int, g: int, in_s, s_static, head_static, tail_static, current) -> tuple | bool | None:
+    """What a holder at ``loc`` adds to a resource's plan (:func:`resource_bound`): None when it is
+    at its goal ``g`` or owes the resource nothing, False when the goal is out of its reach, else
+    ``(dwell spec, held, s, head, tail)``."""
+    if loc == g:
+        return None
+    if s_static[loc] == INF:
+        return False
+    if s_static[loc] <= 0 and not (in_s[loc] and current[loc]):
+        return None
+    return current[loc], in_s[loc], s_static[loc], head_static[loc], tail_static[loc]
+
+
+def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
+    """The resource bound of a state with clock values ``vals`` from its location vector's plan
+    (the reference of ``swa._core.ResourcePlan.value``; ``swa._core.ResourceBound`` keeps the plans
+    compiled)."""
+    specs, per_resource = plan
+    rests = []
+    for spec in specs:
+        rest = 0
+        for x, c in spec:
+            if c - vals[x] > rest:
+                rest = c - vals[x]
+        rests.append(rest)
+    best = 0
+    for entries in per_resource:
+        jobs = []
+        for k, held, s, head, tail in entries:
+            if held:
+                s += rests[k]
+                if s > 0:
+                    jobs.append((0, s, tail))
+            elif s > 0:
+                jobs.append((rests[k] + head, s, tail))
+        # max over the sets {head >= h and tail >= q} (sorted by tail, descending): they
+        # reach the max over all subsets
+        for h, _, _ in jobs:
+            total = 0
+            for h2, s, q in jobs:
+                if h2 >= h:
+                    total += s
+                    if h + total + q > best:
+                        best = h + total + q
+    return best
+
+
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
-    """The largest of the automatic bounds (clocks, resources) and the declared bound."""
+    """The largest of the automatic bounds (clocks, resources) and the declared bound; with the
+    compiled core (``sem.core``), ``swa._core.Bound`` (the same values)."""
     automatic = (automatic_bound(sem, goal), resource_bound(sem, goal)) if use_automatic else ()
     parts = [b for b in (*automatic, declared_bound(sem)) if b]
     if not parts:
@@ -387,4 +421,9 @@ def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automa
                 best = v
         return best
 
+    if sem.core and use_automatic:
+        try:
+            return sem.core.Bound(_automatic_tables(sem, goal), parts[1:], bound)
+        except OverflowError:  # a constant of the tables past int64: the Python bound
+            pass
     return bound

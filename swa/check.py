@@ -14,7 +14,7 @@ from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
-from swa.search import DIVE_AFTER, Counters, Limits, astar, bfs, dfs
+from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, astar, bfs, dfs
 from swa.semantics import Semantics
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
@@ -76,6 +76,7 @@ def check(
     reduce: bool = True,
     clock_dominance: bool = True,
     measure_memory: bool = False,
+    compiled: bool = True,
     clock: Callable[[], float] = time.perf_counter,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
@@ -89,6 +90,8 @@ def check(
     :mod:`swa.reduction`) and ``clock_dominance=False`` (time dominance only, :mod:`swa.dominance`)
     give the plain reference search the strong one is cross-checked against. ``measure_memory``
     fills ``stats.store_bytes`` (dfs, astar; a walk over every stored state at the end).
+    ``compiled=False`` runs the pure-Python engine alone (the reference the compiled core,
+    :mod:`swa._core`, is cross-checked against: same answers, same state counts).
     ``clock`` measures ``timeout`` and ``stats.seconds``: wall-clock seconds by default,
     ``time.thread_time`` for CPU seconds of the calling thread (:class:`swa.search.Limits`).
     """
@@ -111,21 +114,17 @@ def check(
             progress(Stats(algorithm, c.explored, c.stored, seconds))
 
     limits = Limits(timeout, max_states, report, clock)  # the time limit counts compiling and bounds too
-    sem = Semantics(model)
-    cgoal = sem.compile_goal(goal)
-    explore = Reduced(sem, cgoal) if reduce else sem
-    counters = Counters()
-    store = TimeStore()
-    if algorithm == "bfs":
-        found = bfs(explore, cgoal, limits, counters)
-    else:
-        bound = combined_bound(sem, cgoal, use_automatic_bound)
-        search = dfs if algorithm == "dfs" else astar
-        store = store_for(sem, cgoal, clock_dominance)
-        found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
-                       dive_after=DIVE_AFTER if use_automatic_bound else None)
+    sem = Semantics(model, compiled=compiled)
+    overflow = sem.core.WordOverflow if sem.core else ()
+    try:
+        counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
+                                         clock_dominance)
+    except overflow:  # a time past int64 in a compiled store: the exact engine, from the start
+        sem = Semantics(model, compiled=False)
+        counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
+                                         clock_dominance)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
-                  store.relation, deep_size(store.__dict__) if measure_memory and len(store) else None)
+                  store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()
     if found.time is not None:
         trace = realize(model, found.actions)
@@ -151,3 +150,19 @@ def check(
         stats=stats,
         limit=found.limit,
     )
+
+
+def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal: bool, limits: Limits,
+            use_automatic_bound: bool, reduce: bool, clock_dominance: bool) -> tuple[Counters, Store, Found]:
+    """One run of ``algorithm`` on ``sem`` (the options as for :func:`check`)."""
+    cgoal = sem.compile_goal(goal)
+    explore = Reduced(sem, cgoal) if reduce else sem
+    counters = Counters()
+    if algorithm == "bfs":
+        return counters, TimeStore(), bfs(explore, cgoal, limits, counters)
+    bound = combined_bound(sem, cgoal, use_automatic_bound)
+    search = dfs if algorithm == "dfs" else astar
+    store = store_for(sem, cgoal, clock_dominance)
+    found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
+                   dive_after=DIVE_AFTER if use_automatic_bound else None)
+    return counters, store, found

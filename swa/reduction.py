@@ -34,7 +34,7 @@ dominance by time applies unchanged. If ``T`` has no enabled step, nothing is re
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterable
 
 from swa.resources import resources
 from swa.semantics import Action, CEdge, Semantics, State
@@ -83,86 +83,112 @@ class Reduced:
                 if e.label >= 0:
                     self.partners.setdefault((e.label, e.send), []).append((p, i, e))
         self.resources = {r.process: r for r in resources(sem)}
+        self.holders = {q: dict(r.holders) for q, r in self.resources.items()}
+        self.leaving = [[[e for s, e in self.edges[p] if s == loc] for loc in range(len(sem.location_names[p]))]
+                        for p in range(n)]
+        # per edge: its partner edges (q, j) in other processes, and the partner processes
+        self.partner_edges = [[[(q, j) for q, j, _ in self.partners.get((e.label, not e.send), ()) if q != p]
+                               if e.label >= 0 else None for _, e in self.edges[p]] for p in range(n)]
+        self.candidates = [[self._candidate(p, loc) for loc in range(len(sem.location_names[p]))] for p in range(n)]
         s0 = Semantics.initial(sem)
         self.active = sem.invariants_hold(s0[0], s0[1])
         self._plans: dict[tuple[int, ...], tuple] = {}
+        self._forced = sem.core.forced if sem.core else forced
 
     def __getattr__(self, name: str):
         return getattr(self.sem, name)
 
+    def _candidate(self, p: int, loc: int) -> tuple | None:
+        """What does not depend on the other processes' locations: ``(blocking invariant atoms,
+        urgent, partner processes, local steps independent, handshake steps)`` of ``p`` at ``loc``
+        (a handshake step ``(q, j, independent)`` counts when ``q`` is at the source of its edge
+        ``j``; independence: condition 2 against every process but ``p`` and its partners), or None
+        when ``p`` never forces there (it is at its goal location, not in the goal (condition 3),
+        blocks no time, or has no edge)."""
+        sem = self.sem
+        g = self.goal.get(p)
+        if g is None or g == loc:
+            return None
+        local = {sem.clock_index[c] for c in sem.processes[p].clocks}
+        blocking = tuple((x, c) for x, c in sem.invariant[p][loc] if x in local and x not in sem.stopped[p][loc])
+        urgent = sem.urgent[p][loc]
+        out = [i for i, (s, _) in enumerate(self.edges[p]) if s == loc]
+        if not (blocking or urgent) or not out:
+            return None
+        partners = sorted({q for i in out for q, _ in self.partner_edges[p][i] or ()})
+        r_all = w_all = c_all = 0
+        for o in range(len(self.total)):
+            if o != p and o not in partners:
+                r, w, c = self.total[o]
+                r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
+
+        def independent(*prints: tuple[int, int, int]) -> bool:
+            r = w = c = 0
+            for rr, ww, cc in prints:
+                r, w, c = r | rr, w | ww, c | cc
+            return not (w & (r_all | w_all) or r & w_all or c & c_all)
+
+        local_ok = all(independent(self.print[p][i]) for i in out if self.partner_edges[p][i] is None)
+        handshakes = tuple((q, j, independent(self.print[p][i], self.print[q][j]))
+                           for i in out for q, j in self.partner_edges[p][i] or ())
+        return blocking, urgent, tuple(partners), local_ok, handshakes
+
     def _frozen(self, q: int, locs: tuple[int, ...], p: int) -> bool:
-        here = [e for s, e in self.edges[q] if s == locs[q]]
+        here = self.leaving[q][locs[q]]
         if not here:
             return True
         res = self.resources.get(q)
         if res is None or locs[q] not in res.held:
             return False
-        holding = dict(res.holders).get(p)
+        holding = self.holders[q].get(p)
         return (holding is not None and locs[p] in holding
                 and all(e.target not in res.held for e in here))
 
     def _plan(self, locs: tuple[int, ...]) -> tuple:
         """Per process that may force: ``(p, blocking invariant atoms, urgent)``, for ``locs``."""
-        sem = self.sem
         plan = []
         for p, loc in enumerate(locs):
-            g = self.goal.get(p)
-            if g == loc:
+            candidate = self.candidates[p][loc]
+            if candidate is None:
                 continue
-            local = {sem.clock_index[c] for c in sem.processes[p].clocks}
-            blocking = tuple((x, c) for x, c in sem.invariant[p][loc] if x in local and x not in sem.stopped[p][loc])
-            urgent = sem.urgent[p][loc]
-            if not blocking and not urgent:
+            blocking, urgent, partners, local_ok, handshakes = candidate
+            if not local_ok:
                 continue
-            out = [i for i, (s, _) in enumerate(self.edges[p]) if s == loc]
-            if not out:
-                continue
-            partners: set[int] = set()
-            steps = []
-            for i in out:
-                e = self.edges[p][i][1]
-                if e.label < 0:
-                    steps.append([self.print[p][i]])
-                    continue
-                for q, j, _ in self.partners.get((e.label, not e.send), ()):
-                    if q != p and self.edges[q][j][0] == locs[q]:
-                        partners.add(q)
-                        steps.append([self.print[p][i], self.print[q][j]])
-                for q, _, _ in self.partners.get((e.label, not e.send), ()):
-                    if q != p:
-                        partners.add(q)
-            if not all(self._frozen(q, locs, p) for q in partners):
-                continue
-            if g is None:  # condition 3: only a process the goal needs elsewhere (module docstring)
-                continue
-            others = [self.total[o] for o in range(len(locs)) if o != p and o not in partners]
-            r_all = w_all = c_all = 0
-            for r, w, c in others:
-                r_all, w_all, c_all = r_all | r, w_all | w, c_all | c
-            independent = True
-            for step in steps:
-                r = w = c = 0
-                for rr, ww, cc in step:
-                    r, w, c = r | rr, w | ww, c | cc
-                if w & (r_all | w_all) or r & w_all or c & c_all:
-                    independent = False
+            for q in partners:
+                if not self._frozen(q, locs, p):
                     break
-            if independent:
-                plan.append((p, blocking, urgent))
+            else:
+                for q, j, ok in handshakes:
+                    if not ok and self.edges[q][j][0] == locs[q]:
+                        break
+                else:
+                    plan.append((p, blocking, urgent))
         return tuple(plan)
 
-    def successors(self, state: State) -> Iterator[tuple[Action, State, int]]:
+    def successors(self, state: State) -> Iterable[tuple[Action, State, int]]:
         """The steps of the first process that forces (module docstring), else every successor."""
         if self.active:
-            locs, vals, _ = state
-            plan = self._plans.get(locs)
+            plan = self._plans.get(state[0])
             if plan is None:
-                plan = self._plans[locs] = self._plan(locs)
-            for p, blocking, urgent in plan:
-                if urgent or any(vals[x] >= c for x, c in blocking):
-                    forced = [s for s in self.sem.successors(state) if s[0] is not None and any(
-                        q == p for q, _ in s[0])]
-                    if forced:
-                        yield from forced
-                        return
-        yield from self.sem.successors(state)
+                plan = self._plans[state[0]] = self._plan(state[0])
+            if plan:
+                found = self._forced(plan, state, self.sem.successors)
+                if found is not None:
+                    return found
+        return self.sem.successors(state)
+
+
+def forced(plan: tuple, state: State, successors: Callable[[State], Iterable]) -> list | None:
+    """The successors of ``state`` by the first process of ``plan`` that forces (blocks time: it is
+    urgent or an invariant of its plan is reached), if it has any; every successor when a process
+    forces but none has; None when no process forces. (The reference of ``swa._core.forced``.)"""
+    vals = state[1]
+    everything = None
+    for p, blocking, urgent in plan:
+        if urgent or any(vals[x] >= c for x, c in blocking):
+            if everything is None:
+                everything = list(successors(state))
+            steps = [s for s in everything if s[0] is not None and any(q == p for q, _ in s[0])]
+            if steps:
+                return steps
+    return everything

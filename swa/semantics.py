@@ -22,6 +22,11 @@ from operator import itemgetter
 
 from swa.model import Atom, Model
 
+try:
+    import swa._core as core_module
+except ImportError:  # a checkout that pip has not built: the pure-Python path runs (docs/benchmarks.md)
+    core_module = None
+
 State = tuple[tuple[int, ...], tuple[int, ...], tuple[tuple[int, ...], ...]]
 Action = tuple[tuple[int, int], ...] | None
 """A discrete action: ``((process, edge index), ...)`` (two pairs for a handshake); None is a delay."""
@@ -73,10 +78,17 @@ def _scale_of(model: Model) -> int:
 
 
 class Semantics:
-    """A model compiled for fast exploration. Pure: it never mutates a state."""
+    """A model compiled for fast exploration. Pure: it never mutates a state.
 
-    def __init__(self, model: Model, extrapolate: bool = True) -> None:
+    ``core`` is the compiled hot path (:mod:`swa._core`) that the bounds, stores and successors
+    use where they can, or None (``compiled=False``, or the extension is not built): the
+    pure-Python reference then runs everywhere, with the same answers and state counts. With the
+    core, and every scaled constant below 2**62, :meth:`successors` is ``swa._core.Successors``'
+    (a list instead of a generator: its C loop is too fast for a limit to wait on)."""
+
+    def __init__(self, model: Model, extrapolate: bool = True, compiled: bool = True) -> None:
         self.model = model
+        self.core = core_module if compiled else None
         self.scale = _scale_of(model)
         self.clocks = model.all_clocks
         cidx = {c: i for i, c in enumerate(self.clocks)}
@@ -144,6 +156,10 @@ class Semantics:
             self.sync_edges.append(tuple(tuple(es) for es in synced))
             self.atoms.append(tuple(tuple(sorted(s)) for s in atoms))
         self._configs: dict[tuple[int, ...], _Config] = {}
+        compiled_successors = self.core.successors_for(self) if self.core else None
+        if compiled_successors is not None:  # the same successors, in the same order, on int64 values
+            self.successors = compiled_successors.successors
+            self.running = compiled_successors.running
 
     # -- extrapolation -------------------------------------------------------------------
     def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
@@ -185,6 +201,10 @@ class Semantics:
                 if vals[x] > c:
                     return False
         return True
+
+    def running(self, locs: tuple[int, ...]) -> tuple[bool, ...]:
+        """Per clock, whether it runs in ``locs`` (no process there stops it)."""
+        return self._config(locs).running
 
     def _config(self, locs: tuple[int, ...]) -> _Config:
         """What depends on the locations only, computed once per location vector."""
@@ -243,22 +263,14 @@ class Semantics:
         locs, vals, chans = state
         newlocs = list(locs)
         newvals = None
-        newchans = None
         shared = False
-        for p, e in moves:
+        for _, e in moves:
             if e.ops:
-                if newchans is None:
-                    newchans = list(chans)
-                for ch, push, sym in e.ops:
-                    q = newchans[ch]
-                    if push:
-                        if len(q) >= self.capacity[ch]:
-                            return None
-                        newchans[ch] = q + (sym,)
-                    else:
-                        if not q or q[0] != sym:
-                            return None
-                        newchans[ch] = q[1:]
+                chans = channel_ops(chans, [m.ops for _, m in moves], self.capacity)
+                if chans is None:
+                    return None
+                break
+        for p, e in moves:
             if e.resets:
                 if newvals is None:
                     newvals = list(vals)
@@ -270,7 +282,7 @@ class Semantics:
         tv = vals if newvals is None else tuple(newvals)
         if not self.invariants_hold(tl, tv, None if shared else (p for p, _ in moves)):
             return None
-        return (tl, tv, chans if newchans is None else tuple(newchans))
+        return (tl, tv, chans)
 
     def _delay(self, state: State, cfg: _Config) -> tuple[State, int] | None:
         """The delay to the next event point, or None when no positive delay is possible.
@@ -317,6 +329,25 @@ class Semantics:
     # -- decoding ------------------------------------------------------------------------
     def fraction(self, v: int) -> Fraction:
         return Fraction(v, self.scale)
+
+
+def channel_ops(chans: tuple[tuple[int, ...], ...], ops: list[tuple[tuple[int, bool, int], ...]],
+                capacity: tuple[int, ...]) -> tuple[tuple[int, ...], ...] | None:
+    """The channels after the operations ``ops`` of the edges of one step, in order, or None when
+    one cannot happen (a push onto a full channel, a pop of another symbol than the head)."""
+    out = list(chans)
+    for edge_ops in ops:
+        for ch, push, sym in edge_ops:
+            q = out[ch]
+            if push:
+                if len(q) >= capacity[ch]:
+                    return None
+                out[ch] = q + (sym,)
+            else:
+                if not q or q[0] != sym:
+                    return None
+                out[ch] = q[1:]
+    return tuple(out)
 
 
 def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:

@@ -1,0 +1,1034 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
+"""The compiled hot path of the search (docs/benchmarks.md, "Compiled core"): machine words, exact.
+
+Every quantity is a scaled integer (:mod:`swa.semantics`) held in an ``int64``; every sum is
+checked (``__builtin_*_overflow``), and a value that does not fit, or a sum that would overflow,
+makes the function answer ``None`` ("not computed here"): the caller then takes the pure-Python
+path, which computes in Python's exact integers. So the compiled core answers exactly what the
+pure-Python reference answers, or nothing.
+"""
+
+from cpython.long cimport PyLong_AsLongLongAndOverflow
+from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
+from libc.stdlib cimport free, malloc
+from math import inf as INFINITE
+
+
+DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
+
+
+cdef extern from *:
+    bint add_overflow "__builtin_add_overflow"(long long a, long long b, long long *out) nogil
+    bint sub_overflow "__builtin_sub_overflow"(long long a, long long b, long long *out) nogil
+
+
+cdef inline bint as_word(object v, long long *out):
+    """``v`` (a Python int) as an int64; False when it is no int or does not fit."""
+    cdef int overflow = 0
+    if type(v) is not int:
+        return False
+    out[0] = PyLong_AsLongLongAndOverflow(v, &overflow)
+    return overflow == 0
+
+
+cdef class ResourcePlan:
+    """One location vector's plan of :func:`swa.bounds.resource_bound`, in int64 arrays.
+
+    ``specs``: per process slot, its dwell spec ``((clock, c_min), ...)``; ``per_resource``: per
+    resource, its entries ``(slot, held, s, head, tail)`` sorted by tail, descending. Raises
+    OverflowError when a constant is no int64 (then the plan stays in Python). :class:`ResourceBound`
+    builds its plans in place (:meth:`allocate`)."""
+
+    cdef int n_slots, n_spec, n_res, n_entries
+    cdef long long *block
+    cdef long long *spec_x
+    cdef long long *spec_c
+    cdef long long *spec_end
+    cdef long long *res_end
+    cdef long long *entry
+    cdef long long *rests
+    cdef long long *jobs
+
+    def __init__(self, tuple specs, tuple per_resource):
+        cdef long long w
+        cdef int i = 0, k
+        self.allocate(len(specs), sum(len(s) for s in specs), len(per_resource),
+                      sum(len(es) for es in per_resource))
+        for k, spec in enumerate(specs):
+            for x, c in spec:
+                if not (as_word(x, &self.spec_x[i]) and as_word(c, &self.spec_c[i])):
+                    raise OverflowError("a dwell constant is no int64")
+                i += 1
+            self.spec_end[k] = i
+        i = 0
+        for k, entries in enumerate(per_resource):
+            for e in entries:
+                for f in range(5):
+                    v = e[f]
+                    if f == 1:
+                        v = int(bool(v))
+                    if not as_word(v, &w):
+                        raise OverflowError("a resource constant is no int64")
+                    self.entry[5 * i + f] = w
+                i += 1
+            self.res_end[k] = i
+
+    cdef int allocate(self, int n_slots, int n_spec, int n_res, int n_entries) except -1:
+        """One block for the arrays (and the scratch of :meth:`value`)."""
+        self.n_slots, self.n_spec, self.n_res, self.n_entries = n_slots, n_spec, n_res, n_entries
+        self.block = <long long *>malloc((2 * n_spec + 2 * n_slots + n_res + 8 * n_entries + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.spec_x = self.block
+        self.spec_c = self.spec_x + n_spec
+        self.spec_end = self.spec_c + n_spec
+        self.res_end = self.spec_end + n_slots
+        self.entry = self.res_end + n_res
+        self.rests = self.entry + 5 * n_entries
+        self.jobs = self.rests + n_slots
+        return 0
+
+    def __dealloc__(self):
+        free(self.block)
+
+    def value(self, tuple vals):
+        """The bound of the state with clock values ``vals`` (as the Python loop computes it), or
+        None when a value or a sum leaves int64."""
+        cdef int k, i = 0, r, e, a, b, n_jobs
+        cdef long long v, rest, d, s, h, total, best = 0, f
+        cdef long long *ent
+        for k in range(self.n_slots):
+            rest = 0
+            while i < self.spec_end[k]:
+                if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec_x[i]), &v):
+                    return None
+                if sub_overflow(self.spec_c[i], v, &d):
+                    return None
+                if d > rest:
+                    rest = d
+                i += 1
+            self.rests[k] = rest
+        e = 0
+        for r in range(self.n_res):
+            n_jobs = 0
+            while e < self.res_end[r]:
+                ent = &self.entry[5 * e]
+                s = ent[2]
+                if ent[1]:
+                    if add_overflow(s, self.rests[ent[0]], &s):
+                        return None
+                    if s > 0:
+                        self.jobs[3 * n_jobs] = 0
+                        self.jobs[3 * n_jobs + 1] = s
+                        self.jobs[3 * n_jobs + 2] = ent[4]
+                        n_jobs += 1
+                elif s > 0:
+                    if add_overflow(self.rests[ent[0]], ent[3], &h):
+                        return None
+                    self.jobs[3 * n_jobs] = h
+                    self.jobs[3 * n_jobs + 1] = s
+                    self.jobs[3 * n_jobs + 2] = ent[4]
+                    n_jobs += 1
+                e += 1
+            for a in range(n_jobs):
+                h = self.jobs[3 * a]
+                total = 0
+                for b in range(n_jobs):
+                    if self.jobs[3 * b] >= h:
+                        if add_overflow(total, self.jobs[3 * b + 1], &total):
+                            return None
+                        if add_overflow(h, total, &f) or add_overflow(f, self.jobs[3 * b + 2], &f):
+                            return None
+                        if f > best:
+                            best = f
+        return best
+
+
+cdef class ResourceBound:
+    """:func:`swa.bounds.resource_bound`'s bound, each location vector's plan built in C from the
+    per-location ``cells`` of the resources' holders (as ``plan`` builds it in Python) and kept as a
+    :class:`ResourcePlan`; ``plan`` and ``value`` (:func:`swa.bounds._resource_value`) answer where a
+    constant or a sum leaves int64. The same values."""
+
+    cdef dict plans
+    cdef object plan, value
+    cdef bint in_c
+    cdef int n_res, n_procs
+    cdef long long *block
+    cdef long long *hold_start   # per resource: its first holder (n_res + 1)
+    cdef long long *hold_j       # per holder: its process
+    cdef long long *hold_base    # per holder: the index of its location 0's cell
+    cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
+    cdef long long *cell         # per cell: held, s, head, tail, spec start, spec end
+    cdef long long *spec         # (clock, c_min) pairs
+    cdef long long *scratch      # slot per process, slot's cell, entries of one resource
+
+    def __cinit__(self, plan, value, list cells, int n_procs):
+        self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
+        try:
+            self.in_c = self.fill(cells)
+        except OverflowError:
+            self.in_c = False
+
+    cdef bint fill(self, list cells) except -1:
+        cdef Py_ssize_t n_holders = sum(len(rows) for rows in cells)
+        cdef Py_ssize_t n_cells = sum(len(row) for rows in cells for _, row in rows)
+        cdef Py_ssize_t n_spec = sum(len(c[0]) for rows in cells for _, row in rows for c in row if c)
+        cdef Py_ssize_t h = 0, k = 0, m = 0, r
+        self.n_res = len(cells)
+        self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + 7 * n_cells + 2 * n_spec
+                                          + 2 * self.n_procs + 5 * n_holders + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.hold_start = self.block
+        self.hold_j = self.hold_start + self.n_res + 1
+        self.hold_base = self.hold_j + n_holders
+        self.kind = self.hold_base + n_holders
+        self.cell = self.kind + n_cells
+        self.spec = self.cell + 6 * n_cells
+        self.scratch = self.spec + 2 * n_spec
+        for r, rows in enumerate(cells):
+            self.hold_start[r] = h
+            for j, row in rows:
+                self.hold_j[h], self.hold_base[h] = j, k
+                h += 1
+                for c in row:
+                    if c is None:
+                        self.kind[k] = 0
+                    elif c is False:
+                        self.kind[k] = 1
+                    else:
+                        self.kind[k] = 2
+                        self.cell[6 * k] = bool(c[1])
+                        for f in range(2, 5):
+                            self.cell[6 * k + f - 1] = table_word(c[f])
+                            if self.cell[6 * k + f - 1] == NO_BOUND:
+                                raise OverflowError("an infinite entry")
+                        self.cell[6 * k + 4] = m
+                        for x, cm in c[0]:
+                            self.spec[2 * m], self.spec[2 * m + 1] = table_word(x), table_word(cm)
+                            m += 1
+                        self.cell[6 * k + 5] = m
+                    k += 1
+        self.hold_start[self.n_res] = h
+        return True
+
+    def __dealloc__(self):
+        free(self.block)
+
+    cdef object build(self, tuple locs):
+        """The plan of ``locs`` (:func:`swa.bounds.resource_bound`'s ``plan``), or None."""
+        cdef long long *slot_of = self.scratch
+        cdef long long *slot_cell = self.scratch + self.n_procs
+        cdef long long *order = slot_cell + self.n_procs
+        cdef Py_ssize_t r, h, k, j, a, b, n_slots = 0, n_spec = 0, n_entries = 0, n_res = 0, count, t
+        cdef ResourcePlan p
+        for j in range(self.n_procs):
+            slot_of[j] = -1
+        # first pass: slots, sizes, the goal out of reach
+        for r in range(self.n_res):
+            count = 0
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                j = self.hold_j[h]
+                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, j))
+                if self.kind[k] == 1:
+                    return None
+                if self.kind[k] == 2:
+                    if slot_of[j] < 0:
+                        slot_of[j] = n_slots
+                        slot_cell[n_slots] = k
+                        n_slots += 1
+                        n_spec += self.cell[6 * k + 5] - self.cell[6 * k + 4]
+                    count += 1
+            n_entries += count
+            n_res += count > 0
+        p = ResourcePlan.__new__(ResourcePlan)
+        p.allocate(n_slots, n_spec, n_res, n_entries)
+        t = 0
+        for a in range(n_slots):
+            k = slot_cell[a]
+            for b in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
+                p.spec_x[t], p.spec_c[t] = self.spec[2 * b], self.spec[2 * b + 1]
+                t += 1
+            p.spec_end[a] = t
+        t = 0
+        n_res = 0
+        for r in range(self.n_res):
+            count = 0
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
+                if self.kind[k] == 2:
+                    # stable insertion by tail, descending (as list.sort with the key -tail)
+                    a = count
+                    while a > 0 and self.tail_of(order[a - 1], locs) < self.cell[6 * k + 3]:
+                        order[a] = order[a - 1]
+                        a -= 1
+                    order[a] = h
+                    count += 1
+            if count == 0:
+                continue
+            for a in range(count):
+                h = order[a]
+                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
+                p.entry[5 * t] = slot_of[self.hold_j[h]]
+                for b in range(4):
+                    p.entry[5 * t + 1 + b] = self.cell[6 * k + b]
+                t += 1
+            p.res_end[n_res] = t
+            n_res += 1
+        return p
+
+    cdef inline long long tail_of(self, Py_ssize_t h, tuple locs):
+        return self.cell[6 * (self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))) + 3]
+
+    cdef object evaluate(self, tuple state):
+        locs = <tuple>state[0]
+        p = self.plans.get(locs, False)
+        if p is False:
+            if self.in_c:
+                p = self.build(locs)
+            else:
+                p = self.plan(locs)
+                if p is not None:
+                    try:
+                        p = ResourcePlan(*p)
+                    except OverflowError:
+                        pass
+            self.plans[locs] = p
+        if p is None:
+            return INFINITE
+        if type(p) is ResourcePlan:
+            v = (<ResourcePlan>p).value(<tuple>state[1])
+            if v is not None:
+                return v
+            p = self.plan(locs)  # a sum past int64: the exact Python path
+        return self.value(p, state[1])
+
+    def __call__(self, tuple state):
+        return self.evaluate(state)
+
+
+class WordOverflow(ArithmeticError):
+    """A time or a clock value left the machine words of a compiled store: the search is run again
+    on the pure-Python engine (:func:`swa.check.check`)."""
+
+
+cdef inline int width_of(long long top):
+    """Bytes for the unsigned values 0..top."""
+    if top < 0x100:
+        return 1
+    if top < 0x10000:
+        return 2
+    if top < 0x100000000:
+        return 4
+    return 8
+
+
+cdef inline void put(unsigned char *buf, Py_ssize_t *pos, unsigned long long v, int w):
+    cdef int i
+    for i in range(w):
+        buf[pos[0] + i] = (v >> (8 * i)) & 0xFF
+    pos[0] += w
+
+
+cdef inline long long word(object v) except? -1:
+    """``v`` as an int64, or WordOverflow."""
+    cdef long long w
+    if not as_word(v, &w):
+        raise WordOverflow(v)
+    return w
+
+
+cdef class Packer:
+    """States ``(locations, valuation, channels)`` packed into one ``bytes`` key: each location,
+    clock value, channel length and symbol in the fewest bytes that hold the model's largest one
+    (compact states, docs/benchmarks.md). Clock values lie in ``0..max constant + 1`` (the
+    extrapolation of :mod:`swa.semantics`); one outside raises WordOverflow."""
+
+    cdef int wl, wv, wc
+    cdef long long top_l, top_v, top_c
+    cdef Py_ssize_t size
+
+    def __cinit__(self, long long top_location, long long top_value, long long top_symbol, int n_locs,
+                  int n_clocks, tuple capacity):
+        self.top_l, self.top_v, self.top_c = top_location, top_value, top_symbol
+        self.wl, self.wv, self.wc = width_of(top_location), width_of(top_value), width_of(top_symbol)
+        self.size = n_locs * self.wl + n_clocks * self.wv + sum(1 + c for c in capacity) * self.wc
+
+    cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
+                              long long *skip) except -1:
+        """Write the key (clock ``i`` left out where ``skip[i]``, if given); returns its length."""
+        cdef Py_ssize_t pos = 0, i
+        cdef long long v
+        for i in range(PyTuple_GET_SIZE(locs)):
+            put(buf, &pos, word(<object>PyTuple_GET_ITEM(locs, i)), self.wl)
+        for i in range(PyTuple_GET_SIZE(vals)):
+            if skip != NULL and skip[i]:
+                continue
+            v = word(<object>PyTuple_GET_ITEM(vals, i))
+            if v < 0 or v > self.top_v:
+                raise WordOverflow(v)
+            put(buf, &pos, v, self.wv)
+        for q in chans:
+            put(buf, &pos, len(q), self.wc)
+            for sym in q:
+                put(buf, &pos, word(sym), self.wc)
+        return pos
+
+    def pack(self, tuple state) -> bytes:
+        """The key of ``state``."""
+        cdef unsigned char *buf = <unsigned char *>malloc(self.size + 1)
+        if buf == NULL:
+            raise MemoryError()
+        try:
+            n = self.pack_into(buf, <tuple>state[0], <tuple>state[1], <tuple>state[2], NULL)
+            return buf[:n]
+        finally:
+            free(buf)
+
+
+def packer_for(sem) -> Packer | None:
+    """The packer of ``sem``'s states, or None when its clocks are not extrapolated below int64."""
+    tops = [m for m in sem.max_const]
+    if any(type(m) is not int or m >= 2**62 for m in tops):
+        return None
+    return Packer(max([len(names) for names in sem.location_names] + [1]), max(tops + [0]) + 1,
+                  max([len(s) for s in sem.symbols] + list(sem.capacity) + [1]),
+                  len(sem.location_names), len(sem.clocks), tuple(sem.capacity))
+
+
+cdef class TimeStore:
+    """:class:`swa.dominance.TimeStore` keyed on packed states (the same decisions)."""
+
+    cdef Packer packer
+    cdef dict times
+    cdef public str relation
+
+    def __cinit__(self, Packer packer):
+        self.packer = packer
+        self.times = {}
+        self.relation = "time"
+
+    def covers(self, tuple state, t, bint discrete=True) -> bool:
+        old = self.times.get(self.packer.pack(state))
+        return old is not None and old <= t
+
+    def add(self, tuple state, t, bint discrete=True) -> None:
+        self.times[self.packer.pack(state)] = t
+
+    def current(self, tuple state, t) -> bool:
+        return self.times.get(self.packer.pack(state)) == t
+
+    def containers(self) -> object:
+        """What the store holds (for :func:`swa.memory.deep_size`)."""
+        return self.times
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+
+cdef class _Split:
+    """Per location vector: which clocks go into the bucket key (stopped, used) and which into the
+    records (running and used first, then the unused ones)."""
+
+    cdef long long *skip
+    cdef Py_ssize_t *record
+    cdef int n_running, n_record
+
+    def __cinit__(self, int n_clocks, list stopped_used, list running_used, list unused):
+        cdef int i
+        self.skip = <long long *>malloc(max(n_clocks, 1) * sizeof(long long))
+        self.record = <Py_ssize_t *>malloc(max(len(running_used) + len(unused), 1) * sizeof(Py_ssize_t))
+        if self.skip == NULL or self.record == NULL:
+            raise MemoryError()
+        for i in range(n_clocks):
+            self.skip[i] = i not in stopped_used
+        for i, x in enumerate(running_used + unused):
+            self.record[i] = x
+        self.n_running = len(running_used)
+        self.n_record = len(running_used) + len(unused)
+
+    def __dealloc__(self):
+        free(self.skip)
+        free(self.record)
+
+
+DEF MAX_RECORD = 256
+
+
+cdef class ClockStore:
+    """:class:`swa.dominance.ClockStore` on packed keys: per bucket (locations, channels, stopped
+    used clocks, packed) one ``bytes`` of int64 records ``(t, discrete, running used clock values,
+    unused clock values)``; a record's start times are ``t - value``. The same Pareto fronts, so the
+    same decisions and counts; a time outside int64 raises WordOverflow."""
+
+    cdef object sem
+    cdef frozenset used
+    cdef Packer packer
+    cdef dict buckets
+    cdef dict splits
+    cdef dict by_running
+    cdef Py_ssize_t count
+    cdef public str relation
+    cdef unsigned char *buf
+
+    def __cinit__(self, sem, frozenset used, Packer packer):
+        self.sem = sem
+        self.used = used
+        self.packer = packer
+        self.buckets = {}
+        self.splits = {}
+        self.by_running = {}
+        self.count = 0
+        self.relation = "clock"
+        self.buf = <unsigned char *>malloc(packer.size + 1)
+        if self.buf == NULL:
+            raise MemoryError()
+
+    def __dealloc__(self):
+        free(self.buf)
+
+    cdef _Split split_of(self, tuple locs):
+        split = self.splits.get(locs)
+        if split is None:
+            running = tuple(self.sem.running(locs))
+            split = self.by_running.get(running)  # one split per pattern of running clocks
+            if split is None:
+                n = len(running)
+                split = self.by_running[running] = _Split(
+                    n, [i for i in range(n) if not running[i] and i in self.used],
+                    [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
+            self.splits[locs] = split
+        return <_Split>split
+
+    cdef bytes key(self, tuple state, _Split split):
+        n = self.packer.pack_into(self.buf, <tuple>state[0], <tuple>state[1], <tuple>state[2], split.skip)
+        return self.buf[:n]
+
+    cdef int values(self, tuple vals, _Split split, long long *out) except -1:
+        cdef int i
+        if split.n_record > MAX_RECORD:
+            raise WordOverflow("too many clocks for a record")
+        for i in range(split.n_record):
+            out[i] = word(<object>PyTuple_GET_ITEM(vals, split.record[i]))
+        return 0
+
+    def covers(self, tuple state, t, bint discrete=True) -> bool:
+        """As :meth:`swa.dominance.ClockStore.covers`."""
+        cdef _Split split = self.split_of(<tuple>state[0])
+        records = self.buckets.get(self.key(state, split))
+        if records is None:
+            return False
+        cdef long long v[MAX_RECORD]
+        cdef long long tt = word(t), a, b
+        cdef const long long *r = <const long long *><const char *>records
+        cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k
+        cdef int i
+        cdef bint same, below
+        self.values(<tuple>state[1], split, v)
+        for k in range(n):
+            if r[0] <= tt:
+                same = True
+                below = discrete
+                for i in range(split.n_record):
+                    if r[2 + i] != v[i]:
+                        same = False
+                    if below and i < split.n_running:
+                        if sub_overflow(r[0], r[2 + i], &a) or sub_overflow(tt, v[i], &b):
+                            raise WordOverflow(t)
+                        if a > b:
+                            below = False
+                if same or below:
+                    return True
+            r += width
+        return False
+
+    def add(self, tuple state, t, bint discrete=True) -> None:
+        """As :meth:`swa.dominance.ClockStore.add`."""
+        cdef _Split split = self.split_of(<tuple>state[0])
+        key = self.key(state, split)
+        records = self.buckets.get(key, b"")
+        cdef long long v[MAX_RECORD]
+        cdef long long tt = word(t), a, b
+        cdef const long long *r = <const long long *><const char *>records
+        cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k, kept = 0
+        cdef int i
+        cdef bint same, above
+        self.values(<tuple>state[1], split, v)
+        out = bytearray(8 * width * (n + 1))
+        cdef long long *o = <long long *><char *>out
+        for k in range(n):
+            drop = False
+            if tt <= r[0]:
+                same = True
+                above = r[1] != 0
+                for i in range(split.n_record):
+                    if r[2 + i] != v[i]:
+                        same = False
+                    if above and i < split.n_running:
+                        if sub_overflow(tt, v[i], &a) or sub_overflow(r[0], r[2 + i], &b):
+                            raise WordOverflow(t)
+                        if a > b:
+                            above = False
+                drop = same or above
+            if not drop:
+                for i in range(width):
+                    o[kept * width + i] = r[i]
+                kept += 1
+            r += width
+        o[kept * width] = tt
+        o[kept * width + 1] = discrete
+        for i in range(split.n_record):
+            o[kept * width + 2 + i] = v[i]
+        self.count += 1 - (n - kept)
+        self.buckets[key] = bytes(out[:8 * width * (kept + 1)])
+
+    def current(self, tuple state, t) -> bool:
+        """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
+        cdef _Split split = self.split_of(<tuple>state[0])
+        records = self.buckets.get(self.key(state, split))
+        if records is None:
+            return False
+        cdef long long v[MAX_RECORD]
+        cdef long long tt = word(t)
+        cdef const long long *r = <const long long *><const char *>records
+        cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k
+        cdef int i
+        self.values(<tuple>state[1], split, v)
+        for k in range(n):
+            if r[0] == tt:
+                for i in range(split.n_record):
+                    if r[2 + i] != v[i]:
+                        break
+                else:
+                    return True
+            r += width
+        return False
+
+    def containers(self) -> object:
+        """What the store holds (for :func:`swa.memory.deep_size`)."""
+        return self.buckets
+
+    def __len__(self) -> int:
+        return self.count
+
+
+
+cdef class Move:
+    """One compiled edge of :class:`swa.semantics.CEdge`: guard ``(clock, low, high)`` and resets
+    in int64 arrays (``high`` of no upper bound: the largest int64, above every value)."""
+
+    cdef int p, target, n_guard, n_resets
+    cdef long long *gx
+    cdef long long *glo
+    cdef long long *ghi
+    cdef long long *rx
+    cdef long long *rv
+    cdef bint shared
+    cdef tuple ops
+    cdef object index
+
+    def __cinit__(self, int p, edge):
+        cdef int i
+        self.p, self.target, self.index = p, edge.target, edge.index
+        self.n_guard, self.n_resets = len(edge.guard), len(edge.resets)
+        self.gx = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
+        self.glo = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
+        self.ghi = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
+        self.rx = <long long *>malloc(max(self.n_resets, 1) * sizeof(long long))
+        self.rv = <long long *>malloc(max(self.n_resets, 1) * sizeof(long long))
+        if not (self.gx and self.glo and self.ghi and self.rx and self.rv):
+            raise MemoryError()
+        for i, (x, lo, hi) in enumerate(edge.guard):
+            self.gx[i], self.glo[i] = word(x), word(lo)
+            self.ghi[i] = NO_BOUND if type(hi) is float else word(hi)
+        for i, (x, r) in enumerate(edge.resets):
+            self.rx[i], self.rv[i] = word(x), word(r)
+        self.shared = edge.resets_shared
+        self.ops = edge.ops
+
+    def __dealloc__(self):
+        free(self.gx)
+        free(self.glo)
+        free(self.ghi)
+        free(self.rx)
+        free(self.rv)
+
+    cdef inline bint enabled(self, const long long *v) noexcept:
+        cdef int i
+        cdef long long value
+        for i in range(self.n_guard):
+            value = v[self.gx[i]]
+            if value < self.glo[i] or value > self.ghi[i]:
+                return False
+        return True
+
+
+cdef class _Locations:
+    """Per location vector: the candidate moves (local ones, handshake pairs, with their actions)
+    and what a delay needs, as :meth:`swa.semantics.Semantics._build_config` finds them (same
+    moves in the same order), from the per-location tables of :class:`Successors`."""
+
+    cdef tuple local
+    cdef tuple local_actions
+    cdef tuple pairs
+    cdef tuple pair_actions
+    cdef bint urgent
+    cdef int n_atoms, n_invariants
+    cdef long long *block
+    cdef long long *atom_x
+    cdef long long *atom_c
+    cdef long long *inv_x
+    cdef long long *inv_c
+    cdef long long *running
+    cdef tuple running_clocks
+
+    def __cinit__(self, Successors succ, tuple locs):
+        cdef int i, p, n_clocks = succ.n_clocks
+        local, local_actions, pairs, pair_actions = [], [], [], []
+        senders, receivers, atoms, invariants, stopped = [], [], [], [], set()
+        self.urgent = False
+        for p, loc in enumerate(locs):
+            for move, action in succ.local_moves[p][loc]:
+                local.append(move)
+                local_actions.append(action)
+            for entry in succ.sync_moves[p][loc]:
+                (senders if entry[1] else receivers).append((p, entry))
+            self.urgent = self.urgent or succ.urgent_at[p][loc]
+            stopped.update(succ.stopped_at[p][loc])
+            atoms += succ.atoms_at[p][loc]
+            invariants += succ.invariant_at[p][loc]
+        for p, (sender, _, label, index) in senders:
+            for q, (receiver, _, label2, index2) in receivers:
+                if p != q and label == label2:  # one tuple per pair of edges, shared by the location vectors
+                    key = (p, index, q, index2)
+                    pair = succ.pair_cache.get(key)
+                    if pair is None:
+                        pair = succ.pair_cache[key] = ((sender, receiver), ((p, index), (q, index2)))
+                    pairs.append(pair[0])
+                    pair_actions.append(pair[1])
+        self.local, self.local_actions = tuple(local), tuple(local_actions)
+        self.pairs, self.pair_actions = tuple(pairs), tuple(pair_actions)
+        atoms = [a for a in atoms if a[0] not in stopped]
+        invariants = [a for a in invariants if a[0] not in stopped]
+        self.n_atoms, self.n_invariants = len(atoms), len(invariants)
+        self.block = <long long *>malloc((2 * self.n_atoms + 2 * self.n_invariants + n_clocks + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.atom_x = self.block
+        self.atom_c = self.atom_x + self.n_atoms
+        self.inv_x = self.atom_c + self.n_atoms
+        self.inv_c = self.inv_x + self.n_invariants
+        self.running = self.inv_c + self.n_invariants
+        for i, (x, c) in enumerate(atoms):
+            self.atom_x[i], self.atom_c[i] = x, c
+        for i, (x, c) in enumerate(invariants):
+            self.inv_x[i], self.inv_c[i] = x, c
+        for i in range(n_clocks):
+            self.running[i] = i not in stopped
+        running = tuple([i not in stopped for i in range(n_clocks)])
+        self.running_clocks = succ.running_cache.setdefault(running, running)
+
+    def __dealloc__(self):
+        free(self.block)
+
+
+cdef class Successors:
+    """:meth:`swa.semantics.Semantics.successors` on int64 clock values: the same successors in
+    the same order (discrete ones, then the delay), as a list. Built only for a model whose
+    scaled constants are int64 and whose clocks are extrapolated (:func:`successors_for`)."""
+
+    cdef object sem
+    cdef dict moves
+    cdef dict configs
+    cdef int n_clocks
+    cdef long long *max_const
+    cdef list inv_offset
+    cdef long long *inv_x
+    cdef long long *inv_c
+    cdef long long *v
+    cdef long long *w
+    cdef tuple capacity
+    cdef object channel_ops
+    cdef list local_moves, sync_moves, urgent_at, stopped_at, atoms_at, invariant_at
+    cdef dict pair_cache, running_cache
+
+    def __cinit__(self, sem):
+        cdef int i, k = 0
+        self.sem = sem
+        self.n_clocks = len(sem.clocks)
+        self.moves = {(p, e.index): Move(p, e) for p in range(len(sem.edges)) for e in sem.edges[p]}
+        n = len(sem.processes)
+        # per process and location (the pieces of Semantics._build_config)
+        self.local_moves = [[[(self.moves[p, e.index], ((p, e.index),)) for e in es] for es in sem.local_edges[p]]
+                            for p in range(n)]
+        self.sync_moves = [[[(self.moves[p, e.index], e.send, e.label, e.index) for e in es]
+                            for es in sem.sync_edges[p]] for p in range(n)]
+        self.urgent_at = [list(sem.urgent[p]) for p in range(n)]
+        self.stopped_at = [list(sem.stopped[p]) for p in range(n)]
+        self.atoms_at = [[[(word(x), word(c)) for x, c in atoms] for atoms in sem.atoms[p]] for p in range(n)]
+        self.invariant_at = [[[(word(x), word(c)) for x, c in inv] for inv in sem.invariant[p]] for p in range(n)]
+        self.configs = {}
+        self.pair_cache, self.running_cache = {}, {}
+        self.capacity = tuple(sem.capacity)
+        from swa.semantics import channel_ops
+        self.channel_ops = channel_ops
+        self.max_const = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
+        self.v = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
+        self.w = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
+        n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
+        self.inv_x = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
+        self.inv_c = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
+        if not (self.max_const and self.v and self.w and self.inv_x and self.inv_c):
+            raise MemoryError()
+        for i in range(self.n_clocks):
+            self.max_const[i] = word(sem.max_const[i])
+        self.inv_offset = []
+        for per_loc in sem.invariant:
+            offsets = []
+            for inv in per_loc:
+                offsets.append(k)
+                for x, c in inv:
+                    self.inv_x[k], self.inv_c[k] = word(x), word(c)
+                    k += 1
+            offsets.append(k)
+            self.inv_offset.append(offsets)
+
+    def __dealloc__(self):
+        free(self.max_const)
+        free(self.v)
+        free(self.w)
+        free(self.inv_x)
+        free(self.inv_c)
+
+    cdef _Locations config(self, tuple locs):
+        cfg = self.configs.get(locs)
+        if cfg is None:
+            cfg = self.configs[locs] = _Locations(self, locs)
+        return <_Locations>cfg
+
+    def running(self, tuple locs) -> tuple:
+        """As :meth:`swa.semantics.Semantics.running` (from this object's tables, one per location vector)."""
+        return self.config(locs).running_clocks
+
+    cdef bint holds(self, tuple locs, int p) except -1:
+        """The invariant of ``p``'s location in ``locs`` on the values ``w``."""
+        offsets = <list>self.inv_offset[p]
+        cdef Py_ssize_t loc = <object>PyTuple_GET_ITEM(locs, p)
+        cdef Py_ssize_t k = <Py_ssize_t>offsets[loc], end = <Py_ssize_t>offsets[loc + 1]
+        while k < end:
+            if self.w[self.inv_x[k]] > self.inv_c[k]:
+                return False
+            k += 1
+        return True
+
+    cdef object fire(self, tuple state, Move a, Move b):
+        """``Semantics._fire`` for the move ``a`` (and its partner ``b``, or None)."""
+        cdef int i, p
+        cdef bint reset = False, shared = False
+        cdef Move m
+        locs, vals, chans = state
+        if a.ops or (b is not None and b.ops):
+            chans = self.channel_ops(chans, [a.ops] if b is None else [a.ops, b.ops], self.capacity)
+            if chans is None:
+                return None
+        for i in range(self.n_clocks):
+            self.w[i] = self.v[i]
+        for m in ((a,) if b is None else (a, b)):
+            for i in range(m.n_resets):
+                self.w[m.rx[i]] = m.rv[i]
+                reset = True
+            shared = shared or (m.n_resets > 0 and m.shared)
+        newlocs = list(locs)
+        newlocs[a.p] = a.target
+        if b is not None:
+            newlocs[b.p] = b.target
+        tl = tuple(newlocs)
+        if shared:
+            for p in range(len(tl)):
+                if not self.holds(tl, p):
+                    return None
+        else:
+            if not self.holds(tl, a.p) or (b is not None and not self.holds(tl, b.p)):
+                return None
+        tv = tuple([self.w[i] for i in range(self.n_clocks)]) if reset else vals
+        return (tl, tv, chans)
+
+    def successors(self, tuple state) -> list:
+        """Every successor ``(action, state, delay)`` of ``state``, in the order of
+        :meth:`swa.semantics.Semantics.successors`."""
+        cdef int i, k
+        cdef long long d, best = NO_BOUND, value
+        cdef Move a, b
+        locs, vals = <tuple>state[0], <tuple>state[1]
+        cdef _Locations cfg = self.config(locs)
+        for i in range(self.n_clocks):
+            self.v[i] = word(<object>PyTuple_GET_ITEM(vals, i))
+        out = []
+        for k in range(len(cfg.local)):
+            a = <Move>cfg.local[k]
+            if a.enabled(self.v):
+                nxt = self.fire(state, a, None)
+                if nxt is not None:
+                    out.append((cfg.local_actions[k], nxt, 0))
+        for k in range(len(cfg.pairs)):
+            a, b = <tuple>cfg.pairs[k]
+            if a.enabled(self.v) and b.enabled(self.v):
+                nxt = self.fire(state, a, b)
+                if nxt is not None:
+                    out.append((cfg.pair_actions[k], nxt, 0))
+        if cfg.urgent:
+            return out
+        for i in range(cfg.n_invariants):
+            if self.v[cfg.inv_x[i]] >= cfg.inv_c[i]:
+                return out
+        for i in range(cfg.n_atoms):
+            d = cfg.atom_c[i] - self.v[cfg.atom_x[i]]
+            if 0 < d < best:
+                best = d
+        if best == NO_BOUND:
+            return out
+        newvals = []
+        for i in range(self.n_clocks):
+            value = self.v[i]
+            if cfg.running[i]:
+                value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
+            newvals.append(value)
+        out.append((None, (locs, tuple(newvals), state[2]), best))
+        return out
+
+
+def successors_for(sem) -> Successors | None:
+    """The compiled successors of ``sem``, or None when a scaled constant or a clock's largest
+    constant is not below 2**62 (or the clocks are not extrapolated): then values and sums might
+    leave int64, and the pure-Python successors run."""
+    constants = list(sem.max_const)
+    for per_loc in sem.invariant:
+        for inv in per_loc:
+            constants += [c for _, c in inv]
+    for edges in sem.edges:
+        for e in edges:
+            constants += [c for _, lo, hi in e.guard for c in (lo, hi) if type(c) is not float]
+            constants += [r for _, r in e.resets]
+    if any(type(c) is not int or not -2 <= c < 2**62 for c in constants):
+        return None
+    return Successors(sem)
+
+
+def forced(tuple plan, tuple state, successors):
+    """:func:`swa.reduction.forced`, compiled: the same answer (Python integers compared exactly)."""
+    cdef tuple vals = <tuple>state[1]
+    cdef bint hit
+    everything = None
+    for p, blocking, urgent in plan:
+        hit = urgent
+        if not hit:
+            for x, c in blocking:
+                if vals[x] >= c:
+                    hit = True
+                    break
+        if hit:
+            if everything is None:
+                everything = list(successors(state))
+            steps = []
+            for s in everything:
+                action = s[0]
+                if action is not None:
+                    for q, _ in action:
+                        if q == p:
+                            steps.append(s)
+                            break
+            if steps:
+                return steps
+    return everything
+
+
+cdef class Bound:
+    """:func:`swa.bounds.combined_bound` with the automatic (clock) bound of
+    :func:`swa.bounds.automatic_bound` evaluated on int64 tables, then the other ``parts`` (Python
+    callables: the resource and the declared bounds); the same value. ``reference`` (the Python
+    combined bound) answers a state whose clock values are no int64. Raises OverflowError when a
+    table's constant is not below 2**62."""
+
+    cdef int n_tables
+    cdef long long *proc
+    cdef long long *clock
+    cdef long long *base
+    cdef long long *start
+    cdef long long *length
+    cdef long long *value
+    cdef long long *marks
+    cdef long long *row
+    cdef tuple parts
+    cdef object reference
+
+    def __cinit__(self, list tables, list parts, reference):
+        cdef Py_ssize_t i, k, e = 0, m = 0
+        cdef Py_ssize_t n_entries = sum(len(rows) for _, _, rows in tables)
+        cdef Py_ssize_t n_marks = sum(len(r[0]) for _, _, rows in tables for r in rows if type(r) is tuple)
+        self.parts, self.reference = tuple(parts), reference
+        self.n_tables = len(tables)
+        self.proc = <long long *>malloc(max(self.n_tables, 1) * 3 * sizeof(long long))
+        self.start = <long long *>malloc(max(n_entries, 1) * 3 * sizeof(long long))
+        self.marks = <long long *>malloc(max(n_marks, 1) * 2 * sizeof(long long))
+        if not (self.proc and self.start and self.marks):
+            raise MemoryError()
+        self.clock, self.base = self.proc + self.n_tables, self.proc + 2 * self.n_tables
+        self.length, self.value = self.start + n_entries, self.start + 2 * n_entries
+        self.row = self.marks + n_marks
+        for i, (p, x, rows) in enumerate(tables):
+            self.proc[i], self.clock[i], self.base[i] = p, x, e
+            for r in rows:
+                if type(r) is tuple:
+                    self.start[e], self.length[e] = m, len(r[0])
+                    for k in range(len(r[0])):
+                        self.marks[m], self.row[m] = table_word(r[0][k]), table_word(r[1][k])
+                        m += 1
+                else:
+                    self.start[e], self.value[e] = -1, table_word(r)
+                e += 1
+
+    def __dealloc__(self):
+        free(self.proc)
+        free(self.start)
+        free(self.marks)
+
+    def __call__(self, tuple state):
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef Py_ssize_t t, e, lo, hi, mid
+        cdef long long best = 0, d, v
+        for t in range(self.n_tables):
+            e = self.base[t] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.proc[t]))
+            if self.start[e] < 0:
+                d = self.value[e]
+            else:
+                if self.clock[t] >= PyTuple_GET_SIZE(vals) or not as_word(
+                        <object>PyTuple_GET_ITEM(vals, self.clock[t]), &v):
+                    return self.reference(state)
+                lo, hi = self.start[e], self.start[e] + self.length[e]
+                while lo < hi:  # bisect_left: the first mark >= v
+                    mid = (lo + hi) // 2
+                    if self.marks[mid] < v:
+                        lo = mid + 1
+                    else:
+                        hi = mid
+                d = self.row[lo]
+            if d == NO_BOUND:
+                return INFINITE
+            if d > best:
+                best = d
+        result = best
+        for part in self.parts:
+            w = (<ResourceBound>part).evaluate(state) if type(part) is ResourceBound else part(state)
+            if w > result:
+                result = w
+        return result
+
+
+cdef long long table_word(object v) except? -1:
+    """A bound table's entry: an int below 2**62, or math.inf as NO_BOUND (else OverflowError)."""
+    if v == INFINITE:
+        return NO_BOUND
+    if type(v) is not int or not -2**62 < v < 2**62:
+        raise OverflowError("a bound table's constant is not below 2**62")
+    return v

@@ -1,0 +1,158 @@
+"""The compiled core (swa._core) against the pure-Python engine it accelerates (issue 22).
+
+``check(..., compiled=False)`` runs the reference engine alone; with the core on, every answer,
+trace and state count must be the same, on random networks of every family and on models whose
+constants leave int64 (where the core declines and the exact Python path runs).
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from random_models import left_shift_models, models, resource_models
+
+from swa import _core, jobshop
+from swa.bounds import combined_bound, resource_bound
+from swa.check import check
+from swa.dominance import TimeStore, store_for
+from swa.parser import load
+from swa.semantics import Semantics
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _same(model, **options) -> None:
+    """The compiled and the pure-Python engine agree on everything a user or a bench sees."""
+    for algorithm in ("bfs", "dfs", "astar"):
+        optimal = algorithm != "bfs"
+        a = check(model, optimal=optimal, algorithm=algorithm, compiled=True, **options)
+        b = check(model, optimal=optimal, algorithm=algorithm, compiled=False, **options)
+        assert (a.status, a.time, a.optimal) == (b.status, b.time, b.optimal), algorithm
+        assert (a.stats.states_explored, a.stats.states_stored) == (b.stats.states_explored, b.stats.states_stored)
+        assert a.trace == b.trace, algorithm
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.one_of(models(), resource_models(), left_shift_models()))
+def test_compiled_and_pure_python_engines_agree_on_random_networks(model):
+    _same(model)
+
+
+def test_a_job_shop_with_constants_past_int64_takes_the_exact_path():
+    """Durations of the order of 2**70: the core's plans decline (OverflowError) and the Python
+    path answers, exactly; the same shop with small durations runs on the core."""
+    k = 2**70
+    small = check(_shop(1), optimal=True)
+    huge = _shop(k)
+    values = []
+    for compiled in (True, False):
+        sem = Semantics(huge, compiled=compiled)
+        values.append(resource_bound(sem, sem.compile_goal(huge.goal))(sem.initial()))
+    assert values[0] == values[1] > 2**63
+    for model, compiled_bound in ((huge, False), (_shop(1), True)):
+        sem = Semantics(model)
+        goal = sem.compile_goal(model.goal)
+        bound = combined_bound(sem, goal)
+        assert isinstance(bound, _core.Bound) == compiled_bound
+        assert bound(sem.initial()) == combined_bound(Semantics(model, compiled=False), goal)(sem.initial())
+    assert check(huge, optimal=True).time == small.time * k
+    _same(huge)
+
+
+def _shop(k: int):
+    """A 2 x 2 job shop (:mod:`swa.jobshop`: in the left-shift class) with durations times ``k``."""
+    return jobshop.jobshop_model([[(0, 2 * k), (1, 3 * k)], [(1, 2 * k), (0, k)]], bounds=False)
+
+
+def test_a_sum_past_int64_in_a_plan_falls_back_to_python():
+    """Each constant fits in int64, their sum does not: ``value`` answers None, never a wrapped sum."""
+    half = 2**62
+    plan = _core.ResourcePlan(((),), (((0, True, half, 0, half), (0, False, half, 0, 0)),))
+    assert plan.value(()) is None
+    assert _core.ResourcePlan(((),), (((0, True, 3, 0, 4),),)).value(()) == 7
+
+
+def test_a_clock_value_past_int64_falls_back_to_python():
+    plan = _core.ResourcePlan((((0, 5),),), (((0, True, 1, 0, 0),),))
+    assert plan.value((2,)) == 4
+    assert plan.value((-(2**63) - 1,)) is None
+    assert plan.value((Fraction(1),)) is None
+
+
+def test_times_past_int64_in_a_compiled_store_rerun_on_the_exact_engine():
+    """Durations of 2**61 fit the packed keys, but a job of five of them ends past 2**63: the
+    compiled clock store raises WordOverflow and :func:`swa.check.check` answers with the exact
+    engine."""
+    k = 2**61
+    long = jobshop.jobshop_model([[(0, k), (1, k), (0, k), (1, k), (0, k)], [(1, k)]], bounds=False)
+    sem = Semantics(long)
+    store = store_for(sem, sem.compile_goal(long.goal))
+    assert store.relation == "clock" and isinstance(store, _core.ClockStore)
+    with pytest.raises(_core.WordOverflow):
+        store.add(sem.initial(), 2**63)
+    assert check(long, optimal=True).time == 5 * k
+    _same(long)
+
+
+def test_compiled_stores_decide_as_the_python_stores():
+    """The packed-key stores against :mod:`swa.dominance`'s, used as the searches use them (a state
+    is added when not covered), on every state of a small job shop."""
+    model = jobshop.jobshop_model([[(0, 2), (1, 3)], [(1, 2), (0, 1)], [(0, 1), (1, 1)]], bounds=False)
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    for pure, fast in ((store_for(Semantics(model, compiled=False), goal), store_for(sem, goal)),
+                       (TimeStore(), _core.TimeStore(_core.packer_for(sem)))):
+        assert type(fast).__name__ == type(pure).__name__ and type(fast) is not type(pure)
+        frontier = [(sem.initial(), 0)]
+        for store in (pure, fast):
+            store.add(sem.initial(), 0)
+        while frontier:
+            state, t = frontier.pop()
+            for action, nxt, d in sem.successors(state):
+                discrete = action is not None
+                covered = pure.covers(nxt, t + d, discrete)
+                assert fast.covers(nxt, t + d, discrete) == covered
+                if not covered:
+                    for store in (pure, fast):
+                        store.add(nxt, t + d, discrete)
+                    frontier.append((nxt, t + d))
+                assert fast.current(nxt, t + d) == pure.current(nxt, t + d)
+                assert len(fast) == len(pure)
+        assert len(pure) > 20
+
+
+SHIPPED = sorted(str(p.relative_to(ROOT)) for p in [*(ROOT / "models").rglob("*.swa"),
+                                                     *(ROOT / "tests" / "regression").glob("*.swa")]
+                 if p.name != "ft06.swa")
+"""The shipped models (ft06 left out: a second per engine) and the regression models (constants of 19
+to 50 digits, denominators around 2**62: either side of the core's int64 boundary)."""
+
+
+@pytest.mark.parametrize("path", SHIPPED)
+def test_compiled_and_pure_python_engines_agree_on_shipped_models(path):
+    _same(load(ROOT / path))
+
+
+def test_compiled_bounds_equal_the_python_bounds_in_every_state():
+    """The resource bound's plans built in C, and the combined bound, against the Python ones on
+    every reachable state of a 3 x 3 job shop."""
+    model = jobshop.jobshop_model(jobshop.random_jobshop(3, 3, 1), bounds=False)
+    fast, pure = Semantics(model), Semantics(model, compiled=False)
+    goal = fast.compile_goal(model.goal)
+    pairs = [(resource_bound(fast, goal), resource_bound(pure, goal)),
+             (combined_bound(fast, goal), combined_bound(pure, goal))]
+    assert isinstance(pairs[0][0], _core.ResourceBound) and isinstance(pairs[1][0], _core.Bound)
+    seen, frontier = {fast.initial()}, [fast.initial()]
+    while frontier:
+        state = frontier.pop()
+        for compiled_bound, python_bound in pairs:
+            assert compiled_bound(state) == python_bound(state)
+        for _, nxt, _ in fast.successors(state):
+            if nxt not in seen:
+                seen.add(nxt)
+                frontier.append(nxt)
+    assert len(seen) > 500
