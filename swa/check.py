@@ -8,14 +8,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
-from swa.bounds import combined_bound
+from swa.bounds import INF, Bound, combined_bound
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
 from swa.search import DIVE_AFTER, Counters, Limits, astar, bfs, dfs
-from swa.semantics import Semantics
+from swa.semantics import Semantics, State
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
 ALGORITHMS = ("bfs", "dfs", "astar")
@@ -59,6 +59,16 @@ class Result:
         return {"reached": EXIT_OK, "unreachable": EXIT_NEGATIVE, "limit": EXIT_LIMIT}[self.status]
 
 
+def _larger(first: Bound, second: Bound) -> Bound:
+    """The larger of two bounds; ``second`` is not computed where ``first`` is ``INF``."""
+
+    def bound(state: State) -> float:
+        v = first(state)
+        return v if v == INF else max(v, second(state))
+
+    return bound
+
+
 class NoGoalError(ValueError):
     """The model declares no goal and none was given."""
 
@@ -77,6 +87,7 @@ def check(
     clock_dominance: bool = True,
     measure_memory: bool = False,
     clock: Callable[[], float] = time.perf_counter,
+    bound: Bound | None = None,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
 
@@ -91,6 +102,9 @@ def check(
     fills ``stats.store_bytes`` (dfs, astar; a walk over every stored state at the end).
     ``clock`` measures ``timeout`` and ``stats.seconds``: wall-clock seconds by default,
     ``time.thread_time`` for CPU seconds of the calling thread (:class:`swa.search.Limits`).
+    ``bound``: one more admissible lower bound on the time still needed from a state (in the scaled
+    units of :class:`swa.semantics.Semantics`; ``INF`` for a state from which the goal is unreachable,
+    which the search then drops), trusted like a declared bound; dfs and astar use the largest.
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -119,10 +133,11 @@ def check(
     if algorithm == "bfs":
         found = bfs(explore, cgoal, limits, counters)
     else:
-        bound = combined_bound(sem, cgoal, use_automatic_bound)
+        known = combined_bound(sem, cgoal, use_automatic_bound)
+        known = known if bound is None else _larger(bound, known)
         search = dfs if algorithm == "dfs" else astar
         store = store_for(sem, cgoal, clock_dominance)
-        found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
+        found = search(explore, cgoal, known, limits, counters, first=not optimal, store=store,
                        dive_after=DIVE_AFTER if use_automatic_bound else None)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.__dict__) if measure_memory and len(store) else None)

@@ -233,3 +233,14 @@ def test_replay_rejects_a_tampered_trace():
     wrong_clock = replace(trace[0], clocks={**trace[0].clocks, "J0.x": Fraction(1)})
     with pytest.raises(TraceError):
         replay(model, (wrong_clock,) + trace[1:])
+
+
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_a_callers_bound_is_used_and_an_infinite_one_drops_the_state(algorithm):
+    """``check(..., bound=)``: a bound of 0 changes no answer; ``INF`` on a state drops it (here the
+    initial state: no goal is reachable then)."""
+    model = jobshop_model([[(0, 3), (1, 2)], [(1, 3), (0, 2)]])
+    plain = check(model, optimal=True, algorithm=algorithm)
+    assert check(model, optimal=True, algorithm=algorithm, bound=lambda s: 0).time == plain.time == 5
+    none = check(model, optimal=True, algorithm=algorithm, bound=lambda s: INF)
+    assert none.status == "unreachable" and none.time is None
