@@ -57,7 +57,8 @@ def test_wait_bounds_on_shipped_scenarios(name):
     time still needed along the optimal trace."""
     model = compile_scenario(load(f"models/traffic/{name}.yaml"))
     states = {s for r in model.remaining for when in r.when[1:] for s in when.locations}
-    assert {"merge": {"held_1"}, "opposite_start": {"held_1", "held_fwd_1", "semifree_bwd"}}.get(name, set()) <= states
+    counted = {"at_p_q_2", "on_p_q_2"}  # opposite_start: C, counted in p_q from time 0, keeps B out
+    assert {"merge": {"held_1"}, "opposite_start": {"held_1", *counted}}.get(name, set()) <= states
     result = check(model, optimal=True, algorithm="dfs", timeout=20)
     plain = replace(model, remaining=tuple(r for r in model.remaining if not r.when))
     assert result.optimal and check(plain, optimal=True, algorithm="astar", timeout=60).time == result.time

@@ -61,7 +61,7 @@ def _unpinned(process):
 def test_a_model_that_fails_the_iswa_check_is_refused_in_memory():
     model = compile_scenario(load("models/traffic/no_passing.yaml"))
     broken = replace(model, processes=tuple(_unpinned(p) if p.name.startswith("car") else p for p in model.processes))
-    with pytest.raises(CompileError, match="ISWA condition violated on edge go0_1 -> on_p_m of process carX"):
+    with pytest.raises(CompileError, match="ISWA condition violated on edge go1_2 -> on_m_q of process carX"):
         checked(broken)
 
 

@@ -82,8 +82,7 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
                  if len({scenario.car(c).path for cars in network.users(p.name).values() for c in cars}) >= 2}
     assert two_paths == {"n1_n3", "n4_n6", "n5_n8"}
     controllers = {p.name: p for p in model.processes if not p.name.startswith(("car", "init"))}
-    assert {"blocked_fwd", "semifree_fwd", "blocked_bwd", "semifree_bwd"} <= {
-        loc.name for loc in controllers["st_n4_n6"].locations}
+    assert {"free", "fwd_1", "bwd_1"} <= {loc.name for loc in controllers["st_n4_n6"].locations}  # counting
     assert {name for name in controllers if name.startswith("st_")} == {"st_n4_n6"}  # the one two-way section
     assert {"pt_n1", "pt_n3", "pt_n5", "pt_n8"} <= set(controllers)  # merges and diverges
     assert len(model.processes) == 9 + len(controllers)
@@ -189,7 +188,9 @@ def test_checker_catches_violations():
     close = check_plan(hand_plan({"a": [("s", 0)], "b": [("s", 2)]}, lengths), Fraction(3))
     assert any("enters 2 after car a" in p for p in close)
     head_on = hand_plan({"a": [("s", 0)], "b": [("s", 12)]}, lengths, {("b", "s"): "bwd"})
-    assert any("expected >= length + e = 13" in p for p in check_plan(head_on, Fraction(3)))
+    assert any("1 too early after car a entered fwd at 0 (expected >= e after it left, at 10)" in p
+               for p in check_plan(head_on, Fraction(3)))
+    assert check_plan(hand_plan({"a": [("s", 0)], "b": [("s", 13)]}, lengths, {("b", "s"): "bwd"}), Fraction(3)) == []
     overtake = hand_plan({"a": [("s", 0), ("t", 20)], "b": [("s", 3), ("u", 13)]}, lengths)
     assert any("car b overtakes car a" in p for p in check_plan(overtake, Fraction(3)))
     lying = hand_plan({"a": [("s", 4)]}, lengths)

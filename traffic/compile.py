@@ -59,7 +59,7 @@ from swa.model import (
     Sync,
 )
 from swa.wellformed import check_model
-from traffic.geometry import Geometry, analyse
+from traffic.geometry import Geometry, Stretch, analyse
 from traffic.network import Leg, Network, subdivide
 from traffic.scenario import Scenario
 
@@ -120,7 +120,7 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
     cars = tuple(_car(g, car_id, lanes, speed) for car_id in network.routes)
     points = tuple(_point(g, name, gap) for name in sorted(g.controlled))
     stretches = {st.name: st for st in g.stretch_of.values()}
-    controllers = tuple(_stretch(st, speed, gap) for _, st in sorted(stretches.items()))
+    controllers = tuple(_stretch(g, st) for _, st in sorted(stretches.items()))
     channels = tuple(
         channel for lane, members in lanes.items()
         for channel in (Channel(queue_name(*lane), _queue_size(g, lane, members),
@@ -150,28 +150,39 @@ def stretch_process(stretch: str) -> str:
 
 
 def _passage_syncs(g: Geometry, car: str, index: int) -> list[Sync]:
-    """The handshakes of the car's passage ``index`` (entering leg ``index``; len(legs): goal)."""
+    """The handshakes of the car's passage ``index`` (entering leg ``index``; len(legs): goal):
+    first those that may have to wait (``pass_`` a point, ``enter_`` a stretch), then those that
+    free something for others (``release_`` a held point, ``leave_`` a stretch; the lanes' queues
+    are popped and pushed at the last of the first kind, :func:`_car`), so that a car frees
+    nothing before it has all it waits for (the deadlock test relies on it,
+    :mod:`traffic.deadlock`)."""
     legs = g.network.routes[car]
     rp = g.route_points[car]
     here = [rp[index]] + (list(g.goal_near[car]) if index == len(legs) else [])
-    syncs = []
+
     def mine(name: str) -> bool:
         return any(h.car == car and h.passage == index for h in g.holds.get(name, ()))
 
-    for name in here:
-        if name in g.controlled:
-            syncs.append(Sync(f"release_{name}_{car}" if mine(name) else f"pass_{name}", True))
-    for name in sorted(g.holds):
-        if mine(name) and name not in here:
-            syncs.append(Sync(f"release_{name}_{car}", True))
-    if index < len(legs):
-        st = g.in_stretch(legs[index])
-        if st is not None:
-            if any(c == car and i == index for c, i, _, _ in st.starters):
-                syncs.append(Sync(f"start_{st.name}", True))
-            elif index > 0 and g.in_stretch(legs[index - 1]) is not st:
-                syncs.append(Sync(f"enter_{st.name}_{g.direction(legs[index])}", True))
-    return syncs
+    checks = [Sync(f"pass_{name}", True) for name in here if name in g.controlled and not mine(name)]
+    frees = [Sync(f"release_{name}_{car}", True) for name in here if name in g.controlled and mine(name)]
+    frees += [Sync(f"release_{name}_{car}", True) for name in sorted(g.holds) if mine(name) and name not in here]
+    st = g.in_stretch(legs[index - 1]) if index > 0 else None
+    if st is not None and (index == len(legs) or g.in_stretch(legs[index]) is not st):
+        frees.append(Sync(f"leave_{st.name}_{g.direction(legs[index - 1])}", True))
+    st = g.in_stretch(legs[index]) if index < len(legs) else None
+    if st is not None and index > 0 and g.in_stretch(legs[index - 1]) is not st and not counted_from_start(st, car):
+        checks.append(Sync(f"enter_{st.name}_{g.direction(legs[index])}", True))
+    return checks + frees
+
+
+def waits(sync: Sync) -> bool:
+    """Whether a passage's handshake may have to wait (``pass_``, ``enter_``; :func:`_passage_syncs`)."""
+    return sync.label.startswith(("pass_", "enter_"))
+
+
+def counted_from_start(st: Stretch, car: str) -> bool:
+    """Whether ``car`` is counted in the stretch from time 0 (it enters without a handshake)."""
+    return any(c == car for c, _, _ in st.starters)
 
 
 def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining, ...]:
@@ -184,7 +195,8 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
     entries only delay; in ``blocked`` of the car's own direction: W = e), ``c`` cannot make the
     passage before ``W - y`` from now, nor before ``x`` reaches the passage's position (clocks run
     at rate <= 1), and it still drives the rest of its route at nominal speed after it, so
-    ``max(entry - x, W - y) + (total - entry)`` is admissible in such states.
+    ``max(entry - x, W - y) + (total - entry)`` is admissible in such states. For a stretch
+    (:func:`_against`) the condition is a car of the other direction counted in it instead.
     """
     out = []
     for car_id, legs in g.network.routes.items():
@@ -204,21 +216,7 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
                         closed.append((proc, _held_states(holds), tuple(
                             _passage_term(g, h.car, h.passage, gap - h.reset, speed) for h in holds)))
                 elif kind == "enter":
-                    st = g.stretch_of[g.network.piece(leg.piece).section]
-                    proc = stretch_process(st.name)
-                    own = rest[len(st.name) + 1:]
-                    other = "bwd" if own == "fwd" else "fwd"
-                    length = st.length / speed
-                    y = f"{proc}.y"
-                    closed += [(proc, (f"blocked_{other}", f"semifree_{other}"), (BoundTerm(length + gap, y),)),
-                               (proc, (f"blocked_{own}",), (BoundTerm(gap, y),))]
-                    if st.starters:
-                        way = DIRECTIONS[st.starters[0][2]]
-                        held = tuple(f"held_{way}_{k}" for k in range(1, len(st.starters) + 1))
-                        v = st.starters[0][3] / speed if len(st.starters) == 1 else Fraction(0)
-                        wait = length - v + gap if way != own else max(gap - v, Fraction(0))
-                        closed.append((proc, held, tuple(_passage_term(g, c, k, wait, speed)
-                                                         for c, k, _, _ in st.starters)))
+                    closed += _against(g, car_id, i, speed, gap)
             for proc, states, terms in closed:
                 out.append(Remaining(
                     (BoundTerm(entry, f"{name}.x"), *terms),
@@ -227,6 +225,48 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
                 ))
             before += [f"on_{leg.piece}"] + ([f"by_{leg.piece}"] if g.crowded((leg.piece, leg.forward)) else [])
     return tuple(out)
+
+
+def _against(g: Geometry, car: str, index: int, speed: Fraction, gap: Fraction) -> list:
+    """The cars that keep ``car``'s entry ``index`` into a stretch closed: every car ``h`` of the
+    other direction, while it is counted there (:func:`_counted_locations`). ``car`` cannot enter
+    before ``h`` has left, when ``h``'s clock reaches the position of its leaving passage, and e
+    after that when ``h`` leaves where ``car`` enters (that point's controller)."""
+    legs = g.network.routes[car]
+    st = g.in_stretch(legs[index])
+    own = g.direction(legs[index])
+    out = []
+    for other, locations, leave in counted_locations(g, st):
+        if other == car or g.direction(g.network.routes[other][leave - 1]) == own:
+            continue
+        rp = g.route_points[other]
+        then = gap if rp[leave] == g.route_points[car][index] else Fraction(0)
+        out.append((car_process(other), locations, (_passage_term(g, other, leave, then, speed),)))
+    return out
+
+
+def counted_locations(g: Geometry, st: Stretch) -> list[tuple[str, tuple[str, ...], int]]:
+    """Per car that drives ``st``: (car, the locations in which it is counted there, the passage
+    that leaves it). A car is counted from its entry (from time 0 when it is counted from the
+    start) until that passage: driving the stretch's pieces, standing before the next one, and
+    standing before the passage that leaves (``at_`` of the piece after, or ``arrived``)."""
+    out = []
+    for car, legs in g.network.routes.items():
+        inside = [i for i, leg in enumerate(legs) if g.in_stretch(leg) is st]
+        if not inside:
+            continue
+        first, leave = inside[0], inside[-1] + 1
+        lo = 0 if counted_from_start(st, car) else first
+        locations = []
+        for i in range(lo, leave):
+            if i > lo or lo == 0:
+                locations.append(f"at_{legs[i].piece}")
+            locations.append(f"on_{legs[i].piece}")
+            if g.crowded((legs[i].piece, legs[i].forward)):
+                locations.append(f"by_{legs[i].piece}")
+        locations.append(f"at_{legs[leave].piece}" if leave < len(legs) else "arrived")
+        out.append((car, tuple(locations), leave))
+    return out
 
 
 def _passage_term(g: Geometry, car: str, index: int, then: Fraction, speed: Fraction) -> BoundTerm:
@@ -270,14 +310,16 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
         ways = [("", target, ())]  # (tag, target, steps before the passage: (sync, channel ops))
         if here is not None and g.crowded(here):
             full = _full_test(stand_name(*here), g.capacity[here])
-            ways += [("t", f"by_{legs[index].piece}", ()),
-                     ("e", target, ((Sync(f"evict_{stand_name(*here)[2:]}", True), full),))]
+            ways.append(("t", f"by_{legs[index].piece}", ()))
+            if g.tight:
+                ways.append(("e", target, ((Sync(f"evict_{stand_name(*here)[2:]}", True), full),)))
         for source_tag, source, counted in sources:
             pops = _lane_ops(g, lanes, previous, name, push=False, counted=counted)
             for way_tag, goal, before in ways:
                 pushes = _lane_ops(g, lanes, here, name, push=True, counted=goal == target) if here else ()
                 chain = [*before, *((sync, ()) for sync in syncs)] or [(None, ())]
-                k0 = len(before) if syncs else 0  # the step that pops the lane behind and pushes this one
+                # the step that pops the lane behind and pushes this one: the last that may wait
+                k0 = len(before) + max(sum(map(waits, syncs)) - 1, 0) if syncs else 0
                 test = full if way_tag == "t" else ()
                 chain[k0] = (chain[k0][0], chain[k0][1] + test + pops + pushes)
                 tag = source_tag + way_tag
@@ -294,6 +336,7 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
         locations.append(Location(f"on_{leg.piece}", invariant=(Atom(x, "<=", end),)))
         if g.crowded(here):
             locations.append(Location(f"by_{leg.piece}", invariant=(Atom(x, "<=", end),)))
+        if g.crowded(here) and g.tight:
             edges.append(Edge(f"on_{leg.piece}", f"by_{leg.piece}", sync=Sync(f"evict_{stand_name(*here)[2:]}", False),
                               channel_ops=(ChannelOp(stand_name(*here), False, STANDING),)))
         passage(k, start, previous, here, f"on_{leg.piece}")
@@ -368,43 +411,24 @@ def _point(g: Geometry, point: str, gap: Fraction) -> Process:
     return Process(point_process(point), (y,), tuple(locations), tuple(edges))
 
 
-def _stretch(st, speed: Fraction, gap: Fraction) -> Process:
-    """Free / blocked / semi-free (appendix A, figure "intersection automaton") on a whole stretch.
-
-    ``blocked_d``: a car just entered in direction d, nobody may enter for ``gap`` (= e);
-    ``semifree_d``: one more car may enter in direction d; after length + e without entry the
-    stretch is empty and ``free`` again. ``held_d_k``: k cars that start inside it (direction d)
-    have not departed; the last one's departure counts as an entry that long ago (its distance
-    from the stretch's entry, or 0 when several started there).
-    """
-    y = f"{stretch_process(st.name)}.y"
-    length = st.length / speed
-    locations = [Location("free", initial=not st.starters, stopped=(y,))]
+def _stretch(g: Geometry, st: Stretch) -> Process:
+    """The counting stretch controller: ``free``, or ``<dir>_k`` while k cars of direction dir are
+    counted in the stretch (entered and not yet left, or counted from time 0: ``st.starters``).
+    An entry (``enter_<stretch>_<dir>``) needs ``free`` or ``<dir>_k``, so the direction is locked
+    while the count is not 0; a car leaving (``leave_<stretch>_<dir>``) counts down. No clock: who
+    passes the stretch's ends when is kept e apart by the controllers of its points
+    (docs/traffic.md, "Soundness")."""
+    drivers = {True: 0, False: 0}
+    for car, _, leave in counted_locations(g, st):
+        drivers[g.direction(g.network.routes[car][leave - 1]) == "fwd"] += 1
+    start = (DIRECTIONS[st.starters[0][2]], len(st.starters)) if st.starters else None
+    locations = [Location("free", initial=start is None)]
     edges = []
     for fwd in (True, False):
         d = DIRECTIONS[fwd]
-        enter = Sync(f"enter_{st.name}_{d}", False)
-        reset = (Reset(y, Fraction(0)),)
-        blocked, semi = f"blocked_{d}", f"semifree_{d}"
-        locations += [
-            Location(blocked, invariant=(Atom(y, "<=", gap),)),
-            Location(semi, invariant=(Atom(y, "<=", length + gap),)),
-        ]
-        edges += [
-            Edge("free", blocked, sync=enter, resets=reset),
-            Edge(blocked, semi, guard=(Atom(y, "==", gap),)),
-            Edge(semi, blocked, sync=enter, resets=reset),
-            Edge(semi, "free", guard=(Atom(y, "==", length + gap),), resets=reset),
-        ]
-    if st.starters:
-        d = DIRECTIONS[st.starters[0][2]]
-        n = len(st.starters)
-        v = st.starters[0][3] / speed if n == 1 else Fraction(0)
-        start = Sync(f"start_{st.name}", False)
-        for k in range(n, 0, -1):
-            locations.insert(0, Location(f"held_{d}_{k}", initial=k == n, stopped=(y,)))
-            if k > 1:
-                edges.append(Edge(f"held_{d}_{k}", f"held_{d}_{k - 1}", sync=start))
-        edges.append(Edge(f"held_{d}_1", f"blocked_{d}" if v < gap else f"semifree_{d}", sync=start,
-                          resets=(Reset(y, v),)))
-    return Process(stretch_process(st.name), (y,), tuple(locations), tuple(edges))
+        enter, leave = Sync(f"enter_{st.name}_{d}", False), Sync(f"leave_{st.name}_{d}", False)
+        for k in range(1, drivers[fwd] + 1):
+            here, below = f"{d}_{k}", "free" if k == 1 else f"{d}_{k - 1}"
+            locations.append(Location(here, initial=start == (d, k)))
+            edges += [Edge(below, here, sync=enter), Edge(here, below, sync=leave)]
+    return Process(stretch_process(st.name), (), tuple(locations), tuple(edges))

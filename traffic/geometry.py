@@ -6,8 +6,7 @@ realisation of a plan as motions (:mod:`traffic.realize`):
 
 * **points**: the nodes of the subdivided network (YAML nodes and the cut nodes of starts and
   goals). Two cars pass a point at least e apart in time when a *point controller* guards it:
-  every point used by two or more cars, unless every use is a crossing into or out of one
-  two-way stretch (whose controller already keeps those apart). A car *uses* a point when it
+  every point used by two or more cars (the ends of a two-way stretch included). A car *uses* a point when it
   starts, crosses or ends there, and when it starts or ends less than e before or after it on
   its path (it is then too close to it for anyone else to pass).
 * **holders**: a car standing at or less than e from a point at time 0 holds that point's
@@ -15,8 +14,9 @@ realisation of a plan as motions (:mod:`traffic.realize`):
   clock then set to the distance already covered). Of several holders, those past the point
   depart first; two before it can never pass (any move brings them closer than e through it).
 * **stretches**: maximal chains of sections driven in both directions, joined at nodes where
-  no other section is used (nobody can wait aside). One controller per stretch keeps the two
-  directions apart; nobody waits inside a stretch; a car starting inside one holds it.
+  no other section is used (nobody can wait aside). One counting controller per stretch keeps the
+  two directions apart (the cars inside it, all one way); inside it the pieces are lanes like any
+  other, where cars stand and queue; a car starting inside one is counted from time 0.
 * **standing places**: a car waiting to pass point w stands e, 2e, ... before w on the piece
   that ends at w, never less than e from a point another car uses and never on the piece's entry
   point (a car standing there has not left the point its plan says it passed: issue 23);
@@ -53,10 +53,9 @@ class Hold:
 class Stretch:
     name: str
     sections: tuple[str, ...]
-    length: Fraction
-    starters: tuple[tuple[str, int, bool, Fraction], ...] = ()
-    """Cars holding it from time 0: (car, passage that enters it, orientation, length - its route
-    in it: how far into the stretch it is when it enters)."""
+    starters: tuple[tuple[str, int, bool], ...] = ()
+    """Cars counted in it from time 0, all one way: (car, passage that enters it (0: it starts
+    inside), orientation)."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +81,9 @@ class Geometry:
     start_lane: dict[str, Lane] = field(default_factory=dict)
     """car -> the directed piece ending at its start (the car stands at its exit)."""
     tight: bool = False
-    """Whether lanes count only the cars that stand or will stand on them (:meth:`crowded`)."""
+    """Whether lanes count only the cars that stand or will stand on them (:meth:`crowded`): a car
+    entering a crowded lane whose stand count is full may then take the count of a counted car
+    still driving it (without ``tight``, inside a stretch, a car is counted exactly when there is room)."""
 
     def direction(self, leg: Leg) -> str:
         """``fwd`` or ``bwd``: how ``leg`` drives its stretch (from the stretch's first node or not)."""
@@ -98,7 +99,7 @@ class Geometry:
         if index == 0:
             return True
         prev = self.network.routes[car][index - 1]
-        return self.in_stretch(prev) is None and self.capacity.get((prev.piece, prev.forward), 0) >= 1
+        return self.capacity.get((prev.piece, prev.forward), 0) >= 1
 
     def fifo(self, lane: Lane) -> bool:
         """Whether the lane needs a queue: two or more cars drive it and may stand on it. (A car
@@ -107,9 +108,11 @@ class Geometry:
 
     def crowded(self, lane: Lane | None) -> bool:
         """Whether the lane needs a stand count besides its queue: more cars drive it than can
-        stand on it. Only the cars that stand or will stand on it are counted then; the others
-        drive it through without waiting before its exit (docs/traffic.md, "Soundness")."""
-        return self.tight and lane is not None and self.fifo(lane) and self.capacity[lane] < len(self.drivers(lane))
+        stand on it, with ``tight`` or inside a two-way stretch. Only the cars that stand or may
+        stand on it are counted then; the others drive it through without waiting before its
+        exit (docs/traffic.md, "Tight queues" and "Counting stretches")."""
+        return (lane is not None and (self.tight or self.network.piece(lane[0]).section in self.stretch_of)
+                and self.fifo(lane) and self.capacity[lane] < len(self.drivers(lane)))
 
     def drivers(self, lane: Lane) -> list[str]:
         return [c for c in self.lanes.get(lane, []) if self.start_lane.get(c) != lane]
@@ -183,10 +186,7 @@ def analyse(scenario: Scenario, network: Network, tight: bool = False) -> Geomet
                 f"cars {', '.join(h.car for h in before)} start less than the security distance {e} before"
                 f" point {name} and one of them ends before it (not supported)")
     stretch_of = _stretches(scenario, network, holds)
-    controlled = set()
-    for name, who in users.items():
-        if len(who) >= 2 and not _covered(network, stretch_of, route_points, name, who, holds, goal_near):
-            controlled.add(name)
+    controlled = {name for name, who in users.items() if len(who) >= 2}
     holds = {n: tuple(h) for n, h in holds.items() if n in controlled}
     geometry = Geometry(scenario, network, points, route_points, dict(users), controlled, holds, goal_near, stretch_of,
                         start_lane=start_lane, tight=tight)
@@ -202,24 +202,6 @@ def _entry(network: Network, leg: Leg) -> str:
 def _exit(network: Network, leg: Leg) -> str:
     piece = network.piece(leg.piece)
     return piece.end if leg.forward else piece.start
-
-
-def _covered(network, stretch_of, route_points, name, who, holds, goal_near) -> bool:
-    """Every use of ``name`` is a crossing into, out of or through one two-way stretch."""
-    if name in holds:
-        return False
-    seen = set()
-    for car in who:
-        rp = route_points[car]
-        if name not in rp[1:-1] or name in goal_near[car]:
-            return False
-        i = rp.index(name)
-        legs = network.routes[car]
-        around = {stretch_of.get(network.piece(legs[j].piece).section) for j in (i - 1, i)} - {None}
-        if not around:
-            return False
-        seen |= {s.name for s in around}
-    return len(seen) == 1
 
 
 def _stretches(scenario: Scenario, network: Network, holds) -> dict[str, Stretch]:
@@ -251,47 +233,40 @@ def _stretches(scenario: Scenario, network: Network, holds) -> dict[str, Stretch
     for members in groups.values():
         parts = [members]
         inside = [s for s in _starters(scenario, network, set(members), holds) if s[1] == 0]
-        if len({fwd for _, _, fwd, _ in inside}) > 1:  # cars inside both ways: keep the sections apart
+        if len({fwd for _, _, fwd in inside}) > 1:  # cars inside both ways: keep the sections apart
             parts = [[s] for s in members]
         for part in parts:
-            length = sum((scenario.section(s).length for s in part), Fraction(0))
-            mine = _holders(_starters(scenario, network, set(part), holds), length)
-            stretch = Stretch("_".join(part), tuple(part), length, mine)
+            stretch = Stretch("_".join(part), tuple(part), _holders(_starters(scenario, network, set(part), holds)))
             for s in part:
                 out[s] = stretch
     return out
 
 
-def _holders(starters: list, length: Fraction) -> tuple:
-    """The cars that hold a stretch, one direction only: those inside it at time 0 (all one way:
-    two ways are split apart, or rejected on one section), else those holding the point where they
-    enter it when they all go one way. The others enter it as anyone does: holding it for them
-    only saves the search dead ends (a car coming the other way could not leave it at their point)."""
+def _holders(starters: list) -> tuple:
+    """The cars counted in a stretch from time 0, one direction only: those inside it at time 0
+    (all one way: two ways are split apart, or rejected on one section), else those holding the
+    point where they enter it when they all go one way. The others enter it as anyone does:
+    counting them from time 0 only spares the search dead ends (a car coming the other way could
+    not leave the stretch at their point before they pass it)."""
     inside = [s for s in starters if s[1] == 0]
-    ways = {fwd for _, _, fwd, _ in (inside or starters)}
+    ways = {fwd for _, _, fwd in (inside or starters)}
     if len(ways) != 1:
         return ()
     (way,) = ways
-    return tuple((c, i, fwd, length - r) for c, i, fwd, r in starters if fwd == way)
+    return tuple(s for s in starters if s[2] == way)
 
 
 def _starters(scenario, network, sections: set[str], holds) -> list:
-    """(car, passage, direction, route length inside) of the cars that hold the stretch from time
-    0: those whose first leg is inside ``sections``, and those holding the point where they enter
-    it (nobody coming the other way could leave the stretch there before they pass). The
-    direction is the orientation along the stretch's chain (:func:`_orientation`)."""
+    """(car, passage, direction) of the cars that may be counted in the stretch from time 0: those
+    whose first leg is inside ``sections``, and those holding the point where they enter it (nobody
+    coming the other way could leave the stretch there before they pass). The direction is the
+    orientation along the stretch's chain (:func:`_orientation`)."""
     held = {(h.car, h.passage) for hs in holds.values() for h in hs}
     out = []
     for car, legs in network.routes.items():
         first = next((i for i, leg in enumerate(legs) if network.piece(leg.piece).section in sections), None)
-        if first is None or not (first == 0 or (car, first) in held):
-            continue
-        inside = Fraction(0)
-        for leg in legs[first:]:
-            if network.piece(leg.piece).section not in sections:
-                break
-            inside += leg.length
-        out.append((car, first, _orientation(scenario, network, legs[first], sections), inside))
+        if first is not None and (first == 0 or (car, first) in held):
+            out.append((car, first, _orientation(scenario, network, legs[first], sections)))
     return out
 
 
@@ -328,7 +303,7 @@ def _chain(scenario, sections: set[str]) -> list[tuple[str, bool]]:
 
 
 def _queues(scenario: Scenario, g: Geometry) -> None:
-    """Lanes (directed pieces outside stretches), their members and standing capacity."""
+    """Lanes (directed pieces), their members and standing capacity."""
     e = scenario.params.security_distance
     network = g.network
     for car, legs in network.routes.items():
@@ -338,9 +313,6 @@ def _queues(scenario: Scenario, g: Geometry) -> None:
         g.lanes.setdefault(lane, []).append(car)
     for lane in list(g.lanes):
         piece = network.piece(lane[0])
-        if scenario.section(piece.section).name in g.stretch_of:
-            g.capacity[lane] = 0
-            continue
         sec = scenario.section(piece.section)
         cut = [p for p in network.pieces if p.section == piece.section]
         ordered = cut if lane[1] else cut[::-1]

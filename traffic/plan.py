@@ -19,6 +19,7 @@ from swa.errors import Diagnostic
 from swa.model import Model
 from swa.semantics import Semantics
 from traffic.compile import car_process, compile_scenario, driven_piece
+from traffic.deadlock import Gridlock
 from traffic.geometry import analyse
 from traffic.network import Network, subdivide
 from traffic.realize import Motion, realize
@@ -88,7 +89,8 @@ def find_plan(
     model = compile_scenario(scenario, network, geometry)
     _check_engine_range(scenario, model)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
-                       progress=progress, clock=time.thread_time if cpu_time else time.perf_counter)
+                       progress=progress, clock=time.thread_time if cpu_time else time.perf_counter,
+                       bound=Gridlock(geometry, model))
     cars = plan_cars(network, result.trace) if result.time is not None else ()
     if cars:
         params = scenario.params

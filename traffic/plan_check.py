@@ -13,7 +13,8 @@ about to pass), and all motions together obey the three rules at every instant
 The abstraction's own promises, for every piece:
 
 * same direction: two entries at least e (the security distance, in time units) apart;
-* opposite directions: an entry at least length + e after every earlier entry the other way;
+* opposite directions: an entry at least e after every car that entered earlier the other way
+  has left the piece (departed from its exit node, or reached its goal);
 * no overtaking: cars leave a piece's exit node (enter their next piece, or finish) in the order
   they entered the piece; a car that starts behind a piece's exit (``behind``) leaves it first.
 
@@ -62,7 +63,7 @@ def check_plan(plan: dict[str, Any], security_time: Fraction,
     for sec, values in durations.items():
         if len(values) > 1:
             problems.append(f"{sec}: driving times differ between cars {sorted(values)}")
-    problems += _entries(visits, durations, security_time)
+    problems += _entries(visits, security_time)
     first_enter = {str(c["id"]): Fraction(c["events"][0]["enter"]) for c in plan["cars"]}
     problems += _order(visits, {car: tuple(v) for car, v in (behind or {}).items()}, first_enter)
     if scenario is not None:
@@ -137,7 +138,7 @@ def _last_time(motion, position: Fraction) -> Fraction | None:
     return None
 
 
-def _entries(visits, durations, e: Fraction) -> list[str]:
+def _entries(visits, e: Fraction) -> list[str]:
     problems = []
     for (sec, direction), cars in visits.items():
         entries = sorted(cars)
@@ -145,12 +146,11 @@ def _entries(visits, durations, e: Fraction) -> list[str]:
             if t2 - t1 < e:
                 problems.append(f"{sec} {direction}: car {b} enters {t2 - t1} after car {a} (expected >= {e})")
         other = "bwd" if direction == "fwd" else "fwd"
-        length = min(durations[sec])
-        for t1, _, a in entries:
+        for t1, d1, a in entries:
             for t2, _, b in visits.get((sec, other), ()):
-                if t1 <= t2 < t1 + length + e:
-                    problems.append(f"{sec}: car {b} enters {other} {t2 - t1} after car {a} entered {direction}"
-                                    f" (expected >= length + e = {length + e})")
+                if t1 <= t2 < d1 + e:
+                    problems.append(f"{sec}: car {b} enters {other} at {t2}, {d1 + e - t2} too early after car {a}"
+                                    f" entered {direction} at {t1} (expected >= e after it left, at {d1})")
     return problems
 
 

@@ -1,0 +1,171 @@
+"""Gridlock: states of the compiled model from which no car of a group can ever move again (issue 23,
+"Bigger networks"; docs/traffic.md, "Gridlock").
+
+A car is *bound for* its next passage (:mod:`traffic.compile`) while it drives the piece before it
+(``on_<piece>``, ``by_<piece>``: it cannot stop or turn, it reaches the piece's end) and while it
+stands before it (in ``at_<piece>``, or in ``arrived`` before its goal), until it makes that
+passage. The passage may have to wait for:
+
+* (a) its turn on the lane behind: it pops the lane's queue, so the car at the queue's head goes first;
+* (b) room on the lane ahead: it pushes onto the lane's queue, which may be full;
+* (c) the stretch ahead: ``enter_`` is refused while cars of the other direction are counted in it;
+* (d) the point: ``pass_`` is refused while the point is held by a car that has not made the passage
+  that releases it.
+
+Each of these is lifted only by a passage of another car ``h``: (a) ``h``, the head, pops it (only
+the head of a queue can be popped, and only by its own car); (b) the head ``h`` pops it; (c) every
+car counted there leaves it (``leave_``; a car bound for a passage after its entry, or counted from
+time 0, and not after its leaving passage, is counted, and the controller counts exactly those,
+:func:`traffic.compile._stretch`);
+(d) the holder ``h`` releases it (each holder once, at its own passage; the controller is held until
+all have). Each condition, once it holds, holds until ``h`` makes such a passage, whatever the
+others do in between (queues only grow at their tails, a count only grows while ``h`` is in it, a
+held point stays held). Call ``h`` a *blocker* of the car.
+
+**Gridlock.** Let S be the largest set of cars bound for a passage in which every car has a condition
+whose blocker is in S (a greatest fixpoint: start from every such car, drop those with none). If S is
+not empty, no car of S ever makes its passage, so the goal (every car done) is unreachable: the
+state's remaining time is infinite, an admissible bound (:class:`Gridlock`, given to the search as
+``swa.check(..., bound=)``), and the search drops it at once instead of exploring every way the
+other cars can still move. **Proof.** Every passage makes its handshakes that may wait, and the
+queue operations, before the handshakes that free something (:func:`traffic.compile._passage_syncs`):
+each car ``c`` of S needs its condition at some step ``need(c)`` of its passage, and each car frees
+what it frees at steps ``free(c) >= need(c)``. Suppose every car of S makes its passage, and let
+``b(c)`` be a blocker of ``c`` in S. ``c``'s condition can hold at ``need(c)`` only if ``b(c)`` has
+freed it at an earlier step (a step that needs or frees one of these is a handshake of the car with a
+controller or carries its own queue operations, never the other car's step; the eviction of tight
+lanes, the one handshake between two cars, frees none of them): ``need(c) > free(b(c)) >=
+need(b(c)) > ...``, an infinite descent in the steps of one run. So some car of S never makes its
+passage. The test looks at locations and queues only, so it holds for every valuation of the clocks.
+"""
+
+from __future__ import annotations
+
+from swa.bounds import INF
+from swa.model import Model
+from swa.semantics import State
+from traffic.compile import car_process, counted_from_start, point_process, queue_name, stretch_process
+from traffic.geometry import Geometry
+
+
+class Gridlock:
+    """The gridlock test as a bound: ``INF`` for a state with a gridlock (module docstring), else 0.
+
+    Built from the geometry and the compiled model; states are those of :class:`swa.semantics.Semantics`
+    (location, valuation and channel indices in the model's order)."""
+
+    def __init__(self, g: Geometry, model: Model) -> None:
+        procs = {p.name: i for i, p in enumerate(model.processes)}
+        loc = {p.name: {location.name: k for k, location in enumerate(p.locations)} for p in model.processes}
+        chans = {ch.name: i for i, ch in enumerate(model.channels)}
+        self.car_of = [{k: procs[s] for k, s in enumerate(ch.symbols) if s in procs} for ch in model.channels]
+        """channel -> symbol -> the car process it names (a queue holds car names)."""
+        self.bound_for: dict[int, dict[int, int]] = {}
+        """car process -> location -> the passage the car is bound for there."""
+        self.queues: dict[tuple[int, int], tuple[tuple[int, int | None, int | None], ...]] = {}
+        """(car, passage) -> (channel, its own symbol there (it pops: must be the head), capacity (it
+        pushes: must not be full)), for the passage it is bound for."""
+        self.ahead: dict[int, tuple[tuple[int, tuple[int, str]], ...]] = {}
+        """car -> (passage, closed controller) for every passage of its route: a stretch
+        ``(process, direction counted against it)`` or a held point ``(process, "held")``."""
+        self.stretches: list[tuple[int, dict[int, str], dict[str, list[tuple[int, int, int]]]]] = []
+        """(process, location -> the direction counted there, direction -> (car, after which passage
+        it is counted (-1: from time 0), its leaving passage))."""
+        self.points: list[tuple[int, set[int], tuple[tuple[int, int], ...]]] = []
+        """(process, its held locations, its holders (car, the passage that releases it))."""
+        for st in {st.name: st for st in g.stretch_of.values()}.values():
+            members: dict[str, list[tuple[int, int, int]]] = {"fwd": [], "bwd": []}
+            for car, legs in g.network.routes.items():
+                legs_in = [i for i, leg in enumerate(legs) if g.in_stretch(leg) is st]
+                if legs_in:
+                    after = -1 if counted_from_start(st, car) else legs_in[0]
+                    members[g.direction(legs[legs_in[0]])].append((procs[car_process(car)], after, legs_in[-1] + 1))
+            name = stretch_process(st.name)
+            ways = {k: n.partition("_")[0] for n, k in loc[name].items() if n != "free"}
+            self.stretches.append((procs[name], ways, members))
+        for point, holds in g.holds.items():
+            if point in g.controlled and holds:
+                name = point_process(point)
+                held = {k for n, k in loc[name].items() if n.startswith("held_")}
+                self.points.append((procs[name], held, tuple((procs[car_process(h.car)], h.passage) for h in holds)))
+        for car, legs in g.network.routes.items():
+            name = car_process(car)
+            p = procs[name]
+            where = self.bound_for[p] = {}
+            ahead = []
+            for i in range(len(legs) + 1):
+                stand = f"at_{legs[i].piece}" if i < len(legs) else "arrived"
+                names = [stand] + ([f"on_{legs[i - 1].piece}", f"by_{legs[i - 1].piece}"] if i > 0 else [])
+                where.update((loc[name][n], i) for n in names if n in loc[name])
+                lanes = []
+                if i > 0 and (q := queue_name(legs[i - 1].piece, legs[i - 1].forward)) in chans:
+                    lanes.append((chans[q], model.channels[chans[q]].symbols.index(name), None))
+                if i < len(legs) and (q := queue_name(legs[i].piece, legs[i].forward)) in chans:
+                    lanes.append((chans[q], None, model.channels[chans[q]].capacity))
+                self.queues[p, i] = tuple(lanes)
+                ahead += [(i, closed) for closed in _closed(g, car, i, procs)]
+            self.ahead[p] = tuple(ahead)
+
+    def __call__(self, state: State) -> float:
+        locs, _, chans = state
+        pending = {}
+        for p, where in self.bound_for.items():
+            i = where.get(locs[p])
+            if i is not None:
+                pending[p] = i
+        if len(pending) < 2:
+            return 0
+        closed: dict[tuple[int, str], list[tuple[int, int]]] = {}
+        """closed controller -> its blockers (car, the passage that frees it)."""
+        for proc, ways, members in self.stretches:
+            way = ways.get(locs[proc])
+            if way is not None:
+                closed[proc, way] = [(h, leave) for h, after, leave in members[way]
+                                     if h in pending and after < pending[h] <= leave]
+        for proc, held, holders in self.points:
+            if locs[proc] in held:
+                closed[proc, "held"] = [(h, passage) for h, passage in holders
+                                        if h in pending and pending[h] <= passage]
+        options: dict[int, list[tuple[int, list[tuple[int, int]]]]] = {}
+        """car -> (a passage it may wait at forever, its blockers there), earliest first."""
+        for p, i in pending.items():
+            mine = []
+            for channel, symbol, capacity in self.queues[p, i]:
+                q = chans[channel]
+                if q and (q[0] != symbol if capacity is None else len(q) >= capacity):
+                    h = self.car_of[channel][q[0]]
+                    if h in pending:
+                        mine.append((i, [(h, pending[h])]))
+            for j, key in self.ahead[p]:
+                if j >= i and closed.get(key):
+                    mine.append((j, closed[key]))
+            if mine:
+                options[p] = sorted(mine, key=lambda o: o[0])
+        stuck = {p: pending[p] for p in options}
+        """car -> the passage it waits at forever (the earliest one that the cars still stuck block)."""
+        changed = True
+        while changed and stuck:
+            changed = False
+            for p in list(stuck):
+                at = next((j for j, blockers in options[p]
+                           if any(h in stuck and free >= stuck[h] for h, free in blockers)), None)
+                if at is None:
+                    del stuck[p]
+                    changed = True
+                elif at != stuck[p]:
+                    stuck[p] = at
+                    changed = True
+        return INF if stuck else 0
+
+
+def _closed(g: Geometry, car: str, i: int, procs: dict[str, int]):
+    """The controllers that may keep ``car``'s passage ``i`` closed for a long time: the stretch it
+    enters there (closed while the other direction is counted in it) and the held points it passes."""
+    legs = g.network.routes[car]
+    st = g.in_stretch(legs[i]) if i < len(legs) else None
+    if st is not None and i > 0 and g.in_stretch(legs[i - 1]) is not st and not counted_from_start(st, car):
+        yield (procs[stretch_process(st.name)], "bwd" if g.direction(legs[i]) == "fwd" else "fwd")
+    for point in [g.route_points[car][i]] + (list(g.goal_near[car]) if i == len(legs) else []):
+        holds = g.holds.get(point, ())
+        if point in g.controlled and holds and not any(h.car == car and h.passage == i for h in holds):
+            yield (procs[point_process(point)], "held")
