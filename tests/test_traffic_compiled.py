@@ -58,17 +58,21 @@ def _unpinned(process):
     return replace(process, edges=edges)
 
 
+TWO_STEPS = "tests/data/two_step_passage.yaml"
+"""A scenario with a passage of two steps (its file says why)."""
+
+
 def test_a_model_that_fails_the_iswa_check_is_refused_in_memory():
-    model = compile_scenario(load("models/traffic/no_passing.yaml"))
+    model = compile_scenario(load(TWO_STEPS))
     broken = replace(model, processes=tuple(_unpinned(p) if p.name.startswith("car") else p for p in model.processes))
-    with pytest.raises(CompileError, match="ISWA condition violated on edge go1_2 -> on_m_q of process carX"):
+    with pytest.raises(CompileError, match="ISWA condition violated on edge go0_1 -> on_b_c_2 of process carX"):
         checked(broken)
 
 
 def test_plan_exits_70_when_the_compiler_builds_a_bad_model(capsys, monkeypatch):
     car = traffic.compile._car
     monkeypatch.setattr(traffic.compile, "_car", lambda *args: _unpinned(car(*args)))
-    assert main(["plan", "models/traffic/no_passing.yaml", "--no-progress"]) == 70
+    assert main(["plan", TWO_STEPS, "--no-progress"]) == 70
     err = capsys.readouterr().err
     assert "internal error: the compiled model fails swa's checks" in err and "ISWA condition violated" in err
     assert "Traceback" not in err

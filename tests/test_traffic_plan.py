@@ -82,8 +82,8 @@ def test_paper_compiles_to_24_sections_and_3_intersections():
                  if len({scenario.car(c).path for cars in network.users(p.name).values() for c in cars}) >= 2}
     assert two_paths == {"n1_n3", "n4_n6", "n5_n8"}
     controllers = {p.name: p for p in model.processes if not p.name.startswith(("car", "init"))}
-    assert {"free", "fwd_1", "bwd_1"} <= {loc.name for loc in controllers["st_n4_n6"].locations}  # counting
-    assert {name for name in controllers if name.startswith("st_")} == {"st_n4_n6"}  # the one two-way section
+    counts = {(c.name, c.capacity) for c in model.channels if c.name.startswith(("in_", "out_"))}
+    assert counts == {("in_n4_n6_fwd", 3), ("in_n4_n6_bwd", 3)}  # the one two-way section, counted each way
     assert {"pt_n1", "pt_n3", "pt_n5", "pt_n8"} <= set(controllers)  # merges and diverges
     assert len(model.processes) == 9 + len(controllers)
     assert "remaining >= max(" in text

@@ -9,9 +9,10 @@ sound at every instant for cars driven at nominal speed with instantaneous stops
 * one process ``pt_<point>`` per point (node of the subdivided network) used by two or more cars
   (:mod:`traffic.geometry`): ``free`` / ``blocked`` (``y <= e``), and ``held`` while a car that
   starts at or near it has not passed it: two passages are at least e apart in time;
-* one process ``st_<stretch>`` per two-way stretch, clock ``y``: ``free`` / ``blocked_<dir>`` /
-  ``semifree_<dir>`` (appendix A's intersection automaton on the whole stretch, length + e after
-  the last entry), ``held_<dir>`` while cars that start inside it have not departed;
+* per two-way stretch, the counting stretch controller as channels (:func:`_count_channels`,
+  :func:`_stretch_ops`): per direction the cars that entered it and have not left it (and those
+  counted from time 0 that have left); a car enters only while no car of the other direction is
+  counted, and waits and queues inside it like on any lane;
 * one FIFO channel ``q_<piece>_<dir>`` per lane where cars may stand: a car pushes itself when it
   enters the piece and pops itself when it leaves its exit, so its capacity bounds the cars on
   the piece and they leave in the order they entered (a car standing at a lane's exit at time 0
@@ -120,19 +121,19 @@ def compile_scenario(scenario: Scenario, network: Network | None = None,
     cars = tuple(_car(g, car_id, lanes, speed) for car_id in network.routes)
     points = tuple(_point(g, name, gap) for name in sorted(g.controlled))
     stretches = {st.name: st for st in g.stretch_of.values()}
-    controllers = tuple(_stretch(g, st) for _, st in sorted(stretches.items()))
     channels = tuple(
         channel for lane, members in lanes.items()
         for channel in (Channel(queue_name(*lane), _queue_size(g, lane, members),
                                 tuple(car_process(c) for c in members)),
                         *((Channel(stand_name(*lane), g.capacity[lane], (STANDING,)),) if g.crowded(lane) else ()))
-    )
-    events = sorted({e.sync.label for p in (*cars, *points, *controllers) for e in p.edges if e.sync})
+    ) + tuple(Channel(name, size, (symbol,)) for _, st in sorted(stretches.items())
+              for name, size, symbol in _count_channels(g, st))
+    events = sorted({e.sync.label for p in (*cars, *points) for e in p.edges if e.sync})
     return checked(Model(
         name=scenario.name,
         events=tuple(events),
         channels=channels,
-        processes=(*cars, *points, *controllers),
+        processes=(*cars, *points),
         goal=tuple(GoalAtom(car_process(c), "done") for c in network.routes),
         remaining=(
             Remaining(tuple(BoundTerm(_total(ls) / speed, f"{car_process(c)}.x") for c, ls in network.routes.items())),
@@ -145,8 +146,18 @@ def point_process(point: str) -> str:
     return f"pt_{point}"
 
 
-def stretch_process(stretch: str) -> str:
-    return f"st_{stretch}"
+INSIDE, GONE = "inside", "gone"
+"""The symbols of a stretch's counts (:func:`_count_channels`)."""
+
+
+def inside_name(stretch: str, direction: str) -> str:
+    """The channel counting the cars of ``direction`` that entered ``stretch`` and have not left it."""
+    return f"in_{stretch}_{direction}"
+
+
+def gone_name(stretch: str, direction: str) -> str:
+    """The channel counting the cars counted in ``stretch`` from time 0 that have left it."""
+    return f"out_{stretch}_{direction}"
 
 
 def _passage_syncs(g: Geometry, car: str, index: int) -> list[Sync]:
@@ -166,18 +177,54 @@ def _passage_syncs(g: Geometry, car: str, index: int) -> list[Sync]:
     checks = [Sync(f"pass_{name}", True) for name in here if name in g.controlled and not mine(name)]
     frees = [Sync(f"release_{name}_{car}", True) for name in here if name in g.controlled and mine(name)]
     frees += [Sync(f"release_{name}_{car}", True) for name in sorted(g.holds) if mine(name) and name not in here]
-    st = g.in_stretch(legs[index - 1]) if index > 0 else None
-    if st is not None and (index == len(legs) or g.in_stretch(legs[index]) is not st):
-        frees.append(Sync(f"leave_{st.name}_{g.direction(legs[index - 1])}", True))
-    st = g.in_stretch(legs[index]) if index < len(legs) else None
-    if st is not None and index > 0 and g.in_stretch(legs[index - 1]) is not st and not counted_from_start(st, car):
-        checks.append(Sync(f"enter_{st.name}_{g.direction(legs[index])}", True))
     return checks + frees
 
 
 def waits(sync: Sync) -> bool:
-    """Whether a passage's handshake may have to wait (``pass_``, ``enter_``; :func:`_passage_syncs`)."""
-    return sync.label.startswith(("pass_", "enter_"))
+    """Whether a passage's handshake may have to wait (``pass_``; :func:`_passage_syncs`)."""
+    return sync.label.startswith("pass_")
+
+
+def _count_channels(g: Geometry, st: Stretch) -> list[tuple[str, int, str]]:
+    """The counting stretch controller as channels (name, capacity, symbol), per direction d:
+    ``in_<stretch>_<d>`` holds one symbol per car of d that entered it and has not left it, and
+    ``out_<stretch>_<d>`` one per car counted in it from time 0 (``st.starters``) that has left
+    it; the cars of d counted there are ``|in| + starters - |out|`` (channels start empty)."""
+    drivers = {"fwd": 0, "bwd": 0}
+    for car, _, leave in counted_locations(g, st):
+        if not counted_from_start(st, car):
+            drivers[g.direction(g.network.routes[car][leave - 1])] += 1
+    out = [(inside_name(st.name, d), n, INSIDE) for d, n in drivers.items() if n]
+    if st.starters:
+        out.append((gone_name(st.name, DIRECTIONS[st.starters[0][2]]), len(st.starters), GONE))
+    return out
+
+
+def _stretch_ops(g: Geometry, car: str, index: int) -> tuple[ChannelOp, ...]:
+    """The counting stretch controller's part of passage ``index``: leaving a stretch counts the car
+    out (pop ``in_``, or push ``out_`` for a car counted from time 0); entering one (unless counted
+    from time 0) is refused while any car of the other direction is counted in it (``in_`` of that
+    direction empty, ``out_`` full) and counts it in (push ``in_``). No clock: who passes the
+    stretch's ends when is kept e apart by the controllers of its points (docs/traffic.md,
+    "Soundness")."""
+    legs = g.network.routes[car]
+    ops: list[ChannelOp] = []
+    st = g.in_stretch(legs[index - 1]) if index > 0 else None
+    if st is not None and (index == len(legs) or g.in_stretch(legs[index]) is not st):
+        d = g.direction(legs[index - 1])
+        ops.append(ChannelOp(gone_name(st.name, d), True, GONE) if counted_from_start(st, car)
+                   else ChannelOp(inside_name(st.name, d), False, INSIDE))
+    st = g.in_stretch(legs[index]) if index < len(legs) else None
+    if st is not None and index > 0 and g.in_stretch(legs[index - 1]) is not st and not counted_from_start(st, car):
+        d = g.direction(legs[index])
+        other = "bwd" if d == "fwd" else "fwd"
+        sizes = {name: size for name, size, _ in _count_channels(g, st)}
+        if inside_name(st.name, other) in sizes:
+            ops += _empty_test(inside_name(st.name, other), sizes[inside_name(st.name, other)], INSIDE)
+        if gone_name(st.name, other) in sizes:
+            ops += _full_test(gone_name(st.name, other), sizes[gone_name(st.name, other)], GONE)
+        ops.append(ChannelOp(inside_name(st.name, d), True, INSIDE))
+    return tuple(ops)
 
 
 def counted_from_start(st: Stretch, car: str) -> bool:
@@ -190,13 +237,11 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
 
     While car ``c`` has not yet made passage ``i`` (it is in a location before ``on_p``) and a
     controller that this passage handshakes with cannot take it before its clock ``y`` reaches W
-    (a point controller in ``blocked``: W = e; a stretch controller in ``blocked_d`` /
-    ``semifree_d`` of the other direction: W = length + e, the way back to ``free``, which more
-    entries only delay; in ``blocked`` of the car's own direction: W = e), ``c`` cannot make the
+    (a point controller in ``blocked``: W = e), ``c`` cannot make the
     passage before ``W - y`` from now, nor before ``x`` reaches the passage's position (clocks run
     at rate <= 1), and it still drives the rest of its route at nominal speed after it, so
-    ``max(entry - x, W - y) + (total - entry)`` is admissible in such states. For a stretch
-    (:func:`_against`) the condition is a car of the other direction counted in it instead.
+    ``max(entry - x, W - y) + (total - entry)`` is admissible in such states. For the entry into a
+    stretch (:func:`_against`) the condition is a car of the other direction counted in it instead.
     """
     out = []
     for car_id, legs in g.network.routes.items():
@@ -215,8 +260,9 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
                     if holds:  # not before the holders' passages, then e - reset more
                         closed.append((proc, _held_states(holds), tuple(
                             _passage_term(g, h.car, h.passage, gap - h.reset, speed) for h in holds)))
-                elif kind == "enter":
-                    closed += _against(g, car_id, i, speed, gap)
+            st = g.in_stretch(leg)
+            if st is not None and i > 0 and g.in_stretch(legs[i - 1]) is not st and not counted_from_start(st, car_id):
+                closed += _against(g, car_id, i, speed, gap)
             for proc, states, terms in closed:
                 out.append(Remaining(
                     (BoundTerm(entry, f"{name}.x"), *terms),
@@ -229,7 +275,7 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
 
 def _against(g: Geometry, car: str, index: int, speed: Fraction, gap: Fraction) -> list:
     """The cars that keep ``car``'s entry ``index`` into a stretch closed: every car ``h`` of the
-    other direction, while it is counted there (:func:`_counted_locations`). ``car`` cannot enter
+    other direction, while it is counted there (:func:`counted_locations`). ``car`` cannot enter
     before ``h`` has left, when ``h``'s clock reaches the position of its leaving passage, and e
     after that when ``h`` leaves where ``car`` enters (that point's controller)."""
     legs = g.network.routes[car]
@@ -321,7 +367,7 @@ def _car(g: Geometry, car_id: str, lanes, speed: Fraction) -> Process:
                 # the step that pops the lane behind and pushes this one: the last that may wait
                 k0 = len(before) + max(sum(map(waits, syncs)) - 1, 0) if syncs else 0
                 test = full if way_tag == "t" else ()
-                chain[k0] = (chain[k0][0], chain[k0][1] + test + pops + pushes)
+                chain[k0] = (chain[k0][0], chain[k0][1] + test + pops + pushes + _stretch_ops(g, car_id, index))
                 tag = source_tag + way_tag
                 steps = [source] + [f"go{index}{tag}_{k}" for k in range(1, len(chain))] + [goal]
                 locations.extend(Location(step, urgent=True, stopped=(x,)) for step in steps[1:-1])
@@ -368,10 +414,16 @@ def _lane_ops(g: Geometry, lanes, lane, car: str, push: bool, counted: bool) -> 
     return (ChannelOp(queue_name(*lane), push, car), *count)
 
 
-def _full_test(channel: str, capacity: int) -> tuple[ChannelOp, ...]:
-    """Channel operations enabled only while the stand count ``channel`` is full (and leaving it so)."""
-    return (*(ChannelOp(channel, False, STANDING) for _ in range(capacity)),
-            *(ChannelOp(channel, True, STANDING) for _ in range(capacity)))
+def _full_test(channel: str, capacity: int, symbol: str = STANDING) -> tuple[ChannelOp, ...]:
+    """Channel operations enabled only while the count ``channel`` is full (and leaving it so)."""
+    return (*(ChannelOp(channel, False, symbol) for _ in range(capacity)),
+            *(ChannelOp(channel, True, symbol) for _ in range(capacity)))
+
+
+def _empty_test(channel: str, capacity: int, symbol: str) -> tuple[ChannelOp, ...]:
+    """Channel operations enabled only while the count ``channel`` is empty (and leaving it so)."""
+    return (*(ChannelOp(channel, True, symbol) for _ in range(capacity)),
+            *(ChannelOp(channel, False, symbol) for _ in range(capacity)))
 
 
 def _held_states(holds) -> tuple[str, ...]:
@@ -409,26 +461,3 @@ def _point(g: Geometry, point: str, gap: Fraction) -> Process:
         edges.append(Edge("held_1", "blocked", guard=(Atom(y, ">=", gap),) if past else (),
                           sync=Sync(f"release_{point}_{h.car}", False), resets=(Reset(y, Fraction(0)),)))
     return Process(point_process(point), (y,), tuple(locations), tuple(edges))
-
-
-def _stretch(g: Geometry, st: Stretch) -> Process:
-    """The counting stretch controller: ``free``, or ``<dir>_k`` while k cars of direction dir are
-    counted in the stretch (entered and not yet left, or counted from time 0: ``st.starters``).
-    An entry (``enter_<stretch>_<dir>``) needs ``free`` or ``<dir>_k``, so the direction is locked
-    while the count is not 0; a car leaving (``leave_<stretch>_<dir>``) counts down. No clock: who
-    passes the stretch's ends when is kept e apart by the controllers of its points
-    (docs/traffic.md, "Soundness")."""
-    drivers = {True: 0, False: 0}
-    for car, _, leave in counted_locations(g, st):
-        drivers[g.direction(g.network.routes[car][leave - 1]) == "fwd"] += 1
-    start = (DIRECTIONS[st.starters[0][2]], len(st.starters)) if st.starters else None
-    locations = [Location("free", initial=start is None)]
-    edges = []
-    for fwd in (True, False):
-        d = DIRECTIONS[fwd]
-        enter, leave = Sync(f"enter_{st.name}_{d}", False), Sync(f"leave_{st.name}_{d}", False)
-        for k in range(1, drivers[fwd] + 1):
-            here, below = f"{d}_{k}", "free" if k == 1 else f"{d}_{k - 1}"
-            locations.append(Location(here, initial=start == (d, k)))
-            edges += [Edge(below, here, sync=enter), Edge(here, below, sync=leave)]
-    return Process(stretch_process(st.name), (), tuple(locations), tuple(edges))

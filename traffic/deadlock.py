@@ -8,27 +8,28 @@ passage. The passage may have to wait for:
 
 * (a) its turn on the lane behind: it pops the lane's queue, so the car at the queue's head goes first;
 * (b) room on the lane ahead: it pushes onto the lane's queue, which may be full;
-* (c) the stretch ahead: ``enter_`` is refused while cars of the other direction are counted in it;
+* (c) the stretch ahead: it is refused while cars of the other direction are counted in it;
 * (d) the point: ``pass_`` is refused while the point is held by a car that has not made the passage
   that releases it.
 
 Each of these is lifted only by a passage of another car ``h``: (a) ``h``, the head, pops it (only
 the head of a queue can be popped, and only by its own car); (b) the head ``h`` pops it; (c) every
-car counted there leaves it (``leave_``; a car bound for a passage after its entry, or counted from
-time 0, and not after its leaving passage, is counted, and the controller counts exactly those,
-:func:`traffic.compile._stretch`);
+car counted there leaves it (a car bound for a passage after its entry, or counted from time 0,
+and not after its leaving passage, is counted, and the count channels count exactly those,
+:func:`traffic.compile._stretch_ops`);
 (d) the holder ``h`` releases it (each holder once, at its own passage; the controller is held until
 all have). Each condition, once it holds, holds until ``h`` makes such a passage, whatever the
-others do in between (queues only grow at their tails, a count only grows while ``h`` is in it, a
-held point stays held). Call ``h`` a *blocker* of the car.
+others do in between (queues only grow at their tails, a count stays above 0 while ``h`` is in it,
+a held point stays held). Call ``h`` a *blocker* of the car.
 
 **Gridlock.** Let S be the largest set of cars bound for a passage in which every car has a condition
 whose blocker is in S (a greatest fixpoint: start from every such car, drop those with none). If S is
 not empty, no car of S ever makes its passage, so the goal (every car done) is unreachable: the
 state's remaining time is infinite, an admissible bound (:class:`Gridlock`, given to the search as
 ``swa.check(..., bound=)``), and the search drops it at once instead of exploring every way the
-other cars can still move. **Proof.** Every passage makes its handshakes that may wait, and the
-queue operations, before the handshakes that free something (:func:`traffic.compile._passage_syncs`):
+other cars can still move. **Proof.** Every passage makes its handshakes that may wait (``pass_``),
+then all its channel operations at the last of them (queues, stand and stretch counts), then the
+handshakes that free something (``release_``; :func:`traffic.compile._passage_syncs`):
 each car ``c`` of S needs its condition at some step ``need(c)`` of its passage, and each car frees
 what it frees at steps ``free(c) >= need(c)``. Suppose every car of S makes its passage, and let
 ``b(c)`` be a blocker of ``c`` in S. ``c``'s condition can hold at ``need(c)`` only if ``b(c)`` has
@@ -44,7 +45,7 @@ from __future__ import annotations
 from swa.bounds import INF
 from swa.model import Model
 from swa.semantics import State
-from traffic.compile import car_process, counted_from_start, point_process, queue_name, stretch_process
+from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
 from traffic.geometry import Geometry
 
 
@@ -65,12 +66,14 @@ class Gridlock:
         self.queues: dict[tuple[int, int], tuple[tuple[int, int | None, int | None], ...]] = {}
         """(car, passage) -> (channel, its own symbol there (it pops: must be the head), capacity (it
         pushes: must not be full)), for the passage it is bound for."""
-        self.ahead: dict[int, tuple[tuple[int, tuple[int, str]], ...]] = {}
-        """car -> (passage, closed controller) for every passage of its route: a stretch
-        ``(process, direction counted against it)`` or a held point ``(process, "held")``."""
-        self.stretches: list[tuple[int, dict[int, str], dict[str, list[tuple[int, int, int]]]]] = []
-        """(process, location -> the direction counted there, direction -> (car, after which passage
-        it is counted (-1: from time 0), its leaving passage))."""
+        self.ahead: dict[int, tuple[tuple[int, tuple], ...]] = {}
+        """car -> (passage, controller that may be closed) for every passage of its route: a stretch
+        ``(stretch, the direction counted against it)`` or a point ``(its process, "held")``."""
+        self.stretches: list[tuple[str, tuple[tuple[str, int | None, int | None, int], ...],
+                                   dict[str, list[tuple[int, int, int]]]]] = []
+        """(stretch, per direction (direction, its ``in_`` channel, its ``out_`` channel, the cars
+        counted from time 0), direction -> (car, after which passage it is counted (-1: from time
+        0), its leaving passage))."""
         self.points: list[tuple[int, set[int], tuple[tuple[int, int], ...]]] = []
         """(process, its held locations, its holders (car, the passage that releases it))."""
         for st in {st.name: st for st in g.stretch_of.values()}.values():
@@ -80,9 +83,10 @@ class Gridlock:
                 if legs_in:
                     after = -1 if counted_from_start(st, car) else legs_in[0]
                     members[g.direction(legs[legs_in[0]])].append((procs[car_process(car)], after, legs_in[-1] + 1))
-            name = stretch_process(st.name)
-            ways = {k: n.partition("_")[0] for n, k in loc[name].items() if n != "free"}
-            self.stretches.append((procs[name], ways, members))
+            starters = {d: sum(a == -1 for _, a, _ in m) for d, m in members.items()}
+            counts = tuple((d, chans.get(inside_name(st.name, d)), chans.get(gone_name(st.name, d)), starters[d])
+                           for d in ("fwd", "bwd"))
+            self.stretches.append((st.name, counts, members))
         for point, holds in g.holds.items():
             if point in g.controlled and holds:
                 name = point_process(point)
@@ -115,13 +119,14 @@ class Gridlock:
                 pending[p] = i
         if len(pending) < 2:
             return 0
-        closed: dict[tuple[int, str], list[tuple[int, int]]] = {}
-        """closed controller -> its blockers (car, the passage that frees it)."""
-        for proc, ways, members in self.stretches:
-            way = ways.get(locs[proc])
-            if way is not None:
-                closed[proc, way] = [(h, leave) for h, after, leave in members[way]
-                                     if h in pending and after < pending[h] <= leave]
+        closed: dict[tuple, list[tuple[int, int]]] = {}
+        """closed controller (a stretch with a direction counted in it, a held point) -> its
+        blockers (car, the passage that frees it)."""
+        for stretch, counts, members in self.stretches:
+            for way, inside, gone, starters in counts:
+                if (inside is not None and chans[inside]) or (gone is not None and len(chans[gone]) < starters):
+                    closed[stretch, way] = [(h, leave) for h, after, leave in members[way]
+                                            if h in pending and after < pending[h] <= leave]
         for proc, held, holders in self.points:
             if locs[proc] in held:
                 closed[proc, "held"] = [(h, passage) for h, passage in holders
@@ -164,7 +169,7 @@ def _closed(g: Geometry, car: str, i: int, procs: dict[str, int]):
     legs = g.network.routes[car]
     st = g.in_stretch(legs[i]) if i < len(legs) else None
     if st is not None and i > 0 and g.in_stretch(legs[i - 1]) is not st and not counted_from_start(st, car):
-        yield (procs[stretch_process(st.name)], "bwd" if g.direction(legs[i]) == "fwd" else "fwd")
+        yield (st.name, "bwd" if g.direction(legs[i]) == "fwd" else "fwd")
     for point in [g.route_points[car][i]] + (list(g.goal_near[car]) if i == len(legs) else []):
         holds = g.holds.get(point, ())
         if point in g.controlled and holds and not any(h.car == car and h.passage == i for h in holds):
