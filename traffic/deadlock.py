@@ -1,5 +1,6 @@
-"""Gridlock: states of the compiled model from which no car of a group can ever move again (issue 23,
-"Bigger networks"; docs/traffic.md, "Gridlock").
+"""Gridlock: states of the compiled model from which no car of a group can ever move again, or in
+which a car that cannot stop will find its way closed (issue 23, "Bigger networks"; docs/traffic.md,
+"Gridlock").
 
 A car is *bound for* its next passage (:mod:`traffic.compile`) while it drives the piece before it
 (``on_<piece>``, ``by_<piece>``: it cannot stop or turn, it reaches the piece's end) and while it
@@ -38,13 +39,21 @@ controller or carries its own queue operations, never the other car's step; the 
 lanes, the one handshake between two cars, frees none of them): ``need(c) > free(b(c)) >=
 need(b(c)) > ...``, an infinite descent in the steps of one run. So some car of S never makes its
 passage. The test looks at locations and queues only, so it holds for every valuation of the clocks.
+
+**Too late** (:meth:`Gridlock._too_late`). A car that cannot stop before its next passage (it
+drives towards it, ``on_``/``by_``, or stands before it, and may not wait there:
+:meth:`traffic.geometry.Geometry.may_wait`) makes it the instant its clock reaches it, and time
+cannot pass while it stands there. Each condition above is lifted no sooner than the car that
+lifts it has driven to the passage that does (its clock runs at rate <= 1), and a point passed just
+before is free again e after that passage (its clock ``y`` reaches e; passing it again only delays
+that). If either is later than the car's arrival, the car can never make the passage: no goal.
 """
 
 from __future__ import annotations
 
 from swa.bounds import INF
 from swa.model import Model
-from swa.semantics import State
+from swa.semantics import Semantics, State
 from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
 from traffic.geometry import Geometry
 
@@ -56,6 +65,8 @@ class Gridlock:
     (location, valuation and channel indices in the model's order)."""
 
     def __init__(self, g: Geometry, model: Model) -> None:
+        sem = Semantics(model)
+        speed = g.scenario.params.nominal_speed
         procs = {p.name: i for i, p in enumerate(model.processes)}
         loc = {p.name: {location.name: k for k, location in enumerate(p.locations)} for p in model.processes}
         chans = {ch.name: i for i, ch in enumerate(model.channels)}
@@ -76,6 +87,18 @@ class Gridlock:
         0), its leaving passage))."""
         self.points: list[tuple[int, set[int], tuple[tuple[int, int], ...]]] = []
         """(process, its held locations, its holders (car, the passage that releases it))."""
+        self.clock = {procs[car_process(c)]: sem.clock_index[f"{car_process(c)}.x"] for c in g.network.routes}
+        """car process -> the index of its clock ``x``."""
+        self.at: dict[int, tuple[int, ...]] = {}
+        """car process -> where each of its passages is, as a value of its clock (scaled units)."""
+        self.exit_of: dict[tuple[int, int], int] = {}
+        """(queue channel, car) -> the passage that pops the car from it."""
+        self.no_stop: dict[int, set[int]] = {}
+        """car process -> the passages it makes the instant it reaches them (it may not wait there)."""
+        self.blocked: dict[tuple[int, int], tuple[tuple[int, int, int], ...]] = {}
+        """(car, passage) -> (point process, its ``blocked`` location, its clock) of each point it passes."""
+        gap = int(g.scenario.params.security_distance / speed * sem.scale)
+        self.gap = gap
         for st in {st.name: st for st in g.stretch_of.values()}.values():
             members: dict[str, list[tuple[int, int, int]]] = {"fwd": [], "bwd": []}
             for car, legs in g.network.routes.items():
@@ -95,6 +118,13 @@ class Gridlock:
         for car, legs in g.network.routes.items():
             name = car_process(car)
             p = procs[name]
+            total = legs[-1].offset + legs[-1].length
+            self.at[p] = tuple(int((leg.offset if i < len(legs) else total) / speed * sem.scale)
+                               for i, leg in enumerate((*legs, legs[-1])))
+            self.no_stop[p] = {i for i in range(1, len(legs) + 1) if not g.may_wait(car, i)}
+            for i, leg in enumerate(legs):
+                if (q := queue_name(leg.piece, leg.forward)) in chans:
+                    self.exit_of[chans[q], p] = i + 1
             where = self.bound_for[p] = {}
             ahead = []
             for i in range(len(legs) + 1):
@@ -107,17 +137,19 @@ class Gridlock:
                 if i < len(legs) and (q := queue_name(legs[i].piece, legs[i].forward)) in chans:
                     lanes.append((chans[q], None, model.channels[chans[q]].capacity))
                 self.queues[p, i] = tuple(lanes)
+                self.blocked[p, i] = tuple((procs[pt], loc[pt]["blocked"], sem.clock_index[f"{pt}.y"])
+                                           for pt in map(point_process, _passed(g, car, i)))
                 ahead += [(i, closed) for closed in _closed(g, car, i, procs)]
             self.ahead[p] = tuple(ahead)
 
     def __call__(self, state: State) -> float:
-        locs, _, chans = state
+        locs, vals, chans = state
         pending = {}
         for p, where in self.bound_for.items():
             i = where.get(locs[p])
             if i is not None:
                 pending[p] = i
-        if len(pending) < 2:
+        if not pending:
             return 0
         closed: dict[tuple, list[tuple[int, int]]] = {}
         """closed controller (a stretch with a direction counted in it, a held point) -> its
@@ -131,6 +163,8 @@ class Gridlock:
             if locs[proc] in held:
                 closed[proc, "held"] = [(h, passage) for h, passage in holders
                                         if h in pending and pending[h] <= passage]
+        if self._too_late(pending, closed, locs, vals, chans):
+            return INF
         options: dict[int, list[tuple[int, list[tuple[int, int]]]]] = {}
         """car -> (a passage it may wait at forever, its blockers there), earliest first."""
         for p, i in pending.items():
@@ -161,6 +195,40 @@ class Gridlock:
                     stuck[p] = at
                     changed = True
         return INF if stuck else 0
+
+
+    def _too_late(self, pending: dict[int, int], closed: dict, locs, vals, chans) -> bool:
+        """Whether a car that cannot stop before its next passage reaches it before the way can be
+        open: it makes the passage the instant its clock reaches it (``on_``/``by_`` drive on, the
+        ``at_`` there has no room to wait), and each condition it waits for is lifted no sooner than
+        the car that lifts it has driven to the passage that lifts it (clocks run at rate <= 1), or,
+        for a point just passed, no sooner than e after that passage."""
+        x = self.clock
+        for p, i in pending.items():
+            if i not in self.no_stop[p]:
+                continue
+            arrive = self.at[p][i] - vals[x[p]]
+            for channel, symbol, capacity in self.queues[p, i]:
+                q = chans[channel]
+                if q and (q[0] != symbol if capacity is None else len(q) >= capacity):
+                    h = self.car_of[channel][q[0]]
+                    if h in pending and self.at[h][self.exit_of[channel, h]] - vals[x[h]] > arrive:
+                        return True
+            for j, key in self.ahead[p]:
+                if j == i and any(self.at[h][free] - vals[x[h]] > arrive for h, free in closed.get(key, ())):
+                    return True
+            for proc, blocked, y in self.blocked[p, i]:
+                if locs[proc] == blocked and self.gap - vals[y] > arrive:
+                    return True
+        return False
+
+
+def _passed(g: Geometry, car: str, i: int) -> list[str]:
+    """The controlled points that ``car``'s passage ``i`` passes (``pass_``; not those it holds)."""
+    legs = g.network.routes[car]
+    here = [g.route_points[car][i]] + (list(g.goal_near[car]) if i == len(legs) else [])
+    return [pt for pt in here if pt in g.controlled
+            and not any(h.car == car and h.passage == i for h in g.holds.get(pt, ()))]
 
 
 def _closed(g: Geometry, car: str, i: int, procs: dict[str, int]):
