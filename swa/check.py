@@ -8,14 +8,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
-from swa.bounds import combined_bound
+from swa.bounds import INF, Bound, combined_bound
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
 from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, astar, bfs, dfs
-from swa.semantics import Semantics
+from swa.semantics import Semantics, State
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
 ALGORITHMS = ("bfs", "dfs", "astar")
@@ -59,6 +59,16 @@ class Result:
         return {"reached": EXIT_OK, "unreachable": EXIT_NEGATIVE, "limit": EXIT_LIMIT}[self.status]
 
 
+def _larger(first: Bound, second: Bound) -> Bound:
+    """The larger of two bounds; ``second`` is not computed where ``first`` is ``INF``."""
+
+    def bound(state: State) -> float:
+        v = first(state)
+        return v if v == INF else max(v, second(state))
+
+    return bound
+
+
 class NoGoalError(ValueError):
     """The model declares no goal and none was given."""
 
@@ -78,6 +88,7 @@ def check(
     measure_memory: bool = False,
     compiled: bool = True,
     clock: Callable[[], float] = time.perf_counter,
+    bound: Bound | None = None,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
 
@@ -94,6 +105,9 @@ def check(
     :mod:`swa._core`, is cross-checked against: same answers, same state counts).
     ``clock`` measures ``timeout`` and ``stats.seconds``: wall-clock seconds by default,
     ``time.thread_time`` for CPU seconds of the calling thread (:class:`swa.search.Limits`).
+    ``bound``: one more admissible lower bound on the time still needed from a state (in the scaled
+    units of :class:`swa.semantics.Semantics`; ``INF`` for a state from which the goal is unreachable,
+    which the search then drops), trusted like a declared bound; dfs and astar use the largest.
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -118,11 +132,11 @@ def check(
     overflow = sem.core.WordOverflow if sem.core else ()
     try:
         counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
-                                         clock_dominance)
+                                         clock_dominance, bound)
     except overflow:  # a time past int64 in a compiled store: the exact engine, from the start
         sem = Semantics(model, compiled=False)
         counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
-                                         clock_dominance)
+                                         clock_dominance, bound)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()
@@ -153,14 +167,16 @@ def check(
 
 
 def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal: bool, limits: Limits,
-            use_automatic_bound: bool, reduce: bool, clock_dominance: bool) -> tuple[Counters, Store, Found]:
-    """One run of ``algorithm`` on ``sem`` (the options as for :func:`check`)."""
+            use_automatic_bound: bool, reduce: bool, clock_dominance: bool,
+            extra: Bound | None) -> tuple[Counters, Store, Found]:
+    """One run of ``algorithm`` on ``sem`` (the options as for :func:`check`; ``extra``: its ``bound``)."""
     cgoal = sem.compile_goal(goal)
     explore = Reduced(sem, cgoal) if reduce else sem
     counters = Counters()
     if algorithm == "bfs":
         return counters, TimeStore(), bfs(explore, cgoal, limits, counters)
     bound = combined_bound(sem, cgoal, use_automatic_bound)
+    bound = bound if extra is None else _larger(extra, bound)
     search = dfs if algorithm == "dfs" else astar
     store = store_for(sem, cgoal, clock_dominance)
     found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
