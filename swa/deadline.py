@@ -10,11 +10,24 @@ the platform has no such timer, it does nothing.
 from __future__ import annotations
 
 import signal
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 RETRY_SECONDS = 0.01
 """How soon the alarm rings again after a ring whose exception did not stop the block."""
+
+
+def _in_unraisable_hook(frame) -> bool:
+    """Whether ``frame`` or a caller of it runs ``sys.unraisablehook`` (a Python function or a
+    ``functools.partial`` of one; the default hook is C and has no frame)."""
+    hook = sys.unraisablehook
+    code = getattr(getattr(hook, "func", hook), "__code__", None)
+    while code is not None and frame is not None:
+        if frame.f_code is code:
+            return True
+        frame = frame.f_back
+    return False
 
 
 class TimeUp(BaseException):
@@ -31,10 +44,13 @@ def alarm(seconds: float | None) -> Iterator[None]:
 
     def ring(signum, frame) -> None:
         # Raised where the main thread happens to be: inside a garbage-collector callback or a
-        # __del__, Python prints the exception and goes on. The timer is set again first, so that
-        # a swallowed TimeUp rings again RETRY_SECONDS later, until one stops the block.
+        # __del__, Python hands the exception to sys.unraisablehook and goes on. The timer is set
+        # again first, so that a swallowed TimeUp rings again RETRY_SECONDS later, until one stops
+        # the block; it does not ring inside a hook written in Python (pytest's), which would
+        # lose it and report its own failure.
         signal.setitimer(signal.ITIMER_REAL, RETRY_SECONDS)
-        raise TimeUp
+        if not _in_unraisable_hook(frame):
+            raise TimeUp
 
     try:
         previous = signal.signal(signal.SIGALRM, ring)

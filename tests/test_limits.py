@@ -115,3 +115,27 @@ def test_the_time_limit_reads_the_given_clock():
     result = check(model, algorithm="dfs", optimal=True, timeout=3.0, clock=lambda: float(next(readings)))
     assert result.status == "limit" and result.limit == "timeout"
     assert result.stats.seconds == 4.0  # start 0; the limit seen at 3; stats read the clock once more
+
+
+def test_alarm_waits_while_the_unraisable_hook_runs(monkeypatch):
+    """The alarm does not ring inside a Python sys.unraisablehook (pytest's, which would lose it and
+    fail the test); it rings RETRY_SECONDS later, outside it."""
+    seen = []
+
+    def slow_hook(unraisable):
+        began = time.perf_counter()
+        while time.perf_counter() - began < 0.05:  # rings in here are put off
+            pass
+        seen.append(unraisable.exc_type)
+
+    monkeypatch.setattr(sys, "unraisablehook", slow_hook)
+
+    class Ringing:
+        def __del__(self):
+            time.sleep(0.05)  # the alarm rings in here: Python hands TimeUp to the hook
+
+    with pytest.raises(TimeUp), alarm(0.01):
+        Ringing()
+        while True:
+            pass
+    assert seen == [TimeUp]
