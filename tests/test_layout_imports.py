@@ -29,7 +29,7 @@ ALLOWED = {
 """What each subpackage may import from learn (besides the package ``learn`` itself, which only
 registers the env)."""
 
-TOP = {"learn", "learn.dagger", "learn.experiment", "learn.play", "learn.solver_baseline"}
+TOP = {"learn", "learn.dagger", "learn.distil", "learn.experiment", "learn.play", "learn.solver_baseline"}
 """The modules above the three subpackages, below the command line."""
 
 CLI = "learn.cli"
