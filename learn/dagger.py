@@ -67,6 +67,7 @@ from learn.data.dataset_format import (
     atomic_write_json,
     episode_path,
     read_records,
+    reopen_config,
     write_episode,
 )
 from learn.data.workers import connect_ray, run_local, run_ray
@@ -335,18 +336,8 @@ def _with_episodes(config: dict[str, Any]) -> dict[str, Any]:
 
 
 def _prepare_out(out: Path, settings: Settings) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    path, config = out / "config.json", settings.to_dict()
-    if path.exists():
-        try:
-            old = _with_episodes(_load(path))
-        except json.JSONDecodeError as e:
-            raise DatasetError(f"{path}: not JSON ({e.msg})") from None
-        differ = sorted(k for k in set(old) | set(config) if k != "rounds" and old.get(k) != config.get(k))
-        if differ:
-            raise ValueError(f"{out}: a DAgger run with other parameters ({', '.join(differ)}); rerun it with its"
-                             " own (see its config.json) or use another --out")
-    atomic_write_json(path, config)
+    reopen_config(out, settings.to_dict(), "rounds", "{out}: a DAgger run with other parameters ({fields}); rerun it"
+                  " with its own (see its config.json) or use another --out", _with_episodes)
 
 
 def run_rounds(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,

@@ -60,7 +60,7 @@ from learn.algo.policy import POLICY_FILE, policy_state
 from learn.algo.rules import rule_policy
 from learn.algo.td3 import Actor, Normalizer
 from learn.dagger import rollout_seed
-from learn.data.dataset_format import atomic_write_json
+from learn.data.dataset_format import atomic_write_json, reopen_config
 from learn.mdp.dynamics import Cars, move, observe
 from learn.mdp.features import augment
 from learn.mdp.layout import Layout
@@ -241,21 +241,6 @@ def _save_states(path: Path, states: dict[str, np.ndarray]) -> None:
     write_bytes_atomic(path, data.getvalue(), parents=True)
 
 
-def _prepare_out(out: Path, config: DistilConfig) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    path, wanted = out / "config.json", config.to_dict()
-    if path.exists():
-        try:
-            old = json.loads(path.read_text())
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{path}: not JSON ({e.msg})") from None
-        differ = sorted(k for k in set(old) | set(wanted) if k != "rounds" and old.get(k) != wanted.get(k))
-        if differ:
-            raise ValueError(f"{out}: a distil run with other parameters ({', '.join(differ)}); rerun it with its "
-                             "own (see its config.json) or use another --out")
-    atomic_write_json(path, wanted)
-
-
 def _aggregate(out: Path, rounds: int, layout: Layout, config: DistilConfig) -> tuple[torch.Tensor, ...]:
     """Observations, labels and weights of every labelled car component of rounds 0 .. rounds - 1."""
     parts = [dict(np.load(out / f"round-{r:03d}" / "states.npz")) for r in range(rounds)]
@@ -278,7 +263,8 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     """Run (or continue) rounds 0 .. rounds - 1 in ``out``; the summary (also ``out/summary.json``)."""
     torch.set_num_threads(config.torch_threads)
     out = out.resolve()
-    _prepare_out(out, config)
+    reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
+                  " with its own (see its config.json) or use another --out")
     layout = LayeredTrafficVectorEnv(1, scenario=config.scenario).layout
     actor: Actor | None = None
     rows = []

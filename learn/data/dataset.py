@@ -31,6 +31,7 @@ from learn.data.dataset_format import (
     episode_path,
     read_episode,
     read_records,
+    reopen_config,
     write_episode,
 )
 from learn.data.solver import EPISODES, MARGIN, solve_state
@@ -119,17 +120,7 @@ def config_of(instances: int, seed: int, timeout: float, scenario: str | None,
 def open_dataset_dir(out: Path, config: dict[str, Any]) -> set[int]:
     """Create or reopen ``out``; the indices already finished. A reopened directory must have been
     made with the same parameters (``instances`` may grow)."""
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "config.json"
-    if path.exists():
-        try:
-            old = json.loads(path.read_text())
-        except json.JSONDecodeError as e:
-            raise DatasetError(f"{path}: not JSON ({e.msg})") from None
-        differ = sorted(k for k in set(old) | set(config) if k != "instances" and old.get(k) != config.get(k))
-        if differ:
-            raise DatasetError(f"{out}: made with other parameters ({', '.join(differ)}); use another --out")
-    atomic_write_json(path, config)
+    reopen_config(out, config, "instances", "{out}: made with other parameters ({fields}); use another --out")
     records = out / "records.jsonl"
     if records.exists():
         text = records.read_bytes()

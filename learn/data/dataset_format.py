@@ -16,6 +16,7 @@ import json
 import re
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,25 @@ def check_output(path: str | Path, directory: bool = False) -> None:
 
 def atomic_write_json(path: str | Path, obj: Any) -> None:
     write_bytes_atomic(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode(), parents=True)
+
+
+def reopen_config(out: Path, config: dict[str, Any], grows: str, refusal: str,
+                  upgrade: Callable[[dict[str, Any]], dict[str, Any]] = dict) -> None:
+    """Create ``out`` and write ``config`` as its ``config.json``; a directory that has one must have
+    been made with the same parameters, except ``grows`` (a count a rerun may raise), else
+    ``DatasetError(refusal.format(out=out, fields=...))``. ``upgrade`` rewrites an old file's
+    parameters as they are written now before the comparison."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "config.json"
+    if path.exists():
+        try:
+            old = upgrade(json.loads(path.read_text()))
+        except json.JSONDecodeError as e:
+            raise DatasetError(f"{path}: not JSON ({e.msg})") from None
+        differ = sorted(k for k in set(old) | set(config) if k != grows and old.get(k) != config.get(k))
+        if differ:
+            raise DatasetError(refusal.format(out=out, fields=", ".join(differ)))
+    atomic_write_json(path, config)
 
 
 def episode_dims(arrays: dict[str, np.ndarray]) -> tuple[int, int] | None:
