@@ -29,15 +29,15 @@ Layout of ``OUT``::
 
     config.json               the :class:`DistilConfig` (checked on resume; ``rounds`` may grow)
     round-RRR/states.npz      the round's visited states (cars) and their labels
-    round-RRR/train.pt        the network and Adam's state after the round's training
-    round-RRR/policy.pt       the round's policy (``learn.algo.policy``: learn eval, play, export read it)
+    round-RRR/train.pt        Adam's state after the round's training (and its last loss)
+    round-RRR/policy.pt       the round's network (``learn.algo.policy``: learn eval, play, export read it)
     round-RRR/eval.json       the round's evaluation, bare and shielded
     policy.pt                 the last finished round's policy (``learn export OUT``)
     summary.json              one row per finished round
 
 Every file is written atomically and each step is skipped when its output exists, so a killed run
 continues with the same command from the last finished step; a round's training is seeded by
-(seed, round) and starts from the previous round's ``train.pt``, so it comes out the same.
+(seed, round) and starts from the previous round's ``policy.pt`` and ``train.pt``, so it comes out the same.
 """
 
 from __future__ import annotations
@@ -56,14 +56,14 @@ import torch
 
 from learn.algo.config import Config
 from learn.algo.evaluate import run_episodes, summarize
-from learn.algo.policy import POLICY_FILE, policy_state
+from learn.algo.policy import POLICY_FILE, load_torch_policy, policy_state, save_torch_atomic
 from learn.algo.rules import rule_policy
 from learn.algo.td3 import Actor, Normalizer
 from learn.dagger import rollout_seed
 from learn.data.dataset_format import atomic_write_json, reopen_config
-from learn.mdp.dynamics import Cars, move, observe
-from learn.mdp.features import augment
-from learn.mdp.layout import Layout
+from learn.mdp.dynamics import Cars, move
+from learn.mdp.features import observation
+from learn.mdp.layout import Layout, resolve_layout
 from learn.mdp.shield import Shield
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
 from swa.console import write_bytes_atomic
@@ -160,11 +160,6 @@ def expert_action(layout: Layout, shield: Shield, cars: Cars, proposal: np.ndarr
 # --- rollouts --------------------------------------------------------------------------------------
 
 
-def observations(layout: Layout, cars: Cars, features: bool) -> np.ndarray:
-    obs = observe(layout, cars)
-    return augment(layout, obs) if features else obs
-
-
 def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dict[str, np.ndarray]:
     """The states visited from ``reset(seed=s)`` for each of ``seeds`` by the expert (``policy`` None)
     or by the bare network, with the expert's label of each: arrays ``position``, ``speed``,
@@ -189,7 +184,7 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
             action = label
         else:
             with torch.no_grad():
-                action = policy(torch.as_tensor(observations(layout, cars, config.features))).numpy()
+                action = policy(torch.as_tensor(observation(layout, cars, config.features))).numpy()
         obs, _, terminated, truncated, info = env.step(action)
         outcome[running & info["success"]] = 0
         outcome[running & info["collision"]] = 1
@@ -229,29 +224,20 @@ def train_round(actor: Actor, optimizer: torch.optim.Optimizer, obs: torch.Tenso
 # --- the rounds ------------------------------------------------------------------------------------
 
 
-def _save_torch(path: Path, state: dict[str, Any]) -> None:
-    data = io.BytesIO()
-    torch.save(state, data)
-    write_bytes_atomic(path, data.getvalue(), parents=True)
-
-
 def _save_states(path: Path, states: dict[str, np.ndarray]) -> None:
     data = io.BytesIO()
     np.savez_compressed(data, **states)
     write_bytes_atomic(path, data.getvalue(), parents=True)
 
 
-def _aggregate(out: Path, rounds: int, layout: Layout, config: DistilConfig) -> tuple[torch.Tensor, ...]:
-    """Observations, labels and weights of every labelled car component of rounds 0 .. rounds - 1."""
-    parts = [dict(np.load(out / f"round-{r:03d}" / "states.npz")) for r in range(rounds)]
-    cars = Cars(*(np.concatenate([p[f] for p in parts]) for f in ("position", "speed", "present", "finished")))
-    label = np.concatenate([p["label"] for p in parts])
-    road = cars.present & ~cars.finished
-    near = np.concatenate([p["to_collision"] for p in parts])
-    weight = road * np.where(label < 0, config.brake_weight, 1.0)
+def _labelled(path: Path, layout: Layout, config: DistilConfig) -> tuple[np.ndarray, ...]:
+    """Observations, labels and weights of the labelled car components of one round's ``states.npz``."""
+    states = np.load(path)
+    cars = Cars(*(states[f] for f in ("position", "speed", "present", "finished")))
+    label, near = states["label"], states["to_collision"]
+    weight = (cars.present & ~cars.finished) * np.where(label < 0, config.brake_weight, 1.0)
     weight *= np.where((near >= 0) & (near < config.failure_steps), config.failure_weight, 1.0)[:, None]
-    obs = observations(layout, cars, config.features)
-    return tuple(torch.as_tensor(np.asarray(a, np.float32)) for a in (obs, label, weight))
+    return tuple(np.asarray(a, np.float32) for a in (observation(layout, cars, config.features), label, weight))
 
 
 def _say(progress: bool, text: str) -> None:
@@ -265,8 +251,10 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     out = out.resolve()
     reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
                   " with its own (see its config.json) or use another --out")
-    layout = LayeredTrafficVectorEnv(1, scenario=config.scenario).layout
+    layout = resolve_layout(config.scenario)
     actor: Actor | None = None
+    labelled: list[tuple[np.ndarray, ...]] = []
+    """Each round's (observations, labels, weights), computed once, when a round first trains."""
     rows = []
     for r in range(config.rounds):
         began, here = time.process_time(), out / f"round-{r:03d}"
@@ -274,7 +262,9 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
             seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
             _save_states(here / "states.npz", collect(config, seeds, actor))
         if not (here / "train.pt").exists():
-            obs, label, weight = _aggregate(out, r + 1, layout, config)
+            labelled += [_labelled(out / f"round-{k:03d}" / "states.npz", layout, config)
+                         for k in range(len(labelled), r + 1)]
+            obs, label, weight = (torch.as_tensor(np.concatenate(a)) for a in zip(*labelled, strict=True))
             if actor is None:  # round 0: a fresh network, normalised by round 0's observations
                 torch.manual_seed(config.seed)
                 std = np.maximum(obs.numpy().std(0), config.norm_min_std)
@@ -284,12 +274,14 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
                 optimizer.load_state_dict(torch.load(out / f"round-{r - 1:03d}" / "train.pt")["optimizer"])
             _say(progress, f"round {r}: training {config.updates} updates on {len(obs)} states")
             loss = train_round(actor, optimizer, obs, label, weight, config, r)
-            _save_torch(here / "policy.pt", policy_state(actor, config.policy_config(), (r + 1) * config.updates))
-            _save_torch(here / "train.pt", {"actor": actor.state_dict(), "optimizer": optimizer.state_dict(),
-                                            "loss": loss, "states": len(obs)})
-        actor = _load_actor(here / "train.pt", layout, config)
+            save_torch_atomic(policy_state(actor, config.policy_config(), (r + 1) * config.updates),
+                              here / POLICY_FILE)
+            save_torch_atomic({"optimizer": optimizer.state_dict(), "loss": loss, "states": len(obs)},
+                              here / "train.pt")
+        policy, _ = load_torch_policy(here)
+        actor = policy.actor
         if not (here / "eval.json").exists():
-            atomic_write_json(here / "eval.json", _evaluate(actor, config) | {
+            atomic_write_json(here / "eval.json", _evaluate(policy.act, config) | {
                 "loss": torch.load(here / "train.pt")["loss"], "cpu_seconds": round(time.process_time() - began, 3),
                 "outcomes": _outcomes(np.load(here / "states.npz")["outcome"])})
         row = {"round": r} | json.loads((here / "eval.json").read_text())
@@ -302,23 +294,12 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     return summary
 
 
-def _load_actor(path: Path, layout: Layout, config: DistilConfig) -> Actor:
-    state = torch.load(path)["actor"]
-    obs_dim = state["normalizer.mean"].shape[0]
-    actor = Actor(obs_dim, layout.n_cars, config.hidden, Normalizer(np.zeros(obs_dim), np.ones(obs_dim)))
-    actor.load_state_dict(state)
-    return actor
-
-
 def _outcomes(outcome: np.ndarray) -> dict[str, int]:
     return {name: int((outcome == k).sum()) for k, name in enumerate(("success", "collision", "stall"))}
 
 
-def _evaluate(actor: Actor, config: DistilConfig) -> dict[str, Any]:
-    def act(obs: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return actor(torch.as_tensor(obs)).numpy()
-
+def _evaluate(act, config: DistilConfig) -> dict[str, Any]:
+    """The policy ``act`` (observations -> actions) bare and behind the shield on the evaluation states."""
     return {name: dataclasses.asdict(summarize(run_episodes(act, config.eval_seed, config.eval_episodes,
                                                             config.scenario, shield=shield,
                                                             features=config.features)))

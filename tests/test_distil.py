@@ -66,12 +66,12 @@ def test_a_tiny_run_resumes_to_the_same_policy_and_exports(tmp_path, capsys):
     summary = json.loads(stdout)
     assert [row["round"] for row in summary["rounds"]] == [0, 1]
     assert sum(summary["rounds"][0]["outcomes"].values()) == 4
-    first = torch.load(out / "round-001" / "train.pt")["actor"]
+    first = torch.load(out / "round-001" / "policy.pt")["actor"]
     for name in ("train.pt", "policy.pt", "eval.json"):
         (out / "round-001" / name).unlink()
     rc, stdout, _ = learn(capsys, *argv)
     assert rc == 0 and json.loads(stdout)["rounds"][1]["bare"] == summary["rounds"][1]["bare"]
-    again = torch.load(out / "round-001" / "train.pt")["actor"]
+    again = torch.load(out / "round-001" / "policy.pt")["actor"]
     assert all(torch.equal(first[k], again[k]) for k in first)
     rc, _, err = learn(capsys, *argv[:-1], "--margin", "4", "--no-progress")
     assert rc == 2 and "margin" in err

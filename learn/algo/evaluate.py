@@ -87,9 +87,10 @@ def summarize(outcomes: Outcomes) -> Summary:
     wins = int(outcomes.success.sum())
     low, high = wilson_interval(wins, n)
     o = outcomes
+    avoidable = int((o.collision & o.recoverable).sum())
     return Summary(n, wins / n, low, high, float(o.collision.mean()), float(o.returns.mean()), float(o.lengths.mean()),
-                   float(o.stalled.mean()), float(o.recoverable.mean()), int((o.collision & o.recoverable).sum()),
-                   float((o.collision & o.recoverable).sum() / max(1, int(o.recoverable.sum()))),
+                   float(o.stalled.mean()), float(o.recoverable.mean()), avoidable,
+                   avoidable / max(1, int(o.recoverable.sum())),
                    float(o.live.mean()), o.shield, float(o.overrides.sum() / o.lengths.sum()) if o.shield else None,
                    float(o.overrides.sum() / n) if o.shield else None)
 

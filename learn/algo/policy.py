@@ -6,6 +6,7 @@ they never need the (large) training checkpoint.
 
 from __future__ import annotations
 
+import io
 import pickle
 import struct
 from pathlib import Path
@@ -15,6 +16,7 @@ import torch
 
 from learn.algo.config import Config
 from learn.algo.td3 import Actor, Normalizer
+from swa.console import write_bytes_atomic
 
 POLICY_FILE = "policy.pt"
 
@@ -38,6 +40,13 @@ def policy_state(actor: Actor, config: Config, step: int) -> dict:
     net = actor.net
     return {"config": config.to_dict(), "step": step, "obs_dim": net[0].in_features, "act_dim": net[-1].out_features,
             "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
+
+
+def save_torch_atomic(obj, path: Path) -> None:
+    """``torch.save(obj)`` to ``path``, atomically (``swa.console.write_bytes_atomic``)."""
+    data = io.BytesIO()
+    torch.save(obj, data)
+    write_bytes_atomic(path, data.getvalue(), parents=True)
 
 
 def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:

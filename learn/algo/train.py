@@ -49,7 +49,7 @@ import learn  # noqa: F401  (registers LayeredTraffic-v0)
 from learn.algo.buffer import ReplayBuffer
 from learn.algo.config import ALGORITHMS, Config
 from learn.algo.evaluate import run_episodes, summarize
-from learn.algo.policy import POLICY_FILE, policy_state
+from learn.algo.policy import POLICY_FILE, policy_state, save_torch_atomic
 from learn.algo.td3 import TD3
 from learn.data.dataset_format import DatasetError, Transitions, atomic_write_json, load_dataset
 from learn.mdp import features as car_features
@@ -252,8 +252,8 @@ class Trainer:
                  "episode": {"seed": self.episode_seed, "actions": torch.from_numpy(actions),
                              "obs": torch.from_numpy(np.asarray(self.obs)), "return": self.episode_return},
                  "recent": list(self.recent), "rows": self.rows, "elapsed": self.elapsed}
-        _atomic_torch_save(state, self.out / CHECKPOINT_FILE)
-        _atomic_torch_save(policy_state(self.agent.actor, self.config, self.step), self.out / POLICY_FILE)
+        save_torch_atomic(state, self.out / CHECKPOINT_FILE)
+        save_torch_atomic(policy_state(self.agent.actor, self.config, self.step), self.out / POLICY_FILE)
 
     @classmethod
     def resume(cls, out: Path, steps: int | None = None, device: str | None = None) -> Trainer:
@@ -326,12 +326,6 @@ def check_device(device: str) -> None:
         raise ValueError(f"--device {device}: no CUDA device is available (this torch: {torch.__version__})")
     if kind not in ("cpu", "cuda"):
         raise ValueError(f"--device {device}: expected cpu or cuda")
-
-
-def _atomic_torch_save(obj, path: Path) -> None:
-    data = io.BytesIO()
-    torch.save(obj, data)
-    write_bytes_atomic(path, data.getvalue(), parents=True)
 
 
 def versions() -> dict[str, str]:

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learn.mdp.dynamics import Cars, pair_gaps
+from learn.mdp.dynamics import Cars, observe, pair_gaps
 from learn.mdp.layout import Layout
 
 PER_CAR = 5
@@ -108,6 +108,13 @@ def car_features(layout: Layout, cars: Cars) -> np.ndarray:
         gaps = np.where(member, pair_gaps(layout, ahead)[..., None, :], np.inf).min(-1, initial=np.inf)
         columns.append(np.where(road, np.clip(gaps, -scale, scale) / scale, 0.0))
     return np.stack(columns, -1).astype(np.float32).reshape(road.shape[:-1] + (layout.n_cars * PER_CAR,))
+
+
+def observation(layout: Layout, cars: Cars, features: bool) -> np.ndarray:
+    """What a policy sees of ``cars``: the 720-number observation, followed by the per-car features
+    if ``features``."""
+    obs = observe(layout, cars)
+    return augment(layout, obs) if features else obs
 
 
 def augment(layout: Layout, obs: np.ndarray) -> np.ndarray:

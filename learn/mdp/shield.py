@@ -39,8 +39,8 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from learn.mdp.dynamics import Cars, observe
-from learn.mdp.features import augment
+from learn.mdp.dynamics import Cars
+from learn.mdp.features import observation
 from learn.mdp.layout import Layout
 from learn.mdp.shield_reference import NumpyCore, brake_horizon
 
@@ -128,5 +128,4 @@ class ShieldedPolicy:
         self.features = bool(getattr(policy, "features", False))
 
     def decide(self, cars: Cars) -> Decision:
-        obs = observe(self.layout, cars)
-        return self.shield.filter(cars, self.policy.act(augment(self.layout, obs) if self.features else obs))
+        return self.shield.filter(cars, self.policy.act(observation(self.layout, cars, self.features)))
