@@ -114,7 +114,11 @@ def _clock_table(sem: Semantics, p: int, goal_loc: int, x: int | None) -> tuple[
 
 def automatic_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound:
     """The automatic admissible bound (module docstring), in scaled time units."""
-    tables = _automatic_tables(sem, goal)
+    return _table_bound(_automatic_tables(sem, goal))
+
+
+def _table_bound(tables: list[tuple[int, int, list]]) -> Bound:
+    """The automatic bound of its tables (:func:`_automatic_tables`)."""
 
     def bound(state: State) -> float:
         locs, vals, _ = state
@@ -406,7 +410,8 @@ def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
 def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
     """The largest of the automatic bounds (clocks, resources) and the declared bound; with the
     compiled core (``sem.core``), ``swa._core.Bound`` (the same values)."""
-    automatic = (automatic_bound(sem, goal), resource_bound(sem, goal)) if use_automatic else ()
+    tables = _automatic_tables(sem, goal) if use_automatic else []
+    automatic = (_table_bound(tables), resource_bound(sem, goal)) if use_automatic else ()
     parts = [b for b in (*automatic, declared_bound(sem)) if b]
     if not parts:
         return lambda state: 0
@@ -423,7 +428,7 @@ def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automa
 
     if sem.core and use_automatic:
         try:
-            return sem.core.Bound(_automatic_tables(sem, goal), parts[1:], bound)
+            return sem.core.Bound(tables, parts[1:], bound)
         except OverflowError:  # a constant of the tables past int64: the Python bound
             pass
     return bound

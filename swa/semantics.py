@@ -264,12 +264,10 @@ class Semantics:
         newlocs = list(locs)
         newvals = None
         shared = False
-        for _, e in moves:
-            if e.ops:
-                chans = channel_ops(chans, [m.ops for _, m in moves], self.capacity)
-                if chans is None:
-                    return None
-                break
+        if any(e.ops for _, e in moves):
+            chans = channel_ops(chans, [e.ops for _, e in moves], self.capacity)
+            if chans is None:
+                return None
         for p, e in moves:
             if e.resets:
                 if newvals is None:
