@@ -80,11 +80,15 @@ def test_import_crossing(tmp_path):
         ("w1", "west_east", 5, 40), ("w2", "west_east", 0, 40), ("s1", "south_north", 4, 40)]
 
 
-def test_import_grid_pairs_opposite_edges_into_two_way_sections():
+def test_import_grid_maps_each_edge_to_a_one_way_section():
     scenario = parse(import_sumo(SUMO_MODELS / "grid3x2.net.xml", SUMO_MODELS / "grid3x2.rou.xml"), "grid3x2")
-    # 7 roads of the 3 x 2 grid, each two SUMO edges (A0A1 and A1A0 ...), one two-way section each
-    assert sorted(s.name for s in scenario.sections) == ["A0A1", "A0B0", "A1B1", "B0B1", "B0C0", "B1C1", "C0C1"]
+    # 7 streets of the 3 x 2 grid, each two SUMO edges (A0A1 and A1A0 ...): one section per edge, as
+    # SUMO has one lane per edge, so the two directions of a street never exclude each other
+    assert len(scenario.sections) == 14
+    assert {(s.name, s.start, s.end) for s in scenario.sections} >= {("A0A1", "A0", "A1"), ("A1A0", "A1", "A0")}
     assert scenario.path_nodes("east_north") == ("A0", "B0", "B1", "C1")
+    assert [(step.section, step.forward) for step in scenario.path("east_north").steps] == [
+        ("A0B0", True), ("B0B1", True), ("B1C1", True)]
     car = scenario.car("c")
     assert (car.start, car.goal, car.speed) == (4, 60, 1)
 
@@ -198,7 +202,7 @@ def test_sumo_command_refuses_what_it_cannot_replay(tmp_path):
     solution = solved("crossing")
     (tmp_path / "s.json").write_text(json.dumps(solution))
     done = traffic("sumo", "s.json", "--net", SUMO_MODELS / "grid3x2.net.xml", cwd=tmp_path)
-    assert done.returncode == 2 and "car w1: no edge from junction W to C (section WC" in done.stderr
+    assert done.returncode == 2 and "car w1: no edge WC from junction W to C" in done.stderr
     grid = solved("grid3x2")
     (tmp_path / "g.json").write_text(json.dumps(grid))
     net = (SUMO_MODELS / "grid3x2.net.xml").read_text()

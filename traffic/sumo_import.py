@@ -1,12 +1,12 @@
 """SUMO in (issue 23): a SUMO network (``.net.xml``) and its routes (``.rou.xml``) as scenario YAML.
 
 Read with sumolib; the mapping onto the single-lane model of docs/traffic.md ("SUMO"): junctions
--> nodes (their coordinates), one-lane edges -> sections (a pair of opposite edges between two
-junctions is one two-way section; its length is the lanes' length), routes -> paths (node lists),
-vehicles -> cars (``departPos`` on the first edge, ``arrivalPos`` on the last). What has no
-counterpart is refused with a :class:`SumoError` naming the element: internal junction lanes,
-more than one lane, parallel edges, a route that does not follow connected edges, a U-turn, trips
-and flows, a departure after time 0. The ids are made identifiers by :func:`sumo_name`, which
+-> nodes (their coordinates), one-lane edges -> sections, one each, driven forward only (the two
+opposite edges of a street are two sections, as they are two lanes in SUMO), routes -> paths
+(section lists), vehicles -> cars (``departPos`` on the first edge, ``arrivalPos`` on the last).
+What has no counterpart is refused with a :class:`SumoError` naming the element: internal junction
+lanes, more than one lane, a route that does not follow connected edges, a U-turn, trips and flows,
+a departure after time 0. The ids are made identifiers by :func:`sumo_name`, which
 :mod:`traffic.sumo_replay` applies to the same network to find each section's edge again.
 """
 
@@ -53,10 +53,9 @@ def read_net(path: str | Path) -> sumolib.net.Net:
         raise SumoError(f"{path}: not a SUMO network: {exc}") from None
 
 
-def edge_table(net: sumolib.net.Net) -> dict[tuple[str, str], sumolib.net.edge.Edge]:
-    """(from node, to node) as scenario names -> the SUMO edge between them (normal edges only)."""
-    return {(sumo_name(e.getFromNode().getID()), sumo_name(e.getToNode().getID())): e
-            for e in net.getEdges(withInternal=False)}
+def edge_table(net: sumolib.net.Net) -> dict[str, sumolib.net.edge.Edge]:
+    """Section name -> the SUMO edge it was imported from (normal edges only)."""
+    return {sumo_name(e.getID()): e for e in net.getEdges(withInternal=False)}
 
 
 @dataclass(frozen=True)
@@ -74,13 +73,13 @@ def import_sumo(net_path: str | Path, routes_path: str | Path, params: dict[str,
     net = read_net(net_path)
     sections = _sections(net, net_path)
     cars = _read_routes(routes_path, net)
-    lengths = {edge_id: length for _, _, length, ids in sections for edge_id in ids}
+    lengths = {edge_id: length for edge_id, _, _, length in sections}
     lines = [f"# Imported from {Path(net_path).name} and {Path(routes_path).name} by `traffic import`.",
              f"name: {sumo_name(Path(net_path).name.split('.')[0])}"]
     if params:
         lines.append("params:")
         lines += [f"  {key}: {value}" for key, value in params.items()]
-    used = sorted({n for a, b, _, _ in sections for n in (a, b)})
+    used = sorted({n for _, a, b, _ in sections for n in (a, b)})
     lines.append("nodes:")
     for node in net.getNodes():
         name = sumo_name(node.getID())
@@ -88,8 +87,8 @@ def import_sumo(net_path: str | Path, routes_path: str | Path, params: dict[str,
             x, y = node.getCoord()[:2]
             lines.append(f"  {name}: {{x: {_decimal(x)}, y: {_decimal(y)}}}")
     lines.append("sections:")
-    lines += [f"  - {{name: {sumo_name(ids[0])}, from: {a}, to: {b}, length: {_decimal(length)}}}"
-              for a, b, length, ids in sections]
+    lines += [f"  - {{name: {sumo_name(edge_id)}, from: {a}, to: {b}, length: {_decimal(length)}}}"
+              for edge_id, a, b, length in sections]
     paths: dict[str, tuple[str, ...]] = {}
     for car in cars:
         if paths.setdefault(car.route, car.edges) != car.edges:
@@ -98,9 +97,7 @@ def import_sumo(net_path: str | Path, routes_path: str | Path, params: dict[str,
         raise SumoError(f"{routes_path}: no vehicles (expected at least one)")
     lines.append("paths:")
     for route, edges in paths.items():
-        nodes = [sumo_name(net.getEdge(edges[0]).getFromNode().getID())]
-        nodes += [sumo_name(net.getEdge(e).getToNode().getID()) for e in edges]
-        lines.append(f"  {route}: [{', '.join(nodes)}]")
+        lines.append(f"  {route}: {{sections: [{', '.join(sumo_name(e) for e in edges)}]}}")
     lines.append("cars:")
     for car in cars:
         before_last = sum((lengths[e] for e in car.edges[:-1]), Fraction(0))
@@ -128,8 +125,8 @@ def _exact(value: float) -> Fraction:
     return Fraction(repr(float(value)))
 
 
-def _sections(net: sumolib.net.Net, source: str | Path) -> list[tuple[str, str, Fraction, tuple[str, ...]]]:
-    """(from, to, length, SUMO edge ids) per section: a one-lane edge, or a pair of opposite ones."""
+def _sections(net: sumolib.net.Net, source: str | Path) -> list[tuple[str, str, str, Fraction]]:
+    """(SUMO edge id, from, to, length) per section: one per one-lane edge."""
     for edge in net.getEdges(withInternal=True):
         if edge.getFunction() == "internal":
             junction = edge.getID()[1:].rsplit("_", 1)[0]
@@ -137,7 +134,8 @@ def _sections(net: sumolib.net.Net, source: str | Path) -> list[tuple[str, str, 
                             " are points; build the network with `netconvert --no-internal-links`")
         if edge.getFunction() not in ("", "normal"):
             raise SumoError(f"{source}: edge {edge.getID()} is a {edge.getFunction()} (expected roads only)")
-    groups: dict[frozenset[str], list[sumolib.net.edge.Edge]] = {}
+    out = []
+    named: dict[str, str] = {}
     for edge in net.getEdges(withInternal=False):
         a, b = edge.getFromNode().getID(), edge.getToNode().getID()
         if edge.getLaneNumber() != 1:
@@ -145,22 +143,11 @@ def _sections(net: sumolib.net.Net, source: str | Path) -> list[tuple[str, str, 
                             " per direction: a section of ours is a single lane)")
         if a == b:
             raise SumoError(f"{source}: edge {edge.getID()} starts and ends at junction {a} (a loop)")
-        groups.setdefault(frozenset((a, b)), []).append(edge)
-    out = []
-    for edges in groups.values():
-        first = edges[0]
-        ends = (first.getFromNode().getID(), first.getToNode().getID())
-        same = [e for e in edges[1:] if (e.getFromNode().getID(), e.getToNode().getID()) == ends]
-        if same or len(edges) > 2:
-            other = same[0] if same else edges[2]
-            raise SumoError(f"{source}: edges {first.getID()} and {other.getID()} both join junctions {ends[0]}"
-                            f" and {ends[1]} (expected one road between two junctions)")
-        length = _exact(first.getLanes()[0].getLength())
-        if len(edges) == 2 and _exact(edges[1].getLanes()[0].getLength()) != length:
-            raise SumoError(f"{source}: edges {first.getID()} and {edges[1].getID()} are the two directions of one"
-                            f" road but their lanes differ in length ({_decimal(length)} and"
-                            f" {_decimal(edges[1].getLanes()[0].getLength())})")
-        out.append((sumo_name(ends[0]), sumo_name(ends[1]), length, tuple(e.getID() for e in edges)))
+        name = sumo_name(edge.getID())
+        if named.setdefault(name, edge.getID()) != edge.getID():
+            raise SumoError(f"{source}: edges {named[name]} and {edge.getID()} both become section {name}"
+                            " (expected edge ids that differ in letters, digits or _)")
+        out.append((edge.getID(), sumo_name(a), sumo_name(b), _exact(edge.getLanes()[0].getLength())))
     return out
 
 

@@ -1,7 +1,7 @@
 """SUMO out (issue 23): drive a solution's refined trajectories in SUMO and collect what SUMO reports.
 
 Every car of a ``traffic solve --json`` solution becomes a SUMO vehicle on the edges of its path
-(found again in the network by :func:`traffic.sumo_import.edge_table`), inserted at time 0 at its
+(each section is the edge of its name: :func:`traffic.sumo_import.edge_table`), inserted at time 0 at its
 start with its initial speed, and driven by libsumo step by step: SUMO's step length is the
 solution's time step, and before each step every car gets the speed the trajectory holds over it
 (``speedMode 0``: SUMO applies it as given; Euler integration, so SUMO's position after the step
@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
-from traffic.sumo_import import SumoError, edge_table, read_net
+from traffic.sumo_import import SumoError, edge_table, read_net, sumo_name
 
 VEHICLE_TYPE = "DEFAULT_VEHTYPE"
 EXIT_INCIDENT = 4
@@ -129,11 +129,11 @@ def _cars(solution: dict[str, Any], edges: dict, net_path: str | Path, time_step
             if offset + length <= start or offset >= goal:  # driven before the start or after the goal
                 offset += length
                 continue
-            edge = edges.get((piece["from"], piece["to"]))
-            if edge is None:
-                raise SumoError(f"{net_path}: car {car['id']}: no edge from junction {piece['from']} to"
-                                f" {piece['to']} (section {piece['section']}; expected the network it was"
-                                " imported from)")
+            edge = edges.get(piece["section"])
+            if edge is None or (sumo_name(edge.getFromNode().getID()), sumo_name(edge.getToNode().getID())) != (
+                    piece["from"], piece["to"]):
+                raise SumoError(f"{net_path}: car {car['id']}: no edge {piece['section']} from junction"
+                                f" {piece['from']} to {piece['to']} (expected the network it was imported from)")
             if Fraction(repr(edge.getLanes()[0].getLength())) != length:
                 raise SumoError(f"{net_path}: car {car['id']}: edge {edge.getID()} is {edge.getLanes()[0].getLength()}"
                                 f" long, section {piece['section']} {length} (expected the network it was imported"
