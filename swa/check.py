@@ -8,15 +8,21 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
+from swa import search as python_loops
 from swa.bounds import INF, Bound, combined_bound
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
-from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, astar, bfs, dfs
+from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, bfs
 from swa.semantics import Semantics, State
 from swa.trace import Step, TraceError, initial_step, realize, replay
+
+try:
+    from swa import _search as compiled_loops
+except ImportError:  # a checkout that pip has not built: the pure-Python loops run
+    compiled_loops = None
 
 ALGORITHMS = ("bfs", "dfs", "astar")
 OPTIMAL_ALGORITHMS = ("dfs", "astar")
@@ -177,8 +183,10 @@ def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal:
         return counters, TimeStore(), bfs(explore, cgoal, limits, counters)
     bound = combined_bound(sem, cgoal, use_automatic_bound)
     bound = bound if extra is None else _larger(extra, bound)
-    search = dfs if algorithm == "dfs" else astar
     store = store_for(sem, cgoal, clock_dominance)
+    compiled = sem.core is not None and compiled_loops is not None and compiled_loops.runs(store)
+    loops = compiled_loops if compiled else python_loops  # swa._search: the same search over compiled stores
+    search = loops.dfs if algorithm == "dfs" else loops.astar
     found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
                    dive_after=DIVE_AFTER if use_automatic_bound else None)
     return counters, store, found

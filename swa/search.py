@@ -121,14 +121,13 @@ class Limits:
         return self.clock() - self.start
 
 
-def _path(parents: dict, key: State) -> tuple[Action, ...]:
+def _path(nodes: list[tuple[int, Action]], node: int) -> tuple[Action, ...]:
+    """The actions from the initial state (node 0) to ``node``, in :func:`astar`'s tree of pushed
+    states (each node: its parent's node and the action from it)."""
     actions = []
-    while True:
-        parent, action = parents[key]
-        if parent is None:
-            break
+    while node > 0:
+        node, action = nodes[node]
         actions.append(action)
-        key = parent
     return tuple(reversed(actions))
 
 
@@ -138,26 +137,25 @@ def bfs(sem: Semantics, goal, limits: Limits, c: Counters) -> Found:
     s0 = sem.initial()
     if is_goal(s0[0]):
         return Found(0, (), True, None)
-    parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
-    times = {s0: 0}
-    queue = deque([s0])
+    seen = {s0}
+    nodes: list[tuple[int, Action]] = [(-1, None)]  # per state met: its parent's node and the action
+    queue = deque([(s0, 0, 0)])  # (state, time, node)
     c.stored = 1
     try:
         while queue:
             limits.tick(c)
-            s = queue.popleft()
+            s, t, node = queue.popleft()
             c.explored += 1
-            t = times[s]
             for action, nxt, d in sem.successors(s):
                 limits.tick(c)
-                if nxt in parents:
+                if nxt in seen:
                     continue
-                parents[nxt] = (s, action)
-                times[nxt] = t + d
+                seen.add(nxt)
+                nodes.append((node, action))
                 c.stored += 1
                 if is_goal(nxt[0]):
-                    return Found(t + d, _path(parents, nxt), True, None)
-                queue.append(nxt)
+                    return Found(t + d, _path(nodes, len(nodes) - 1), True, None)
+                queue.append((nxt, t + d, len(nodes) - 1))
     except LimitReached as hit:
         return Found(None, (), False, hit.args[0])
     return Found(None, (), True, None)
@@ -186,9 +184,8 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     dive_at = None if first else dive_after
     best = TimeStore() if store is None else store
     best.add(s0, 0)
-    parents: dict[State, tuple[State | None, Action]] = {s0: (None, None)}
-    heap: list[tuple[float, int, int, State]] = [(h0, 0, 0, s0)]  # (f, -time, tie, state)
-    tie = 1
+    nodes: list[tuple[int, Action]] = [(-1, None)]  # per pushed state: its parent's node and the action
+    heap: list[tuple[float, int, int, State]] = [(h0, 0, 0, s0)]  # (f, -time, node, state)
     c.stored = 1
     try:
         while heap:
@@ -196,25 +193,24 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
             if dive_at is not None and c.explored >= dive_at:
                 dive_at = None
                 _dive(sem, is_goal, bound, h0, incumbent, limits, c)
-            f, neg_t, _, s = heapq.heappop(heap)
+            f, neg_t, node, s = heapq.heappop(heap)
             if f >= incumbent.time:
                 break  # every estimate left is no better than the incumbent
             t = -neg_t
             if not best.current(s, t):
                 continue
             if is_goal(s[0]):
-                return Found(t, _path(parents, s), True, None)
+                return Found(t, _path(nodes, node), True, None)
             c.explored += 1
             for action, nxt, nt, h in _promising(sem, is_goal, bound, best, s, t, limits, c):
                 if nt + h >= incumbent.time:
                     continue
                 best.add(nxt, nt, action is not None)
                 c.stored = len(best)
-                parents[nxt] = (s, action)
+                nodes.append((node, action))
                 if first and h == 0 and is_goal(nxt[0]):
-                    return Found(nt, _path(parents, nxt), True, None)
-                heapq.heappush(heap, (nt + h, -nt, tie, nxt))
-                tie += 1
+                    return Found(nt, _path(nodes, len(nodes) - 1), True, None)
+                heapq.heappush(heap, (nt + h, -nt, len(nodes) - 1, nxt))
     except LimitReached as hit:
         return incumbent.found(False, hit.args[0])
     return incumbent.found(True, None)

@@ -1,0 +1,640 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
+"""The search loops of :mod:`swa.search`, compiled (docs/benchmarks.md, "Compiled search loops").
+
+:func:`dfs` and :func:`astar` (with the anytime dive) and the forced-step reduction's successors
+(:class:`Reduction`, :mod:`swa.reduction`) run here over the states the compiled core
+(:mod:`swa._core`) builds, with times, bounds and estimates in ``int64``. They make the same
+decisions in the same order as the pure-Python loops, so they answer the same, with the same
+trace and the same explored and stored counts; :class:`Ticker` reads the limits exactly as
+:meth:`swa.search.Limits.tick` does. Only a compiled store (packed keys, times in ``int64``) runs
+here (:func:`runs`); a time, bound or estimate past ``int64`` raises
+:class:`swa._core.WordOverflow`, and :func:`swa.check.check` runs the pure-Python engine instead.
+A bound given as a Python callable is called with the state tuple, as in the pure loops.
+"""
+
+from cpython.long cimport PyLong_AsLongLongAndOverflow
+from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
+from libc.stdlib cimport free, malloc, realloc
+
+from swa._core import ClockStore, TimeStore, WordOverflow
+from swa.reduction import Reduced
+from swa.search import DIVE_WIDTHS, Found, LimitReached
+
+DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no incumbent yet, an infinite bound
+
+
+cdef extern from *:
+    bint add_overflow "__builtin_add_overflow"(long long a, long long b, long long *out) nogil
+
+
+def runs(store) -> bool:
+    """Whether these loops run a search with ``store`` (a compiled store of :mod:`swa._core`)."""
+    return type(store) is TimeStore or type(store) is ClockStore
+
+
+cdef inline long long word(object v) except? -1:
+    """``v`` (a Python int) as an int64, or WordOverflow (then the pure-Python engine runs)."""
+    cdef int overflow = 0
+    cdef long long w
+    if type(v) is not int:
+        raise WordOverflow(v)
+    w = PyLong_AsLongLongAndOverflow(v, &overflow)
+    if overflow:
+        raise WordOverflow(v)
+    return w
+
+
+cdef inline long long plus(long long a, long long b) except? -1:
+    """``a + b``, or WordOverflow past int64 (NO_BOUND is no value: it overflows too)."""
+    cdef long long out
+    if add_overflow(a, b, &out) or out == NO_BOUND:
+        raise WordOverflow(a)
+    return out
+
+
+cdef inline long long estimate(object h) except? -1:
+    """A bound's value as an int64, NO_BOUND for ``INF``; WordOverflow for anything else."""
+    if type(h) is float and h == float("inf"):
+        return NO_BOUND
+    return word(h)
+
+
+cdef class Ticker:
+    """:meth:`swa.search.Limits.tick` on C counters: the same limits, the same clock readings
+    (every ``CLOCK_EVERY`` calls), the same progress calls. The explored and stored counts live
+    here during a search; :meth:`sync` writes them, and the call count, back."""
+
+    cdef object limits, counters, clock, progress
+    cdef public long long explored, stored
+    cdef long long calls, max_states, every
+    cdef bint has_max, has_deadline
+    cdef double deadline, next_progress, start
+
+    def __cinit__(self, limits, counters):
+        self.limits, self.counters = limits, counters
+        self.clock, self.progress = limits.clock, limits.progress
+        self.explored, self.stored = counters.explored, counters.stored
+        self.calls, self.every = limits.calls, limits.CLOCK_EVERY
+        self.has_max = limits.max_states is not None
+        self.max_states = limits.max_states if self.has_max else 0
+        self.has_deadline = limits.deadline is not None
+        self.deadline = limits.deadline if self.has_deadline else 0.0
+        self.next_progress, self.start = limits.next_progress, limits.start
+
+    cdef int tick(self) except -1:
+        cdef double now
+        if self.has_max and self.stored >= self.max_states:
+            raise LimitReached("max-states")
+        self.calls += 1
+        if self.calls % self.every:
+            return 0
+        now = self.clock()
+        if self.progress is not None and now >= self.next_progress:
+            self.sync()
+            self.progress(self.counters, now - self.start)
+            self.next_progress = now + 0.5
+        if self.has_deadline and now >= self.deadline:
+            raise LimitReached("timeout")
+        return 0
+
+    cdef void sync(self):
+        self.counters.explored, self.counters.stored = self.explored, self.stored
+        self.limits.calls, self.limits.next_progress = self.calls, self.next_progress
+
+
+cdef class Goal:
+    """The compiled goal ``((process, location), ...)`` as a test on location vectors."""
+
+    cdef Py_ssize_t n
+    cdef Py_ssize_t *proc
+    cdef Py_ssize_t *loc
+
+    def __cinit__(self, tuple goal):
+        cdef Py_ssize_t i
+        self.n = len(goal)
+        self.proc = <Py_ssize_t *>malloc(max(self.n, 1) * sizeof(Py_ssize_t))
+        self.loc = <Py_ssize_t *>malloc(max(self.n, 1) * sizeof(Py_ssize_t))
+        if self.proc == NULL or self.loc == NULL:
+            raise MemoryError()
+        for i, (p, l) in enumerate(goal):
+            self.proc[i], self.loc[i] = p, l
+
+    def __dealloc__(self):
+        free(self.proc)
+        free(self.loc)
+
+    cdef inline bint reached(self, tuple locs):
+        cdef Py_ssize_t i
+        for i in range(self.n):
+            if <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.proc[i])) != self.loc[i]:
+                return False
+        return True
+
+
+cdef class _Candidate:
+    """What :meth:`swa.reduction.Reduced._candidate` found for one process at one location, in C:
+    the blocking invariant atoms, urgency, the partners that must be frozen, and the source
+    locations of the handshake steps that are not independent (each makes the plan fail while its
+    partner is there)."""
+
+    cdef bint urgent
+    cdef Py_ssize_t n_blocking, n_partners, n_dependent
+    cdef long long *block
+    cdef long long *bx
+    cdef long long *bc
+    cdef long long *partner
+    cdef long long *dep_q
+    cdef long long *dep_loc
+
+    def __cinit__(self, tuple candidate, list edges):
+        blocking, urgent, partners, local_ok, handshakes = candidate
+        dependent = [(q, edges[q][j][0]) for q, j, ok in handshakes if not ok]
+        cdef Py_ssize_t i
+        self.urgent = urgent
+        self.n_blocking, self.n_partners, self.n_dependent = len(blocking), len(partners), len(dependent)
+        self.block = <long long *>malloc((2 * self.n_blocking + self.n_partners + 2 * self.n_dependent + 1)
+                                         * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.bx = self.block
+        self.bc = self.bx + self.n_blocking
+        self.partner = self.bc + self.n_blocking
+        self.dep_q = self.partner + self.n_partners
+        self.dep_loc = self.dep_q + self.n_dependent
+        for i, (x, c) in enumerate(blocking):
+            self.bx[i], self.bc[i] = word(x), word(c)
+        for i, q in enumerate(partners):
+            self.partner[i] = q
+        for i, (q, l) in enumerate(dependent):
+            self.dep_q[i], self.dep_loc[i] = q, l
+
+    def __dealloc__(self):
+        free(self.block)
+
+
+DEF NEVER = 0
+DEF ALWAYS = 1
+DEF IF_HELD = 2
+
+
+cdef class Reduction:
+    """:meth:`swa.reduction.Reduced.successors`, compiled: per state, the first process (by index)
+    that is in a plan of :meth:`~swa.reduction.Reduced._plan` and forces (:func:`swa.reduction.forced`)
+    decides, as there; the plan of a process is computed from per-location tables when it forces,
+    instead of per location vector in advance (the same plan, so the same successors)."""
+
+    cdef object successors
+    cdef bint active
+    cdef Py_ssize_t n
+    cdef list candidates  # per process, per location: a _Candidate or None
+    cdef list frozen      # per process, per location: NEVER, ALWAYS or IF_HELD
+    cdef list holders     # per process: its resource's holders {p: locations} (or None)
+
+    def __cinit__(self, reduced):
+        sem = reduced.sem
+        self.successors = sem.successors
+        self.active = reduced.active
+        self.n = len(sem.processes)
+        self.candidates = []
+        self.frozen = []
+        self.holders = []
+        for p in range(self.n):
+            self.candidates.append([None if c is None or not c[3] else _Candidate(c, reduced.edges)
+                                    for c in reduced.candidates[p]])
+            res = reduced.resources.get(p)
+            kinds = []
+            for loc, here in enumerate(reduced.leaving[p]):
+                if not here:
+                    kinds.append(ALWAYS)
+                elif res is None or loc not in res.held:
+                    kinds.append(NEVER)
+                else:
+                    kinds.append(IF_HELD if all(e.target not in res.held for e in here) else NEVER)
+            self.frozen.append(kinds)
+            self.holders.append(reduced.holders.get(p))
+
+    cdef bint plans(self, Py_ssize_t p, tuple locs, _Candidate c) except -1:
+        """Whether ``p`` is in the plan of ``locs`` (:meth:`swa.reduction.Reduced._plan`)."""
+        cdef Py_ssize_t i, q, kind
+        for i in range(c.n_partners):
+            q = c.partner[i]
+            kind = (<list>self.frozen[q])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, q))]
+            if kind == NEVER:
+                return False
+            if kind == IF_HELD:
+                holding = (<dict>self.holders[q]).get(p)
+                if holding is None or <object>PyTuple_GET_ITEM(locs, p) not in holding:
+                    return False
+        for i in range(c.n_dependent):
+            if <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, c.dep_q[i])) == c.dep_loc[i]:
+                return False
+        return True
+
+    cdef bint forces(self, tuple vals, _Candidate c) except -1:
+        cdef Py_ssize_t i
+        if c.urgent:
+            return True
+        for i in range(c.n_blocking):
+            if <object>PyTuple_GET_ITEM(vals, c.bx[i]) >= c.bc[i]:
+                return True
+        return False
+
+    cpdef list expand(self, tuple state):
+        """The successors of ``state`` in the reduced system, as a list ``(action, state, delay)``."""
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef Py_ssize_t p, q
+        cdef _Candidate c
+        everything = None
+        if self.active:
+            for p in range(self.n):
+                cand = (<list>self.candidates[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]
+                if cand is None:
+                    continue
+                c = <_Candidate>cand
+                if not self.forces(vals, c) or not self.plans(p, locs, c):
+                    continue
+                if everything is None:
+                    everything = list(self.successors(state))
+                steps = []
+                for s in <list>everything:
+                    action = (<tuple>s)[0]
+                    if action is not None:
+                        for move in <tuple>action:
+                            if <Py_ssize_t>((<tuple>move)[0]) == p:
+                                steps.append(s)
+                                break
+                if steps:
+                    return steps
+        if everything is None:
+            everything = list(self.successors(state))
+        return everything
+
+    def __call__(self, tuple state) -> list:
+        return self.expand(state)
+
+
+cdef class Children:
+    """The successors kept by :meth:`Search.promising`: actions and states (Python), times and
+    bounds (int64), and, after :meth:`order`, their indices best first."""
+
+    cdef list actions, states
+    cdef Py_ssize_t n, size
+    cdef long long *nt
+    cdef long long *h
+    cdef Py_ssize_t *rank
+
+    def __cinit__(self):
+        self.actions, self.states = [], []
+        self.n, self.size = 0, 0
+        self.nt = self.h = NULL
+        self.rank = NULL
+
+    def __dealloc__(self):
+        free(self.nt)
+        free(self.h)
+        free(self.rank)
+
+    cdef int push(self, object action, object state, long long nt, long long h) except -1:
+        cdef Py_ssize_t size
+        if self.n == self.size:
+            size = 2 * self.size + 4
+            self.nt = <long long *>realloc(self.nt, size * sizeof(long long))
+            self.h = <long long *>realloc(self.h, size * sizeof(long long))
+            self.rank = <Py_ssize_t *>realloc(self.rank, size * sizeof(Py_ssize_t))
+            if self.nt == NULL or self.h == NULL or self.rank == NULL:
+                raise MemoryError()
+            self.size = size
+        self.actions.append(action)
+        self.states.append(state)
+        self.nt[self.n], self.h[self.n] = nt, h
+        self.n += 1
+        return 0
+
+    cdef void clear(self):
+        del self.actions[:]
+        del self.states[:]
+        self.n = 0
+
+    cdef void order(self):
+        """Ranks by time + bound, ties in generation order (a stable insertion sort: few children)."""
+        cdef Py_ssize_t i, j, k
+        cdef long long f
+        for i in range(self.n):
+            k, f = i, self.nt[i] + self.h[i]
+            j = i
+            while j > 0 and self.nt[self.rank[j - 1]] + self.h[self.rank[j - 1]] > f:
+                self.rank[j] = self.rank[j - 1]
+                j -= 1
+            self.rank[j] = k
+
+
+cdef class _Frame:
+    """One DFS stack frame: a state's children, the next to try, the action that led to it."""
+
+    cdef Children children
+    cdef Py_ssize_t next
+    cdef object action
+
+
+cdef class Search:
+    """What the loops share: the reduced successors, the goal, the bound, the store, the limits,
+    and the incumbent (time ``best``, NO_BOUND while none, and its actions)."""
+
+    cdef object sem, successors, bound, covers, add, current, store
+    cdef Goal goal
+    cdef Ticker ticker
+    cdef long long best
+    cdef tuple best_actions
+
+    def __cinit__(self, sem, tuple goal, bound, limits, counters, store):
+        self.sem = sem
+        self.successors = Reduction(sem).expand if isinstance(sem, Reduced) else sem.successors
+        self.goal = Goal(goal)
+        self.bound, self.store = bound, store
+        self.covers, self.add, self.current = store.covers, store.add, store.current
+        self.ticker = Ticker(limits, counters)
+        self.best, self.best_actions = NO_BOUND, ()
+
+    cdef int promising(self, tuple s, long long t, Children out) except -1:
+        """:func:`swa.search._promising` into ``out``: successors not covered in the store, with a
+        finite bound (0 for a goal)."""
+        cdef long long nt, h
+        for item in self.successors(s):
+            self.ticker.tick()
+            action, nxt, d = <tuple>item
+            nt = plus(t, word(d))
+            if self.covers(nxt, nt, action is not None):
+                continue
+            h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(self.bound(nxt))
+            if h != NO_BOUND:
+                plus(nt, h)
+                out.push(action, nxt, nt, h)
+        return 0
+
+    cdef object found(self, bint complete, limit):
+        return Found(None if self.best == NO_BOUND else self.best, self.best_actions, complete, limit)
+
+    cdef int dive(self, long long h0) except -1:
+        """:func:`swa.search._dive`: beam searches from the initial state, improving the incumbent."""
+        cdef long long t, nt, f, known
+        cdef bint truncated
+        cdef Py_ssize_t width, i
+        s0 = self.sem.initial()
+        for width in DIVE_WIDTHS:
+            if self.best <= h0:
+                return 0
+            truncated = False
+            seen = {s0: 0}
+            level = [(0, s0, ())]
+            while level:
+                below = {}
+                for entry in level:
+                    t, s, actions = entry
+                    self.ticker.tick()
+                    self.ticker.explored += 1
+                    for item in self.successors(s):
+                        self.ticker.tick()
+                        action, nxt, d = <tuple>item
+                        nt = plus(t, word(d))
+                        if self.goal.reached(<tuple>(<tuple>nxt)[0]):
+                            if nt < self.best:
+                                self.best, self.best_actions = nt, actions + (action,)
+                            continue
+                        old = seen.get(nxt)
+                        if old is not None and <long long>old <= nt:
+                            continue
+                        seen[nxt] = nt
+                        h = estimate(self.bound(nxt))
+                        if h == NO_BOUND:
+                            continue
+                        f = plus(nt, h)
+                        if f < self.best:
+                            below[nxt] = (f, nt, actions + (action,))
+                ranked = sorted([(v[0], v[1], i, k, v[2]) for i, (k, v) in enumerate(below.items())])
+                truncated = truncated or len(ranked) > width
+                level = [(r[1], r[3], r[4]) for r in ranked[:width] if <long long>r[0] < self.best]
+            if not truncated:
+                return 0
+        return 0
+
+
+def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
+    """:func:`swa.search.dfs` (the paper's branch-and-bound), compiled: the same search."""
+    cdef Search S = Search(sem, goal, bound, limits, counters, store)
+    cdef long long h0, f, nt, dive_at = -1 if first or dive_after is None else dive_after
+    cdef _Frame frame, fr
+    cdef Children children
+    cdef Py_ssize_t k, i
+    s0 = sem.initial()
+    if S.goal.reached(<tuple>s0[0]):
+        return Found(0, (), True, None)
+    h0 = estimate(bound(s0))
+    if h0 == NO_BOUND:
+        return Found(None, (), True, None)
+    store.add(s0, 0)
+    S.ticker.stored = 1
+    stack = []
+    try:
+        try:
+            frame = _Frame()
+            frame.children = Children()
+            S.promising(s0, 0, frame.children)
+            frame.children.order()
+            stack.append(frame)
+            while stack:
+                S.ticker.tick()
+                if dive_at >= 0 and S.ticker.explored >= dive_at:
+                    dive_at = -1
+                    S.dive(h0)
+                frame = <_Frame>stack[len(stack) - 1]
+                children = frame.children
+                if frame.next >= children.n:
+                    stack.pop()
+                    continue
+                k = children.rank[frame.next]
+                frame.next += 1
+                nt = children.nt[k]
+                if nt + children.h[k] >= S.best:
+                    stack.pop()  # children are sorted by f: none of the rest can do better
+                    continue
+                action, nxt = children.actions[k], children.states[k]
+                if S.goal.reached(<tuple>(<tuple>nxt)[0]):
+                    S.best = nt
+                    S.best_actions = tuple([(<_Frame>stack[i]).action for i in range(1, len(stack))]) + (action,)
+                    if first:
+                        break
+                    continue
+                if S.covers(nxt, nt, action is not None):
+                    continue
+                S.add(nxt, nt, action is not None)
+                S.ticker.stored = len(store)
+                S.ticker.explored += 1
+                fr = _Frame()
+                fr.children, fr.action = Children(), action
+                S.promising(nxt, nt, fr.children)
+                fr.children.order()
+                stack.append(fr)
+        except LimitReached as hit:
+            return S.found(False, hit.args[0])
+        return S.found(True, None)
+    finally:
+        S.ticker.sync()
+
+
+cdef class Nodes:
+    """A*'s search tree: per node (a pushed state), its parent node and the action from it; node 0
+    is the initial state. Replaces a dict of parents keyed on full states."""
+
+    cdef long long *parent
+    cdef list actions
+    cdef Py_ssize_t n, size
+
+    def __cinit__(self):
+        self.parent, self.actions, self.n, self.size = NULL, [], 0, 0
+
+    def __dealloc__(self):
+        free(self.parent)
+
+    cdef Py_ssize_t push(self, long long parent, object action) except -1:
+        if self.n == self.size:
+            self.size = 2 * self.size + 1024
+            self.parent = <long long *>realloc(self.parent, self.size * sizeof(long long))
+            if self.parent == NULL:
+                raise MemoryError()
+        self.parent[self.n] = parent
+        self.actions.append(action)
+        self.n += 1
+        return self.n - 1
+
+    cdef tuple path(self, Py_ssize_t node):
+        out = []
+        while self.parent[node] >= 0:
+            out.append(self.actions[node])
+            node = self.parent[node]
+        out.reverse()
+        return tuple(out)
+
+
+cdef struct Entry:
+    long long f
+    long long neg_t
+    long long node
+
+
+cdef inline bint before(Entry *a, Entry *b) noexcept:
+    """The order of the heap entries ``(f, -time, node)`` (node ids are unique: a total order)."""
+    if a.f != b.f:
+        return a.f < b.f
+    if a.neg_t != b.neg_t:
+        return a.neg_t < b.neg_t
+    return a.node < b.node
+
+
+cdef class Heap:
+    """A binary heap of :class:`Entry`, with the state of each entry's node held until it is popped."""
+
+    cdef Entry *entries
+    cdef Py_ssize_t n, size
+    cdef dict states
+
+    def __cinit__(self):
+        self.entries, self.n, self.size, self.states = NULL, 0, 0, {}
+
+    def __dealloc__(self):
+        free(self.entries)
+
+    cdef int push(self, long long f, long long neg_t, long long node, object state) except -1:
+        cdef Py_ssize_t i, up
+        cdef Entry e
+        if self.n == self.size:
+            self.size = 2 * self.size + 1024
+            self.entries = <Entry *>realloc(self.entries, self.size * sizeof(Entry))
+            if self.entries == NULL:
+                raise MemoryError()
+        e.f, e.neg_t, e.node = f, neg_t, node
+        i = self.n
+        self.n += 1
+        while i > 0:
+            up = (i - 1) >> 1
+            if not before(&e, &self.entries[up]):
+                break
+            self.entries[i] = self.entries[up]
+            i = up
+        self.entries[i] = e
+        self.states[node] = state
+        return 0
+
+    cdef Entry pop(self):
+        cdef Entry top = self.entries[0], last
+        cdef Py_ssize_t i = 0, child
+        self.n -= 1
+        if self.n > 0:
+            last = self.entries[self.n]
+            while True:
+                child = 2 * i + 1
+                if child >= self.n:
+                    break
+                if child + 1 < self.n and before(&self.entries[child + 1], &self.entries[child]):
+                    child += 1
+                if not before(&self.entries[child], &last):
+                    break
+                self.entries[i] = self.entries[child]
+                i = child
+            self.entries[i] = last
+        return top
+
+
+def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
+    """:func:`swa.search.astar` (best first on time + bound), compiled: the same search."""
+    cdef Search S = Search(sem, goal, bound, limits, counters, store)
+    cdef long long h0, t, nt, h, dive_at = -1 if first or dive_after is None else dive_after
+    cdef Py_ssize_t k, node
+    cdef Entry top
+    cdef Nodes nodes = Nodes()
+    cdef Heap heap = Heap()
+    s0 = sem.initial()
+    if S.goal.reached(<tuple>s0[0]):
+        return Found(0, (), True, None)
+    h0 = estimate(bound(s0))
+    if h0 == NO_BOUND:
+        return Found(None, (), True, None)
+    store.add(s0, 0)
+    heap.push(h0, 0, nodes.push(-1, None), s0)
+    S.ticker.stored = 1
+    try:
+        try:
+            while heap.n:
+                S.ticker.tick()
+                if dive_at >= 0 and S.ticker.explored >= dive_at:
+                    dive_at = -1
+                    S.dive(h0)
+                top = heap.pop()
+                s = heap.states.pop(top.node)
+                if top.f >= S.best:
+                    break  # every estimate left is no better than the incumbent
+                t = -top.neg_t
+                if not S.current(s, t):
+                    continue
+                if S.goal.reached(<tuple>(<tuple>s)[0]):
+                    return Found(t, nodes.path(top.node), True, None)
+                S.ticker.explored += 1
+                for item in S.successors(s):  # _promising, each successor pushed before the next is made
+                    S.ticker.tick()
+                    action, nxt, d = <tuple>item
+                    nt = plus(t, word(d))
+                    if S.covers(nxt, nt, action is not None):
+                        continue
+                    h = 0 if S.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(S.bound(nxt))
+                    if h == NO_BOUND or plus(nt, h) >= S.best:
+                        continue
+                    S.add(nxt, nt, action is not None)
+                    S.ticker.stored = len(store)
+                    node = nodes.push(top.node, action)
+                    if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
+                        return Found(nt, nodes.path(node), True, None)
+                    heap.push(nt + h, -nt, node, nxt)
+        except LimitReached as hit:
+            return S.found(False, hit.args[0])
+        return S.found(True, None)
+    finally:
+        S.ticker.sync()
