@@ -16,6 +16,17 @@ from math import inf as INFINITE
 
 DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
 
+CACHE_LIMIT = 512
+"""The most location vectors whose tables (successor moves, resource plans, store splits) are kept:
+a full cache is emptied and refills (they are functions of the location vector; one per vector
+kept for good took about 1 KB per explored state on la01)."""
+
+
+cdef inline void make_room(dict cache):
+    """Empty ``cache`` when it holds :data:`CACHE_LIMIT` entries."""
+    if len(cache) >= CACHE_LIMIT:
+        cache.clear()
+
 
 cdef extern from *:
     bint add_overflow "__builtin_add_overflow"(long long a, long long b, long long *out) nogil
@@ -294,6 +305,7 @@ cdef class ResourceBound:
                         p = ResourcePlan(*p)
                     except OverflowError:
                         pass
+            make_room(self.plans)
             self.plans[locs] = p
         if p is None:
             return INFINITE
@@ -498,6 +510,7 @@ cdef class ClockStore:
                 split = self.by_running[running] = _Split(
                     n, [i for i in range(n) if not running[i] and i in self.used],
                     [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
+            make_room(self.splits)
             self.splits[locs] = split
         return <_Split>split
 
@@ -686,21 +699,24 @@ cdef class _Locations:
     def __cinit__(self, Successors succ, tuple locs):
         cdef int i, p, n_clocks = succ.n_clocks
         local, local_actions, pairs, pair_actions = [], [], [], []
-        senders, receivers, atoms, invariants, stopped = [], [], [], [], set()
+        senders, receivers, atoms, invariants, stopped = [], {}, [], [], set()
         self.urgent = False
         for p, loc in enumerate(locs):
             for move, action in succ.local_moves[p][loc]:
                 local.append(move)
                 local_actions.append(action)
             for entry in succ.sync_moves[p][loc]:
-                (senders if entry[1] else receivers).append((p, entry))
+                if entry[1]:
+                    senders.append((p, entry))
+                else:  # by label, each label's receivers in process order
+                    receivers.setdefault(entry[2], []).append((p, entry))
             self.urgent = self.urgent or succ.urgent_at[p][loc]
             stopped.update(succ.stopped_at[p][loc])
             atoms += succ.atoms_at[p][loc]
             invariants += succ.invariant_at[p][loc]
         for p, (sender, _, label, index) in senders:
-            for q, (receiver, _, label2, index2) in receivers:
-                if p != q and label == label2:  # one tuple per pair of edges, shared by the location vectors
+            for q, (receiver, _, _, index2) in receivers.get(label, ()):
+                if p != q:  # one tuple per pair of edges, shared by the location vectors
                     key = (p, index, q, index2)
                     pair = succ.pair_cache.get(key)
                     if pair is None:
@@ -804,6 +820,7 @@ cdef class Successors:
     cdef _Locations config(self, tuple locs):
         cfg = self.configs.get(locs)
         if cfg is None:
+            make_room(self.configs)
             cfg = self.configs[locs] = _Locations(self, locs)
         return <_Locations>cfg
 

@@ -531,14 +531,15 @@ cdef inline bint before(Entry *a, Entry *b) noexcept:
 
 
 cdef class Heap:
-    """A binary heap of :class:`Entry`, with the state of each entry's node held until it is popped."""
+    """A binary heap of :class:`Entry`, with the state of each entry's node held (``states``, by
+    node) until it is popped."""
 
     cdef Entry *entries
     cdef Py_ssize_t n, size
-    cdef dict states
+    cdef list states
 
     def __cinit__(self):
-        self.entries, self.n, self.size, self.states = NULL, 0, 0, {}
+        self.entries, self.n, self.size, self.states = NULL, 0, 0, []
 
     def __dealloc__(self):
         free(self.entries)
@@ -561,7 +562,7 @@ cdef class Heap:
             self.entries[i] = self.entries[up]
             i = up
         self.entries[i] = e
-        self.states[node] = state
+        self.states.append(state)  # nodes are pushed in order: node == len(states)
         return 0
 
     cdef Entry pop(self):
@@ -609,7 +610,8 @@ def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None
                     dive_at = -1
                     S.dive(h0)
                 top = heap.pop()
-                s = heap.states.pop(top.node)
+                s = heap.states[top.node]
+                heap.states[top.node] = None
                 if top.f >= S.best:
                     break  # every estimate left is no better than the incumbent
                 t = -top.neg_t
