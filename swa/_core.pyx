@@ -700,20 +700,28 @@ cdef class _Locations:
         cdef int i, p, n_clocks = succ.n_clocks
         local, local_actions, pairs, pair_actions = [], [], [], []
         senders, receivers, atoms, invariants, stopped = [], {}, [], [], set()
+        cdef Py_ssize_t loc
         self.urgent = False
-        for p, loc in enumerate(locs):
-            for move, action in succ.local_moves[p][loc]:
+        for p in range(PyTuple_GET_SIZE(locs)):
+            loc = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
+            for move, action in <list>(<list>succ.local_moves[p])[loc]:
                 local.append(move)
                 local_actions.append(action)
-            for entry in succ.sync_moves[p][loc]:
-                if entry[1]:
+            for entry in <list>(<list>succ.sync_moves[p])[loc]:
+                if (<tuple>entry)[1]:
                     senders.append((p, entry))
                 else:  # by label, each label's receivers in process order
-                    receivers.setdefault(entry[2], []).append((p, entry))
-            self.urgent = self.urgent or succ.urgent_at[p][loc]
-            stopped.update(succ.stopped_at[p][loc])
-            atoms += succ.atoms_at[p][loc]
-            invariants += succ.invariant_at[p][loc]
+                    receivers.setdefault((<tuple>entry)[2], []).append((p, entry))
+            self.urgent = self.urgent or (<list>succ.urgent_at[p])[loc]
+            here = (<list>succ.stopped_at[p])[loc]
+            if here:
+                stopped.update(here)
+            here = (<list>succ.atoms_at[p])[loc]
+            if here:
+                atoms += here
+            here = (<list>succ.invariant_at[p])[loc]
+            if here:
+                invariants += here
         for p, (sender, _, label, index) in senders:
             for q, (receiver, _, _, index2) in receivers.get(label, ()):
                 if p != q:  # one tuple per pair of edges, shared by the location vectors

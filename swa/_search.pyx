@@ -12,6 +12,8 @@ here (:func:`runs`); a time, bound or estimate past ``int64`` raises
 A bound given as a Python callable is called with the state tuple, as in the pure loops.
 """
 
+import gc
+
 from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.stdlib cimport free, malloc, realloc
@@ -434,6 +436,8 @@ def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, 
     store.add(s0, 0)
     S.ticker.stored = 1
     stack = []
+    collecting = gc.isenabled()
+    gc.disable()  # states are tuples of ints: no cycles to collect, and its passes over the store cost
     try:
         try:
             frame = _Frame()
@@ -479,6 +483,8 @@ def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, 
         return S.found(True, None)
     finally:
         S.ticker.sync()
+        if collecting:
+            gc.enable()
 
 
 cdef class Nodes:
@@ -602,6 +608,8 @@ def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None
     store.add(s0, 0)
     heap.push(h0, 0, nodes.push(-1, None), s0)
     S.ticker.stored = 1
+    collecting = gc.isenabled()
+    gc.disable()  # states are tuples of ints: no cycles to collect, and its passes over the store cost
     try:
         try:
             while heap.n:
@@ -640,3 +648,5 @@ def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None
         return S.found(True, None)
     finally:
         S.ticker.sync()
+        if collecting:
+            gc.enable()
