@@ -7,6 +7,7 @@ constants leave int64 (where the core declines and the exact Python path runs).
 
 from __future__ import annotations
 
+import itertools
 from fractions import Fraction
 from pathlib import Path
 
@@ -15,11 +16,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from random_models import left_shift_models, models, resource_models
 
-from swa import _core, jobshop
+from swa import _core, _search, jobshop, search
 from swa.bounds import combined_bound, resource_bound
 from swa.check import check
 from swa.dominance import TimeStore, store_for
 from swa.parser import load
+from swa.reduction import Reduced
 from swa.semantics import Semantics
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -156,3 +158,90 @@ def test_compiled_bounds_equal_the_python_bounds_in_every_state():
                 seen.add(nxt)
                 frontier.append(nxt)
     assert len(seen) > 500
+
+
+def _readings(step: float):
+    """A clock that moves ``step`` seconds at every reading: both engines' limits and progress
+    reports then fall on the same ticks, whatever the machine's speed."""
+    count = itertools.count()
+    return lambda: next(count) * step
+
+
+SHOP = jobshop.jobshop_model(jobshop.random_jobshop(5, 5, seed=0), bounds=False)
+"""A 5 x 5 random job shop: 2,000 to 6,000 states explored, cut short by the limits below."""
+
+
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+@pytest.mark.parametrize("limit", [{"max_states": 300}, {"timeout": 2.0}])
+def test_compiled_loops_stop_at_the_limits_of_the_python_loops(algorithm, limit):
+    """swa._search's Ticker reads the limits as Limits.tick does: the same stop, the same counts,
+    the same progress reports (counts and seconds) and the same best schedule so far."""
+    outcomes = []
+    for compiled in (True, False):
+        reports: list[tuple] = []
+
+        def report(stats, reports=reports) -> None:
+            reports.append((stats.states_explored, stats.states_stored, stats.seconds))
+
+        result = check(SHOP, optimal=True, algorithm=algorithm, compiled=compiled, clock=_readings(0.05),
+                       progress=report, **limit)
+        outcomes.append((result.status, result.limit, result.time, result.stats.states_explored,
+                         result.stats.states_stored, result.stats.seconds, result.trace, reports))
+    assert outcomes[0] == outcomes[1]
+    assert outcomes[0][1] == next(iter(limit)).replace("_", "-") and outcomes[0][-1]
+
+
+@pytest.mark.parametrize("algorithm", ["dfs", "astar"])
+def test_compiled_loops_dive_as_the_python_loops(algorithm):
+    """The anytime dive after 40 explored states, run by both loops on their own engine's pieces:
+    the same best goal, the same actions, the same counts (the dive's expansions included)."""
+    found = []
+    for compiled, loops in ((True, _search), (False, search)):
+        sem = Semantics(SHOP, compiled=compiled)
+        goal = sem.compile_goal(SHOP.goal)
+        store = store_for(sem, goal)
+        assert _search.runs(store) == compiled
+        counters = search.Counters()
+        run = getattr(loops, algorithm)
+        outcome = run(Reduced(sem, goal), goal, combined_bound(sem, goal), search.Limits(None, 800, None),
+                      counters, store=store, dive_after=40)
+        found.append((outcome, counters.explored, counters.stored))
+    assert found[0] == found[1]
+    assert found[0][0].time is not None and found[0][1] > 40
+
+
+def test_a_python_bound_runs_in_the_compiled_loops_and_a_float_one_on_the_python_engine():
+    """``check(bound=...)`` (traffic's own bound): a callable on the state tuple, called by the
+    compiled loops; one that answers a float (no int64) sends the search to the exact engine."""
+    calls = []
+
+    def zero(state) -> int:
+        calls.append(type(state))
+        return 0
+
+    shop = jobshop.jobshop_model(jobshop.random_jobshop(4, 4, seed=1), bounds=False)
+    reference = check(shop, optimal=True, compiled=False)
+    for bound in (zero, lambda state: 0.0):
+        for algorithm in ("dfs", "astar"):
+            result = check(shop, optimal=True, algorithm=algorithm, bound=bound)
+            assert (result.time, result.optimal) == (reference.time, True)
+    assert calls and set(calls) == {tuple}
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.one_of(models(), resource_models(), left_shift_models()))
+def test_the_compiled_reduction_has_the_successors_of_the_python_one(model):
+    """swa._search.Reduction against Reduced.successors on up to 300 reachable states."""
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    reduced = Reduced(sem, goal)
+    compiled = _search.Reduction(reduced)
+    seen, frontier = {sem.initial()}, [sem.initial()]
+    while frontier and len(seen) < 300:
+        state = frontier.pop()
+        steps = list(reduced.successors(state))
+        assert compiled(state) == steps
+        for _, nxt, _ in steps:
+            if nxt not in seen:
+                seen.add(nxt)
+                frontier.append(nxt)
