@@ -632,6 +632,7 @@ cdef class Move:
     in int64 arrays (``high`` of no upper bound: the largest int64, above every value)."""
 
     cdef int p, target, n_guard, n_resets
+    cdef long long uid
     cdef long long *gx
     cdef long long *glo
     cdef long long *ghi
@@ -677,174 +678,136 @@ cdef class Move:
         return True
 
 
-cdef class _Locations:
-    """Per location vector: the candidate moves (local ones, handshake pairs, with their actions)
-    and what a delay needs, as :meth:`swa.semantics.Semantics._build_config` finds them (same
-    moves in the same order), from the per-location tables of :class:`Successors`."""
+cdef class Successors:
+    """:meth:`swa.semantics.Semantics.successors` on int64 clock values: the same successors in
+    the same order (discrete ones, then the delay), as a list. Built only for a model whose
+    scaled constants are int64 and whose clocks are extrapolated (:func:`successors_for`).
 
-    cdef tuple local
-    cdef tuple local_actions
-    cdef tuple pairs
-    cdef tuple pair_actions
-    cdef bint urgent
-    cdef int n_atoms, n_invariants
+    What :meth:`swa.semantics.Semantics._build_config` gathers per location vector is read here
+    from per-location tables (a *cell* per process and location) for each state instead: the
+    location vectors of a job shop rarely come back, so tables kept per vector were built for
+    almost every state (a fifth of the search's time on la01)."""
+
+    cdef object sem
+    cdef int n_clocks, n_procs
+    cdef long long stamp
     cdef long long *block
-    cdef long long *atom_x
-    cdef long long *atom_c
+    cdef long long *max_const
+    cdef long long *v
+    cdef long long *w
+    cdef long long *mark        # per clock: the stamp of the last state that stops it
+    cdef long long *cell_base   # per process: the cell of its location 0
+    cdef long long *urgent      # per cell
+    cdef long long *inv_start   # per cell (and one past the last): its invariant atoms inv_x, inv_c
     cdef long long *inv_x
     cdef long long *inv_c
-    cdef long long *running
-    cdef tuple running_clocks
+    cdef long long *atom_start  # per cell: its event points atom_x, atom_c
+    cdef long long *atom_x
+    cdef long long *atom_c
+    cdef long long *stop_start  # per cell: the clocks it stops, stop_x
+    cdef long long *stop_x
+    cdef tuple capacity
+    cdef object channel_ops
+    cdef list local_moves       # per process, per location: [(Move, action), ...]
+    cdef list send_moves        # per process, per location: [(Move, label), ...]
+    cdef dict receivers         # per label: [(process, per location: [Move, ...]), ...] by process
+    cdef dict pair_actions, running_cache
 
-    def __cinit__(self, Successors succ, tuple locs):
-        cdef int i, p, n_clocks = succ.n_clocks
-        local, local_actions, pairs, pair_actions = [], [], [], []
-        senders, receivers, atoms, invariants, stopped = [], {}, [], [], set()
-        cdef Py_ssize_t loc
-        self.urgent = False
-        for p in range(PyTuple_GET_SIZE(locs)):
-            loc = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
-            for move, action in <list>(<list>succ.local_moves[p])[loc]:
-                local.append(move)
-                local_actions.append(action)
-            for entry in <list>(<list>succ.sync_moves[p])[loc]:
-                if (<tuple>entry)[1]:
-                    senders.append((p, entry))
-                else:  # by label, each label's receivers in process order
-                    receivers.setdefault((<tuple>entry)[2], []).append((p, entry))
-            self.urgent = self.urgent or (<list>succ.urgent_at[p])[loc]
-            here = (<list>succ.stopped_at[p])[loc]
-            if here:
-                stopped.update(here)
-            here = (<list>succ.atoms_at[p])[loc]
-            if here:
-                atoms += here
-            here = (<list>succ.invariant_at[p])[loc]
-            if here:
-                invariants += here
-        for p, (sender, _, label, index) in senders:
-            for q, (receiver, _, _, index2) in receivers.get(label, ()):
-                if p != q:  # one tuple per pair of edges, shared by the location vectors
-                    key = (p, index, q, index2)
-                    pair = succ.pair_cache.get(key)
-                    if pair is None:
-                        pair = succ.pair_cache[key] = ((sender, receiver), ((p, index), (q, index2)))
-                    pairs.append(pair[0])
-                    pair_actions.append(pair[1])
-        self.local, self.local_actions = tuple(local), tuple(local_actions)
-        self.pairs, self.pair_actions = tuple(pairs), tuple(pair_actions)
-        atoms = [a for a in atoms if a[0] not in stopped]
-        invariants = [a for a in invariants if a[0] not in stopped]
-        self.n_atoms, self.n_invariants = len(atoms), len(invariants)
-        self.block = <long long *>malloc((2 * self.n_atoms + 2 * self.n_invariants + n_clocks + 1) * sizeof(long long))
+    def __cinit__(self, sem):
+        cdef Py_ssize_t i, p, k, a, s, cell, n = len(sem.processes)
+        cdef Py_ssize_t n_cells = sum(len(locs) for locs in sem.location_names)
+        cdef Py_ssize_t n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
+        cdef Py_ssize_t n_atoms = sum(len(atoms) for per_loc in sem.atoms for atoms in per_loc)
+        cdef Py_ssize_t n_stop = sum(len(xs) for per_loc in sem.stopped for xs in per_loc)
+        self.sem = sem
+        self.n_clocks = len(sem.clocks)
+        self.n_procs = n
+        moves = {(p, e.index): Move(p, e) for p in range(n) for e in sem.edges[p]}
+        for i, m in enumerate(moves.values()):
+            (<Move>m).uid = i
+        self.local_moves = [[[(moves[p, e.index], ((p, e.index),)) for e in es] for es in sem.local_edges[p]]
+                            for p in range(n)]
+        self.send_moves = [[[(moves[p, e.index], e.label) for e in es if e.send] for es in sem.sync_edges[p]]
+                           for p in range(n)]
+        self.receivers = {}
+        for p in range(n):
+            labels = {e.label for es in sem.sync_edges[p] for e in es if not e.send}
+            for label in sorted(labels):
+                per_loc = [[moves[p, e.index] for e in es if not e.send and e.label == label]
+                           for es in sem.sync_edges[p]]
+                self.receivers.setdefault(label, []).append((p, per_loc))
+        self.pair_actions, self.running_cache = {}, {}
+        self.capacity = tuple(sem.capacity)
+        from swa.semantics import channel_ops
+        self.channel_ops = channel_ops
+        self.block = <long long *>malloc((4 * self.n_clocks + n + 4 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
+                                          + n_stop + 1) * sizeof(long long))
         if self.block == NULL:
             raise MemoryError()
-        self.atom_x = self.block
-        self.atom_c = self.atom_x + self.n_atoms
-        self.inv_x = self.atom_c + self.n_atoms
-        self.inv_c = self.inv_x + self.n_invariants
-        self.running = self.inv_c + self.n_invariants
-        for i, (x, c) in enumerate(atoms):
-            self.atom_x[i], self.atom_c[i] = x, c
-        for i, (x, c) in enumerate(invariants):
-            self.inv_x[i], self.inv_c[i] = x, c
-        for i in range(n_clocks):
-            self.running[i] = i not in stopped
-        running = tuple([i not in stopped for i in range(n_clocks)])
-        self.running_clocks = succ.running_cache.setdefault(running, running)
+        self.max_const, self.v, self.w = self.block, self.block + self.n_clocks, self.block + 2 * self.n_clocks
+        self.mark = self.block + 3 * self.n_clocks
+        self.cell_base = self.mark + self.n_clocks
+        self.urgent = self.cell_base + n
+        self.inv_start = self.urgent + n_cells
+        self.atom_start = self.inv_start + n_cells + 1
+        self.stop_start = self.atom_start + n_cells + 1
+        self.inv_x = self.stop_start + n_cells + 1
+        self.inv_c = self.inv_x + n_inv
+        self.atom_x = self.inv_c + n_inv
+        self.atom_c = self.atom_x + n_atoms
+        self.stop_x = self.atom_c + n_atoms
+        for i in range(self.n_clocks):
+            self.max_const[i] = word(sem.max_const[i])
+            self.mark[i] = 0
+        self.stamp = 0
+        cell = 0
+        a = s = k = 0
+        for p in range(n):
+            self.cell_base[p] = cell
+            for loc in range(len(sem.location_names[p])):
+                self.urgent[cell] = bool(sem.urgent[p][loc])
+                self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
+                for x, c in sem.invariant[p][loc]:
+                    self.inv_x[k], self.inv_c[k] = word(x), word(c)
+                    k += 1
+                for x, c in sem.atoms[p][loc]:
+                    self.atom_x[a], self.atom_c[a] = word(x), word(c)
+                    a += 1
+                for x in sem.stopped[p][loc]:
+                    self.stop_x[s] = word(x)
+                    s += 1
+                cell += 1
+        self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
 
     def __dealloc__(self):
         free(self.block)
 
+    cdef inline Py_ssize_t cell(self, tuple locs, Py_ssize_t p):
+        return self.cell_base[p] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
 
-cdef class Successors:
-    """:meth:`swa.semantics.Semantics.successors` on int64 clock values: the same successors in
-    the same order (discrete ones, then the delay), as a list. Built only for a model whose
-    scaled constants are int64 and whose clocks are extrapolated (:func:`successors_for`)."""
-
-    cdef object sem
-    cdef dict moves
-    cdef dict configs
-    cdef int n_clocks
-    cdef long long *max_const
-    cdef list inv_offset
-    cdef long long *inv_x
-    cdef long long *inv_c
-    cdef long long *v
-    cdef long long *w
-    cdef tuple capacity
-    cdef object channel_ops
-    cdef list local_moves, sync_moves, urgent_at, stopped_at, atoms_at, invariant_at
-    cdef dict pair_cache, running_cache
-
-    def __cinit__(self, sem):
-        cdef int i, k = 0
-        self.sem = sem
-        self.n_clocks = len(sem.clocks)
-        self.moves = {(p, e.index): Move(p, e) for p in range(len(sem.edges)) for e in sem.edges[p]}
-        n = len(sem.processes)
-        # per process and location (the pieces of Semantics._build_config)
-        self.local_moves = [[[(self.moves[p, e.index], ((p, e.index),)) for e in es] for es in sem.local_edges[p]]
-                            for p in range(n)]
-        self.sync_moves = [[[(self.moves[p, e.index], e.send, e.label, e.index) for e in es]
-                            for es in sem.sync_edges[p]] for p in range(n)]
-        self.urgent_at = [list(sem.urgent[p]) for p in range(n)]
-        self.stopped_at = [list(sem.stopped[p]) for p in range(n)]
-        self.atoms_at = [[[(word(x), word(c)) for x, c in atoms] for atoms in sem.atoms[p]] for p in range(n)]
-        self.invariant_at = [[[(word(x), word(c)) for x, c in inv] for inv in sem.invariant[p]] for p in range(n)]
-        self.configs = {}
-        self.pair_cache, self.running_cache = {}, {}
-        self.capacity = tuple(sem.capacity)
-        from swa.semantics import channel_ops
-        self.channel_ops = channel_ops
-        self.max_const = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
-        self.v = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
-        self.w = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
-        n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
-        self.inv_x = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
-        self.inv_c = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
-        if not (self.max_const and self.v and self.w and self.inv_x and self.inv_c):
-            raise MemoryError()
-        for i in range(self.n_clocks):
-            self.max_const[i] = word(sem.max_const[i])
-        self.inv_offset = []
-        for per_loc in sem.invariant:
-            offsets = []
-            for inv in per_loc:
-                offsets.append(k)
-                for x, c in inv:
-                    self.inv_x[k], self.inv_c[k] = word(x), word(c)
-                    k += 1
-            offsets.append(k)
-            self.inv_offset.append(offsets)
-
-    def __dealloc__(self):
-        free(self.max_const)
-        free(self.v)
-        free(self.w)
-        free(self.inv_x)
-        free(self.inv_c)
-
-    cdef _Locations config(self, tuple locs):
-        cfg = self.configs.get(locs)
-        if cfg is None:
-            make_room(self.configs)
-            cfg = self.configs[locs] = _Locations(self, locs)
-        return <_Locations>cfg
+    cdef long long stop(self, tuple locs):
+        """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
+        cdef Py_ssize_t p, c, k
+        self.stamp += 1
+        for p in range(self.n_procs):
+            c = self.cell(locs, p)
+            for k in range(self.stop_start[c], self.stop_start[c + 1]):
+                self.mark[self.stop_x[k]] = self.stamp
+        return self.stamp
 
     def running(self, tuple locs) -> tuple:
-        """As :meth:`swa.semantics.Semantics.running` (from this object's tables, one per location vector)."""
-        return self.config(locs).running_clocks
+        """As :meth:`swa.semantics.Semantics.running` (one tuple per pattern of running clocks)."""
+        cdef long long stamp = self.stop(locs)
+        cdef Py_ssize_t i
+        running = tuple([self.mark[i] != stamp for i in range(self.n_clocks)])
+        return self.running_cache.setdefault(running, running)
 
-    cdef bint holds(self, tuple locs, int p) except -1:
+    cdef bint holds(self, tuple locs, Py_ssize_t p) except -1:
         """The invariant of ``p``'s location in ``locs`` on the values ``w``."""
-        offsets = <list>self.inv_offset[p]
-        cdef Py_ssize_t loc = <object>PyTuple_GET_ITEM(locs, p)
-        cdef Py_ssize_t k = <Py_ssize_t>offsets[loc], end = <Py_ssize_t>offsets[loc + 1]
-        while k < end:
+        cdef Py_ssize_t c = self.cell(locs, p), k
+        for k in range(self.inv_start[c], self.inv_start[c + 1]):
             if self.w[self.inv_x[k]] > self.inv_c[k]:
                 return False
-            k += 1
         return True
 
     cdef object fire(self, tuple state, Move a, Move b):
@@ -879,44 +842,68 @@ cdef class Successors:
         tv = tuple([self.w[i] for i in range(self.n_clocks)]) if reset else vals
         return (tl, tv, chans)
 
+    cdef object pair_action(self, Move a, Move b):
+        """The action of the handshake ``a``, ``b``: one tuple per pair of edges, shared by the states."""
+        key = a.uid * 0x100000000 + b.uid
+        action = self.pair_actions.get(key)
+        if action is None:
+            action = self.pair_actions[key] = ((a.p, a.index), (b.p, b.index))
+        return action
+
     def successors(self, tuple state) -> list:
         """Every successor ``(action, state, delay)`` of ``state``, in the order of
         :meth:`swa.semantics.Semantics.successors`."""
-        cdef int i, k
-        cdef long long d, best = NO_BOUND, value
+        cdef Py_ssize_t i, k, p, q, c
+        cdef long long d, best = NO_BOUND, value, stamp
         cdef Move a, b
         locs, vals = <tuple>state[0], <tuple>state[1]
-        cdef _Locations cfg = self.config(locs)
         for i in range(self.n_clocks):
             self.v[i] = word(<object>PyTuple_GET_ITEM(vals, i))
         out = []
-        for k in range(len(cfg.local)):
-            a = <Move>cfg.local[k]
-            if a.enabled(self.v):
-                nxt = self.fire(state, a, None)
-                if nxt is not None:
-                    out.append((cfg.local_actions[k], nxt, 0))
-        for k in range(len(cfg.pairs)):
-            a, b = <tuple>cfg.pairs[k]
-            if a.enabled(self.v) and b.enabled(self.v):
-                nxt = self.fire(state, a, b)
-                if nxt is not None:
-                    out.append((cfg.pair_actions[k], nxt, 0))
-        if cfg.urgent:
-            return out
-        for i in range(cfg.n_invariants):
-            if self.v[cfg.inv_x[i]] >= cfg.inv_c[i]:
+        for p in range(self.n_procs):
+            for entry in <list>(<list>self.local_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+                a = <Move>(<tuple>entry)[0]
+                if a.enabled(self.v):
+                    nxt = self.fire(state, a, None)
+                    if nxt is not None:
+                        out.append(((<tuple>entry)[1], nxt, 0))
+        for p in range(self.n_procs):
+            for entry in <list>(<list>self.send_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+                a = <Move>(<tuple>entry)[0]
+                if not a.enabled(self.v):
+                    continue
+                for receiver in <list>self.receivers.get((<tuple>entry)[1], ()):
+                    q = (<tuple>receiver)[0]
+                    if q == p:
+                        continue
+                    for m in <list>(<list>(<tuple>receiver)[1])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, q))]:
+                        b = <Move>m
+                        if b.enabled(self.v):
+                            nxt = self.fire(state, a, b)
+                            if nxt is not None:
+                                out.append((self.pair_action(a, b), nxt, 0))
+        for p in range(self.n_procs):
+            if self.urgent[self.cell(locs, p)]:
                 return out
-        for i in range(cfg.n_atoms):
-            d = cfg.atom_c[i] - self.v[cfg.atom_x[i]]
-            if 0 < d < best:
-                best = d
+        stamp = self.stop(locs)
+        for p in range(self.n_procs):
+            c = self.cell(locs, p)
+            for k in range(self.inv_start[c], self.inv_start[c + 1]):
+                if self.mark[self.inv_x[k]] != stamp and self.v[self.inv_x[k]] >= self.inv_c[k]:
+                    return out
+        for p in range(self.n_procs):
+            c = self.cell(locs, p)
+            for k in range(self.atom_start[c], self.atom_start[c + 1]):
+                if self.mark[self.atom_x[k]] != stamp:
+                    d = self.atom_c[k] - self.v[self.atom_x[k]]
+                    if 0 < d < best:
+                        best = d
         if best == NO_BOUND:
             return out
         newvals = []
         for i in range(self.n_clocks):
             value = self.v[i]
-            if cfg.running[i]:
+            if self.mark[i] != stamp:
                 value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
             newvals.append(value)
         out.append((None, (locs, tuple(newvals), state[2]), best))
