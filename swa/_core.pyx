@@ -415,21 +415,29 @@ cdef class TimeStore:
     cdef Packer packer
     cdef dict times
     cdef public str relation
+    cdef object last_state  # as in ClockStore.key: the last state asked about, and its key
+    cdef bytes last_key
 
     def __cinit__(self, Packer packer):
         self.packer = packer
         self.times = {}
         self.relation = "time"
 
+    cdef bytes key(self, tuple state):
+        if state is not self.last_state:
+            self.last_key = self.packer.pack(state)
+            self.last_state = state
+        return self.last_key
+
     def covers(self, tuple state, t, bint discrete=True) -> bool:
-        old = self.times.get(self.packer.pack(state))
+        old = self.times.get(self.key(state))
         return old is not None and old <= t
 
     def add(self, tuple state, t, bint discrete=True) -> None:
-        self.times[self.packer.pack(state)] = t
+        self.times[self.key(state)] = t
 
     def current(self, tuple state, t) -> bool:
-        return self.times.get(self.packer.pack(state)) == t
+        return self.times.get(self.key(state)) == t
 
     def containers(self) -> object:
         """What the store holds (for :func:`swa.memory.deep_size`)."""
@@ -483,6 +491,9 @@ cdef class ClockStore:
     cdef Py_ssize_t count
     cdef public str relation
     cdef unsigned char *buf
+    cdef object last_state  # the state of the last call, held (so ``is`` is its identity), its split and key
+    cdef _Split last_split
+    cdef bytes last_key
 
     def __cinit__(self, sem, frozenset used, Packer packer):
         self.sem = sem
@@ -514,9 +525,16 @@ cdef class ClockStore:
             self.splits[locs] = split
         return <_Split>split
 
-    cdef bytes key(self, tuple state, _Split split):
-        n = self.packer.pack_into(self.buf, <tuple>state[0], <tuple>state[1], <tuple>state[2], split.skip)
-        return self.buf[:n]
+    cdef bytes key(self, tuple state):
+        """The bucket key of ``state`` (its split in ``last_split``): a search asks about the same
+        state twice in a row (covered? then add), so the last one's are kept."""
+        if state is not self.last_state:
+            self.last_split = self.split_of(<tuple>state[0])
+            n = self.packer.pack_into(self.buf, <tuple>state[0], <tuple>state[1], <tuple>state[2],
+                                      self.last_split.skip)
+            self.last_key = self.buf[:n]
+            self.last_state = state
+        return self.last_key
 
     cdef int values(self, tuple vals, _Split split, long long *out) except -1:
         cdef int i
@@ -528,8 +546,8 @@ cdef class ClockStore:
 
     def covers(self, tuple state, t, bint discrete=True) -> bool:
         """As :meth:`swa.dominance.ClockStore.covers`."""
-        cdef _Split split = self.split_of(<tuple>state[0])
-        records = self.buckets.get(self.key(state, split))
+        records = self.buckets.get(self.key(state))
+        cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
@@ -558,8 +576,8 @@ cdef class ClockStore:
 
     def add(self, tuple state, t, bint discrete=True) -> None:
         """As :meth:`swa.dominance.ClockStore.add`."""
-        cdef _Split split = self.split_of(<tuple>state[0])
-        key = self.key(state, split)
+        key = self.key(state)
+        cdef _Split split = self.last_split
         records = self.buckets.get(key, b"")
         cdef long long v[MAX_RECORD]
         cdef long long tt = word(t), a, b
@@ -598,8 +616,8 @@ cdef class ClockStore:
 
     def current(self, tuple state, t) -> bool:
         """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
-        cdef _Split split = self.split_of(<tuple>state[0])
-        records = self.buckets.get(self.key(state, split))
+        records = self.buckets.get(self.key(state))
+        cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]

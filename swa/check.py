@@ -146,10 +146,11 @@ def check(
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()
+    initial = initial_step(model)
     if found.time is not None:
         trace = realize(model, found.actions)
         replay(model, trace)
-        last = trace[-1] if trace else initial_step(model)
+        last = trace[-1] if trace else initial
         if last.time != sem.fraction(found.time):
             raise TraceError(f"trace ends at {last.time}, search reported {sem.fraction(found.time)}")
         if any(last.locations[g.process] != g.location for g in goal):
@@ -166,7 +167,7 @@ def check(
         optimal=optimal and found.complete and found.time is not None,
         time=None if found.time is None else sem.fraction(found.time),
         trace=trace,
-        initial=initial_step(model),
+        initial=initial,
         stats=stats,
         limit=found.limit,
     )

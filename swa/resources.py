@@ -20,6 +20,7 @@ disjoint. A guess that fails the check is no resource (nothing is derived from i
 from __future__ import annotations
 
 from dataclasses import dataclass
+from weakref import WeakKeyDictionary
 
 from swa.semantics import CEdge, Semantics
 
@@ -96,11 +97,14 @@ def _verified(sem: Semantics, res: Resource) -> bool:
     return True
 
 
+_FOUND: WeakKeyDictionary[Semantics, tuple[Resource, ...]] = WeakKeyDictionary()
+"""The resources of each semantics, found once (the reduction, the bounds and the dominance ask)."""
+
+
 def resources(sem: Semantics) -> tuple[Resource, ...]:
     """Every verified resource of the network (module docstring)."""
-    found = []
-    for r in range(len(sem.processes)):
-        res = _guess(sem, r)
-        if res is not None and _verified(sem, res):
-            found.append(res)
-    return tuple(found)
+    found = _FOUND.get(sem)
+    if found is None:
+        guesses = (_guess(sem, r) for r in range(len(sem.processes)))
+        found = _FOUND[sem] = tuple(res for res in guesses if res is not None and _verified(sem, res))
+    return found
