@@ -156,8 +156,9 @@ cdef class ResourcePlan:
 
 
 cdef class ResourceBound:
-    """:func:`swa.bounds.resource_bound`'s bound, each location vector's plan built in C from the
-    per-location ``cells`` of the resources' holders (as ``plan`` builds it in Python) and kept as a
+    """:func:`swa.bounds.resource_bound`'s bound, computed in C per state from the per-location
+    ``cells`` of the resources' holders (:meth:`direct`, as ``plan`` would plan it in Python); where a
+    table's constant is no int64, each location vector's Python plan is kept as a
     :class:`ResourcePlan`; ``plan`` and ``value`` (:func:`swa.bounds._resource_value`) answer where a
     constant or a sum leaves int64. The same values."""
 
@@ -172,7 +173,7 @@ cdef class ResourceBound:
     cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
     cdef long long *cell         # per cell: held, s, head, tail, spec start, spec end
     cdef long long *spec         # (clock, c_min) pairs
-    cdef long long *scratch      # slot per process, slot's cell, entries of one resource
+    cdef long long *scratch      # per process: rest, has one; one resource's holders, entries
 
     def __cinit__(self, plan, value, list cells, int n_procs):
         self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
@@ -227,84 +228,99 @@ cdef class ResourceBound:
     def __dealloc__(self):
         free(self.block)
 
-    cdef object build(self, tuple locs):
-        """The plan of ``locs`` (:func:`swa.bounds.resource_bound`'s ``plan``), or None."""
-        cdef long long *slot_of = self.scratch
-        cdef long long *slot_cell = self.scratch + self.n_procs
-        cdef long long *order = slot_cell + self.n_procs
-        cdef Py_ssize_t r, h, k, j, a, b, n_slots = 0, n_spec = 0, n_entries = 0, n_res = 0, count, t
-        cdef ResourcePlan p
-        for j in range(self.n_procs):
-            slot_of[j] = -1
-        # first pass: slots, sizes, the goal out of reach
-        for r in range(self.n_res):
-            count = 0
-            for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                j = self.hold_j[h]
-                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, j))
-                if self.kind[k] == 1:
-                    return None
-                if self.kind[k] == 2:
-                    if slot_of[j] < 0:
-                        slot_of[j] = n_slots
-                        slot_cell[n_slots] = k
-                        n_slots += 1
-                        n_spec += self.cell[6 * k + 5] - self.cell[6 * k + 4]
-                    count += 1
-            n_entries += count
-            n_res += count > 0
-        p = ResourcePlan.__new__(ResourcePlan)
-        p.allocate(n_slots, n_spec, n_res, n_entries)
-        t = 0
-        for a in range(n_slots):
-            k = slot_cell[a]
-            for b in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
-                p.spec_x[t], p.spec_c[t] = self.spec[2 * b], self.spec[2 * b + 1]
-                t += 1
-            p.spec_end[a] = t
-        t = 0
-        n_res = 0
-        for r in range(self.n_res):
-            count = 0
-            for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
-                if self.kind[k] == 2:
-                    # stable insertion by tail, descending (as list.sort with the key -tail)
-                    a = count
-                    while a > 0 and self.tail_of(order[a - 1], locs) < self.cell[6 * k + 3]:
-                        order[a] = order[a - 1]
-                        a -= 1
-                    order[a] = h
-                    count += 1
-            if count == 0:
-                continue
-            for a in range(count):
-                h = order[a]
-                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
-                p.entry[5 * t] = slot_of[self.hold_j[h]]
-                for b in range(4):
-                    p.entry[5 * t + 1 + b] = self.cell[6 * k + b]
-                t += 1
-            p.res_end[n_res] = t
-            n_res += 1
-        return p
+    cdef inline Py_ssize_t cell_of(self, tuple locs, Py_ssize_t h):
+        """The cell of holder ``h`` at its process's location in ``locs``."""
+        return self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
 
-    cdef inline long long tail_of(self, Py_ssize_t h, tuple locs):
-        return self.cell[6 * (self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))) + 3]
+    cdef object direct(self, tuple state):
+        """The bound of ``state`` from the cells of its locations: what the plan of its location
+        vector (:func:`swa.bounds.resource_bound`'s ``plan`` as a :class:`ResourcePlan`) gives, with
+        the same slots (a process's rest from its first cell, in resource order), the same order
+        (each resource's entries by tail, descending, stable) and the same checked sums. INFINITE
+        when a holder's goal is out of reach; None when a value or a sum leaves int64. (Plans kept
+        per location vector were built for almost every state of a job shop.)"""
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef long long *rest = self.scratch  # per process: its rest, once ``has``
+        cdef long long *has = self.scratch + self.n_procs
+        cdef long long *order = has + self.n_procs  # one resource's holders with an entry, by tail
+        cdef long long *jobs = order + self.hold_start[self.n_res]  # (head, s, tail) per entry
+        cdef Py_ssize_t r, h, k, j, a, b, m, n, n_jobs
+        cdef long long v, d, r_j, s, hd, total, best = 0, f
+        for r in range(self.n_res):
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                if self.kind[self.cell_of(locs, h)] == 1:
+                    return INFINITE
+        for j in range(self.n_procs):
+            has[j] = 0
+        for r in range(self.n_res):
+            n = 0
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                k = self.cell_of(locs, h)
+                if self.kind[k] != 2:
+                    continue
+                j = self.hold_j[h]
+                if not has[j]:
+                    r_j = 0
+                    for m in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
+                        if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec[2 * m]), &v):
+                            return None
+                        if sub_overflow(self.spec[2 * m + 1], v, &d):
+                            return None
+                        if d > r_j:
+                            r_j = d
+                    rest[j], has[j] = r_j, 1
+                a = n
+                while a > 0 and self.cell[6 * self.cell_of(locs, order[a - 1]) + 3] < self.cell[6 * k + 3]:
+                    order[a] = order[a - 1]
+                    a -= 1
+                order[a] = h
+                n += 1
+            n_jobs = 0
+            for a in range(n):
+                h = order[a]
+                k = self.cell_of(locs, h)
+                j = self.hold_j[h]
+                s = self.cell[6 * k + 1]
+                if self.cell[6 * k]:  # held: the rest of the current activity first
+                    if add_overflow(s, rest[j], &s):
+                        return None
+                    if s > 0:
+                        jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, self.cell[6 * k + 3]
+                        n_jobs += 1
+                elif s > 0:
+                    if add_overflow(rest[j], self.cell[6 * k + 2], &hd):
+                        return None
+                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = hd, s, self.cell[6 * k + 3]
+                    n_jobs += 1
+            for a in range(n_jobs):
+                hd = jobs[3 * a]
+                total = 0
+                for b in range(n_jobs):
+                    if jobs[3 * b] >= hd:
+                        if add_overflow(total, jobs[3 * b + 1], &total):
+                            return None
+                        if add_overflow(hd, total, &f) or add_overflow(f, jobs[3 * b + 2], &f):
+                            return None
+                        if f > best:
+                            best = f
+        return best
 
     cdef object evaluate(self, tuple state):
         locs = <tuple>state[0]
+        if self.in_c:
+            v = self.direct(state)
+            if v is not None:
+                return v
+            p = self.plan(locs)  # a sum past int64: the exact Python path
+            return INFINITE if p is None else self.value(p, state[1])
         p = self.plans.get(locs, False)
         if p is False:
-            if self.in_c:
-                p = self.build(locs)
-            else:
-                p = self.plan(locs)
-                if p is not None:
-                    try:
-                        p = ResourcePlan(*p)
-                    except OverflowError:
-                        pass
+            p = self.plan(locs)
+            if p is not None:
+                try:
+                    p = ResourcePlan(*p)
+                except OverflowError:
+                    pass
             make_room(self.plans)
             self.plans[locs] = p
         if p is None:
