@@ -3,15 +3,18 @@
 Per instance, algorithm and engine, a fresh subprocess (its peak memory is its own) runs one
 optimal check with a limit in CPU seconds of the searching thread (``clock=time.thread_time``):
 ``compiled`` (the default engine), ``python`` (``check(..., compiled=False)``, the reference),
-and, with ``--baseline DIR`` (a checkout of an earlier commit, e.g. ``git archive 24ca664 | tar
--x -C DIR``), that commit's engine. Per run: status, makespan, states explored and stored, CPU
+and, per ``--baseline NAME=DIR`` (a checkout of an earlier commit, e.g. ``git archive 24ca664 | tar
+-x -C DIR``, its compiled core built there if it has one; repeatable), that commit's engine, named
+NAME. Per run: status, makespan, states explored and stored, CPU
 seconds, states explored per CPU second, peak RSS, the growth of the peak RSS during the check per
 explored state, and bytes per stored state (the deep size of the store, :mod:`swa.memory`, measured
 in a second run stopped at ``--memory-states`` stored states, so that the walk over the store does
 not inflate the peak RSS of the first). The table goes into docs/benchmarks.md between the
 ``core-bench`` markers. Not a test.
 
-    python bench/core_bench.py [--timeout S] [--baseline DIR] [--no-write]
+    python bench/core_bench.py [--timeout S] [--baseline NAME=DIR ...] [--no-write]
+
+*speed-up* is states per CPU second against the first baseline (without one: the pure-Python engine).
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import os
 import platform
 import resource
 import subprocess
@@ -65,7 +69,7 @@ def run_one(spec: str, algorithm: str, engine: str, timeout: float, memory_state
     """One check in this process (the child): the search's figures, then the store's bytes."""
     from swa.check import check
 
-    options = {} if engine == "baseline" else {"compiled": engine == "compiled"}
+    options = {"compiled": engine == "compiled"} if engine in ("compiled", "python") else {}
     model = build(spec)
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     cpu = time.process_time()
@@ -89,7 +93,7 @@ def run_one(spec: str, algorithm: str, engine: str, timeout: float, memory_state
 
 
 def measure(spec: str, algorithm: str, engine: str, args: argparse.Namespace) -> dict:
-    root = args.baseline if engine == "baseline" else str(ROOT)
+    root = dict(args.baseline).get(engine, str(ROOT))
     # this script from ROOT, then (ahead of ROOT, which importing it puts first) the engine's swa and traffic
     code = (f"import sys; sys.path.insert(0, {str(ROOT)!r}); import json; from bench.core_bench import run_one; "
             f"sys.path.insert(0, {root!r}); "
@@ -99,18 +103,34 @@ def measure(spec: str, algorithm: str, engine: str, args: argparse.Namespace) ->
     return json.loads(child.stdout.splitlines()[-1])
 
 
+def baseline(text: str) -> tuple[str, str]:
+    """``NAME=DIR`` of ``--baseline``."""
+    name, sep, root = text.partition("=")
+    if not (sep and name and root):
+        raise argparse.ArgumentTypeError(f"expected NAME=DIR, not {text!r}")
+    return name, root
+
+
+def engine_names(args: argparse.Namespace) -> list[str]:
+    """The engines of a run: this tree's compiled and pure-Python engines, then each baseline."""
+    return ["compiled", "python"] + [name for name, _ in args.baseline]
+
+
 def commit() -> str:
     done = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT)
     return done.stdout.strip() or "unknown"
 
 
-def table(rows: list[dict], args: argparse.Namespace) -> str:
-    engines = sorted({r["engine"] for r in rows}, key=["compiled", "python", "baseline"].index)
+def table(rows: list[dict], args: argparse.Namespace, load: tuple[float, float]) -> str:
+    engines = engine_names(args)
+    reference = engines[2] if len(engines) > 2 else "python"
     lines = [
         f"Measured {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC at commit {commit()} on "
         f"{platform.platform()}, CPU: {cpu_name()}, Python {platform.python_version()}, one process per run, "
         f"limit {args.timeout:g} CPU s per run, engines: {', '.join(engines)}"
-        + (f" (baseline: {args.baseline})" if args.baseline else "") + " (`python bench/core_bench.py`).",
+        + "".join(f" ({name}: {root})" for name, root in args.baseline) + "; speed-up against "
+        + reference + f"; load average (1 min) {load[0]:.2f} before, {load[1]:.2f} after"
+        " (`python bench/core_bench.py`).",
         "",
         "| instance | algorithm | engine | status | makespan | explored | stored | CPU s | states/s | speed-up "
         "| bytes/stored state | RSS bytes/explored state | peak RSS MiB |",
@@ -118,7 +138,7 @@ def table(rows: list[dict], args: argparse.Namespace) -> str:
     ]
     for r in rows:
         ref = next(x for x in rows if (x["instance"], x["algorithm"]) == (r["instance"], r["algorithm"])
-                   and x["engine"] == engines[-1])
+                   and x["engine"] == reference)
         speed = r["rate"] / ref["rate"] if ref["rate"] else 0.0
         per_stored = "-" if r["bytes_per_stored"] is None else f"{r['bytes_per_stored']:.0f}"
         lines.append(
@@ -131,13 +151,15 @@ def table(rows: list[dict], args: argparse.Namespace) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--timeout", type=float, default=20.0, help="CPU seconds per run")
-    parser.add_argument("--baseline", help="a checkout of an earlier commit whose engine runs too")
+    parser.add_argument("--baseline", type=baseline, action="append", default=[], metavar="NAME=DIR",
+                        help="a checkout of an earlier commit whose engine runs too, named NAME (repeatable)")
     parser.add_argument("--memory-states", type=int, default=100_000,
                         help="stored states of the second run that measures the store's bytes")
     parser.add_argument("--instances", nargs="+", default=INSTANCES, help="instances to run")
     parser.add_argument("--no-write", action="store_true", help="print the table, leave docs/benchmarks.md")
     args = parser.parse_args()
-    engines = ["compiled", "python"] + (["baseline"] if args.baseline else [])
+    engines = engine_names(args)
+    load_before = os.getloadavg()[0]
     rows = []
     for spec in args.instances:
         for algorithm in ALGORITHMS:
@@ -146,7 +168,7 @@ def main() -> None:
                 r = rows[-1]
                 print(f"{spec} {algorithm} {engine}: {r['status']} {r['makespan']} {r['explored']:,} states, "
                       f"{r['cpu']:.2f} CPU s, {r['rate']:,.0f} states/s", file=sys.stderr, flush=True)
-    text = table(rows, args)
+    text = table(rows, args, (load_before, os.getloadavg()[0]))
     print(text)
     if not args.no_write:
         write_doc(text, START, END)

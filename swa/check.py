@@ -8,7 +8,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
-from swa import search as python_loops
+import swa.search as python_loops
 from swa.bounds import INF, Bound, combined_bound
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
@@ -20,7 +20,7 @@ from swa.semantics import Semantics, State
 from swa.trace import Step, TraceError, initial_step, realize, replay
 
 try:
-    from swa import _search as compiled_loops
+    import swa._search as compiled_loops
 except ImportError:  # a checkout that pip has not built: the pure-Python loops run
     compiled_loops = None
 
