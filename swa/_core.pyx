@@ -8,8 +8,9 @@ path, which computes in Python's exact integers. So the compiled core answers ex
 pure-Python reference answers, or nothing.
 """
 
-from cpython.long cimport PyLong_AsLongLongAndOverflow
-from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
+from cpython.long cimport PyLong_AsLongLongAndOverflow, PyLong_FromLongLong
+from cpython.ref cimport Py_INCREF
+from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
 from libc.stdlib cimport free, malloc
 from math import inf as INFINITE
 
@@ -712,6 +713,33 @@ cdef class Move:
         return True
 
 
+cdef tuple words(const long long *values, Py_ssize_t n):
+    """``values[0:n]`` as a tuple of ints."""
+    cdef tuple out = PyTuple_New(n)
+    cdef Py_ssize_t i
+    for i in range(n):
+        v = PyLong_FromLongLong(values[i])
+        Py_INCREF(v)
+        PyTuple_SET_ITEM(out, i, v)
+    return out
+
+
+cdef tuple moved(tuple locs, Move a, Move b):
+    """``locs`` with ``a``'s process (and ``b``'s, unless None) at its edge's target."""
+    cdef Py_ssize_t i, n = PyTuple_GET_SIZE(locs)
+    cdef tuple out = PyTuple_New(n)
+    for i in range(n):
+        if i == a.p:
+            item = a.target
+        elif b is not None and i == b.p:
+            item = b.target
+        else:
+            item = <object>PyTuple_GET_ITEM(locs, i)
+        Py_INCREF(item)
+        PyTuple_SET_ITEM(out, i, item)
+    return out
+
+
 cdef class Successors:
     """:meth:`swa.semantics.Semantics.successors` on int64 clock values: the same successors in
     the same order (discrete ones, then the delay), as a list. Built only for a model whose
@@ -861,11 +889,7 @@ cdef class Successors:
                 self.w[m.rx[i]] = m.rv[i]
                 reset = True
             shared = shared or (m.n_resets > 0 and m.shared)
-        newlocs = list(locs)
-        newlocs[a.p] = a.target
-        if b is not None:
-            newlocs[b.p] = b.target
-        tl = tuple(newlocs)
+        tl = moved(locs, a, b)
         if shared:
             for p in range(len(tl)):
                 if not self.holds(tl, p):
@@ -873,7 +897,7 @@ cdef class Successors:
         else:
             if not self.holds(tl, a.p) or (b is not None and not self.holds(tl, b.p)):
                 return None
-        tv = tuple([self.w[i] for i in range(self.n_clocks)]) if reset else vals
+        tv = words(self.w, self.n_clocks) if reset else vals
         return (tl, tv, chans)
 
     cdef object pair_action(self, Move a, Move b):
@@ -934,13 +958,12 @@ cdef class Successors:
                         best = d
         if best == NO_BOUND:
             return out
-        newvals = []
         for i in range(self.n_clocks):
             value = self.v[i]
             if self.mark[i] != stamp:
                 value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
-            newvals.append(value)
-        out.append((None, (locs, tuple(newvals), state[2]), best))
+            self.w[i] = value
+        out.append((None, (locs, words(self.w, self.n_clocks), state[2]), best))
         return out
 
 
