@@ -45,6 +45,7 @@ from __future__ import annotations
 import heapq
 from bisect import bisect_left
 from collections.abc import Callable
+from dataclasses import dataclass
 
 from swa.resources import resources
 from swa.semantics import INF, Semantics, State
@@ -277,17 +278,23 @@ def _shortest(n: int, arcs: list[tuple[int, int]], targets: dict[int, float], co
     return dist
 
 
-def _holder_table(sem: Semantics, j: int, goal_loc: int, holding: frozenset[int]) -> tuple:
-    """``(in S, s static, head static, tail static, current dwell spec)`` per location of ``j``."""
+@dataclass(frozen=True)
+class _Walks:
+    """What the holder tables of one process share, whatever the resource: its locations' count,
+    its arcs, its dwell specs and least visits (:func:`_dwell`), and per location the locations
+    reachable from it (itself included)."""
+
+    n: int
+    arcs: list[tuple[int, int]]
+    current: list[tuple[tuple[int, int], ...]]
+    fresh: list[int]
+    reach: list[set[int]]
+
+
+def _walks(sem: Semantics, j: int) -> _Walks:
     n = len(sem.processes[j].locations)
     arcs = [(sem.edge_source[j][e.index], e.target) for e in sem.edges[j]]
     current, fresh = _dwell(sem, j)
-    # s: S-dwell of the intermediate locations of a walk to the goal (the goal itself counts 0)
-    s_static = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc not in holding else fresh[loc])
-    # head: non-S dwell before the first location of S
-    head = _shortest(n, arcs, dict.fromkeys(holding, 0), lambda loc: 0 if loc in holding else fresh[loc])
-    # tail: non-S dwell on the way from a location of S to the goal; minimum over the S reachable
-    non_s = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc in holding else fresh[loc])
     reach = [{loc} for loc in range(n)]
     changed = True
     while changed:
@@ -296,6 +303,19 @@ def _holder_table(sem: Semantics, j: int, goal_loc: int, holding: frozenset[int]
             if not reach[b] <= reach[a]:
                 reach[a] |= reach[b]
                 changed = True
+    return _Walks(n, arcs, current, fresh, reach)
+
+
+def _holder_table(walks: _Walks, goal_loc: int, holding: frozenset[int]) -> tuple:
+    """``(in S, s static, head static, tail static, current dwell spec)`` per location of a holder
+    whose walks are ``walks``."""
+    n, arcs, current, fresh, reach = walks.n, walks.arcs, walks.current, walks.fresh, walks.reach
+    # s: S-dwell of the intermediate locations of a walk to the goal (the goal itself counts 0)
+    s_static = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc not in holding else fresh[loc])
+    # head: non-S dwell before the first location of S
+    head = _shortest(n, arcs, dict.fromkeys(holding, 0), lambda loc: 0 if loc in holding else fresh[loc])
+    # tail: non-S dwell on the way from a location of S to the goal; minimum over the S reachable
+    non_s = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc in holding else fresh[loc])
     tail = [min([non_s[h] for h in holding if h in reach[loc]] or [INF]) for loc in range(n)]
     return tuple(loc in holding for loc in range(n)), s_static, head, tail, current
 
@@ -306,9 +326,15 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     for p, g in goal:
         goal_of.setdefault(p, g)
     tables = []
+    walks: dict[int, _Walks] = {}
     for res in resources(sem):
-        rows = tuple((j, goal_of[j], *_holder_table(sem, j, goal_of[j], holding))
-                     for j, holding in res.holders if j in goal_of)
+        found = []
+        for j, holding in res.holders:
+            if j in goal_of:
+                if j not in walks:
+                    walks[j] = _walks(sem, j)
+                found.append((j, goal_of[j], *_holder_table(walks[j], goal_of[j], holding)))
+        rows = tuple(found)
         if rows:
             tables.append(rows)
     if not tables:
