@@ -376,12 +376,13 @@ cdef class Packer:
 
     cdef int wl, wv, wc
     cdef long long top_l, top_v, top_c
-    cdef Py_ssize_t size
+    cdef Py_ssize_t size, n_locs, n_clocks, n_chans
 
     def __cinit__(self, long long top_location, long long top_value, long long top_symbol, int n_locs,
                   int n_clocks, tuple capacity):
         self.top_l, self.top_v, self.top_c = top_location, top_value, top_symbol
         self.wl, self.wv, self.wc = width_of(top_location), width_of(top_value), width_of(top_symbol)
+        self.n_locs, self.n_clocks, self.n_chans = n_locs, n_clocks, len(capacity)
         self.size = n_locs * self.wl + n_clocks * self.wv + sum(1 + c for c in capacity) * self.wc
 
     cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
@@ -414,6 +415,29 @@ cdef class Packer:
             return buf[:n]
         finally:
             free(buf)
+
+
+    def unpack(self, bytes key) -> tuple:
+        """The state whose key (:meth:`pack`) is ``key``: an equal tuple."""
+        cdef const unsigned char *buf = key
+        cdef Py_ssize_t pos = 0, i, k
+        locs = tuple([take(buf, &pos, self.wl) for i in range(self.n_locs)])
+        vals = tuple([take(buf, &pos, self.wv) for i in range(self.n_clocks)])
+        chans = []
+        for k in range(self.n_chans):
+            n = take(buf, &pos, self.wc)
+            chans.append(tuple([take(buf, &pos, self.wc) for i in range(n)]))
+        return (locs, vals, tuple(chans))
+
+
+cdef inline long long take(const unsigned char *buf, Py_ssize_t *pos, int w):
+    """The value :func:`put` wrote at ``pos`` in ``w`` bytes; moves ``pos`` past it."""
+    cdef unsigned long long v = 0
+    cdef int i
+    for i in range(w):
+        v |= (<unsigned long long>buf[pos[0] + i]) << (8 * i)
+    pos[0] += w
+    return <long long>v
 
 
 def packer_for(sem) -> Packer | None:

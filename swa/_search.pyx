@@ -18,7 +18,7 @@ from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.stdlib cimport free, malloc, realloc
 
-from swa._core import ClockStore, TimeStore, WordOverflow
+from swa._core import ClockStore, TimeStore, WordOverflow, packer_for
 from swa.reduction import Reduced
 from swa.search import DIVE_WIDTHS, Found, LimitReached
 
@@ -538,14 +538,17 @@ cdef inline bint before(Entry *a, Entry *b) noexcept:
 
 cdef class Heap:
     """A binary heap of :class:`Entry`, with the state of each entry's node held (``states``, by
-    node) until it is popped."""
+    node) until it is popped, packed (``packer``: a frontier of packed keys takes a fraction of
+    the memory of one of state tuples)."""
 
     cdef Entry *entries
     cdef Py_ssize_t n, size
     cdef list states
+    cdef object pack, unpack
 
-    def __cinit__(self):
+    def __cinit__(self, packer):
         self.entries, self.n, self.size, self.states = NULL, 0, 0, []
+        self.pack, self.unpack = packer.pack, packer.unpack
 
     def __dealloc__(self):
         free(self.entries)
@@ -568,7 +571,7 @@ cdef class Heap:
             self.entries[i] = self.entries[up]
             i = up
         self.entries[i] = e
-        self.states.append(state)  # nodes are pushed in order: node == len(states)
+        self.states.append(self.pack(state))  # nodes are pushed in order: node == len(states)
         return 0
 
     cdef Entry pop(self):
@@ -598,7 +601,7 @@ def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None
     cdef Py_ssize_t k, node
     cdef Entry top
     cdef Nodes nodes = Nodes()
-    cdef Heap heap = Heap()
+    cdef Heap heap = Heap(packer_for(sem))
     s0 = sem.initial()
     if S.goal.reached(<tuple>s0[0]):
         return Found(0, (), True, None)
@@ -618,7 +621,7 @@ def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None
                     dive_at = -1
                     S.dive(h0)
                 top = heap.pop()
-                s = heap.states[top.node]
+                s = heap.unpack(heap.states[top.node])
                 heap.states[top.node] = None
                 if top.f >= S.best:
                     break  # every estimate left is no better than the incumbent

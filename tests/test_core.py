@@ -106,8 +106,9 @@ def test_compiled_stores_decide_as_the_python_stores():
     model = jobshop.jobshop_model([[(0, 2), (1, 3)], [(1, 2), (0, 1)], [(0, 1), (1, 1)]], bounds=False)
     sem = Semantics(model)
     goal = sem.compile_goal(model.goal)
+    packer = _core.packer_for(sem)
     for pure, fast in ((store_for(Semantics(model, compiled=False), goal), store_for(sem, goal)),
-                       (TimeStore(), _core.TimeStore(_core.packer_for(sem)))):
+                       (TimeStore(), _core.TimeStore(packer))):
         assert type(fast).__name__ == type(pure).__name__ and type(fast) is not type(pure)
         frontier = [(sem.initial(), 0)]
         for store in (pure, fast):
@@ -123,6 +124,7 @@ def test_compiled_stores_decide_as_the_python_stores():
                         store.add(nxt, t + d, discrete)
                     frontier.append((nxt, t + d))
                 assert fast.current(nxt, t + d) == pure.current(nxt, t + d)
+                assert packer.unpack(packer.pack(nxt)) == nxt  # A*'s frontier is kept packed
                 assert len(fast) == len(pure)
         assert len(pure) > 20
 
