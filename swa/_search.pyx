@@ -345,7 +345,7 @@ cdef class Search:
     cdef object sem, successors, bound, covers, add, current, store
     cdef Goal goal
     cdef Ticker ticker
-    cdef long long best
+    cdef long long best, nt
     cdef tuple best_actions
 
     def __cinit__(self, sem, tuple goal, bound, limits, counters, store):
@@ -357,20 +357,28 @@ cdef class Search:
         self.ticker = Ticker(limits, counters)
         self.best, self.best_actions = NO_BOUND, ()
 
+    cdef long long judge(self, tuple item, long long t) except? -1:
+        """One successor ``(action, state, delay)`` of a state at ``t``, as :func:`swa.search._promising`
+        judges it (after a tick): its bound (0 for a goal), or NO_BOUND when the store covers it or
+        its bound is infinite; its time is left in ``nt``."""
+        self.ticker.tick()
+        action, nxt, d = item
+        self.nt = plus(t, word(d))
+        if self.covers(nxt, self.nt, action is not None):
+            return NO_BOUND
+        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(self.bound(nxt))
+        if h != NO_BOUND:
+            plus(self.nt, h)
+        return h
+
     cdef int promising(self, tuple s, long long t, Children out) except -1:
         """:func:`swa.search._promising` into ``out``: successors not covered in the store, with a
         finite bound (0 for a goal)."""
-        cdef long long nt, h
+        cdef long long h
         for item in self.successors(s):
-            self.ticker.tick()
-            action, nxt, d = <tuple>item
-            nt = plus(t, word(d))
-            if self.covers(nxt, nt, action is not None):
-                continue
-            h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(self.bound(nxt))
+            h = self.judge(<tuple>item, t)
             if h != NO_BOUND:
-                plus(nt, h)
-                out.push(action, nxt, nt, h)
+                out.push((<tuple>item)[0], (<tuple>item)[1], self.nt, h)
         return 0
 
     cdef object found(self, bint complete, limit):
@@ -420,13 +428,17 @@ cdef class Search:
         return 0
 
 
-def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
-    """:func:`swa.search.dfs` (the paper's branch-and-bound), compiled: the same search."""
+ctypedef object (*Loop)(Search, tuple, long long, bint, long long)
+
+
+cdef object run(Loop loop, sem, tuple goal, bound, limits, counters, bint first, store, dive_after):
+    """The search ``loop`` from the initial state (what :func:`dfs` and :func:`astar` share): a goal
+    or an infinite bound there ends it at once; else ``s0`` is stored at time 0 and ``loop(search,
+    s0, its bound, first, the explored count to dive at or -1)`` runs, with the cyclic garbage
+    collector paused (states are tuples of ints: no cycles to collect, and its passes over the store
+    cost about 6 %), until it answers or a limit stops it (the incumbent, not complete)."""
     cdef Search S = Search(sem, goal, bound, limits, counters, store)
-    cdef long long h0, f, nt, dive_at = -1 if first or dive_after is None else dive_after
-    cdef _Frame frame, fr
-    cdef Children children
-    cdef Py_ssize_t k, i
+    cdef long long h0
     s0 = sem.initial()
     if S.goal.reached(<tuple>s0[0]):
         return Found(0, (), True, None)
@@ -435,56 +447,69 @@ def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, 
         return Found(None, (), True, None)
     store.add(s0, 0)
     S.ticker.stored = 1
-    stack = []
     collecting = gc.isenabled()
-    gc.disable()  # states are tuples of ints: no cycles to collect, and its passes over the store cost
+    gc.disable()
     try:
         try:
-            frame = _Frame()
-            frame.children = Children()
-            S.promising(s0, 0, frame.children)
-            frame.children.order()
-            stack.append(frame)
-            while stack:
-                S.ticker.tick()
-                if dive_at >= 0 and S.ticker.explored >= dive_at:
-                    dive_at = -1
-                    S.dive(h0)
-                frame = <_Frame>stack[len(stack) - 1]
-                children = frame.children
-                if frame.next >= children.n:
-                    stack.pop()
-                    continue
-                k = children.rank[frame.next]
-                frame.next += 1
-                nt = children.nt[k]
-                if nt + children.h[k] >= S.best:
-                    stack.pop()  # children are sorted by f: none of the rest can do better
-                    continue
-                action, nxt = children.actions[k], children.states[k]
-                if S.goal.reached(<tuple>(<tuple>nxt)[0]):
-                    S.best = nt
-                    S.best_actions = tuple([(<_Frame>stack[i]).action for i in range(1, len(stack))]) + (action,)
-                    if first:
-                        break
-                    continue
-                if S.covers(nxt, nt, action is not None):
-                    continue
-                S.add(nxt, nt, action is not None)
-                S.ticker.stored = len(store)
-                S.ticker.explored += 1
-                fr = _Frame()
-                fr.children, fr.action = Children(), action
-                S.promising(nxt, nt, fr.children)
-                fr.children.order()
-                stack.append(fr)
+            return loop(S, s0, h0, first, -1 if first or dive_after is None else dive_after)
         except LimitReached as hit:
             return S.found(False, hit.args[0])
-        return S.found(True, None)
     finally:
         S.ticker.sync()
         if collecting:
             gc.enable()
+
+
+def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
+    """:func:`swa.search.dfs` (the paper's branch-and-bound), compiled: the same search."""
+    return run(dfs_loop, sem, goal, bound, limits, counters, first, store, dive_after)
+
+
+cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
+    cdef long long nt
+    cdef _Frame frame, fr
+    cdef Children children
+    cdef Py_ssize_t k, i
+    stack = []
+    frame = _Frame()
+    frame.children = Children()
+    S.promising(s0, 0, frame.children)
+    frame.children.order()
+    stack.append(frame)
+    while stack:
+        S.ticker.tick()
+        if dive_at >= 0 and S.ticker.explored >= dive_at:
+            dive_at = -1
+            S.dive(h0)
+        frame = <_Frame>stack[len(stack) - 1]
+        children = frame.children
+        if frame.next >= children.n:
+            stack.pop()
+            continue
+        k = children.rank[frame.next]
+        frame.next += 1
+        nt = children.nt[k]
+        if nt + children.h[k] >= S.best:
+            stack.pop()  # children are sorted by f: none of the rest can do better
+            continue
+        action, nxt = children.actions[k], children.states[k]
+        if S.goal.reached(<tuple>(<tuple>nxt)[0]):
+            S.best = nt
+            S.best_actions = tuple([(<_Frame>stack[i]).action for i in range(1, len(stack))]) + (action,)
+            if first:
+                break
+            continue
+        if S.covers(nxt, nt, action is not None):
+            continue
+        S.add(nxt, nt, action is not None)
+        S.ticker.stored = len(S.store)
+        S.ticker.explored += 1
+        fr = _Frame()
+        fr.children, fr.action = Children(), action
+        S.promising(nxt, nt, fr.children)
+        fr.children.order()
+        stack.append(fr)
+    return S.found(True, None)
 
 
 cdef class Nodes:
@@ -596,60 +621,42 @@ cdef class Heap:
 
 def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
     """:func:`swa.search.astar` (best first on time + bound), compiled: the same search."""
-    cdef Search S = Search(sem, goal, bound, limits, counters, store)
-    cdef long long h0, t, nt, h, dive_at = -1 if first or dive_after is None else dive_after
-    cdef Py_ssize_t k, node
+    return run(astar_loop, sem, goal, bound, limits, counters, first, store, dive_after)
+
+
+cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
+    cdef long long t, nt, h
+    cdef Py_ssize_t node
     cdef Entry top
     cdef Nodes nodes = Nodes()
-    cdef Heap heap = Heap(packer_for(sem))
-    s0 = sem.initial()
-    if S.goal.reached(<tuple>s0[0]):
-        return Found(0, (), True, None)
-    h0 = estimate(bound(s0))
-    if h0 == NO_BOUND:
-        return Found(None, (), True, None)
-    store.add(s0, 0)
+    cdef Heap heap = Heap(packer_for(S.sem))
     heap.push(h0, 0, nodes.push(-1, None), s0)
-    S.ticker.stored = 1
-    collecting = gc.isenabled()
-    gc.disable()  # states are tuples of ints: no cycles to collect, and its passes over the store cost
-    try:
-        try:
-            while heap.n:
-                S.ticker.tick()
-                if dive_at >= 0 and S.ticker.explored >= dive_at:
-                    dive_at = -1
-                    S.dive(h0)
-                top = heap.pop()
-                s = heap.unpack(heap.states[top.node])
-                heap.states[top.node] = None
-                if top.f >= S.best:
-                    break  # every estimate left is no better than the incumbent
-                t = -top.neg_t
-                if not S.current(s, t):
-                    continue
-                if S.goal.reached(<tuple>(<tuple>s)[0]):
-                    return Found(t, nodes.path(top.node), True, None)
-                S.ticker.explored += 1
-                for item in S.successors(s):  # _promising, each successor pushed before the next is made
-                    S.ticker.tick()
-                    action, nxt, d = <tuple>item
-                    nt = plus(t, word(d))
-                    if S.covers(nxt, nt, action is not None):
-                        continue
-                    h = 0 if S.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(S.bound(nxt))
-                    if h == NO_BOUND or plus(nt, h) >= S.best:
-                        continue
-                    S.add(nxt, nt, action is not None)
-                    S.ticker.stored = len(store)
-                    node = nodes.push(top.node, action)
-                    if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
-                        return Found(nt, nodes.path(node), True, None)
-                    heap.push(nt + h, -nt, node, nxt)
-        except LimitReached as hit:
-            return S.found(False, hit.args[0])
-        return S.found(True, None)
-    finally:
-        S.ticker.sync()
-        if collecting:
-            gc.enable()
+    while heap.n:
+        S.ticker.tick()
+        if dive_at >= 0 and S.ticker.explored >= dive_at:
+            dive_at = -1
+            S.dive(h0)
+        top = heap.pop()
+        s = heap.unpack(heap.states[top.node])
+        heap.states[top.node] = None
+        if top.f >= S.best:
+            break  # every estimate left is no better than the incumbent
+        t = -top.neg_t
+        if not S.current(s, t):
+            continue
+        if S.goal.reached(<tuple>(<tuple>s)[0]):
+            return Found(t, nodes.path(top.node), True, None)
+        S.ticker.explored += 1
+        for item in S.successors(s):  # _promising, each successor pushed before the next is made
+            h = S.judge(<tuple>item, t)
+            nt = S.nt
+            if h == NO_BOUND or nt + h >= S.best:
+                continue
+            action, nxt = (<tuple>item)[0], (<tuple>item)[1]
+            S.add(nxt, nt, action is not None)
+            S.ticker.stored = len(S.store)
+            node = nodes.push(top.node, action)
+            if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
+                return Found(nt, nodes.path(node), True, None)
+            heap.push(nt + h, -nt, node, nxt)
+    return S.found(True, None)

@@ -6,6 +6,9 @@ time it is *dominated* and not explored again (docs/design.md); in the left-shif
 :mod:`swa.dominance` the optimal searches also drop a state whose activities started no earlier
 than those of a stored one. Each returns a :class:`Found` with the
 actions leading to the best goal state, which :mod:`swa.trace` turns into a replayed trace.
+These loops are the reference: over the compiled stores, :func:`swa.check.check` runs their compiled
+counterparts in ``swa._search`` (the same decisions in the same order, so the same answers, traces and
+counts; tests/test_core.py compares them).
 
 **Anytime dive.** With ``dive_after=N``, an optimal search that has explored ``N`` states
 without finishing runs :func:`_dive` once: beam searches of widths 1, 2, 4, ..., 64
@@ -122,8 +125,8 @@ class Limits:
 
 
 def _path(nodes: list[tuple[int, Action]], node: int) -> tuple[Action, ...]:
-    """The actions from the initial state (node 0) to ``node``, in :func:`astar`'s tree of pushed
-    states (each node: its parent's node and the action from it)."""
+    """The actions from the initial state (node 0) to ``node`` in the tree of the states
+    :func:`astar` pushed or :func:`bfs` met (each node: its parent's node and the action from it)."""
     actions = []
     while node > 0:
         node, action = nodes[node]
