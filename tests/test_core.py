@@ -247,3 +247,9 @@ def test_the_compiled_reduction_has_the_successors_of_the_python_one(model):
             if nxt not in seen:
                 seen.add(nxt)
                 frontier.append(nxt)
+
+
+@pytest.mark.parametrize("options", [{"reduce": False}, {"use_automatic_bound": False}, {"clock_dominance": False}])
+def test_compiled_loops_agree_without_the_reduction_the_bounds_or_the_clock_dominance(options):
+    """The plain reference searches tests/test_strength.py compares against, on both engines."""
+    _same(jobshop.jobshop_model(jobshop.random_jobshop(3, 3, seed=1), bounds=False), **options)
