@@ -8,13 +8,25 @@ path, which computes in Python's exact integers. So the compiled core answers ex
 pure-Python reference answers, or nothing.
 """
 
-from cpython.long cimport PyLong_AsLongLongAndOverflow
-from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
+from cpython.long cimport PyLong_AsLongLongAndOverflow, PyLong_FromLongLong
+from cpython.ref cimport Py_INCREF
+from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
 from libc.stdlib cimport free, malloc
 from math import inf as INFINITE
 
 
 DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
+
+CACHE_LIMIT = 512
+"""The most location vectors whose tables (successor moves, resource plans, store splits) are kept:
+a full cache is emptied and refills (they are functions of the location vector; one per vector
+kept for good took about 1 KB per explored state on la01)."""
+
+
+cdef inline void make_room(dict cache):
+    """Empty ``cache`` when it holds :data:`CACHE_LIMIT` entries."""
+    if len(cache) >= CACHE_LIMIT:
+        cache.clear()
 
 
 cdef extern from *:
@@ -145,8 +157,9 @@ cdef class ResourcePlan:
 
 
 cdef class ResourceBound:
-    """:func:`swa.bounds.resource_bound`'s bound, each location vector's plan built in C from the
-    per-location ``cells`` of the resources' holders (as ``plan`` builds it in Python) and kept as a
+    """:func:`swa.bounds.resource_bound`'s bound, computed in C per state from the per-location
+    ``cells`` of the resources' holders (:meth:`direct`, as ``plan`` would plan it in Python); where a
+    table's constant is no int64, each location vector's Python plan is kept as a
     :class:`ResourcePlan`; ``plan`` and ``value`` (:func:`swa.bounds._resource_value`) answer where a
     constant or a sum leaves int64. The same values."""
 
@@ -161,7 +174,7 @@ cdef class ResourceBound:
     cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
     cdef long long *cell         # per cell: held, s, head, tail, spec start, spec end
     cdef long long *spec         # (clock, c_min) pairs
-    cdef long long *scratch      # slot per process, slot's cell, entries of one resource
+    cdef long long *scratch      # per process: rest, has one; one resource's holders, entries
 
     def __cinit__(self, plan, value, list cells, int n_procs):
         self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
@@ -216,84 +229,100 @@ cdef class ResourceBound:
     def __dealloc__(self):
         free(self.block)
 
-    cdef object build(self, tuple locs):
-        """The plan of ``locs`` (:func:`swa.bounds.resource_bound`'s ``plan``), or None."""
-        cdef long long *slot_of = self.scratch
-        cdef long long *slot_cell = self.scratch + self.n_procs
-        cdef long long *order = slot_cell + self.n_procs
-        cdef Py_ssize_t r, h, k, j, a, b, n_slots = 0, n_spec = 0, n_entries = 0, n_res = 0, count, t
-        cdef ResourcePlan p
-        for j in range(self.n_procs):
-            slot_of[j] = -1
-        # first pass: slots, sizes, the goal out of reach
-        for r in range(self.n_res):
-            count = 0
-            for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                j = self.hold_j[h]
-                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, j))
-                if self.kind[k] == 1:
-                    return None
-                if self.kind[k] == 2:
-                    if slot_of[j] < 0:
-                        slot_of[j] = n_slots
-                        slot_cell[n_slots] = k
-                        n_slots += 1
-                        n_spec += self.cell[6 * k + 5] - self.cell[6 * k + 4]
-                    count += 1
-            n_entries += count
-            n_res += count > 0
-        p = ResourcePlan.__new__(ResourcePlan)
-        p.allocate(n_slots, n_spec, n_res, n_entries)
-        t = 0
-        for a in range(n_slots):
-            k = slot_cell[a]
-            for b in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
-                p.spec_x[t], p.spec_c[t] = self.spec[2 * b], self.spec[2 * b + 1]
-                t += 1
-            p.spec_end[a] = t
-        t = 0
-        n_res = 0
-        for r in range(self.n_res):
-            count = 0
-            for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
-                if self.kind[k] == 2:
-                    # stable insertion by tail, descending (as list.sort with the key -tail)
-                    a = count
-                    while a > 0 and self.tail_of(order[a - 1], locs) < self.cell[6 * k + 3]:
-                        order[a] = order[a - 1]
-                        a -= 1
-                    order[a] = h
-                    count += 1
-            if count == 0:
-                continue
-            for a in range(count):
-                h = order[a]
-                k = self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
-                p.entry[5 * t] = slot_of[self.hold_j[h]]
-                for b in range(4):
-                    p.entry[5 * t + 1 + b] = self.cell[6 * k + b]
-                t += 1
-            p.res_end[n_res] = t
-            n_res += 1
-        return p
+    cdef inline Py_ssize_t cell_of(self, tuple locs, Py_ssize_t h):
+        """The cell of holder ``h`` at its process's location in ``locs``."""
+        return self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
 
-    cdef inline long long tail_of(self, Py_ssize_t h, tuple locs):
-        return self.cell[6 * (self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))) + 3]
+    cdef object direct(self, tuple state):
+        """The bound of ``state`` from the cells of its locations: what the plan of its location
+        vector (:func:`swa.bounds.resource_bound`'s ``plan`` as a :class:`ResourcePlan`) gives, with
+        the same slots (a process's rest from its first cell, in resource order), the same order
+        (each resource's entries by tail, descending, stable) and the same checked sums. INFINITE
+        when a holder's goal is out of reach; None when a value or a sum leaves int64. (Plans kept
+        per location vector were built for almost every state of a job shop.)"""
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef long long *rest = self.scratch  # per process: its rest, once ``has``
+        cdef long long *has = self.scratch + self.n_procs
+        cdef long long *order = has + self.n_procs  # one resource's holders with an entry, by tail
+        cdef long long *jobs = order + self.hold_start[self.n_res]  # (head, s, tail) per entry
+        cdef Py_ssize_t r, h, k, j, a, b, m, n, n_jobs
+        cdef long long v, d, r_j, s, hd, total, best = 0, f
+        for r in range(self.n_res):
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                if self.kind[self.cell_of(locs, h)] == 1:
+                    return INFINITE
+        for j in range(self.n_procs):
+            has[j] = 0
+        for r in range(self.n_res):
+            n = 0
+            for h in range(self.hold_start[r], self.hold_start[r + 1]):
+                k = self.cell_of(locs, h)
+                if self.kind[k] != 2:
+                    continue
+                j = self.hold_j[h]
+                if not has[j]:
+                    r_j = 0
+                    for m in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
+                        if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec[2 * m]), &v):
+                            return None
+                        if sub_overflow(self.spec[2 * m + 1], v, &d):
+                            return None
+                        if d > r_j:
+                            r_j = d
+                    rest[j], has[j] = r_j, 1
+                a = n
+                while a > 0 and self.cell[6 * self.cell_of(locs, order[a - 1]) + 3] < self.cell[6 * k + 3]:
+                    order[a] = order[a - 1]
+                    a -= 1
+                order[a] = h
+                n += 1
+            n_jobs = 0
+            for a in range(n):
+                h = order[a]
+                k = self.cell_of(locs, h)
+                j = self.hold_j[h]
+                s = self.cell[6 * k + 1]
+                if self.cell[6 * k]:  # held: the rest of the current activity first
+                    if add_overflow(s, rest[j], &s):
+                        return None
+                    if s > 0:
+                        jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, self.cell[6 * k + 3]
+                        n_jobs += 1
+                elif s > 0:
+                    if add_overflow(rest[j], self.cell[6 * k + 2], &hd):
+                        return None
+                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = hd, s, self.cell[6 * k + 3]
+                    n_jobs += 1
+            for a in range(n_jobs):
+                hd = jobs[3 * a]
+                total = 0
+                for b in range(n_jobs):
+                    if jobs[3 * b] >= hd:
+                        if add_overflow(total, jobs[3 * b + 1], &total):
+                            return None
+                        if add_overflow(hd, total, &f) or add_overflow(f, jobs[3 * b + 2], &f):
+                            return None
+                        if f > best:
+                            best = f
+        return best
 
     cdef object evaluate(self, tuple state):
         locs = <tuple>state[0]
+        if self.in_c:
+            v = self.direct(state)
+            if v is not None:
+                return v
+            p = self.plan(locs)  # a sum past int64: the exact Python path
+            return INFINITE if p is None else self.value(p, state[1])
         p = self.plans.get(locs, False)
         if p is False:
-            if self.in_c:
-                p = self.build(locs)
-            else:
-                p = self.plan(locs)
-                if p is not None:
-                    try:
-                        p = ResourcePlan(*p)
-                    except OverflowError:
-                        pass
+            p = self.plan(locs)
+            if p is not None:
+                try:
+                    p = ResourcePlan(*p)
+                except OverflowError:
+                    pass
+            make_room(self.plans)
             self.plans[locs] = p
         if p is None:
             return INFINITE
@@ -347,12 +376,13 @@ cdef class Packer:
 
     cdef int wl, wv, wc
     cdef long long top_l, top_v, top_c
-    cdef Py_ssize_t size
+    cdef Py_ssize_t size, n_locs, n_clocks, n_chans
 
     def __cinit__(self, long long top_location, long long top_value, long long top_symbol, int n_locs,
                   int n_clocks, tuple capacity):
         self.top_l, self.top_v, self.top_c = top_location, top_value, top_symbol
         self.wl, self.wv, self.wc = width_of(top_location), width_of(top_value), width_of(top_symbol)
+        self.n_locs, self.n_clocks, self.n_chans = n_locs, n_clocks, len(capacity)
         self.size = n_locs * self.wl + n_clocks * self.wv + sum(1 + c for c in capacity) * self.wc
 
     cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
@@ -387,6 +417,29 @@ cdef class Packer:
             free(buf)
 
 
+    def unpack(self, bytes key) -> tuple:
+        """The state whose key (:meth:`pack`) is ``key``: an equal tuple."""
+        cdef const unsigned char *buf = key
+        cdef Py_ssize_t pos = 0, i, k
+        locs = tuple([take(buf, &pos, self.wl) for i in range(self.n_locs)])
+        vals = tuple([take(buf, &pos, self.wv) for i in range(self.n_clocks)])
+        chans = []
+        for k in range(self.n_chans):
+            n = take(buf, &pos, self.wc)
+            chans.append(tuple([take(buf, &pos, self.wc) for i in range(n)]))
+        return (locs, vals, tuple(chans))
+
+
+cdef inline long long take(const unsigned char *buf, Py_ssize_t *pos, int w):
+    """The value :func:`put` wrote at ``pos`` in ``w`` bytes; moves ``pos`` past it."""
+    cdef unsigned long long v = 0
+    cdef int i
+    for i in range(w):
+        v |= (<unsigned long long>buf[pos[0] + i]) << (8 * i)
+    pos[0] += w
+    return <long long>v
+
+
 def packer_for(sem) -> Packer | None:
     """The packer of ``sem``'s states, or None when its clocks are not extrapolated below int64."""
     tops = [m for m in sem.max_const]
@@ -403,21 +456,29 @@ cdef class TimeStore:
     cdef Packer packer
     cdef dict times
     cdef public str relation
+    cdef object last_state  # as in ClockStore.key: the last state asked about, and its key
+    cdef bytes last_key
 
     def __cinit__(self, Packer packer):
         self.packer = packer
         self.times = {}
         self.relation = "time"
 
+    cdef bytes key(self, tuple state):
+        if state is not self.last_state:
+            self.last_key = self.packer.pack(state)
+            self.last_state = state
+        return self.last_key
+
     def covers(self, tuple state, t, bint discrete=True) -> bool:
-        old = self.times.get(self.packer.pack(state))
+        old = self.times.get(self.key(state))
         return old is not None and old <= t
 
     def add(self, tuple state, t, bint discrete=True) -> None:
-        self.times[self.packer.pack(state)] = t
+        self.times[self.key(state)] = t
 
     def current(self, tuple state, t) -> bool:
-        return self.times.get(self.packer.pack(state)) == t
+        return self.times.get(self.key(state)) == t
 
     def containers(self) -> object:
         """What the store holds (for :func:`swa.memory.deep_size`)."""
@@ -471,6 +532,9 @@ cdef class ClockStore:
     cdef Py_ssize_t count
     cdef public str relation
     cdef unsigned char *buf
+    cdef object last_state  # the state of the last call, held (so ``is`` is its identity), its split and key
+    cdef _Split last_split
+    cdef bytes last_key
 
     def __cinit__(self, sem, frozenset used, Packer packer):
         self.sem = sem
@@ -498,12 +562,20 @@ cdef class ClockStore:
                 split = self.by_running[running] = _Split(
                     n, [i for i in range(n) if not running[i] and i in self.used],
                     [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
+            make_room(self.splits)
             self.splits[locs] = split
         return <_Split>split
 
-    cdef bytes key(self, tuple state, _Split split):
-        n = self.packer.pack_into(self.buf, <tuple>state[0], <tuple>state[1], <tuple>state[2], split.skip)
-        return self.buf[:n]
+    cdef bytes key(self, tuple state):
+        """The bucket key of ``state`` (its split in ``last_split``): a search asks about the same
+        state twice in a row (covered? then add), so the last one's are kept."""
+        if state is not self.last_state:
+            self.last_split = self.split_of(<tuple>state[0])
+            n = self.packer.pack_into(self.buf, <tuple>state[0], <tuple>state[1], <tuple>state[2],
+                                      self.last_split.skip)
+            self.last_key = self.buf[:n]
+            self.last_state = state
+        return self.last_key
 
     cdef int values(self, tuple vals, _Split split, long long *out) except -1:
         cdef int i
@@ -515,8 +587,8 @@ cdef class ClockStore:
 
     def covers(self, tuple state, t, bint discrete=True) -> bool:
         """As :meth:`swa.dominance.ClockStore.covers`."""
-        cdef _Split split = self.split_of(<tuple>state[0])
-        records = self.buckets.get(self.key(state, split))
+        records = self.buckets.get(self.key(state))
+        cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
@@ -545,8 +617,8 @@ cdef class ClockStore:
 
     def add(self, tuple state, t, bint discrete=True) -> None:
         """As :meth:`swa.dominance.ClockStore.add`."""
-        cdef _Split split = self.split_of(<tuple>state[0])
-        key = self.key(state, split)
+        key = self.key(state)
+        cdef _Split split = self.last_split
         records = self.buckets.get(key, b"")
         cdef long long v[MAX_RECORD]
         cdef long long tt = word(t), a, b
@@ -585,8 +657,8 @@ cdef class ClockStore:
 
     def current(self, tuple state, t) -> bool:
         """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
-        cdef _Split split = self.split_of(<tuple>state[0])
-        records = self.buckets.get(self.key(state, split))
+        records = self.buckets.get(self.key(state))
+        cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
@@ -619,6 +691,7 @@ cdef class Move:
     in int64 arrays (``high`` of no upper bound: the largest int64, above every value)."""
 
     cdef int p, target, n_guard, n_resets
+    cdef long long uid
     cdef long long *gx
     cdef long long *glo
     cdef long long *ghi
@@ -664,162 +737,163 @@ cdef class Move:
         return True
 
 
-cdef class _Locations:
-    """Per location vector: the candidate moves (local ones, handshake pairs, with their actions)
-    and what a delay needs, as :meth:`swa.semantics.Semantics._build_config` finds them (same
-    moves in the same order), from the per-location tables of :class:`Successors`."""
+cdef tuple words(const long long *values, Py_ssize_t n):
+    """``values[0:n]`` as a tuple of ints."""
+    cdef tuple out = PyTuple_New(n)
+    cdef Py_ssize_t i
+    for i in range(n):
+        v = PyLong_FromLongLong(values[i])
+        Py_INCREF(v)
+        PyTuple_SET_ITEM(out, i, v)
+    return out
 
-    cdef tuple local
-    cdef tuple local_actions
-    cdef tuple pairs
-    cdef tuple pair_actions
-    cdef bint urgent
-    cdef int n_atoms, n_invariants
-    cdef long long *block
-    cdef long long *atom_x
-    cdef long long *atom_c
-    cdef long long *inv_x
-    cdef long long *inv_c
-    cdef long long *running
-    cdef tuple running_clocks
 
-    def __cinit__(self, Successors succ, tuple locs):
-        cdef int i, p, n_clocks = succ.n_clocks
-        local, local_actions, pairs, pair_actions = [], [], [], []
-        senders, receivers, atoms, invariants, stopped = [], [], [], [], set()
-        self.urgent = False
-        for p, loc in enumerate(locs):
-            for move, action in succ.local_moves[p][loc]:
-                local.append(move)
-                local_actions.append(action)
-            for entry in succ.sync_moves[p][loc]:
-                (senders if entry[1] else receivers).append((p, entry))
-            self.urgent = self.urgent or succ.urgent_at[p][loc]
-            stopped.update(succ.stopped_at[p][loc])
-            atoms += succ.atoms_at[p][loc]
-            invariants += succ.invariant_at[p][loc]
-        for p, (sender, _, label, index) in senders:
-            for q, (receiver, _, label2, index2) in receivers:
-                if p != q and label == label2:  # one tuple per pair of edges, shared by the location vectors
-                    key = (p, index, q, index2)
-                    pair = succ.pair_cache.get(key)
-                    if pair is None:
-                        pair = succ.pair_cache[key] = ((sender, receiver), ((p, index), (q, index2)))
-                    pairs.append(pair[0])
-                    pair_actions.append(pair[1])
-        self.local, self.local_actions = tuple(local), tuple(local_actions)
-        self.pairs, self.pair_actions = tuple(pairs), tuple(pair_actions)
-        atoms = [a for a in atoms if a[0] not in stopped]
-        invariants = [a for a in invariants if a[0] not in stopped]
-        self.n_atoms, self.n_invariants = len(atoms), len(invariants)
-        self.block = <long long *>malloc((2 * self.n_atoms + 2 * self.n_invariants + n_clocks + 1) * sizeof(long long))
-        if self.block == NULL:
-            raise MemoryError()
-        self.atom_x = self.block
-        self.atom_c = self.atom_x + self.n_atoms
-        self.inv_x = self.atom_c + self.n_atoms
-        self.inv_c = self.inv_x + self.n_invariants
-        self.running = self.inv_c + self.n_invariants
-        for i, (x, c) in enumerate(atoms):
-            self.atom_x[i], self.atom_c[i] = x, c
-        for i, (x, c) in enumerate(invariants):
-            self.inv_x[i], self.inv_c[i] = x, c
-        for i in range(n_clocks):
-            self.running[i] = i not in stopped
-        running = tuple([i not in stopped for i in range(n_clocks)])
-        self.running_clocks = succ.running_cache.setdefault(running, running)
-
-    def __dealloc__(self):
-        free(self.block)
+cdef tuple moved(tuple locs, Move a, Move b):
+    """``locs`` with ``a``'s process (and ``b``'s, unless None) at its edge's target."""
+    cdef Py_ssize_t i, n = PyTuple_GET_SIZE(locs)
+    cdef tuple out = PyTuple_New(n)
+    for i in range(n):
+        if i == a.p:
+            item = a.target
+        elif b is not None and i == b.p:
+            item = b.target
+        else:
+            item = <object>PyTuple_GET_ITEM(locs, i)
+        Py_INCREF(item)
+        PyTuple_SET_ITEM(out, i, item)
+    return out
 
 
 cdef class Successors:
     """:meth:`swa.semantics.Semantics.successors` on int64 clock values: the same successors in
     the same order (discrete ones, then the delay), as a list. Built only for a model whose
-    scaled constants are int64 and whose clocks are extrapolated (:func:`successors_for`)."""
+    scaled constants are int64 and whose clocks are extrapolated (:func:`successors_for`).
+
+    What :meth:`swa.semantics.Semantics._build_config` gathers per location vector is read here
+    from per-location tables (a *cell* per process and location) for each state instead: the
+    location vectors of a job shop rarely come back, so tables kept per vector were built for
+    almost every state (a fifth of the search's time on la01)."""
 
     cdef object sem
-    cdef dict moves
-    cdef dict configs
-    cdef int n_clocks
+    cdef int n_clocks, n_procs
+    cdef long long stamp
+    cdef long long *block
     cdef long long *max_const
-    cdef list inv_offset
-    cdef long long *inv_x
-    cdef long long *inv_c
     cdef long long *v
     cdef long long *w
+    cdef long long *mark        # per clock: the stamp of the last state that stops it
+    cdef long long *cell_base   # per process: the cell of its location 0
+    cdef long long *urgent      # per cell
+    cdef long long *inv_start   # per cell (and one past the last): its invariant atoms inv_x, inv_c
+    cdef long long *inv_x
+    cdef long long *inv_c
+    cdef long long *atom_start  # per cell: its event points atom_x, atom_c
+    cdef long long *atom_x
+    cdef long long *atom_c
+    cdef long long *stop_start  # per cell: the clocks it stops, stop_x
+    cdef long long *stop_x
     cdef tuple capacity
     cdef object channel_ops
-    cdef list local_moves, sync_moves, urgent_at, stopped_at, atoms_at, invariant_at
-    cdef dict pair_cache, running_cache
+    cdef list local_moves       # per process, per location: [(Move, action), ...]
+    cdef list send_moves        # per process, per location: [(Move, label), ...]
+    cdef dict receivers         # per label: [(process, per location: [Move, ...]), ...] by process
+    cdef dict pair_actions, running_cache
 
     def __cinit__(self, sem):
-        cdef int i, k = 0
+        cdef Py_ssize_t i, p, k, a, s, cell, n = len(sem.processes)
+        cdef Py_ssize_t n_cells = sum(len(locs) for locs in sem.location_names)
+        cdef Py_ssize_t n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
+        cdef Py_ssize_t n_atoms = sum(len(atoms) for per_loc in sem.atoms for atoms in per_loc)
+        cdef Py_ssize_t n_stop = sum(len(xs) for per_loc in sem.stopped for xs in per_loc)
         self.sem = sem
         self.n_clocks = len(sem.clocks)
-        self.moves = {(p, e.index): Move(p, e) for p in range(len(sem.edges)) for e in sem.edges[p]}
-        n = len(sem.processes)
-        # per process and location (the pieces of Semantics._build_config)
-        self.local_moves = [[[(self.moves[p, e.index], ((p, e.index),)) for e in es] for es in sem.local_edges[p]]
+        self.n_procs = n
+        moves = {(p, e.index): Move(p, e) for p in range(n) for e in sem.edges[p]}
+        for i, m in enumerate(moves.values()):
+            (<Move>m).uid = i
+        self.local_moves = [[[(moves[p, e.index], ((p, e.index),)) for e in es] for es in sem.local_edges[p]]
                             for p in range(n)]
-        self.sync_moves = [[[(self.moves[p, e.index], e.send, e.label, e.index) for e in es]
-                            for es in sem.sync_edges[p]] for p in range(n)]
-        self.urgent_at = [list(sem.urgent[p]) for p in range(n)]
-        self.stopped_at = [list(sem.stopped[p]) for p in range(n)]
-        self.atoms_at = [[[(word(x), word(c)) for x, c in atoms] for atoms in sem.atoms[p]] for p in range(n)]
-        self.invariant_at = [[[(word(x), word(c)) for x, c in inv] for inv in sem.invariant[p]] for p in range(n)]
-        self.configs = {}
-        self.pair_cache, self.running_cache = {}, {}
+        self.send_moves = [[[(moves[p, e.index], e.label) for e in es if e.send] for es in sem.sync_edges[p]]
+                           for p in range(n)]
+        self.receivers = {}
+        for p in range(n):
+            labels = {e.label for es in sem.sync_edges[p] for e in es if not e.send}
+            for label in sorted(labels):
+                per_loc = [[moves[p, e.index] for e in es if not e.send and e.label == label]
+                           for es in sem.sync_edges[p]]
+                self.receivers.setdefault(label, []).append((p, per_loc))
+        self.pair_actions, self.running_cache = {}, {}
         self.capacity = tuple(sem.capacity)
         from swa.semantics import channel_ops
         self.channel_ops = channel_ops
-        self.max_const = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
-        self.v = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
-        self.w = <long long *>malloc(max(self.n_clocks, 1) * sizeof(long long))
-        n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
-        self.inv_x = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
-        self.inv_c = <long long *>malloc(max(n_inv, 1) * sizeof(long long))
-        if not (self.max_const and self.v and self.w and self.inv_x and self.inv_c):
+        self.block = <long long *>malloc((4 * self.n_clocks + n + 4 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
+                                          + n_stop + 1) * sizeof(long long))
+        if self.block == NULL:
             raise MemoryError()
+        self.max_const, self.v, self.w = self.block, self.block + self.n_clocks, self.block + 2 * self.n_clocks
+        self.mark = self.block + 3 * self.n_clocks
+        self.cell_base = self.mark + self.n_clocks
+        self.urgent = self.cell_base + n
+        self.inv_start = self.urgent + n_cells
+        self.atom_start = self.inv_start + n_cells + 1
+        self.stop_start = self.atom_start + n_cells + 1
+        self.inv_x = self.stop_start + n_cells + 1
+        self.inv_c = self.inv_x + n_inv
+        self.atom_x = self.inv_c + n_inv
+        self.atom_c = self.atom_x + n_atoms
+        self.stop_x = self.atom_c + n_atoms
         for i in range(self.n_clocks):
             self.max_const[i] = word(sem.max_const[i])
-        self.inv_offset = []
-        for per_loc in sem.invariant:
-            offsets = []
-            for inv in per_loc:
-                offsets.append(k)
-                for x, c in inv:
+            self.mark[i] = 0
+        self.stamp = 0
+        cell = 0
+        a = s = k = 0
+        for p in range(n):
+            self.cell_base[p] = cell
+            for loc in range(len(sem.location_names[p])):
+                self.urgent[cell] = bool(sem.urgent[p][loc])
+                self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
+                for x, c in sem.invariant[p][loc]:
                     self.inv_x[k], self.inv_c[k] = word(x), word(c)
                     k += 1
-            offsets.append(k)
-            self.inv_offset.append(offsets)
+                for x, c in sem.atoms[p][loc]:
+                    self.atom_x[a], self.atom_c[a] = word(x), word(c)
+                    a += 1
+                for x in sem.stopped[p][loc]:
+                    self.stop_x[s] = word(x)
+                    s += 1
+                cell += 1
+        self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
 
     def __dealloc__(self):
-        free(self.max_const)
-        free(self.v)
-        free(self.w)
-        free(self.inv_x)
-        free(self.inv_c)
+        free(self.block)
 
-    cdef _Locations config(self, tuple locs):
-        cfg = self.configs.get(locs)
-        if cfg is None:
-            cfg = self.configs[locs] = _Locations(self, locs)
-        return <_Locations>cfg
+    cdef inline Py_ssize_t cell(self, tuple locs, Py_ssize_t p):
+        return self.cell_base[p] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
+
+    cdef long long stop(self, tuple locs):
+        """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
+        cdef Py_ssize_t p, c, k
+        self.stamp += 1
+        for p in range(self.n_procs):
+            c = self.cell(locs, p)
+            for k in range(self.stop_start[c], self.stop_start[c + 1]):
+                self.mark[self.stop_x[k]] = self.stamp
+        return self.stamp
 
     def running(self, tuple locs) -> tuple:
-        """As :meth:`swa.semantics.Semantics.running` (from this object's tables, one per location vector)."""
-        return self.config(locs).running_clocks
+        """As :meth:`swa.semantics.Semantics.running` (one tuple per pattern of running clocks)."""
+        cdef long long stamp = self.stop(locs)
+        cdef Py_ssize_t i
+        running = tuple([self.mark[i] != stamp for i in range(self.n_clocks)])
+        return self.running_cache.setdefault(running, running)
 
-    cdef bint holds(self, tuple locs, int p) except -1:
+    cdef bint holds(self, tuple locs, Py_ssize_t p) except -1:
         """The invariant of ``p``'s location in ``locs`` on the values ``w``."""
-        offsets = <list>self.inv_offset[p]
-        cdef Py_ssize_t loc = <object>PyTuple_GET_ITEM(locs, p)
-        cdef Py_ssize_t k = <Py_ssize_t>offsets[loc], end = <Py_ssize_t>offsets[loc + 1]
-        while k < end:
+        cdef Py_ssize_t c = self.cell(locs, p), k
+        for k in range(self.inv_start[c], self.inv_start[c + 1]):
             if self.w[self.inv_x[k]] > self.inv_c[k]:
                 return False
-            k += 1
         return True
 
     cdef object fire(self, tuple state, Move a, Move b):
@@ -839,11 +913,7 @@ cdef class Successors:
                 self.w[m.rx[i]] = m.rv[i]
                 reset = True
             shared = shared or (m.n_resets > 0 and m.shared)
-        newlocs = list(locs)
-        newlocs[a.p] = a.target
-        if b is not None:
-            newlocs[b.p] = b.target
-        tl = tuple(newlocs)
+        tl = moved(locs, a, b)
         if shared:
             for p in range(len(tl)):
                 if not self.holds(tl, p):
@@ -851,50 +921,73 @@ cdef class Successors:
         else:
             if not self.holds(tl, a.p) or (b is not None and not self.holds(tl, b.p)):
                 return None
-        tv = tuple([self.w[i] for i in range(self.n_clocks)]) if reset else vals
+        tv = words(self.w, self.n_clocks) if reset else vals
         return (tl, tv, chans)
+
+    cdef object pair_action(self, Move a, Move b):
+        """The action of the handshake ``a``, ``b``: one tuple per pair of edges, shared by the states."""
+        key = a.uid * 0x100000000 + b.uid
+        action = self.pair_actions.get(key)
+        if action is None:
+            action = self.pair_actions[key] = ((a.p, a.index), (b.p, b.index))
+        return action
 
     def successors(self, tuple state) -> list:
         """Every successor ``(action, state, delay)`` of ``state``, in the order of
         :meth:`swa.semantics.Semantics.successors`."""
-        cdef int i, k
-        cdef long long d, best = NO_BOUND, value
+        cdef Py_ssize_t i, k, p, q, c
+        cdef long long d, best = NO_BOUND, value, stamp
         cdef Move a, b
         locs, vals = <tuple>state[0], <tuple>state[1]
-        cdef _Locations cfg = self.config(locs)
         for i in range(self.n_clocks):
             self.v[i] = word(<object>PyTuple_GET_ITEM(vals, i))
         out = []
-        for k in range(len(cfg.local)):
-            a = <Move>cfg.local[k]
-            if a.enabled(self.v):
-                nxt = self.fire(state, a, None)
-                if nxt is not None:
-                    out.append((cfg.local_actions[k], nxt, 0))
-        for k in range(len(cfg.pairs)):
-            a, b = <tuple>cfg.pairs[k]
-            if a.enabled(self.v) and b.enabled(self.v):
-                nxt = self.fire(state, a, b)
-                if nxt is not None:
-                    out.append((cfg.pair_actions[k], nxt, 0))
-        if cfg.urgent:
-            return out
-        for i in range(cfg.n_invariants):
-            if self.v[cfg.inv_x[i]] >= cfg.inv_c[i]:
+        for p in range(self.n_procs):
+            for entry in <list>(<list>self.local_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+                a = <Move>(<tuple>entry)[0]
+                if a.enabled(self.v):
+                    nxt = self.fire(state, a, None)
+                    if nxt is not None:
+                        out.append(((<tuple>entry)[1], nxt, 0))
+        for p in range(self.n_procs):
+            for entry in <list>(<list>self.send_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+                a = <Move>(<tuple>entry)[0]
+                if not a.enabled(self.v):
+                    continue
+                for receiver in <list>self.receivers.get((<tuple>entry)[1], ()):
+                    q = (<tuple>receiver)[0]
+                    if q == p:
+                        continue
+                    for m in <list>(<list>(<tuple>receiver)[1])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, q))]:
+                        b = <Move>m
+                        if b.enabled(self.v):
+                            nxt = self.fire(state, a, b)
+                            if nxt is not None:
+                                out.append((self.pair_action(a, b), nxt, 0))
+        for p in range(self.n_procs):
+            if self.urgent[self.cell(locs, p)]:
                 return out
-        for i in range(cfg.n_atoms):
-            d = cfg.atom_c[i] - self.v[cfg.atom_x[i]]
-            if 0 < d < best:
-                best = d
+        stamp = self.stop(locs)
+        for p in range(self.n_procs):
+            c = self.cell(locs, p)
+            for k in range(self.inv_start[c], self.inv_start[c + 1]):
+                if self.mark[self.inv_x[k]] != stamp and self.v[self.inv_x[k]] >= self.inv_c[k]:
+                    return out
+        for p in range(self.n_procs):
+            c = self.cell(locs, p)
+            for k in range(self.atom_start[c], self.atom_start[c + 1]):
+                if self.mark[self.atom_x[k]] != stamp:
+                    d = self.atom_c[k] - self.v[self.atom_x[k]]
+                    if 0 < d < best:
+                        best = d
         if best == NO_BOUND:
             return out
-        newvals = []
         for i in range(self.n_clocks):
             value = self.v[i]
-            if cfg.running[i]:
+            if self.mark[i] != stamp:
                 value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
-            newvals.append(value)
-        out.append((None, (locs, tuple(newvals), state[2]), best))
+            self.w[i] = value
+        out.append((None, (locs, words(self.w, self.n_clocks), state[2]), best))
         return out
 
 

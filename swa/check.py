@@ -8,15 +8,21 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 
+import swa.search as python_loops
 from swa.bounds import INF, Bound, combined_bound
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
-from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, astar, bfs, dfs
+from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, bfs
 from swa.semantics import Semantics, State
 from swa.trace import Step, TraceError, initial_step, realize, replay
+
+try:
+    import swa._search as compiled_loops
+except ImportError:  # a checkout that pip has not built: the pure-Python loops run
+    compiled_loops = None
 
 ALGORITHMS = ("bfs", "dfs", "astar")
 OPTIMAL_ALGORITHMS = ("dfs", "astar")
@@ -140,10 +146,11 @@ def check(
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
     trace: tuple[Step, ...] = ()
+    initial = initial_step(model)
     if found.time is not None:
         trace = realize(model, found.actions)
         replay(model, trace)
-        last = trace[-1] if trace else initial_step(model)
+        last = trace[-1] if trace else initial
         if last.time != sem.fraction(found.time):
             raise TraceError(f"trace ends at {last.time}, search reported {sem.fraction(found.time)}")
         if any(last.locations[g.process] != g.location for g in goal):
@@ -160,7 +167,7 @@ def check(
         optimal=optimal and found.complete and found.time is not None,
         time=None if found.time is None else sem.fraction(found.time),
         trace=trace,
-        initial=initial_step(model),
+        initial=initial,
         stats=stats,
         limit=found.limit,
     )
@@ -177,8 +184,10 @@ def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal:
         return counters, TimeStore(), bfs(explore, cgoal, limits, counters)
     bound = combined_bound(sem, cgoal, use_automatic_bound)
     bound = bound if extra is None else _larger(extra, bound)
-    search = dfs if algorithm == "dfs" else astar
     store = store_for(sem, cgoal, clock_dominance)
+    compiled = sem.core is not None and compiled_loops is not None and compiled_loops.runs(store)
+    loops = compiled_loops if compiled else python_loops  # swa._search: the same search over compiled stores
+    search = loops.dfs if algorithm == "dfs" else loops.astar
     found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
                    dive_after=DIVE_AFTER if use_automatic_bound else None)
     return counters, store, found
