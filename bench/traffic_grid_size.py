@@ -4,10 +4,12 @@
 A 4 x 4 grid of two-way one-lane streets is made with SUMO's ``netgenerate`` (30 m streets, no
 internal junction lanes), random routes for N cars are written by ``bench/sumo_grid_routes.py``
 (two cars per route), the network is imported (``traffic import``) and solved anytime within the
-time limit (``traffic.solve.solve(anytime=True)``: the plan search gets half of it, the best plan at
-its limit is refined and validated), and a validated solution is driven in SUMO. One line per N.
+time limit (``traffic.solve.solve(anytime=True, cpu_time=True)``: CPU seconds; the plan search gets half of it,
+the best plan at its limit is refined (``traffic.refine.refine_anytime``) and validated), and a
+validated solution is driven in SUMO. One line per N.
 
     python bench/traffic_grid_size.py [--cars 4 8 12 16 20 24] [--timeout 60] [--seed 1] [--tight]
+                                      [--episode-steps 150]
 """
 
 from __future__ import annotations
@@ -42,6 +44,9 @@ def main() -> int:
     parser.add_argument("--timeout", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--tight", action="store_true")
+    parser.add_argument("--episode-steps", type=int, default=150,
+                        help="the scenario's episode limit (the paper's 85 steps are for its network: routes here are"
+                             " up to 180 m)")
     args = parser.parse_args()
     print("| cars | status | plan | proven | states explored | plan s | refine s | steps | SUMO incidents | CPU s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -50,9 +55,9 @@ def main() -> int:
         for cars in args.cars:
             routes = Path(work) / f"r{cars}.rou.xml"
             routes.write_text(routes_xml(4, 4, cars, args.seed))
-            scenario = parse(import_sumo(net, routes), str(routes))
+            scenario = parse(import_sumo(net, routes, {"episode_steps": str(args.episode_steps)}), str(routes))
             began = time.process_time()
-            solution = solve(scenario, timeout=args.timeout, anytime=True, tight=args.tight)
+            solution = solve(scenario, timeout=args.timeout, anytime=True, cpu_time=True, tight=args.tight)
             cpu = time.process_time() - began
             doc = to_json(solution)
             incidents = "-"

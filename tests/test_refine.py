@@ -5,6 +5,7 @@ import ast
 import time
 from dataclasses import replace
 from fractions import Fraction as F
+from math import floor
 from pathlib import Path
 
 import pytest
@@ -12,9 +13,10 @@ import z3
 
 from traffic.plan import find_plan
 from traffic.random_instances import random_instances
-from traffic.refine import OBJECTIVES, car_tasks, encode, refine, refine_with_clearance, tolerances
+from traffic.refine import OBJECTIVES, car_tasks, encode, refine, refine_anytime, refine_with_clearance, tolerances
 from traffic.refine.bounds import lower_bound, min_steps
 from traffic.refine.deadline import Deadline, bounded
+from traffic.refine.horizon import speed_ups
 from traffic.scenario_yaml import load, parse
 from traffic.validate import validate
 
@@ -247,3 +249,22 @@ def test_learn_builds_no_smt_problem():
     assert not any(m == "z3" or m.startswith("z3.") or m.startswith("traffic.refine.") for m in imported)
     texts = [n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
     assert not any("(assert" in t or "declare-fun" in t for t in texts)
+
+
+def test_anytime_refinement_follows_the_plans_timeline_sped_up():
+    """refine_anytime (what `traffic solve --timeout` does with the best plan at its limit): every plan
+    event at plan time t happens between t / s and t / s + tolerance (s: the speed-up, the fastest of
+    speed_ups that has a solution), on a trajectory the validator accepts."""
+    scenario = load("models/traffic/four_way.yaml")
+    plan = find_plan(scenario)
+    result = refine_anytime(scenario, plan)
+    assert result.status == "solved" and validate(scenario, result.trajectory) == []
+    speed_up, dt = result.attempts[-1].speed_up, scenario.params.time_step
+    assert speed_up == F(9, 4) and [a.result for a in result.attempts] == ["sat"]
+    for task in car_tasks(scenario, plan):
+        p = result.trajectory.positions[task.id]
+        for at, when in task.events:
+            assert all(p[k] <= at for k in range(len(p)) if k * dt < when / speed_up)
+            assert p[min(len(p) - 1, floor((when / speed_up + result.tolerance) / dt))] >= at
+    assert speed_ups(scenario.params) == (F(9, 4), F(11, 6), F(17, 12), 1)
+    assert speed_ups(replace(scenario.params, max_speed=F(1))) == (1,)

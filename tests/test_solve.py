@@ -63,7 +63,8 @@ def test_json_contract(paper):
         v = [Fraction(x) for x in c["speeds"]]
         assert all(p[k + 1] == p[k] + v[k] for k in range(71)) and p[-1] >= Fraction(c["goal"])
     tried = doc["stats"]["horizons_tried"]
-    assert tried[-1] == {"tolerance": "6", "horizon": 71, "result": "sat", "seconds": tried[-1]["seconds"]}
+    assert tried[-1] == {"tolerance": "6", "horizon": 71, "result": "sat", "seconds": tried[-1]["seconds"],
+                         "speed_up": None}
 
 
 @pytest.mark.slow

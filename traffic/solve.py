@@ -7,7 +7,8 @@ The JSON form is a documented contract (docs/traffic.md, "Solve JSON").
 
 *Anytime* (``anytime=True``, what ``traffic solve --timeout`` does): the plan search gets at most
 :data:`PLAN_SHARE` of the time limit, and when it stops at the limit with a plan, that best plan (not
-proven optimal) is checked, refined in the time left and validated like an optimal one. The status
+proven optimal) is checked, refined in the time left (:func:`traffic.refine.refine_anytime`: a
+trajectory that follows the plan's timeline, not the fewest steps) and validated like an optimal one. The status
 stays ``timeout`` (exit 3: nothing is proven), with a validated trajectory. Refining a plan that is
 not optimal and failing proves nothing either: that is ``timeout`` too, never ``infeasible``.
 """
@@ -27,7 +28,7 @@ from traffic.plan import Plan, find_plan
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
 from traffic.plan_check import check_plan
-from traffic.refine import Refinement, refine
+from traffic.refine import Refinement, refine, refine_anytime
 from traffic.refine.deadline import Deadline
 from traffic.scenario import Scenario
 from traffic.trajectory import Trajectory
@@ -70,12 +71,13 @@ class Solution:
 
 def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
           margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
-          phase: Callable[[str], None] | None = None, anytime: bool = False, tight: bool = False) -> Solution:
+          phase: Callable[[str], None] | None = None, anytime: bool = False, cpu_time: bool = False,
+          tight: bool = False) -> Solution:
     """The pipeline: :func:`plan_and_refine` (same arguments), then the independent validator on
     the refined trajectory (status ``solved``, or ``timeout`` for the best plan of an anytime run, or
     ``invalid``)."""
     solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states, margin=margin,
-                               progress=progress, phase=phase, anytime=anytime, tight=tight)
+                               progress=progress, phase=phase, anytime=anytime, cpu_time=cpu_time, tight=tight)
     if solution.status != "refined":
         return solution
     if phase is not None:
@@ -116,7 +118,8 @@ def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: floa
     if phase is not None:
         found = "best plan at the limit" if best_at_limit else "plan found"
         phase(f"{found} ({plan.stats.states_explored} states); refining with z3")
-    refinement = refine(scenario, plan, margin=margin, timeout=left, cpu_time=cpu_time)
+    refiner = refine_anytime if best_at_limit else refine
+    refinement = refiner(scenario, plan, margin=margin, timeout=left, cpu_time=cpu_time)
     status = "refined" if refinement.trajectory is not None else "timeout" if best_at_limit else refinement.status
     return Solution(status, scenario, plan, refinement, (), (), plan_s, 0)
 
@@ -182,7 +185,7 @@ def to_json(solution: Solution) -> dict[str, Any]:
             "lower_bound": None if ref is None else ref.lower_bound,
             "horizons_tried": [] if ref is None else [
                 {"tolerance": _exact(a.tolerance), "horizon": a.horizon, "result": a.result,
-                 "seconds": round(a.seconds, 6)}
+                 "seconds": round(a.seconds, 6), "speed_up": _exact(a.speed_up)}
                 for a in ref.attempts
             ],
         },

@@ -22,6 +22,9 @@ class Attempt:
     """``sat``, ``unsat`` or ``unknown`` (z3 gave up: time limit)."""
     seconds: float
     """Wall-clock seconds of the check."""
+    speed_up: Fraction | None = None
+    """The plan's timeline sped up by this (:func:`traffic.refine.horizon.refine_anytime`); None: the
+    plain problem, whose events are bounded by the plan's times only from above."""
 
 
 def check_horizon(solver: z3.Solver, enc: Encoding, horizon: int, deadline: Deadline | None) -> Attempt:

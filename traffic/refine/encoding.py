@@ -71,7 +71,8 @@ class Encoding:
 
 
 def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: Fraction | None,
-           margin: Fraction = Fraction(0), free_order: bool = False, slack: Fraction | None = None) -> Encoding:
+           margin: Fraction = Fraction(0), free_order: bool = False, slack: Fraction | None = None,
+           early: Fraction | None = None) -> Encoding:
     """Section 5's constraints for ``horizon`` steps (see the module docstring). With
     ``free_order`` the plan's order is not imposed: for every pair of cars and every section or node
     they share, a Boolean chooses who goes first and guards that order's constraints (the
@@ -82,7 +83,12 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
     keeps no distance); a model's ``slack`` is then a lower bound on its smallest gap beyond ``gap``
     from step 2 on, and :func:`traffic.refine.objectives.widest` maximises it. With ``slack = 0``
     in a model the constraints are those of the plain encoding; without the option the text is
-    exactly the plain one."""
+    exactly the plain one.
+
+    ``early`` (approximate timing on both sides): no car gets past the position of a plan event
+    more than ``early`` before the event's plan time (at a step ``k`` with ``k * dt < t - early``
+    it is at most there: an upper envelope of its positions, which also narrows the steps where
+    the rules can bind). Only a restriction: every solution is one of the problem without it."""
     assert not (free_order and tolerance is not None), "approximate timing needs the plan"
     assert slack is None or slack >= 0, "the largest slack is not negative"
     dt = params.time_step
@@ -98,8 +104,11 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
         for k in range(1, horizon + 1):
             out += [f"(<= 0.0 {v[k]} {top})", f"(<= (- {v[k]} {v[k - 1]}) {up})", f"(<= (- {v[k - 1]} {v[k]}) {down})",
                     f"(= {p[k]} (+ {p[k - 1]} (* {step} {v[k - 1]})))"]
-        reach[t.id] = Reach(fastest(t.start, t.speed, params, horizon), deadlines(t, params, tolerance, horizon))
+        kinematic = fastest(t.start, t.speed, params, horizon)
+        envelope = kinematic if early is None else not_early(t, kinematic, early, dt)
+        reach[t.id] = Reach(envelope, deadlines(t, params, tolerance, horizon))
         out += [f"(>= {p[k]} {num(pos)})" for pos, k in reach[t.id].deadlines]
+        out += [f"(<= {p[k]} {num(cap)})" for k, cap in enumerate(envelope) if k and cap < kinematic[k]]
         positions[t.id], speeds[t.id] = tuple(p), tuple(v)
     gap = Gap(params.security_distance + margin, slack)
     out += [] if slack is None else [f"(<= 0.0 {SLACK} {num(slack)})"]
@@ -115,6 +124,18 @@ def encode(tasks: tuple[CarTask, ...], params: Params, horizon: int, tolerance: 
             out += [f"(=> (not {choice}) {c})" for c in rule(*b_first, reach, positions, gap)]
     return Encoding(horizon, tolerance, positions, speeds, tuple(out), {t.id: t.goal for t in tasks},
                     {t.id: (t.start, t.speed) for t in tasks}, tuple(choices), slack)
+
+
+def not_early(t: CarTask, ahead: tuple[Fraction, ...], early: Fraction, dt: Fraction) -> tuple[Fraction, ...]:
+    """The positions ``ahead`` (per step) capped so that the car is not past a plan event's position
+    at a step more than ``early`` before the event's plan time."""
+    out = list(ahead)
+    for position, at in t.events:
+        for k in range(len(out)):
+            if k * dt >= at - early:
+                break
+            out[k] = min(out[k], position)
+    return tuple(out)
 
 
 def trajectory_of(enc: Encoding, model: z3.ModelRef, time_step: Fraction) -> Trajectory:

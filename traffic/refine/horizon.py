@@ -9,7 +9,7 @@ all and a horizon of ``episode_steps``. Details and deviations: docs/traffic.md,
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from fractions import Fraction
 from functools import partial
 from math import floor
@@ -101,6 +101,51 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
                 break
     return Refinement(status, trajectory, tolerance if trajectory else None, bound, tuple(attempts), encode_s,
                       sum(a.seconds for a in attempts))
+
+
+def refine_anytime(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
+                   timeout: float | None = None, cpu_time: bool = False) -> Refinement:
+    """A refinement of a plan that is not proven optimal (``traffic solve --timeout``'s best plan at
+    the limit): *a* trajectory fast, not the fewest steps (whose search does not finish on large
+    plans: docs/traffic.md, "Size limits").
+
+    The plan's timeline is followed, sped up: its events at plan time ``t`` happen at ``t / s`` for a
+    speed-up ``s`` from ``max_speed / nominal_speed`` down to 1 (:func:`speed_ups`). Replayed ``s``
+    times faster, the plan's motions keep every configuration of the cars, so the rules of section 2
+    hold along them as along the plan; the refinement tracks that timeline within the acceleration
+    bounds: no event before ``t / s`` (``early`` 0 of :func:`traffic.refine.encoding.encode`, which
+    also keeps the problem small: two cars that pass a place far apart in time get no constraint
+    there) and none later than ``t / s + tolerance`` (so at most ``t + tolerance``: the paper's
+    approximate timing holds as for :func:`refine`). One check per (tolerance, speed-up) at the
+    largest useful horizon, the tolerances of :func:`tolerances` in order and for each the fastest
+    speed-up first; z3's first model, cut at the first step with every car at its goal. Status
+    ``infeasible`` here proves nothing about the plan (the restriction may be what rules it out)."""
+    params = scenario.params
+    tasks = car_tasks(scenario, plan)
+    deadline = Deadline.after(timeout, cpu_time)
+    attempts: list[Attempt] = []
+    encode_s, status, trajectory, tolerance = 0.0, "infeasible", None, None
+    for tolerance, speed_up in ((t, s) for t in tolerances(params) for s in speed_ups(params)):
+        began = time.perf_counter()
+        timeline = tuple(replace(t, events=tuple((at, when / speed_up) for at, when in t.events)) for t in tasks)
+        enc = encode(timeline, params, horizon_cap(timeline, params, tolerance), tolerance, margin, early=Fraction(0))
+        solver = z3.Solver()
+        solver.from_string(enc.script())
+        encode_s += time.perf_counter() - began
+        attempts.append(replace(check_horizon(solver, enc, enc.horizon, deadline), speed_up=speed_up))
+        if attempts[-1].result != "unsat":
+            status = "solved" if attempts[-1].result == "sat" else "timeout"
+            trajectory = trajectory_of(enc, solver.model(), params.time_step) if status == "solved" else None
+            break
+    return Refinement(status, trajectory, tolerance if trajectory else None, lower_bound(tasks, params),
+                      tuple(attempts), encode_s, sum(a.seconds for a in attempts))
+
+
+def speed_ups(params: Params) -> tuple[Fraction, ...]:
+    """The speed-ups of :func:`refine_anytime`, fastest first: ``max_speed / nominal_speed`` (at least
+    1), then two thirds and one third of the way down to 1, then 1."""
+    top = max(Fraction(1), params.max_speed / params.nominal_speed)
+    return tuple(dict.fromkeys(1 + (top - 1) * Fraction(k, 3) for k in (3, 2, 1, 0)))
 
 
 def _search(solver_for, cap: int, bound: int, deadline: Deadline | None, attempts: list[Attempt],
