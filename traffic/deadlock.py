@@ -40,13 +40,21 @@ lanes, the one handshake between two cars, frees none of them): ``need(c) > free
 need(b(c)) > ...``, an infinite descent in the steps of one run. So some car of S never makes its
 passage. The test looks at locations and queues only, so it holds for every valuation of the clocks.
 
-**Too late** (:meth:`Gridlock._too_late`). A car that cannot stop before its next passage (it
+**Too late** (:meth:`Gridlock._races`). A car that cannot stop before its next passage (it
 drives towards it, ``on_``/``by_``, or stands before it, and may not wait there:
 :meth:`traffic.geometry.Geometry.may_wait`) makes it the instant its clock reaches it, and time
 cannot pass while it stands there. Each condition above is lifted no sooner than the car that
 lifts it has driven to the passage that does (its clock runs at rate <= 1), and a point passed just
 before is free again e after that passage (its clock ``y`` reaches e; passing it again only delays
 that). If either is later than the car's arrival, the car can never make the passage: no goal.
+
+**Cache.** Which cars are bound for which passage, who blocks whom and so the gridlock verdict depend
+on the locations and channel contents alone; so do the comparisons of the too-late test, whose
+clock values enter only as ``free - vals[y] > arrive - vals[x]`` (a :data:`Race`). A search meets the
+same locations and channels again and again with other clocks, so :class:`Gridlock` keeps, per
+(locations, channels), :data:`GRIDLOCK` or its races (:meth:`Gridlock._verdict`), and a state seen
+again costs one look-up and those comparisons: the same answer as computing it afresh, for every
+state. The cache holds at most :data:`CACHE_SIZE` verdicts and is emptied when full.
 """
 
 from __future__ import annotations
@@ -56,6 +64,22 @@ from swa.model import Model
 from swa.semantics import Semantics, State
 from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
 from traffic.geometry import Geometry
+
+Race = tuple[int, int, int, int]
+"""``(x, arrive, y, free)``: a car that reaches its passage when its clock ``x`` reaches ``arrive``
+loses the race, and the state has no goal, if ``free - vals[y] > arrive - vals[x]``: the clock ``y``
+of whoever lifts its condition (a car's ``x``, a point's ``y``) reaches ``free`` only later."""
+
+Verdict = tuple[Race, ...] | float
+"""What the test finds from a state's locations and channels: :data:`GRIDLOCK` or the races to check
+against its clocks."""
+
+GRIDLOCK: float = INF
+"""The verdict of a gridlock (module docstring): no goal whatever the clocks."""
+
+CACHE_SIZE = 1 << 15
+"""Verdicts kept (:class:`Gridlock`; the cache is emptied when full): a search meets the same locations
+and channels again and again with other clock values (on the 12-car grid about 12 times each)."""
 
 
 class Gridlock:
@@ -97,6 +121,8 @@ class Gridlock:
         """car process -> the passages it makes the instant it reaches them (it may not wait there)."""
         self.blocked: dict[tuple[int, int], tuple[tuple[int, int, int], ...]] = {}
         """(car, passage) -> (point process, its ``blocked`` location, its clock) of each point it passes."""
+        self.verdicts: dict[tuple[tuple[int, ...], tuple[tuple[int, ...], ...]], Verdict] = {}
+        """(locations, channels) -> their verdict (:meth:`_verdict`), at most :data:`CACHE_SIZE` of them."""
         gap = int(g.scenario.params.security_distance / speed * sem.scale)
         self.gap = gap
         for st in {st.name: st for st in g.stretch_of.values()}.values():
@@ -144,13 +170,30 @@ class Gridlock:
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
+        key = (locs, chans)
+        verdict = self.verdicts.get(key)
+        if verdict is None:
+            verdict = self._verdict(locs, chans)
+            if len(self.verdicts) >= CACHE_SIZE:
+                self.verdicts.clear()
+            self.verdicts[key] = verdict
+        if verdict is GRIDLOCK:
+            return INF
+        for x, arrive, y, free in verdict:
+            if free - vals[y] > arrive - vals[x]:
+                return INF
+        return 0
+
+    def _verdict(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> Verdict:
+        """What the test finds from the locations and channels alone (module docstring, "Cache"):
+        :data:`GRIDLOCK`, or the races of the cars that cannot stop (too late where any is lost)."""
         pending = {}
         for p, where in self.bound_for.items():
             i = where.get(locs[p])
             if i is not None:
                 pending[p] = i
         if not pending:
-            return 0
+            return ()
         closed: dict[tuple, list[tuple[int, int]]] = {}
         """closed controller (a stretch with a direction counted in it, a held point) -> its
         blockers (car, the passage that frees it)."""
@@ -163,8 +206,6 @@ class Gridlock:
             if locs[proc] in held:
                 closed[proc, "held"] = [(h, passage) for h, passage in holders
                                         if h in pending and pending[h] <= passage]
-        if self._too_late(pending, closed, locs, vals, chans):
-            return INF
         options: dict[int, list[tuple[int, list[tuple[int, int]]]]] = {}
         """car -> (a passage it may wait at forever, its blockers there), earliest first."""
         for p, i in pending.items():
@@ -194,33 +235,32 @@ class Gridlock:
                 elif at != stuck[p]:
                     stuck[p] = at
                     changed = True
-        return INF if stuck else 0
+        return GRIDLOCK if stuck else self._races(pending, closed, locs, chans)
 
-
-    def _too_late(self, pending: dict[int, int], closed: dict, locs, vals, chans) -> bool:
-        """Whether a car that cannot stop before its next passage reaches it before the way can be
-        open: it makes the passage the instant its clock reaches it (``on_``/``by_`` drive on, the
+    def _races(self, pending: dict[int, int], closed: dict, locs: tuple[int, ...],
+               chans: tuple[tuple[int, ...], ...]) -> tuple[Race, ...]:
+        """The races of every car that cannot stop before its next passage (module docstring, "Too
+        late"): it makes the passage the instant its clock reaches it (``on_``/``by_`` drive on, the
         ``at_`` there has no room to wait), and each condition it waits for is lifted no sooner than
         the car that lifts it has driven to the passage that lifts it (clocks run at rate <= 1), or,
         for a point just passed, no sooner than e after that passage."""
         x = self.clock
+        races = []
         for p, i in pending.items():
             if i not in self.no_stop[p]:
                 continue
-            arrive = self.at[p][i] - vals[x[p]]
+            arrive = self.at[p][i]
             for channel, symbol, capacity in self.queues[p, i]:
                 q = chans[channel]
                 if q and (q[0] != symbol if capacity is None else len(q) >= capacity):
                     h = self.car_of[channel][q[0]]
-                    if h in pending and self.at[h][self.exit_of[channel, h]] - vals[x[h]] > arrive:
-                        return True
+                    if h in pending:
+                        races.append((x[p], arrive, x[h], self.at[h][self.exit_of[channel, h]]))
             for j, key in self.ahead[p]:
-                if j == i and any(self.at[h][free] - vals[x[h]] > arrive for h, free in closed.get(key, ())):
-                    return True
-            for proc, blocked, y in self.blocked[p, i]:
-                if locs[proc] == blocked and self.gap - vals[y] > arrive:
-                    return True
-        return False
+                if j == i:
+                    races += [(x[p], arrive, x[h], self.at[h][free]) for h, free in closed.get(key, ())]
+            races += [(x[p], arrive, y, self.gap) for proc, blocked, y in self.blocked[p, i] if locs[proc] == blocked]
+        return tuple(races)
 
 
 def _passed(g: Geometry, car: str, i: int) -> list[str]:
