@@ -2,15 +2,20 @@
 the median / 90th percentile over random instances of the paper network (appendix D).
 
     .venv/bin/python bench/traffic_bench.py [--random 100] [--timeout 60] [--random-timeout 10]
+        [--only shipped|random] [--no-write]
 
 Writes its table into docs/benchmarks.md between the traffic-bench markers (one core: the
-search is single-threaded Python).
+search is single-threaded Python); ``--no-write`` only prints it (a baseline run: put the
+baseline's tree first on PYTHONPATH). Timeouts and seconds are CPU seconds of the search
+(``find_plan(cpu_time=True)``), so that other jobs on a shared machine change no verdict; the
+load average is printed beside the table.
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import os
 import platform
 import re
 import statistics
@@ -35,9 +40,9 @@ def cpu() -> str:
 
 
 def run(scenario, algorithm: str, timeout: float) -> tuple[str, str, int, float]:
-    began = time.perf_counter()
-    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout)
-    seconds = time.perf_counter() - began
+    began = time.thread_time()
+    plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, cpu_time=True)
+    seconds = time.thread_time() - began
     value = "-" if plan.time is None else f"{float(plan.time):.4f}"
     status = "proven" if plan.status == "reached" and plan.proven_optimal else plan.status
     return status, value, plan.stats.states_explored, seconds
@@ -54,13 +59,17 @@ def main() -> None:
     parser.add_argument("--timeout", type=float, default=60)
     parser.add_argument("--random-timeout", type=float, default=10)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--only", choices=("shipped", "random"), help="run only one of the two tables")
+    parser.add_argument("--no-write", action="store_true", help="print the tables, leave docs/benchmarks.md alone")
     args = parser.parse_args()
     lines = [START, "## Traffic: high-level plans (`bench/traffic_bench.py`)", "",
-             f"{datetime.date.today()}, {cpu()}, Python {platform.python_version()}, one core;"
-             f" timeout {args.timeout:g} s per run.", "",
+             f"{datetime.date.today()}, {cpu()}, Python {platform.python_version()}, one core, load average"
+             f" {os.getloadavg()[0]:.2f} at the start; timeout {args.timeout:g} CPU s per run, seconds are CPU"
+             " seconds.", "",
              "| scenario | cars | algorithm | result | optimum | states explored | seconds |",
              "|---|---|---|---|---|---|---|"]
-    for path in sorted((ROOT / "models" / "traffic").glob("*.yaml")):
+    print(lines[2], flush=True)
+    for path in sorted((ROOT / "models" / "traffic").glob("*.yaml")) if args.only != "random" else ():
         scenario = load(path)
         for algorithm in ("dfs", "astar"):
             status, value, states, seconds = run(scenario, algorithm, args.timeout)
@@ -68,13 +77,13 @@ def main() -> None:
                          f" {seconds:.2f} |")
             print(lines[-1], flush=True)
     base = load(ROOT / "models" / "traffic" / "paper.yaml")
-    instances = random_instances(base, args.random, seed=args.seed)
+    instances = random_instances(base, args.random, seed=args.seed) if args.only != "shipped" else []
     lines += ["", f"{args.random} random instances of the paper network (seed {args.seed}: each car present"
               " with probability 0.8, start in the first two thirds of its path), timeout"
-              f" {args.random_timeout:g} s per instance:", "",
+              f" {args.random_timeout:g} CPU s per instance:", "",
               "| algorithm | proven | limit | median s | p90 s | max s | median states | p90 states |"
               " max optimum |", "|---|---|---|---|---|---|---|---|---|"]
-    for algorithm in ("dfs", "astar"):
+    for algorithm in ("dfs", "astar") if instances else ():
         runs = [run(s, algorithm, args.random_timeout) for s in instances]
         seconds = [r[3] for r in runs]
         states = [r[2] for r in runs]
@@ -83,8 +92,10 @@ def main() -> None:
         lines.append(f"| {algorithm} | {len(proven)} | {len(runs) - len(proven)} | {statistics.median(seconds):.3f} |"
                      f" {percentile(seconds, 0.9):.3f} | {max(seconds):.2f} | {statistics.median(states):.0f} |"
                      f" {percentile(states, 0.9):.0f} | {worst:.4f} |")
-        print(lines[-1], flush=True)
+        print(lines[-1], f"(load average {os.getloadavg()[0]:.2f})", flush=True)
     lines.append(END)
+    if args.no_write:
+        return
     section = "\n".join(lines)
     old = DOC.read_text() if DOC.exists() else "# Benchmarks\n"
     if START in old and END in old:
