@@ -96,14 +96,16 @@ class Gridlock:
         chans = {ch.name: i for i, ch in enumerate(model.channels)}
         self.car_of = [{k: procs[s] for k, s in enumerate(ch.symbols) if s in procs} for ch in model.channels]
         """channel -> symbol -> the car process it names (a queue holds car names)."""
-        self.bound_for: dict[int, dict[int, int]] = {}
-        """car process -> location -> the passage the car is bound for there."""
+        self.bound_for: list[tuple[int, tuple[int | None, ...]]] = []
+        """(car process, per location: the passage the car is bound for there, or None) per car."""
         self.queues: dict[tuple[int, int], tuple[tuple[int, int | None, int | None], ...]] = {}
         """(car, passage) -> (channel, its own symbol there (it pops: must be the head), capacity (it
         pushes: must not be full)), for the passage it is bound for."""
-        self.ahead: dict[int, tuple[tuple[int, tuple], ...]] = {}
-        """car -> (passage, controller that may be closed) for every passage of its route: a stretch
-        ``(stretch, the direction counted against it)`` or a point ``(its process, "held")``."""
+        self.ahead: dict[tuple[int, int], tuple[tuple, ...]] = {}
+        """(car, passage) -> the controllers that may keep it closed: a stretch ``(stretch, the direction
+        counted against it)`` or a point ``(its process, "held")``."""
+        self.users: dict[tuple, list[tuple[int, int]]] = {}
+        """controller -> (car, passage) for every passage that it may keep closed (:attr:`ahead`)."""
         self.stretches: list[tuple[str, tuple[tuple[str, int | None, int | None, int], ...],
                                    dict[str, list[tuple[int, int, int]]]]] = []
         """(stretch, per direction (direction, its ``in_`` channel, its ``out_`` channel, the cars
@@ -151,12 +153,13 @@ class Gridlock:
             for i, leg in enumerate(legs):
                 if (q := queue_name(leg.piece, leg.forward)) in chans:
                     self.exit_of[chans[q], p] = i + 1
-            where = self.bound_for[p] = {}
-            ahead = []
+            where: list[int | None] = [None] * len(loc[name])
             for i in range(len(legs) + 1):
                 stand = f"at_{legs[i].piece}" if i < len(legs) else "arrived"
                 names = [stand] + ([f"on_{legs[i - 1].piece}", f"by_{legs[i - 1].piece}"] if i > 0 else [])
-                where.update((loc[name][n], i) for n in names if n in loc[name])
+                for n in names:
+                    if n in loc[name]:
+                        where[loc[name][n]] = i
                 lanes = []
                 if i > 0 and (q := queue_name(legs[i - 1].piece, legs[i - 1].forward)) in chans:
                     lanes.append((chans[q], model.channels[chans[q]].symbols.index(name), None))
@@ -165,8 +168,14 @@ class Gridlock:
                 self.queues[p, i] = tuple(lanes)
                 self.blocked[p, i] = tuple((procs[pt], loc[pt]["blocked"], sem.clock_index[f"{pt}.y"])
                                            for pt in map(point_process, _passed(g, car, i)))
-                ahead += [(i, closed) for closed in _closed(g, car, i, procs)]
-            self.ahead[p] = tuple(ahead)
+                self.ahead[p, i] = tuple(_closed(g, car, i, procs))
+                for key in self.ahead[p, i]:
+                    self.users.setdefault(key, []).append((p, i))
+            self.bound_for.append((p, tuple(where)))
+        # only the controllers that may keep someone's passage closed matter
+        self.stretches = [(st, used, members) for st, counts, members in self.stretches
+                          if (used := tuple(c for c in counts if (st, c[0]) in self.users))]
+        self.points = [point for point in self.points if (point[0], "held") in self.users]
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
@@ -187,11 +196,7 @@ class Gridlock:
     def _verdict(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> Verdict:
         """What the test finds from the locations and channels alone (module docstring, "Cache"):
         :data:`GRIDLOCK`, or the races of the cars that cannot stop (too late where any is lost)."""
-        pending = {}
-        for p, where in self.bound_for.items():
-            i = where.get(locs[p])
-            if i is not None:
-                pending[p] = i
+        pending = {p: i for p, where in self.bound_for if (i := where[locs[p]]) is not None}
         if not pending:
             return ()
         closed: dict[tuple, list[tuple[int, int]]] = {}
@@ -207,35 +212,24 @@ class Gridlock:
                 closed[proc, "held"] = [(h, passage) for h, passage in holders
                                         if h in pending and pending[h] <= passage]
         options: dict[int, list[tuple[int, list[tuple[int, int]]]]] = {}
-        """car -> (a passage it may wait at forever, its blockers there), earliest first."""
+        """car -> (a passage it may wait at forever, its blockers there): its lanes at its next passage,
+        the controllers closed at that one or a later one."""
         for p, i in pending.items():
-            mine = []
             for channel, symbol, capacity in self.queues[p, i]:
                 q = chans[channel]
                 if q and (q[0] != symbol if capacity is None else len(q) >= capacity):
                     h = self.car_of[channel][q[0]]
                     if h in pending:
-                        mine.append((i, [(h, pending[h])]))
-            for j, key in self.ahead[p]:
-                if j >= i and closed.get(key):
-                    mine.append((j, closed[key]))
-            if mine:
-                options[p] = sorted(mine, key=lambda o: o[0])
-        stuck = {p: pending[p] for p in options}
-        """car -> the passage it waits at forever (the earliest one that the cars still stuck block)."""
-        changed = True
-        while changed and stuck:
-            changed = False
-            for p in list(stuck):
-                at = next((j for j, blockers in options[p]
-                           if any(h in stuck and free >= stuck[h] for h, free in blockers)), None)
-                if at is None:
-                    del stuck[p]
-                    changed = True
-                elif at != stuck[p]:
-                    stuck[p] = at
-                    changed = True
-        return GRIDLOCK if stuck else self._races(pending, closed, locs, chans)
+                        options.setdefault(p, []).append((i, [(h, pending[h])]))
+        for key, blocking in closed.items():
+            if blocking:
+                for p, j in self.users[key]:
+                    if j >= pending.get(p, j + 1):
+                        options.setdefault(p, []).append((j, blocking))
+        blockers = {p: {h for _, blocking in mine for h, _ in blocking} for p, mine in options.items()}
+        if _cyclic(blockers) and _stuck(pending, options):
+            return GRIDLOCK
+        return self._races(pending, closed, locs, chans)
 
     def _races(self, pending: dict[int, int], closed: dict, locs: tuple[int, ...],
                chans: tuple[tuple[int, ...], ...]) -> tuple[Race, ...]:
@@ -256,11 +250,44 @@ class Gridlock:
                     h = self.car_of[channel][q[0]]
                     if h in pending:
                         races.append((x[p], arrive, x[h], self.at[h][self.exit_of[channel, h]]))
-            for j, key in self.ahead[p]:
-                if j == i:
-                    races += [(x[p], arrive, x[h], self.at[h][free]) for h, free in closed.get(key, ())]
+            for key in self.ahead[p, i]:
+                races += [(x[p], arrive, x[h], self.at[h][free]) for h, free in closed.get(key, ())]
             races += [(x[p], arrive, y, self.gap) for proc, blocked, y in self.blocked[p, i] if locs[proc] == blocked]
         return tuple(races)
+
+
+def _cyclic(blockers: dict[int, set[int]]) -> bool:
+    """Whether some cars each have a blocker among themselves (the greatest such set is not empty):
+    necessary for a gridlock, which asks more (the passages in order, :func:`_stuck`), and cheap."""
+    cars = set(blockers)
+    while cars:
+        free = [p for p in cars if blockers[p].isdisjoint(cars)]
+        if not free:
+            return True
+        cars.difference_update(free)
+    return False
+
+
+def _stuck(pending: dict[int, int], options: dict[int, list[tuple[int, list[tuple[int, int]]]]]) -> bool:
+    """Whether the gridlock set S of the module docstring is not empty: the greatest fixpoint of the cars
+    with options, each at the earliest passage at which a car still in it blocks it (from a passage not
+    before the one where that car waits)."""
+    options = {p: sorted(mine, key=lambda option: option[0]) for p, mine in options.items()}
+    stuck = {p: pending[p] for p in options}
+    """car -> the passage it waits at forever (the earliest one that the cars still stuck block)."""
+    changed = True
+    while changed and stuck:
+        changed = False
+        for p in list(stuck):
+            at = next((j for j, blockers in options[p]
+                       if any(h in stuck and free >= stuck[h] for h, free in blockers)), None)
+            if at is None:
+                del stuck[p]
+                changed = True
+            elif at != stuck[p]:
+                stuck[p] = at
+                changed = True
+    return bool(stuck)
 
 
 def _passed(g: Geometry, car: str, i: int) -> list[str]:
