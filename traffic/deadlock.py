@@ -39,6 +39,11 @@ controller or carries its own queue operations, never the other car's step; the 
 lanes, the one handshake between two cars, frees none of them): ``need(c) > free(b(c)) >=
 need(b(c)) > ...``, an infinite descent in the steps of one run. So some car of S never makes its
 passage. The test looks at locations and queues only, so it holds for every valuation of the clocks.
+It is computed as a greatest fixpoint in which each car waits at the earliest passage where a car
+still in the set blocks it, from a passage not before the one where that car waits (:func:`_stuck`),
+after a cheaper test (:func:`_cyclic`): the largest set of cars each with *some* blocker in the set,
+passages ignored, contains every set of the first kind (each of its cars has a blocker in it), so when
+it is empty there is no gridlock.
 
 **Too late** (:meth:`Gridlock._races`). A car that cannot stop before its next passage (it
 drives towards it, ``on_``/``by_``, or stands before it, and may not wait there:
