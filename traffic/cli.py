@@ -37,10 +37,7 @@ from traffic.plan import to_text as plan_text
 from traffic.realize import RealizeError
 from traffic.scenario import Scenario, ScenarioError
 from traffic.scenario_yaml import load
-from traffic.smt import smt2
 from traffic.solve import plan_problems, solve, to_json, to_text
-from traffic.sumo_import import SumoError, import_sumo
-from traffic.sumo_replay import EXIT_INCIDENT, replay
 
 PLOT_SUFFIXES = (".png", ".svg")
 ANIMATION_SUFFIXES = (".gif", ".html")
@@ -129,6 +126,8 @@ def _parameter(text: str) -> tuple[str, str]:
 
 
 def _import(_: None, args: argparse.Namespace) -> int:
+    from traffic.sumo_import import SumoError, import_sumo  # XML and sumolib: only for this command
+
     try:
         text = import_sumo(args.net, args.routes, dict(args.param or []))
     except SumoError as exc:
@@ -138,6 +137,9 @@ def _import(_: None, args: argparse.Namespace) -> int:
 
 
 def _sumo(_: None, args: argparse.Namespace) -> int:
+    from traffic.sumo_import import SumoError  # XML and sumolib: only for this command
+    from traffic.sumo_replay import EXIT_INCIDENT, replay
+
     try:
         with open(args.solution, encoding="utf-8") as stream:
             solution = json.load(stream)
@@ -255,6 +257,8 @@ def _smt(scenario: Scenario, args: argparse.Namespace) -> int:
     if plan.status != "reached":
         print(f"no plan to refine (plan search: {plan.status})", file=sys.stderr)
         return plan.exit_code
+    from traffic.smt import smt2  # z3: only for this command
+
     text = smt2(scenario, plan, args.horizon)
     return _output(text, args.output)
 
