@@ -68,7 +68,7 @@ def main() -> None:
              " seconds.", "",
              "| scenario | cars | algorithm | result | optimum | states explored | seconds |",
              "|---|---|---|---|---|---|---|"]
-    print(lines[2], flush=True)
+    print(lines[3], flush=True)
     for path in sorted((ROOT / "models" / "traffic").glob("*.yaml")) if args.only != "random" else ():
         scenario = load(path)
         for algorithm in ("dfs", "astar"):
