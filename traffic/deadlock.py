@@ -84,7 +84,8 @@ GRIDLOCK: float = INF
 
 CACHE_SIZE = 1 << 15
 """Verdicts kept (:class:`Gridlock`; the cache is emptied when full): a search meets the same locations
-and channels again and again with other clock values (on the 12-car grid about 12 times each)."""
+and channels again and again with other clock values (on the 12-car grid about 12 times each). With
+their keys about 1 KB each on the 24-car grid, so at most some 33 MB."""
 
 
 class Gridlock:
@@ -111,8 +112,8 @@ class Gridlock:
         counted against it)`` or a point ``(its process, "held")``."""
         self.users: dict[tuple, list[tuple[int, int]]] = {}
         """controller -> (car, passage) for every passage that it may keep closed (:attr:`ahead`)."""
-        self.stretches: list[tuple[str, tuple[tuple[str, int | None, int | None, int], ...],
-                                   dict[str, list[tuple[int, int, int]]]]] = []
+        stretches: list[tuple[str, tuple[tuple[str, int | None, int | None, int], ...],
+                              dict[str, list[tuple[int, int, int]]]]] = []
         """(stretch, per direction (direction, its ``in_`` channel, its ``out_`` channel, the cars
         counted from time 0), direction -> (car, after which passage it is counted (-1: from time
         0), its leaving passage))."""
@@ -142,7 +143,7 @@ class Gridlock:
             starters = {d: sum(a == -1 for _, a, _ in m) for d, m in members.items()}
             counts = tuple((d, chans.get(inside_name(st.name, d)), chans.get(gone_name(st.name, d)), starters[d])
                            for d in ("fwd", "bwd"))
-            self.stretches.append((st.name, counts, members))
+            stretches.append((st.name, counts, members))
         for point, holds in g.holds.items():
             if point in g.controlled and holds:
                 name = point_process(point)
@@ -178,8 +179,11 @@ class Gridlock:
                     self.users.setdefault(key, []).append((p, i))
             self.bound_for.append((p, tuple(where)))
         # only the controllers that may keep someone's passage closed matter
-        self.stretches = [(st, used, members) for st, counts, members in self.stretches
-                          if (used := tuple(c for c in counts if (st, c[0]) in self.users))]
+        self.counts = [((st, way), inside, gone, starters, members[way]) for st, counts, members in stretches
+                       for way, inside, gone, starters in counts if (st, way) in self.users]
+        """per stretch and direction that may keep someone's passage closed: ((stretch, direction), its
+        ``in_`` channel, its ``out_`` channel, the cars counted from time 0, its members (car, after which
+        passage it is counted (-1: from time 0), its leaving passage))."""
         self.points = [point for point in self.points if (point[0], "held") in self.users]
 
     def __call__(self, state: State) -> float:
@@ -207,11 +211,10 @@ class Gridlock:
         closed: dict[tuple, list[tuple[int, int]]] = {}
         """closed controller (a stretch with a direction counted in it, a held point) -> its
         blockers (car, the passage that frees it)."""
-        for stretch, counts, members in self.stretches:
-            for way, inside, gone, starters in counts:
-                if (inside is not None and chans[inside]) or (gone is not None and len(chans[gone]) < starters):
-                    closed[stretch, way] = [(h, leave) for h, after, leave in members[way]
-                                            if h in pending and after < pending[h] <= leave]
+        for key, inside, gone, starters, members in self.counts:
+            if (inside is not None and chans[inside]) or (gone is not None and len(chans[gone]) < starters):
+                closed[key] = [(h, leave) for h, after, leave in members
+                               if h in pending and after < pending[h] <= leave]
         for proc, held, holders in self.points:
             if locs[proc] in held:
                 closed[proc, "held"] = [(h, passage) for h, passage in holders
