@@ -39,14 +39,27 @@ controller or carries its own queue operations, never the other car's step; the 
 lanes, the one handshake between two cars, frees none of them): ``need(c) > free(b(c)) >=
 need(b(c)) > ...``, an infinite descent in the steps of one run. So some car of S never makes its
 passage. The test looks at locations and queues only, so it holds for every valuation of the clocks.
+It is computed as a greatest fixpoint in which each car waits at the earliest passage where a car
+still in the set blocks it, from a passage not before the one where that car waits (:func:`_stuck`),
+after a cheaper test (:func:`_cyclic`): the largest set of cars each with *some* blocker in the set,
+passages ignored, contains every set of the first kind (each of its cars has a blocker in it), so when
+it is empty there is no gridlock.
 
-**Too late** (:meth:`Gridlock._too_late`). A car that cannot stop before its next passage (it
+**Too late** (:meth:`Gridlock._races`). A car that cannot stop before its next passage (it
 drives towards it, ``on_``/``by_``, or stands before it, and may not wait there:
 :meth:`traffic.geometry.Geometry.may_wait`) makes it the instant its clock reaches it, and time
 cannot pass while it stands there. Each condition above is lifted no sooner than the car that
 lifts it has driven to the passage that does (its clock runs at rate <= 1), and a point passed just
 before is free again e after that passage (its clock ``y`` reaches e; passing it again only delays
 that). If either is later than the car's arrival, the car can never make the passage: no goal.
+
+**Cache.** Which cars are bound for which passage, who blocks whom and so the gridlock verdict depend
+on the locations and channel contents alone; so do the comparisons of the too-late test, whose
+clock values enter only as ``free - vals[y] > arrive - vals[x]`` (a :data:`Race`). A search meets the
+same locations and channels again and again with other clocks, so :class:`Gridlock` keeps, per
+(locations, channels), :data:`GRIDLOCK` or its races (:meth:`Gridlock._verdict`), and a state seen
+again costs one look-up and those comparisons: the same answer as computing it afresh, for every
+state. The cache holds at most :data:`CACHE_SIZE` verdicts and is emptied when full.
 """
 
 from __future__ import annotations
@@ -56,6 +69,23 @@ from swa.model import Model
 from swa.semantics import Semantics, State
 from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
 from traffic.geometry import Geometry
+
+Race = tuple[int, int, int, int]
+"""``(x, arrive, y, free)``: a car that reaches its passage when its clock ``x`` reaches ``arrive``
+loses the race, and the state has no goal, if ``free - vals[y] > arrive - vals[x]``: the clock ``y``
+of whoever lifts its condition (a car's ``x``, a point's ``y``) reaches ``free`` only later."""
+
+Verdict = tuple[Race, ...] | float
+"""What the test finds from a state's locations and channels: :data:`GRIDLOCK` or the races to check
+against its clocks."""
+
+GRIDLOCK: float = INF
+"""The verdict of a gridlock (module docstring): no goal whatever the clocks."""
+
+CACHE_SIZE = 1 << 15
+"""Verdicts kept (:class:`Gridlock`; the cache is emptied when full): a search meets the same locations
+and channels again and again with other clock values (on the 12-car grid about 12 times each). With
+their keys about 1 KB each on the 24-car grid, so at most some 33 MB."""
 
 
 class Gridlock:
@@ -72,16 +102,18 @@ class Gridlock:
         chans = {ch.name: i for i, ch in enumerate(model.channels)}
         self.car_of = [{k: procs[s] for k, s in enumerate(ch.symbols) if s in procs} for ch in model.channels]
         """channel -> symbol -> the car process it names (a queue holds car names)."""
-        self.bound_for: dict[int, dict[int, int]] = {}
-        """car process -> location -> the passage the car is bound for there."""
+        self.bound_for: list[tuple[int, tuple[int | None, ...]]] = []
+        """(car process, per location: the passage the car is bound for there, or None) per car."""
         self.queues: dict[tuple[int, int], tuple[tuple[int, int | None, int | None], ...]] = {}
         """(car, passage) -> (channel, its own symbol there (it pops: must be the head), capacity (it
         pushes: must not be full)), for the passage it is bound for."""
-        self.ahead: dict[int, tuple[tuple[int, tuple], ...]] = {}
-        """car -> (passage, controller that may be closed) for every passage of its route: a stretch
-        ``(stretch, the direction counted against it)`` or a point ``(its process, "held")``."""
-        self.stretches: list[tuple[str, tuple[tuple[str, int | None, int | None, int], ...],
-                                   dict[str, list[tuple[int, int, int]]]]] = []
+        self.ahead: dict[tuple[int, int], tuple[tuple, ...]] = {}
+        """(car, passage) -> the controllers that may keep it closed: a stretch ``(stretch, the direction
+        counted against it)`` or a point ``(its process, "held")``."""
+        self.users: dict[tuple, list[tuple[int, int]]] = {}
+        """controller -> (car, passage) for every passage that it may keep closed (:attr:`ahead`)."""
+        stretches: list[tuple[str, tuple[tuple[str, int | None, int | None, int], ...],
+                              dict[str, list[tuple[int, int, int]]]]] = []
         """(stretch, per direction (direction, its ``in_`` channel, its ``out_`` channel, the cars
         counted from time 0), direction -> (car, after which passage it is counted (-1: from time
         0), its leaving passage))."""
@@ -97,6 +129,8 @@ class Gridlock:
         """car process -> the passages it makes the instant it reaches them (it may not wait there)."""
         self.blocked: dict[tuple[int, int], tuple[tuple[int, int, int], ...]] = {}
         """(car, passage) -> (point process, its ``blocked`` location, its clock) of each point it passes."""
+        self.verdicts: dict[tuple[tuple[int, ...], tuple[tuple[int, ...], ...]], Verdict] = {}
+        """(locations, channels) -> their verdict (:meth:`_verdict`), at most :data:`CACHE_SIZE` of them."""
         gap = int(g.scenario.params.security_distance / speed * sem.scale)
         self.gap = gap
         for st in {st.name: st for st in g.stretch_of.values()}.values():
@@ -109,7 +143,7 @@ class Gridlock:
             starters = {d: sum(a == -1 for _, a, _ in m) for d, m in members.items()}
             counts = tuple((d, chans.get(inside_name(st.name, d)), chans.get(gone_name(st.name, d)), starters[d])
                            for d in ("fwd", "bwd"))
-            self.stretches.append((st.name, counts, members))
+            stretches.append((st.name, counts, members))
         for point, holds in g.holds.items():
             if point in g.controlled and holds:
                 name = point_process(point)
@@ -125,12 +159,13 @@ class Gridlock:
             for i, leg in enumerate(legs):
                 if (q := queue_name(leg.piece, leg.forward)) in chans:
                     self.exit_of[chans[q], p] = i + 1
-            where = self.bound_for[p] = {}
-            ahead = []
+            where: list[int | None] = [None] * len(loc[name])
             for i in range(len(legs) + 1):
                 stand = f"at_{legs[i].piece}" if i < len(legs) else "arrived"
                 names = [stand] + ([f"on_{legs[i - 1].piece}", f"by_{legs[i - 1].piece}"] if i > 0 else [])
-                where.update((loc[name][n], i) for n in names if n in loc[name])
+                for n in names:
+                    if n in loc[name]:
+                        where[loc[name][n]] = i
                 lanes = []
                 if i > 0 and (q := queue_name(legs[i - 1].piece, legs[i - 1].forward)) in chans:
                     lanes.append((chans[q], model.channels[chans[q]].symbols.index(name), None))
@@ -139,88 +174,128 @@ class Gridlock:
                 self.queues[p, i] = tuple(lanes)
                 self.blocked[p, i] = tuple((procs[pt], loc[pt]["blocked"], sem.clock_index[f"{pt}.y"])
                                            for pt in map(point_process, _passed(g, car, i)))
-                ahead += [(i, closed) for closed in _closed(g, car, i, procs)]
-            self.ahead[p] = tuple(ahead)
+                self.ahead[p, i] = tuple(_closed(g, car, i, procs))
+                for key in self.ahead[p, i]:
+                    self.users.setdefault(key, []).append((p, i))
+            self.bound_for.append((p, tuple(where)))
+        # only the controllers that may keep someone's passage closed matter
+        self.counts = [((st, way), inside, gone, starters, members[way]) for st, counts, members in stretches
+                       for way, inside, gone, starters in counts if (st, way) in self.users]
+        """per stretch and direction that may keep someone's passage closed: ((stretch, direction), its
+        ``in_`` channel, its ``out_`` channel, the cars counted from time 0, its members (car, after which
+        passage it is counted (-1: from time 0), its leaving passage))."""
+        self.points = [point for point in self.points if (point[0], "held") in self.users]
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
-        pending = {}
-        for p, where in self.bound_for.items():
-            i = where.get(locs[p])
-            if i is not None:
-                pending[p] = i
+        key = (locs, chans)
+        verdict = self.verdicts.get(key)
+        if verdict is None:
+            verdict = self._verdict(locs, chans)
+            if len(self.verdicts) >= CACHE_SIZE:
+                self.verdicts.clear()
+            self.verdicts[key] = verdict
+        if verdict is GRIDLOCK:
+            return INF
+        for x, arrive, y, free in verdict:
+            if free - vals[y] > arrive - vals[x]:
+                return INF
+        return 0
+
+    def _verdict(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> Verdict:
+        """What the test finds from the locations and channels alone (module docstring, "Cache"):
+        :data:`GRIDLOCK`, or the races of the cars that cannot stop (too late where any is lost)."""
+        pending = {p: i for p, where in self.bound_for if (i := where[locs[p]]) is not None}
         if not pending:
-            return 0
+            return ()
         closed: dict[tuple, list[tuple[int, int]]] = {}
         """closed controller (a stretch with a direction counted in it, a held point) -> its
         blockers (car, the passage that frees it)."""
-        for stretch, counts, members in self.stretches:
-            for way, inside, gone, starters in counts:
-                if (inside is not None and chans[inside]) or (gone is not None and len(chans[gone]) < starters):
-                    closed[stretch, way] = [(h, leave) for h, after, leave in members[way]
-                                            if h in pending and after < pending[h] <= leave]
+        for key, inside, gone, starters, members in self.counts:
+            if (inside is not None and chans[inside]) or (gone is not None and len(chans[gone]) < starters):
+                closed[key] = [(h, leave) for h, after, leave in members
+                               if h in pending and after < pending[h] <= leave]
         for proc, held, holders in self.points:
             if locs[proc] in held:
                 closed[proc, "held"] = [(h, passage) for h, passage in holders
                                         if h in pending and pending[h] <= passage]
-        if self._too_late(pending, closed, locs, vals, chans):
-            return INF
         options: dict[int, list[tuple[int, list[tuple[int, int]]]]] = {}
-        """car -> (a passage it may wait at forever, its blockers there), earliest first."""
+        """car -> (a passage it may wait at forever, its blockers there): its lanes at its next passage,
+        the controllers closed at that one or a later one."""
         for p, i in pending.items():
-            mine = []
             for channel, symbol, capacity in self.queues[p, i]:
                 q = chans[channel]
                 if q and (q[0] != symbol if capacity is None else len(q) >= capacity):
                     h = self.car_of[channel][q[0]]
                     if h in pending:
-                        mine.append((i, [(h, pending[h])]))
-            for j, key in self.ahead[p]:
-                if j >= i and closed.get(key):
-                    mine.append((j, closed[key]))
-            if mine:
-                options[p] = sorted(mine, key=lambda o: o[0])
-        stuck = {p: pending[p] for p in options}
-        """car -> the passage it waits at forever (the earliest one that the cars still stuck block)."""
-        changed = True
-        while changed and stuck:
-            changed = False
-            for p in list(stuck):
-                at = next((j for j, blockers in options[p]
-                           if any(h in stuck and free >= stuck[h] for h, free in blockers)), None)
-                if at is None:
-                    del stuck[p]
-                    changed = True
-                elif at != stuck[p]:
-                    stuck[p] = at
-                    changed = True
-        return INF if stuck else 0
+                        options.setdefault(p, []).append((i, [(h, pending[h])]))
+        for key, blocking in closed.items():
+            if blocking:
+                for p, j in self.users[key]:
+                    if j >= pending.get(p, j + 1):
+                        options.setdefault(p, []).append((j, blocking))
+        blockers = {p: {h for _, blocking in mine for h, _ in blocking} for p, mine in options.items()}
+        if _cyclic(blockers) and _stuck(pending, options):
+            return GRIDLOCK
+        return self._races(pending, closed, locs, chans)
 
-
-    def _too_late(self, pending: dict[int, int], closed: dict, locs, vals, chans) -> bool:
-        """Whether a car that cannot stop before its next passage reaches it before the way can be
-        open: it makes the passage the instant its clock reaches it (``on_``/``by_`` drive on, the
+    def _races(self, pending: dict[int, int], closed: dict, locs: tuple[int, ...],
+               chans: tuple[tuple[int, ...], ...]) -> tuple[Race, ...]:
+        """The races of every car that cannot stop before its next passage (module docstring, "Too
+        late"): it makes the passage the instant its clock reaches it (``on_``/``by_`` drive on, the
         ``at_`` there has no room to wait), and each condition it waits for is lifted no sooner than
         the car that lifts it has driven to the passage that lifts it (clocks run at rate <= 1), or,
         for a point just passed, no sooner than e after that passage."""
         x = self.clock
+        races = []
         for p, i in pending.items():
             if i not in self.no_stop[p]:
                 continue
-            arrive = self.at[p][i] - vals[x[p]]
+            arrive = self.at[p][i]
             for channel, symbol, capacity in self.queues[p, i]:
                 q = chans[channel]
                 if q and (q[0] != symbol if capacity is None else len(q) >= capacity):
                     h = self.car_of[channel][q[0]]
-                    if h in pending and self.at[h][self.exit_of[channel, h]] - vals[x[h]] > arrive:
-                        return True
-            for j, key in self.ahead[p]:
-                if j == i and any(self.at[h][free] - vals[x[h]] > arrive for h, free in closed.get(key, ())):
-                    return True
-            for proc, blocked, y in self.blocked[p, i]:
-                if locs[proc] == blocked and self.gap - vals[y] > arrive:
-                    return True
-        return False
+                    if h in pending:
+                        races.append((x[p], arrive, x[h], self.at[h][self.exit_of[channel, h]]))
+            for key in self.ahead[p, i]:
+                races += [(x[p], arrive, x[h], self.at[h][free]) for h, free in closed.get(key, ())]
+            races += [(x[p], arrive, y, self.gap) for proc, blocked, y in self.blocked[p, i] if locs[proc] == blocked]
+        return tuple(races)
+
+
+def _cyclic(blockers: dict[int, set[int]]) -> bool:
+    """Whether some cars each have a blocker among themselves (the greatest such set is not empty):
+    necessary for a gridlock, which asks more (the passages in order, :func:`_stuck`), and cheap."""
+    cars = set(blockers)
+    while cars:
+        free = [p for p in cars if blockers[p].isdisjoint(cars)]
+        if not free:
+            return True
+        cars.difference_update(free)
+    return False
+
+
+def _stuck(pending: dict[int, int], options: dict[int, list[tuple[int, list[tuple[int, int]]]]]) -> bool:
+    """Whether the gridlock set S of the module docstring is not empty: the greatest fixpoint of the cars
+    with options, each at the earliest passage at which a car still in it blocks it (from a passage not
+    before the one where that car waits)."""
+    options = {p: sorted(mine, key=lambda option: option[0]) for p, mine in options.items()}
+    stuck = {p: pending[p] for p in options}
+    """car -> the passage it waits at forever (the earliest one that the cars still stuck block)."""
+    changed = True
+    while changed and stuck:
+        changed = False
+        for p in list(stuck):
+            at = next((j for j, blockers in options[p]
+                       if any(h in stuck and free >= stuck[h] for h, free in blockers)), None)
+            if at is None:
+                del stuck[p]
+                changed = True
+            elif at != stuck[p]:
+                stuck[p] = at
+                changed = True
+    return bool(stuck)
 
 
 def _passed(g: Geometry, car: str, i: int) -> list[str]:
