@@ -21,9 +21,9 @@ from in_process import run_command
 from swa import cli
 from swa.check import check
 from swa.parser import load
-from traffic.plan import find_plan
+from traffic.plan import find_plan, plan_problems
 from traffic.scenario_yaml import load as load_scenario
-from traffic.solve import plan_problems, solve
+from traffic.solve import solve
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = sorted((ROOT / "tests" / "regression").glob("*.swa"))

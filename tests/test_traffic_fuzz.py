@@ -7,9 +7,8 @@ from __future__ import annotations
 import pytest
 
 from traffic.geometry import GeometryError
-from traffic.plan import find_plan
+from traffic.plan import find_plan, plan_problems
 from traffic.random_networks import random_scenarios
-from traffic.solve import plan_problems
 
 COUNT = 200
 TIGHT_COUNT = 40

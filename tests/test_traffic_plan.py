@@ -14,12 +14,11 @@ from swa.cli import main as swa_main
 from traffic.cli import main
 from traffic.compile import compile_scenario
 from traffic.network import subdivide
-from traffic.plan import find_plan, to_json
+from traffic.plan import find_plan, plan_problems, to_json
 from traffic.plan_check import check_plan
 from traffic.random_instances import random_instance, random_instances
 from traffic.scenario import spacing_conflicts
 from traffic.scenario_yaml import load
-from traffic.solve import plan_problems
 
 HAND = {"crossing": 43, "opposite": 53, "merge": 33, "single_lane": 53, "opposite_start": 53, "four_way": 49,
         "column": 26, "queue": 23}

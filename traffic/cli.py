@@ -31,13 +31,12 @@ from traffic.compile import CompileError, compile_scenario
 from traffic.geometry import GeometryError, analyse
 from traffic.network import subdivide
 from traffic.params import PARAM_NAMES
-from traffic.plan import find_plan
+from traffic.plan import find_plan, plan_problems
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
 from traffic.realize import RealizeError
 from traffic.scenario import Scenario, ScenarioError
 from traffic.scenario_yaml import load
-from traffic.solve import plan_problems, solve, to_json, to_text
 
 PLOT_SUFFIXES = (".png", ".svg")
 ANIMATION_SUFFIXES = (".gif", ".html")
@@ -220,6 +219,8 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
 
 
 def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
+    from traffic.solve import solve, to_json, to_text  # the refinement and z3: only for this command
+
     for option, value, suffixes in (("--plot", args.plot, PLOT_SUFFIXES),
                                     ("--animate", args.animate, ANIMATION_SUFFIXES)):
         if value is not None and not value.lower().endswith(suffixes):

@@ -215,3 +215,13 @@ def to_text(plan: Plan) -> str:
         for w in car.waits:
             lines.append(f"  waits before {w.section} from {_t(w.start)} to {_t(w.end)} ({_t(w.end - w.start)})")
     return "\n".join(lines) + "\n"
+
+
+def plan_problems(scenario: Scenario, plan: Plan) -> list[str]:
+    """What the independent plan checker (:mod:`traffic.plan_check`) finds wrong with ``plan``,
+    motions included (empty: sound)."""
+    from traffic.plan_check import check_plan  # the checker and the validator: only when checking
+
+    behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
+    return check_plan(to_json(plan), scenario.params.security_distance / scenario.params.nominal_speed, behind,
+                      scenario=scenario)

@@ -23,11 +23,9 @@ from typing import Any
 
 from swa.check import Stats
 from swa.console import EXIT_INTERNAL, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
-from traffic.network import subdivide
-from traffic.plan import Plan, find_plan
+from traffic.plan import Plan, find_plan, plan_problems
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
-from traffic.plan_check import check_plan
 from traffic.refine import Refinement, refine, refine_anytime
 from traffic.refine.deadline import Deadline
 from traffic.scenario import Scenario
@@ -122,14 +120,6 @@ def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: floa
     refinement = refiner(scenario, plan, margin=margin, timeout=left, cpu_time=cpu_time)
     status = "refined" if refinement.trajectory is not None else "timeout" if best_at_limit else refinement.status
     return Solution(status, scenario, plan, refinement, (), (), plan_s, 0)
-
-
-def plan_problems(scenario: Scenario, plan: Plan) -> list[str]:
-    """What the independent plan checker (:mod:`traffic.plan_check`) finds wrong with ``plan``,
-    motions included (empty: sound)."""
-    behind = {car: (piece, "fwd" if fwd else "bwd") for car, (piece, fwd) in subdivide(scenario).behind.items()}
-    return check_plan(plan_json(plan), scenario.params.security_distance / scenario.params.nominal_speed, behind,
-                      scenario=scenario)
 
 
 # --- output --------------------------------------------------------------------------------------
