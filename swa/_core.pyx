@@ -12,6 +12,7 @@ from cpython.long cimport PyLong_AsLongLongAndOverflow, PyLong_FromLongLong
 from cpython.ref cimport Py_INCREF
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
 from libc.stdlib cimport free, malloc
+from libc.string cimport memcpy
 from math import inf as INFINITE
 
 
@@ -43,15 +44,95 @@ cdef inline bint as_word(object v, long long *out):
     return overflow == 0
 
 
+DEF ENTRY = 7  # words per resource entry: slot, held, s, head, tail, waits, whole
+DEF CELL = 8  # words per holder cell of ResourceBound: held, s, head, tail, waits, whole, spec start, end
+
+
+cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *best):
+    """``best := max(best, h + sum s + q)`` over the sets ``{head >= h, tail >= q}`` of the ``n`` jobs
+    ``(head, s, tail)`` sorted by tail, descending (:func:`swa.bounds._resource_value`: Jackson's
+    preemptive schedule); False when a sum leaves int64."""
+    cdef Py_ssize_t a, b
+    cdef long long h, total, f
+    for a in range(n):
+        h = jobs[3 * a]
+        total = 0
+        for b in range(n):
+            if jobs[3 * b] >= h:
+                if add_overflow(total, jobs[3 * b + 1], &total):
+                    return False
+                if add_overflow(h, total, &f) or add_overflow(f, jobs[3 * b + 2], &f):
+                    return False
+                if f > best[0]:
+                    best[0] = f
+    return True
+
+
+cdef object entries_value(const long long *entry, const long long *res_end, Py_ssize_t n_res,
+                          const long long *rests, Py_ssize_t n_slots, long long *busy, long long *waited,
+                          long long *jobs):
+    """The resource bound of the ``entry`` rows (:data:`ENTRY` words each; resource ``r``'s end before
+    ``res_end[r]``, by tail, descending) with each slot's rest in ``rests``, as
+    :func:`swa.bounds._resource_value` computes it; ``busy``, ``waited`` and ``jobs`` are scratch.
+    None when a sum leaves int64."""
+    cdef Py_ssize_t r, e, k, n_jobs
+    cdef const long long *ent
+    cdef long long s, h, f, best = 0
+    e = 0
+    for r in range(n_res):
+        busy[r] = 0
+        while e < res_end[r]:
+            ent = &entry[ENTRY * e]
+            if ent[1] and rests[ent[0]] > busy[r]:
+                busy[r] = rests[ent[0]]
+            e += 1
+    for k in range(n_slots):
+        waited[k] = rests[k]
+    e = 0
+    for r in range(n_res):
+        while e < res_end[r]:
+            ent = &entry[ENTRY * e]
+            if ent[5] and busy[r] > waited[ent[0]]:
+                waited[ent[0]] = busy[r]
+            e += 1
+    e = 0
+    for r in range(n_res):
+        n_jobs = 0
+        while e < res_end[r]:
+            ent = &entry[ENTRY * e]
+            k = ent[0]
+            if add_overflow(waited[k], ent[6], &f):
+                return None
+            if f > best:
+                best = f
+            s = ent[2]
+            if ent[1]:  # held: the rest of the current activity first
+                if add_overflow(s, waited[k], &s):
+                    return None
+                if s > 0:
+                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, ent[4]
+                    n_jobs += 1
+            elif s > 0:
+                if add_overflow(waited[k], ent[3], &h):
+                    return None
+                if h < busy[r]:
+                    h = busy[r]
+                jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = h, s, ent[4]
+                n_jobs += 1
+            e += 1
+        if not one_machine(jobs, n_jobs, &best):
+            return None
+    return best
+
+
 cdef class ResourcePlan:
     """One location vector's plan of :func:`swa.bounds.resource_bound`, in int64 arrays.
 
     ``specs``: per process slot, its dwell spec ``((clock, c_min), ...)``; ``per_resource``: per
-    resource, its entries ``(slot, held, s, head, tail)`` sorted by tail, descending. Raises
-    OverflowError when a constant is no int64 (then the plan stays in Python). :class:`ResourceBound`
-    builds its plans in place (:meth:`allocate`)."""
+    resource, its entries ``(slot, held, s, head, tail, waits, whole)`` sorted by tail, descending.
+    Raises OverflowError when a constant is no int64 (then the plan stays in Python)."""
 
-    cdef int n_slots, n_spec, n_res, n_entries
+    cdef Py_ssize_t n_slots, n_spec, n_res, n_entries
     cdef long long *block
     cdef long long *spec_x
     cdef long long *spec_c
@@ -59,13 +140,24 @@ cdef class ResourcePlan:
     cdef long long *res_end
     cdef long long *entry
     cdef long long *rests
-    cdef long long *jobs
+    cdef long long *scratch
 
     def __init__(self, tuple specs, tuple per_resource):
         cdef long long w
-        cdef int i = 0, k
-        self.allocate(len(specs), sum(len(s) for s in specs), len(per_resource),
-                      sum(len(es) for es in per_resource))
+        cdef Py_ssize_t i = 0, k, f
+        self.n_slots, self.n_spec = len(specs), sum(len(s) for s in specs)
+        self.n_res, self.n_entries = len(per_resource), sum(len(es) for es in per_resource)
+        self.block = <long long *>malloc((2 * self.n_spec + 3 * self.n_slots + 2 * self.n_res
+                                          + (ENTRY + 3) * self.n_entries + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.spec_x = self.block
+        self.spec_c = self.spec_x + self.n_spec
+        self.spec_end = self.spec_c + self.n_spec
+        self.res_end = self.spec_end + self.n_slots
+        self.entry = self.res_end + self.n_res
+        self.rests = self.entry + ENTRY * self.n_entries
+        self.scratch = self.rests + self.n_slots  # busy, waited, jobs
         for k, spec in enumerate(specs):
             for x, c in spec:
                 if not (as_word(x, &self.spec_x[i]) and as_word(c, &self.spec_c[i])):
@@ -75,30 +167,13 @@ cdef class ResourcePlan:
         i = 0
         for k, entries in enumerate(per_resource):
             for e in entries:
-                for f in range(5):
-                    v = e[f]
-                    if f == 1:
-                        v = int(bool(v))
+                for f in range(ENTRY):
+                    v = int(bool(e[f])) if f == 1 or f == 5 else e[f]
                     if not as_word(v, &w):
                         raise OverflowError("a resource constant is no int64")
-                    self.entry[5 * i + f] = w
+                    self.entry[ENTRY * i + f] = w
                 i += 1
             self.res_end[k] = i
-
-    cdef int allocate(self, int n_slots, int n_spec, int n_res, int n_entries) except -1:
-        """One block for the arrays (and the scratch of :meth:`value`)."""
-        self.n_slots, self.n_spec, self.n_res, self.n_entries = n_slots, n_spec, n_res, n_entries
-        self.block = <long long *>malloc((2 * n_spec + 2 * n_slots + n_res + 8 * n_entries + 1) * sizeof(long long))
-        if self.block == NULL:
-            raise MemoryError()
-        self.spec_x = self.block
-        self.spec_c = self.spec_x + n_spec
-        self.spec_end = self.spec_c + n_spec
-        self.res_end = self.spec_end + n_slots
-        self.entry = self.res_end + n_res
-        self.rests = self.entry + 5 * n_entries
-        self.jobs = self.rests + n_slots
-        return 0
 
     def __dealloc__(self):
         free(self.block)
@@ -106,9 +181,8 @@ cdef class ResourcePlan:
     def value(self, tuple vals):
         """The bound of the state with clock values ``vals`` (as the Python loop computes it), or
         None when a value or a sum leaves int64."""
-        cdef int k, i = 0, r, e, a, b, n_jobs
-        cdef long long v, rest, d, s, h, total, best = 0, f
-        cdef long long *ent
+        cdef Py_ssize_t k, i = 0
+        cdef long long v, rest, d
         for k in range(self.n_slots):
             rest = 0
             while i < self.spec_end[k]:
@@ -120,40 +194,8 @@ cdef class ResourcePlan:
                     rest = d
                 i += 1
             self.rests[k] = rest
-        e = 0
-        for r in range(self.n_res):
-            n_jobs = 0
-            while e < self.res_end[r]:
-                ent = &self.entry[5 * e]
-                s = ent[2]
-                if ent[1]:
-                    if add_overflow(s, self.rests[ent[0]], &s):
-                        return None
-                    if s > 0:
-                        self.jobs[3 * n_jobs] = 0
-                        self.jobs[3 * n_jobs + 1] = s
-                        self.jobs[3 * n_jobs + 2] = ent[4]
-                        n_jobs += 1
-                elif s > 0:
-                    if add_overflow(self.rests[ent[0]], ent[3], &h):
-                        return None
-                    self.jobs[3 * n_jobs] = h
-                    self.jobs[3 * n_jobs + 1] = s
-                    self.jobs[3 * n_jobs + 2] = ent[4]
-                    n_jobs += 1
-                e += 1
-            for a in range(n_jobs):
-                h = self.jobs[3 * a]
-                total = 0
-                for b in range(n_jobs):
-                    if self.jobs[3 * b] >= h:
-                        if add_overflow(total, self.jobs[3 * b + 1], &total):
-                            return None
-                        if add_overflow(h, total, &f) or add_overflow(f, self.jobs[3 * b + 2], &f):
-                            return None
-                        if f > best:
-                            best = f
-        return best
+        return entries_value(self.entry, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
+                             self.scratch + self.n_res, self.scratch + self.n_res + self.n_slots)
 
 
 cdef class ResourceBound:
@@ -166,15 +208,15 @@ cdef class ResourceBound:
     cdef dict plans
     cdef object plan, value
     cdef bint in_c
-    cdef int n_res, n_procs
+    cdef Py_ssize_t n_res, n_procs
     cdef long long *block
     cdef long long *hold_start   # per resource: its first holder (n_res + 1)
     cdef long long *hold_j       # per holder: its process
     cdef long long *hold_base    # per holder: the index of its location 0's cell
     cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
-    cdef long long *cell         # per cell: held, s, head, tail, spec start, spec end
+    cdef long long *cell         # per cell (CELL words): held, s, head, tail, waits, whole, spec start, end
     cdef long long *spec         # (clock, c_min) pairs
-    cdef long long *scratch      # per process: rest, has one; one resource's holders, entries
+    cdef long long *scratch      # per process: rest, has one; per holder: an entry, a job; per resource: 2
 
     def __cinit__(self, plan, value, list cells, int n_procs):
         self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
@@ -187,10 +229,11 @@ cdef class ResourceBound:
         cdef Py_ssize_t n_holders = sum(len(rows) for rows in cells)
         cdef Py_ssize_t n_cells = sum(len(row) for rows in cells for _, row in rows)
         cdef Py_ssize_t n_spec = sum(len(c[0]) for rows in cells for _, row in rows for c in row if c)
-        cdef Py_ssize_t h = 0, k = 0, m = 0, r
+        cdef Py_ssize_t h = 0, k = 0, m = 0, r, f
         self.n_res = len(cells)
-        self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + 7 * n_cells + 2 * n_spec
-                                          + 2 * self.n_procs + 5 * n_holders + 1) * sizeof(long long))
+        self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + (CELL + 1) * n_cells + 2 * n_spec
+                                          + 3 * self.n_procs + (ENTRY + 3) * n_holders + 2 * self.n_res + 1)
+                                         * sizeof(long long))
         if self.block == NULL:
             raise MemoryError()
         self.hold_start = self.block
@@ -198,7 +241,7 @@ cdef class ResourceBound:
         self.hold_base = self.hold_j + n_holders
         self.kind = self.hold_base + n_holders
         self.cell = self.kind + n_cells
-        self.spec = self.cell + 6 * n_cells
+        self.spec = self.cell + CELL * n_cells
         self.scratch = self.spec + 2 * n_spec
         for r, rows in enumerate(cells):
             self.hold_start[r] = h
@@ -210,18 +253,19 @@ cdef class ResourceBound:
                         self.kind[k] = 0
                     elif c is False:
                         self.kind[k] = 1
-                    else:
+                    else:  # (dwell spec, held, s, head, tail, waits, whole)
                         self.kind[k] = 2
-                        self.cell[6 * k] = bool(c[1])
-                        for f in range(2, 5):
-                            self.cell[6 * k + f - 1] = table_word(c[f])
-                            if self.cell[6 * k + f - 1] == NO_BOUND:
+                        self.cell[CELL * k] = bool(c[1])
+                        self.cell[CELL * k + 4] = bool(c[5])
+                        for f in (2, 3, 4, 6):
+                            self.cell[CELL * k + (f - 1 if f < 5 else 5)] = table_word(c[f])
+                            if self.cell[CELL * k + (f - 1 if f < 5 else 5)] == NO_BOUND:
                                 raise OverflowError("an infinite entry")
-                        self.cell[6 * k + 4] = m
+                        self.cell[CELL * k + 6] = m
                         for x, cm in c[0]:
                             self.spec[2 * m], self.spec[2 * m + 1] = table_word(x), table_word(cm)
                             m += 1
-                        self.cell[6 * k + 5] = m
+                        self.cell[CELL * k + 7] = m
                     k += 1
         self.hold_start[self.n_res] = h
         return True
@@ -234,19 +278,24 @@ cdef class ResourceBound:
         return self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
 
     cdef object direct(self, tuple state):
-        """The bound of ``state`` from the cells of its locations: what the plan of its location
-        vector (:func:`swa.bounds.resource_bound`'s ``plan`` as a :class:`ResourcePlan`) gives, with
-        the same slots (a process's rest from its first cell, in resource order), the same order
-        (each resource's entries by tail, descending, stable) and the same checked sums. INFINITE
-        when a holder's goal is out of reach; None when a value or a sum leaves int64. (Plans kept
-        per location vector were built for almost every state of a job shop.)"""
+        """The bound of ``state`` from the cells of its locations: the entries the plan of its location
+        vector (:func:`swa.bounds.resource_bound`'s ``plan``) has, in the same order (each resource's
+        entries by tail, descending, stable; a process's rest from its first cell), valued by
+        :func:`entries_value` as a :class:`ResourcePlan` values them. INFINITE when a holder's goal is
+        out of reach; None when a value or a sum leaves int64. (Plans kept per location vector were
+        built for almost every state of a job shop.)"""
         cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef Py_ssize_t n_holders = self.hold_start[self.n_res]
         cdef long long *rest = self.scratch  # per process: its rest, once ``has``
-        cdef long long *has = self.scratch + self.n_procs
-        cdef long long *order = has + self.n_procs  # one resource's holders with an entry, by tail
-        cdef long long *jobs = order + self.hold_start[self.n_res]  # (head, s, tail) per entry
-        cdef Py_ssize_t r, h, k, j, a, b, m, n, n_jobs
-        cdef long long v, d, r_j, s, hd, total, best = 0, f
+        cdef long long *has = rest + self.n_procs
+        cdef long long *waited = has + self.n_procs
+        cdef long long *entry = waited + self.n_procs
+        cdef long long *jobs = entry + ENTRY * n_holders
+        cdef long long *res_end = jobs + 3 * n_holders
+        cdef long long *busy = res_end + self.n_res
+        cdef long long *c
+        cdef Py_ssize_t r, h, k, j, a, m, n = 0, start
+        cdef long long v, d, r_j
         for r in range(self.n_res):
             for h in range(self.hold_start[r], self.hold_start[r + 1]):
                 if self.kind[self.cell_of(locs, h)] == 1:
@@ -254,15 +303,16 @@ cdef class ResourceBound:
         for j in range(self.n_procs):
             has[j] = 0
         for r in range(self.n_res):
-            n = 0
+            start = n
             for h in range(self.hold_start[r], self.hold_start[r + 1]):
                 k = self.cell_of(locs, h)
                 if self.kind[k] != 2:
                     continue
+                c = &self.cell[CELL * k]
                 j = self.hold_j[h]
                 if not has[j]:
                     r_j = 0
-                    for m in range(self.cell[6 * k + 4], self.cell[6 * k + 5]):
+                    for m in range(c[6], c[7]):
                         if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec[2 * m]), &v):
                             return None
                         if sub_overflow(self.spec[2 * m + 1], v, &d):
@@ -271,40 +321,15 @@ cdef class ResourceBound:
                             r_j = d
                     rest[j], has[j] = r_j, 1
                 a = n
-                while a > 0 and self.cell[6 * self.cell_of(locs, order[a - 1]) + 3] < self.cell[6 * k + 3]:
-                    order[a] = order[a - 1]
+                while a > start and entry[ENTRY * (a - 1) + 4] < c[3]:
+                    memcpy(&entry[ENTRY * a], &entry[ENTRY * (a - 1)], ENTRY * sizeof(long long))
                     a -= 1
-                order[a] = h
+                entry[ENTRY * a], entry[ENTRY * a + 1], entry[ENTRY * a + 2] = j, c[0], c[1]
+                entry[ENTRY * a + 3], entry[ENTRY * a + 4], entry[ENTRY * a + 5] = c[2], c[3], c[4]
+                entry[ENTRY * a + 6] = c[5]
                 n += 1
-            n_jobs = 0
-            for a in range(n):
-                h = order[a]
-                k = self.cell_of(locs, h)
-                j = self.hold_j[h]
-                s = self.cell[6 * k + 1]
-                if self.cell[6 * k]:  # held: the rest of the current activity first
-                    if add_overflow(s, rest[j], &s):
-                        return None
-                    if s > 0:
-                        jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, self.cell[6 * k + 3]
-                        n_jobs += 1
-                elif s > 0:
-                    if add_overflow(rest[j], self.cell[6 * k + 2], &hd):
-                        return None
-                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = hd, s, self.cell[6 * k + 3]
-                    n_jobs += 1
-            for a in range(n_jobs):
-                hd = jobs[3 * a]
-                total = 0
-                for b in range(n_jobs):
-                    if jobs[3 * b] >= hd:
-                        if add_overflow(total, jobs[3 * b + 1], &total):
-                            return None
-                        if add_overflow(hd, total, &f) or add_overflow(f, jobs[3 * b + 2], &f):
-                            return None
-                        if f > best:
-                            best = f
-        return best
+            res_end[r] = n
+        return entries_value(entry, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs)
 
     cdef object evaluate(self, tuple state):
         locs = <tuple>state[0]

@@ -26,7 +26,9 @@ still needed is at least ``min_A head + sum_A s + min_A tail`` (the one-machine 
 scheduling: the first interval starts no earlier than the smallest head, the last one ends
 no later than the goal time minus the tail of its process). The bound is the maximum over the
 sets ``A = {J : head_J >= h, tail_J >= q}``; taking, for any set, its smallest head and tail as
-``h`` and ``q`` only adds processes, so these sets reach the maximum over all subsets. The lower bounds on time spent in
+``h`` and ``q`` only adds processes, so these sets reach the maximum over all subsets (it is the
+makespan of Jackson's preemptive schedule of the heads, holdings and tails, Carlier 1982: the
+preemptive one-machine optimum). The lower bounds on time spent in
 locations come from the *dwell* of a location ``l`` of ``J``: for a local clock ``x`` of ``J``
 running in ``l``, ``J`` cannot leave ``l`` before ``x`` reaches ``c_min`` (the smallest lower
 bound on ``x`` among the guards of ``l``'s outgoing edges), so it stays at least ``c_min - x``
@@ -35,6 +37,21 @@ bound on ``x`` among the guards of ``l``'s outgoing edges), so it stays at least
 graph with these dwells as weights (guards ignored: more paths, smaller minima). Only local
 clocks of ``J`` are used: no other process can reset or stop them. A capped (extrapolated)
 value is above every constant, so ``c_min - x`` is negative either way and counts 0.
+
+Three facts of the current state sharpen the heads (each only raises a lower bound):
+
+* *busy resource*: a holder ``K`` in a location of ``S_K`` holds ``R`` for at least its *rest*
+  there (the time its dwell still forces), so no other process holds ``R`` before that time:
+  every other process's head on ``R`` is at least ``busy_R``, the rest of ``R``'s current holder;
+* *waiting for a busy resource*: a process ``J`` in a location outside ``S_J`` whose every outgoing
+  edge enters ``S_J`` can leave it only by taking ``R``, which it cannot before ``busy_R`` (the
+  holdings are disjoint; the handshake that takes ``R`` comes after the one that releases it):
+  ``J``'s rest is at least ``busy_R``, and all of ``J``'s heads start from that rest;
+* *the process itself*: ``J`` needs its rest plus the least dwell of a walk from its location to its
+  goal location (fresh dwells of the locations entered, the goal's counting 0), whichever resource.
+
+``busy_R`` is taken from the holder's own dwell (not raised by what the holder waits for), so the
+bound does not depend on the order of the resources.
 
 **Declared bounds** (``remaining >= max(c_i - x_i, ...) + c when P in {...}`` in the model) are
 trusted; the search uses the largest that applies and the automatic bounds, whichever is larger.
@@ -289,6 +306,8 @@ class _Walks:
     current: list[tuple[tuple[int, int], ...]]
     fresh: list[int]
     reach: list[set[int]]
+    out: list[set[int]]
+    """Per location: the targets of its outgoing edges."""
 
 
 def _walks(sem: Semantics, j: int) -> _Walks:
@@ -296,6 +315,9 @@ def _walks(sem: Semantics, j: int) -> _Walks:
     arcs = [(sem.edge_source[j][e.index], e.target) for e in sem.edges[j]]
     current, fresh = _dwell(sem, j)
     reach = [{loc} for loc in range(n)]
+    out: list[set[int]] = [set() for _ in range(n)]
+    for a, b in arcs:
+        out[a].add(b)
     changed = True
     while changed:
         changed = False
@@ -303,12 +325,13 @@ def _walks(sem: Semantics, j: int) -> _Walks:
             if not reach[b] <= reach[a]:
                 reach[a] |= reach[b]
                 changed = True
-    return _Walks(n, arcs, current, fresh, reach)
+    return _Walks(n, arcs, current, fresh, reach, out)
 
 
 def _holder_table(walks: _Walks, goal_loc: int, holding: frozenset[int]) -> tuple:
-    """``(in S, s static, head static, tail static, current dwell spec)`` per location of a holder
-    whose walks are ``walks``."""
+    """``(in S, s static, head static, tail static, current dwell spec, waits, whole)`` per location
+    of a holder whose walks are ``walks``: ``waits`` when the location lies outside ``S`` and can only
+    be left into ``S``, ``whole`` the least dwell of a walk to the goal (module docstring)."""
     n, arcs, current, fresh, reach = walks.n, walks.arcs, walks.current, walks.fresh, walks.reach
     # s: S-dwell of the intermediate locations of a walk to the goal (the goal itself counts 0)
     s_static = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc not in holding else fresh[loc])
@@ -317,7 +340,9 @@ def _holder_table(walks: _Walks, goal_loc: int, holding: frozenset[int]) -> tupl
     # tail: non-S dwell on the way from a location of S to the goal; minimum over the S reachable
     non_s = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc in holding else fresh[loc])
     tail = [min([non_s[h] for h in holding if h in reach[loc]] or [INF]) for loc in range(n)]
-    return tuple(loc in holding for loc in range(n)), s_static, head, tail, current
+    whole = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc else fresh[loc])
+    waits = [loc not in holding and bool(walks.out[loc]) and walks.out[loc] <= holding for loc in range(n)]
+    return tuple(loc in holding for loc in range(n)), s_static, head, tail, current, waits, whole
 
 
 def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound | None:
@@ -343,14 +368,13 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     plans: dict[tuple[int, ...], tuple | None] = {}
     # per resource, per holder j: per location of j, None (no entry), False (goal out of reach) or
     # (dwell spec, held, s, head, tail)
-    cells = [tuple((j, tuple(_cell(loc, g, in_s, s_static, head_static, tail_static, current)
-                             for loc in range(len(in_s))))
-                   for j, g, in_s, s_static, head_static, tail_static, current in rows) for rows in tables]
+    cells = [tuple((j, tuple(_cell(loc, g, *table) for loc in range(len(table[0])))) for j, g, *table in rows)
+             for rows in tables]
 
     def plan(locs: tuple[int, ...]) -> tuple | None:
         """What depends on the locations only: per process, its dwell spec (for the time left in
         its location), and per resource its candidate holders ``(process slot, held, s, head,
-        tail)`` sorted by tail, descending. None: the goal is out of reach."""
+        tail, waits, whole)`` sorted by tail, descending. None: the goal is out of reach."""
         slot: dict[int, int] = {}
         specs = []
         per_resource = []
@@ -386,17 +410,17 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     return bound
 
 
-def _cell(loc: int, g: int, in_s, s_static, head_static, tail_static, current) -> tuple | bool | None:
+def _cell(loc: int, g: int, in_s, s_static, head_static, tail_static, current, waits, whole) -> tuple | bool | None:
     """What a holder at ``loc`` adds to a resource's plan (:func:`resource_bound`): None when it is
     at its goal ``g`` or owes the resource nothing, False when the goal is out of its reach, else
-    ``(dwell spec, held, s, head, tail)``."""
+    ``(dwell spec, held, s, head, tail, waits, whole)``."""
     if loc == g:
         return None
     if s_static[loc] == INF:
         return False
     if s_static[loc] <= 0 and not (in_s[loc] and current[loc]):
         return None
-    return current[loc], in_s[loc], s_static[loc], head_static[loc], tail_static[loc]
+    return current[loc], in_s[loc], s_static[loc], head_static[loc], tail_static[loc], waits[loc], whole[loc]
 
 
 def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
@@ -411,16 +435,25 @@ def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
             if c - vals[x] > rest:
                 rest = c - vals[x]
         rests.append(rest)
+    # busy: per resource, its holder's rest; a process waiting for a busy resource rests till then
+    busy = [max([rests[e[0]] for e in entries if e[1]] or [0]) for entries in per_resource]
+    waited = list(rests)
+    for entries, b in zip(per_resource, busy, strict=True):
+        for k, _, _, _, _, waits, _ in entries:
+            if waits and b > waited[k]:
+                waited[k] = b
     best = 0
-    for entries in per_resource:
+    for entries, b in zip(per_resource, busy, strict=True):
         jobs = []
-        for k, held, s, head, tail in entries:
+        for k, held, s, head, tail, _, whole in entries:
+            if waited[k] + whole > best:
+                best = waited[k] + whole
             if held:
-                s += rests[k]
+                s += waited[k]
                 if s > 0:
                     jobs.append((0, s, tail))
             elif s > 0:
-                jobs.append((rests[k] + head, s, tail))
+                jobs.append((max(waited[k] + head, b), s, tail))
         # max over the sets {head >= h and tail >= q} (sorted by tail, descending): they
         # reach the max over all subsets
         for h, _, _ in jobs:

@@ -73,13 +73,13 @@ def _shop(k: int):
 def test_a_sum_past_int64_in_a_plan_falls_back_to_python():
     """Each constant fits in int64, their sum does not: ``value`` answers None, never a wrapped sum."""
     half = 2**62
-    plan = _core.ResourcePlan(((),), (((0, True, half, 0, half), (0, False, half, 0, 0)),))
+    plan = _core.ResourcePlan(((),), (((0, True, half, 0, half, False, 0), (0, False, half, 0, 0, False, 0)),))
     assert plan.value(()) is None
-    assert _core.ResourcePlan(((),), (((0, True, 3, 0, 4),),)).value(()) == 7
+    assert _core.ResourcePlan(((),), (((0, True, 3, 0, 4, False, 0),),)).value(()) == 7
 
 
 def test_a_clock_value_past_int64_falls_back_to_python():
-    plan = _core.ResourcePlan((((0, 5),),), (((0, True, 1, 0, 0),),))
+    plan = _core.ResourcePlan((((0, 5),),), (((0, True, 1, 0, 0, False, 0),),))
     assert plan.value((2,)) == 4
     assert plan.value((-(2**63) - 1,)) is None
     assert plan.value((Fraction(1),)) is None

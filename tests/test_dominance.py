@@ -47,11 +47,14 @@ def test_clock_dominance_keeps_the_optimum_of_random_networks_of_the_class(model
 
 @pytest.mark.slow
 def test_job_shops_are_in_the_class_and_dominance_prunes_them():
-    for jobs, factor in ((FT06, 1.5), (random_jobshop(5, 5, 1), 2)):
-        model = jobshop_model(jobs, bounds=False)
+    """Dominance prunes where the automatic bounds leave states to prune: ft06 by astar with its declared
+    bounds only (with the resource bound's busy machines it explores about as many states either way),
+    a 5 x 5 by dfs with every bound."""
+    for jobs, algorithm, automatic, factor in ((FT06, "astar", False, 1.5), (random_jobshop(5, 5, 1), "dfs", True, 2)):
+        model = jobshop_model(jobs, bounds=not automatic)
         assert member(model) == (True, "left-shift class")
-        strong = check(model, optimal=True, algorithm="astar")
-        weak = check(model, optimal=True, algorithm="astar", clock_dominance=False)
+        strong = check(model, optimal=True, algorithm=algorithm, use_automatic_bound=automatic)
+        weak = check(model, optimal=True, algorithm=algorithm, clock_dominance=False, use_automatic_bound=automatic)
         assert strong.time == weak.time and strong.stats.dominance == "clock" and weak.stats.dominance == "time"
         assert strong.stats.states_explored * factor < weak.stats.states_explored
     assert check(jobshop_model(FT06, bounds=False), optimal=True, algorithm="dfs").time == 55
