@@ -20,7 +20,7 @@ from libc.stdlib cimport free, malloc, realloc
 
 from swa._core import ClockStore, TimeStore, WordOverflow, packer_for
 from swa.reduction import Reduced
-from swa.search import DIVE_WIDTHS, Found, LimitReached
+from swa.search import Found, LimitReached, dive_widths
 
 DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no incumbent yet, an infinite bound
 
@@ -384,15 +384,16 @@ cdef class Search:
     cdef object found(self, bint complete, limit):
         return Found(None if self.best == NO_BOUND else self.best, self.best_actions, complete, limit)
 
-    cdef int dive(self, long long h0) except -1:
-        """:func:`swa.search._dive`: beam searches from the initial state, improving the incumbent."""
+    cdef long long dive(self, long long h0, int stage) except? -2:
+        """:func:`swa.search._dive` number ``stage``: beam searches from the initial state, improving
+        the incumbent; the explored count for the next dive, or -1 for none."""
         cdef long long t, nt, f, known
         cdef bint truncated
         cdef Py_ssize_t width, i
         s0 = self.sem.initial()
-        for width in DIVE_WIDTHS:
+        for width in dive_widths(stage):
             if self.best <= h0:
-                return 0
+                return -1
             truncated = False
             seen = {s0: 0}
             level = [(0, s0, ())]
@@ -424,8 +425,8 @@ cdef class Search:
                 truncated = truncated or len(ranked) > width
                 level = [(r[1], r[3], r[4]) for r in ranked[:width] if <long long>r[0] < self.best]
             if not truncated:
-                return 0
-        return 0
+                return -1
+        return -1 if self.best <= h0 else 2 * self.ticker.explored
 
 
 ctypedef object (*Loop)(Search, tuple, long long, bint, long long)
@@ -467,6 +468,7 @@ def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, 
 
 cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
     cdef long long nt
+    cdef int stage = 0
     cdef _Frame frame, fr
     cdef Children children
     cdef Py_ssize_t k, i
@@ -479,8 +481,8 @@ cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long div
     while stack:
         S.ticker.tick()
         if dive_at >= 0 and S.ticker.explored >= dive_at:
-            dive_at = -1
-            S.dive(h0)
+            dive_at = S.dive(h0, stage)
+            stage += 1
         frame = <_Frame>stack[len(stack) - 1]
         children = frame.children
         if frame.next >= children.n:
@@ -626,6 +628,7 @@ def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None
 
 cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
     cdef long long t, nt, h
+    cdef int stage = 0
     cdef Py_ssize_t node
     cdef Entry top
     cdef Nodes nodes = Nodes()
@@ -634,8 +637,8 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
     while heap.n:
         S.ticker.tick()
         if dive_at >= 0 and S.ticker.explored >= dive_at:
-            dive_at = -1
-            S.dive(h0)
+            dive_at = S.dive(h0, stage)
+            stage += 1
         top = heap.pop()
         s = heap.unpack(heap.states[top.node])
         heap.states[top.node] = None

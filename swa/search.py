@@ -11,12 +11,16 @@ counterparts in ``swa._search`` (the same decisions in the same order, so the sa
 counts; tests/test_core.py compares them).
 
 **Anytime dive.** With ``dive_after=N``, an optimal search that has explored ``N`` states
-without finishing runs :func:`_dive` once: beam searches of widths 1, 2, 4, ..., 64
+without finishing runs :func:`_dive`: beam searches of widths 1, 2, 4, ..., 64
 (:data:`DIVE_WIDTHS`) from the initial state that keep, at every depth, the states with the
 least time + bound (ties: least time), for a good goal fast (searches that end sooner never
-pay for it). Its best goal becomes the *incumbent* ``U`` (if better than the DFS's own): the
-DFS cuts every state with time + bound ``>= U`` (as it does for a goal it found itself), A*
-pushes no successor with time + bound ``>= U`` and, once the least estimate in its queue
+pay for it). A search still running once it has explored twice the states it had when a dive
+ended dives again, one beam twice as wide as the last (128, 256, ...: :func:`dive_widths`), so
+the dives take about as many states as the search itself and a long run keeps improving its
+best; the dives stop once a beam did not have to drop a state (a wider one would keep the
+same) or the incumbent meets the initial bound. A dive's best goal becomes the *incumbent* ``U``
+(if better than the DFS's own): the DFS cuts every state with time + bound ``>= U`` (as it does
+for a goal it found itself), A* pushes no successor with time + bound ``>= U`` and, once the least estimate in its queue
 reaches ``U`` (or the queue runs dry), answers ``U``. **Soundness:** the dive only follows
 successors of the (reduced) transition system from the initial state, so ``U`` is the time of
 a real run (its actions are replayed by :mod:`swa.trace` like any other); the bound is
@@ -71,7 +75,13 @@ class Incumbent:
 
 
 DIVE_WIDTHS = (1, 2, 4, 8, 16, 32, 64)
-"""The beam widths of :func:`_dive`, tried in order."""
+"""The beam widths of the first dive (:func:`_dive`), tried in order."""
+
+
+def dive_widths(stage: int) -> tuple[int, ...]:
+    """The beam widths of dive number ``stage`` (0 first): :data:`DIVE_WIDTHS`, then one beam twice
+    as wide as the last one before it (module docstring)."""
+    return DIVE_WIDTHS if stage == 0 else (DIVE_WIDTHS[-1] << stage,)
 
 DIVE_AFTER = 10_000
 """The explored states after which :func:`swa.check.check`'s optimal searches dive (module docstring)."""
@@ -184,7 +194,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     if h0 == INF:
         return Found(None, (), True, None)
     incumbent = Incumbent()
-    dive_at = None if first else dive_after
+    dive_at, stage = None if first else dive_after, 0
     best = TimeStore() if store is None else store
     best.add(s0, 0)
     nodes: list[tuple[int, Action]] = [(-1, None)]  # per pushed state: its parent's node and the action
@@ -194,8 +204,8 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
         while heap:
             limits.tick(c)
             if dive_at is not None and c.explored >= dive_at:
-                dive_at = None
-                _dive(sem, is_goal, bound, h0, incumbent, limits, c)
+                dive_at = _dive(sem, is_goal, bound, h0, incumbent, limits, c, stage)
+                stage += 1
             f, neg_t, node, s = heapq.heappop(heap)
             if f >= incumbent.time:
                 break  # every estimate left is no better than the incumbent
@@ -238,7 +248,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
     if h0 == INF:
         return Found(None, (), True, None)
     best = Incumbent()
-    dive_at = None if first else dive_after
+    dive_at, stage = None if first else dive_after, 0
     explored = TimeStore() if store is None else store
     explored.add(s0, 0)
     c.stored = 1
@@ -248,8 +258,8 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
         while stack:
             limits.tick(c)
             if dive_at is not None and c.explored >= dive_at:
-                dive_at = None
-                _dive(sem, is_goal, bound, h0, best, limits, c)
+                dive_at = _dive(sem, is_goal, bound, h0, best, limits, c, stage)
+                stage += 1
             frame = stack[-1]
             children = frame[2]
             if frame[3] >= len(children):
@@ -278,17 +288,17 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
 
 
 def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incumbent, limits: Limits,
-          c: Counters) -> None:
-    """The anytime dive (module docstring): beam searches of the widths :data:`DIVE_WIDTHS` from
-    the initial state (whose bound is ``h0``), improving ``best``; each expanded state counts as
-    explored. A state met again in a beam no earlier than before is dropped (each beam ends:
+          c: Counters, stage: int) -> int | None:
+    """Dive number ``stage`` (module docstring): beam searches of the widths :func:`dive_widths`
+    from the initial state (whose bound is ``h0``), improving ``best``; each expanded state counts
+    as explored. A state met again in a beam no earlier than before is dropped (each beam ends:
     a state comes back only earlier), and so is one whose time + bound cannot beat ``best``.
-    A beam that never had to drop a state for its width ends the dive: a wider one would run
-    the same."""
+    Returns the explored count for the next dive, or None: no more dives (a beam never had to drop
+    a state for its width, so a wider one would run the same, or ``best`` meets ``h0``)."""
     s0 = sem.initial()
-    for width in DIVE_WIDTHS:
+    for width in dive_widths(stage):
         if best.time <= h0:
-            return
+            return None
         truncated = False
         seen = {s0: 0}
         level: list[tuple[float, int, State, tuple[Action, ...]]] = [(h0, 0, s0, ())]
@@ -315,7 +325,8 @@ def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incu
             truncated = truncated or len(ranked) > width
             level = [(f, nt, nxt, actions) for nxt, (f, nt, actions) in ranked[:width] if f < best.time]
         if not truncated:
-            return  # a wider beam would keep the same states
+            return None  # a wider beam would keep the same states
+    return None if best.time <= h0 else 2 * c.explored
 
 
 def _ordered(sem: Semantics, is_goal: Callable, s: State, t: int, bound: Bound, explored: Store,

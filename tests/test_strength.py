@@ -18,7 +18,7 @@ from swa.dominance import store_for
 from swa.jobshop import jobshop_model, random_jobshop
 from swa.reduction import Reduced
 from swa.resources import resources
-from swa.search import Counters, Limits, astar, dfs
+from swa.search import DIVE_WIDTHS, Counters, Limits, astar, dfs, dive_widths
 from swa.semantics import Semantics
 from swa.trace import realize, replay
 
@@ -40,6 +40,11 @@ def test_strong_search_agrees_with_the_plain_reference(model):
     for algorithm in ("dfs", "astar"):
         strong = check(model, optimal=True, algorithm=algorithm)
         assert (strong.status, strong.time) == (plain.status, plain.time), algorithm
+
+
+def test_each_later_dive_is_one_beam_twice_as_wide_as_the_last():
+    assert dive_widths(0) == DIVE_WIDTHS == (1, 2, 4, 8, 16, 32, 64)
+    assert [dive_widths(stage) for stage in (1, 2, 3)] == [(128,), (256,), (512,)]
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
