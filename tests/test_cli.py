@@ -286,13 +286,13 @@ def test_without_optimal_dfs_and_astar_stop_at_the_first_goal(tmp_path):
     from swa.jobshop import jobshop_model, random_jobshop
 
     path = write(tmp_path, "js.swa", format_model(jobshop_model(random_jobshop(5, 5, seed=1))))
-    done = swa("check", path, "--algorithm", "dfs", "--max-states", "1000", "--json")
+    done = swa("check", path, "--algorithm", "dfs", "--max-states", "300", "--json")
     doc = json.loads(done.stdout)
     assert done.returncode == 0, done.stderr
     assert (doc["status"], doc["optimal"], doc["limit"]) == ("reached", False, None)
-    proving = swa("check", path, "--optimal", "--algorithm", "dfs", "--max-states", "1000", "--json")
+    proving = swa("check", path, "--optimal", "--algorithm", "dfs", "--max-states", "300", "--json")
     assert proving.returncode == 3 and json.loads(proving.stdout)["limit"] == "max-states"
-    assert "not proven optimal" in swa("check", path, "--algorithm", "dfs", "--max-states", "1000").stdout
+    assert "not proven optimal" in swa("check", path, "--algorithm", "dfs", "--max-states", "300").stdout
     first = json.loads(swa("check", FT3, "--algorithm", "astar", "--json").stdout)
     best = json.loads(swa("check", FT3, "--algorithm", "astar", "--optimal", "--json").stdout)
     assert (first["status"], first["optimal"], best["optimal"]) == ("reached", False, True)
