@@ -278,7 +278,7 @@ def test_optimal_with_bfs_is_a_usage_error():
 
 
 def test_without_optimal_dfs_and_astar_stop_at_the_first_goal(tmp_path):
-    """A 10-process job shop whose optimum takes many thousand states to prove: without
+    """A 10-process job shop whose optimum takes 874 states to prove (dfs): without
     --optimal, dfs stops at the first schedule found, well inside --max-states (exit 0, not
     proven optimal); with it, the limit is hit (exit 3). A* stops at the first goal state it
     generates, no later than the proof."""
