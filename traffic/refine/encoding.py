@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 from itertools import combinations
+from math import ceil
 
 import z3
 
@@ -131,9 +132,7 @@ def not_early(t: CarTask, ahead: tuple[Fraction, ...], early: Fraction, dt: Frac
     at a step more than ``early`` before the event's plan time."""
     out = list(ahead)
     for position, at in t.events:
-        for k in range(len(out)):
-            if k * dt >= at - early:
-                break
+        for k in range(min(len(out), ceil((at - early) / dt))):  # the steps with k * dt < at - early
             out[k] = min(out[k], position)
     return tuple(out)
 

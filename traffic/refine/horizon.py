@@ -78,8 +78,7 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
         nonlocal encode_s
         began = time.perf_counter()
         enc = encode(tasks, params, cap, tolerance, margin)
-        solver = z3.Solver()
-        solver.from_string(enc.script())
+        solver = solver_of(enc)
         encode_s += time.perf_counter() - began
         return solver, enc
 
@@ -129,8 +128,7 @@ def refine_anytime(scenario: Scenario, plan: Plan, *, margin: Fraction = Fractio
         began = time.perf_counter()
         timeline = tuple(replace(t, events=tuple((at, when / speed_up) for at, when in t.events)) for t in tasks)
         enc = encode(timeline, params, horizon_cap(timeline, params, tolerance), tolerance, margin, early=Fraction(0))
-        solver = z3.Solver()
-        solver.from_string(enc.script())
+        solver = solver_of(enc)
         encode_s += time.perf_counter() - began
         attempts.append(replace(check_horizon(solver, enc, enc.horizon, deadline), speed_up=speed_up))
         if attempts[-1].result != "unsat":
@@ -139,6 +137,13 @@ def refine_anytime(scenario: Scenario, plan: Plan, *, margin: Fraction = Fractio
             break
     return Refinement(status, trajectory, tolerance if trajectory else None, lower_bound(tasks, params),
                       tuple(attempts), encode_s, sum(a.seconds for a in attempts))
+
+
+def solver_of(enc: Encoding) -> z3.Solver:
+    """A z3 solver holding ``enc``'s problem (parsed from its SMT-LIB text)."""
+    solver = z3.Solver()
+    solver.from_string(enc.script())
+    return solver
 
 
 def speed_ups(params: Params) -> tuple[Fraction, ...]:
