@@ -56,6 +56,7 @@ from typing import Any
 
 import numpy as np
 
+from learn.algo.bc import train_bc
 from learn.algo.config import Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import load_torch_policy
@@ -298,7 +299,10 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
 
 
 def train_round(run: Path, config: Config, progress: bool) -> dict[str, Any]:
-    """Train (or resume) the round's policy in ``run``; Interrupted after Ctrl-C (checkpoint saved)."""
+    """Train (or resume) the round's policy in ``run``; Interrupted after Ctrl-C (checkpoint saved).
+    A config with ``algo`` ``bc`` is behaviour cloning (``learn.algo.bc``), trained again whole if killed."""
+    if config.algo == "bc":
+        return train_bc(run, config)
     trainer = Trainer.resume(run) if (run / CHECKPOINT_FILE).is_file() else Trainer(config, run)
     if trainer.train(progress=progress) == "interrupted":
         raise Interrupted(f"training in {run} interrupted at step {trainer.step} (checkpoint written)")

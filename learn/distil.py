@@ -19,7 +19,7 @@ state gets a label at the cost of a few shield decisions, not a solver call:
 * **Training**: the aggregate of every round's labelled states; the network (the paper's actor,
   ``learn.algo.td3.Actor``: tanh of an MLP, 3 x 256) continues from the previous round for
   ``updates`` Adam steps. The loss of one car's action a = tanh(z) against the label y is the
-  Bernoulli cross-entropy of p = (y + 1) / 2 against sigmoid(2 z) (:func:`bc_loss`), minimised
+  Bernoulli cross-entropy of p = (y + 1) / 2 against sigmoid(2 z) (``learn.algo.bc.bc_loss``), minimised
   exactly at tanh(z) = y for any y in [-1, 1], without the vanishing gradient of a squared error
   behind a saturated tanh; components of braking labels (y < 0) weigh ``brake_weight``: a missed
   brake can collide, a needless one only costs time.
@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from learn.algo.bc import bc_loss
 from learn.algo.config import Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.policy import POLICY_FILE, load_torch_policy, policy_state, save_torch_atomic
@@ -198,13 +199,6 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
 
 
 # --- training --------------------------------------------------------------------------------------
-
-
-def bc_loss(z: torch.Tensor, label: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
-    """The weighted mean over components of the Bernoulli cross-entropy of p = (label + 1) / 2
-    against sigmoid(2 z): for the action tanh(z) = 2 sigmoid(2 z) - 1 its minimum is tanh(z) = label."""
-    loss = torch.nn.functional.binary_cross_entropy_with_logits(2 * z, (label + 1) / 2, reduction="none")
-    return (loss * weight).sum() / weight.sum().clamp(min=1)
 
 
 def train_round(actor: Actor, optimizer: torch.optim.Optimizer, obs: torch.Tensor, label: torch.Tensor,

@@ -9,8 +9,9 @@ import pytest
 import torch
 from learn_data import learn, tiny_config
 
+from learn.algo.bc import bc_loss
 from learn.algo.train import Trainer
-from learn.distil import DistilConfig, bc_loss, collect, expert_action
+from learn.distil import DistilConfig, collect, expert_action
 from learn.mdp.shield import Shield
 from learn.mdp.shield_reference import recoverable
 from learn.mdp.vector_env import LayeredTrafficVectorEnv

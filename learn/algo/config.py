@@ -18,9 +18,10 @@ from typing import Any
 
 ALGORITHMS = ("td3", "td3bc")
 """The algorithms of ``learn train`` (:class:`learn.algo.train.Trainer`)."""
-POLICY_ALGORITHMS = ALGORITHMS + ("distil",)
-"""What a policy file's config may name: also ``distil``, behaviour cloning by ``learn distil``
-(``learn.distil``), whose policies carry a Config but are not a Trainer's runs."""
+POLICY_ALGORITHMS = ALGORITHMS + ("bc", "distil")
+"""What a policy file's config may name: also ``bc``, behaviour cloning of a dataset (``learn.algo.bc``,
+the training of ``learn dagger`` with such a config), and ``distil``, behaviour cloning by ``learn distil``
+(``learn.distil``); their policies carry a Config but are not a Trainer's runs."""
 BC_ON = ("all", "expert")
 
 
@@ -29,9 +30,10 @@ class Config:
     """One training run. ``replace(**changes)`` gives a modified copy; ``to_json``/``from_json`` round-trip."""
 
     algo: str = "td3bc"
-    """``td3`` (from scratch) or ``td3bc`` (TD3 with the behaviour-cloning term of TD3BC)."""
+    """``td3`` (from scratch) or ``td3bc`` (TD3 with the behaviour-cloning term of TD3BC); ``bc``
+    (``learn dagger`` only): behaviour cloning of the dataset, ``learn.algo.bc``."""
     steps: int = 3_000_000
-    """Environment steps of the whole run (the paper: 3 million)."""
+    """Environment steps of the whole run (the paper: 3 million); for ``bc`` the number of updates."""
     seed: int = 0
     dataset: str | None = None
     """Directory of solver episodes (docs/dataset-format.md) that seeds the replay buffer."""
@@ -60,6 +62,9 @@ class Config:
     batch is drawn from the expert transitions, the rest from the online ones (needs keep_expert)."""
     features: bool = False
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers, not 720)."""
+    symmetric: bool = False
+    """``bc`` (ours, issue 24): the dataset extended by its images under the layout's car symmetries
+    (``learn.mdp.symmetry``; 24 on four_way.yaml, none but the identity on the paper's network)."""
     shield: bool = False
     """Train behind the runtime shield (``learn.mdp.shield``, ours): every action the env executes,
     and the buffer stores, is the shield's decision on the actor's noisy action; the evaluations
@@ -138,8 +143,10 @@ class Config:
                 problems.append(f"expert_share must be None or a fraction in (0, 1), got {self.expert_share!r}")
             elif not self.keep_expert:
                 problems.append("expert_share draws from the expert transitions: it needs keep_expert")
-        if not all(isinstance(getattr(self, f), bool) for f in ("bc_mask", "features", "shield")):
-            problems.append("bc_mask, features and shield must be true or false")
+        if not all(isinstance(getattr(self, f), bool) for f in ("bc_mask", "features", "shield", "symmetric")):
+            problems.append("bc_mask, features, shield and symmetric must be true or false")
+        if self.symmetric and self.algo != "bc":
+            problems.append("symmetric extends the dataset of behaviour cloning: algo bc")
         if problems:
             raise ValueError("; ".join(problems))
 
