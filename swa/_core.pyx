@@ -1063,10 +1063,11 @@ def forced(tuple plan, tuple state, successors):
 
 cdef class Bound:
     """:func:`swa.bounds.combined_bound` with the automatic (clock) bound of
-    :func:`swa.bounds.automatic_bound` evaluated on int64 tables, then the other ``parts`` (Python
-    callables: the resource and the declared bounds); the same value. ``reference`` (the Python
-    combined bound) answers a state whose clock values are no int64. Raises OverflowError when a
-    table's constant is not below 2**62."""
+    :func:`swa.bounds.automatic_bound` evaluated on int64 tables, then the other ``parts`` (the
+    resource and the declared bounds: :class:`ResourceBound` and :class:`DeclaredBound` called in C,
+    any other callable in Python); the same value. ``reference`` (the Python combined bound) answers
+    a state whose clock values are no int64. Raises OverflowError when a table's constant is not
+    below 2**62."""
 
     cdef int n_tables
     cdef long long *proc
@@ -1137,7 +1138,12 @@ cdef class Bound:
                 best = d
         result = best
         for part in self.parts:
-            w = (<ResourceBound>part).evaluate(state) if type(part) is ResourceBound else part(state)
+            if type(part) is ResourceBound:
+                w = (<ResourceBound>part).evaluate(state)
+            elif type(part) is DeclaredBound:
+                w = (<DeclaredBound>part).evaluate(state)
+            else:
+                w = part(state)
             if w > result:
                 result = w
         return result
@@ -1150,3 +1156,166 @@ cdef long long table_word(object v) except? -1:
     if type(v) is not int or not -2**62 < v < 2**62:
         raise OverflowError("a bound table's constant is not below 2**62")
     return v
+
+
+cdef class DeclaredBound:
+    """:func:`swa.bounds.declared_bound`'s bound on int64 arrays: the same ``index`` (per filed process,
+    per location of it, the declarations that location can switch on; ``-1`` for the unconditional
+    ones), read in the same order, the same value. ``reference`` (the Python bound) answers a state
+    where a clock value is no int64 or a sum leaves int64. Raises OverflowError when a constant is
+    not below 2**62 (the Python bound then runs alone)."""
+
+    cdef Py_ssize_t n_groups
+    cdef object reference
+    cdef long long *block
+    cdef long long *group_proc   # per group: its process, -1 for the unconditional declarations
+    cdef long long *group_cell   # per group: the cell of its location 0
+    cdef long long *cell_start   # per cell (+1): its first entry in ``filed``
+    cdef long long *filed        # declaration numbers
+    cdef long long *offset       # per declaration
+    cdef long long *cond_start   # per declaration (+1): its first condition, term, sum
+    cdef long long *term_start
+    cdef long long *sum_start
+    cdef long long *cond_proc    # per condition: its process, its locations' flags, their count
+    cdef long long *cond_base
+    cdef long long *cond_size
+    cdef long long *allow
+    cdef long long *term_c       # per term: constant, clock (-1: none)
+    cdef long long *term_x
+    cdef long long *sum_proc     # per sum: its process and the entry of its location 0
+    cdef long long *sum_base
+    cdef long long *entry_c      # per entry: constant, clock (-1: none, -2: no entry)
+    cdef long long *entry_x
+
+    def __cinit__(self, tuple index, reference):
+        cdef Py_ssize_t pos = 0
+        numbers: dict = {}
+        declarations: list = []
+        group_proc, group_cell, cell_start, filed = [], [], [], []
+        for p, per_location in index:
+            group_proc.append(p)
+            group_cell.append(len(cell_start))
+            for ds in (per_location if p >= 0 else (per_location,)):
+                cell_start.append(len(filed))
+                for d in ds:
+                    if id(d) not in numbers:
+                        numbers[id(d)] = len(declarations)
+                        declarations.append(d)
+                    filed.append(numbers[id(d)])
+        cell_start.append(len(filed))
+        offset, cond_start, term_start, sum_start = [], [], [], []
+        cond_proc, cond_base, cond_size, allow = [], [], [], []
+        term_c, term_x, sum_proc, sum_base, entry_c, entry_x = [], [], [], [], [], []
+        for rest, terms, off, sums in declarations:
+            offset.append(table_word(off))
+            cond_start.append(len(cond_proc))
+            term_start.append(len(term_c))
+            sum_start.append(len(sum_proc))
+            for q, allowed in rest:
+                cond_proc.append(q)
+                cond_base.append(len(allow))
+                size = max(allowed, default=-1) + 1
+                cond_size.append(size)
+                allow += [loc in allowed for loc in range(size)]
+            for c, x in terms:
+                term_c.append(table_word(c))
+                term_x.append(-1 if x is None else x)
+            for q, row in sums:
+                sum_proc.append(q)
+                sum_base.append(len(entry_c))
+                for e in row:
+                    entry_c.append(0 if e is None else table_word(e[0]))
+                    entry_x.append(-2 if e is None else -1 if e[1] is None else e[1])
+        cond_start.append(len(cond_proc))
+        term_start.append(len(term_c))
+        sum_start.append(len(sum_proc))
+        arrays = (group_proc, group_cell, cell_start, filed, offset, cond_start, term_start, sum_start, cond_proc,
+                  cond_base, cond_size, allow, term_c, term_x, sum_proc, sum_base, entry_c, entry_x)
+        if any(v == NO_BOUND for v in offset + term_c + entry_c):
+            raise OverflowError("an infinite declared constant")
+        self.reference, self.n_groups = reference, len(index)
+        self.block = <long long *>malloc((sum(len(a) for a in arrays) + 1) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.group_proc = self.words(group_proc, &pos)
+        self.group_cell = self.words(group_cell, &pos)
+        self.cell_start = self.words(cell_start, &pos)
+        self.filed = self.words(filed, &pos)
+        self.offset = self.words(offset, &pos)
+        self.cond_start = self.words(cond_start, &pos)
+        self.term_start = self.words(term_start, &pos)
+        self.sum_start = self.words(sum_start, &pos)
+        self.cond_proc = self.words(cond_proc, &pos)
+        self.cond_base = self.words(cond_base, &pos)
+        self.cond_size = self.words(cond_size, &pos)
+        self.allow = self.words(allow, &pos)
+        self.term_c = self.words(term_c, &pos)
+        self.term_x = self.words(term_x, &pos)
+        self.sum_proc = self.words(sum_proc, &pos)
+        self.sum_base = self.words(sum_base, &pos)
+        self.entry_c = self.words(entry_c, &pos)
+        self.entry_x = self.words(entry_x, &pos)
+
+    cdef long long *words(self, list values, Py_ssize_t *pos):
+        """Copies ``values`` into the block at ``pos`` (moved past them); returns where they start."""
+        cdef long long *start = self.block + pos[0]
+        cdef Py_ssize_t i
+        for i in range(len(values)):
+            start[i] = values[i]
+        pos[0] += len(values)
+        return start
+
+    def __dealloc__(self):
+        free(self.block)
+
+    cdef inline bint term(self, long long c, long long x, tuple vals, long long *out):
+        """``c`` (no clock, ``x`` < 0) or ``c - vals[x]`` into ``out``; False where it leaves int64."""
+        cdef long long v
+        if x < 0:
+            out[0] = c
+            return True
+        if x >= PyTuple_GET_SIZE(vals) or not as_word(<object>PyTuple_GET_ITEM(vals, x), &v):
+            return False
+        return not sub_overflow(c, v, out)
+
+    cdef object evaluate(self, tuple state):
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef Py_ssize_t g, cell, k, d, i, loc, e
+        cdef long long best = 0, top, v
+        cdef bint holds
+        for g in range(self.n_groups):
+            cell = self.group_cell[g]
+            if self.group_proc[g] >= 0:
+                cell += <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.group_proc[g]))
+            for k in range(self.cell_start[cell], self.cell_start[cell + 1]):
+                d = self.filed[k]
+                holds = True
+                for i in range(self.cond_start[d], self.cond_start[d + 1]):
+                    loc = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.cond_proc[i]))
+                    if loc >= self.cond_size[i] or not self.allow[self.cond_base[i] + loc]:
+                        holds = False
+                        break
+                if not holds:
+                    continue
+                top = 0
+                for i in range(self.term_start[d], self.term_start[d + 1]):
+                    if not self.term(self.term_c[i], self.term_x[i], vals, &v):
+                        return self.reference(state)
+                    if v > top:
+                        top = v
+                for i in range(self.sum_start[d], self.sum_start[d + 1]):
+                    e = self.sum_base[i] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.sum_proc[i]))
+                    if self.entry_x[e] == -2:
+                        continue
+                    if not self.term(self.entry_c[e], self.entry_x[e], vals, &v):
+                        return self.reference(state)
+                    if v > 0 and add_overflow(top, v, &top):
+                        return self.reference(state)
+                if add_overflow(top, self.offset[d], &v):
+                    return self.reference(state)
+                if v > best:
+                    best = v
+        return best
+
+    def __call__(self, tuple state):
+        return self.evaluate(state)

@@ -179,43 +179,13 @@ def _automatic_tables(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> list
 def declared_bound(sem: Semantics) -> Bound | None:
     """The model's ``remaining >= ...`` declarations as a function of the state (scaled units):
     the largest ``max(0, terms) + offset`` (or, additive, ``sum of max(0, term) + offset``) among
-    those whose conditions hold.
-
-    A conditional declaration is filed under its most selective condition (the one allowing the
-    smallest share of its process's locations), so a state only looks at the declarations that
-    its locations can switch on.
+    those whose conditions hold; None when the model declares none. With the compiled core
+    (``sem.core``), ``swa._core.DeclaredBound`` on the same index (the same values; this
+    function's Python bound where a constant is not below 2**62, or a state's sum leaves int64).
     """
-    pidx = {p.name: i for i, p in enumerate(sem.processes)}
-    always: list = []
-    filed: dict[int, list[list]] = {}
-    for r in sem.model.remaining:
-        conds = [(pidx[c.process], frozenset(sem.location_index[pidx[c.process]][n] for n in c.locations))
-                 for c in r.when]
-        terms = tuple(
-            (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
-        )
-        offset = int(r.offset * sem.scale)
-        tables: dict[int, list] = {}
-        for e in r.sum:
-            p = pidx[e.process]
-            row = tables.setdefault(p, [None] * len(sem.location_names[p]))
-            row[sem.location_index[p][e.location]] = (
-                int(e.term.const * sem.scale), None if e.term.clock is None else sem.clock_index[e.term.clock])
-        sums = tuple((p, tuple(row)) for p, row in tables.items())
-        if not conds:
-            always.append(((), terms, offset, sums))
-            continue
-        key = min(conds, key=lambda c: len(c[1]) / len(sem.location_names[c[0]]))
-        rest = tuple(c for c in conds if c is not key)
-        per_location = filed.setdefault(key[0], [[] for _ in sem.location_names[key[0]]])
-        for loc in key[1]:
-            per_location[loc].append((rest, terms, offset, sums))
-    if not always and not filed:
+    index = _declared_index(sem)
+    if index is None:
         return None
-    # (process, declarations per location), and (-1, the unconditional ones)
-    index = tuple((p, tuple(tuple(ds) for ds in per_location)) for p, per_location in filed.items())
-    if always:
-        index += ((-1, tuple(always)),)
 
     def bound(state: State) -> float:
         locs, vals, _ = state
@@ -242,7 +212,52 @@ def declared_bound(sem: Semantics) -> Bound | None:
                         best = top + offset
         return best
 
+    if sem.core:
+        try:
+            return sem.core.DeclaredBound(index, bound)
+        except OverflowError:  # a declared constant past the core's int64 range: the Python bound
+            pass
     return bound
+
+
+def _declared_index(sem: Semantics) -> tuple | None:
+    """The declarations of :func:`declared_bound`, filed for a state to read only those that its
+    locations can switch on: ``(process, per location the declarations filed there)`` per process
+    that files any, then ``(-1, the unconditional ones)``; each declaration ``(other conditions,
+    terms, offset, sums)`` in scaled units. A conditional declaration is filed under its most
+    selective condition (the one allowing the smallest share of its process's locations)."""
+    pidx = {p.name: i for i, p in enumerate(sem.processes)}
+    always: list = []
+    filed: dict[int, list[list]] = {}
+    for r in sem.model.remaining:
+        conds = [(pidx[c.process], frozenset(sem.location_index[pidx[c.process]][n] for n in c.locations))
+                 for c in r.when]
+        terms = tuple(
+            (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
+        )
+        offset = int(r.offset * sem.scale)
+        tables: dict[int, list] = {}
+        for e in r.sum:
+            p = pidx[e.process]
+            row = tables.setdefault(p, [None] * len(sem.location_names[p]))
+            row[sem.location_index[p][e.location]] = (
+                int(e.term.const * sem.scale), None if e.term.clock is None else sem.clock_index[e.term.clock])
+        sums = tuple((p, tuple(row)) for p, row in tables.items())
+        if not conds:
+            always.append(((), terms, offset, sums))
+            continue
+        key = min(conds, key=lambda c: len(c[1]) / len(sem.location_names[c[0]]))
+        rest = tuple(c for c in conds if c is not key)
+        per_location = filed.setdefault(key[0], [[] for _ in sem.location_names[key[0]]])
+        declaration = (rest, terms, offset, sums)
+        for loc in key[1]:
+            per_location[loc].append(declaration)
+    if not always and not filed:
+        return None
+    index = tuple((p, tuple(tuple(ds) for ds in per_location)) for p, per_location in filed.items())
+    if always:
+        index += ((-1, tuple(always)),)
+    return index
 
 
 def _dwell(sem: Semantics, p: int) -> tuple[list[tuple[tuple[int, int], ...]], list[int]]:
