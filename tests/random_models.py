@@ -2,20 +2,25 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from fractions import Fraction
 
 from hypothesis import strategies as st
 
 from swa.model import (
     Atom,
+    BoundTerm,
     Channel,
     ChannelOp,
     Edge,
     GoalAtom,
     Location,
+    LocationSet,
     Model,
     Process,
+    Remaining,
     Reset,
+    SumEntry,
     Sync,
 )
 
@@ -77,6 +82,39 @@ def models(draw):
             goal.append(GoalAtom(p.name, draw(st.sampled_from([loc.name for loc in p.locations[1:]][-2:]))))
     return Model("random", clocks=global_clocks, events=EVENTS, channels=(CHANNEL,), processes=procs,
                  goal=tuple(goal))
+
+
+@st.composite
+def declared_models(draw, base):
+    """A model of the strategy ``base`` with one to four random ``remaining`` declarations (max and
+    additive forms, conditions on random location sets, constants 0 to 6 in halves): often
+    inadmissible, so they test that the engines evaluate them alike (swa.bounds.declared_bound),
+    not the optimum."""
+    model = draw(base)
+    clocks = (*model.clocks, *(c for p in model.processes for c in p.clocks))
+
+    def term():
+        const = Fraction(draw(st.integers(0, 6)), draw(st.sampled_from([1, 2])))
+        return BoundTerm(const, draw(st.sampled_from((None, *clocks))))
+
+    def location_set(proc):
+        names = [loc.name for loc in proc.locations]
+        return LocationSet(proc.name, tuple(draw(st.lists(st.sampled_from(names), min_size=1, unique=True))))
+
+    declarations = []
+    for _ in range(draw(st.integers(1, 4))):
+        when = tuple(location_set(draw(st.sampled_from(model.processes))) for _ in range(draw(st.integers(0, 2))))
+        offset = Fraction(draw(st.integers(-2, 2)))
+        if draw(st.booleans()):
+            declarations.append(Remaining(tuple(term() for _ in range(draw(st.integers(1, 3)))), offset, when))
+            continue
+        chosen = {}
+        for _ in range(draw(st.integers(1, 3))):
+            proc = draw(st.sampled_from(model.processes))
+            chosen[proc.name, draw(st.sampled_from(proc.locations)).name] = term()
+        entries = tuple(SumEntry(p, loc, t) for (p, loc), t in chosen.items())
+        declarations.append(Remaining((), offset, when, sum=entries))
+    return replace(model, remaining=tuple(declarations))
 
 
 def jobshop_model(jobs: list[list[tuple[int, int]]]) -> Model:

@@ -14,15 +14,17 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from random_models import left_shift_models, models, resource_models
+from random_models import declared_models, left_shift_models, models, resource_models
 
 from swa import _core, _search, jobshop, search
-from swa.bounds import combined_bound, resource_bound
+from swa.bounds import combined_bound, declared_bound, resource_bound
 from swa.check import check
 from swa.dominance import TimeStore, store_for
 from swa.parser import load
 from swa.reduction import Reduced
 from swa.semantics import Semantics
+from traffic.compile import compile_scenario
+from traffic.scenario_yaml import load as load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -38,10 +40,56 @@ def _same(model, **options) -> None:
         assert a.trace == b.trace, algorithm
 
 
+def _declared_bounds_agree(model, limit: int) -> int:
+    """The compiled declared bound (swa._core.DeclaredBound) equals the Python one on every state of
+    a depth-first walk of the reachable states, up to ``limit`` of them; returns how many."""
+    sem = Semantics(model)
+    fast, pure = declared_bound(sem), declared_bound(Semantics(model, compiled=False))
+    assert isinstance(fast, _core.DeclaredBound) and not isinstance(pure, _core.DeclaredBound)
+    seen, frontier = {sem.initial()}, [sem.initial()]
+    while frontier and len(seen) < limit:
+        state = frontier.pop()
+        assert fast(state) == pure(state), state
+        for _, nxt, _ in sem.successors(state):
+            if nxt not in seen:
+                seen.add(nxt)
+                frontier.append(nxt)
+    return len(seen)
+
+
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.one_of(models(), resource_models(), left_shift_models()))
+@given(st.one_of(models(), resource_models(), left_shift_models(), declared_models(models())))
 def test_compiled_and_pure_python_engines_agree_on_random_networks(model):
     _same(model)
+    if model.remaining:
+        _declared_bounds_agree(model, 300)
+
+
+TRAFFIC = sorted(str(p.relative_to(ROOT)) for p in (ROOT / "models" / "traffic").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", TRAFFIC)
+def test_compiled_declared_bounds_equal_the_python_ones_on_the_traffic_models(path):
+    """traffic.compile's many conditional declarations (issue 10's wait bounds), on up to 2,000
+    reachable states of each shipped scenario."""
+    model = compile_scenario(load_scenario(ROOT / path))
+    assert _declared_bounds_agree(model, 2000) > 30
+
+
+def test_declared_bounds_past_int64_take_the_exact_path():
+    """Three jobs of one operation of 2**62 - 1 on one machine: the declared machine load (3 of them)
+    leaves int64 and the compiled declared bound answers with the Python one, as for a clock value
+    past int64; durations of 2**62 (the core's limit) keep the Python bound alone. The same values."""
+    for k, in_c in ((2**62 - 1, True), (2**62, False)):
+        model = jobshop.jobshop_model([[(0, k)]] * 3)
+        fast, pure = Semantics(model), Semantics(model, compiled=False)
+        bound, reference = declared_bound(fast), declared_bound(pure)
+        assert isinstance(bound, _core.DeclaredBound) == in_c
+        locs, vals, chans = fast.initial()
+        for state in (fast.initial(), (locs, (2**63,) * len(vals), chans)):
+            assert bound(state) == reference(state)
+        assert bound(fast.initial()) == 3 * k > 2**63
+        _same(model)
 
 
 def test_a_job_shop_with_constants_past_int64_takes_the_exact_path():
