@@ -711,6 +711,28 @@ cdef class ClockStore:
 
 
 
+cdef object channels_after(tuple chans, tuple ops, tuple partner_ops, tuple capacity):
+    """:func:`swa.semantics.channel_ops` for the operations ``ops`` of a move, then ``partner_ops`` of
+    its partner (None: no partner): the channels after them, or None when one cannot happen (a push
+    onto a full channel, a pop of another symbol than the head)."""
+    cdef list out = list(chans)
+    cdef tuple q
+    cdef Py_ssize_t ch
+    for edge_ops in ((ops,) if partner_ops is None else (ops, partner_ops)):
+        for op in <tuple>edge_ops:
+            ch = (<tuple>op)[0]
+            q = <tuple>out[ch]
+            if (<tuple>op)[1]:
+                if PyTuple_GET_SIZE(q) >= capacity[ch]:  # a Python int: any capacity, compared exactly
+                    return None
+                out[ch] = q + ((<tuple>op)[2],)
+            else:
+                if PyTuple_GET_SIZE(q) == 0 or q[0] != (<tuple>op)[2]:
+                    return None
+                out[ch] = q[1:]
+    return tuple(out)
+
+
 cdef class Move:
     """One compiled edge of :class:`swa.semantics.CEdge`: guard ``(clock, low, high)`` and resets
     in int64 arrays (``high`` of no upper bound: the largest int64, above every value)."""
@@ -818,7 +840,6 @@ cdef class Successors:
     cdef long long *stop_start  # per cell: the clocks it stops, stop_x
     cdef long long *stop_x
     cdef tuple capacity
-    cdef object channel_ops
     cdef list local_moves       # per process, per location: [(Move, action), ...]
     cdef list send_moves        # per process, per location: [(Move, label), ...]
     cdef dict receivers         # per label: [(process, per location: [Move, ...]), ...] by process
@@ -849,8 +870,6 @@ cdef class Successors:
                 self.receivers.setdefault(label, []).append((p, per_loc))
         self.pair_actions, self.running_cache = {}, {}
         self.capacity = tuple(sem.capacity)
-        from swa.semantics import channel_ops
-        self.channel_ops = channel_ops
         self.block = <long long *>malloc((4 * self.n_clocks + n + 4 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
                                           + n_stop + 1) * sizeof(long long))
         if self.block == NULL:
@@ -928,7 +947,7 @@ cdef class Successors:
         cdef Move m
         locs, vals, chans = state
         if a.ops or (b is not None and b.ops):
-            chans = self.channel_ops(chans, [a.ops] if b is None else [a.ops, b.ops], self.capacity)
+            chans = channels_after(chans, a.ops, None if b is None else b.ops, self.capacity)
             if chans is None:
                 return None
         for i in range(self.n_clocks):
