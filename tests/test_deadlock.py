@@ -8,6 +8,7 @@ import pytest
 
 from swa.bounds import INF
 from swa.check import check
+from swa.semantics import Semantics
 from traffic.compile import compile_scenario
 from traffic.deadlock import GRIDLOCK, Gridlock
 from traffic.geometry import analyse
@@ -24,7 +25,7 @@ def test_cached_verdicts_are_fresh_verdicts(name, max_states, kind):
     network = subdivide(scenario)
     geometry = analyse(scenario, network)
     model = compile_scenario(scenario, network, geometry)
-    cached, fresh = Gridlock(geometry, model), Gridlock(geometry, model)
+    cached, fresh = Gridlock(geometry, Semantics(model)), Gridlock(geometry, Semantics(model))
     answers: dict[tuple, set[float]] = {}
 
     def bound(state):
@@ -49,5 +50,5 @@ def test_a_gridlock_at_the_start_is_dropped_at_once():
     network = subdivide(scenario)
     geometry = analyse(scenario, network)
     model = compile_scenario(scenario, network, geometry)
-    result = check(model, optimal=True, algorithm="astar", bound=Gridlock(geometry, model))
+    result = check(model, optimal=True, algorithm="astar", bound=Gridlock(geometry, Semantics(model)))
     assert result.status == "unreachable" and result.stats.states_explored == 0

@@ -65,7 +65,6 @@ state. The cache holds at most :data:`CACHE_SIZE` verdicts and is emptied when f
 from __future__ import annotations
 
 from swa.bounds import INF
-from swa.model import Model
 from swa.semantics import Semantics, State
 from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
 from traffic.geometry import Geometry
@@ -91,11 +90,11 @@ their keys about 1 KB each on the 24-car grid, so at most some 33 MB."""
 class Gridlock:
     """The gridlock test as a bound: ``INF`` for a state with a gridlock (module docstring), else 0.
 
-    Built from the geometry and the compiled model; states are those of :class:`swa.semantics.Semantics`
-    (location, valuation and channel indices in the model's order)."""
+    Built from the geometry and the semantics of the compiled model (:class:`swa.semantics.Semantics`);
+    states are its states (location, valuation and channel indices in the model's order)."""
 
-    def __init__(self, g: Geometry, model: Model) -> None:
-        sem = Semantics(model)
+    def __init__(self, g: Geometry, sem: Semantics) -> None:
+        model = sem.model
         speed = g.scenario.params.nominal_speed
         procs = {p.name: i for i, p in enumerate(model.processes)}
         loc = {p.name: {location.name: k for k, location in enumerate(p.locations)} for p in model.processes}

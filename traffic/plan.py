@@ -16,7 +16,6 @@ import swa
 from swa.check import Stats
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.errors import Diagnostic
-from swa.model import Model
 from swa.semantics import Semantics
 from traffic.compile import car_process, compile_scenario, driven_piece
 from traffic.deadlock import Gridlock
@@ -87,10 +86,11 @@ def find_plan(
     network = subdivide(scenario)
     geometry = analyse(scenario, network, tight)
     model = compile_scenario(scenario, network, geometry)
-    _check_engine_range(scenario, model)
+    sem = Semantics(model)
+    _check_engine_range(scenario, sem)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
                        progress=progress, clock=time.thread_time if cpu_time else time.perf_counter,
-                       bound=Gridlock(geometry, model))
+                       bound=Gridlock(geometry, sem))
     cars = plan_cars(network, result.trace) if result.time is not None else ()
     if cars:
         params = scenario.params
@@ -99,8 +99,7 @@ def find_plan(
     return Plan(result.status, result.time, result.optimal, cars, result.stats)
 
 
-def _check_engine_range(scenario: Scenario, model: Model) -> None:
-    sem = Semantics(model)
+def _check_engine_range(scenario: Scenario, sem: Semantics) -> None:
     largest = max(sem.max_const, default=0)
     if largest > ENGINE_LIMIT:
         key, value = _size_culprit(scenario, fine=sem.scale ** 2 > largest)
