@@ -78,7 +78,10 @@ def test_regression_plans(path):
 
 @pytest.mark.parametrize("path", SOLVES, ids=lambda p: p.stem)
 def test_regression_solves(path):
-    steps, time = re.search(r"^# expect: solved (\d+) plan (\S+)$", path.read_text(), re.MULTILINE).groups()
+    expected = re.search(r"^# expect: (solved (\d+) plan (\S+)|infeasible)$", path.read_text(), re.MULTILINE)
     solution = solve(load_scenario(path), timeout=30)
+    if expected.group(1) == "infeasible":
+        assert (solution.status, solution.trajectory) == ("infeasible", None)
+        return
     assert (solution.status, solution.problems) == ("solved", ())
-    assert (solution.trajectory.steps, solution.plan.time) == (int(steps), Fraction(time))
+    assert (solution.trajectory.steps, solution.plan.time) == (int(expected.group(2)), Fraction(expected.group(3)))

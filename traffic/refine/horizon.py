@@ -93,7 +93,7 @@ def refine(scenario: Scenario, plan: Plan, *, margin: Fraction = Fraction(0),
         if tolerance == levels[0] and params.episode_steps >= bound:
             loosest, enc = solver_for(None, params.episode_steps)
             attempts.append(check_horizon(loosest, enc, bound, deadline))  # first: z3 learns from it for the next
-            if attempts[-1].result == "unsat":
+            if attempts[-1].result == "unsat" and params.episode_steps > bound:  # equal: that was the limit
                 attempts.append(check_horizon(loosest, enc, params.episode_steps, deadline))
             if attempts[-1].result != "sat":
                 status = "timeout" if attempts[-1].result == "unknown" else "infeasible"
