@@ -1,6 +1,7 @@
 """What the runtime shield (learn.mdp.shield) costs: decision latency, and success / collisions / stalls.
 
     python bench/shield_bench.py [--policy POLICY.npz ...] [--episodes 200] [--latency-episodes 20]
+        [--distribution NAME]
 
 Policies: full throttle (scripted) and each exported ``--policy`` (``learn export``'s .npz, run by
 ``learn.algo.export.NumpyPolicy``). Latency: one decision of :class:`learn.mdp.shield.ShieldedPolicy`
@@ -31,14 +32,18 @@ import numpy as np  # noqa: E402
 from learn.algo.evaluate import TEST_SEED, run_episodes, summarize  # noqa: E402
 from learn.algo.export import NumpyPolicy  # noqa: E402
 from learn.mdp.env import LayeredTrafficEnv  # noqa: E402
+from learn.mdp.layout import resolve_layout  # noqa: E402
 from learn.mdp.rollout import rollout  # noqa: E402
 from learn.mdp.shield import ShieldedPolicy  # noqa: E402
 from learn.mdp.wrappers import wrapped  # noqa: E402
 
 
 class FullThrottle:
+    def __init__(self, n_cars: int) -> None:
+        self.n_cars = n_cars
+
     def act(self, obs: np.ndarray) -> np.ndarray:
-        return np.ones(np.shape(obs)[:-1] + (9,), np.float32)
+        return np.ones(np.shape(obs)[:-1] + (self.n_cars,), np.float32)
 
 
 def features(policy) -> bool:
@@ -46,8 +51,8 @@ def features(policy) -> bool:
     return bool(getattr(policy, "features", False))
 
 
-def latency(policy, episodes: int) -> dict:
-    env = wrapped(LayeredTrafficEnv(), features=features(policy))
+def latency(policy, episodes: int, scenario: str | None) -> dict:
+    env = wrapped(LayeredTrafficEnv(scenario), features=features(policy))
     controller = ShieldedPolicy(policy, env.unwrapped.layout)
     times, overridden, bare = [], [], []
 
@@ -76,13 +81,13 @@ def latency(policy, episodes: int) -> dict:
             "policy_alone": stats(np.array(bare) * 1e3)}
 
 
-def outcomes(policy, episodes: int) -> dict:
+def outcomes(policy, episodes: int, scenario: str | None) -> dict:
     """Bare, behind the shield without liveness (recoverable only), behind the shield."""
     out = {}
     for name, shield, liveness in (("bare", False, True), ("shield_no_liveness", True, False), ("shield", True, True)):
         began = time.perf_counter()
-        summary = summarize(run_episodes(policy.act, TEST_SEED, episodes, shield=shield, features=features(policy),
-                                         liveness=liveness))
+        summary = summarize(run_episodes(policy.act, TEST_SEED, episodes, scenario, shield=shield,
+                                         features=features(policy), liveness=liveness))
         out[name] = asdict(summary) | {"seconds": round(time.perf_counter() - began, 2)}
     return out
 
@@ -92,15 +97,17 @@ def main() -> None:
     parser.add_argument("--policy", action="append", default=[], help="an exported policy .npz (repeatable)")
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--latency-episodes", type=int, default=20)
+    parser.add_argument("--distribution", help="a distribution of learn.mdp.distributions (default: the paper's)")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {sorted(os.sched_getaffinity(0))[0]})
-    policies = {"full throttle": FullThrottle()} | {p: NumpyPolicy(p) for p in args.policy}
+    n_cars = resolve_layout(args.distribution).n_cars
+    policies = {"full throttle": FullThrottle(n_cars)} | {p: NumpyPolicy(p) for p in args.policy}
     report = {"machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used",
               "date": time.strftime("%Y-%m-%d"), "load_before": os.getloadavg(), "policies": {}}
     for name, policy in policies.items():
-        report["policies"][name] = {"latency": latency(policy, args.latency_episodes),
-                                    "outcomes": outcomes(policy, args.episodes)}
+        report["policies"][name] = {"latency": latency(policy, args.latency_episodes, args.distribution),
+                                    "outcomes": outcomes(policy, args.episodes, args.distribution)}
     report["load_after"] = os.getloadavg()
     print(json.dumps(report, indent=2))
 
