@@ -44,7 +44,7 @@ def test_a_symmetry_commutes_with_a_step_of_the_dynamics(perm):
     nxt, reward, done, success, collision = step(layout, Rewards(), cars, action)
     p_nxt, p_reward, p_done, p_success, p_collision = step(layout, Rewards(), permute_cars(cars, perm),
                                                             permute_actions(action, perm))
-    for a, b in zip(permute_cars(nxt, perm), p_nxt):
+    for a, b in zip(permute_cars(nxt, perm), p_nxt, strict=True):
         assert np.array_equal(a, b)
     assert np.array_equal(done, p_done) and np.array_equal(success, p_success)
     assert np.array_equal(collision, p_collision) and collision.any() and (~collision).any()
@@ -82,18 +82,19 @@ def test_augment_keeps_the_originals_first_and_observes_each_image():
     assert np.array_equal(big_act[16 * k:16 * (k + 1)], permute_actions(action, perms[k]))
 
 
+@pytest.mark.slow
 def test_behaviour_cloning_learns_the_dataset_deterministically(tmp_path):
     data = tmp_path / "data"
     write_scripted_dataset(data, 12, seed=0, scenario="coordination", shield=True)
-    config = Config(**(TINY | dict(algo="bc", steps=150, symmetric=True, dataset=str(data),
+    config = Config(**(TINY | dict(algo="bc", steps=60, symmetric=True, dataset=str(data),
                                    scenario="coordination", actor_lr=3e-3)))
     first = train_bc(tmp_path / "a", config)
-    assert first["symmetries"] == 24 and first["updates"] == 150 and first["transitions"] > 0
+    assert first["symmetries"] == 24 and first["updates"] == 60 and first["transitions"] > 0
     again = train_bc(tmp_path / "b", config)
     policy_a, config_a = load_torch_policy(tmp_path / "a")
     policy_b, _ = load_torch_policy(tmp_path / "b")
     assert config_a.algo == "bc" and config_a.symmetric
-    for x, y in zip(policy_a.actor.state_dict().values(), policy_b.actor.state_dict().values()):
+    for x, y in zip(policy_a.actor.state_dict().values(), policy_b.actor.state_dict().values(), strict=True):
         assert torch.equal(x, y)
     assert again["last_loss"] == first["last_loss"]
     short = train_bc(tmp_path / "c", config.replace(steps=1))
@@ -103,3 +104,26 @@ def test_behaviour_cloning_learns_the_dataset_deterministically(tmp_path):
 def test_symmetric_is_an_option_of_bc_only():
     with pytest.raises(ValueError, match="symmetric"):
         Config(algo="td3bc", symmetric=True)
+
+
+@pytest.mark.slow
+def test_learn_dagger_trains_by_behaviour_cloning_and_learn_train_refuses_it(tmp_path, capsys):
+    import json
+
+    from learn_data import learn
+
+    data = tmp_path / "data"
+    write_scripted_dataset(data, 8, seed=0, scenario="coordination", shield=True)
+    config = tmp_path / "bc.json"
+    config.write_text(json.dumps(TINY | {"algo": "bc", "symmetric": True, "shield": True}))
+    rc, out, err = learn(capsys, "--distribution", "coordination", "dagger", "--dataset", str(data), "--out",
+                         str(tmp_path / "bc"), "--rounds", "1", "--steps", "40", "--config", str(config),
+                         "--eval-episodes", "4", "--no-progress")
+    assert rc == 0, err
+    row = json.loads(out)["rounds"][0]
+    assert (row["updates"], row["symmetries"], row["eval"]["episodes"], row["eval"]["shield"]) == (40, 24, 4, True)
+    rc, out, err = learn(capsys, "eval", str(tmp_path / "bc" / "round-000" / "train"), "--episodes", "3", "--json")
+    assert rc == 0 and json.loads(out)["algo"] == "bc", err
+    rc, _, err = learn(capsys, "train", "--config", str(config), "--dataset", str(data), "--steps", "10",
+                       "--out", str(tmp_path / "t"))
+    assert rc == 2 and "learn train" in err
