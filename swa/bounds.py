@@ -233,15 +233,15 @@ def _declared_index(sem: Semantics) -> tuple | None:
         conds = [(pidx[c.process], frozenset(sem.location_index[pidx[c.process]][n] for n in c.locations))
                  for c in r.when]
         terms = tuple(
-            (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
+            (sem.units(t.const), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
         )
-        offset = int(r.offset * sem.scale)
+        offset = sem.units(r.offset)
         tables: dict[int, list] = {}
         for e in r.sum:
             p = pidx[e.process]
             row = tables.setdefault(p, [None] * len(sem.location_names[p]))
             row[sem.location_index[p][e.location]] = (
-                int(e.term.const * sem.scale), None if e.term.clock is None else sem.clock_index[e.term.clock])
+                sem.units(e.term.const), None if e.term.clock is None else sem.clock_index[e.term.clock])
         sums = tuple((p, tuple(row)) for p, row in tables.items())
         if not conds:
             always.append(((), terms, offset, sums))

@@ -20,7 +20,7 @@ from fractions import Fraction
 from math import inf, lcm
 from operator import itemgetter
 
-from swa.model import Atom, Model
+from swa.model import Model
 
 try:
     import swa._core as core_module
@@ -104,7 +104,7 @@ class Semantics:
         self.location_names = tuple(tuple(loc.name for loc in p.locations) for p in model.processes)
         self.location_index = [{n: i for i, n in enumerate(names)} for names in self.location_names]
         self.max_const = self._max_constants(cidx) if extrapolate else (INF,) * len(self.clocks)
-        sc = self.scale
+        units = self.units
 
         inv_users: dict[int, set[int]] = {}
         for pi, proc in enumerate(model.processes):
@@ -125,23 +125,23 @@ class Semantics:
             lidx = self.location_index[pi]
             self.stopped.append(tuple(tuple(cidx[c] for c in loc.stopped) for loc in proc.locations))
             self.invariant.append(
-                tuple(tuple((cidx[a.clock], int(a.const * sc)) for a in loc.invariant) for loc in proc.locations)
+                tuple(tuple((cidx[a.clock], units(a.const)) for a in loc.invariant) for loc in proc.locations)
             )
             self.urgent.append(tuple(loc.urgent for loc in proc.locations))
             local: list[list[CEdge]] = [[] for _ in proc.locations]
             synced: list[list[CEdge]] = [[] for _ in proc.locations]
             atoms: list[set[tuple[int, int]]] = [
-                {(cidx[a.clock], int(a.const * sc)) for a in loc.invariant} for loc in proc.locations
+                set(invariant) for invariant in self.invariant[pi]
             ]
             for ei, e in enumerate(proc.edges):
                 src = lidx[e.source]
-                resets = tuple((cidx[r.clock], self._cap(cidx[r.clock], int(r.value * sc))) for r in e.resets)
+                resets = tuple((cidx[r.clock], self._cap(cidx[r.clock], units(r.value))) for r in e.resets)
                 # a reset of a clock that another process's invariants read must re-check those
                 shared = any(inv_users.get(x, set()) - {pi} for x, _ in resets)
                 ce = CEdge(
                     index=ei,
                     target=lidx[e.target],
-                    guard=tuple(_interval(cidx[a.clock], a, sc) for a in e.guard),
+                    guard=tuple(_interval(cidx[a.clock], a.op, units(a.const)) for a in e.guard),
                     ops=tuple((chidx[o.channel], o.push, symidx[chidx[o.channel]][o.symbol]) for o in e.channel_ops),
                     resets=resets,
                     label=evidx[e.sync.label] if e.sync else -1,
@@ -149,7 +149,7 @@ class Semantics:
                     resets_shared=shared,
                 )
                 (synced if e.sync else local)[src].append(ce)
-                atoms[src].update((cidx[a.clock], int(a.const * sc)) for a in e.guard)
+                atoms[src].update((cidx[a.clock], units(a.const)) for a in e.guard)
             self.local_edges.append(tuple(tuple(es) for es in local))
             self.edges.append(tuple(sorted((e for es in local + synced for e in es), key=lambda e: e.index)))
             self.edge_source.append(tuple(lidx[e.source] for e in proc.edges))
@@ -165,11 +165,11 @@ class Semantics:
     def _max_constants(self, cidx: dict[str, int]) -> tuple[int, ...]:
         """Largest constant each clock is compared with (guards, invariants, declared bound)."""
         best = [0] * len(self.clocks)
-        sc = self.scale
+        units = self.units
 
         def see(clock: str, const: Fraction) -> None:
             i = cidx[clock]
-            best[i] = max(best[i], int(const * sc))
+            best[i] = max(best[i], units(const))
 
         for proc in self.model.processes:
             for loc in proc.locations:
@@ -328,6 +328,11 @@ class Semantics:
     def fraction(self, v: int) -> Fraction:
         return Fraction(v, self.scale)
 
+    def units(self, const: Fraction) -> int:
+        """A constant of the model in scaled units: ``const * scale``, an integer because ``scale`` is a
+        multiple of every denominator of the model (:func:`_scale_of`); exact, without a Fraction product."""
+        return const.numerator * (self.scale // const.denominator)
+
 
 def channel_ops(chans: tuple[tuple[int, ...], ...], ops: list[tuple[tuple[int, bool, int], ...]],
                 capacity: tuple[int, ...]) -> tuple[tuple[int, ...], ...] | None:
@@ -348,11 +353,11 @@ def channel_ops(chans: tuple[tuple[int, ...], ...], ops: list[tuple[tuple[int, b
     return tuple(out)
 
 
-def _interval(x: int, atom: Atom, sc: int) -> tuple[int, int, int]:
-    c = int(atom.const * sc)
-    if atom.op == "==":
+def _interval(x: int, op: str, c: int) -> tuple[int, int, int]:
+    """The atom ``x op c`` (``c`` in scaled units) as ``(x, low, high)``."""
+    if op == "==":
         return (x, c, c)
-    if atom.op == "<=":
+    if op == "<=":
         return (x, -1, c)
     return (x, c, INF)
 
