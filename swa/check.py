@@ -17,7 +17,7 @@ from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
 from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, bfs
 from swa.semantics import Semantics, State
-from swa.trace import Step, TraceError, initial_step, realize, replay
+from swa.trace import Step, TraceError, realize, replay
 
 try:
     import swa._search as compiled_loops
@@ -145,10 +145,8 @@ def check(
                                          clock_dominance, bound)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
-    trace: tuple[Step, ...] = ()
-    initial = initial_step(model)
+    initial, trace = realize(model, found.actions if found.time is not None else ())
     if found.time is not None:
-        trace = realize(model, found.actions)
         replay(model, trace)
         last = trace[-1] if trace else initial
         if last.time != sem.fraction(found.time):

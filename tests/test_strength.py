@@ -63,7 +63,7 @@ def test_the_anytime_dive_keeps_the_optimum(model):
             assert plain.status == "unreachable", search.__name__
         else:
             assert plain.status == "reached" and sem.fraction(found.time) == plain.time, search.__name__
-            trace = realize(model, found.actions)
+            _, trace = realize(model, found.actions)
             replay(model, trace)
             assert trace[-1].time == plain.time if trace else plain.time == 0
 
