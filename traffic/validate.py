@@ -139,8 +139,8 @@ class _Place:
     offset: Fraction
     length: Fraction
 
-    def to_node(self, node: str, position: Fraction) -> Fraction:
-        along = position - self.offset
+    def to_node(self, node: str, along: Fraction) -> Fraction:
+        """The distance to ``node`` (the entry or the exit) of a car ``along`` the section from its entry."""
         return self.length - along if node == self.exit else along
 
 
@@ -166,6 +166,8 @@ class _Driven:
             return self.positions[-1]
         i = bisect_right(self.times, t) - 1
         t0, t1, p0, p1 = self.times[i], self.times[i + 1], self.positions[i], self.positions[i + 1]
+        if p0 == p1 or t == t0:  # standing, or at the breakpoint: the interpolation's value, without it
+            return p0
         return p0 + (p1 - p0) * (t - t0) / (t1 - t0)
 
     def critical(self) -> set[Fraction]:
@@ -201,13 +203,21 @@ def _checked(scenario: Scenario, car_id: str, motion: Motion) -> Motion:
 @dataclass(frozen=True)
 class _Cell:
     """An instant (``lo == hi``) or the open interval (lo, hi) between two critical instants,
-    with each car's place (constant on it) and positions at (the limits at) its two ends."""
+    with each car's place (constant on it) and how far along it each car is at (the limits at) the
+    cell's two ends (None off the road)."""
 
     lo: Fraction
     hi: Fraction
     places: tuple[_Place | None, ...]
-    left: tuple[Fraction, ...]
-    right: tuple[Fraction, ...]
+    left: tuple[Fraction | None, ...]
+    right: tuple[Fraction | None, ...]
+
+
+def _cell(lo: Fraction, hi: Fraction, places: tuple[_Place | None, ...], left: tuple[Fraction, ...],
+          right: tuple[Fraction, ...]) -> _Cell:
+    """The cell with the path positions ``left`` and ``right`` at its ends made distances along the places."""
+    return _Cell(lo, hi, places, *(tuple(None if place is None else p - place.offset
+                                         for place, p in zip(places, ends, strict=True)) for ends in (left, right)))
 
 
 @dataclass
@@ -239,11 +249,11 @@ def check_motions(scenario: Scenario, motions: Mapping[str, Motion]) -> list[Vio
     cells = []
     for i, t in enumerate(instants):
         at = tuple(d.at(t) for d in driven)
-        cells.append(_Cell(t, t, tuple(d.place(p) for d, p in zip(driven, at, strict=True)), at, at))
+        cells.append(_cell(t, t, tuple(d.place(p) for d, p in zip(driven, at, strict=True)), at, at))
         if i + 1 < len(instants):
             hi = instants[i + 1]
             middle = tuple(d.place(d.at((t + hi) / 2)) for d in driven)
-            cells.append(_Cell(t, hi, middle, at, tuple(d.at(hi) for d in driven)))
+            cells.append(_cell(t, hi, middle, at, tuple(d.at(hi) for d in driven)))
     out = []
     for i, j in combinations(range(len(driven)), 2):
         cars = (driven[i].car.id, driven[j].car.id)
@@ -274,8 +284,8 @@ def _broken(cell: _Cell, i: int, j: int, e: Fraction) -> dict[tuple, tuple]:
     if a.section == b.section:
         if a.forward != b.forward:
             return {("opposite", a.section): (None, cell.lo, True, cell.lo, cell.hi)}
-        d_lo = (cell.left[i] - a.offset) - (cell.left[j] - b.offset)
-        d_hi = (cell.right[i] - a.offset) - (cell.right[j] - b.offset)
+        d_lo = cell.left[i] - cell.left[j]
+        d_hi = cell.right[i] - cell.right[j]
         key = ("same-section", a.section)
         if d_lo * d_hi < 0:  # they pass each other inside the interval
             low = (Fraction(0), cell.lo + (cell.hi - cell.lo) * d_lo / (d_lo - d_hi), True)
