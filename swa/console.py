@@ -21,9 +21,7 @@ from __future__ import annotations
 import os
 import stat
 import sys
-import tempfile
 import time
-import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TextIO
@@ -65,6 +63,8 @@ def run_main(prog: str, main: Callable[[], int], *, traceback_shown: bool = True
         print(f"{prog}: internal error (a bug, not an answer about the input{hint}): {type(exc).__name__}"
               f"{': ' + detail if detail else ''}", file=sys.stderr)
         if traceback_shown:
+            import traceback  # only for a bug: with tempfile below, 8 ms of every command's start
+
             print("".join(traceback.format_exception(exc)), end="", file=sys.stderr)
         return EXIT_INTERNAL
 
@@ -171,6 +171,8 @@ def write_atomic(target: str | Path, write: Callable[[Path], None], *, parents: 
     that go by it still can), fsync it, give it the mode of the file it replaces (a new file: 0666
     less the umask) and rename it to ``target``. On any error the temporary file is removed and
     ``target`` is untouched. ``parents``: create the missing folders of ``target`` first."""
+    import tempfile  # only when writing a file (it imports shutil, random and the compressors)
+
     target = Path(target)
     if parents:
         target.parent.mkdir(parents=True, exist_ok=True)
