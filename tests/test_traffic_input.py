@@ -60,6 +60,17 @@ def test_deep_nesting_is_refused_before_it_is_built(tmp_path, capsys, command):
     assert rc == 2 and f"net.yaml:1:{6 + MAX_DEPTH}: error: nested too deeply" in err
 
 
+@pytest.mark.parametrize("before", ["paths: *unknown\n", "a: &x [1]\nb: &x [2]\n", "a: 1\n---\n"])
+def test_malformed_yaml_is_reported_before_an_earlier_composition_error(tmp_path, capsys, before):
+    """An unknown alias, a second anchor of one name, a second document: reported only when the whole
+    stream is well-formed and not too deep (the scan of every event comes first)."""
+    lines = before.count("\n") + 1
+    rc, _, err = run(capsys, "plan", write(tmp_path, before + "cars: " + "[" * 30 + "]" * 30 + "\n"))
+    assert rc == 2 and f"net.yaml:{lines}:{6 + MAX_DEPTH}: error: nested too deeply" in err
+    rc, _, err = run(capsys, "plan", write(tmp_path, before + "cars: [1, 2\n"))
+    assert rc == 2 and f"net.yaml:{lines + 1}:1: error: malformed YAML: expected ',' or ']'" in err
+
+
 def test_nesting_up_to_the_limit_gets_ordinary_diagnostics(tmp_path, capsys):
     depth = MAX_DEPTH - 1  # the top-level mapping is the first level
     rc, _, err = run(capsys, "compile", write(tmp_path, "cars: " + "[" * depth + "]" * depth + "\n"))

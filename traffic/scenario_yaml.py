@@ -162,21 +162,57 @@ def _line_col(text: str | bytes, position: int) -> tuple[int, int]:
     return text.count(newline, 0, position) + 1, position - line_start + 1
 
 
+def _too_deep(source: str, event: yaml.Event) -> ScenarioError:
+    mark = event.start_mark
+    return ScenarioError([Diagnostic(source, mark.line + 1, mark.column + 1,
+                                     f"nested too deeply (expected at most {MAX_DEPTH} levels)")])
+
+
+class _Composer(yaml.Loader):
+    """PyYAML's composer, refusing a collection nested deeper than :data:`MAX_DEPTH` before composing
+    it (PyYAML's composer recurses once per level)."""
+
+    def __init__(self, text: str, source: str) -> None:
+        super().__init__(text)
+        self.source, self.depth = source, 0
+
+    def compose_node(self, parent: yaml.Node | None, index: object) -> yaml.Node:
+        if not self.check_event(yaml.SequenceStartEvent, yaml.MappingStartEvent):
+            return super().compose_node(parent, index)
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise _too_deep(self.source, self.peek_event())
+        node = super().compose_node(parent, index)
+        self.depth -= 1
+        return node
+
+
+def _scan(text: str, source: str) -> None:
+    """Every event of ``text``: its first malformed or too deeply nested part raises."""
+    depth = 0
+    for event in yaml.parse(text):
+        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise _too_deep(source, event)
+        elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+
+
 def _compose(text: str, source: str) -> yaml.Node | None:
-    """The YAML node tree; nesting deeper than :data:`MAX_DEPTH` is refused before it is built
-    (PyYAML's composer recurses once per level)."""
+    """The YAML node tree, in one pass; nesting deeper than :data:`MAX_DEPTH` is refused before it is
+    built. The stream's first malformed or too deeply nested part is reported before any error of
+    composition (an unknown alias, a second document) that comes earlier: those are reported only
+    once :func:`_scan` has read the whole stream."""
     try:
-        depth = 0
-        for event in yaml.parse(text):
-            if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
-                depth += 1
-                if depth > MAX_DEPTH:
-                    mark = event.start_mark
-                    raise ScenarioError([Diagnostic(source, mark.line + 1, mark.column + 1,
-                                                    f"nested too deeply (expected at most {MAX_DEPTH} levels)")])
-            elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
-                depth -= 1
-        return yaml.compose(text)
+        composer = _Composer(text, source)
+        try:
+            return composer.get_single_node()
+        except yaml.composer.ComposerError:
+            _scan(text, source)
+            raise
+        finally:
+            composer.dispose()
     except yaml.reader.ReaderError as exc:  # a character YAML does not allow (NUL, other controls)
         line, col = _line_col(text, exc.position)
         raise ScenarioError([Diagnostic(source, line, col, f"character {exc.character:#04x} is not allowed"
