@@ -481,12 +481,14 @@ def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
     return best
 
 
-def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
-    """The largest of the automatic bounds (clocks, resources) and the declared bound; with the
-    compiled core (``sem.core``), ``swa._core.Bound`` (the same values)."""
+def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True,
+                   extra: Bound | None = None) -> Bound:
+    """The largest of the automatic bounds (clocks, resources), the declared bound and ``extra`` (one
+    more admissible bound, a caller's: :func:`swa.check.check`'s ``bound``); with the compiled core
+    (``sem.core``), ``swa._core.Bound`` (the same values, ``extra`` called from it)."""
     tables = _automatic_tables(sem, goal) if use_automatic else []
-    automatic = (_table_bound(tables), resource_bound(sem, goal)) if use_automatic else ()
-    parts = [b for b in (*automatic, declared_bound(sem)) if b]
+    others = [b for b in (extra, resource_bound(sem, goal) if use_automatic else None, declared_bound(sem)) if b]
+    parts = [_table_bound(tables), *others] if use_automatic else others
     if not parts:
         return lambda state: 0
     if len(parts) == 1:
@@ -497,12 +499,14 @@ def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automa
         for part in parts:
             v = part(state)
             if v > best:
+                if v == INF:  # the largest already
+                    return v
                 best = v
         return best
 
     if sem.core and use_automatic:
         try:
-            return sem.core.Bound(tables, parts[1:], bound)
+            return sem.core.Bound(tables, others, bound)
         except OverflowError:  # a constant of the tables past int64: the Python bound
             pass
     return bound

@@ -9,14 +9,14 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 import swa.search as python_loops
-from swa.bounds import INF, Bound, combined_bound
+from swa.bounds import Bound, combined_bound
 from swa.console import EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from swa.dominance import TimeStore, store_for
 from swa.memory import deep_size
 from swa.model import GoalAtom, Model
 from swa.reduction import Reduced
 from swa.search import DIVE_AFTER, Counters, Found, Limits, Store, bfs
-from swa.semantics import Semantics, State
+from swa.semantics import Semantics
 from swa.trace import Step, TraceError, realize, replay
 
 try:
@@ -63,16 +63,6 @@ class Result:
     @property
     def exit_code(self) -> int:
         return {"reached": EXIT_OK, "unreachable": EXIT_NEGATIVE, "limit": EXIT_LIMIT}[self.status]
-
-
-def _larger(first: Bound, second: Bound) -> Bound:
-    """The larger of two bounds; ``second`` is not computed where ``first`` is ``INF``."""
-
-    def bound(state: State) -> float:
-        v = first(state)
-        return v if v == INF else max(v, second(state))
-
-    return bound
 
 
 class NoGoalError(ValueError):
@@ -180,8 +170,7 @@ def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal:
     counters = Counters()
     if algorithm == "bfs":
         return counters, TimeStore(), bfs(explore, cgoal, limits, counters)
-    bound = combined_bound(sem, cgoal, use_automatic_bound)
-    bound = bound if extra is None else _larger(extra, bound)
+    bound = combined_bound(sem, cgoal, use_automatic_bound, extra)
     store = store_for(sem, cgoal, clock_dominance)
     compiled = sem.core is not None and compiled_loops is not None and compiled_loops.runs(store)
     loops = compiled_loops if compiled else python_loops  # swa._search: the same search over compiled stores
