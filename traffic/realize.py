@@ -16,7 +16,9 @@ did not leave room) is an internal error, never a plan. Positions are path posit
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from fractions import Fraction
+from operator import itemgetter
 
 from traffic.geometry import Geometry
 
@@ -28,12 +30,14 @@ class RealizeError(Exception):
 
 
 def _value(f: Motion, t: Fraction) -> Fraction:
+    """``f`` at ``t``: linear between its breakpoints, constant before the first and after the last."""
     if t <= f[0][0]:
         return f[0][1]
-    for (t0, p0), (t1, p1) in zip(f, f[1:], strict=False):
-        if t <= t1:
-            return p0 + (p1 - p0) * (t - t0) / (t1 - t0)
-    return f[-1][1]
+    k = bisect_left(f, t, 1, key=itemgetter(0))  # the first breakpoint at or after t
+    if k == len(f):
+        return f[-1][1]
+    (t0, p0), (t1, p1) = f[k - 1], f[k]
+    return p0 if p0 == p1 else p0 + (p1 - p0) * (t - t0) / (t1 - t0)
 
 
 def _simplify(points: list[tuple[Fraction, Fraction]]) -> Motion:
