@@ -52,3 +52,48 @@ def test_a_gridlock_at_the_start_is_dropped_at_once():
     model = compile_scenario(scenario, network, geometry)
     result = check(model, optimal=True, algorithm="astar", bound=Gridlock(geometry, Semantics(model)))
     assert result.status == "unreachable" and result.stats.states_explored == 0
+
+
+def _compiled_model(name: str, tight: bool = False):
+    scenario = load(f"models/traffic/{name}.yaml")
+    network = subdivide(scenario)
+    geometry = analyse(scenario, network, tight)
+    return geometry, compile_scenario(scenario, network, geometry)
+
+
+@pytest.mark.parametrize("name, tight, max_states, kinds", [
+    ("queue", False, None, {"race", "free"}), ("column", True, 300, {"race", "free"}),
+    ("column", False, 300, {"race", "free"}), ("merge", False, None, {"race", "free"}),
+    ("grid", False, 1500, {"gridlock", "free"}), ("no_passing", False, None, {"gridlock"}),
+])
+def test_the_compiled_test_gives_the_python_verdicts(name, tight, max_states, kinds):
+    """traffic._deadlock against Gridlock._verdict, the reference, on every state a search bounds:
+    the same gridlocks and the same races, in the same order."""
+    geometry, model = _compiled_model(name, tight)
+    gridlock = Gridlock(geometry, Semantics(model))
+    assert gridlock.verdict != gridlock._verdict  # the compiled test is built and holds the tables
+    seen: dict[tuple, object] = {}
+
+    def bound(state):
+        compiled, reference = gridlock.verdict(state[0], state[2]), gridlock._verdict(state[0], state[2])
+        assert compiled == reference and (compiled is GRIDLOCK) == (reference is GRIDLOCK)
+        seen[state[0], state[2]] = reference
+        return gridlock(state)
+
+    check(model, optimal=True, algorithm="dfs", max_states=max_states, bound=bound)
+    for key in reversed(seen):  # another order: nothing of one verdict stays for the next
+        assert gridlock.verdict(*key) == seen[key]
+    assert {"gridlock" if v is GRIDLOCK else "race" if v else "free" for v in seen.values()} == kinds
+
+
+def test_the_python_test_runs_where_the_compiled_one_cannot_hold_the_tables():
+    """A table's integer at 2**62 (or more than 64 cars): the Python verdicts, the same answers."""
+    geometry, model = _compiled_model("queue")
+    big = Gridlock(geometry, Semantics(model))
+    car = next(iter(big.at))
+    big.at = {**big.at, car: (2**62,) * len(big.at[car])}
+    with pytest.raises(OverflowError):
+        type(Gridlock(geometry, Semantics(model)).verdict.__self__)(big)
+    reference = Gridlock(geometry, Semantics(model), compiled=False)
+    assert reference.verdict == reference._verdict
+    assert check(model, optimal=True, bound=reference).time == check(model, optimal=True).time

@@ -69,6 +69,11 @@ from swa.semantics import Semantics, State
 from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
 from traffic.geometry import Geometry
 
+try:
+    from traffic._deadlock import Verdicts
+except ImportError:  # a checkout that pip has not built: the Python test runs
+    Verdicts = None
+
 Race = tuple[int, int, int, int]
 """``(x, arrive, y, free)``: a car that reaches its passage when its clock ``x`` reaches ``arrive``
 loses the race, and the state has no goal, if ``free - vals[y] > arrive - vals[x]``: the clock ``y``
@@ -91,9 +96,12 @@ class Gridlock:
     """The gridlock test as a bound: ``INF`` for a state with a gridlock (module docstring), else 0.
 
     Built from the geometry and the semantics of the compiled model (:class:`swa.semantics.Semantics`);
-    states are its states (location, valuation and channel indices in the model's order)."""
+    states are its states (location, valuation and channel indices in the model's order). The verdicts
+    come from the compiled test (:mod:`traffic._deadlock`, the same verdicts) where it is built and
+    holds the tables (at most 64 cars, integers below 2**62); ``compiled=False``: the Python test
+    (:meth:`_verdict`) alone, the reference."""
 
-    def __init__(self, g: Geometry, sem: Semantics) -> None:
+    def __init__(self, g: Geometry, sem: Semantics, compiled: bool = True) -> None:
         model = sem.model
         speed = g.scenario.params.nominal_speed
         procs = {p.name: i for i, p in enumerate(model.processes)}
@@ -184,13 +192,20 @@ class Gridlock:
         ``in_`` channel, its ``out_`` channel, the cars counted from time 0, its members (car, after which
         passage it is counted (-1: from time 0), its leaving passage))."""
         self.points = [point for point in self.points if (point[0], "held") in self.users]
+        self.verdict = self._verdict
+        """(locations, channels) -> their verdict: the compiled test's, or :meth:`_verdict`."""
+        if compiled and Verdicts is not None:
+            try:
+                self.verdict = Verdicts(self).verdict
+            except OverflowError:  # more than 64 cars, or a table's integer past 2**62
+                pass
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
         key = (locs, chans)
         verdict = self.verdicts.get(key)
         if verdict is None:
-            verdict = self._verdict(locs, chans)
+            verdict = self.verdict(locs, chans)
             if len(self.verdicts) >= CACHE_SIZE:
                 self.verdicts.clear()
             self.verdicts[key] = verdict
