@@ -246,14 +246,15 @@ def check_motions(scenario: Scenario, motions: Mapping[str, Motion]) -> list[Vio
     if not driven:
         return []
     instants = sorted(set().union(*(d.critical() for d in driven)))
+    positions = [tuple(d.at(t) for d in driven) for t in instants]
     cells = []
     for i, t in enumerate(instants):
-        at = tuple(d.at(t) for d in driven)
+        at = positions[i]
         cells.append(_cell(t, t, tuple(d.place(p) for d, p in zip(driven, at, strict=True)), at, at))
         if i + 1 < len(instants):
             hi = instants[i + 1]
             middle = tuple(d.place(d.at((t + hi) / 2)) for d in driven)
-            cells.append(_cell(t, hi, middle, at, tuple(d.at(hi) for d in driven)))
+            cells.append(_cell(t, hi, middle, at, positions[i + 1]))
     out = []
     for i, j in combinations(range(len(driven)), 2):
         cars = (driven[i].car.id, driven[j].car.id)
