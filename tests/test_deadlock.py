@@ -5,12 +5,13 @@ each state's own clocks (docs/traffic.md, "Gridlock")."""
 from __future__ import annotations
 
 import pytest
+from traffic._deadlock import Verdicts
 
 from swa.bounds import INF
 from swa.check import check
 from swa.semantics import Semantics
 from traffic.compile import compile_scenario
-from traffic.deadlock import GRIDLOCK, Gridlock
+from traffic.deadlock import CACHE_SIZE, GRIDLOCK, Gridlock
 from traffic.geometry import analyse
 from traffic.network import subdivide
 from traffic.scenario_yaml import load
@@ -71,14 +72,16 @@ def test_the_compiled_test_gives_the_python_verdicts(name, tight, max_states, ki
     the same gridlocks and the same races, in the same order."""
     geometry, model = _compiled_model(name, tight)
     gridlock = Gridlock(geometry, Semantics(model))
-    assert gridlock.verdict != gridlock._verdict  # the compiled test is built and holds the tables
+    assert gridlock.bound is not gridlock  # the compiled test is built and holds the tables
     seen: dict[tuple, object] = {}
 
     def bound(state):
         compiled, reference = gridlock.verdict(state[0], state[2]), gridlock._verdict(state[0], state[2])
         assert compiled == reference and (compiled is GRIDLOCK) == (reference is GRIDLOCK)
         seen[state[0], state[2]] = reference
-        return gridlock(state)
+        value = gridlock.bound(state)
+        assert value == gridlock(state)
+        return value
 
     check(model, optimal=True, algorithm="dfs", max_states=max_states, bound=bound)
     for key in reversed(seen):  # another order: nothing of one verdict stays for the next
@@ -93,7 +96,7 @@ def test_the_python_test_runs_where_the_compiled_one_cannot_hold_the_tables():
     car = next(iter(big.at))
     big.at = {**big.at, car: (2**62,) * len(big.at[car])}
     with pytest.raises(OverflowError):
-        type(Gridlock(geometry, Semantics(model)).verdict.__self__)(big)
+        Verdicts(big, CACHE_SIZE)
     reference = Gridlock(geometry, Semantics(model), compiled=False)
-    assert reference.verdict == reference._verdict
+    assert reference.verdict == reference._verdict and reference.bound is reference
     assert check(model, optimal=True, bound=reference).time == check(model, optimal=True).time

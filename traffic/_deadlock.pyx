@@ -58,10 +58,14 @@ cdef inline tuple item(tuple t, Py_ssize_t i):
 
 
 cdef class Verdicts:
-    """:meth:`traffic.deadlock.Gridlock._verdict` of ``g`` on arrays; OverflowError (the Python test
-    runs) for more than 64 cars or a table's integer not below 2**62."""
+    """:meth:`traffic.deadlock.Gridlock._verdict` of ``g`` on arrays (:meth:`verdict`), and
+    :meth:`traffic.deadlock.Gridlock.__call__` with it on ``g``'s cache of at most ``cache_size`` verdicts
+    (calling the object); OverflowError (the Python test runs) for more than 64 cars or a table's integer
+    not below 2**62."""
 
     cdef object g
+    cdef dict cache
+    cdef Py_ssize_t cache_size
     cdef Py_ssize_t n_cars, n_ctrl, n_counts
     cdef long long *block
     cdef Cars *cars_block
@@ -120,8 +124,8 @@ cdef class Verdicts:
     cdef Cars *blocking_cars       # per controller: its blockers
     cdef Cars *car_blockers        # per car: the blockers of its options
 
-    def __cinit__(self, g):
-        self.g = g
+    def __cinit__(self, g, Py_ssize_t cache_size):
+        self.g, self.cache, self.cache_size = g, g.verdicts, cache_size
         cars = [p for p, _ in g.bound_for]
         if len(cars) > MAX_CARS:
             raise OverflowError("more than 64 cars")
@@ -229,6 +233,24 @@ cdef class Verdicts:
     def __dealloc__(self):
         free(self.block)
         free(self.cars_block)
+
+    def __call__(self, tuple state):
+        """``INF`` for a state with a gridlock or a lost race, else 0 (:meth:`traffic.deadlock.Gridlock.__call__`:
+        the same cache, the races compared on Python integers)."""
+        cdef tuple locs = item(state, 0), chans = item(state, 2), vals = item(state, 1)
+        key = (locs, chans)
+        found = self.cache.get(key)
+        if found is None:
+            found = self.verdict(locs, chans)
+            if len(self.cache) >= self.cache_size:
+                self.cache.clear()
+            self.cache[key] = found
+        if found is INF:
+            return INF
+        for x, arrive, y, free in <tuple>found:
+            if free - vals[y] > arrive - vals[x]:
+                return INF
+        return 0
 
     def verdict(self, tuple locs, tuple chans):
         """:meth:`traffic.deadlock.Gridlock._verdict` of ``(locs, chans)``: ``INF`` (a gridlock) or the races."""

@@ -64,6 +64,8 @@ state. The cache holds at most :data:`CACHE_SIZE` verdicts and is emptied when f
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from swa.bounds import INF
 from swa.semantics import Semantics, State
 from traffic.compile import car_process, counted_from_start, gone_name, inside_name, point_process, queue_name
@@ -194,9 +196,13 @@ class Gridlock:
         self.points = [point for point in self.points if (point[0], "held") in self.users]
         self.verdict = self._verdict
         """(locations, channels) -> their verdict: the compiled test's, or :meth:`_verdict`."""
+        self.bound: Callable[[State], float] = self
+        """The test as a bound for ``swa.check(..., bound=)``: the compiled object (the same values, on the same
+        cache), or this one."""
         if compiled and Verdicts is not None:
             try:
-                self.verdict = Verdicts(self).verdict
+                self.bound = Verdicts(self, CACHE_SIZE)
+                self.verdict = self.bound.verdict
             except OverflowError:  # more than 64 cars, or a table's integer past 2**62
                 pass
 
