@@ -18,6 +18,7 @@ exit and write files the same way:
 
 from __future__ import annotations
 
+import gc
 import os
 import stat
 import sys
@@ -47,7 +48,14 @@ LIVE_INTERVAL = 0.2
 def run_main(prog: str, main: Callable[[], int], *, traceback_shown: bool = True) -> int:
     """``main()`` with the exit codes of docs/design.md for what escapes it: 70 for an exception
     (a bug: one line naming it, then the traceback, or a hint to rerun with ``--debug`` when
-    ``traceback_shown`` is false), 130 for Ctrl-C, 141 quietly for a closed output pipe."""
+    ``traceback_shown`` is false), 130 for Ctrl-C, 141 quietly for a closed output pipe.
+
+    What the first command of a process has imported lives as long as the process, so it is moved out
+    of the cyclic garbage collector's generations first (``gc.freeze``, once: a process that runs
+    several commands, a test session, keeps collecting what they leave): the collections during the
+    command then walk only what it creates (``traffic plan models/traffic/paper.yaml``: 0.015 CPU s)."""
+    if not gc.get_freeze_count():
+        gc.freeze()
     try:
         return main()
     except KeyboardInterrupt:
