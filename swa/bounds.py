@@ -233,15 +233,15 @@ def _declared_index(sem: Semantics) -> tuple | None:
         conds = [(pidx[c.process], frozenset(sem.location_index[pidx[c.process]][n] for n in c.locations))
                  for c in r.when]
         terms = tuple(
-            (int(t.const * sem.scale), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
+            (sem.units(t.const), None if t.clock is None else sem.clock_index[t.clock]) for t in r.terms
         )
-        offset = int(r.offset * sem.scale)
+        offset = sem.units(r.offset)
         tables: dict[int, list] = {}
         for e in r.sum:
             p = pidx[e.process]
             row = tables.setdefault(p, [None] * len(sem.location_names[p]))
             row[sem.location_index[p][e.location]] = (
-                int(e.term.const * sem.scale), None if e.term.clock is None else sem.clock_index[e.term.clock])
+                sem.units(e.term.const), None if e.term.clock is None else sem.clock_index[e.term.clock])
         sums = tuple((p, tuple(row)) for p, row in tables.items())
         if not conds:
             always.append(((), terms, offset, sums))
@@ -481,12 +481,14 @@ def _resource_value(plan: tuple, vals: tuple[int, ...]) -> int:
     return best
 
 
-def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True) -> Bound:
-    """The largest of the automatic bounds (clocks, resources) and the declared bound; with the
-    compiled core (``sem.core``), ``swa._core.Bound`` (the same values)."""
+def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automatic: bool = True,
+                   extra: Bound | None = None) -> Bound:
+    """The largest of the automatic bounds (clocks, resources), the declared bound and ``extra`` (one
+    more admissible bound, a caller's: :func:`swa.check.check`'s ``bound``); with the compiled core
+    (``sem.core``), ``swa._core.Bound`` (the same values, ``extra`` called from it)."""
     tables = _automatic_tables(sem, goal) if use_automatic else []
-    automatic = (_table_bound(tables), resource_bound(sem, goal)) if use_automatic else ()
-    parts = [b for b in (*automatic, declared_bound(sem)) if b]
+    others = [b for b in (extra, resource_bound(sem, goal) if use_automatic else None, declared_bound(sem)) if b]
+    parts = [_table_bound(tables), *others] if use_automatic else others
     if not parts:
         return lambda state: 0
     if len(parts) == 1:
@@ -497,12 +499,14 @@ def combined_bound(sem: Semantics, goal: tuple[tuple[int, int], ...], use_automa
         for part in parts:
             v = part(state)
             if v > best:
+                if v == INF:  # the largest already
+                    return v
                 best = v
         return best
 
     if sem.core and use_automatic:
         try:
-            return sem.core.Bound(tables, parts[1:], bound)
+            return sem.core.Bound(tables, others, bound)
         except OverflowError:  # a constant of the tables past int64: the Python bound
             pass
     return bound

@@ -18,12 +18,11 @@ exit and write files the same way:
 
 from __future__ import annotations
 
+import gc
 import os
 import stat
 import sys
-import tempfile
 import time
-import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TextIO
@@ -49,7 +48,14 @@ LIVE_INTERVAL = 0.2
 def run_main(prog: str, main: Callable[[], int], *, traceback_shown: bool = True) -> int:
     """``main()`` with the exit codes of docs/design.md for what escapes it: 70 for an exception
     (a bug: one line naming it, then the traceback, or a hint to rerun with ``--debug`` when
-    ``traceback_shown`` is false), 130 for Ctrl-C, 141 quietly for a closed output pipe."""
+    ``traceback_shown`` is false), 130 for Ctrl-C, 141 quietly for a closed output pipe.
+
+    What the first command of a process has imported lives as long as the process, so it is moved out
+    of the cyclic garbage collector's generations first (``gc.freeze``, once: a process that runs
+    several commands, a test session, keeps collecting what they leave): the collections during the
+    command then walk only what it creates (``traffic plan models/traffic/paper.yaml``: 0.015 CPU s)."""
+    if not gc.get_freeze_count():
+        gc.freeze()
     try:
         return main()
     except KeyboardInterrupt:
@@ -65,6 +71,8 @@ def run_main(prog: str, main: Callable[[], int], *, traceback_shown: bool = True
         print(f"{prog}: internal error (a bug, not an answer about the input{hint}): {type(exc).__name__}"
               f"{': ' + detail if detail else ''}", file=sys.stderr)
         if traceback_shown:
+            import traceback  # only for a bug: with tempfile below, 8 ms of every command's start
+
             print("".join(traceback.format_exception(exc)), end="", file=sys.stderr)
         return EXIT_INTERNAL
 
@@ -171,6 +179,8 @@ def write_atomic(target: str | Path, write: Callable[[Path], None], *, parents: 
     that go by it still can), fsync it, give it the mode of the file it replaces (a new file: 0666
     less the umask) and rename it to ``target``. On any error the temporary file is removed and
     ``target`` is untouched. ``parents``: create the missing folders of ``target`` first."""
+    import tempfile  # only when writing a file (it imports shutil, random and the compressors)
+
     target = Path(target)
     if parents:
         target.parent.mkdir(parents=True, exist_ok=True)
