@@ -53,7 +53,7 @@ def training_data(config: Config) -> tuple[np.ndarray, np.ndarray, int]:
     if (data.observations.shape[1], data.actions.shape[1]) != (layout.obs_size, layout.n_cars):
         raise ValueError(f"{config.dataset}: its states/actions have {data.observations.shape[1]}/"
                          f"{data.actions.shape[1]} numbers, the env's {layout.obs_size}/{layout.n_cars}")
-    perms = car_symmetries(layout) if config.symmetric else ((tuple(range(layout.n_cars))),)
+    perms = car_symmetries(layout) if config.symmetric else (tuple(range(layout.n_cars)),)
     if len(perms) > 1:
         obs, actions = with_symmetries(layout, data.observations, data.actions, config.features, perms)
     else:
