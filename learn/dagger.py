@@ -272,7 +272,7 @@ def label(directory: Path, planned: list[dict[str, Any]], first_index: int, sett
               "episodes": settings.episodes,
               "scenario": settings.scenario}
     path = directory / "config.json"
-    if path.exists() and _with_episodes(_load(path)) == config:  # labelling begun before --episodes
+    if path.exists() and _as_written_now(_load(path)) == config:  # labelling begun before --episodes
         atomic_write_json(path, config)
     done = open_dataset_dir(directory, config)
     tasks = [(first_index + j, p["seed"], p["state"], settings.timeout, settings.margin, settings.scenario,
@@ -332,16 +332,23 @@ def _say(progress: bool, text: str) -> None:
         print(f"learn dagger: {text}", file=sys.stderr, flush=True)
 
 
-def _with_episodes(config: dict[str, Any]) -> dict[str, Any]:
-    """A config written before ``--episodes`` (``"greedy": true/false``) as it is written now."""
-    if "greedy" not in config or "episodes" in config:
-        return config
-    return {k: v for k, v in config.items() if k != "greedy"} | {"episodes": "greedy" if config["greedy"] else "first"}
+def _as_written_now(config: dict[str, Any]) -> dict[str, Any]:
+    """A config written by an earlier version as it is written now: ``"greedy": true/false`` (before
+    ``--episodes``) as ``episodes``, and the training config with the fields added since at their defaults."""
+    if "greedy" in config and "episodes" not in config:
+        config = {k: v for k, v in config.items() if k != "greedy"} | {"episodes": "greedy" if config["greedy"]
+                                                                        else "first"}
+    if isinstance(config.get("train"), dict):
+        try:
+            config = config | {"train": Config.from_dict(config["train"]).to_dict()}
+        except (TypeError, ValueError):
+            pass  # unknown or wrong fields: compared as written, and refused as different
+    return config
 
 
 def _prepare_out(out: Path, settings: Settings) -> None:
     reopen_config(out, settings.to_dict(), "rounds", "{out}: a DAgger run with other parameters ({fields}); rerun it"
-                  " with its own (see its config.json) or use another --out", _with_episodes)
+                  " with its own (see its config.json) or use another --out", _as_written_now)
 
 
 def run_rounds(out: Path, settings: Settings, workers: int = 1, ray_address: str | None = None,

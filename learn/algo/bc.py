@@ -7,9 +7,12 @@ Adam steps (learning rate ``actor_lr``) on uniform batches of ``batch_size`` tra
 cross-entropy of p = (y + 1) / 2 against sigmoid(2 z) (:func:`bc_loss`): its minimum is tanh(z) = y for
 any y in [-1, 1], without the vanishing gradient of a squared error behind a saturated tanh.
 
-With ``config.symmetric`` the dataset is first extended by its images under the layout's car
-symmetries (``learn.mdp.symmetry``): on ``four_way.yaml`` every transition counts 24 times, each car
-in each role. ``learn dagger --config`` with ``{"algo": "bc"}`` trains every round this way.
+With ``config.free_throttle`` the label of every *free* car of a transition (no rule relates it to
+another car at any future position, ``learn.mdp.free_cars``) becomes +1, full throttle: safe whatever
+the others do, and what a time-optimal controller plays. With ``config.symmetric`` the dataset is
+then extended by its images under the layout's car symmetries (``learn.mdp.symmetry``): on
+``four_way.yaml`` every transition counts 24 times, each car in each role. ``learn dagger --config``
+with ``{"algo": "bc"}`` trains every round this way.
 
 The run directory gets ``policy.pt`` (``learn.algo.policy``: ``learn eval``, ``play`` and ``export`` read
 it) and ``bc.json`` (what was trained), both written atomically at the end. Training is deterministic
@@ -31,7 +34,9 @@ from learn.algo.policy import POLICY_FILE, policy_state, save_torch_atomic
 from learn.algo.td3 import Actor, Normalizer
 from learn.data.dataset_format import atomic_write_json, load_dataset
 from learn.mdp.features import augment as with_features
-from learn.mdp.layout import resolve_layout
+from learn.mdp.features import decode
+from learn.mdp.free_cars import free_cars
+from learn.mdp.layout import Layout, resolve_layout
 from learn.mdp.symmetry import augment as with_symmetries
 from learn.mdp.symmetry import car_symmetries
 
@@ -46,20 +51,32 @@ def bc_loss(z: torch.Tensor, label: torch.Tensor, weight: torch.Tensor) -> torch
 
 
 def training_data(config: Config) -> tuple[np.ndarray, np.ndarray, int]:
-    """The dataset's states (with the config's features) and actions, extended by the car symmetries
-    when ``config.symmetric``; and the number of symmetries used (1: the identity only)."""
+    """The dataset's states (with the config's features) and actions (free cars at +1 with
+    ``config.free_throttle``), extended by the car symmetries when ``config.symmetric``; and the
+    number of symmetries used (1: the identity only)."""
     layout = resolve_layout(config.scenario)
     data = load_dataset(config.dataset)
     if (data.observations.shape[1], data.actions.shape[1]) != (layout.obs_size, layout.n_cars):
         raise ValueError(f"{config.dataset}: its states/actions have {data.observations.shape[1]}/"
                          f"{data.actions.shape[1]} numbers, the env's {layout.obs_size}/{layout.n_cars}")
+    actions = data.actions
+    if config.free_throttle:
+        actions = np.where(free_labels(layout, data.observations), np.float32(1), actions)
     perms = car_symmetries(layout) if config.symmetric else (tuple(range(layout.n_cars)),)
     if len(perms) > 1:
-        obs, actions = with_symmetries(layout, data.observations, data.actions, config.features, perms)
+        obs, actions = with_symmetries(layout, data.observations, actions, config.features, perms)
     else:
         obs = with_features(layout, data.observations) if config.features else data.observations
-        actions = data.actions
     return np.asarray(obs, np.float32), np.asarray(actions, np.float32), len(perms)
+
+
+def free_labels(layout: Layout, observations: np.ndarray, chunk: int = 20_000) -> np.ndarray:
+    """(transitions, n) bool: the free cars (``learn.mdp.free_cars``) of each 720-number observation."""
+    parts = []
+    for k in range(0, len(observations), chunk):
+        cars = decode(layout, observations[k:k + chunk])
+        parts.append(free_cars(layout, cars.position, cars.present))
+    return np.concatenate(parts) if parts else np.zeros((0, layout.n_cars), bool)
 
 
 def train_bc(run: Path, config: Config) -> dict[str, Any]:

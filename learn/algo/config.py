@@ -65,6 +65,10 @@ class Config:
     symmetric: bool = False
     """``bc`` (ours, issue 24): the dataset extended by its images under the layout's car symmetries
     (``learn.mdp.symmetry``; 24 on four_way.yaml, none but the identity on the paper's network)."""
+    free_throttle: bool = False
+    """``bc`` (ours, issue 24): the labels of the *free* cars of every transition, those that no rule
+    relates to another car at any future position (``learn.mdp.free_cars``), set to +1, full throttle
+    (the solver's episodes let such cars dawdle; a policy that cannot see the clock then runs out of steps)."""
     shield: bool = False
     """Train behind the runtime shield (``learn.mdp.shield``, ours): every action the env executes,
     and the buffer stores, is the shield's decision on the actor's noisy action; the evaluations
@@ -143,10 +147,12 @@ class Config:
                 problems.append(f"expert_share must be None or a fraction in (0, 1), got {self.expert_share!r}")
             elif not self.keep_expert:
                 problems.append("expert_share draws from the expert transitions: it needs keep_expert")
-        if not all(isinstance(getattr(self, f), bool) for f in ("bc_mask", "features", "shield", "symmetric")):
-            problems.append("bc_mask, features, shield and symmetric must be true or false")
-        if self.symmetric and self.algo != "bc":
-            problems.append("symmetric extends the dataset of behaviour cloning: algo bc")
+        flags = ("bc_mask", "features", "shield", "symmetric", "free_throttle")
+        if not all(isinstance(getattr(self, f), bool) for f in flags):
+            problems.append(f"{', '.join(flags[:-1])} and {flags[-1]} must be true or false")
+        for name, what in (("symmetric", "extends the dataset"), ("free_throttle", "changes the labels")):
+            if getattr(self, name) and self.algo != "bc":
+                problems.append(f"{name} {what} of behaviour cloning: algo bc")
         if problems:
             raise ValueError("; ".join(problems))
 
