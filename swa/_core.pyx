@@ -19,12 +19,12 @@ from math import inf as INFINITE
 DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
 
 CACHE_LIMIT = 512
-"""The most location vectors whose tables (successor moves, resource plans, store splits) are kept:
+"""The most location vectors whose resource plans (:class:`ResourceBound`'s Python path) are kept:
 a full cache is emptied and refills (they are functions of the location vector; one per vector
 kept for good took about 1 KB per explored state on la01)."""
 
 
-cdef inline void make_room(dict cache):
+cdef inline void make_room(dict cache) noexcept:
     """Empty ``cache`` when it holds :data:`CACHE_LIMIT` entries."""
     if len(cache) >= CACHE_LIMIT:
         cache.clear()
@@ -378,7 +378,7 @@ cdef inline int width_of(long long top):
     return 8
 
 
-cdef inline void put(unsigned char *buf, Py_ssize_t *pos, unsigned long long v, int w):
+cdef inline void put(unsigned char *buf, Py_ssize_t *pos, unsigned long long v, int w) noexcept:
     cdef int i
     for i in range(w):
         buf[pos[0] + i] = (v >> (8 * i)) & 0xFF
@@ -548,11 +548,10 @@ cdef class ClockStore:
     unused clock values)``; a record's start times are ``t - value``. The same Pareto fronts, so the
     same decisions and counts; a time outside int64 raises WordOverflow."""
 
-    cdef object sem
+    cdef Stops stops
     cdef frozenset used
     cdef Packer packer
     cdef dict buckets
-    cdef dict splits
     cdef dict by_running
     cdef Py_ssize_t count
     cdef public str relation
@@ -562,11 +561,10 @@ cdef class ClockStore:
     cdef bytes last_key
 
     def __cinit__(self, sem, frozenset used, Packer packer):
-        self.sem = sem
+        self.stops = Stops(sem)
         self.used = used
         self.packer = packer
         self.buckets = {}
-        self.splits = {}
         self.by_running = {}
         self.count = 0
         self.relation = "clock"
@@ -578,17 +576,19 @@ cdef class ClockStore:
         free(self.buf)
 
     cdef _Split split_of(self, tuple locs):
-        split = self.splits.get(locs)
+        """The split of the pattern of running clocks of ``locs`` (one per pattern, read from the
+        per-location cells: nothing kept per location vector)."""
+        cdef Stops stops = self.stops
+        cdef long long stamp = stops.stop(locs)
+        cdef Py_ssize_t i, n = stops.n_clocks
+        for i in range(n):
+            stops.pattern[i] = stops.mark[i] != stamp
+        running = stops.pattern[:n]
+        split = self.by_running.get(running)
         if split is None:
-            running = tuple(self.sem.running(locs))
-            split = self.by_running.get(running)  # one split per pattern of running clocks
-            if split is None:
-                n = len(running)
-                split = self.by_running[running] = _Split(
-                    n, [i for i in range(n) if not running[i] and i in self.used],
-                    [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
-            make_room(self.splits)
-            self.splits[locs] = split
+            split = self.by_running[running] = _Split(
+                n, [i for i in range(n) if not running[i] and i in self.used],
+                [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
         return <_Split>split
 
     cdef bytes key(self, tuple state):
@@ -711,6 +711,69 @@ cdef class ClockStore:
 
 
 
+cdef class Stops:
+    """Per process and location (a *cell*), the clocks it stops; :meth:`stop` marks those of a
+    location vector (the pattern of running clocks of :meth:`swa.semantics.Semantics.running`,
+    computed per state from the cells instead of kept per location vector)."""
+
+    cdef Py_ssize_t n_clocks, n_procs
+    cdef long long stamp
+    cdef long long *block
+    cdef long long *mark        # per clock: the stamp of the last location vector that stops it
+    cdef long long *cell_base   # per process: the cell of its location 0
+    cdef long long *stop_start  # per cell (and one past the last): the clocks it stops, stop_x
+    cdef long long *stop_x
+    cdef unsigned char *pattern  # per clock: scratch for a pattern of running clocks
+
+    def __cinit__(self, sem):
+        cdef Py_ssize_t p, s = 0, cell = 0, n = len(sem.processes)
+        cdef Py_ssize_t n_cells = sum(len(locs) for locs in sem.location_names)
+        cdef Py_ssize_t n_stop = sum(len(xs) for per_loc in sem.stopped for xs in per_loc)
+        self.n_clocks, self.n_procs, self.stamp = len(sem.clocks), n, 0
+        self.block = <long long *>malloc((2 * self.n_clocks + n + n_cells + n_stop + 2) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.mark = self.block
+        self.pattern = <unsigned char *>(self.mark + self.n_clocks)
+        self.cell_base = self.mark + 2 * self.n_clocks
+        self.stop_start = self.cell_base + n
+        self.stop_x = self.stop_start + n_cells + 1
+        for p in range(self.n_clocks):
+            self.mark[p] = 0
+        for p in range(n):
+            self.cell_base[p] = cell
+            for xs in sem.stopped[p]:
+                self.stop_start[cell] = s
+                for x in xs:
+                    self.stop_x[s] = x
+                    s += 1
+                cell += 1
+        self.stop_start[cell] = s
+
+    def __dealloc__(self):
+        free(self.block)
+
+    cdef long long stop(self, tuple locs) except -1:
+        """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
+        cdef Py_ssize_t p, c, k
+        self.stamp += 1
+        for p in range(self.n_procs):
+            c = self.cell_base[p] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
+            for k in range(self.stop_start[c], self.stop_start[c + 1]):
+                self.mark[self.stop_x[k]] = self.stamp
+        return self.stamp
+
+    cdef long long stop_at(self, const long long *loc) noexcept:
+        """:meth:`stop` for the locations ``loc[0:n_procs]``."""
+        cdef Py_ssize_t p, c, k
+        self.stamp += 1
+        for p in range(self.n_procs):
+            c = self.cell_base[p] + loc[p]
+            for k in range(self.stop_start[c], self.stop_start[c + 1]):
+                self.mark[self.stop_x[k]] = self.stamp
+        return self.stamp
+
+
 cdef object channels_after(tuple chans, tuple ops, tuple partner_ops, tuple capacity):
     """:func:`swa.semantics.channel_ops` for the operations ``ops`` of a move, then ``partner_ops`` of
     its partner (None: no partner): the channels after them, or None when one cannot happen (a push
@@ -822,13 +885,13 @@ cdef class Successors:
     almost every state (a fifth of the search's time on la01)."""
 
     cdef object sem
+    cdef Stops stops
     cdef int n_clocks, n_procs
-    cdef long long stamp
     cdef long long *block
     cdef long long *max_const
     cdef long long *v
     cdef long long *w
-    cdef long long *mark        # per clock: the stamp of the last state that stops it
+    cdef long long *loc         # per process: its location in the state being expanded
     cdef long long *cell_base   # per process: the cell of its location 0
     cdef long long *urgent      # per cell
     cdef long long *inv_start   # per cell (and one past the last): its invariant atoms inv_x, inv_c
@@ -837,8 +900,6 @@ cdef class Successors:
     cdef long long *atom_start  # per cell: its event points atom_x, atom_c
     cdef long long *atom_x
     cdef long long *atom_c
-    cdef long long *stop_start  # per cell: the clocks it stops, stop_x
-    cdef long long *stop_x
     cdef tuple capacity
     cdef list local_moves       # per process, per location: [(Move, action), ...]
     cdef list send_moves        # per process, per location: [(Move, label), ...]
@@ -850,8 +911,8 @@ cdef class Successors:
         cdef Py_ssize_t n_cells = sum(len(locs) for locs in sem.location_names)
         cdef Py_ssize_t n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
         cdef Py_ssize_t n_atoms = sum(len(atoms) for per_loc in sem.atoms for atoms in per_loc)
-        cdef Py_ssize_t n_stop = sum(len(xs) for per_loc in sem.stopped for xs in per_loc)
         self.sem = sem
+        self.stops = Stops(sem)
         self.n_clocks = len(sem.clocks)
         self.n_procs = n
         moves = {(p, e.index): Move(p, e) for p in range(n) for e in sem.edges[p]}
@@ -870,44 +931,37 @@ cdef class Successors:
                 self.receivers.setdefault(label, []).append((p, per_loc))
         self.pair_actions, self.running_cache = {}, {}
         self.capacity = tuple(sem.capacity)
-        self.block = <long long *>malloc((4 * self.n_clocks + n + 4 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
-                                          + n_stop + 1) * sizeof(long long))
+        self.block = <long long *>malloc((3 * self.n_clocks + 2 * n + 3 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
+                                          + 1) * sizeof(long long))
         if self.block == NULL:
             raise MemoryError()
         self.max_const, self.v, self.w = self.block, self.block + self.n_clocks, self.block + 2 * self.n_clocks
-        self.mark = self.block + 3 * self.n_clocks
-        self.cell_base = self.mark + self.n_clocks
+        self.loc = self.block + 3 * self.n_clocks
+        self.cell_base = self.loc + n
         self.urgent = self.cell_base + n
         self.inv_start = self.urgent + n_cells
         self.atom_start = self.inv_start + n_cells + 1
-        self.stop_start = self.atom_start + n_cells + 1
-        self.inv_x = self.stop_start + n_cells + 1
+        self.inv_x = self.atom_start + n_cells + 1
         self.inv_c = self.inv_x + n_inv
         self.atom_x = self.inv_c + n_inv
         self.atom_c = self.atom_x + n_atoms
-        self.stop_x = self.atom_c + n_atoms
         for i in range(self.n_clocks):
             self.max_const[i] = word(sem.max_const[i])
-            self.mark[i] = 0
-        self.stamp = 0
         cell = 0
-        a = s = k = 0
+        a = k = 0
         for p in range(n):
             self.cell_base[p] = cell
             for loc in range(len(sem.location_names[p])):
                 self.urgent[cell] = bool(sem.urgent[p][loc])
-                self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
+                self.inv_start[cell], self.atom_start[cell] = k, a
                 for x, c in sem.invariant[p][loc]:
                     self.inv_x[k], self.inv_c[k] = word(x), word(c)
                     k += 1
                 for x, c in sem.atoms[p][loc]:
                     self.atom_x[a], self.atom_c[a] = word(x), word(c)
                     a += 1
-                for x in sem.stopped[p][loc]:
-                    self.stop_x[s] = word(x)
-                    s += 1
                 cell += 1
-        self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
+        self.inv_start[cell], self.atom_start[cell] = k, a
 
     def __dealloc__(self):
         free(self.block)
@@ -915,21 +969,11 @@ cdef class Successors:
     cdef inline Py_ssize_t cell(self, tuple locs, Py_ssize_t p):
         return self.cell_base[p] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
 
-    cdef long long stop(self, tuple locs):
-        """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
-        cdef Py_ssize_t p, c, k
-        self.stamp += 1
-        for p in range(self.n_procs):
-            c = self.cell(locs, p)
-            for k in range(self.stop_start[c], self.stop_start[c + 1]):
-                self.mark[self.stop_x[k]] = self.stamp
-        return self.stamp
-
     def running(self, tuple locs) -> tuple:
         """As :meth:`swa.semantics.Semantics.running` (one tuple per pattern of running clocks)."""
-        cdef long long stamp = self.stop(locs)
+        cdef long long stamp = self.stops.stop(locs)
         cdef Py_ssize_t i
-        running = tuple([self.mark[i] != stamp for i in range(self.n_clocks)])
+        running = tuple([self.stops.mark[i] != stamp for i in range(self.n_clocks)])
         return self.running_cache.setdefault(running, running)
 
     cdef bint holds(self, tuple locs, Py_ssize_t p) except -1:
@@ -981,20 +1025,24 @@ cdef class Successors:
         :meth:`swa.semantics.Semantics.successors`."""
         cdef Py_ssize_t i, k, p, q, c
         cdef long long d, best = NO_BOUND, value, stamp
+        cdef long long *mark = self.stops.mark
         cdef Move a, b
-        locs, vals = <tuple>state[0], <tuple>state[1]
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
         for i in range(self.n_clocks):
-            self.v[i] = word(<object>PyTuple_GET_ITEM(vals, i))
+            if not as_word(<object>PyTuple_GET_ITEM(vals, i), &self.v[i]):
+                raise WordOverflow(vals[i])
+        for p in range(self.n_procs):
+            self.loc[p] = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
         out = []
         for p in range(self.n_procs):
-            for entry in <list>(<list>self.local_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+            for entry in <list>(<list>self.local_moves[p])[self.loc[p]]:
                 a = <Move>(<tuple>entry)[0]
                 if a.enabled(self.v):
                     nxt = self.fire(state, a, None)
                     if nxt is not None:
                         out.append(((<tuple>entry)[1], nxt, 0))
         for p in range(self.n_procs):
-            for entry in <list>(<list>self.send_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+            for entry in <list>(<list>self.send_moves[p])[self.loc[p]]:
                 a = <Move>(<tuple>entry)[0]
                 if not a.enabled(self.v):
                     continue
@@ -1002,25 +1050,25 @@ cdef class Successors:
                     q = (<tuple>receiver)[0]
                     if q == p:
                         continue
-                    for m in <list>(<list>(<tuple>receiver)[1])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, q))]:
+                    for m in <list>(<list>(<tuple>receiver)[1])[self.loc[q]]:
                         b = <Move>m
                         if b.enabled(self.v):
                             nxt = self.fire(state, a, b)
                             if nxt is not None:
                                 out.append((self.pair_action(a, b), nxt, 0))
         for p in range(self.n_procs):
-            if self.urgent[self.cell(locs, p)]:
+            if self.urgent[self.cell_base[p] + self.loc[p]]:
                 return out
-        stamp = self.stop(locs)
+        stamp = self.stops.stop_at(self.loc)
         for p in range(self.n_procs):
-            c = self.cell(locs, p)
+            c = self.cell_base[p] + self.loc[p]
             for k in range(self.inv_start[c], self.inv_start[c + 1]):
-                if self.mark[self.inv_x[k]] != stamp and self.v[self.inv_x[k]] >= self.inv_c[k]:
+                if mark[self.inv_x[k]] != stamp and self.v[self.inv_x[k]] >= self.inv_c[k]:
                     return out
         for p in range(self.n_procs):
-            c = self.cell(locs, p)
+            c = self.cell_base[p] + self.loc[p]
             for k in range(self.atom_start[c], self.atom_start[c + 1]):
-                if self.mark[self.atom_x[k]] != stamp:
+                if mark[self.atom_x[k]] != stamp:
                     d = self.atom_c[k] - self.v[self.atom_x[k]]
                     if 0 < d < best:
                         best = d
@@ -1028,7 +1076,7 @@ cdef class Successors:
             return out
         for i in range(self.n_clocks):
             value = self.v[i]
-            if self.mark[i] != stamp:
+            if mark[i] != stamp:
                 value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
             self.w[i] = value
         out.append((None, (locs, words(self.w, self.n_clocks), state[2]), best))

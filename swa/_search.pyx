@@ -312,12 +312,12 @@ cdef class Children:
         self.n += 1
         return 0
 
-    cdef void clear(self):
+    cdef void clear(self) noexcept:
         del self.actions[:]
         del self.states[:]
         self.n = 0
 
-    cdef void order(self):
+    cdef void order(self) noexcept:
         """Ranks by time + bound, ties in generation order (a stable insertion sort: few children)."""
         cdef Py_ssize_t i, j, k
         cdef long long f
