@@ -216,7 +216,8 @@ cdef class ResourceBound:
     cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
     cdef long long *cell         # per cell (CELL words): held, s, head, tail, waits, whole, spec start, end
     cdef long long *spec         # (clock, c_min) pairs
-    cdef long long *scratch      # per process: rest, has one; per holder: an entry, a job; per resource: 2
+    cdef long long *scratch      # per process: rest, has one, waited, location; per holder: an entry, a job;
+                                 # per resource: 2
 
     def __cinit__(self, plan, value, list cells, int n_procs):
         self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
@@ -232,7 +233,7 @@ cdef class ResourceBound:
         cdef Py_ssize_t h = 0, k = 0, m = 0, r, f
         self.n_res = len(cells)
         self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + (CELL + 1) * n_cells + 2 * n_spec
-                                          + 3 * self.n_procs + (ENTRY + 3) * n_holders + 2 * self.n_res + 1)
+                                          + 4 * self.n_procs + (ENTRY + 3) * n_holders + 2 * self.n_res + 1)
                                          * sizeof(long long))
         if self.block == NULL:
             raise MemoryError()
@@ -273,9 +274,6 @@ cdef class ResourceBound:
     def __dealloc__(self):
         free(self.block)
 
-    cdef inline Py_ssize_t cell_of(self, tuple locs, Py_ssize_t h):
-        """The cell of holder ``h`` at its process's location in ``locs``."""
-        return self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
 
     cdef object direct(self, tuple state):
         """The bound of ``state`` from the cells of its locations: the entries the plan of its location
@@ -293,19 +291,20 @@ cdef class ResourceBound:
         cdef long long *jobs = entry + ENTRY * n_holders
         cdef long long *res_end = jobs + 3 * n_holders
         cdef long long *busy = res_end + self.n_res
+        cdef long long *loc = busy + self.n_res
         cdef long long *c
         cdef Py_ssize_t r, h, k, j, a, m, n = 0, start
         cdef long long v, d, r_j
-        for r in range(self.n_res):
-            for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                if self.kind[self.cell_of(locs, h)] == 1:
-                    return INFINITE
         for j in range(self.n_procs):
+            loc[j] = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, j))
             has[j] = 0
+        for h in range(n_holders):
+            if self.kind[self.hold_base[h] + loc[self.hold_j[h]]] == 1:
+                return INFINITE
         for r in range(self.n_res):
             start = n
             for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                k = self.cell_of(locs, h)
+                k = self.hold_base[h] + loc[self.hold_j[h]]
                 if self.kind[k] != 2:
                     continue
                 c = &self.cell[CELL * k]
@@ -802,6 +801,7 @@ cdef class Move:
 
     cdef int p, target, n_guard, n_resets
     cdef long long uid
+    cdef dict pairs  # per partner move's uid: the action of the handshake with it
     cdef long long *gx
     cdef long long *glo
     cdef long long *ghi
@@ -813,7 +813,7 @@ cdef class Move:
 
     def __cinit__(self, int p, edge):
         cdef int i
-        self.p, self.target, self.index = p, edge.target, edge.index
+        self.p, self.target, self.index, self.pairs = p, edge.target, edge.index, {}
         self.n_guard, self.n_resets = len(edge.guard), len(edge.resets)
         self.gx = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
         self.glo = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
@@ -904,7 +904,7 @@ cdef class Successors:
     cdef list local_moves       # per process, per location: [(Move, action), ...]
     cdef list send_moves        # per process, per location: [(Move, label), ...]
     cdef dict receivers         # per label: [(process, per location: [Move, ...]), ...] by process
-    cdef dict pair_actions, running_cache
+    cdef dict running_cache
 
     def __cinit__(self, sem):
         cdef Py_ssize_t i, p, k, a, s, cell, n = len(sem.processes)
@@ -929,7 +929,7 @@ cdef class Successors:
                 per_loc = [[moves[p, e.index] for e in es if not e.send and e.label == label]
                            for es in sem.sync_edges[p]]
                 self.receivers.setdefault(label, []).append((p, per_loc))
-        self.pair_actions, self.running_cache = {}, {}
+        self.running_cache = {}
         self.capacity = tuple(sem.capacity)
         self.block = <long long *>malloc((3 * self.n_clocks + 2 * n + 3 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
                                           + 1) * sizeof(long long))
@@ -1013,11 +1013,11 @@ cdef class Successors:
         return (tl, tv, chans)
 
     cdef object pair_action(self, Move a, Move b):
-        """The action of the handshake ``a``, ``b``: one tuple per pair of edges, shared by the states."""
-        key = a.uid * 0x100000000 + b.uid
-        action = self.pair_actions.get(key)
+        """The action of the handshake ``a``, ``b``: one tuple per pair of edges, shared by the states
+        (kept by ``a``, keyed on ``b``'s number)."""
+        action = a.pairs.get(b.uid)
         if action is None:
-            action = self.pair_actions[key] = ((a.p, a.index), (b.p, b.index))
+            action = a.pairs[b.uid] = ((a.p, a.index), (b.p, b.index))
         return action
 
     def successors(self, tuple state) -> list:
