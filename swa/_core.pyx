@@ -8,10 +8,11 @@ path, which computes in Python's exact integers. So the compiled core answers ex
 pure-Python reference answers, or nothing.
 """
 
+from cpython.bytes cimport PyBytes_FromStringAndSize
 from cpython.long cimport PyLong_AsLongLongAndOverflow, PyLong_FromLongLong
 from cpython.ref cimport Py_INCREF
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
-from libc.stdlib cimport free, malloc
+from libc.stdlib cimport free, malloc, realloc
 from libc.string cimport memcpy
 from math import inf as INFINITE
 
@@ -48,12 +49,32 @@ DEF ENTRY = 7  # words per resource entry: slot, held, s, head, tail, waits, who
 DEF CELL = 8  # words per holder cell of ResourceBound: held, s, head, tail, waits, whole, spec start, end
 
 
-cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *best):
+DEF SMALL = 1 << 57  # jobs' values below this, at most 16 of them: no sum of one_machine leaves int64
+
+
+cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *best) noexcept:
     """``best := max(best, h + sum s + q)`` over the sets ``{head >= h, tail >= q}`` of the ``n`` jobs
     ``(head, s, tail)`` sorted by tail, descending (:func:`swa.bounds._resource_value`: Jackson's
-    preemptive schedule); False when a sum leaves int64."""
+    preemptive schedule); False when a sum leaves int64. Where every value lies in ``0..SMALL`` and
+    ``n <= 16``, no sum can (at most 18 values below 2**57), and none is checked."""
     cdef Py_ssize_t a, b
-    cdef long long h, total, f
+    cdef long long h, total, f, top = best[0]
+    cdef bint small = n <= 16
+    for a in range(3 * n):
+        if not 0 <= jobs[a] < SMALL:
+            small = False
+    if small:
+        for a in range(n):
+            h = jobs[3 * a]
+            total = 0
+            for b in range(n):
+                if jobs[3 * b] >= h:
+                    total += jobs[3 * b + 1]
+                    f = h + total + jobs[3 * b + 2]
+                    if f > top:
+                        top = f
+        best[0] = top
+        return True
     for a in range(n):
         h = jobs[3 * a]
         total = 0
@@ -555,6 +576,8 @@ cdef class ClockStore:
     cdef Py_ssize_t count
     cdef public str relation
     cdef unsigned char *buf
+    cdef long long *records  # scratch of add: the bucket's records after it
+    cdef Py_ssize_t room_size
     cdef object last_state  # the state of the last call, held (so ``is`` is its identity), its split and key
     cdef _Split last_split
     cdef bytes last_key
@@ -568,11 +591,13 @@ cdef class ClockStore:
         self.count = 0
         self.relation = "clock"
         self.buf = <unsigned char *>malloc(packer.size + 1)
+        self.records, self.room_size = NULL, 0
         if self.buf == NULL:
             raise MemoryError()
 
     def __dealloc__(self):
         free(self.buf)
+        free(self.records)
 
     cdef _Split split_of(self, tuple locs):
         """The split of the pattern of running clocks of ``locs`` (one per pattern, read from the
@@ -651,8 +676,7 @@ cdef class ClockStore:
         cdef int i
         cdef bint same, above
         self.values(<tuple>state[1], split, v)
-        out = bytearray(8 * width * (n + 1))
-        cdef long long *o = <long long *><char *>out
+        cdef long long *o = self.room(width * (n + 1))
         for k in range(n):
             drop = False
             if tt <= r[0]:
@@ -677,7 +701,17 @@ cdef class ClockStore:
         for i in range(split.n_record):
             o[kept * width + 2 + i] = v[i]
         self.count += 1 - (n - kept)
-        self.buckets[key] = bytes(out[:8 * width * (kept + 1)])
+        self.buckets[key] = PyBytes_FromStringAndSize(<char *>o, 8 * width * (kept + 1))
+
+    cdef long long *room(self, Py_ssize_t words) except NULL:
+        """The scratch records of :meth:`add`, with room for ``words`` int64."""
+        cdef long long *grown
+        if words > self.room_size:
+            grown = <long long *>realloc(self.records, 2 * words * sizeof(long long))
+            if grown == NULL:
+                raise MemoryError()
+            self.records, self.room_size = grown, 2 * words
+        return self.records
 
     def current(self, tuple state, t) -> bool:
         """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
