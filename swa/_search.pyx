@@ -16,7 +16,7 @@ import gc
 
 from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
-from libc.stdlib cimport free, malloc, realloc
+from libc.stdlib cimport free, malloc, qsort, realloc
 
 from swa._core import ClockStore, TimeStore, WordOverflow, packer_for
 from swa.reduction import Reduced
@@ -386,47 +386,143 @@ cdef class Search:
 
     cdef long long dive(self, long long h0, int stage) except? -2:
         """:func:`swa.search._dive` number ``stage``: beam searches from the initial state, improving
-        the incumbent; the explored count for the next dive, or -1 for none."""
-        cdef long long t, nt, f, known
+        the incumbent; the explored count for the next dive, or -1 for none. A level's candidates are
+        ranked in C (time + bound, time, then the order they were first met, as the stable sort of
+        the Python dive ranks them), and each kept state is a node of a tree of parent indices
+        (:class:`Nodes`) instead of a tuple of the actions to it."""
+        cdef long long t, nt, f, h
         cdef bint truncated
-        cdef Py_ssize_t width, i
+        cdef Py_ssize_t width, i, n, slot, kept
+        cdef Beam beam = Beam()
+        cdef Nodes nodes
+        cdef list level_states, level_nodes, states
+        cdef long long *level_t = NULL
         s0 = self.sem.initial()
-        for width in dive_widths(stage):
-            if self.best <= h0:
-                return -1
-            truncated = False
-            seen = {s0: 0}
-            level = [(0, s0, ())]
-            while level:
-                below = {}
-                for entry in level:
-                    t, s, actions = entry
-                    self.ticker.tick()
-                    self.ticker.explored += 1
-                    for item in self.successors(s):
+        try:
+            for width in dive_widths(stage):
+                if self.best <= h0:
+                    return -1
+                truncated = False
+                seen = {s0: 0}
+                nodes = Nodes()
+                level_states, level_nodes = [s0], [nodes.push(-1, None)]
+                level_t = <long long *>realloc(level_t, sizeof(long long))
+                if level_t == NULL:
+                    raise MemoryError()
+                level_t[0] = 0
+                while level_states:
+                    below = {}  # state -> its slot in beam
+                    beam.clear()
+                    states = []
+                    for i in range(len(level_states)):
+                        s, t = level_states[i], level_t[i]
                         self.ticker.tick()
-                        action, nxt, d = <tuple>item
-                        nt = plus(t, word(d))
-                        if self.goal.reached(<tuple>(<tuple>nxt)[0]):
-                            if nt < self.best:
-                                self.best, self.best_actions = nt, actions + (action,)
-                            continue
-                        old = seen.get(nxt)
-                        if old is not None and <long long>old <= nt:
-                            continue
-                        seen[nxt] = nt
-                        h = estimate(self.bound(nxt))
-                        if h == NO_BOUND:
-                            continue
-                        f = plus(nt, h)
-                        if f < self.best:
-                            below[nxt] = (f, nt, actions + (action,))
-                ranked = sorted([(v[0], v[1], i, k, v[2]) for i, (k, v) in enumerate(below.items())])
-                truncated = truncated or len(ranked) > width
-                level = [(r[1], r[3], r[4]) for r in ranked[:width] if <long long>r[0] < self.best]
-            if not truncated:
-                return -1
-        return -1 if self.best <= h0 else 2 * self.ticker.explored
+                        self.ticker.explored += 1
+                        for item in self.successors(s):
+                            self.ticker.tick()
+                            action, nxt, d = <tuple>item
+                            nt = plus(t, word(d))
+                            if self.goal.reached(<tuple>(<tuple>nxt)[0]):
+                                if nt < self.best:
+                                    self.best = nt
+                                    self.best_actions = nodes.path(<Py_ssize_t>level_nodes[i]) + (action,)
+                                continue
+                            old = seen.get(nxt)
+                            if old is not None and <long long>old <= nt:
+                                continue
+                            seen[nxt] = nt
+                            h = estimate(self.bound(nxt))
+                            if h == NO_BOUND:
+                                continue
+                            f = plus(nt, h)
+                            if f < self.best:
+                                known = below.get(nxt)
+                                if known is None:
+                                    slot = beam.add()
+                                    below[nxt] = slot
+                                    states.append(nxt)
+                                else:
+                                    slot = <Py_ssize_t>known
+                                beam.set(slot, f, nt, level_nodes[i], action)
+                    n = beam.rank()
+                    truncated = truncated or n > width
+                    level_states, level_nodes = [], []
+                    level_t = <long long *>realloc(level_t, (min(n, width) + 1) * sizeof(long long))
+                    if level_t == NULL:
+                        raise MemoryError()
+                    kept = 0
+                    for i in range(min(n, width)):
+                        slot = beam.order[i].slot
+                        if beam.order[i].f < self.best:
+                            level_states.append(states[slot])
+                            level_nodes.append(nodes.push(beam.parent[slot], beam.actions[slot]))
+                            level_t[kept] = beam.order[i].nt
+                            kept += 1
+                if not truncated:
+                    return -1
+            return -1 if self.best <= h0 else 2 * self.ticker.explored
+        finally:
+            free(level_t)
+
+
+cdef struct Ranked:
+    long long f
+    long long nt
+    Py_ssize_t slot
+
+
+cdef int ranked_cmp(const void *a, const void *b) noexcept nogil:
+    """The order of a dive's candidates: time + bound, time, then the slot (the order first met)."""
+    cdef const Ranked *x = <const Ranked *>a
+    cdef const Ranked *y = <const Ranked *>b
+    if x.f != y.f:
+        return -1 if x.f < y.f else 1
+    if x.nt != y.nt:
+        return -1 if x.nt < y.nt else 1
+    return -1 if x.slot < y.slot else (1 if x.slot > y.slot else 0)
+
+
+cdef class Beam:
+    """One level of a dive's candidates: per slot (a state, in the order first met) its time + bound,
+    time, parent node and action; :meth:`rank` sorts them into ``order``."""
+
+    cdef Ranked *order
+    cdef long long *parent
+    cdef list actions
+    cdef Py_ssize_t n, size
+
+    def __cinit__(self):
+        self.order, self.parent, self.actions, self.n, self.size = NULL, NULL, [], 0, 0
+
+    def __dealloc__(self):
+        free(self.order)
+        free(self.parent)
+
+    cdef void clear(self) noexcept:
+        self.n = 0
+        del self.actions[:]
+
+    cdef Py_ssize_t add(self) except -1:
+        """A new slot (its values set by :meth:`set`)."""
+        if self.n == self.size:
+            self.size = 2 * self.size + 64
+            self.order = <Ranked *>realloc(self.order, self.size * sizeof(Ranked))
+            self.parent = <long long *>realloc(self.parent, self.size * sizeof(long long))
+            if self.order == NULL or self.parent == NULL:
+                raise MemoryError()
+        self.actions.append(None)
+        self.n += 1
+        return self.n - 1
+
+    cdef void set(self, Py_ssize_t slot, long long f, long long nt, long long parent, object action) noexcept:
+        self.order[slot].f, self.order[slot].nt, self.order[slot].slot = f, nt, slot
+        self.parent[slot] = parent
+        self.actions[slot] = action
+
+    cdef Py_ssize_t rank(self) noexcept:
+        """Sorts the slots into ``order``; returns their number."""
+        qsort(self.order, self.n, sizeof(Ranked), ranked_cmp)
+        return self.n
 
 
 ctypedef object (*Loop)(Search, tuple, long long, bint, long long)
