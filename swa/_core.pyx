@@ -17,7 +17,8 @@ from libc.string cimport memcpy
 from math import inf as INFINITE
 
 
-DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
+# NO_BOUND (swa/_core.pxd): the largest int64, no upper bound or an infinite bound; a C constant (a
+# DEF this large is a Python int, and every comparison with it a Python comparison)
 
 CACHE_LIMIT = 512
 """The most location vectors whose resource plans (:class:`ResourceBound`'s Python path) are kept:
@@ -49,7 +50,12 @@ DEF ENTRY = 7  # words per resource entry: slot, held, s, head, tail, waits, who
 DEF CELL = 8  # words per holder cell of ResourceBound: held, s, head, tail, waits, whole, spec start, end
 
 
-DEF SMALL = 1 << 57  # jobs' values below this, at most 16 of them: no sum of one_machine leaves int64
+cdef extern from *:
+    """
+    #define SWA_SMALL (1LL << 57)
+    """
+    const long long SMALL "SWA_SMALL"  # jobs' values below this, at most 16 of them: no sum of one_machine
+                                       # leaves int64
 
 
 cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *best) noexcept:
@@ -393,7 +399,7 @@ cdef inline int width_of(long long top):
         return 1
     if top < 0x10000:
         return 2
-    if top < 0x100000000:
+    if top < (<long long>1) << 32:
         return 4
     return 8
 
@@ -418,10 +424,6 @@ cdef class Packer:
     clock value, channel length and symbol in the fewest bytes that hold the model's largest one
     (compact states, docs/benchmarks.md). Clock values lie in ``0..max constant + 1`` (the
     extrapolation of :mod:`swa.semantics`); one outside raises WordOverflow."""
-
-    cdef int wl, wv, wc
-    cdef long long top_l, top_v, top_c
-    cdef Py_ssize_t size, n_locs, n_clocks, n_chans
 
     def __cinit__(self, long long top_location, long long top_value, long long top_symbol, int n_locs,
                   int n_clocks, tuple capacity):
@@ -498,12 +500,6 @@ def packer_for(sem) -> Packer | None:
 cdef class TimeStore:
     """:class:`swa.dominance.TimeStore` keyed on packed states (the same decisions)."""
 
-    cdef Packer packer
-    cdef dict times
-    cdef public str relation
-    cdef object last_state  # as in ClockStore.key: the last state asked about, and its key
-    cdef bytes last_key
-
     def __cinit__(self, Packer packer):
         self.packer = packer
         self.times = {}
@@ -525,6 +521,18 @@ cdef class TimeStore:
     def current(self, tuple state, t) -> bool:
         return self.times.get(self.key(state)) == t
 
+    cdef bint covers_at(self, tuple state, long long t) except -1:
+        """:meth:`covers` for a time in int64 (the compiled loops)."""
+        old = self.times.get(self.key(state))
+        return old is not None and old <= t
+
+    cdef int add_at(self, tuple state, long long t) except -1:
+        self.times[self.key(state)] = t
+        return 0
+
+    cdef bint current_at(self, tuple state, long long t) except -1:
+        return self.times.get(self.key(state)) == t
+
     def containers(self) -> object:
         """What the store holds (for :func:`swa.memory.deep_size`)."""
         return self.times
@@ -536,10 +544,6 @@ cdef class TimeStore:
 cdef class _Split:
     """Per location vector: which clocks go into the bucket key (stopped, used) and which into the
     records (running and used first, then the unused ones)."""
-
-    cdef long long *skip
-    cdef Py_ssize_t *record
-    cdef int n_running, n_record
 
     def __cinit__(self, int n_clocks, list stopped_used, list running_used, list unused):
         cdef int i
@@ -567,20 +571,6 @@ cdef class ClockStore:
     used clocks, packed) one ``bytes`` of int64 records ``(t, discrete, running used clock values,
     unused clock values)``; a record's start times are ``t - value``. The same Pareto fronts, so the
     same decisions and counts; a time outside int64 raises WordOverflow."""
-
-    cdef Stops stops
-    cdef frozenset used
-    cdef Packer packer
-    cdef dict buckets
-    cdef dict by_running
-    cdef Py_ssize_t count
-    cdef public str relation
-    cdef unsigned char *buf
-    cdef long long *records  # scratch of add: the bucket's records after it
-    cdef Py_ssize_t room_size
-    cdef object last_state  # the state of the last call, held (so ``is`` is its identity), its split and key
-    cdef _Split last_split
-    cdef bytes last_key
 
     def __cinit__(self, sem, frozenset used, Packer packer):
         self.stops = Stops(sem)
@@ -636,12 +626,23 @@ cdef class ClockStore:
 
     def covers(self, tuple state, t, bint discrete=True) -> bool:
         """As :meth:`swa.dominance.ClockStore.covers`."""
+        return self.covers_at(state, word(t), discrete)
+
+    def add(self, tuple state, t, bint discrete=True) -> None:
+        """As :meth:`swa.dominance.ClockStore.add`."""
+        self.add_at(state, word(t), discrete)
+
+    def current(self, tuple state, t) -> bool:
+        """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
+        return self.current_at(state, word(t))
+
+    cdef bint covers_at(self, tuple state, long long tt, bint discrete) except -1:
         records = self.buckets.get(self.key(state))
         cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
-        cdef long long tt = word(t), a, b
+        cdef long long a, b
         cdef const long long *r = <const long long *><const char *>records
         cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k
         cdef int i
@@ -656,7 +657,7 @@ cdef class ClockStore:
                         same = False
                     if below and i < split.n_running:
                         if sub_overflow(r[0], r[2 + i], &a) or sub_overflow(tt, v[i], &b):
-                            raise WordOverflow(t)
+                            raise WordOverflow(tt)
                         if a > b:
                             below = False
                 if same or below:
@@ -664,13 +665,12 @@ cdef class ClockStore:
             r += width
         return False
 
-    def add(self, tuple state, t, bint discrete=True) -> None:
-        """As :meth:`swa.dominance.ClockStore.add`."""
+    cdef int add_at(self, tuple state, long long tt, bint discrete) except -1:
         key = self.key(state)
         cdef _Split split = self.last_split
         records = self.buckets.get(key, b"")
         cdef long long v[MAX_RECORD]
-        cdef long long tt = word(t), a, b
+        cdef long long a, b
         cdef const long long *r = <const long long *><const char *>records
         cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k, kept = 0
         cdef int i
@@ -687,7 +687,7 @@ cdef class ClockStore:
                         same = False
                     if above and i < split.n_running:
                         if sub_overflow(tt, v[i], &a) or sub_overflow(r[0], r[2 + i], &b):
-                            raise WordOverflow(t)
+                            raise WordOverflow(tt)
                         if a > b:
                             above = False
                 drop = same or above
@@ -702,6 +702,7 @@ cdef class ClockStore:
             o[kept * width + 2 + i] = v[i]
         self.count += 1 - (n - kept)
         self.buckets[key] = PyBytes_FromStringAndSize(<char *>o, 8 * width * (kept + 1))
+        return 0
 
     cdef long long *room(self, Py_ssize_t words) except NULL:
         """The scratch records of :meth:`add`, with room for ``words`` int64."""
@@ -713,14 +714,12 @@ cdef class ClockStore:
             self.records, self.room_size = grown, 2 * words
         return self.records
 
-    def current(self, tuple state, t) -> bool:
-        """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
+    cdef bint current_at(self, tuple state, long long tt) except -1:
         records = self.buckets.get(self.key(state))
         cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
-        cdef long long tt = word(t)
         cdef const long long *r = <const long long *><const char *>records
         cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k
         cdef int i
@@ -748,15 +747,6 @@ cdef class Stops:
     """Per process and location (a *cell*), the clocks it stops; :meth:`stop` marks those of a
     location vector (the pattern of running clocks of :meth:`swa.semantics.Semantics.running`,
     computed per state from the cells instead of kept per location vector)."""
-
-    cdef Py_ssize_t n_clocks, n_procs
-    cdef long long stamp
-    cdef long long *block
-    cdef long long *mark        # per clock: the stamp of the last location vector that stops it
-    cdef long long *cell_base   # per process: the cell of its location 0
-    cdef long long *stop_start  # per cell (and one past the last): the clocks it stops, stop_x
-    cdef long long *stop_x
-    cdef unsigned char *pattern  # per clock: scratch for a pattern of running clocks
 
     def __cinit__(self, sem):
         cdef Py_ssize_t p, s = 0, cell = 0, n = len(sem.processes)
@@ -1170,18 +1160,6 @@ cdef class Bound:
     a state whose clock values are no int64. Raises OverflowError when a table's constant is not
     below 2**62."""
 
-    cdef int n_tables
-    cdef long long *proc
-    cdef long long *clock
-    cdef long long *base
-    cdef long long *start
-    cdef long long *length
-    cdef long long *value
-    cdef long long *marks
-    cdef long long *row
-    cdef tuple parts
-    cdef object reference
-
     def __cinit__(self, list tables, list parts, reference):
         cdef Py_ssize_t i, k, e = 0, m = 0
         cdef Py_ssize_t n_entries = sum(len(rows) for _, _, rows in tables)
@@ -1213,7 +1191,9 @@ cdef class Bound:
         free(self.start)
         free(self.marks)
 
-    def __call__(self, tuple state):
+    cdef int tables(self, tuple state, long long *out) except -1:
+        """The automatic bound's tables: 1 with their value in ``out``, 0 where it is infinite, 2 where
+        a clock value is no int64 (then the Python reference answers)."""
         cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
         cdef Py_ssize_t t, e, lo, hi, mid
         cdef long long best = 0, d, v
@@ -1224,7 +1204,7 @@ cdef class Bound:
             else:
                 if self.clock[t] >= PyTuple_GET_SIZE(vals) or not as_word(
                         <object>PyTuple_GET_ITEM(vals, self.clock[t]), &v):
-                    return self.reference(state)
+                    return 2
                 lo, hi = self.start[e], self.start[e] + self.length[e]
                 while lo < hi:  # bisect_left: the first mark >= v
                     mid = (lo + hi) // 2
@@ -1234,20 +1214,67 @@ cdef class Bound:
                         hi = mid
                 d = self.row[lo]
             if d == NO_BOUND:
-                return INFINITE
+                return 0
             if d > best:
                 best = d
+        out[0] = best
+        return 1
+
+    def __call__(self, tuple state):
+        cdef long long best
+        cdef int k = self.tables(state, &best)
+        if k == 2:
+            return self.reference(state)
+        if k == 0:
+            return INFINITE
         result = best
         for part in self.parts:
-            if type(part) is ResourceBound:
-                w = (<ResourceBound>part).evaluate(state)
-            elif type(part) is DeclaredBound:
-                w = (<DeclaredBound>part).evaluate(state)
-            else:
-                w = part(state)
+            w = part_value(part, state)
             if w > result:
                 result = w
         return result
+
+    cdef int word_value(self, tuple state, long long *out) except -1:
+        """The bound of ``state`` as an int64 in ``out`` (NO_BOUND: infinite), or WordOverflow where it
+        is neither (a value past int64, a Python part's float): the value of :meth:`__call__`, with the
+        parts' int64 values compared in C."""
+        cdef long long best, v
+        cdef int k = self.tables(state, &best)
+        if k == 0:
+            out[0] = NO_BOUND
+            return 0
+        result = None  # the Python maximum, once a part answers other than an int64
+        if k == 2:
+            result = self.reference(state)
+        else:
+            for part in self.parts:
+                w = part_value(part, state)
+                if result is None:
+                    if type(w) is int and as_word(w, &v):
+                        if v > best:
+                            best = v
+                        continue
+                    result = best
+                if w > result:
+                    result = w
+            if result is None:
+                out[0] = best
+                return 0
+        if type(result) is float and result == INFINITE:
+            out[0] = NO_BOUND
+            return 0
+        if not as_word(result, out):
+            raise WordOverflow(result)
+        return 0
+
+
+cdef inline object part_value(object part, tuple state):
+    """The value of one part of a :class:`Bound` (a compiled bound called in C)."""
+    if type(part) is ResourceBound:
+        return (<ResourceBound>part).evaluate(state)
+    if type(part) is DeclaredBound:
+        return (<DeclaredBound>part).evaluate(state)
+    return part(state)
 
 
 cdef long long table_word(object v) except? -1:

@@ -18,11 +18,11 @@ from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.stdlib cimport free, malloc, qsort, realloc
 
-from swa._core import ClockStore, TimeStore, WordOverflow, packer_for
+from swa._core cimport NO_BOUND, Bound, ClockStore, TimeStore  # NO_BOUND: no incumbent yet, an infinite bound
+from swa._core import WordOverflow, packer_for
 from swa.reduction import Reduced
 from swa.search import Found, LimitReached, dive_widths
 
-DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no incumbent yet, an infinite bound
 
 
 cdef extern from *:
@@ -342,7 +342,10 @@ cdef class Search:
     """What the loops share: the reduced successors, the goal, the bound, the store, the limits,
     and the incumbent (time ``best``, NO_BOUND while none, and its actions)."""
 
-    cdef object sem, successors, bound, covers, add, current, store
+    cdef object sem, successors, bound, store
+    cdef ClockStore clocks   # the store, when a ClockStore (else None: a TimeStore)
+    cdef TimeStore times     # the store, when a TimeStore
+    cdef Bound words         # the bound, when the compiled combined bound (else None)
     cdef Goal goal
     cdef Ticker ticker
     cdef long long best, nt
@@ -353,7 +356,9 @@ cdef class Search:
         self.successors = Reduction(sem).expand if isinstance(sem, Reduced) else sem.successors
         self.goal = Goal(goal)
         self.bound, self.store = bound, store
-        self.covers, self.add, self.current = store.covers, store.add, store.current
+        self.clocks = store if type(store) is ClockStore else None
+        self.times = store if type(store) is TimeStore else None
+        self.words = bound if type(bound) is Bound else None
         self.ticker = Ticker(limits, counters)
         self.best, self.best_actions = NO_BOUND, ()
 
@@ -364,12 +369,40 @@ cdef class Search:
         self.ticker.tick()
         action, nxt, d = item
         self.nt = plus(t, word(d))
-        if self.covers(nxt, self.nt, action is not None):
+        if self.covers(<tuple>nxt, self.nt, action is not None):
             return NO_BOUND
-        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(self.bound(nxt))
+        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else self.estimate(<tuple>nxt)
         if h != NO_BOUND:
             plus(self.nt, h)
         return h
+
+    cdef inline bint covers(self, tuple s, long long t, bint discrete) except -1:
+        if self.clocks is not None:
+            return self.clocks.covers_at(s, t, discrete)
+        return self.times.covers_at(s, t)
+
+    cdef inline int add(self, tuple s, long long t, bint discrete) except -1:
+        """Stores ``s`` at ``t`` and counts the stored states."""
+        if self.clocks is not None:
+            self.clocks.add_at(s, t, discrete)
+            self.ticker.stored = self.clocks.count
+        else:
+            self.times.add_at(s, t)
+            self.ticker.stored = len(self.times.times)
+        return 0
+
+    cdef inline bint current(self, tuple s, long long t) except -1:
+        if self.clocks is not None:
+            return self.clocks.current_at(s, t)
+        return self.times.current_at(s, t)
+
+    cdef inline long long estimate(self, tuple s) except? -2:
+        """The bound of ``s`` as an int64 (NO_BOUND: infinite), as :func:`estimate` reads it."""
+        cdef long long h
+        if self.words is not None:
+            self.words.word_value(s, &h)
+            return h
+        return estimate(self.bound(s))
 
     cdef int promising(self, tuple s, long long t, Children out) except -1:
         """:func:`swa.search._promising` into ``out``: successors not covered in the store, with a
@@ -431,7 +464,7 @@ cdef class Search:
                             if old is not None and <long long>old <= nt:
                                 continue
                             seen[nxt] = nt
-                            h = estimate(self.bound(nxt))
+                            h = self.estimate(<tuple>nxt)
                             if h == NO_BOUND:
                                 continue
                             f = plus(nt, h)
@@ -597,10 +630,9 @@ cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long div
             if first:
                 break
             continue
-        if S.covers(nxt, nt, action is not None):
+        if S.covers(<tuple>nxt, nt, action is not None):
             continue
-        S.add(nxt, nt, action is not None)
-        S.ticker.stored = len(S.store)
+        S.add(<tuple>nxt, nt, action is not None)
         S.ticker.explored += 1
         fr = _Frame()
         fr.children, fr.action = Children(), action
@@ -741,7 +773,7 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
         if top.f >= S.best:
             break  # every estimate left is no better than the incumbent
         t = -top.neg_t
-        if not S.current(s, t):
+        if not S.current(<tuple>s, t):
             continue
         if S.goal.reached(<tuple>(<tuple>s)[0]):
             return Found(t, nodes.path(top.node), True, None)
@@ -752,8 +784,7 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
             if h == NO_BOUND or nt + h >= S.best:
                 continue
             action, nxt = (<tuple>item)[0], (<tuple>item)[1]
-            S.add(nxt, nt, action is not None)
-            S.ticker.stored = len(S.store)
+            S.add(<tuple>nxt, nt, action is not None)
             node = nodes.push(top.node, action)
             if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
                 return Found(nt, nodes.path(node), True, None)

@@ -1,0 +1,89 @@
+# The compiled core's classes that swa._search calls in C (swa/_core.pyx holds their code).
+
+cdef extern from *:
+    """
+    #define SWA_NO_BOUND 0x7FFFFFFFFFFFFFFFLL
+    """
+    const long long NO_BOUND "SWA_NO_BOUND"  # the largest int64: no upper bound, or an infinite bound
+
+cdef class Packer:
+    cdef int wl, wv, wc
+    cdef long long top_l, top_v, top_c
+    cdef Py_ssize_t size, n_locs, n_clocks, n_chans
+
+    cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
+                              long long *skip) except -1
+
+
+cdef class TimeStore:
+    cdef Packer packer
+    cdef dict times
+    cdef public str relation
+    cdef object last_state  # as in ClockStore.key: the last state asked about, and its key
+    cdef bytes last_key
+
+    cdef bytes key(self, tuple state)
+    cdef bint covers_at(self, tuple state, long long t) except -1
+    cdef int add_at(self, tuple state, long long t) except -1
+    cdef bint current_at(self, tuple state, long long t) except -1
+
+
+cdef class _Split:
+    cdef long long *skip
+    cdef Py_ssize_t *record
+    cdef int n_running, n_record
+
+
+cdef class Stops:
+    cdef Py_ssize_t n_clocks, n_procs
+    cdef long long stamp
+    cdef long long *block
+    cdef long long *mark        # per clock: the stamp of the last location vector that stops it
+    cdef long long *cell_base   # per process: the cell of its location 0
+    cdef long long *stop_start  # per cell (and one past the last): the clocks it stops, stop_x
+    cdef long long *stop_x
+    cdef unsigned char *pattern  # per clock: scratch for a pattern of running clocks
+
+    cdef long long stop(self, tuple locs) except -1
+    cdef long long stop_at(self, const long long *loc) noexcept
+
+
+cdef class ClockStore:
+    cdef Stops stops
+    cdef frozenset used
+    cdef Packer packer
+    cdef dict buckets
+    cdef dict by_running
+    cdef Py_ssize_t count
+    cdef public str relation
+    cdef unsigned char *buf
+    cdef long long *records  # scratch of add: the bucket's records after it
+    cdef Py_ssize_t room_size
+    cdef object last_state  # the state of the last call, held (so ``is`` is its identity), its split and key
+    cdef _Split last_split
+    cdef bytes last_key
+
+    cdef _Split split_of(self, tuple locs)
+    cdef bytes key(self, tuple state)
+    cdef int values(self, tuple vals, _Split split, long long *out) except -1
+    cdef bint covers_at(self, tuple state, long long tt, bint discrete) except -1
+    cdef int add_at(self, tuple state, long long tt, bint discrete) except -1
+    cdef long long *room(self, Py_ssize_t words) except NULL
+    cdef bint current_at(self, tuple state, long long tt) except -1
+
+
+cdef class Bound:
+    cdef int n_tables
+    cdef long long *proc
+    cdef long long *clock
+    cdef long long *base
+    cdef long long *start
+    cdef long long *length
+    cdef long long *value
+    cdef long long *marks
+    cdef long long *row
+    cdef tuple parts
+    cdef object reference
+
+    cdef int tables(self, tuple state, long long *out) except -1
+    cdef int word_value(self, tuple state, long long *out) except -1
