@@ -3,8 +3,30 @@
 cdef extern from *:
     """
     #define SWA_NO_BOUND 0x7FFFFFFFFFFFFFFFLL
+
+    /* v (a Python int, exactly) as an int64: 0 when it is no int or does not fit; one digit read
+       directly (the values of a state are small ints), PyLong_AsLongLongAndOverflow for the rest. */
+    static inline int swa_as_word(PyObject *v, long long *out) {
+        int overflow = 0;
+        if (!PyLong_CheckExact(v)) return 0;
+    #if PY_VERSION_HEX >= 0x030C0000
+        if (PyUnstable_Long_IsCompact((PyLongObject *)v)) {
+            *out = (long long)PyUnstable_Long_CompactValue((PyLongObject *)v);
+            return 1;
+        }
+    #else
+        switch (Py_SIZE(v)) {
+            case 0: *out = 0; return 1;
+            case 1: *out = (long long)((PyLongObject *)v)->ob_digit[0]; return 1;
+            case -1: *out = -(long long)((PyLongObject *)v)->ob_digit[0]; return 1;
+        }
+    #endif
+        *out = PyLong_AsLongLongAndOverflow(v, &overflow);
+        return overflow == 0;
+    }
     """
     const long long NO_BOUND "SWA_NO_BOUND"  # the largest int64: no upper bound, or an infinite bound
+    bint as_word "swa_as_word"(object v, long long *out)  # v as an int64; False: no int, or past int64
 
 cdef class Packer:
     cdef int wl, wv, wc

@@ -9,7 +9,7 @@ pure-Python reference answers, or nothing.
 """
 
 from cpython.bytes cimport PyBytes_FromStringAndSize
-from cpython.long cimport PyLong_AsLongLongAndOverflow, PyLong_FromLongLong
+from cpython.long cimport PyLong_FromLongLong
 from cpython.ref cimport Py_INCREF
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
 from libc.stdlib cimport free, malloc, realloc
@@ -37,13 +37,7 @@ cdef extern from *:
     bint sub_overflow "__builtin_sub_overflow"(long long a, long long b, long long *out) nogil
 
 
-cdef inline bint as_word(object v, long long *out):
-    """``v`` (a Python int) as an int64; False when it is no int or does not fit."""
-    cdef int overflow = 0
-    if type(v) is not int:
-        return False
-    out[0] = PyLong_AsLongLongAndOverflow(v, &overflow)
-    return overflow == 0
+# as_word (swa/_core.pxd): a Python int as an int64, False when it is no int or does not fit
 
 
 DEF ENTRY = 7  # words per resource entry: slot, held, s, head, tail, waits, whole

@@ -14,11 +14,10 @@ A bound given as a Python callable is called with the state tuple, as in the pur
 
 import gc
 
-from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.stdlib cimport free, malloc, qsort, realloc
 
-from swa._core cimport NO_BOUND, Bound, ClockStore, TimeStore  # NO_BOUND: no incumbent yet, an infinite bound
+from swa._core cimport NO_BOUND, Bound, ClockStore, TimeStore, as_word  # NO_BOUND: no incumbent yet, an infinite bound
 from swa._core import WordOverflow, packer_for
 from swa.reduction import Reduced
 from swa.search import Found, LimitReached, dive_widths
@@ -36,12 +35,8 @@ def runs(store) -> bool:
 
 cdef inline long long word(object v) except? -1:
     """``v`` (a Python int) as an int64, or WordOverflow (then the pure-Python engine runs)."""
-    cdef int overflow = 0
     cdef long long w
-    if type(v) is not int:
-        raise WordOverflow(v)
-    w = PyLong_AsLongLongAndOverflow(v, &overflow)
-    if overflow:
+    if not as_word(v, &w):
         raise WordOverflow(v)
     return w
 
