@@ -108,4 +108,4 @@ cdef class Bound:
     cdef object reference
 
     cdef int tables(self, tuple state, long long *out) except -1
-    cdef int word_value(self, tuple state, long long *out) except -1
+    cdef int word_value(self, tuple state, long long cut, long long *out) except -1

@@ -89,13 +89,14 @@ cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *bes
     return True
 
 
-cdef object entries_value(const long long *entry, const long long *res_end, Py_ssize_t n_res,
-                          const long long *rests, Py_ssize_t n_slots, long long *busy, long long *waited,
-                          long long *jobs):
+cdef bint entries_value(const long long *entry, const long long *res_end, Py_ssize_t n_res,
+                        const long long *rests, Py_ssize_t n_slots, long long *busy, long long *waited,
+                        long long *jobs, long long cut, long long *out) noexcept:
     """The resource bound of the ``entry`` rows (:data:`ENTRY` words each; resource ``r``'s end before
     ``res_end[r]``, by tail, descending) with each slot's rest in ``rests``, as
-    :func:`swa.bounds._resource_value` computes it; ``busy``, ``waited`` and ``jobs`` are scratch.
-    None when a sum leaves int64."""
+    :func:`swa.bounds._resource_value` computes it, into ``out``; ``busy``, ``waited`` and ``jobs`` are
+    scratch. False when a sum leaves int64. Once the maximum so far reaches ``cut`` it is answered (a
+    lower bound of the value, at least ``cut``: enough for a search that cuts there)."""
     cdef Py_ssize_t r, e, k, n_jobs
     cdef const long long *ent
     cdef long long s, h, f, best = 0
@@ -123,27 +124,30 @@ cdef object entries_value(const long long *entry, const long long *res_end, Py_s
             ent = &entry[ENTRY * e]
             k = ent[0]
             if add_overflow(waited[k], ent[6], &f):
-                return None
+                return False
             if f > best:
                 best = f
             s = ent[2]
             if ent[1]:  # held: the rest of the current activity first
                 if add_overflow(s, waited[k], &s):
-                    return None
+                    return False
                 if s > 0:
                     jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, ent[4]
                     n_jobs += 1
             elif s > 0:
                 if add_overflow(waited[k], ent[3], &h):
-                    return None
+                    return False
                 if h < busy[r]:
                     h = busy[r]
                 jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = h, s, ent[4]
                 n_jobs += 1
             e += 1
         if not one_machine(jobs, n_jobs, &best):
-            return None
-    return best
+            return False
+        if best >= cut:
+            break
+    out[0] = best
+    return True
 
 
 cdef class ResourcePlan:
@@ -215,8 +219,10 @@ cdef class ResourcePlan:
                     rest = d
                 i += 1
             self.rests[k] = rest
-        return entries_value(self.entry, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
-                             self.scratch + self.n_res, self.scratch + self.n_res + self.n_slots)
+        if not entries_value(self.entry, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
+                             self.scratch + self.n_res, self.scratch + self.n_res + self.n_slots, NO_BOUND, &v):
+            return None
+        return v
 
 
 cdef class ResourceBound:
@@ -296,13 +302,13 @@ cdef class ResourceBound:
         free(self.block)
 
 
-    cdef object direct(self, tuple state):
+    cdef int direct(self, tuple state, long long cut, long long *out) except -1:
         """The bound of ``state`` from the cells of its locations: the entries the plan of its location
         vector (:func:`swa.bounds.resource_bound`'s ``plan``) has, in the same order (each resource's
         entries by tail, descending, stable; a process's rest from its first cell), valued by
-        :func:`entries_value` as a :class:`ResourcePlan` values them. INFINITE when a holder's goal is
-        out of reach; None when a value or a sum leaves int64. (Plans kept per location vector were
-        built for almost every state of a job shop.)"""
+        :func:`entries_value` as a :class:`ResourcePlan` values them (up to ``cut``), into ``out``: 1,
+        or 2 when a holder's goal is out of reach (infinite), 0 when a value or a sum leaves int64.
+        (Plans kept per location vector were built for almost every state of a job shop.)"""
         cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
         cdef Py_ssize_t n_holders = self.hold_start[self.n_res]
         cdef long long *rest = self.scratch  # per process: its rest, once ``has``
@@ -321,7 +327,7 @@ cdef class ResourceBound:
             has[j] = 0
         for h in range(n_holders):
             if self.kind[self.hold_base[h] + loc[self.hold_j[h]]] == 1:
-                return INFINITE
+                return 2
         for r in range(self.n_res):
             start = n
             for h in range(self.hold_start[r], self.hold_start[r + 1]):
@@ -334,9 +340,9 @@ cdef class ResourceBound:
                     r_j = 0
                     for m in range(c[6], c[7]):
                         if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec[2 * m]), &v):
-                            return None
+                            return 0
                         if sub_overflow(self.spec[2 * m + 1], v, &d):
-                            return None
+                            return 0
                         if d > r_j:
                             r_j = d
                     rest[j], has[j] = r_j, 1
@@ -349,14 +355,20 @@ cdef class ResourceBound:
                 entry[ENTRY * a + 6] = c[5]
                 n += 1
             res_end[r] = n
-        return entries_value(entry, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs)
+        return entries_value(entry, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs, cut, out)
 
-    cdef object evaluate(self, tuple state):
+    cdef object evaluate(self, tuple state, long long cut=NO_BOUND):
+        """The bound of ``state`` (INFINITE where infinite), or, with the cells in C, a lower bound of it
+        of at least ``cut`` once one is found (:meth:`direct`)."""
+        cdef long long w
+        cdef int k
         locs = <tuple>state[0]
         if self.in_c:
-            v = self.direct(state)
-            if v is not None:
-                return v
+            k = self.direct(state, cut, &w)
+            if k == 1:
+                return w
+            if k == 2:
+                return INFINITE
             p = self.plan(locs)  # a sum past int64: the exact Python path
             return INFINITE if p is None else self.value(p, state[1])
         p = self.plans.get(locs, False)
@@ -1228,10 +1240,12 @@ cdef class Bound:
                 result = w
         return result
 
-    cdef int word_value(self, tuple state, long long *out) except -1:
+    cdef int word_value(self, tuple state, long long cut, long long *out) except -1:
         """The bound of ``state`` as an int64 in ``out`` (NO_BOUND: infinite), or WordOverflow where it
         is neither (a value past int64, a Python part's float): the value of :meth:`__call__`, with the
-        parts' int64 values compared in C."""
+        parts' int64 values compared in C; or, once the maximum so far reaches ``cut``, that maximum (a
+        lower bound of the value, at least ``cut``, for a search that drops a state there: the rest
+        cannot lower it, and no decision of the search depends on more than that it reached ``cut``)."""
         cdef long long best, v
         cdef int k = self.tables(state, &best)
         if k == 0:
@@ -1242,7 +1256,12 @@ cdef class Bound:
             result = self.reference(state)
         else:
             for part in self.parts:
-                w = part_value(part, state)
+                if result is None and best >= cut:
+                    break
+                if type(part) is ResourceBound:
+                    w = (<ResourceBound>part).evaluate(state, cut if result is None else NO_BOUND)
+                else:
+                    w = part_value(part, state)
                 if result is None:
                     if type(w) is int and as_word(w, &v):
                         if v > best:

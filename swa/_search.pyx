@@ -366,7 +366,7 @@ cdef class Search:
         self.nt = plus(t, word(d))
         if self.covers(<tuple>nxt, self.nt, action is not None):
             return NO_BOUND
-        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else self.estimate(<tuple>nxt)
+        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else self.estimate(<tuple>nxt, self.nt)
         if h != NO_BOUND:
             plus(self.nt, h)
         return h
@@ -391,11 +391,15 @@ cdef class Search:
             return self.clocks.current_at(s, t)
         return self.times.current_at(s, t)
 
-    cdef inline long long estimate(self, tuple s) except? -2:
-        """The bound of ``s`` as an int64 (NO_BOUND: infinite), as :func:`estimate` reads it."""
+    cdef inline long long estimate(self, tuple s, long long t) except? -2:
+        """The bound of ``s``, reached at ``t``, as an int64 (NO_BOUND: infinite), as :func:`estimate`
+        reads it; from the compiled bound, once it reaches what makes ``t`` + bound meet the incumbent,
+        a lower bound of it that does (:meth:`swa._core.Bound.word_value`): every loop drops such a
+        state (the DFS keeps it last among its siblings, where it is cut: the same steps), so the
+        search does the same."""
         cdef long long h
         if self.words is not None:
-            self.words.word_value(s, &h)
+            self.words.word_value(s, NO_BOUND if self.best == NO_BOUND else self.best - t, &h)
             return h
         return estimate(self.bound(s))
 
@@ -459,7 +463,7 @@ cdef class Search:
                             if old is not None and <long long>old <= nt:
                                 continue
                             seen[nxt] = nt
-                            h = self.estimate(<tuple>nxt)
+                            h = self.estimate(<tuple>nxt, nt)
                             if h == NO_BOUND:
                                 continue
                             f = plus(nt, h)
