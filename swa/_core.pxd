@@ -76,6 +76,8 @@ cdef class ClockStore:
     cdef Packer packer
     cdef dict buckets
     cdef dict by_running
+    cdef list recent  # per slot (the pattern's hash, modulo): the last (pattern, split) there, or None
+    cdef unsigned long long recent_hash[256]
     cdef Py_ssize_t count
     cdef public str relation
     cdef unsigned char *buf

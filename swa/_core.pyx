@@ -13,7 +13,7 @@ from cpython.long cimport PyLong_FromLongLong
 from cpython.ref cimport Py_INCREF
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
 from libc.stdlib cimport free, malloc, realloc
-from libc.string cimport memcpy
+from libc.string cimport memcmp
 from math import inf as INFINITE
 
 
@@ -40,7 +40,53 @@ cdef extern from *:
 # as_word (swa/_core.pxd): a Python int as an int64, False when it is no int or does not fit
 
 
-DEF ENTRY = 7  # words per resource entry: slot, held, s, head, tail, waits, whole
+cdef object decoded_locs = None, decoded_vals = None  # the last tuples decoded, held (``is``: identity)
+cdef long long *locs_buf = NULL
+cdef long long *vals_buf = NULL
+cdef Py_ssize_t locs_room = 0, vals_room = 0
+cdef bint vals_words = False
+
+
+cdef long long *grow(long long *buf, Py_ssize_t *room, Py_ssize_t n) except NULL:
+    if n > room[0]:
+        buf = <long long *>realloc(buf, (n + 1) * sizeof(long long))
+        if buf == NULL:
+            raise MemoryError()
+        room[0] = n
+    return buf
+
+
+cdef const long long *locations(tuple locs) except NULL:
+    """``locs`` (a location vector) as C integers. The last vector's are kept: the store, the goal and
+    the bound read the same state in turn, so each successor's tuple is read once."""
+    global decoded_locs, locs_buf
+    cdef Py_ssize_t i, n
+    if locs is not decoded_locs:
+        n = PyTuple_GET_SIZE(locs)
+        locs_buf = grow(locs_buf, &locs_room, n)
+        for i in range(n):
+            locs_buf[i] = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, i))
+        decoded_locs = locs
+    return locs_buf
+
+
+cdef const long long *valuation(tuple vals) except? NULL:
+    """``vals`` (clock values) as int64, or NULL when one is no int64 (as :func:`locations`)."""
+    global decoded_vals, vals_buf, vals_words
+    cdef Py_ssize_t i, n
+    if vals is not decoded_vals:
+        n = PyTuple_GET_SIZE(vals)
+        vals_buf = grow(vals_buf, &vals_room, n)
+        vals_words = True
+        for i in range(n):
+            if not as_word(<object>PyTuple_GET_ITEM(vals, i), &vals_buf[i]):
+                vals_words = False
+                break
+        decoded_vals = vals
+    return vals_buf if vals_words else NULL
+
+
+DEF ROW = 6  # words per resource entry's row: held, s, head, tail, waits, whole (its slot kept beside it)
 DEF CELL = 8  # words per holder cell of ResourceBound: held, s, head, tail, waits, whole, spec start, end
 
 
@@ -66,6 +112,13 @@ cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *bes
     if small:
         for a in range(n):
             h = jobs[3 * a]
+            for b in range(a):
+                if jobs[3 * b] == h:
+                    break
+            else:
+                b = a
+            if b < a:
+                continue  # this head's set was valued already
             total = 0
             for b in range(n):
                 if jobs[3 * b] >= h:
@@ -89,11 +142,11 @@ cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *bes
     return True
 
 
-cdef bint entries_value(const long long *entry, const long long *res_end, Py_ssize_t n_res,
-                        const long long *rests, Py_ssize_t n_slots, long long *busy, long long *waited,
-                        long long *jobs, long long cut, long long *out) noexcept:
-    """The resource bound of the ``entry`` rows (:data:`ENTRY` words each; resource ``r``'s end before
-    ``res_end[r]``, by tail, descending) with each slot's rest in ``rests``, as
+cdef bint entries_value(const long long **row, const long long *slot, const long long *res_end,
+                        Py_ssize_t n_res, const long long *rests, Py_ssize_t n_slots, long long *busy,
+                        long long *waited, long long *jobs, long long cut, long long *out) noexcept:
+    """The resource bound of the entries ``row[e]`` (:data:`ROW` words each) of slots ``slot[e]``
+    (resource ``r``'s end before ``res_end[r]``, by tail, descending) with each slot's rest in ``rests``, as
     :func:`swa.bounds._resource_value` computes it, into ``out``; ``busy``, ``waited`` and ``jobs`` are
     scratch. False when a sum leaves int64. Once the maximum so far reaches ``cut`` it is answered (a
     lower bound of the value, at least ``cut``: enough for a search that cuts there)."""
@@ -104,42 +157,40 @@ cdef bint entries_value(const long long *entry, const long long *res_end, Py_ssi
     for r in range(n_res):
         busy[r] = 0
         while e < res_end[r]:
-            ent = &entry[ENTRY * e]
-            if ent[1] and rests[ent[0]] > busy[r]:
-                busy[r] = rests[ent[0]]
+            if row[e][0] and rests[slot[e]] > busy[r]:
+                busy[r] = rests[slot[e]]
             e += 1
     for k in range(n_slots):
         waited[k] = rests[k]
     e = 0
     for r in range(n_res):
         while e < res_end[r]:
-            ent = &entry[ENTRY * e]
-            if ent[5] and busy[r] > waited[ent[0]]:
-                waited[ent[0]] = busy[r]
+            if row[e][4] and busy[r] > waited[slot[e]]:
+                waited[slot[e]] = busy[r]
             e += 1
     e = 0
     for r in range(n_res):
         n_jobs = 0
         while e < res_end[r]:
-            ent = &entry[ENTRY * e]
-            k = ent[0]
-            if add_overflow(waited[k], ent[6], &f):
+            ent = row[e]
+            k = slot[e]
+            if add_overflow(waited[k], ent[5], &f):
                 return False
             if f > best:
                 best = f
-            s = ent[2]
-            if ent[1]:  # held: the rest of the current activity first
+            s = ent[1]
+            if ent[0]:  # held: the rest of the current activity first
                 if add_overflow(s, waited[k], &s):
                     return False
                 if s > 0:
-                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, ent[4]
+                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, ent[3]
                     n_jobs += 1
             elif s > 0:
-                if add_overflow(waited[k], ent[3], &h):
+                if add_overflow(waited[k], ent[2], &h):
                     return False
                 if h < busy[r]:
                     h = busy[r]
-                jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = h, s, ent[4]
+                jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = h, s, ent[3]
                 n_jobs += 1
             e += 1
         if not one_machine(jobs, n_jobs, &best):
@@ -163,7 +214,9 @@ cdef class ResourcePlan:
     cdef long long *spec_c
     cdef long long *spec_end
     cdef long long *res_end
+    cdef long long *slot
     cdef long long *entry
+    cdef const long long **row
     cdef long long *rests
     cdef long long *scratch
 
@@ -173,15 +226,17 @@ cdef class ResourcePlan:
         self.n_slots, self.n_spec = len(specs), sum(len(s) for s in specs)
         self.n_res, self.n_entries = len(per_resource), sum(len(es) for es in per_resource)
         self.block = <long long *>malloc((2 * self.n_spec + 3 * self.n_slots + 2 * self.n_res
-                                          + (ENTRY + 3) * self.n_entries + 1) * sizeof(long long))
-        if self.block == NULL:
+                                          + (ROW + 4) * self.n_entries + 1) * sizeof(long long))
+        self.row = <const long long **>malloc((self.n_entries + 1) * sizeof(long long *))
+        if self.block == NULL or self.row == NULL:
             raise MemoryError()
         self.spec_x = self.block
         self.spec_c = self.spec_x + self.n_spec
         self.spec_end = self.spec_c + self.n_spec
         self.res_end = self.spec_end + self.n_slots
-        self.entry = self.res_end + self.n_res
-        self.rests = self.entry + ENTRY * self.n_entries
+        self.slot = self.res_end + self.n_res
+        self.entry = self.slot + self.n_entries
+        self.rests = self.entry + ROW * self.n_entries
         self.scratch = self.rests + self.n_slots  # busy, waited, jobs
         for k, spec in enumerate(specs):
             for x, c in spec:
@@ -191,17 +246,22 @@ cdef class ResourcePlan:
             self.spec_end[k] = i
         i = 0
         for k, entries in enumerate(per_resource):
-            for e in entries:
-                for f in range(ENTRY):
+            for e in entries:  # (slot, held, s, head, tail, waits, whole)
+                for f in range(ROW + 1):
                     v = int(bool(e[f])) if f == 1 or f == 5 else e[f]
                     if not as_word(v, &w):
                         raise OverflowError("a resource constant is no int64")
-                    self.entry[ENTRY * i + f] = w
+                    if f == 0:
+                        self.slot[i] = w
+                    else:
+                        self.entry[ROW * i + f - 1] = w
+                self.row[i] = &self.entry[ROW * i]
                 i += 1
             self.res_end[k] = i
 
     def __dealloc__(self):
         free(self.block)
+        free(self.row)
 
     def value(self, tuple vals):
         """The bound of the state with clock values ``vals`` (as the Python loop computes it), or
@@ -219,7 +279,7 @@ cdef class ResourcePlan:
                     rest = d
                 i += 1
             self.rests[k] = rest
-        if not entries_value(self.entry, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
+        if not entries_value(self.row, self.slot, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
                              self.scratch + self.n_res, self.scratch + self.n_res + self.n_slots, NO_BOUND, &v):
             return None
         return v
@@ -243,8 +303,9 @@ cdef class ResourceBound:
     cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
     cdef long long *cell         # per cell (CELL words): held, s, head, tail, waits, whole, spec start, end
     cdef long long *spec         # (clock, c_min) pairs
-    cdef long long *scratch      # per process: rest, has one, waited, location; per holder: an entry, a job;
+    cdef long long *scratch      # per process: rest, has one, waited; per holder: a slot, a job;
                                  # per resource: 2
+    cdef const long long **rows  # scratch, per holder: its cell's row
 
     def __cinit__(self, plan, value, list cells, int n_procs):
         self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
@@ -260,9 +321,10 @@ cdef class ResourceBound:
         cdef Py_ssize_t h = 0, k = 0, m = 0, r, f
         self.n_res = len(cells)
         self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + (CELL + 1) * n_cells + 2 * n_spec
-                                          + 4 * self.n_procs + (ENTRY + 3) * n_holders + 2 * self.n_res + 1)
+                                          + 3 * self.n_procs + 4 * n_holders + 2 * self.n_res + 1)
                                          * sizeof(long long))
-        if self.block == NULL:
+        self.rows = <const long long **>malloc((n_holders + 1) * sizeof(long long *))
+        if self.block == NULL or self.rows == NULL:
             raise MemoryError()
         self.hold_start = self.block
         self.hold_j = self.hold_start + self.n_res + 1
@@ -300,6 +362,7 @@ cdef class ResourceBound:
 
     def __dealloc__(self):
         free(self.block)
+        free(self.rows)
 
 
     cdef int direct(self, tuple state, long long cut, long long *out) except -1:
@@ -314,16 +377,19 @@ cdef class ResourceBound:
         cdef long long *rest = self.scratch  # per process: its rest, once ``has``
         cdef long long *has = rest + self.n_procs
         cdef long long *waited = has + self.n_procs
-        cdef long long *entry = waited + self.n_procs
-        cdef long long *jobs = entry + ENTRY * n_holders
+        cdef long long *slot = waited + self.n_procs
+        cdef long long *jobs = slot + n_holders
         cdef long long *res_end = jobs + 3 * n_holders
         cdef long long *busy = res_end + self.n_res
-        cdef long long *loc = busy + self.n_res
+        cdef const long long *loc = locations(locs)
+        cdef const long long *x = valuation(vals)
+        cdef const long long **row = self.rows
         cdef long long *c
         cdef Py_ssize_t r, h, k, j, a, m, n = 0, start
         cdef long long v, d, r_j
+        if x == NULL:
+            return 0  # a clock value past int64: the exact Python path
         for j in range(self.n_procs):
-            loc[j] = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, j))
             has[j] = 0
         for h in range(n_holders):
             if self.kind[self.hold_base[h] + loc[self.hold_j[h]]] == 1:
@@ -339,23 +405,19 @@ cdef class ResourceBound:
                 if not has[j]:
                     r_j = 0
                     for m in range(c[6], c[7]):
-                        if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec[2 * m]), &v):
-                            return 0
-                        if sub_overflow(self.spec[2 * m + 1], v, &d):
+                        if sub_overflow(self.spec[2 * m + 1], x[self.spec[2 * m]], &d):
                             return 0
                         if d > r_j:
                             r_j = d
                     rest[j], has[j] = r_j, 1
                 a = n
-                while a > start and entry[ENTRY * (a - 1) + 4] < c[3]:
-                    memcpy(&entry[ENTRY * a], &entry[ENTRY * (a - 1)], ENTRY * sizeof(long long))
+                while a > start and row[a - 1][3] < c[3]:  # by tail, descending (stable)
+                    row[a], slot[a] = row[a - 1], slot[a - 1]
                     a -= 1
-                entry[ENTRY * a], entry[ENTRY * a + 1], entry[ENTRY * a + 2] = j, c[0], c[1]
-                entry[ENTRY * a + 3], entry[ENTRY * a + 4], entry[ENTRY * a + 5] = c[2], c[3], c[4]
-                entry[ENTRY * a + 6] = c[5]
+                row[a], slot[a] = c, j
                 n += 1
             res_end[r] = n
-        return entries_value(entry, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs, cut, out)
+        return entries_value(row, slot, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs, cut, out)
 
     cdef object evaluate(self, tuple state, long long cut=NO_BOUND):
         """The bound of ``state`` (INFINITE where infinite), or, with the cells in C, a lower bound of it
@@ -443,12 +505,14 @@ cdef class Packer:
         """Write the key (clock ``i`` left out where ``skip[i]``, if given); returns its length."""
         cdef Py_ssize_t pos = 0, i
         cdef long long v
+        cdef const long long *l = locations(locs)
+        cdef const long long *x = valuation(vals)
         for i in range(PyTuple_GET_SIZE(locs)):
-            put(buf, &pos, word(<object>PyTuple_GET_ITEM(locs, i)), self.wl)
+            put(buf, &pos, l[i], self.wl)
         for i in range(PyTuple_GET_SIZE(vals)):
             if skip != NULL and skip[i]:
                 continue
-            v = word(<object>PyTuple_GET_ITEM(vals, i))
+            v = word(<object>PyTuple_GET_ITEM(vals, i)) if x == NULL else x[i]
             if v < 0 or v > self.top_v:
                 raise WordOverflow(v)
             put(buf, &pos, v, self.wv)
@@ -570,6 +634,7 @@ cdef class _Split:
 
 
 DEF MAX_RECORD = 256
+DEF SPLIT_SLOTS = 256  # the clock store's cache of splits by pattern (a power of two)
 
 
 cdef class ClockStore:
@@ -584,6 +649,7 @@ cdef class ClockStore:
         self.packer = packer
         self.buckets = {}
         self.by_running = {}
+        self.recent = [None] * SPLIT_SLOTS
         self.count = 0
         self.relation = "clock"
         self.buf = <unsigned char *>malloc(packer.size + 1)
@@ -600,15 +666,23 @@ cdef class ClockStore:
         per-location cells: nothing kept per location vector)."""
         cdef Stops stops = self.stops
         cdef long long stamp = stops.stop(locs)
-        cdef Py_ssize_t i, n = stops.n_clocks
+        cdef Py_ssize_t i, n = stops.n_clocks, slot
+        cdef unsigned long long h = 14695981039346656037ULL  # FNV-1a of the pattern: its cache slot
         for i in range(n):
             stops.pattern[i] = stops.mark[i] != stamp
+            h = (h ^ stops.pattern[i]) * 1099511628211ULL
+        slot = h & (SPLIT_SLOTS - 1)
+        cached = self.recent[slot]
+        if cached is not None and self.recent_hash[slot] == h and memcmp(
+                <const char *>(<bytes>(<tuple>cached)[0]), stops.pattern, n) == 0:
+            return <_Split>(<tuple>cached)[1]
         running = stops.pattern[:n]
         split = self.by_running.get(running)
         if split is None:
             split = self.by_running[running] = _Split(
                 n, [i for i in range(n) if not running[i] and i in self.used],
                 [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
+        self.recent[slot], self.recent_hash[slot] = (running, split), h
         return <_Split>split
 
     cdef bytes key(self, tuple state):
@@ -784,13 +858,7 @@ cdef class Stops:
 
     cdef long long stop(self, tuple locs) except -1:
         """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
-        cdef Py_ssize_t p, c, k
-        self.stamp += 1
-        for p in range(self.n_procs):
-            c = self.cell_base[p] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
-            for k in range(self.stop_start[c], self.stop_start[c + 1]):
-                self.mark[self.stop_x[k]] = self.stamp
-        return self.stamp
+        return self.stop_at(locations(locs))
 
     cdef long long stop_at(self, const long long *loc) noexcept:
         """:meth:`stop` for the locations ``loc[0:n_procs]``."""
@@ -1200,17 +1268,19 @@ cdef class Bound:
     cdef int tables(self, tuple state, long long *out) except -1:
         """The automatic bound's tables: 1 with their value in ``out``, 0 where it is infinite, 2 where
         a clock value is no int64 (then the Python reference answers)."""
-        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+        cdef tuple vals = <tuple>state[1]
+        cdef const long long *loc = locations(<tuple>state[0])
+        cdef const long long *x = valuation(vals)
         cdef Py_ssize_t t, e, lo, hi, mid
         cdef long long best = 0, d, v
         for t in range(self.n_tables):
-            e = self.base[t] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.proc[t]))
+            e = self.base[t] + loc[self.proc[t]]
             if self.start[e] < 0:
                 d = self.value[e]
             else:
-                if self.clock[t] >= PyTuple_GET_SIZE(vals) or not as_word(
-                        <object>PyTuple_GET_ITEM(vals, self.clock[t]), &v):
+                if self.clock[t] >= PyTuple_GET_SIZE(vals) or x == NULL:
                     return 2
+                v = x[self.clock[t]]
                 lo, hi = self.start[e], self.start[e] + self.length[e]
                 while lo < hi:  # bisect_left: the first mark >= v
                     mid = (lo + hi) // 2

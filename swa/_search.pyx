@@ -251,7 +251,7 @@ cdef class Reduction:
                 if not self.forces(vals, c) or not self.plans(p, locs, c):
                     continue
                 if everything is None:
-                    everything = list(self.successors(state))
+                    everything = self.all(state)
                 steps = []
                 for s in <list>everything:
                     action = (<tuple>s)[0]
@@ -263,8 +263,13 @@ cdef class Reduction:
                 if steps:
                     return steps
         if everything is None:
-            everything = list(self.successors(state))
+            everything = self.all(state)
         return everything
+
+    cdef list all(self, tuple state):
+        """Every successor of ``state`` (the compiled successors' list itself)."""
+        out = self.successors(state)
+        return out if type(out) is list else list(out)
 
     def __call__(self, tuple state) -> list:
         return self.expand(state)
@@ -594,15 +599,35 @@ def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, 
     return run(dfs_loop, sem, goal, bound, limits, counters, first, store, dive_after)
 
 
+cdef _Frame new_frame(list spare, object action):
+    """A frame for the state reached by ``action``: a spare one (its children cleared when it was
+    popped), or a new one."""
+    cdef _Frame fr
+    if spare:
+        fr = <_Frame>spare.pop()
+    else:
+        fr = _Frame()
+        fr.children = Children()
+    fr.next, fr.action = 0, action
+    return fr
+
+
+cdef inline void drop_frame(list stack, list spare) noexcept:
+    """Pops the top frame, its children released, onto the spare frames."""
+    cdef _Frame fr = <_Frame>stack.pop()
+    fr.children.clear()
+    fr.action = None
+    spare.append(fr)
+
+
 cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
     cdef long long nt
     cdef int stage = 0
     cdef _Frame frame, fr
     cdef Children children
     cdef Py_ssize_t k, i
-    stack = []
-    frame = _Frame()
-    frame.children = Children()
+    cdef list stack = [], spare = []  # spare: popped frames, reused (no allocation per explored state)
+    frame = new_frame(spare, None)
     S.promising(s0, 0, frame.children)
     frame.children.order()
     stack.append(frame)
@@ -614,13 +639,13 @@ cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long div
         frame = <_Frame>stack[len(stack) - 1]
         children = frame.children
         if frame.next >= children.n:
-            stack.pop()
+            drop_frame(stack, spare)
             continue
         k = children.rank[frame.next]
         frame.next += 1
         nt = children.nt[k]
         if nt + children.h[k] >= S.best:
-            stack.pop()  # children are sorted by f: none of the rest can do better
+            drop_frame(stack, spare)  # children are sorted by f: none of the rest can do better
             continue
         action, nxt = children.actions[k], children.states[k]
         if S.goal.reached(<tuple>(<tuple>nxt)[0]):
@@ -633,8 +658,7 @@ cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long div
             continue
         S.add(<tuple>nxt, nt, action is not None)
         S.ticker.explored += 1
-        fr = _Frame()
-        fr.children, fr.action = Children(), action
+        fr = new_frame(spare, action)
         S.promising(nxt, nt, fr.children)
         fr.children.order()
         stack.append(fr)
