@@ -32,9 +32,12 @@ cdef class Packer:
     cdef int wl, wv, wc
     cdef long long top_l, top_v, top_c
     cdef Py_ssize_t size, n_locs, n_clocks, n_chans
+    cdef unsigned char *scratch  # a key being packed by key_of
 
     cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
                               long long *skip) except -1
+    cdef bytes key_of(self, tuple state)
+    cdef tuple state_of(self, bytes key)
 
 
 cdef class TimeStore:

@@ -499,6 +499,9 @@ cdef class Packer:
         self.wl, self.wv, self.wc = width_of(top_location), width_of(top_value), width_of(top_symbol)
         self.n_locs, self.n_clocks, self.n_chans = n_locs, n_clocks, len(capacity)
         self.size = n_locs * self.wl + n_clocks * self.wv + sum(1 + c for c in capacity) * self.wc
+        self.scratch = <unsigned char *>malloc(self.size + 1)
+        if self.scratch == NULL:
+            raise MemoryError()
 
     cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
                               long long *skip) except -1:
@@ -522,32 +525,46 @@ cdef class Packer:
                 put(buf, &pos, word(sym), self.wc)
         return pos
 
+    def __dealloc__(self):
+        free(self.scratch)
+
     def pack(self, tuple state) -> bytes:
         """The key of ``state``."""
-        cdef unsigned char *buf = <unsigned char *>malloc(self.size + 1)
-        if buf == NULL:
-            raise MemoryError()
-        try:
-            n = self.pack_into(buf, <tuple>state[0], <tuple>state[1], <tuple>state[2], NULL)
-            return buf[:n]
-        finally:
-            free(buf)
-
+        return self.key_of(state)
 
     def unpack(self, bytes key) -> tuple:
         """The state whose key (:meth:`pack`) is ``key``: an equal tuple."""
+        return self.state_of(key)
+
+    cdef bytes key_of(self, tuple state):
+        cdef Py_ssize_t n = self.pack_into(self.scratch, <tuple>state[0], <tuple>state[1], <tuple>state[2], NULL)
+        return PyBytes_FromStringAndSize(<char *>self.scratch, n)
+
+    cdef tuple state_of(self, bytes key):
         cdef const unsigned char *buf = key
-        cdef Py_ssize_t pos = 0, i, k
-        locs = tuple([take(buf, &pos, self.wl) for i in range(self.n_locs)])
-        vals = tuple([take(buf, &pos, self.wv) for i in range(self.n_clocks)])
-        chans = []
+        cdef Py_ssize_t pos = 0, k
+        locs = taken(buf, &pos, self.wl, self.n_locs)
+        vals = taken(buf, &pos, self.wv, self.n_clocks)
+        chans = PyTuple_New(self.n_chans)
         for k in range(self.n_chans):
-            n = take(buf, &pos, self.wc)
-            chans.append(tuple([take(buf, &pos, self.wc) for i in range(n)]))
-        return (locs, vals, tuple(chans))
+            q = taken(buf, &pos, self.wc, take(buf, &pos, self.wc))
+            Py_INCREF(q)
+            PyTuple_SET_ITEM(chans, k, q)
+        return (locs, vals, chans)
 
 
-cdef inline long long take(const unsigned char *buf, Py_ssize_t *pos, int w):
+cdef tuple taken(const unsigned char *buf, Py_ssize_t *pos, int w, Py_ssize_t n):
+    """The ``n`` values :func:`put` wrote from ``pos`` in ``w`` bytes each, as a tuple of ints."""
+    cdef tuple out = PyTuple_New(n)
+    cdef Py_ssize_t i
+    for i in range(n):
+        v = PyLong_FromLongLong(take(buf, pos, w))
+        Py_INCREF(v)
+        PyTuple_SET_ITEM(out, i, v)
+    return out
+
+
+cdef inline long long take(const unsigned char *buf, Py_ssize_t *pos, int w) noexcept:
     """The value :func:`put` wrote at ``pos`` in ``w`` bytes; moves ``pos`` past it."""
     cdef unsigned long long v = 0
     cdef int i

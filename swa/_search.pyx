@@ -17,7 +17,7 @@ import gc
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
 from libc.stdlib cimport free, malloc, qsort, realloc
 
-from swa._core cimport NO_BOUND, Bound, ClockStore, TimeStore, as_word  # NO_BOUND: no incumbent yet, an infinite bound
+from swa._core cimport NO_BOUND, Bound, ClockStore, Packer, TimeStore, as_word  # NO_BOUND: no incumbent yet, an infinite bound
 from swa._core import WordOverflow, packer_for
 from swa.reduction import Reduced
 from swa.search import Found, LimitReached, dive_widths
@@ -722,11 +722,11 @@ cdef class Heap:
     cdef Entry *entries
     cdef Py_ssize_t n, size
     cdef list states
-    cdef object pack, unpack
+    cdef Packer packer
 
-    def __cinit__(self, packer):
+    def __cinit__(self, Packer packer):
         self.entries, self.n, self.size, self.states = NULL, 0, 0, []
-        self.pack, self.unpack = packer.pack, packer.unpack
+        self.packer = packer
 
     def __dealloc__(self):
         free(self.entries)
@@ -749,7 +749,7 @@ cdef class Heap:
             self.entries[i] = self.entries[up]
             i = up
         self.entries[i] = e
-        self.states.append(self.pack(state))  # nodes are pushed in order: node == len(states)
+        self.states.append(self.packer.key_of(state))  # nodes are pushed in order: node == len(states)
         return 0
 
     cdef Entry pop(self):
@@ -791,7 +791,7 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
             dive_at = S.dive(h0, stage)
             stage += 1
         top = heap.pop()
-        s = heap.unpack(heap.states[top.node])
+        s = heap.packer.state_of(<bytes>heap.states[top.node])
         heap.states[top.node] = None
         if top.f >= S.best:
             break  # every estimate left is no better than the incumbent
