@@ -434,13 +434,14 @@ cdef class Search:
         cdef Nodes nodes
         cdef list level_states, level_nodes, states
         cdef long long *level_t = NULL
+        cdef Packer packer = self.clocks.packer if self.clocks is not None else self.times.packer
         s0 = self.sem.initial()
         try:
             for width in dive_widths(stage):
                 if self.best <= h0:
                     return -1
                 truncated = False
-                seen = {s0: 0}
+                seen = {packer.key_of(<tuple>s0): 0}  # per state met (its key), its least time
                 nodes = Nodes()
                 level_states, level_nodes = [s0], [nodes.push(-1, None)]
                 level_t = <long long *>realloc(level_t, sizeof(long long))
@@ -448,7 +449,7 @@ cdef class Search:
                     raise MemoryError()
                 level_t[0] = 0
                 while level_states:
-                    below = {}  # state -> its slot in beam
+                    below = {}  # per state met at this depth (its key), its slot in beam
                     beam.clear()
                     states = []
                     for i in range(len(level_states)):
@@ -464,19 +465,20 @@ cdef class Search:
                                     self.best = nt
                                     self.best_actions = nodes.path(<Py_ssize_t>level_nodes[i]) + (action,)
                                 continue
-                            old = seen.get(nxt)
+                            key = packer.key_of(<tuple>nxt)  # one hash per successor: a key's is kept
+                            old = seen.get(key)
                             if old is not None and <long long>old <= nt:
                                 continue
-                            seen[nxt] = nt
+                            seen[key] = nt
                             h = self.estimate(<tuple>nxt, nt)
                             if h == NO_BOUND:
                                 continue
                             f = plus(nt, h)
                             if f < self.best:
-                                known = below.get(nxt)
+                                known = below.get(key)
                                 if known is None:
                                     slot = beam.add()
-                                    below[nxt] = slot
+                                    below[key] = slot
                                     states.append(nxt)
                                 else:
                                     slot = <Py_ssize_t>known
