@@ -10,6 +10,17 @@ trace and the same explored and stored counts; :class:`Ticker` reads the limits 
 here (:func:`runs`); a time, bound or estimate past ``int64`` raises
 :class:`swa._core.WordOverflow`, and :func:`swa.check.check` runs the pure-Python engine instead.
 A bound given as a Python callable is called with the state tuple, as in the pure loops.
+
+The stores and the compiled combined bound are called in C (``swa/_core.pxd``). **The bound up to
+the incumbent** (:meth:`Search.estimate`): with an incumbent ``U``, a successor reached at ``t``
+whose bound is found to be at least ``U - t`` before all of its parts are evaluated gets that
+partial value, a lower bound of the whole that is still ``>= U - t``. Every loop treats the two
+alike: A* pushes no successor with ``t + h >= U``, the dive keeps none, and the DFS sorts such a
+child after every child with ``t + h < U`` (whose values are whole) and pops its frame when it
+reaches it, as it would with the whole value (the incumbent only falls, so the cut still holds; a
+child whose whole bound is infinite is dropped instead of kept last, which also ends the frame one
+step after its last child below ``U``). So the same states are explored and stored, in the same
+order, with the same ticks; only bound evaluations are saved.
 """
 
 import gc
