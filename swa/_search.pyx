@@ -737,7 +737,7 @@ cdef class Heap:
     cdef list states
     cdef Packer packer
 
-    def __cinit__(self, Packer packer):
+    def __cinit__(self, Packer packer not None):
         self.entries, self.n, self.size, self.states = NULL, 0, 0, []
         self.packer = packer
 
