@@ -287,23 +287,21 @@ def _dwell(sem: Semantics, p: int) -> tuple[list[tuple[tuple[int, int], ...]], l
     return current, fresh
 
 
-def _shortest(n: int, arcs: list[tuple[int, int]], targets: dict[int, float], cost) -> list[float]:
-    """``d[l] = min(targets.get(l), min over arcs l -> l2 of cost(l2) + d[l2])`` (Dijkstra backwards)."""
-    dist = [INF] * n
+def _shortest(back: list[list[int]], targets: dict[int, float], cost: list[float]) -> list[float]:
+    """``d[l] = min(targets.get(l), min over arcs l -> l2 of cost[l2] + d[l2])`` (Dijkstra backwards;
+    ``back[l2]``: the sources of the arcs into ``l2``)."""
+    dist = [INF] * len(back)
     heap = []
     for t, d in targets.items():
         dist[t] = d
         heap.append((d, t))
     heapq.heapify(heap)
-    back: dict[int, list[int]] = {}
-    for a, b in arcs:
-        back.setdefault(b, []).append(a)
     while heap:
         d, loc = heapq.heappop(heap)
         if d > dist[loc]:
             continue
-        for prev in back.get(loc, ()):
-            nd = d + cost(loc)
+        nd = d + cost[loc]
+        for prev in back[loc]:
             if nd < dist[prev]:
                 dist[prev] = nd
                 heapq.heappush(heap, (nd, prev))
@@ -317,7 +315,8 @@ class _Walks:
     reachable from it (itself included)."""
 
     n: int
-    arcs: list[tuple[int, int]]
+    back: list[list[int]]
+    """Per location: the sources of the arcs into it."""
     current: list[tuple[tuple[int, int], ...]]
     fresh: list[int]
     reach: list[set[int]]
@@ -331,8 +330,10 @@ def _walks(sem: Semantics, j: int) -> _Walks:
     current, fresh = _dwell(sem, j)
     reach = [{loc} for loc in range(n)]
     out: list[set[int]] = [set() for _ in range(n)]
+    back: list[list[int]] = [[] for _ in range(n)]
     for a, b in arcs:
         out[a].add(b)
+        back[b].append(a)
     changed = True
     while changed:
         changed = False
@@ -340,24 +341,32 @@ def _walks(sem: Semantics, j: int) -> _Walks:
             if not reach[b] <= reach[a]:
                 reach[a] |= reach[b]
                 changed = True
-    return _Walks(n, arcs, current, fresh, reach, out)
+    return _Walks(n, back, current, fresh, reach, out)
 
 
-def _holder_table(walks: _Walks, goal_loc: int, holding: frozenset[int]) -> tuple:
+def _holder_table(walks: _Walks, goal_loc: int, holding: frozenset[int], whole: list[float]) -> tuple:
     """``(in S, s static, head static, tail static, current dwell spec, waits, whole)`` per location
     of a holder whose walks are ``walks``: ``waits`` when the location lies outside ``S`` and can only
-    be left into ``S``, ``whole`` the least dwell of a walk to the goal (module docstring)."""
-    n, arcs, current, fresh, reach = walks.n, walks.arcs, walks.current, walks.fresh, walks.reach
+    be left into ``S``, ``whole`` the least dwell of a walk to the goal (module docstring; the same for
+    every resource: :func:`_whole`)."""
+    n, back, current, fresh, reach = walks.n, walks.back, walks.current, walks.fresh, walks.reach
+    inside = [loc in holding for loc in range(n)]
     # s: S-dwell of the intermediate locations of a walk to the goal (the goal itself counts 0)
-    s_static = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc not in holding else fresh[loc])
+    s_static = _shortest(back, {goal_loc: 0},
+                         [fresh[loc] if inside[loc] and loc != goal_loc else 0 for loc in range(n)])
     # head: non-S dwell before the first location of S
-    head = _shortest(n, arcs, dict.fromkeys(holding, 0), lambda loc: 0 if loc in holding else fresh[loc])
+    head = _shortest(back, dict.fromkeys(holding, 0), [0 if inside[loc] else fresh[loc] for loc in range(n)])
     # tail: non-S dwell on the way from a location of S to the goal; minimum over the S reachable
-    non_s = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc or loc in holding else fresh[loc])
+    non_s = _shortest(back, {goal_loc: 0}, [0 if inside[loc] or loc == goal_loc else fresh[loc] for loc in range(n)])
     tail = [min([non_s[h] for h in holding if h in reach[loc]] or [INF]) for loc in range(n)]
-    whole = _shortest(n, arcs, {goal_loc: 0}, lambda loc: 0 if loc == goal_loc else fresh[loc])
     waits = [loc not in holding and bool(walks.out[loc]) and walks.out[loc] <= holding for loc in range(n)]
-    return tuple(loc in holding for loc in range(n)), s_static, head, tail, current, waits, whole
+    return tuple(inside), s_static, head, tail, current, waits, whole
+
+
+def _whole(walks: _Walks, goal_loc: int) -> list[float]:
+    """Per location of a holder, the least dwell of a walk from it to its goal (its table's ``whole``)."""
+    fresh = walks.fresh
+    return _shortest(walks.back, {goal_loc: 0}, [0 if loc == goal_loc else fresh[loc] for loc in range(walks.n)])
 
 
 def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound | None:
@@ -366,14 +375,16 @@ def resource_bound(sem: Semantics, goal: tuple[tuple[int, int], ...]) -> Bound |
     for p, g in goal:
         goal_of.setdefault(p, g)
     tables = []
-    walks: dict[int, _Walks] = {}
+    walks: dict[int, tuple[_Walks, list[float]]] = {}  # per holder: its walks and their whole dwells
     for res in resources(sem):
         found = []
         for j, holding in res.holders:
             if j in goal_of:
                 if j not in walks:
-                    walks[j] = _walks(sem, j)
-                found.append((j, goal_of[j], *_holder_table(walks[j], goal_of[j], holding)))
+                    w = _walks(sem, j)
+                    walks[j] = w, _whole(w, goal_of[j])
+                w, whole = walks[j]
+                found.append((j, goal_of[j], *_holder_table(w, goal_of[j], holding, whole)))
         rows = tuple(found)
         if rows:
             tables.append(rows)
