@@ -8,23 +8,25 @@ path, which computes in Python's exact integers. So the compiled core answers ex
 pure-Python reference answers, or nothing.
 """
 
-from cpython.long cimport PyLong_AsLongLongAndOverflow, PyLong_FromLongLong
+from cpython.bytes cimport PyBytes_FromStringAndSize
+from cpython.long cimport PyLong_FromLongLong
 from cpython.ref cimport Py_INCREF
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE, PyTuple_New, PyTuple_SET_ITEM
-from libc.stdlib cimport free, malloc
-from libc.string cimport memcpy
+from libc.stdlib cimport free, malloc, realloc
+from libc.string cimport memcmp
 from math import inf as INFINITE
 
 
-DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no upper bound, or an infinite bound
+# NO_BOUND (swa/_core.pxd): the largest int64, no upper bound or an infinite bound; a C constant (a
+# DEF this large is a Python int, and every comparison with it a Python comparison)
 
 CACHE_LIMIT = 512
-"""The most location vectors whose tables (successor moves, resource plans, store splits) are kept:
+"""The most location vectors whose resource plans (:class:`ResourceBound`'s Python path) are kept:
 a full cache is emptied and refills (they are functions of the location vector; one per vector
 kept for good took about 1 KB per explored state on la01)."""
 
 
-cdef inline void make_room(dict cache):
+cdef inline void make_room(dict cache) noexcept:
     """Empty ``cache`` when it holds :data:`CACHE_LIMIT` entries."""
     if len(cache) >= CACHE_LIMIT:
         cache.clear()
@@ -35,25 +37,97 @@ cdef extern from *:
     bint sub_overflow "__builtin_sub_overflow"(long long a, long long b, long long *out) nogil
 
 
-cdef inline bint as_word(object v, long long *out):
-    """``v`` (a Python int) as an int64; False when it is no int or does not fit."""
-    cdef int overflow = 0
-    if type(v) is not int:
-        return False
-    out[0] = PyLong_AsLongLongAndOverflow(v, &overflow)
-    return overflow == 0
+# as_word (swa/_core.pxd): a Python int as an int64, False when it is no int or does not fit
 
 
-DEF ENTRY = 7  # words per resource entry: slot, held, s, head, tail, waits, whole
+cdef object decoded_locs = None, decoded_vals = None  # the last tuples decoded, held (``is``: identity)
+cdef long long *locs_buf = NULL
+cdef long long *vals_buf = NULL
+cdef Py_ssize_t locs_room = 0, vals_room = 0
+cdef bint vals_words = False
+
+
+cdef long long *grow(long long *buf, Py_ssize_t *room, Py_ssize_t n) except NULL:
+    if n > room[0]:
+        buf = <long long *>realloc(buf, (n + 1) * sizeof(long long))
+        if buf == NULL:
+            raise MemoryError()
+        room[0] = n
+    return buf
+
+
+cdef const long long *locations(tuple locs) except NULL:
+    """``locs`` (a location vector) as C integers. The last vector's are kept: the store, the goal and
+    the bound read the same state in turn, so each successor's tuple is read once."""
+    global decoded_locs, locs_buf
+    cdef Py_ssize_t i, n
+    if locs is not decoded_locs:
+        n = PyTuple_GET_SIZE(locs)
+        locs_buf = grow(locs_buf, &locs_room, n)
+        for i in range(n):
+            locs_buf[i] = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, i))
+        decoded_locs = locs
+    return locs_buf
+
+
+cdef const long long *valuation(tuple vals) except? NULL:
+    """``vals`` (clock values) as int64, or NULL when one is no int64 (as :func:`locations`)."""
+    global decoded_vals, vals_buf, vals_words
+    cdef Py_ssize_t i, n
+    if vals is not decoded_vals:
+        n = PyTuple_GET_SIZE(vals)
+        vals_buf = grow(vals_buf, &vals_room, n)
+        vals_words = True
+        for i in range(n):
+            if not as_word(<object>PyTuple_GET_ITEM(vals, i), &vals_buf[i]):
+                vals_words = False
+                break
+        decoded_vals = vals
+    return vals_buf if vals_words else NULL
+
+
+DEF ROW = 6  # words per resource entry's row: held, s, head, tail, waits, whole (its slot kept beside it)
 DEF CELL = 8  # words per holder cell of ResourceBound: held, s, head, tail, waits, whole, spec start, end
 
 
-cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *best):
+cdef extern from *:
+    """
+    #define SWA_SMALL (1LL << 57)
+    """
+    const long long SMALL "SWA_SMALL"  # jobs' values below this, at most 16 of them: no sum of one_machine
+                                       # leaves int64
+
+
+cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *best) noexcept:
     """``best := max(best, h + sum s + q)`` over the sets ``{head >= h, tail >= q}`` of the ``n`` jobs
     ``(head, s, tail)`` sorted by tail, descending (:func:`swa.bounds._resource_value`: Jackson's
-    preemptive schedule); False when a sum leaves int64."""
+    preemptive schedule); False when a sum leaves int64. Where every value lies in ``0..SMALL`` and
+    ``n <= 16``, no sum can (at most 18 values below 2**57), and none is checked."""
     cdef Py_ssize_t a, b
-    cdef long long h, total, f
+    cdef long long h, total, f, top = best[0]
+    cdef bint small = n <= 16
+    for a in range(3 * n):
+        if not 0 <= jobs[a] < SMALL:
+            small = False
+    if small:
+        for a in range(n):
+            h = jobs[3 * a]
+            for b in range(a):
+                if jobs[3 * b] == h:
+                    break
+            else:
+                b = a
+            if b < a:
+                continue  # this head's set was valued already
+            total = 0
+            for b in range(n):
+                if jobs[3 * b] >= h:
+                    total += jobs[3 * b + 1]
+                    f = h + total + jobs[3 * b + 2]
+                    if f > top:
+                        top = f
+        best[0] = top
+        return True
     for a in range(n):
         h = jobs[3 * a]
         total = 0
@@ -68,13 +142,14 @@ cdef inline bint one_machine(const long long *jobs, Py_ssize_t n, long long *bes
     return True
 
 
-cdef object entries_value(const long long *entry, const long long *res_end, Py_ssize_t n_res,
-                          const long long *rests, Py_ssize_t n_slots, long long *busy, long long *waited,
-                          long long *jobs):
-    """The resource bound of the ``entry`` rows (:data:`ENTRY` words each; resource ``r``'s end before
-    ``res_end[r]``, by tail, descending) with each slot's rest in ``rests``, as
-    :func:`swa.bounds._resource_value` computes it; ``busy``, ``waited`` and ``jobs`` are scratch.
-    None when a sum leaves int64."""
+cdef bint entries_value(const long long **row, const long long *slot, const long long *res_end,
+                        Py_ssize_t n_res, const long long *rests, Py_ssize_t n_slots, long long *busy,
+                        long long *waited, long long *jobs, long long cut, long long *out) noexcept:
+    """The resource bound of the entries ``row[e]`` (:data:`ROW` words each) of slots ``slot[e]``
+    (resource ``r``'s end before ``res_end[r]``, by tail, descending) with each slot's rest in ``rests``, as
+    :func:`swa.bounds._resource_value` computes it, into ``out``; ``busy``, ``waited`` and ``jobs`` are
+    scratch. False when a sum leaves int64. Once the maximum so far reaches ``cut`` it is answered (a
+    lower bound of the value, at least ``cut``: enough for a search that cuts there)."""
     cdef Py_ssize_t r, e, k, n_jobs
     cdef const long long *ent
     cdef long long s, h, f, best = 0
@@ -82,47 +157,48 @@ cdef object entries_value(const long long *entry, const long long *res_end, Py_s
     for r in range(n_res):
         busy[r] = 0
         while e < res_end[r]:
-            ent = &entry[ENTRY * e]
-            if ent[1] and rests[ent[0]] > busy[r]:
-                busy[r] = rests[ent[0]]
+            if row[e][0] and rests[slot[e]] > busy[r]:
+                busy[r] = rests[slot[e]]
             e += 1
     for k in range(n_slots):
         waited[k] = rests[k]
     e = 0
     for r in range(n_res):
         while e < res_end[r]:
-            ent = &entry[ENTRY * e]
-            if ent[5] and busy[r] > waited[ent[0]]:
-                waited[ent[0]] = busy[r]
+            if row[e][4] and busy[r] > waited[slot[e]]:
+                waited[slot[e]] = busy[r]
             e += 1
     e = 0
     for r in range(n_res):
         n_jobs = 0
         while e < res_end[r]:
-            ent = &entry[ENTRY * e]
-            k = ent[0]
-            if add_overflow(waited[k], ent[6], &f):
-                return None
+            ent = row[e]
+            k = slot[e]
+            if add_overflow(waited[k], ent[5], &f):
+                return False
             if f > best:
                 best = f
-            s = ent[2]
-            if ent[1]:  # held: the rest of the current activity first
+            s = ent[1]
+            if ent[0]:  # held: the rest of the current activity first
                 if add_overflow(s, waited[k], &s):
-                    return None
+                    return False
                 if s > 0:
-                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, ent[4]
+                    jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = 0, s, ent[3]
                     n_jobs += 1
             elif s > 0:
-                if add_overflow(waited[k], ent[3], &h):
-                    return None
+                if add_overflow(waited[k], ent[2], &h):
+                    return False
                 if h < busy[r]:
                     h = busy[r]
-                jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = h, s, ent[4]
+                jobs[3 * n_jobs], jobs[3 * n_jobs + 1], jobs[3 * n_jobs + 2] = h, s, ent[3]
                 n_jobs += 1
             e += 1
         if not one_machine(jobs, n_jobs, &best):
-            return None
-    return best
+            return False
+        if best >= cut:
+            break
+    out[0] = best
+    return True
 
 
 cdef class ResourcePlan:
@@ -138,7 +214,9 @@ cdef class ResourcePlan:
     cdef long long *spec_c
     cdef long long *spec_end
     cdef long long *res_end
+    cdef long long *slot
     cdef long long *entry
+    cdef const long long **row
     cdef long long *rests
     cdef long long *scratch
 
@@ -148,15 +226,17 @@ cdef class ResourcePlan:
         self.n_slots, self.n_spec = len(specs), sum(len(s) for s in specs)
         self.n_res, self.n_entries = len(per_resource), sum(len(es) for es in per_resource)
         self.block = <long long *>malloc((2 * self.n_spec + 3 * self.n_slots + 2 * self.n_res
-                                          + (ENTRY + 3) * self.n_entries + 1) * sizeof(long long))
-        if self.block == NULL:
+                                          + (ROW + 4) * self.n_entries + 1) * sizeof(long long))
+        self.row = <const long long **>malloc((self.n_entries + 1) * sizeof(long long *))
+        if self.block == NULL or self.row == NULL:
             raise MemoryError()
         self.spec_x = self.block
         self.spec_c = self.spec_x + self.n_spec
         self.spec_end = self.spec_c + self.n_spec
         self.res_end = self.spec_end + self.n_slots
-        self.entry = self.res_end + self.n_res
-        self.rests = self.entry + ENTRY * self.n_entries
+        self.slot = self.res_end + self.n_res
+        self.entry = self.slot + self.n_entries
+        self.rests = self.entry + ROW * self.n_entries
         self.scratch = self.rests + self.n_slots  # busy, waited, jobs
         for k, spec in enumerate(specs):
             for x, c in spec:
@@ -166,17 +246,22 @@ cdef class ResourcePlan:
             self.spec_end[k] = i
         i = 0
         for k, entries in enumerate(per_resource):
-            for e in entries:
-                for f in range(ENTRY):
+            for e in entries:  # (slot, held, s, head, tail, waits, whole)
+                for f in range(ROW + 1):
                     v = int(bool(e[f])) if f == 1 or f == 5 else e[f]
                     if not as_word(v, &w):
                         raise OverflowError("a resource constant is no int64")
-                    self.entry[ENTRY * i + f] = w
+                    if f == 0:
+                        self.slot[i] = w
+                    else:
+                        self.entry[ROW * i + f - 1] = w
+                self.row[i] = &self.entry[ROW * i]
                 i += 1
             self.res_end[k] = i
 
     def __dealloc__(self):
         free(self.block)
+        free(self.row)
 
     def value(self, tuple vals):
         """The bound of the state with clock values ``vals`` (as the Python loop computes it), or
@@ -194,8 +279,10 @@ cdef class ResourcePlan:
                     rest = d
                 i += 1
             self.rests[k] = rest
-        return entries_value(self.entry, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
-                             self.scratch + self.n_res, self.scratch + self.n_res + self.n_slots)
+        if not entries_value(self.row, self.slot, self.res_end, self.n_res, self.rests, self.n_slots, self.scratch,
+                             self.scratch + self.n_res, self.scratch + self.n_res + self.n_slots, NO_BOUND, &v):
+            return None
+        return v
 
 
 cdef class ResourceBound:
@@ -216,7 +303,9 @@ cdef class ResourceBound:
     cdef long long *kind         # per cell: 0 nothing, 1 goal out of reach, 2 an entry
     cdef long long *cell         # per cell (CELL words): held, s, head, tail, waits, whole, spec start, end
     cdef long long *spec         # (clock, c_min) pairs
-    cdef long long *scratch      # per process: rest, has one; per holder: an entry, a job; per resource: 2
+    cdef long long *scratch      # per process: rest, has one, waited; per holder: a slot, a job;
+                                 # per resource: 2
+    cdef const long long **rows  # scratch, per holder: its cell's row
 
     def __cinit__(self, plan, value, list cells, int n_procs):
         self.plans, self.plan, self.value, self.n_procs = {}, plan, value, n_procs
@@ -232,9 +321,10 @@ cdef class ResourceBound:
         cdef Py_ssize_t h = 0, k = 0, m = 0, r, f
         self.n_res = len(cells)
         self.block = <long long *>malloc((self.n_res + 1 + 2 * n_holders + (CELL + 1) * n_cells + 2 * n_spec
-                                          + 3 * self.n_procs + (ENTRY + 3) * n_holders + 2 * self.n_res + 1)
+                                          + 3 * self.n_procs + 4 * n_holders + 2 * self.n_res + 1)
                                          * sizeof(long long))
-        if self.block == NULL:
+        self.rows = <const long long **>malloc((n_holders + 1) * sizeof(long long *))
+        if self.block == NULL or self.rows == NULL:
             raise MemoryError()
         self.hold_start = self.block
         self.hold_j = self.hold_start + self.n_res + 1
@@ -272,40 +362,42 @@ cdef class ResourceBound:
 
     def __dealloc__(self):
         free(self.block)
+        free(self.rows)
 
-    cdef inline Py_ssize_t cell_of(self, tuple locs, Py_ssize_t h):
-        """The cell of holder ``h`` at its process's location in ``locs``."""
-        return self.hold_base[h] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.hold_j[h]))
 
-    cdef object direct(self, tuple state):
+    cdef int direct(self, tuple state, long long cut, long long *out) except -1:
         """The bound of ``state`` from the cells of its locations: the entries the plan of its location
         vector (:func:`swa.bounds.resource_bound`'s ``plan``) has, in the same order (each resource's
         entries by tail, descending, stable; a process's rest from its first cell), valued by
-        :func:`entries_value` as a :class:`ResourcePlan` values them. INFINITE when a holder's goal is
-        out of reach; None when a value or a sum leaves int64. (Plans kept per location vector were
-        built for almost every state of a job shop.)"""
+        :func:`entries_value` as a :class:`ResourcePlan` values them (up to ``cut``), into ``out``: 1,
+        or 2 when a holder's goal is out of reach (infinite), 0 when a value or a sum leaves int64.
+        (Plans kept per location vector were built for almost every state of a job shop.)"""
         cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
         cdef Py_ssize_t n_holders = self.hold_start[self.n_res]
         cdef long long *rest = self.scratch  # per process: its rest, once ``has``
         cdef long long *has = rest + self.n_procs
         cdef long long *waited = has + self.n_procs
-        cdef long long *entry = waited + self.n_procs
-        cdef long long *jobs = entry + ENTRY * n_holders
+        cdef long long *slot = waited + self.n_procs
+        cdef long long *jobs = slot + n_holders
         cdef long long *res_end = jobs + 3 * n_holders
         cdef long long *busy = res_end + self.n_res
+        cdef const long long *loc = locations(locs)
+        cdef const long long *x = valuation(vals)
+        cdef const long long **row = self.rows
         cdef long long *c
         cdef Py_ssize_t r, h, k, j, a, m, n = 0, start
         cdef long long v, d, r_j
-        for r in range(self.n_res):
-            for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                if self.kind[self.cell_of(locs, h)] == 1:
-                    return INFINITE
+        if x == NULL:
+            return 0  # a clock value past int64: the exact Python path
         for j in range(self.n_procs):
             has[j] = 0
+        for h in range(n_holders):
+            if self.kind[self.hold_base[h] + loc[self.hold_j[h]]] == 1:
+                return 2
         for r in range(self.n_res):
             start = n
             for h in range(self.hold_start[r], self.hold_start[r + 1]):
-                k = self.cell_of(locs, h)
+                k = self.hold_base[h] + loc[self.hold_j[h]]
                 if self.kind[k] != 2:
                     continue
                 c = &self.cell[CELL * k]
@@ -313,30 +405,32 @@ cdef class ResourceBound:
                 if not has[j]:
                     r_j = 0
                     for m in range(c[6], c[7]):
-                        if not as_word(<object>PyTuple_GET_ITEM(vals, self.spec[2 * m]), &v):
-                            return None
-                        if sub_overflow(self.spec[2 * m + 1], v, &d):
-                            return None
+                        if sub_overflow(self.spec[2 * m + 1], x[self.spec[2 * m]], &d):
+                            return 0
                         if d > r_j:
                             r_j = d
                     rest[j], has[j] = r_j, 1
                 a = n
-                while a > start and entry[ENTRY * (a - 1) + 4] < c[3]:
-                    memcpy(&entry[ENTRY * a], &entry[ENTRY * (a - 1)], ENTRY * sizeof(long long))
+                while a > start and row[a - 1][3] < c[3]:  # by tail, descending (stable)
+                    row[a], slot[a] = row[a - 1], slot[a - 1]
                     a -= 1
-                entry[ENTRY * a], entry[ENTRY * a + 1], entry[ENTRY * a + 2] = j, c[0], c[1]
-                entry[ENTRY * a + 3], entry[ENTRY * a + 4], entry[ENTRY * a + 5] = c[2], c[3], c[4]
-                entry[ENTRY * a + 6] = c[5]
+                row[a], slot[a] = c, j
                 n += 1
             res_end[r] = n
-        return entries_value(entry, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs)
+        return entries_value(row, slot, res_end, self.n_res, rest, self.n_procs, busy, waited, jobs, cut, out)
 
-    cdef object evaluate(self, tuple state):
+    cdef object evaluate(self, tuple state, long long cut=NO_BOUND):
+        """The bound of ``state`` (INFINITE where infinite), or, with the cells in C, a lower bound of it
+        of at least ``cut`` once one is found (:meth:`direct`)."""
+        cdef long long w
+        cdef int k
         locs = <tuple>state[0]
         if self.in_c:
-            v = self.direct(state)
-            if v is not None:
-                return v
+            k = self.direct(state, cut, &w)
+            if k == 1:
+                return w
+            if k == 2:
+                return INFINITE
             p = self.plan(locs)  # a sum past int64: the exact Python path
             return INFINITE if p is None else self.value(p, state[1])
         p = self.plans.get(locs, False)
@@ -373,12 +467,12 @@ cdef inline int width_of(long long top):
         return 1
     if top < 0x10000:
         return 2
-    if top < 0x100000000:
+    if top < (<long long>1) << 32:
         return 4
     return 8
 
 
-cdef inline void put(unsigned char *buf, Py_ssize_t *pos, unsigned long long v, int w):
+cdef inline void put(unsigned char *buf, Py_ssize_t *pos, unsigned long long v, int w) noexcept:
     cdef int i
     for i in range(w):
         buf[pos[0] + i] = (v >> (8 * i)) & 0xFF
@@ -399,28 +493,29 @@ cdef class Packer:
     (compact states, docs/benchmarks.md). Clock values lie in ``0..max constant + 1`` (the
     extrapolation of :mod:`swa.semantics`); one outside raises WordOverflow."""
 
-    cdef int wl, wv, wc
-    cdef long long top_l, top_v, top_c
-    cdef Py_ssize_t size, n_locs, n_clocks, n_chans
-
     def __cinit__(self, long long top_location, long long top_value, long long top_symbol, int n_locs,
                   int n_clocks, tuple capacity):
         self.top_l, self.top_v, self.top_c = top_location, top_value, top_symbol
         self.wl, self.wv, self.wc = width_of(top_location), width_of(top_value), width_of(top_symbol)
         self.n_locs, self.n_clocks, self.n_chans = n_locs, n_clocks, len(capacity)
         self.size = n_locs * self.wl + n_clocks * self.wv + sum(1 + c for c in capacity) * self.wc
+        self.scratch = <unsigned char *>malloc(self.size + 1)
+        if self.scratch == NULL:
+            raise MemoryError()
 
     cdef Py_ssize_t pack_into(self, unsigned char *buf, tuple locs, tuple vals, tuple chans,
                               long long *skip) except -1:
         """Write the key (clock ``i`` left out where ``skip[i]``, if given); returns its length."""
         cdef Py_ssize_t pos = 0, i
         cdef long long v
+        cdef const long long *l = locations(locs)
+        cdef const long long *x = valuation(vals)
         for i in range(PyTuple_GET_SIZE(locs)):
-            put(buf, &pos, word(<object>PyTuple_GET_ITEM(locs, i)), self.wl)
+            put(buf, &pos, l[i], self.wl)
         for i in range(PyTuple_GET_SIZE(vals)):
             if skip != NULL and skip[i]:
                 continue
-            v = word(<object>PyTuple_GET_ITEM(vals, i))
+            v = word(<object>PyTuple_GET_ITEM(vals, i)) if x == NULL else x[i]
             if v < 0 or v > self.top_v:
                 raise WordOverflow(v)
             put(buf, &pos, v, self.wv)
@@ -430,32 +525,46 @@ cdef class Packer:
                 put(buf, &pos, word(sym), self.wc)
         return pos
 
+    def __dealloc__(self):
+        free(self.scratch)
+
     def pack(self, tuple state) -> bytes:
         """The key of ``state``."""
-        cdef unsigned char *buf = <unsigned char *>malloc(self.size + 1)
-        if buf == NULL:
-            raise MemoryError()
-        try:
-            n = self.pack_into(buf, <tuple>state[0], <tuple>state[1], <tuple>state[2], NULL)
-            return buf[:n]
-        finally:
-            free(buf)
-
+        return self.key_of(state)
 
     def unpack(self, bytes key) -> tuple:
         """The state whose key (:meth:`pack`) is ``key``: an equal tuple."""
+        return self.state_of(key)
+
+    cdef bytes key_of(self, tuple state):
+        cdef Py_ssize_t n = self.pack_into(self.scratch, <tuple>state[0], <tuple>state[1], <tuple>state[2], NULL)
+        return PyBytes_FromStringAndSize(<char *>self.scratch, n)
+
+    cdef tuple state_of(self, bytes key):
         cdef const unsigned char *buf = key
-        cdef Py_ssize_t pos = 0, i, k
-        locs = tuple([take(buf, &pos, self.wl) for i in range(self.n_locs)])
-        vals = tuple([take(buf, &pos, self.wv) for i in range(self.n_clocks)])
-        chans = []
+        cdef Py_ssize_t pos = 0, k
+        locs = taken(buf, &pos, self.wl, self.n_locs)
+        vals = taken(buf, &pos, self.wv, self.n_clocks)
+        chans = PyTuple_New(self.n_chans)
         for k in range(self.n_chans):
-            n = take(buf, &pos, self.wc)
-            chans.append(tuple([take(buf, &pos, self.wc) for i in range(n)]))
-        return (locs, vals, tuple(chans))
+            q = taken(buf, &pos, self.wc, take(buf, &pos, self.wc))
+            Py_INCREF(q)
+            PyTuple_SET_ITEM(chans, k, q)
+        return (locs, vals, chans)
 
 
-cdef inline long long take(const unsigned char *buf, Py_ssize_t *pos, int w):
+cdef tuple taken(const unsigned char *buf, Py_ssize_t *pos, int w, Py_ssize_t n):
+    """The ``n`` values :func:`put` wrote from ``pos`` in ``w`` bytes each, as a tuple of ints."""
+    cdef tuple out = PyTuple_New(n)
+    cdef Py_ssize_t i
+    for i in range(n):
+        v = PyLong_FromLongLong(take(buf, pos, w))
+        Py_INCREF(v)
+        PyTuple_SET_ITEM(out, i, v)
+    return out
+
+
+cdef inline long long take(const unsigned char *buf, Py_ssize_t *pos, int w) noexcept:
     """The value :func:`put` wrote at ``pos`` in ``w`` bytes; moves ``pos`` past it."""
     cdef unsigned long long v = 0
     cdef int i
@@ -478,12 +587,6 @@ def packer_for(sem) -> Packer | None:
 cdef class TimeStore:
     """:class:`swa.dominance.TimeStore` keyed on packed states (the same decisions)."""
 
-    cdef Packer packer
-    cdef dict times
-    cdef public str relation
-    cdef object last_state  # as in ClockStore.key: the last state asked about, and its key
-    cdef bytes last_key
-
     def __cinit__(self, Packer packer):
         self.packer = packer
         self.times = {}
@@ -505,6 +608,18 @@ cdef class TimeStore:
     def current(self, tuple state, t) -> bool:
         return self.times.get(self.key(state)) == t
 
+    cdef bint covers_at(self, tuple state, long long t) except -1:
+        """:meth:`covers` for a time in int64 (the compiled loops)."""
+        old = self.times.get(self.key(state))
+        return old is not None and old <= t
+
+    cdef int add_at(self, tuple state, long long t) except -1:
+        self.times[self.key(state)] = t
+        return 0
+
+    cdef bint current_at(self, tuple state, long long t) except -1:
+        return self.times.get(self.key(state)) == t
+
     def containers(self) -> object:
         """What the store holds (for :func:`swa.memory.deep_size`)."""
         return self.times
@@ -516,10 +631,6 @@ cdef class TimeStore:
 cdef class _Split:
     """Per location vector: which clocks go into the bucket key (stopped, used) and which into the
     records (running and used first, then the unused ones)."""
-
-    cdef long long *skip
-    cdef Py_ssize_t *record
-    cdef int n_running, n_record
 
     def __cinit__(self, int n_clocks, list stopped_used, list running_used, list unused):
         cdef int i
@@ -540,6 +651,7 @@ cdef class _Split:
 
 
 DEF MAX_RECORD = 256
+DEF SPLIT_SLOTS = 256  # the clock store's cache of splits by pattern (a power of two)
 
 
 cdef class ClockStore:
@@ -548,47 +660,46 @@ cdef class ClockStore:
     unused clock values)``; a record's start times are ``t - value``. The same Pareto fronts, so the
     same decisions and counts; a time outside int64 raises WordOverflow."""
 
-    cdef object sem
-    cdef frozenset used
-    cdef Packer packer
-    cdef dict buckets
-    cdef dict splits
-    cdef dict by_running
-    cdef Py_ssize_t count
-    cdef public str relation
-    cdef unsigned char *buf
-    cdef object last_state  # the state of the last call, held (so ``is`` is its identity), its split and key
-    cdef _Split last_split
-    cdef bytes last_key
-
     def __cinit__(self, sem, frozenset used, Packer packer):
-        self.sem = sem
+        self.stops = Stops(sem)
         self.used = used
         self.packer = packer
         self.buckets = {}
-        self.splits = {}
         self.by_running = {}
+        self.recent = [None] * SPLIT_SLOTS
         self.count = 0
         self.relation = "clock"
         self.buf = <unsigned char *>malloc(packer.size + 1)
+        self.records, self.room_size = NULL, 0
         if self.buf == NULL:
             raise MemoryError()
 
     def __dealloc__(self):
         free(self.buf)
+        free(self.records)
 
     cdef _Split split_of(self, tuple locs):
-        split = self.splits.get(locs)
+        """The split of the pattern of running clocks of ``locs`` (one per pattern, read from the
+        per-location cells: nothing kept per location vector)."""
+        cdef Stops stops = self.stops
+        cdef long long stamp = stops.stop(locs)
+        cdef Py_ssize_t i, n = stops.n_clocks, slot
+        cdef unsigned long long h = 14695981039346656037ULL  # FNV-1a of the pattern: its cache slot
+        for i in range(n):
+            stops.pattern[i] = stops.mark[i] != stamp
+            h = (h ^ stops.pattern[i]) * 1099511628211ULL
+        slot = h & (SPLIT_SLOTS - 1)
+        cached = self.recent[slot]
+        if cached is not None and self.recent_hash[slot] == h and memcmp(
+                <const char *>(<bytes>(<tuple>cached)[0]), stops.pattern, n) == 0:
+            return <_Split>(<tuple>cached)[1]
+        running = stops.pattern[:n]
+        split = self.by_running.get(running)
         if split is None:
-            running = tuple(self.sem.running(locs))
-            split = self.by_running.get(running)  # one split per pattern of running clocks
-            if split is None:
-                n = len(running)
-                split = self.by_running[running] = _Split(
-                    n, [i for i in range(n) if not running[i] and i in self.used],
-                    [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
-            make_room(self.splits)
-            self.splits[locs] = split
+            split = self.by_running[running] = _Split(
+                n, [i for i in range(n) if not running[i] and i in self.used],
+                [i for i in range(n) if running[i] and i in self.used], [i for i in range(n) if i not in self.used])
+        self.recent[slot], self.recent_hash[slot] = (running, split), h
         return <_Split>split
 
     cdef bytes key(self, tuple state):
@@ -612,12 +723,23 @@ cdef class ClockStore:
 
     def covers(self, tuple state, t, bint discrete=True) -> bool:
         """As :meth:`swa.dominance.ClockStore.covers`."""
+        return self.covers_at(state, word(t), discrete)
+
+    def add(self, tuple state, t, bint discrete=True) -> None:
+        """As :meth:`swa.dominance.ClockStore.add`."""
+        self.add_at(state, word(t), discrete)
+
+    def current(self, tuple state, t) -> bool:
+        """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
+        return self.current_at(state, word(t))
+
+    cdef bint covers_at(self, tuple state, long long tt, bint discrete) except -1:
         records = self.buckets.get(self.key(state))
         cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
-        cdef long long tt = word(t), a, b
+        cdef long long a, b
         cdef const long long *r = <const long long *><const char *>records
         cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k
         cdef int i
@@ -632,7 +754,7 @@ cdef class ClockStore:
                         same = False
                     if below and i < split.n_running:
                         if sub_overflow(r[0], r[2 + i], &a) or sub_overflow(tt, v[i], &b):
-                            raise WordOverflow(t)
+                            raise WordOverflow(tt)
                         if a > b:
                             below = False
                 if same or below:
@@ -640,20 +762,18 @@ cdef class ClockStore:
             r += width
         return False
 
-    def add(self, tuple state, t, bint discrete=True) -> None:
-        """As :meth:`swa.dominance.ClockStore.add`."""
+    cdef int add_at(self, tuple state, long long tt, bint discrete) except -1:
         key = self.key(state)
         cdef _Split split = self.last_split
         records = self.buckets.get(key, b"")
         cdef long long v[MAX_RECORD]
-        cdef long long tt = word(t), a, b
+        cdef long long a, b
         cdef const long long *r = <const long long *><const char *>records
         cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k, kept = 0
         cdef int i
         cdef bint same, above
         self.values(<tuple>state[1], split, v)
-        out = bytearray(8 * width * (n + 1))
-        cdef long long *o = <long long *><char *>out
+        cdef long long *o = self.room(width * (n + 1))
         for k in range(n):
             drop = False
             if tt <= r[0]:
@@ -664,7 +784,7 @@ cdef class ClockStore:
                         same = False
                     if above and i < split.n_running:
                         if sub_overflow(tt, v[i], &a) or sub_overflow(r[0], r[2 + i], &b):
-                            raise WordOverflow(t)
+                            raise WordOverflow(tt)
                         if a > b:
                             above = False
                 drop = same or above
@@ -678,16 +798,25 @@ cdef class ClockStore:
         for i in range(split.n_record):
             o[kept * width + 2 + i] = v[i]
         self.count += 1 - (n - kept)
-        self.buckets[key] = bytes(out[:8 * width * (kept + 1)])
+        self.buckets[key] = PyBytes_FromStringAndSize(<char *>o, 8 * width * (kept + 1))
+        return 0
 
-    def current(self, tuple state, t) -> bool:
-        """Whether ``state`` is stored at ``t`` (its record, same values, has time ``t``)."""
+    cdef long long *room(self, Py_ssize_t words) except NULL:
+        """The scratch records of :meth:`add`, with room for ``words`` int64."""
+        cdef long long *grown
+        if words > self.room_size:
+            grown = <long long *>realloc(self.records, 2 * words * sizeof(long long))
+            if grown == NULL:
+                raise MemoryError()
+            self.records, self.room_size = grown, 2 * words
+        return self.records
+
+    cdef bint current_at(self, tuple state, long long tt) except -1:
         records = self.buckets.get(self.key(state))
         cdef _Split split = self.last_split
         if records is None:
             return False
         cdef long long v[MAX_RECORD]
-        cdef long long tt = word(t)
         cdef const long long *r = <const long long *><const char *>records
         cdef Py_ssize_t width = 2 + split.n_record, n = len(records) // (8 * width), k
         cdef int i
@@ -709,6 +838,54 @@ cdef class ClockStore:
     def __len__(self) -> int:
         return self.count
 
+
+
+cdef class Stops:
+    """Per process and location (a *cell*), the clocks it stops; :meth:`stop` marks those of a
+    location vector (the pattern of running clocks of :meth:`swa.semantics.Semantics.running`,
+    computed per state from the cells instead of kept per location vector)."""
+
+    def __cinit__(self, sem):
+        cdef Py_ssize_t p, s = 0, cell = 0, n = len(sem.processes)
+        cdef Py_ssize_t n_cells = sum(len(locs) for locs in sem.location_names)
+        cdef Py_ssize_t n_stop = sum(len(xs) for per_loc in sem.stopped for xs in per_loc)
+        self.n_clocks, self.n_procs, self.stamp = len(sem.clocks), n, 0
+        self.block = <long long *>malloc((2 * self.n_clocks + n + n_cells + n_stop + 2) * sizeof(long long))
+        if self.block == NULL:
+            raise MemoryError()
+        self.mark = self.block
+        self.pattern = <unsigned char *>(self.mark + self.n_clocks)
+        self.cell_base = self.mark + 2 * self.n_clocks
+        self.stop_start = self.cell_base + n
+        self.stop_x = self.stop_start + n_cells + 1
+        for p in range(self.n_clocks):
+            self.mark[p] = 0
+        for p in range(n):
+            self.cell_base[p] = cell
+            for xs in sem.stopped[p]:
+                self.stop_start[cell] = s
+                for x in xs:
+                    self.stop_x[s] = x
+                    s += 1
+                cell += 1
+        self.stop_start[cell] = s
+
+    def __dealloc__(self):
+        free(self.block)
+
+    cdef long long stop(self, tuple locs) except -1:
+        """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
+        return self.stop_at(locations(locs))
+
+    cdef long long stop_at(self, const long long *loc) noexcept:
+        """:meth:`stop` for the locations ``loc[0:n_procs]``."""
+        cdef Py_ssize_t p, c, k
+        self.stamp += 1
+        for p in range(self.n_procs):
+            c = self.cell_base[p] + loc[p]
+            for k in range(self.stop_start[c], self.stop_start[c + 1]):
+                self.mark[self.stop_x[k]] = self.stamp
+        return self.stamp
 
 
 cdef object channels_after(tuple chans, tuple ops, tuple partner_ops, tuple capacity):
@@ -739,6 +916,7 @@ cdef class Move:
 
     cdef int p, target, n_guard, n_resets
     cdef long long uid
+    cdef dict pairs  # per partner move's uid: the action of the handshake with it
     cdef long long *gx
     cdef long long *glo
     cdef long long *ghi
@@ -750,7 +928,7 @@ cdef class Move:
 
     def __cinit__(self, int p, edge):
         cdef int i
-        self.p, self.target, self.index = p, edge.target, edge.index
+        self.p, self.target, self.index, self.pairs = p, edge.target, edge.index, {}
         self.n_guard, self.n_resets = len(edge.guard), len(edge.resets)
         self.gx = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
         self.glo = <long long *>malloc(max(self.n_guard, 1) * sizeof(long long))
@@ -822,13 +1000,13 @@ cdef class Successors:
     almost every state (a fifth of the search's time on la01)."""
 
     cdef object sem
+    cdef Stops stops
     cdef int n_clocks, n_procs
-    cdef long long stamp
     cdef long long *block
     cdef long long *max_const
     cdef long long *v
     cdef long long *w
-    cdef long long *mark        # per clock: the stamp of the last state that stops it
+    cdef long long *loc         # per process: its location in the state being expanded
     cdef long long *cell_base   # per process: the cell of its location 0
     cdef long long *urgent      # per cell
     cdef long long *inv_start   # per cell (and one past the last): its invariant atoms inv_x, inv_c
@@ -837,21 +1015,19 @@ cdef class Successors:
     cdef long long *atom_start  # per cell: its event points atom_x, atom_c
     cdef long long *atom_x
     cdef long long *atom_c
-    cdef long long *stop_start  # per cell: the clocks it stops, stop_x
-    cdef long long *stop_x
     cdef tuple capacity
     cdef list local_moves       # per process, per location: [(Move, action), ...]
     cdef list send_moves        # per process, per location: [(Move, label), ...]
     cdef dict receivers         # per label: [(process, per location: [Move, ...]), ...] by process
-    cdef dict pair_actions, running_cache
+    cdef dict running_cache
 
     def __cinit__(self, sem):
         cdef Py_ssize_t i, p, k, a, s, cell, n = len(sem.processes)
         cdef Py_ssize_t n_cells = sum(len(locs) for locs in sem.location_names)
         cdef Py_ssize_t n_inv = sum(len(inv) for per_loc in sem.invariant for inv in per_loc)
         cdef Py_ssize_t n_atoms = sum(len(atoms) for per_loc in sem.atoms for atoms in per_loc)
-        cdef Py_ssize_t n_stop = sum(len(xs) for per_loc in sem.stopped for xs in per_loc)
         self.sem = sem
+        self.stops = Stops(sem)
         self.n_clocks = len(sem.clocks)
         self.n_procs = n
         moves = {(p, e.index): Move(p, e) for p in range(n) for e in sem.edges[p]}
@@ -868,46 +1044,39 @@ cdef class Successors:
                 per_loc = [[moves[p, e.index] for e in es if not e.send and e.label == label]
                            for es in sem.sync_edges[p]]
                 self.receivers.setdefault(label, []).append((p, per_loc))
-        self.pair_actions, self.running_cache = {}, {}
+        self.running_cache = {}
         self.capacity = tuple(sem.capacity)
-        self.block = <long long *>malloc((4 * self.n_clocks + n + 4 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
-                                          + n_stop + 1) * sizeof(long long))
+        self.block = <long long *>malloc((3 * self.n_clocks + 2 * n + 3 * (n_cells + 1) + 2 * n_inv + 2 * n_atoms
+                                          + 1) * sizeof(long long))
         if self.block == NULL:
             raise MemoryError()
         self.max_const, self.v, self.w = self.block, self.block + self.n_clocks, self.block + 2 * self.n_clocks
-        self.mark = self.block + 3 * self.n_clocks
-        self.cell_base = self.mark + self.n_clocks
+        self.loc = self.block + 3 * self.n_clocks
+        self.cell_base = self.loc + n
         self.urgent = self.cell_base + n
         self.inv_start = self.urgent + n_cells
         self.atom_start = self.inv_start + n_cells + 1
-        self.stop_start = self.atom_start + n_cells + 1
-        self.inv_x = self.stop_start + n_cells + 1
+        self.inv_x = self.atom_start + n_cells + 1
         self.inv_c = self.inv_x + n_inv
         self.atom_x = self.inv_c + n_inv
         self.atom_c = self.atom_x + n_atoms
-        self.stop_x = self.atom_c + n_atoms
         for i in range(self.n_clocks):
             self.max_const[i] = word(sem.max_const[i])
-            self.mark[i] = 0
-        self.stamp = 0
         cell = 0
-        a = s = k = 0
+        a = k = 0
         for p in range(n):
             self.cell_base[p] = cell
             for loc in range(len(sem.location_names[p])):
                 self.urgent[cell] = bool(sem.urgent[p][loc])
-                self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
+                self.inv_start[cell], self.atom_start[cell] = k, a
                 for x, c in sem.invariant[p][loc]:
                     self.inv_x[k], self.inv_c[k] = word(x), word(c)
                     k += 1
                 for x, c in sem.atoms[p][loc]:
                     self.atom_x[a], self.atom_c[a] = word(x), word(c)
                     a += 1
-                for x in sem.stopped[p][loc]:
-                    self.stop_x[s] = word(x)
-                    s += 1
                 cell += 1
-        self.inv_start[cell], self.atom_start[cell], self.stop_start[cell] = k, a, s
+        self.inv_start[cell], self.atom_start[cell] = k, a
 
     def __dealloc__(self):
         free(self.block)
@@ -915,21 +1084,11 @@ cdef class Successors:
     cdef inline Py_ssize_t cell(self, tuple locs, Py_ssize_t p):
         return self.cell_base[p] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
 
-    cdef long long stop(self, tuple locs):
-        """Marks the clocks that ``locs`` stops with a new stamp, and returns it."""
-        cdef Py_ssize_t p, c, k
-        self.stamp += 1
-        for p in range(self.n_procs):
-            c = self.cell(locs, p)
-            for k in range(self.stop_start[c], self.stop_start[c + 1]):
-                self.mark[self.stop_x[k]] = self.stamp
-        return self.stamp
-
     def running(self, tuple locs) -> tuple:
         """As :meth:`swa.semantics.Semantics.running` (one tuple per pattern of running clocks)."""
-        cdef long long stamp = self.stop(locs)
+        cdef long long stamp = self.stops.stop(locs)
         cdef Py_ssize_t i
-        running = tuple([self.mark[i] != stamp for i in range(self.n_clocks)])
+        running = tuple([self.stops.mark[i] != stamp for i in range(self.n_clocks)])
         return self.running_cache.setdefault(running, running)
 
     cdef bint holds(self, tuple locs, Py_ssize_t p) except -1:
@@ -969,11 +1128,11 @@ cdef class Successors:
         return (tl, tv, chans)
 
     cdef object pair_action(self, Move a, Move b):
-        """The action of the handshake ``a``, ``b``: one tuple per pair of edges, shared by the states."""
-        key = a.uid * 0x100000000 + b.uid
-        action = self.pair_actions.get(key)
+        """The action of the handshake ``a``, ``b``: one tuple per pair of edges, shared by the states
+        (kept by ``a``, keyed on ``b``'s number)."""
+        action = a.pairs.get(b.uid)
         if action is None:
-            action = self.pair_actions[key] = ((a.p, a.index), (b.p, b.index))
+            action = a.pairs[b.uid] = ((a.p, a.index), (b.p, b.index))
         return action
 
     def successors(self, tuple state) -> list:
@@ -981,20 +1140,24 @@ cdef class Successors:
         :meth:`swa.semantics.Semantics.successors`."""
         cdef Py_ssize_t i, k, p, q, c
         cdef long long d, best = NO_BOUND, value, stamp
+        cdef long long *mark = self.stops.mark
         cdef Move a, b
-        locs, vals = <tuple>state[0], <tuple>state[1]
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
         for i in range(self.n_clocks):
-            self.v[i] = word(<object>PyTuple_GET_ITEM(vals, i))
+            if not as_word(<object>PyTuple_GET_ITEM(vals, i), &self.v[i]):
+                raise WordOverflow(vals[i])
+        for p in range(self.n_procs):
+            self.loc[p] = <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))
         out = []
         for p in range(self.n_procs):
-            for entry in <list>(<list>self.local_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+            for entry in <list>(<list>self.local_moves[p])[self.loc[p]]:
                 a = <Move>(<tuple>entry)[0]
                 if a.enabled(self.v):
                     nxt = self.fire(state, a, None)
                     if nxt is not None:
                         out.append(((<tuple>entry)[1], nxt, 0))
         for p in range(self.n_procs):
-            for entry in <list>(<list>self.send_moves[p])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, p))]:
+            for entry in <list>(<list>self.send_moves[p])[self.loc[p]]:
                 a = <Move>(<tuple>entry)[0]
                 if not a.enabled(self.v):
                     continue
@@ -1002,25 +1165,25 @@ cdef class Successors:
                     q = (<tuple>receiver)[0]
                     if q == p:
                         continue
-                    for m in <list>(<list>(<tuple>receiver)[1])[<Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, q))]:
+                    for m in <list>(<list>(<tuple>receiver)[1])[self.loc[q]]:
                         b = <Move>m
                         if b.enabled(self.v):
                             nxt = self.fire(state, a, b)
                             if nxt is not None:
                                 out.append((self.pair_action(a, b), nxt, 0))
         for p in range(self.n_procs):
-            if self.urgent[self.cell(locs, p)]:
+            if self.urgent[self.cell_base[p] + self.loc[p]]:
                 return out
-        stamp = self.stop(locs)
+        stamp = self.stops.stop_at(self.loc)
         for p in range(self.n_procs):
-            c = self.cell(locs, p)
+            c = self.cell_base[p] + self.loc[p]
             for k in range(self.inv_start[c], self.inv_start[c + 1]):
-                if self.mark[self.inv_x[k]] != stamp and self.v[self.inv_x[k]] >= self.inv_c[k]:
+                if mark[self.inv_x[k]] != stamp and self.v[self.inv_x[k]] >= self.inv_c[k]:
                     return out
         for p in range(self.n_procs):
-            c = self.cell(locs, p)
+            c = self.cell_base[p] + self.loc[p]
             for k in range(self.atom_start[c], self.atom_start[c + 1]):
-                if self.mark[self.atom_x[k]] != stamp:
+                if mark[self.atom_x[k]] != stamp:
                     d = self.atom_c[k] - self.v[self.atom_x[k]]
                     if 0 < d < best:
                         best = d
@@ -1028,7 +1191,7 @@ cdef class Successors:
             return out
         for i in range(self.n_clocks):
             value = self.v[i]
-            if self.mark[i] != stamp:
+            if mark[i] != stamp:
                 value = value + best if value + best <= self.max_const[i] else self.max_const[i] + 1
             self.w[i] = value
         out.append((None, (locs, words(self.w, self.n_clocks), state[2]), best))
@@ -1088,18 +1251,6 @@ cdef class Bound:
     a state whose clock values are no int64. Raises OverflowError when a table's constant is not
     below 2**62."""
 
-    cdef int n_tables
-    cdef long long *proc
-    cdef long long *clock
-    cdef long long *base
-    cdef long long *start
-    cdef long long *length
-    cdef long long *value
-    cdef long long *marks
-    cdef long long *row
-    cdef tuple parts
-    cdef object reference
-
     def __cinit__(self, list tables, list parts, reference):
         cdef Py_ssize_t i, k, e = 0, m = 0
         cdef Py_ssize_t n_entries = sum(len(rows) for _, _, rows in tables)
@@ -1131,18 +1282,22 @@ cdef class Bound:
         free(self.start)
         free(self.marks)
 
-    def __call__(self, tuple state):
-        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1]
+    cdef int tables(self, tuple state, long long *out) except -1:
+        """The automatic bound's tables: 1 with their value in ``out``, 0 where it is infinite, 2 where
+        a clock value is no int64 (then the Python reference answers)."""
+        cdef tuple vals = <tuple>state[1]
+        cdef const long long *loc = locations(<tuple>state[0])
+        cdef const long long *x = valuation(vals)
         cdef Py_ssize_t t, e, lo, hi, mid
         cdef long long best = 0, d, v
         for t in range(self.n_tables):
-            e = self.base[t] + <Py_ssize_t>(<object>PyTuple_GET_ITEM(locs, self.proc[t]))
+            e = self.base[t] + loc[self.proc[t]]
             if self.start[e] < 0:
                 d = self.value[e]
             else:
-                if self.clock[t] >= PyTuple_GET_SIZE(vals) or not as_word(
-                        <object>PyTuple_GET_ITEM(vals, self.clock[t]), &v):
-                    return self.reference(state)
+                if self.clock[t] >= PyTuple_GET_SIZE(vals) or x == NULL:
+                    return 2
+                v = x[self.clock[t]]
                 lo, hi = self.start[e], self.start[e] + self.length[e]
                 while lo < hi:  # bisect_left: the first mark >= v
                     mid = (lo + hi) // 2
@@ -1152,20 +1307,74 @@ cdef class Bound:
                         hi = mid
                 d = self.row[lo]
             if d == NO_BOUND:
-                return INFINITE
+                return 0
             if d > best:
                 best = d
+        out[0] = best
+        return 1
+
+    def __call__(self, tuple state):
+        cdef long long best
+        cdef int k = self.tables(state, &best)
+        if k == 2:
+            return self.reference(state)
+        if k == 0:
+            return INFINITE
         result = best
         for part in self.parts:
-            if type(part) is ResourceBound:
-                w = (<ResourceBound>part).evaluate(state)
-            elif type(part) is DeclaredBound:
-                w = (<DeclaredBound>part).evaluate(state)
-            else:
-                w = part(state)
+            w = part_value(part, state)
             if w > result:
                 result = w
         return result
+
+    cdef int word_value(self, tuple state, long long cut, long long *out) except -1:
+        """The bound of ``state`` as an int64 in ``out`` (NO_BOUND: infinite), or WordOverflow where it
+        is neither (a value past int64, a Python part's float): the value of :meth:`__call__`, with the
+        parts' int64 values compared in C; or, once the maximum so far reaches ``cut``, that maximum (a
+        lower bound of the value, at least ``cut``, for a search that drops a state there: the rest
+        cannot lower it, and no decision of the search depends on more than that it reached ``cut``)."""
+        cdef long long best, v
+        cdef int k = self.tables(state, &best)
+        if k == 0:
+            out[0] = NO_BOUND
+            return 0
+        result = None  # the Python maximum, once a part answers other than an int64
+        if k == 2:
+            result = self.reference(state)
+        else:
+            for part in self.parts:
+                if result is None and best >= cut:
+                    break
+                if type(part) is ResourceBound:
+                    w = (<ResourceBound>part).evaluate(state, cut if result is None else NO_BOUND)
+                else:
+                    w = part_value(part, state)
+                if result is None:
+                    if type(w) is int and as_word(w, &v):
+                        if v > best:
+                            best = v
+                        continue
+                    result = best
+                if w > result:
+                    result = w
+            if result is None:
+                out[0] = best
+                return 0
+        if type(result) is float and result == INFINITE:
+            out[0] = NO_BOUND
+            return 0
+        if not as_word(result, out):
+            raise WordOverflow(result)
+        return 0
+
+
+cdef inline object part_value(object part, tuple state):
+    """The value of one part of a :class:`Bound` (a compiled bound called in C)."""
+    if type(part) is ResourceBound:
+        return (<ResourceBound>part).evaluate(state)
+    if type(part) is DeclaredBound:
+        return (<DeclaredBound>part).evaluate(state)
+    return part(state)
 
 
 cdef long long table_word(object v) except? -1:

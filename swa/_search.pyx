@@ -10,19 +10,29 @@ trace and the same explored and stored counts; :class:`Ticker` reads the limits 
 here (:func:`runs`); a time, bound or estimate past ``int64`` raises
 :class:`swa._core.WordOverflow`, and :func:`swa.check.check` runs the pure-Python engine instead.
 A bound given as a Python callable is called with the state tuple, as in the pure loops.
+
+The stores and the compiled combined bound are called in C (``swa/_core.pxd``). **The bound up to
+the incumbent** (:meth:`Search.estimate`): with an incumbent ``U``, a successor reached at ``t``
+whose bound is found to be at least ``U - t`` before all of its parts are evaluated gets that
+partial value, a lower bound of the whole that is still ``>= U - t``. Every loop treats the two
+alike: A* pushes no successor with ``t + h >= U``, the dive keeps none, and the DFS sorts such a
+child after every child with ``t + h < U`` (whose values are whole) and pops its frame when it
+reaches it, as it would with the whole value (the incumbent only falls, so the cut still holds; a
+child whose whole bound is infinite is dropped instead of kept last, which also ends the frame one
+step after its last child below ``U``). So the same states are explored and stored, in the same
+order, with the same ticks; only bound evaluations are saved.
 """
 
 import gc
 
-from cpython.long cimport PyLong_AsLongLongAndOverflow
 from cpython.tuple cimport PyTuple_GET_ITEM, PyTuple_GET_SIZE
-from libc.stdlib cimport free, malloc, realloc
+from libc.stdlib cimport free, malloc, qsort, realloc
 
-from swa._core import ClockStore, TimeStore, WordOverflow, packer_for
+from swa._core cimport NO_BOUND, Bound, ClockStore, Packer, TimeStore, as_word  # NO_BOUND: no incumbent yet, an infinite bound
+from swa._core import WordOverflow, packer_for
 from swa.reduction import Reduced
 from swa.search import Found, LimitReached, dive_widths
 
-DEF NO_BOUND = 0x7FFFFFFFFFFFFFFF  # the largest int64: no incumbent yet, an infinite bound
 
 
 cdef extern from *:
@@ -36,12 +46,8 @@ def runs(store) -> bool:
 
 cdef inline long long word(object v) except? -1:
     """``v`` (a Python int) as an int64, or WordOverflow (then the pure-Python engine runs)."""
-    cdef int overflow = 0
     cdef long long w
-    if type(v) is not int:
-        raise WordOverflow(v)
-    w = PyLong_AsLongLongAndOverflow(v, &overflow)
-    if overflow:
+    if not as_word(v, &w):
         raise WordOverflow(v)
     return w
 
@@ -256,7 +262,7 @@ cdef class Reduction:
                 if not self.forces(vals, c) or not self.plans(p, locs, c):
                     continue
                 if everything is None:
-                    everything = list(self.successors(state))
+                    everything = self.all(state)
                 steps = []
                 for s in <list>everything:
                     action = (<tuple>s)[0]
@@ -268,8 +274,13 @@ cdef class Reduction:
                 if steps:
                     return steps
         if everything is None:
-            everything = list(self.successors(state))
+            everything = self.all(state)
         return everything
+
+    cdef list all(self, tuple state):
+        """Every successor of ``state`` (the compiled successors' list itself)."""
+        out = self.successors(state)
+        return out if type(out) is list else list(out)
 
     def __call__(self, tuple state) -> list:
         return self.expand(state)
@@ -312,12 +323,12 @@ cdef class Children:
         self.n += 1
         return 0
 
-    cdef void clear(self):
+    cdef void clear(self) noexcept:
         del self.actions[:]
         del self.states[:]
         self.n = 0
 
-    cdef void order(self):
+    cdef void order(self) noexcept:
         """Ranks by time + bound, ties in generation order (a stable insertion sort: few children)."""
         cdef Py_ssize_t i, j, k
         cdef long long f
@@ -342,7 +353,10 @@ cdef class Search:
     """What the loops share: the reduced successors, the goal, the bound, the store, the limits,
     and the incumbent (time ``best``, NO_BOUND while none, and its actions)."""
 
-    cdef object sem, successors, bound, covers, add, current, store
+    cdef object sem, successors, bound, store
+    cdef ClockStore clocks   # the store, when a ClockStore (else None: a TimeStore)
+    cdef TimeStore times     # the store, when a TimeStore
+    cdef Bound words         # the bound, when the compiled combined bound (else None)
     cdef Goal goal
     cdef Ticker ticker
     cdef long long best, nt
@@ -353,7 +367,9 @@ cdef class Search:
         self.successors = Reduction(sem).expand if isinstance(sem, Reduced) else sem.successors
         self.goal = Goal(goal)
         self.bound, self.store = bound, store
-        self.covers, self.add, self.current = store.covers, store.add, store.current
+        self.clocks = store if type(store) is ClockStore else None
+        self.times = store if type(store) is TimeStore else None
+        self.words = bound if type(bound) is Bound else None
         self.ticker = Ticker(limits, counters)
         self.best, self.best_actions = NO_BOUND, ()
 
@@ -364,12 +380,44 @@ cdef class Search:
         self.ticker.tick()
         action, nxt, d = item
         self.nt = plus(t, word(d))
-        if self.covers(nxt, self.nt, action is not None):
+        if self.covers(<tuple>nxt, self.nt, action is not None):
             return NO_BOUND
-        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else estimate(self.bound(nxt))
+        h = 0 if self.goal.reached(<tuple>(<tuple>nxt)[0]) else self.estimate(<tuple>nxt, self.nt)
         if h != NO_BOUND:
             plus(self.nt, h)
         return h
+
+    cdef inline bint covers(self, tuple s, long long t, bint discrete) except -1:
+        if self.clocks is not None:
+            return self.clocks.covers_at(s, t, discrete)
+        return self.times.covers_at(s, t)
+
+    cdef inline int add(self, tuple s, long long t, bint discrete) except -1:
+        """Stores ``s`` at ``t`` and counts the stored states."""
+        if self.clocks is not None:
+            self.clocks.add_at(s, t, discrete)
+            self.ticker.stored = self.clocks.count
+        else:
+            self.times.add_at(s, t)
+            self.ticker.stored = len(self.times.times)
+        return 0
+
+    cdef inline bint current(self, tuple s, long long t) except -1:
+        if self.clocks is not None:
+            return self.clocks.current_at(s, t)
+        return self.times.current_at(s, t)
+
+    cdef inline long long estimate(self, tuple s, long long t) except? -2:
+        """The bound of ``s``, reached at ``t``, as an int64 (NO_BOUND: infinite), as :func:`estimate`
+        reads it; from the compiled bound, once it reaches what makes ``t`` + bound meet the incumbent,
+        a lower bound of it that does (:meth:`swa._core.Bound.word_value`): every loop drops such a
+        state (the DFS keeps it last among its siblings, where it is cut: the same steps), so the
+        search does the same."""
+        cdef long long h
+        if self.words is not None:
+            self.words.word_value(s, NO_BOUND if self.best == NO_BOUND else self.best - t, &h)
+            return h
+        return estimate(self.bound(s))
 
     cdef int promising(self, tuple s, long long t, Children out) except -1:
         """:func:`swa.search._promising` into ``out``: successors not covered in the store, with a
@@ -386,47 +434,145 @@ cdef class Search:
 
     cdef long long dive(self, long long h0, int stage) except? -2:
         """:func:`swa.search._dive` number ``stage``: beam searches from the initial state, improving
-        the incumbent; the explored count for the next dive, or -1 for none."""
-        cdef long long t, nt, f, known
+        the incumbent; the explored count for the next dive, or -1 for none. A level's candidates are
+        ranked in C (time + bound, time, then the order they were first met, as the stable sort of
+        the Python dive ranks them), and each kept state is a node of a tree of parent indices
+        (:class:`Nodes`) instead of a tuple of the actions to it."""
+        cdef long long t, nt, f, h
         cdef bint truncated
-        cdef Py_ssize_t width, i
+        cdef Py_ssize_t width, i, n, slot, kept
+        cdef Beam beam = Beam()
+        cdef Nodes nodes
+        cdef list level_states, level_nodes, states
+        cdef long long *level_t = NULL
+        cdef Packer packer = self.clocks.packer if self.clocks is not None else self.times.packer
         s0 = self.sem.initial()
-        for width in dive_widths(stage):
-            if self.best <= h0:
-                return -1
-            truncated = False
-            seen = {s0: 0}
-            level = [(0, s0, ())]
-            while level:
-                below = {}
-                for entry in level:
-                    t, s, actions = entry
-                    self.ticker.tick()
-                    self.ticker.explored += 1
-                    for item in self.successors(s):
+        try:
+            for width in dive_widths(stage):
+                if self.best <= h0:
+                    return -1
+                truncated = False
+                seen = {packer.key_of(<tuple>s0): 0}  # per state met (its key), its least time
+                nodes = Nodes()
+                level_states, level_nodes = [s0], [nodes.push(-1, None)]
+                level_t = <long long *>realloc(level_t, sizeof(long long))
+                if level_t == NULL:
+                    raise MemoryError()
+                level_t[0] = 0
+                while level_states:
+                    below = {}  # per state met at this depth (its key), its slot in beam
+                    beam.clear()
+                    states = []
+                    for i in range(len(level_states)):
+                        s, t = level_states[i], level_t[i]
                         self.ticker.tick()
-                        action, nxt, d = <tuple>item
-                        nt = plus(t, word(d))
-                        if self.goal.reached(<tuple>(<tuple>nxt)[0]):
-                            if nt < self.best:
-                                self.best, self.best_actions = nt, actions + (action,)
-                            continue
-                        old = seen.get(nxt)
-                        if old is not None and <long long>old <= nt:
-                            continue
-                        seen[nxt] = nt
-                        h = estimate(self.bound(nxt))
-                        if h == NO_BOUND:
-                            continue
-                        f = plus(nt, h)
-                        if f < self.best:
-                            below[nxt] = (f, nt, actions + (action,))
-                ranked = sorted([(v[0], v[1], i, k, v[2]) for i, (k, v) in enumerate(below.items())])
-                truncated = truncated or len(ranked) > width
-                level = [(r[1], r[3], r[4]) for r in ranked[:width] if <long long>r[0] < self.best]
-            if not truncated:
-                return -1
-        return -1 if self.best <= h0 else 2 * self.ticker.explored
+                        self.ticker.explored += 1
+                        for item in self.successors(s):
+                            self.ticker.tick()
+                            action, nxt, d = <tuple>item
+                            nt = plus(t, word(d))
+                            if self.goal.reached(<tuple>(<tuple>nxt)[0]):
+                                if nt < self.best:
+                                    self.best = nt
+                                    self.best_actions = nodes.path(<Py_ssize_t>level_nodes[i]) + (action,)
+                                continue
+                            key = packer.key_of(<tuple>nxt)  # one hash per successor: a key's is kept
+                            old = seen.get(key)
+                            if old is not None and <long long>old <= nt:
+                                continue
+                            seen[key] = nt
+                            h = self.estimate(<tuple>nxt, nt)
+                            if h == NO_BOUND:
+                                continue
+                            f = plus(nt, h)
+                            if f < self.best:
+                                known = below.get(key)
+                                if known is None:
+                                    slot = beam.add()
+                                    below[key] = slot
+                                    states.append(nxt)
+                                else:
+                                    slot = <Py_ssize_t>known
+                                beam.set(slot, f, nt, level_nodes[i], action)
+                    n = beam.rank()
+                    truncated = truncated or n > width
+                    level_states, level_nodes = [], []
+                    level_t = <long long *>realloc(level_t, (min(n, width) + 1) * sizeof(long long))
+                    if level_t == NULL:
+                        raise MemoryError()
+                    kept = 0
+                    for i in range(min(n, width)):
+                        slot = beam.order[i].slot
+                        if beam.order[i].f < self.best:
+                            level_states.append(states[slot])
+                            level_nodes.append(nodes.push(beam.parent[slot], beam.actions[slot]))
+                            level_t[kept] = beam.order[i].nt
+                            kept += 1
+                if not truncated:
+                    return -1
+            return -1 if self.best <= h0 else 2 * self.ticker.explored
+        finally:
+            free(level_t)
+
+
+cdef struct Ranked:
+    long long f
+    long long nt
+    Py_ssize_t slot
+
+
+cdef int ranked_cmp(const void *a, const void *b) noexcept nogil:
+    """The order of a dive's candidates: time + bound, time, then the slot (the order first met)."""
+    cdef const Ranked *x = <const Ranked *>a
+    cdef const Ranked *y = <const Ranked *>b
+    if x.f != y.f:
+        return -1 if x.f < y.f else 1
+    if x.nt != y.nt:
+        return -1 if x.nt < y.nt else 1
+    return -1 if x.slot < y.slot else (1 if x.slot > y.slot else 0)
+
+
+cdef class Beam:
+    """One level of a dive's candidates: per slot (a state, in the order first met) its time + bound,
+    time, parent node and action; :meth:`rank` sorts them into ``order``."""
+
+    cdef Ranked *order
+    cdef long long *parent
+    cdef list actions
+    cdef Py_ssize_t n, size
+
+    def __cinit__(self):
+        self.order, self.parent, self.actions, self.n, self.size = NULL, NULL, [], 0, 0
+
+    def __dealloc__(self):
+        free(self.order)
+        free(self.parent)
+
+    cdef void clear(self) noexcept:
+        self.n = 0
+        del self.actions[:]
+
+    cdef Py_ssize_t add(self) except -1:
+        """A new slot (its values set by :meth:`set`)."""
+        if self.n == self.size:
+            self.size = 2 * self.size + 64
+            self.order = <Ranked *>realloc(self.order, self.size * sizeof(Ranked))
+            self.parent = <long long *>realloc(self.parent, self.size * sizeof(long long))
+            if self.order == NULL or self.parent == NULL:
+                raise MemoryError()
+        self.actions.append(None)
+        self.n += 1
+        return self.n - 1
+
+    cdef void set(self, Py_ssize_t slot, long long f, long long nt, long long parent, object action) noexcept:
+        self.order[slot].f, self.order[slot].nt, self.order[slot].slot = f, nt, slot
+        self.parent[slot] = parent
+        self.actions[slot] = action
+
+    cdef Py_ssize_t rank(self) noexcept:
+        """Sorts the slots into ``order``; returns their number."""
+        qsort(self.order, self.n, sizeof(Ranked), ranked_cmp)
+        return self.n
 
 
 ctypedef object (*Loop)(Search, tuple, long long, bint, long long)
@@ -466,15 +612,35 @@ def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, 
     return run(dfs_loop, sem, goal, bound, limits, counters, first, store, dive_after)
 
 
+cdef _Frame new_frame(list spare, object action):
+    """A frame for the state reached by ``action``: a spare one (its children cleared when it was
+    popped), or a new one."""
+    cdef _Frame fr
+    if spare:
+        fr = <_Frame>spare.pop()
+    else:
+        fr = _Frame()
+        fr.children = Children()
+    fr.next, fr.action = 0, action
+    return fr
+
+
+cdef inline void drop_frame(list stack, list spare) noexcept:
+    """Pops the top frame, its children released, onto the spare frames."""
+    cdef _Frame fr = <_Frame>stack.pop()
+    fr.children.clear()
+    fr.action = None
+    spare.append(fr)
+
+
 cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
     cdef long long nt
     cdef int stage = 0
     cdef _Frame frame, fr
     cdef Children children
     cdef Py_ssize_t k, i
-    stack = []
-    frame = _Frame()
-    frame.children = Children()
+    cdef list stack = [], spare = []  # spare: popped frames, reused (no allocation per explored state)
+    frame = new_frame(spare, None)
     S.promising(s0, 0, frame.children)
     frame.children.order()
     stack.append(frame)
@@ -486,13 +652,13 @@ cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long div
         frame = <_Frame>stack[len(stack) - 1]
         children = frame.children
         if frame.next >= children.n:
-            stack.pop()
+            drop_frame(stack, spare)
             continue
         k = children.rank[frame.next]
         frame.next += 1
         nt = children.nt[k]
         if nt + children.h[k] >= S.best:
-            stack.pop()  # children are sorted by f: none of the rest can do better
+            drop_frame(stack, spare)  # children are sorted by f: none of the rest can do better
             continue
         action, nxt = children.actions[k], children.states[k]
         if S.goal.reached(<tuple>(<tuple>nxt)[0]):
@@ -501,13 +667,11 @@ cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long div
             if first:
                 break
             continue
-        if S.covers(nxt, nt, action is not None):
+        if S.covers(<tuple>nxt, nt, action is not None):
             continue
-        S.add(nxt, nt, action is not None)
-        S.ticker.stored = len(S.store)
+        S.add(<tuple>nxt, nt, action is not None)
         S.ticker.explored += 1
-        fr = _Frame()
-        fr.children, fr.action = Children(), action
+        fr = new_frame(spare, action)
         S.promising(nxt, nt, fr.children)
         fr.children.order()
         stack.append(fr)
@@ -571,11 +735,11 @@ cdef class Heap:
     cdef Entry *entries
     cdef Py_ssize_t n, size
     cdef list states
-    cdef object pack, unpack
+    cdef Packer packer
 
-    def __cinit__(self, packer):
+    def __cinit__(self, Packer packer not None):
         self.entries, self.n, self.size, self.states = NULL, 0, 0, []
-        self.pack, self.unpack = packer.pack, packer.unpack
+        self.packer = packer
 
     def __dealloc__(self):
         free(self.entries)
@@ -598,7 +762,7 @@ cdef class Heap:
             self.entries[i] = self.entries[up]
             i = up
         self.entries[i] = e
-        self.states.append(self.pack(state))  # nodes are pushed in order: node == len(states)
+        self.states.append(self.packer.key_of(state))  # nodes are pushed in order: node == len(states)
         return 0
 
     cdef Entry pop(self):
@@ -640,12 +804,12 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
             dive_at = S.dive(h0, stage)
             stage += 1
         top = heap.pop()
-        s = heap.unpack(heap.states[top.node])
+        s = heap.packer.state_of(<bytes>heap.states[top.node])
         heap.states[top.node] = None
         if top.f >= S.best:
             break  # every estimate left is no better than the incumbent
         t = -top.neg_t
-        if not S.current(s, t):
+        if not S.current(<tuple>s, t):
             continue
         if S.goal.reached(<tuple>(<tuple>s)[0]):
             return Found(t, nodes.path(top.node), True, None)
@@ -656,8 +820,7 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
             if h == NO_BOUND or nt + h >= S.best:
                 continue
             action, nxt = (<tuple>item)[0], (<tuple>item)[1]
-            S.add(nxt, nt, action is not None)
-            S.ticker.stored = len(S.store)
+            S.add(<tuple>nxt, nt, action is not None)
             node = nodes.push(top.node, action)
             if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
                 return Found(nt, nodes.path(node), True, None)
