@@ -244,12 +244,27 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
     stretch (:func:`_against`) the condition is a car of the other direction counted in it instead.
     """
     out = []
+    for car_id, i, proc, states, terms in wait_conditions(g, speed, gap):
+        legs = g.network.routes[car_id]
+        name, total, entry = car_process(car_id), _total(legs) / speed, legs[i].offset / speed
+        before = [loc for leg in legs[:i] for loc in (f"at_{leg.piece}", f"on_{leg.piece}", *(
+            (f"by_{leg.piece}",) if g.crowded((leg.piece, leg.forward)) else ()))] + [f"at_{legs[i].piece}"]
+        out.append(Remaining(
+            (BoundTerm(entry, f"{name}.x"), *terms),
+            total - entry,
+            (LocationSet(name, tuple(before)), LocationSet(proc, states)),
+        ))
+    return tuple(out)
+
+
+def wait_conditions(g: Geometry, speed: Fraction, gap: Fraction) -> list[tuple[str, int, str, tuple[str, ...],
+                                                                               tuple[BoundTerm, ...]]]:
+    """``(car, passage i, controller, its closed states, terms)``: while ``car`` has not made passage
+    ``i`` and the controller is in one of those states, the passage is no sooner than every term's
+    ``constant - clock`` from now (:func:`_wait_bounds`; also read by :mod:`traffic.shared_bound`)."""
+    out = []
     for car_id, legs in g.network.routes.items():
-        name, total = car_process(car_id), _total(legs) / speed
-        before: list[str] = []
         for i, leg in enumerate(legs):
-            before.append(f"at_{leg.piece}")
-            entry = leg.offset / speed
             closed = []  # (controller, its states, the terms that bound the car's passage)
             for sync in _passage_syncs(g, car_id, i):
                 kind, _, rest = sync.label.partition("_")
@@ -263,14 +278,8 @@ def _wait_bounds(g: Geometry, speed: Fraction, gap: Fraction) -> tuple[Remaining
             st = g.in_stretch(leg)
             if st is not None and i > 0 and g.in_stretch(legs[i - 1]) is not st and not counted_from_start(st, car_id):
                 closed += _against(g, car_id, i, speed, gap)
-            for proc, states, terms in closed:
-                out.append(Remaining(
-                    (BoundTerm(entry, f"{name}.x"), *terms),
-                    total - entry,
-                    (LocationSet(name, tuple(before)), LocationSet(proc, states)),
-                ))
-            before += [f"on_{leg.piece}"] + ([f"by_{leg.piece}"] if g.crowded((leg.piece, leg.forward)) else [])
-    return tuple(out)
+            out += [(car_id, i, proc, states, terms) for proc, states, terms in closed]
+    return out
 
 
 def _against(g: Geometry, car: str, index: int, speed: Fraction, gap: Fraction) -> list:

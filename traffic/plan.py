@@ -23,6 +23,7 @@ from traffic.geometry import analyse
 from traffic.network import Network, subdivide
 from traffic.realize import Motion, realize
 from traffic.scenario import Scenario, ScenarioError
+from traffic.shared_bound import SharedBound, combined
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ def find_plan(
     _check_engine_range(scenario, sem)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
                        progress=progress, clock=time.thread_time if cpu_time else time.perf_counter,
-                       bound=Gridlock(geometry, sem).bound)
+                       bound=combined(Gridlock(geometry, sem).bound, SharedBound(geometry, sem)))
     cars = plan_cars(network, result.trace) if result.time is not None else ()
     if cars:
         params = scenario.params
