@@ -91,7 +91,7 @@ def find_plan(
     _check_engine_range(scenario, sem)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
                        progress=progress, clock=time.thread_time if cpu_time else time.perf_counter,
-                       bound=combined(Gridlock(geometry, sem).bound, SharedBound(geometry, sem)))
+                       bound=combined(Gridlock(geometry, sem).bound, SharedBound(geometry, sem).bound))
     cars = plan_cars(network, result.trace) if result.time is not None else ()
     if cars:
         params = scenario.params

@@ -45,12 +45,18 @@ car half-way through a passage is counted exactly.
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable
 
 from swa.bounds import INF
 from swa.semantics import Semantics, State
-from traffic.compile import car_process, point_process, queue_name, wait_conditions
+from traffic.compile import car_process, counted_from_start, point_process, queue_name, wait_conditions
 from traffic.geometry import Geometry
+
+try:
+    from traffic._shared_bound import Values
+except ImportError:  # a checkout that pip has not built: the Python bound runs
+    Values = None
 
 Job = tuple[int, int, int, int]
 """``(clock, a, b, tail)``: the car whose clock has index ``clock`` holds the resource from when its
@@ -58,6 +64,13 @@ clock reaches ``a`` (at once if past it) until it reaches ``b``, then still need
 
 CACHE_SIZE = 1 << 15
 """Structures kept per (locations, channels) (:class:`SharedBound`; emptied when full)."""
+
+LIMIT = 2**55
+"""The compiled bound runs only where every integer of the tables is below this (sums of up to
+:data:`MAX_JOBS` of them stay below 2**62)."""
+
+MAX_JOBS = 64
+"""Cars the compiled bound holds (jobs per resource)."""
 
 
 def one_machine(jobs: list[tuple[int, int, int]], machines: int = 1) -> int:
@@ -78,10 +91,35 @@ def one_machine(jobs: list[tuple[int, int, int]], machines: int = 1) -> int:
     return best
 
 
+def two_ways(*ways: list[tuple[int, int, int, bool]]) -> int:
+    """The bound of a chain of stretches driven both ways (:func:`_corridors`) from the jobs ``(r, p, q,
+    inside)`` of its two directions (both not empty): the least, over which direction enters first and
+    which leaves last, of what that order forces (module docstring); 0 when no order is possible."""
+    inside = [any(job[3] for job in way) for way in ways]
+    best = None
+    for first in (0, 1):
+        if inside[1 - first]:
+            continue  # a car of the other direction is in it already: it entered first
+        mine, others = ways[first], ways[1 - first]
+        end = min(r + p for r, p, _, is_in in mine if is_in or not inside[first])
+        after = [(max(r, end), p, q) for r, p, q, _ in others]
+        value = max(r + p + q for r, p, q in after)
+        if len(mine) >= 2:  # the last to leave is of ``first`` too: every other car before it
+            gone = max(r + p for r, p, _ in after)
+            same = max(value, min(max(r, gone) + p + q for r, p, q, _ in mine))
+        else:
+            same = INF
+        gone = max(r + p for r, p, _, _ in mine)
+        other = max(value, min(max(r, gone) + p + q for r, p, q in after))
+        value = min(same, other)
+        best = value if best is None else min(best, value)
+    return 0 if best is None else best
+
+
 class SharedBound:
     """The bound of the module docstring for the states of ``sem`` (the compiled model of ``g``)."""
 
-    def __init__(self, g: Geometry, sem: Semantics) -> None:
+    def __init__(self, g: Geometry, sem: Semantics, compiled: bool = True) -> None:
         model = sem.model
         speed = g.scenario.params.nominal_speed
         procs = {p.name: i for i, p in enumerate(model.processes)}
@@ -134,6 +172,15 @@ class SharedBound:
                                        at[car][-1] - at[car][i] - self.gap))
             if len(passes) >= 2:
                 self.points.append((pi, locs["blocked"], sem.clock_index[f"{name}.y"], tuple(passes)))
+        self.corridors: list[tuple[tuple[tuple[int, int, int, int, int, int, int], ...], ...]] = []
+        """Per chain of two-way stretches that cars drive through one after the other (:func:`_corridors`),
+        its two directions, per car of each (process, the passage entering it (-1: counted from time 0),
+        the passage leaving it, clock, a, b, tail)."""
+        for ways in _corridors(g):
+            self.corridors.append(tuple(tuple(
+                (procs[car_process(car)], enter, leave, sem.clock_index[f"{car_process(car)}.x"],
+                 at[car][enter] if enter >= 0 else 0, at[car][leave], at[car][-1] - at[car][leave])
+                for car, enter, leave in way) for way in ways))
         self.waits: list[tuple[int, int, bool, int, int, frozenset[int], tuple[tuple[int, int], ...]]] = []
         """(car process, passage, clock, its position a, controller process, its closed locations, terms
         (clock, constant)): while the car has not made the passage and the controller is closed, the
@@ -146,49 +193,31 @@ class SharedBound:
                                frozenset(names[n] for n in states),
                                tuple((sem.clock_index[t.clock], sem.units(t.const)) for t in terms)))
         self.structures: dict[tuple, tuple] = {}
+        """(locations, channels) -> their structure (:meth:`structure`), at most :data:`CACHE_SIZE` of them."""
+        self.bound: Callable[[State], float] = self
+        """The bound for ``swa.check(..., bound=)``: the compiled one (:mod:`traffic._shared_bound`, the same
+        values) where it is built and every integer of the tables is below 2**55 with at most 64 cars, else
+        this one."""
+        largest = max((abs(v) for row in at.values() for v in row), default=0)
+        largest = max([largest, self.gap, *(abs(c) for *_, terms in self.waits for _, c in terms)])
+        if compiled and Values is not None and largest < LIMIT and len(self.cars) <= MAX_JOBS:
+            self.bound = Values(lambda locs, chans: encode(self.structure(locs, chans)), CACHE_SIZE, LIMIT)
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
         key = (locs, chans)
         structure = self.structures.get(key)
         if structure is None:
-            structure = self._structure(locs, chans)
+            structure = self.structure(locs, chans)
             if len(self.structures) >= CACHE_SIZE:
                 self.structures.clear()
             self.structures[key] = structure
-        late_of, resources = structure
-        late: dict[int, list[tuple[int, int]]] = {}
-        for x, conditions in late_of:
-            v = vals[x]
-            worst, steps = 0, []
-            for a, terms in conditions:  # by position: the car is late by ``worst`` from passage ``a`` on
-                for clock, c in terms:
-                    if c - vals[clock] - (a - v) > worst:
-                        worst = c - vals[clock] - (a - v)
-                steps.append((a, worst))
-            late[x] = steps
-        best = 0
-        for machines, floor, clock, jobs in resources:
-            rows = []
-            for x, a, b, tail in jobs:
-                v = vals[x]
-                delay = 0
-                for at, d in late.get(x, ()):
-                    if at > a:
-                        break
-                    delay = d
-                rows.append((max(a - v, 0) + delay, b - max(a, v), tail))
-            if floor:
-                start = floor - vals[clock]
-                rows = [(max(r, start), p, q) for r, p, q in rows]
-            value = one_machine(rows, machines)
-            if value > best:
-                best = value
-        return best
+        return value(structure, vals)
 
-    def _structure(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> tuple:
+    def structure(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> tuple:
         """(per car clock with closed passages ahead: (position, terms) by position; per resource with a
-        job left: (machines, the clock value before which no job starts or 0, that clock, its jobs))."""
+        job left: (machines, the clock value before which no job starts or 0, that clock, its jobs); per
+        chain of stretches with a car left each way: its jobs each way, each marked whether its car is in it)."""
         stage = {p: where[locs[p]] for p, _, where in self.cars}
         out = []
         for channel, capacity, users in self.lanes:
@@ -202,12 +231,116 @@ class SharedBound:
                     if stage[p][0] < i or (stage[p][0] == i and not stage[p][1])]
             if jobs:
                 out.append((1, self.gap if locs[proc] == blocked else 0, y, tuple(jobs)))
+        corridors = []
+        for ways in self.corridors:
+            left = tuple(tuple((x, a, b, tail, enter < 0 or stage[p][0] > enter)
+                               for p, enter, leave, x, a, b, tail in way if stage[p][0] <= leave) for way in ways)
+            if all(left):
+                corridors.append(left)
         conditions: dict[int, list[tuple[int, tuple[tuple[int, int], ...]]]] = {}
         for p, i, x, a, proc, closed, terms in self.waits:
             if (stage[p][0] < i or stage[p] == (i, False)) and locs[proc] in closed:
                 conditions.setdefault(x, []).append((a, terms))
         late = tuple((x, tuple(sorted(mine))) for x, mine in conditions.items())
-        return late, tuple(out)
+        return late, tuple(out), tuple(corridors)
+
+
+def value(structure: tuple, vals: tuple[int, ...]) -> int:
+    """The bound of a state from its structure (:meth:`SharedBound.structure`) and its clocks: each car's
+    lateness (how much later than its clock allows a closed passage ahead of it comes, at the earliest),
+    the heads, processing times and tails of the jobs, and the largest one-machine and two-way value
+    (the compiled :class:`traffic._shared_bound.Values` takes the same steps)."""
+    late_of, resources, corridors = structure
+    late: dict[int, list[tuple[int, int]]] = {}
+    for x, conditions in late_of:
+        v = vals[x]
+        worst, steps = 0, []
+        for a, terms in conditions:  # by position: the car is late by ``worst`` from passage ``a`` on
+            for clock, c in terms:
+                worst = max(worst, c - vals[clock] - (a - v))
+            steps.append((a, worst))
+        late[x] = steps
+
+    def row(x: int, a: int, b: int, tail: int) -> tuple[int, int, int]:
+        v = vals[x]
+        delay = 0
+        for at, d in late.get(x, ()):
+            if at > a:
+                break
+            delay = d
+        return max(a - v, 0) + delay, b - max(a, v), tail
+
+    best = 0
+    for machines, floor, clock, jobs in resources:
+        rows = [row(*job) for job in jobs]
+        if floor:
+            rows = [(max(r, floor - vals[clock]), p, q) for r, p, q in rows]
+        best = max(best, one_machine(rows, machines))
+    for ways in corridors:
+        best = max(best, two_ways(*([(*row(*job[:4]), job[4]) for job in jobs] for jobs in ways)))
+    return best
+
+
+def encode(structure: tuple) -> bytes:
+    """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots, then
+    per car (clock, conditions, per condition (a, terms, (clock, constant) per term)), per one-machine
+    resource (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot)),
+    per chain of stretches and per direction (jobs, per job the same and whether its car is in it)."""
+    late_of, resources, corridors = structure
+    out: list[int] = [0, len(late_of)]
+    slots: dict[int, tuple[int, int]] = {}
+    for x, conditions in late_of:
+        slots[x] = (out[0], out[0] + len(conditions))
+        out[0] += len(conditions)
+        out += [x, len(conditions)]
+        for a, terms in conditions:
+            out += [a, len(terms), *(v for term in terms for v in term)]
+    out.append(len(resources))
+    for machines, floor, clock, jobs in resources:
+        out += [machines, floor, clock, len(jobs)]
+        for x, a, b, tail in jobs:
+            out += [x, a, b, tail, *slots.get(x, (0, 0))]
+    out.append(len(corridors))
+    for ways in corridors:
+        for jobs in ways:
+            out.append(len(jobs))
+            for x, a, b, tail, inside in jobs:
+                out += [x, a, b, tail, *slots.get(x, (0, 0)), int(inside)]
+    return array("q", out).tobytes()
+
+
+def _corridors(g: Geometry) -> list[tuple[list[tuple[str, int, int]], list[tuple[str, int, int]]]]:
+    """Every chain of two-way stretches that some car drives through one after the other (its route
+    leaves one where it enters the next), with the cars that drive the whole chain in each direction:
+    (car, the passage entering the chain (-1: counted in its first stretch from time 0), the passage
+    leaving it). Cars of the two directions are never in a chain at once on a run that reaches the goal:
+    within one stretch the counting controller keeps them apart, and neither can get past the other
+    where two stretches meet (module docstring)."""
+    runs: dict[str, list[tuple[tuple[str, str], int, int]]] = {}
+    """car -> the stretches of its route in order: ((stretch, direction), entering passage, leaving one)."""
+    for car, legs in g.network.routes.items():
+        mine: list[tuple[tuple[str, str], int, int]] = []
+        for i, leg in enumerate(legs):
+            st = g.in_stretch(leg)
+            if st is not None and (i == 0 or g.in_stretch(legs[i - 1]) is not st):
+                enter = -1 if counted_from_start(st, car) else i
+                leave = next((j for j in range(i, len(legs)) if g.in_stretch(legs[j]) is not st), len(legs))
+                mine.append(((st.name, g.direction(leg)), enter, leave))
+        runs[car] = mine
+    chains: dict[tuple[tuple[str, str], ...], list[tuple[str, int, int]]] = {}
+    for car, mine in runs.items():
+        for i in range(len(mine)):
+            for j in range(i, len(mine)):
+                if j > i and mine[j][1] != mine[j - 1][2]:
+                    break  # not one after the other
+                key = tuple(k for k, _, _ in mine[i:j + 1])
+                chains.setdefault(key, []).append((car, mine[i][1], mine[j][2]))
+    out = []
+    for key, cars in chains.items():
+        other = tuple((name, "bwd" if d == "fwd" else "fwd") for name, d in reversed(key))
+        if key < other and other in chains:
+            out.append((cars, chains[other]))
+    return out
 
 
 def _stage(location: str, legs) -> tuple[int, bool]:

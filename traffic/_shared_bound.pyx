@@ -1,0 +1,228 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
+"""The many-car bound of :mod:`traffic.shared_bound`, compiled: :meth:`traffic.shared_bound.SharedBound.value`
+on C arrays, the same values (``tests/test_shared_bound.py`` compares them on every state of searches).
+
+:class:`Values` keeps, per (locations, channels), the structure of the state as one flat array of 64-bit
+integers (:func:`traffic.shared_bound.encode`: the cars' closed passages, the one-machine resources and
+the chains of stretches with their jobs) and computes the bound from it and the state's clocks in the
+same steps as the Python reference: each car's lateness, each job's head, processing and tail, the
+one-machine values (:func:`traffic.shared_bound.one_machine`) and the two-way values
+(:func:`traffic.shared_bound.two_ways`). The encoder refuses (OverflowError) integers whose sums could
+leave 64 bits; the Python reference runs then.
+"""
+
+from libc.stdlib cimport free, malloc
+
+DEF MAX_JOBS = 64
+DEF CLAMP = 2**60
+
+
+cdef inline long long clock(tuple vals, long long i):
+    """A clock's value; one capped above every constant stays above them (clamped below 2**60)."""
+    v = vals[i]
+    return CLAMP if v > CLAMP else <long long>v
+
+
+cdef long long one_machine(long long *r, long long *p, long long *q, Py_ssize_t n, long long machines) noexcept:
+    """:func:`traffic.shared_bound.one_machine` of the jobs ``(r[i], p[i], q[i])``, ``n >= 1``."""
+    cdef Py_ssize_t order[MAX_JOBS]
+    cdef Py_ssize_t by_tail[MAX_JOBS]
+    cdef Py_ssize_t i, j, k, m = 0
+    cdef long long best = -CLAMP, total, h, value
+    for i in range(n):  # by head, largest first
+        j = i
+        while j > 0 and r[order[j - 1]] < r[i]:
+            order[j] = order[j - 1]
+            j -= 1
+        order[j] = i
+    for k in range(n):
+        i = order[k]
+        j = m  # the set {r >= h} so far, by tail, largest first
+        while j > 0 and q[by_tail[j - 1]] < q[i]:
+            by_tail[j] = by_tail[j - 1]
+            j -= 1
+        by_tail[j] = i
+        m += 1
+        h = r[i]
+        if k + 1 < n and r[order[k + 1]] == h:
+            continue
+        total = 0
+        for j in range(m):
+            total += p[by_tail[j]]
+            value = h + total // machines + q[by_tail[j]]
+            if value > best:
+                best = value
+    return best
+
+
+cdef long long two_ways(long long *r, long long *p, long long *q, char *inside, Py_ssize_t n0, Py_ssize_t n1,
+                        long long inf) noexcept:
+    """:func:`traffic.shared_bound.two_ways`: jobs ``0..n0-1`` one way, ``n0..n0+n1-1`` the other."""
+    cdef Py_ssize_t starts[3]
+    cdef bint in_way[2]
+    cdef Py_ssize_t first, i, lo, hi, olo, ohi
+    cdef long long best = -1, end, value, gone, same, other, v, rr
+    starts[0] = 0
+    starts[1] = n0
+    starts[2] = n0 + n1
+    for first in range(2):
+        in_way[first] = False
+        for i in range(starts[first], starts[first + 1]):
+            if inside[i]:
+                in_way[first] = True
+    for first in range(2):
+        if in_way[1 - first]:
+            continue
+        lo, hi = starts[first], starts[first + 1]
+        olo, ohi = starts[1 - first], starts[2 - first]
+        end = CLAMP
+        for i in range(lo, hi):
+            if (inside[i] or not in_way[first]) and r[i] + p[i] < end:
+                end = r[i] + p[i]
+        value = -CLAMP
+        gone = -CLAMP
+        for i in range(olo, ohi):
+            rr = r[i] if r[i] > end else end
+            if rr + p[i] + q[i] > value:
+                value = rr + p[i] + q[i]
+            if rr + p[i] > gone:
+                gone = rr + p[i]
+        if hi - lo >= 2:
+            same = CLAMP
+            for i in range(lo, hi):
+                v = (r[i] if r[i] > gone else gone) + p[i] + q[i]
+                if v < same:
+                    same = v
+            if value > same:
+                same = value
+        else:
+            same = inf
+        gone = -CLAMP
+        for i in range(lo, hi):
+            if r[i] + p[i] > gone:
+                gone = r[i] + p[i]
+        other = CLAMP
+        for i in range(olo, ohi):
+            rr = r[i] if r[i] > end else end
+            v = (rr if rr > gone else gone) + p[i] + q[i]
+            if v < other:
+                other = v
+        if value > other:
+            other = value
+        v = same if same < other else other
+        if best < 0 or v < best:
+            best = v
+    return 0 if best < 0 else best
+
+
+cdef class Values:
+    """The bound of a :class:`traffic.shared_bound.SharedBound`, with its cache of encoded structures."""
+
+    cdef object structure
+    cdef dict cache
+    cdef Py_ssize_t cache_size
+    cdef long long inf
+
+    def __cinit__(self, structure, Py_ssize_t cache_size, long long inf):
+        self.structure = structure
+        self.cache = {}
+        self.cache_size = cache_size
+        self.inf = inf
+
+    def __call__(self, tuple state):
+        """The bound of ``state`` (``(locations, clocks, channels)``)."""
+        cdef tuple locs = <tuple>state[0], vals = <tuple>state[1], chans = <tuple>state[2]
+        key = (locs, chans)
+        found = self.cache.get(key)
+        if found is None:
+            found = self.structure(locs, chans)
+            if len(self.cache) >= self.cache_size:
+                self.cache.clear()
+            self.cache[key] = found
+        return self.value(<bytes>found, vals)
+
+    cdef long long value(self, bytes encoded, tuple vals) except -1:
+        cdef const long long *d = <const long long *><const char *>encoded
+        cdef Py_ssize_t n_slots = d[0], at = 1, slot = 0, n, i, c, t, s, w, n0, n1
+        cdef long long *late = <long long *>malloc((2 * n_slots + 1) * sizeof(long long))
+        cdef long long *late_at = late + n_slots
+        cdef long long r[MAX_JOBS]
+        cdef long long p[MAX_JOBS]
+        cdef long long q[MAX_JOBS]
+        cdef char inside[MAX_JOBS]
+        cdef long long v, worst, a, best = 0, value, machines, floor, fclock
+        cdef Py_ssize_t jobs
+        if late == NULL:
+            raise MemoryError()
+        try:
+            n = d[at]
+            at += 1
+            for i in range(n):  # per car: its lateness from each closed passage on
+                v = clock(vals, d[at])
+                c = d[at + 1]
+                at += 2
+                worst = 0
+                for t in range(c):
+                    a = d[at]
+                    w = d[at + 1]
+                    at += 2
+                    for s in range(w):
+                        value = d[at + 2 * s + 1] - clock(vals, d[at + 2 * s]) - (a - v)
+                        if value > worst:
+                            worst = value
+                    at += 2 * w
+                    late[slot] = worst
+                    late_at[slot] = a
+                    slot += 1
+            n = d[at]
+            at += 1
+            for i in range(n):  # the one-machine resources
+                machines = d[at]
+                floor = d[at + 1]
+                fclock = d[at + 2]
+                jobs = d[at + 3]
+                at += 4
+                for t in range(jobs):
+                    read_job(d + at, vals, late, late_at, r, p, q, t)
+                    at += 6
+                    if floor and floor - clock(vals, fclock) > r[t]:
+                        r[t] = floor - clock(vals, fclock)
+                value = one_machine(r, p, q, jobs, machines)
+                if value > best:
+                    best = value
+            n = d[at]
+            at += 1
+            for i in range(n):  # the chains of two-way stretches
+                n0 = d[at]
+                at += 1
+                for t in range(n0):
+                    read_job(d + at, vals, late, late_at, r, p, q, t)
+                    inside[t] = <char>d[at + 6]
+                    at += 7
+                n1 = d[at]
+                at += 1
+                for t in range(n0, n0 + n1):
+                    read_job(d + at, vals, late, late_at, r, p, q, t)
+                    inside[t] = <char>d[at + 6]
+                    at += 7
+                value = two_ways(r, p, q, inside, n0, n1, self.inf)
+                if value > best:
+                    best = value
+            return best
+        finally:
+            free(late)
+
+
+cdef inline void read_job(const long long *job, tuple vals, long long *late, long long *late_at,
+                          long long *r, long long *p, long long *q, Py_ssize_t t):
+    """Job ``t`` from ``(clock, a, b, tail, first slot, last slot)``: head (delayed by its car's lateness
+    at ``a``), processing and tail."""
+    cdef long long v = clock(vals, job[0]), a = job[1], delay = 0
+    cdef Py_ssize_t s
+    for s in range(job[4], job[5]):
+        if late_at[s] > a:
+            break
+        delay = late[s]
+    r[t] = (a - v if a > v else 0) + delay
+    p[t] = job[2] - (a if a > v else v)
+    q[t] = job[3]
