@@ -15,6 +15,9 @@ from libc.stdlib cimport free, malloc
 
 DEF MAX_JOBS = 64
 DEF CLAMP = 2**60
+DEF MAX_FRONTIER = 16
+DEF RECORD = 8
+DEF GROWN = (MAX_FRONTIER + 1) * (MAX_JOBS + 1)
 
 
 cdef inline long long clock(tuple vals, long long i):
@@ -143,20 +146,22 @@ cdef class Values:
 
     cdef long long value(self, bytes encoded, tuple vals) except -1:
         cdef const long long *d = <const long long *><const char *>encoded
-        cdef Py_ssize_t n_slots = d[0], at = 1, slot = 0, n, i, c, t, s, w, n0, n1
-        cdef long long *late = <long long *>malloc((2 * n_slots + 1) * sizeof(long long))
+        cdef Py_ssize_t n_slots = d[0], n_all = d[1], at = 3, slot = 0, n, i, c, t, s, w, n0, n1, base = 0
+        cdef Py_ssize_t n_rec = 0, lo, hi
+        cdef long long *late = <long long *>malloc((2 * n_slots + 12 * n_all + 2 * GROWN + 1) * sizeof(long long))
         cdef long long *late_at = late + n_slots
-        cdef long long r[MAX_JOBS]
-        cdef long long p[MAX_JOBS]
-        cdef long long q[MAX_JOBS]
+        cdef long long *r = late_at + n_slots
+        cdef long long *p = r + n_all
+        cdef long long *q = p + n_all
+        cdef long long *rec = q + n_all
+        cdef long long *grown = rec + RECORD * n_all
         cdef char inside[MAX_JOBS]
         cdef long long v, worst, a, best = 0, value, machines, floor, fclock
         cdef Py_ssize_t jobs
         if late == NULL:
             raise MemoryError()
         try:
-            n = d[at]
-            at += 1
+            n = d[2]
             for i in range(n):  # per car: its lateness from each closed passage on
                 v = clock(vals, d[at])
                 c = d[at + 1]
@@ -182,35 +187,158 @@ cdef class Values:
                 fclock = d[at + 2]
                 jobs = d[at + 3]
                 at += 4
-                for t in range(jobs):
+                for t in range(base, base + jobs):
                     read_job(d + at, vals, late, late_at, r, p, q, t)
-                    at += 6
                     if floor and floor - clock(vals, fclock) > r[t]:
                         r[t] = floor - clock(vals, fclock)
-                value = one_machine(r, p, q, jobs, machines)
+                    if machines == 1 and jobs >= 2:
+                        n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, jobs, t)
+                    at += 6
+                value = one_machine(r + base, p + base, q + base, jobs, machines)
                 if value > best:
                     best = value
+                base += jobs
             n = d[at]
             at += 1
             for i in range(n):  # the chains of two-way stretches
                 n0 = d[at]
                 at += 1
-                for t in range(n0):
+                for t in range(base, base + n0):
                     read_job(d + at, vals, late, late_at, r, p, q, t)
-                    inside[t] = <char>d[at + 6]
+                    inside[t - base] = <char>d[at + 6]
                     at += 7
                 n1 = d[at]
                 at += 1
-                for t in range(n0, n0 + n1):
+                for t in range(base + n0, base + n0 + n1):
                     read_job(d + at, vals, late, late_at, r, p, q, t)
-                    inside[t] = <char>d[at + 6]
+                    inside[t - base] = <char>d[at + 6]
                     at += 7
-                value = two_ways(r, p, q, inside, n0, n1, self.inf)
+                value = two_ways(r + base, p + base, q + base, inside, n0, n1, self.inf)
                 if value > best:
                     best = value
+                at -= 7 * n1 + 1 + 7 * n0  # back to the jobs: each meets the other way's
+                for t in range(base, base + n0):
+                    n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base + n0, n1, -1)
+                    at += 7
+                at += 1
+                for t in range(base + n0, base + n0 + n1):
+                    n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, n0, -1)
+                    at += 7
+                base += n0 + n1
+            sort_records(rec, n_rec)
+            lo = 0
+            while lo < n_rec:  # per car, its chain
+                hi = lo
+                while hi < n_rec and rec[RECORD * hi] == rec[RECORD * lo]:
+                    hi += 1
+                value = chain(rec, lo, hi, clock(vals, rec[RECORD * lo]), r, p, q, grown)
+                if value > best:
+                    best = value
+                lo = hi
             return best
         finally:
             free(late)
+
+
+cdef Py_ssize_t meet(long long *rec, Py_ssize_t n_rec, const long long *job, tuple vals, long long *r, long long *p,
+                     long long *q, Py_ssize_t t, Py_ssize_t others, Py_ssize_t n_others, Py_ssize_t skip):
+    """A record of job ``t`` (``job``: its encoded row) for its car's chain, if it has not started and meets
+    someone: (clock, a, head, processing, the car's total, the others' first job, how many, the one left
+    out or -1); the number of records."""
+    cdef long long *out = rec + RECORD * n_rec
+    if job[1] < clock(vals, job[0]) or n_others - (skip >= 0) < 1:
+        return n_rec
+    out[0] = job[0]
+    out[1] = job[1]
+    out[2] = r[t]
+    out[3] = p[t]
+    out[4] = job[2] + job[3]
+    out[5] = others
+    out[6] = n_others
+    out[7] = skip
+    return n_rec + 1
+
+
+cdef void sort_records(long long *rec, Py_ssize_t n) noexcept:
+    """Stable sort of the records by clock, then by position (a)."""
+    cdef long long tmp[RECORD]
+    cdef Py_ssize_t i, j, k
+    for i in range(1, n):
+        for k in range(RECORD):
+            tmp[k] = rec[RECORD * i + k]
+        j = i
+        while j > 0 and (rec[RECORD * (j - 1)] > tmp[0]
+                         or (rec[RECORD * (j - 1)] == tmp[0] and rec[RECORD * (j - 1) + 1] > tmp[1])):
+            for k in range(RECORD):
+                rec[RECORD * j + k] = rec[RECORD * (j - 1) + k]
+            j -= 1
+        for k in range(RECORD):
+            rec[RECORD * j + k] = tmp[k]
+
+
+cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, long long *r, long long *p,
+                     long long *q, long long *grown) noexcept:
+    """:func:`traffic.shared_bound.chain` of the records ``lo..hi-1`` of one car (clock value ``v``)."""
+    cdef long long frontier[2 * (MAX_FRONTIER + 1)]
+    cdef Py_ssize_t nf = 1, ng, f, i, j, k, m
+    cdef long long a, head, pc, start, t, after, total = rec[RECORD * lo + 4], value, best, gl, gc
+    cdef const long long *x
+    frontier[0] = 0
+    frontier[1] = 0
+    for i in range(lo, hi):
+        x = rec + RECORD * i
+        a = x[1]
+        head = x[2]
+        pc = x[3]
+        ng = 0
+        for f in range(nf):
+            start = a - v + frontier[2 * f]
+            if head > start:
+                start = head
+            for k in range(-1, x[6]):
+                if k >= 0:
+                    j = x[5] + k
+                    if j == x[7] or r[j] + p[j] <= start:
+                        continue
+                    t = r[j] + p[j]
+                else:
+                    t = start
+                after = 0
+                for m in range(x[5], x[5] + x[6]):
+                    if m != x[7] and r[m] + p[m] > t and t + pc + p[m] + q[m] > after:
+                        after = t + pc + p[m] + q[m]
+                grown[2 * ng] = t - (a - v)
+                grown[2 * ng + 1] = after if after > frontier[2 * f + 1] else frontier[2 * f + 1]
+                ng += 1
+        for j in range(1, ng):  # by (late, cost)
+            gl, gc = grown[2 * j], grown[2 * j + 1]
+            k = j
+            while k > 0 and (grown[2 * k - 2] > gl or (grown[2 * k - 2] == gl and grown[2 * k - 1] > gc)):
+                grown[2 * k] = grown[2 * k - 2]
+                grown[2 * k + 1] = grown[2 * k - 1]
+                k -= 1
+            grown[2 * k] = gl
+            grown[2 * k + 1] = gc
+        nf = 0
+        for j in range(ng):
+            if nf == 0 or grown[2 * j + 1] < frontier[2 * nf - 1]:
+                if nf > MAX_FRONTIER:  # one point below them all
+                    frontier[2 * nf - 1] = grown[2 * j + 1]
+                    continue
+                frontier[2 * nf] = grown[2 * j]
+                frontier[2 * nf + 1] = grown[2 * j + 1]
+                nf += 1
+        if nf > MAX_FRONTIER:
+            frontier[1] = frontier[2 * nf - 1]
+            nf = 1
+    best = CLAMP
+    for f in range(nf):
+        value = total - v + frontier[2 * f]
+        if frontier[2 * f + 1] > value:
+            value = frontier[2 * f + 1]
+        if value < best:
+            best = value
+    return best
 
 
 cdef inline void read_job(const long long *job, tuple vals, long long *late, long long *late_at,

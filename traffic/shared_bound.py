@@ -72,6 +72,9 @@ LIMIT = 2**55
 MAX_JOBS = 64
 """Cars the compiled bound holds (jobs per resource)."""
 
+MAX_FRONTIER = 16
+"""Orders one car's chain keeps apart (:func:`chain`); beyond, one point below them all."""
+
 
 def one_machine(jobs: list[tuple[int, int, int]], machines: int = 1) -> int:
     """The largest ``min_A r + sum_A p // machines + min_A q`` over the sets ``A = {r >= h, q >= t}``
@@ -271,23 +274,66 @@ def value(structure: tuple, vals: tuple[int, ...]) -> int:
         return max(a - v, 0) + delay, b - max(a, v), tail
 
     best = 0
+    meets: dict[int, list[tuple[int, int, int, int, list[tuple[int, int, int]]]]] = {}
+    """car clock -> its jobs not started yet: (a, head, processing, total, the others' jobs there)."""
     for machines, floor, clock, jobs in resources:
         rows = [row(*job) for job in jobs]
         if floor:
             rows = [(max(r, floor - vals[clock]), p, q) for r, p, q in rows]
         best = max(best, one_machine(rows, machines))
+        if machines == 1:
+            _meet(meets, jobs, rows, rows, vals)
     for ways in corridors:
-        best = max(best, two_ways(*([(*row(*job[:4]), job[4]) for job in jobs] for jobs in ways)))
+        rows = [[(*row(*job[:4]), job[4]) for job in jobs] for jobs in ways]
+        best = max(best, two_ways(*rows))
+        for k in (0, 1):
+            _meet(meets, ways[k], [r[:3] for r in rows[k]], [r[:3] for r in rows[1 - k]], vals, same=False)
+    for x, mine in meets.items():
+        best = max(best, chain(sorted(mine, key=lambda job: job[0]), vals[x]))
     return best
 
 
+def _meet(meets: dict, jobs, rows, others, vals, same: bool = True) -> None:
+    """Each job of ``jobs`` not started yet, with the jobs of ``others`` (less itself when ``same``) that
+    its car meets there (:func:`chain`)."""
+    for k, (x, a, b, tail, *_) in enumerate(jobs):
+        if a >= vals[x]:
+            rest = [o for m, o in enumerate(others) if not same or m != k]
+            if rest:
+                meets.setdefault(x, []).append((a, rows[k][0], rows[k][1], b + tail, rest))
+
+
+def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int]]]], v: int) -> int:
+    """One car's route through the resources it still needs, in the order it reaches them, against the
+    others' jobs there (module docstring, "One car's chain"): the least, over the ways it can be ordered
+    with them, of the goal time that the order forces."""
+    frontier = [(0, 0)]  # (how late the car is, the goal time forced so far), none dominated
+    total = jobs[0][3]
+    for a, head, p, _, others in jobs:
+        grown = []
+        for late, cost in frontier:
+            start = max(head, a - v + late)
+            for t in sorted({start, *(ro + po for ro, po, _ in others if ro + po > start)}):
+                after = max((t + p + po + qo for ro, po, qo in others if ro + po > t), default=0)
+                grown.append((t - (a - v), max(cost, after)))
+        grown.sort()
+        frontier = []
+        for late, cost in grown:
+            if not frontier or cost < frontier[-1][1]:
+                frontier.append((late, cost))
+        if len(frontier) > MAX_FRONTIER:  # one point below them all: a smaller bound, as the compiled one
+            frontier = [(frontier[0][0], frontier[-1][1])]
+    return min(max(cost, total - v + late) for late, cost in frontier)
+
+
 def encode(structure: tuple) -> bytes:
-    """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots, then
+    """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots and of jobs, then
     per car (clock, conditions, per condition (a, terms, (clock, constant) per term)), per one-machine
     resource (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot)),
     per chain of stretches and per direction (jobs, per job the same and whether its car is in it)."""
     late_of, resources, corridors = structure
-    out: list[int] = [0, len(late_of)]
+    jobs_in_all = sum(len(r[3]) for r in resources) + sum(len(jobs) for ways in corridors for jobs in ways)
+    out: list[int] = [0, jobs_in_all, len(late_of)]
     slots: dict[int, tuple[int, int]] = {}
     for x, conditions in late_of:
         slots[x] = (out[0], out[0] + len(conditions))
