@@ -81,15 +81,17 @@ def main() -> None:
     lines += ["", f"{args.random} random instances of the paper network (seed {args.seed}: each car present"
               " with probability 0.8, start in the first two thirds of its path), timeout"
               f" {args.random_timeout:g} CPU s per instance:", "",
-              "| algorithm | proven | limit | median s | p90 s | max s | median states | p90 states |"
-              " max optimum |", "|---|---|---|---|---|---|---|---|---|"]
+              "| algorithm | proven optimal | proven without a plan | limit | median s | p90 s | max s |"
+              " median states | p90 states | max optimum |", "|---|---|---|---|---|---|---|---|---|---|"]
     for algorithm in ("dfs", "astar") if instances else ():
         runs = [run(s, algorithm, args.random_timeout) for s in instances]
         seconds = [r[3] for r in runs]
         states = [r[2] for r in runs]
         proven = [r for r in runs if r[0] == "proven"]
+        none = sum(r[0] == "unreachable" for r in runs)
         worst = max((float(r[1]) for r in proven), default=0.0)
-        lines.append(f"| {algorithm} | {len(proven)} | {len(runs) - len(proven)} | {statistics.median(seconds):.3f} |"
+        lines.append(f"| {algorithm} | {len(proven)} | {none} | {len(runs) - len(proven) - none} |"
+                     f" {statistics.median(seconds):.3f} |"
                      f" {percentile(seconds, 0.9):.3f} | {max(seconds):.2f} | {statistics.median(states):.0f} |"
                      f" {percentile(states, 0.9):.0f} | {worst:.4f} |")
         print(lines[-1], f"(load average {os.getloadavg()[0]:.2f})", flush=True)
