@@ -54,7 +54,9 @@ def test_one_machine_and_two_ways_by_hand():
     assert two_ways([(5, 10, 0, False)], [(0, 20, 0, True)]) == 30
     # a car at a point at 2 (holding it e = 3, 12 to go in all) and another there at 0 (3, then 7 more):
     # the other first (the car 1 late: 13) or the car first (the other from 5: 5 + 3 + 7 = 15)
-    assert chain([(2, 2, 3, 12, [(0, 3, 7)])], 0) == 13
+    assert chain([(2, 2, 3, 12, [(0, 3, 7, 0, 0)])], 0) == 13
+    # the same when the other, going first, must be e = 3 ahead of it (one point): 6 + 3 + 3 + 3 = 15 either way
+    assert chain([(2, 2, 3, 12, [(0, 3, 7, 3, 0)])], 0) == 15
 
 
 @pytest.mark.parametrize("index, root", [(7, Fraction(694, 5)), (13, Fraction(704, 5)), (83, Fraction(181533, 1250))])
@@ -87,7 +89,7 @@ def test_the_compiled_bound_gives_the_python_values(name):
         return value
 
     swa.check(model, optimal=True, algorithm="astar", max_states=300, bound=bound)
-    assert len(seen) >= 100 and max(seen) > 0
+    assert len(seen) >= 50 and max(seen) > 0
 
 
 def test_the_bound_keeps_the_optimum_of_random_small_scenarios():

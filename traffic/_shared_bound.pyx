@@ -16,7 +16,7 @@ from libc.stdlib cimport free, malloc
 DEF MAX_JOBS = 64
 DEF CLAMP = 2**60
 DEF MAX_FRONTIER = 16
-DEF RECORD = 8
+DEF RECORD = 10
 DEF GROWN = (MAX_FRONTIER + 1) * (MAX_JOBS + 1)
 
 
@@ -146,22 +146,26 @@ cdef class Values:
 
     cdef long long value(self, bytes encoded, tuple vals) except -1:
         cdef const long long *d = <const long long *><const char *>encoded
-        cdef Py_ssize_t n_slots = d[0], n_all = d[1], at = 3, slot = 0, n, i, c, t, s, w, n0, n1, base = 0
+        cdef Py_ssize_t n_slots = d[0], n_all = d[1], at = 4, slot = 0, n, i, c, t, s, w, n0, n1, base = 0
+        cdef long long gap = d[2]
         cdef Py_ssize_t n_rec = 0, lo, hi
-        cdef long long *late = <long long *>malloc((2 * n_slots + 12 * n_all + 2 * GROWN + 1) * sizeof(long long))
+        cdef long long *late = <long long *>malloc((2 * n_slots + (5 + RECORD) * n_all + 2 * GROWN + 1)
+                                                   * sizeof(long long))
         cdef long long *late_at = late + n_slots
         cdef long long *r = late_at + n_slots
         cdef long long *p = r + n_all
         cdef long long *q = p + n_all
         cdef long long *rec = q + n_all
-        cdef long long *grown = rec + RECORD * n_all
+        cdef long long *pin = rec + RECORD * n_all
+        cdef long long *pout = pin + n_all
+        cdef long long *grown = pout + n_all
         cdef char inside[MAX_JOBS]
         cdef long long v, worst, a, best = 0, value, machines, floor, fclock
         cdef Py_ssize_t jobs
         if late == NULL:
             raise MemoryError()
         try:
-            n = d[2]
+            n = d[3]
             for i in range(n):  # per car: its lateness from each closed passage on
                 v = clock(vals, d[at])
                 c = d[at + 1]
@@ -189,10 +193,12 @@ cdef class Values:
                 at += 4
                 for t in range(base, base + jobs):
                     read_job(d + at, vals, late, late_at, r, p, q, t)
+                    pin[t] = -1
+                    pout[t] = -1
                     if floor and floor - clock(vals, fclock) > r[t]:
                         r[t] = floor - clock(vals, fclock)
                     if machines == 1 and jobs >= 2:
-                        n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, jobs, t)
+                        n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, jobs, t, -1, -1)
                     at += 6
                 value = one_machine(r + base, p + base, q + base, jobs, machines)
                 if value > best:
@@ -204,26 +210,24 @@ cdef class Values:
                 n0 = d[at]
                 at += 1
                 for t in range(base, base + n0):
-                    read_job(d + at, vals, late, late_at, r, p, q, t)
-                    inside[t - base] = <char>d[at + 6]
-                    at += 7
+                    read_corridor_job(d + at, vals, late, late_at, r, p, q, pin, pout, inside, t, base)
+                    at += 9
                 n1 = d[at]
                 at += 1
                 for t in range(base + n0, base + n0 + n1):
-                    read_job(d + at, vals, late, late_at, r, p, q, t)
-                    inside[t - base] = <char>d[at + 6]
-                    at += 7
+                    read_corridor_job(d + at, vals, late, late_at, r, p, q, pin, pout, inside, t, base)
+                    at += 9
                 value = two_ways(r + base, p + base, q + base, inside, n0, n1, self.inf)
                 if value > best:
                     best = value
-                at -= 7 * n1 + 1 + 7 * n0  # back to the jobs: each meets the other way's
+                at -= 9 * n1 + 1 + 9 * n0  # back to the jobs: each meets the other way's
                 for t in range(base, base + n0):
-                    n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base + n0, n1, -1)
-                    at += 7
+                    n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base + n0, n1, -1, pin[t], pout[t])
+                    at += 9
                 at += 1
                 for t in range(base + n0, base + n0 + n1):
-                    n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, n0, -1)
-                    at += 7
+                    n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, n0, -1, pin[t], pout[t])
+                    at += 9
                 base += n0 + n1
             sort_records(rec, n_rec)
             lo = 0
@@ -231,7 +235,7 @@ cdef class Values:
                 hi = lo
                 while hi < n_rec and rec[RECORD * hi] == rec[RECORD * lo]:
                     hi += 1
-                value = chain(rec, lo, hi, clock(vals, rec[RECORD * lo]), r, p, q, grown)
+                value = chain(rec, lo, hi, clock(vals, rec[RECORD * lo]), r, p, q, pin, pout, gap, grown)
                 if value > best:
                     best = value
                 lo = hi
@@ -241,10 +245,11 @@ cdef class Values:
 
 
 cdef Py_ssize_t meet(long long *rec, Py_ssize_t n_rec, const long long *job, tuple vals, long long *r, long long *p,
-                     long long *q, Py_ssize_t t, Py_ssize_t others, Py_ssize_t n_others, Py_ssize_t skip):
+                     long long *q, Py_ssize_t t, Py_ssize_t others, Py_ssize_t n_others, Py_ssize_t skip,
+                     long long enters, long long leaves):
     """A record of job ``t`` (``job``: its encoded row) for its car's chain, if it has not started and meets
     someone: (clock, a, head, processing, the car's total, the others' first job, how many, the one left
-    out or -1); the number of records."""
+    out or -1, the point controllers it passes entering and leaving or -1); the number of records."""
     cdef long long *out = rec + RECORD * n_rec
     if job[1] < clock(vals, job[0]) or n_others - (skip >= 0) < 1:
         return n_rec
@@ -256,6 +261,8 @@ cdef Py_ssize_t meet(long long *rec, Py_ssize_t n_rec, const long long *job, tup
     out[5] = others
     out[6] = n_others
     out[7] = skip
+    out[8] = enters
+    out[9] = leaves
     return n_rec + 1
 
 
@@ -277,7 +284,7 @@ cdef void sort_records(long long *rec, Py_ssize_t n) noexcept:
 
 
 cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, long long *r, long long *p,
-                     long long *q, long long *grown) noexcept:
+                     long long *q, long long *pin, long long *pout, long long gap, long long *grown) noexcept:
     """:func:`traffic.shared_bound.chain` of the records ``lo..hi-1`` of one car (clock value ``v``)."""
     cdef long long frontier[2 * (MAX_FRONTIER + 1)]
     cdef Py_ssize_t nf = 1, ng, f, i, j, k, m
@@ -298,15 +305,18 @@ cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, 
             for k in range(-1, x[6]):
                 if k >= 0:
                     j = x[5] + k
-                    if j == x[7] or r[j] + p[j] <= start:
+                    t = r[j] + p[j] + (gap if x[8] >= 0 and pout[j] == x[8] else 0)
+                    if j == x[7] or t <= start:
                         continue
-                    t = r[j] + p[j]
                 else:
                     t = start
                 after = 0
                 for m in range(x[5], x[5] + x[6]):
-                    if m != x[7] and r[m] + p[m] > t and t + pc + p[m] + q[m] > after:
-                        after = t + pc + p[m] + q[m]
+                    if m == x[7] or r[m] + p[m] + (gap if x[8] >= 0 and pout[m] == x[8] else 0) <= t:
+                        continue
+                    value = t + pc + (gap if x[9] >= 0 and pin[m] == x[9] else 0) + p[m] + q[m]
+                    if value > after:
+                        after = value
                 grown[2 * ng] = t - (a - v)
                 grown[2 * ng + 1] = after if after > frontier[2 * f + 1] else frontier[2 * f + 1]
                 ng += 1
@@ -339,6 +349,16 @@ cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, 
         if value < best:
             best = value
     return best
+
+
+cdef inline void read_corridor_job(const long long *job, tuple vals, long long *late, long long *late_at,
+                                   long long *r, long long *p, long long *q, long long *pin, long long *pout,
+                                   char *inside, Py_ssize_t t, Py_ssize_t base):
+    """Job ``t`` of a chain of stretches (:func:`read_job`), whether its car is in it, its points."""
+    read_job(job, vals, late, late_at, r, p, q, t)
+    inside[t - base] = <char>job[6]
+    pin[t] = job[7]
+    pout[t] = job[8]
 
 
 cdef inline void read_job(const long long *job, tuple vals, long long *late, long long *late_at,

@@ -159,6 +159,8 @@ class SharedBound:
                 users.append((procs[name], channel.symbols.index(name), j, sem.clock_index[f"{name}.x"],
                               at[car][j], at[car][j + 1], at[car][-1] - at[car][j + 1]))
             self.lanes.append((chans[q], channel.capacity, tuple(users)))
+        passing: dict[tuple[str, int], int] = {}
+        """(car, passage) -> the point controller whose ``pass_`` it takes at its route point."""
         for point in sorted(g.controlled):
             name = point_process(point)
             pi = procs[name]
@@ -171,6 +173,8 @@ class SharedBound:
                     mine = any(h.car == car and h.passage == i for h in g.holds.get(point, ()))
                     if point in here and not mine:
                         cname = car_process(car)
+                        if point == rp[i]:
+                            passing[car, i] = pi
                         passes.append((procs[cname], i, sem.clock_index[f"{cname}.x"], at[car][i],
                                        at[car][-1] - at[car][i] - self.gap))
             if len(passes) >= 2:
@@ -178,11 +182,13 @@ class SharedBound:
         self.corridors: list[tuple[tuple[tuple[int, int, int, int, int, int, int], ...], ...]] = []
         """Per chain of two-way stretches that cars drive through one after the other (:func:`_corridors`),
         its two directions, per car of each (process, the passage entering it (-1: counted from time 0),
-        the passage leaving it, clock, a, b, tail)."""
+        the passage leaving it, clock, a, b, tail, the point controller passed entering it and leaving it
+        or -1)."""
         for ways in _corridors(g):
             self.corridors.append(tuple(tuple(
                 (procs[car_process(car)], enter, leave, sem.clock_index[f"{car_process(car)}.x"],
-                 at[car][enter] if enter >= 0 else 0, at[car][leave], at[car][-1] - at[car][leave])
+                 at[car][enter] if enter >= 0 else 0, at[car][leave], at[car][-1] - at[car][leave],
+                 passing.get((car, enter), -1), passing.get((car, leave), -1))
                 for car, enter, leave in way) for way in ways))
         self.waits: list[tuple[int, int, bool, int, int, frozenset[int], tuple[tuple[int, int], ...]]] = []
         """(car process, passage, clock, its position a, controller process, its closed locations, terms
@@ -218,7 +224,7 @@ class SharedBound:
         return value(structure, vals)
 
     def structure(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> tuple:
-        """(per car clock with closed passages ahead: (position, terms) by position; per resource with a
+        """(e; per car clock with closed passages ahead: (position, terms) by position; per resource with a
         job left: (machines, the clock value before which no job starts or 0, that clock, its jobs); per
         chain of stretches with a car left each way: its jobs each way, each marked whether its car is in it)."""
         stage = {p: where[locs[p]] for p, _, where in self.cars}
@@ -236,8 +242,9 @@ class SharedBound:
                 out.append((1, self.gap if locs[proc] == blocked else 0, y, tuple(jobs)))
         corridors = []
         for ways in self.corridors:
-            left = tuple(tuple((x, a, b, tail, enter < 0 or stage[p][0] > enter)
-                               for p, enter, leave, x, a, b, tail in way if stage[p][0] <= leave) for way in ways)
+            left = tuple(tuple((x, a, b, tail, enter < 0 or stage[p][0] > enter, pin, pout)
+                               for p, enter, leave, x, a, b, tail, pin, pout in way if stage[p][0] <= leave)
+                         for way in ways)
             if all(left):
                 corridors.append(left)
         conditions: dict[int, list[tuple[int, tuple[tuple[int, int], ...]]]] = {}
@@ -245,7 +252,7 @@ class SharedBound:
             if (stage[p][0] < i or stage[p] == (i, False)) and locs[proc] in closed:
                 conditions.setdefault(x, []).append((a, terms))
         late = tuple((x, tuple(sorted(mine))) for x, mine in conditions.items())
-        return late, tuple(out), tuple(corridors)
+        return self.gap, late, tuple(out), tuple(corridors)
 
 
 def value(structure: tuple, vals: tuple[int, ...]) -> int:
@@ -253,7 +260,7 @@ def value(structure: tuple, vals: tuple[int, ...]) -> int:
     lateness (how much later than its clock allows a closed passage ahead of it comes, at the earliest),
     the heads, processing times and tails of the jobs, and the largest one-machine and two-way value
     (the compiled :class:`traffic._shared_bound.Values` takes the same steps)."""
-    late_of, resources, corridors = structure
+    gap, late_of, resources, corridors = structure
     late: dict[int, list[tuple[int, int]]] = {}
     for x, conditions in late_of:
         v = vals[x]
@@ -274,7 +281,7 @@ def value(structure: tuple, vals: tuple[int, ...]) -> int:
         return max(a - v, 0) + delay, b - max(a, v), tail
 
     best = 0
-    meets: dict[int, list[tuple[int, int, int, int, list[tuple[int, int, int]]]]] = {}
+    meets: dict[int, list[tuple[int, int, int, int, list[tuple[int, int, int, int, int]]]]] = {}
     """car clock -> its jobs not started yet: (a, head, processing, total, the others' jobs there)."""
     for machines, floor, clock, jobs in resources:
         rows = [row(*job) for job in jobs]
@@ -287,34 +294,43 @@ def value(structure: tuple, vals: tuple[int, ...]) -> int:
         rows = [[(*row(*job[:4]), job[4]) for job in jobs] for jobs in ways]
         best = max(best, two_ways(*rows))
         for k in (0, 1):
-            _meet(meets, ways[k], [r[:3] for r in rows[k]], [r[:3] for r in rows[1 - k]], vals, same=False)
+            _meet(meets, ways[k], [r[:3] for r in rows[k]], [r[:3] for r in rows[1 - k]], vals, same=False,
+                  gap=gap, points=ways[1 - k])
     for x, mine in meets.items():
         best = max(best, chain(sorted(mine, key=lambda job: job[0]), vals[x]))
     return best
 
 
-def _meet(meets: dict, jobs, rows, others, vals, same: bool = True) -> None:
+def _meet(meets: dict, jobs, rows, others, vals, same: bool = True, gap: int = 0, points=None) -> None:
     """Each job of ``jobs`` not started yet, with the jobs of ``others`` (less itself when ``same``) that
-    its car meets there (:func:`chain`)."""
-    for k, (x, a, b, tail, *_) in enumerate(jobs):
+    its car meets there (:func:`chain`), each with the gap forced between the two when it goes before
+    and when it goes after: e where the one that leaves and the one that enters pass one point (a
+    chain's jobs with ``points``, the other way's: their entering and leaving point controllers)."""
+    for k, (x, a, b, tail, *more) in enumerate(jobs):
         if a >= vals[x]:
-            rest = [o for m, o in enumerate(others) if not same or m != k]
+            pin, pout = more[1:] if points is not None else (-1, -1)
+            rest = [(*o, gap if pin >= 0 and points[m][6] == pin else 0,
+                     gap if pout >= 0 and points[m][5] == pout else 0) if points is not None else (*o, 0, 0)
+                    for m, o in enumerate(others) if not same or m != k]
             if rest:
                 meets.setdefault(x, []).append((a, rows[k][0], rows[k][1], b + tail, rest))
 
 
-def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int]]]], v: int) -> int:
-    """One car's route through the resources it still needs, in the order it reaches them, against the
-    others' jobs there (module docstring, "One car's chain"): the least, over the ways it can be ordered
-    with them, of the goal time that the order forces."""
+def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int, int, int]]]], v: int) -> int:
+    """One car's route through the resources it still needs, in the order it reaches them (``(a, head,
+    processing, its total, the others' jobs there (r, p, q, gap if before it, gap if after it))``), against
+    the others' jobs there (module docstring, "One car's chain"): the least, over the ways it can be
+    ordered with them, of the goal time that the order forces."""
     frontier = [(0, 0)]  # (how late the car is, the goal time forced so far), none dominated
     total = jobs[0][3]
     for a, head, p, _, others in jobs:
         grown = []
         for late, cost in frontier:
             start = max(head, a - v + late)
-            for t in sorted({start, *(ro + po for ro, po, _ in others if ro + po > start)}):
-                after = max((t + p + po + qo for ro, po, qo in others if ro + po > t), default=0)
+            ends = {ro + po + before for ro, po, _, before, _ in others}
+            for t in sorted({start, *(end for end in ends if end > start)}):
+                after = max((t + p + later + po + qo for ro, po, qo, before, later in others
+                             if ro + po + before > t), default=0)
                 grown.append((t - (a - v), max(cost, after)))
         grown.sort()
         frontier = []
@@ -327,13 +343,15 @@ def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int]]]], v: 
 
 
 def encode(structure: tuple) -> bytes:
-    """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots and of jobs, then
+    """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots and of
+    jobs, e, then
     per car (clock, conditions, per condition (a, terms, (clock, constant) per term)), per one-machine
     resource (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot)),
-    per chain of stretches and per direction (jobs, per job the same and whether its car is in it)."""
-    late_of, resources, corridors = structure
+    per chain of stretches and per direction (jobs, per job the same, whether its car is in it and the
+    point controllers it passes entering and leaving it, or -1)."""
+    gap, late_of, resources, corridors = structure
     jobs_in_all = sum(len(r[3]) for r in resources) + sum(len(jobs) for ways in corridors for jobs in ways)
-    out: list[int] = [0, jobs_in_all, len(late_of)]
+    out: list[int] = [0, jobs_in_all, gap, len(late_of)]
     slots: dict[int, tuple[int, int]] = {}
     for x, conditions in late_of:
         slots[x] = (out[0], out[0] + len(conditions))
@@ -350,8 +368,8 @@ def encode(structure: tuple) -> bytes:
     for ways in corridors:
         for jobs in ways:
             out.append(len(jobs))
-            for x, a, b, tail, inside in jobs:
-                out += [x, a, b, tail, *slots.get(x, (0, 0)), int(inside)]
+            for x, a, b, tail, inside, pin, pout in jobs:
+                out += [x, a, b, tail, *slots.get(x, (0, 0)), int(inside), pin, pout]
     return array("q", out).tobytes()
 
 
