@@ -34,7 +34,7 @@ UPDATE = os.environ.get("GOLDEN_UPDATE") == "1"
 MASK = "<seconds>"
 """What a time becomes: the value of every key ``seconds`` or ``*_seconds``, the only masked keys."""
 
-LARGE = {"traffic/grid.yaml": "a stress scenario: dfs proves no optimum within a minute (docs/benchmarks.md)"}
+LARGE = {"traffic/grid.yaml": "a stress scenario: astar takes 2 s (dfs 0.1 s: tests/test_shared_bound.py)"}
 """Shipped models left out of the state counts, and why."""
 SLOW = {"jobshop/ft06.swa", "traffic/paper.yaml"}
 """The models whose two searches take a second or more together."""

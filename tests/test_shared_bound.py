@@ -16,6 +16,7 @@ from traffic.compile import compile_scenario
 from traffic.deadlock import Gridlock
 from traffic.geometry import GeometryError, analyse
 from traffic.network import subdivide
+from traffic.plan import find_plan
 from traffic.random_instances import random_instances
 from traffic.random_networks import random_scenarios
 from traffic.scenario_yaml import load
@@ -54,9 +55,13 @@ def test_one_machine_and_two_ways_by_hand():
     assert two_ways([(5, 10, 0, False)], [(0, 20, 0, True)]) == 30
     # a car at a point at 2 (holding it e = 3, 12 to go in all) and another there at 0 (3, then 7 more):
     # the other first (the car 1 late: 13) or the car first (the other from 5: 5 + 3 + 7 = 15)
-    assert chain([(2, 2, 3, 12, [(0, 3, 7, 0, 0)])], 0) == 13
+    assert chain([(2, 2, 3, 12, [(0, 3, 7, 0, 0, False)])], 0) == 13
     # the same when the other, going first, must be e = 3 ahead of it (one point): 6 + 3 + 3 + 3 = 15 either way
-    assert chain([(2, 2, 3, 12, [(0, 3, 7, 3, 0)])], 0) == 15
+    assert chain([(2, 2, 3, 12, [(0, 3, 7, 3, 0, False)])], 0) == 15
+    # with nothing left after it, the other can go second (2 + 3 + 3 + 0 = 8, the car's own 12), unless it
+    # holds the resource now: it goes first, and the car is 1 late
+    assert chain([(2, 2, 3, 12, [(0, 3, 0, 0, 0, False)])], 0) == 12
+    assert chain([(2, 2, 3, 12, [(0, 3, 0, 0, 0, True)])], 0) == 13
 
 
 @pytest.mark.parametrize("index, root", [(7, Fraction(694, 5)), (13, Fraction(704, 5)), (83, Fraction(181533, 1250))])
@@ -69,12 +74,21 @@ def test_the_bound_at_the_start_is_the_optimum_on_three_hard_instances(index, ro
     assert sem.fraction(SharedBound(geometry, sem, compiled=False).bound(sem.initial())) == root
 
 
+def test_dfs_proves_the_optimum_of_the_grid():
+    """models/traffic/grid.yaml (12 cars): no search proved anything within 60 CPU s before the bound; its
+    bound at the start is 126, the optimum (cars 3 and 4 enter the corridor g22-g12-g02 e after car 2
+    has reached g22)."""
+    plan = find_plan(load("models/traffic/grid.yaml"), algorithm="dfs", timeout=30, cpu_time=True)
+    assert (plan.status, plan.proven_optimal, plan.time) == ("reached", True, 126)
+    assert plan.stats.states_explored < 2000
+
+
 def test_the_bound_of_the_running_example_at_the_start_is_its_optimum():
     geometry, _, sem = _built(PAPER)
     assert sem.fraction(SharedBound(geometry, sem).bound(sem.initial())) == Fraction(191783, 1250)
 
 
-@pytest.mark.parametrize("name", ["paper", "opposite_start", "grid"])
+@pytest.mark.parametrize("name", ["paper", "opposite_start", pytest.param("grid", marks=pytest.mark.slow)])
 def test_the_compiled_bound_gives_the_python_values(name):
     """traffic._shared_bound against the Python reference on every state a search bounds."""
     geometry, model, sem = _built(load(f"models/traffic/{name}.yaml"))
@@ -92,6 +106,7 @@ def test_the_compiled_bound_gives_the_python_values(name):
     assert len(seen) >= 50 and max(seen) > 0
 
 
+@pytest.mark.slow
 def test_the_bound_keeps_the_optimum_of_random_small_scenarios():
     """The proven answer with the bound is the one without it, for dfs and astar (bench/bound_fuzz.py
     runs 1,000: docs/benchmarks.md)."""

@@ -58,7 +58,7 @@ cdef long long one_machine(long long *r, long long *p, long long *q, Py_ssize_t 
     return best
 
 
-cdef long long two_ways(long long *r, long long *p, long long *q, char *inside, Py_ssize_t n0, Py_ssize_t n1,
+cdef long long two_ways(long long *r, long long *p, long long *q, long long *inside, Py_ssize_t n0, Py_ssize_t n1,
                         long long inf) noexcept:
     """:func:`traffic.shared_bound.two_ways`: jobs ``0..n0-1`` one way, ``n0..n0+n1-1`` the other."""
     cdef Py_ssize_t starts[3]
@@ -149,7 +149,7 @@ cdef class Values:
         cdef Py_ssize_t n_slots = d[0], n_all = d[1], at = 4, slot = 0, n, i, c, t, s, w, n0, n1, base = 0
         cdef long long gap = d[2]
         cdef Py_ssize_t n_rec = 0, lo, hi
-        cdef long long *late = <long long *>malloc((2 * n_slots + (5 + RECORD) * n_all + 2 * GROWN + 1)
+        cdef long long *late = <long long *>malloc((2 * n_slots + (6 + RECORD) * n_all + 2 * GROWN + 1)
                                                    * sizeof(long long))
         cdef long long *late_at = late + n_slots
         cdef long long *r = late_at + n_slots
@@ -158,8 +158,8 @@ cdef class Values:
         cdef long long *rec = q + n_all
         cdef long long *pin = rec + RECORD * n_all
         cdef long long *pout = pin + n_all
-        cdef long long *grown = pout + n_all
-        cdef char inside[MAX_JOBS]
+        cdef long long *held = pout + n_all
+        cdef long long *grown = held + n_all
         cdef long long v, worst, a, best = 0, value, machines, floor, fclock
         cdef Py_ssize_t jobs
         if late == NULL:
@@ -195,11 +195,12 @@ cdef class Values:
                     read_job(d + at, vals, late, late_at, r, p, q, t)
                     pin[t] = -1
                     pout[t] = -1
+                    held[t] = d[at + 6]
                     if floor and floor - clock(vals, fclock) > r[t]:
                         r[t] = floor - clock(vals, fclock)
                     if machines == 1 and jobs >= 2:
                         n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, jobs, t, -1, -1)
-                    at += 6
+                    at += 7
                 value = one_machine(r + base, p + base, q + base, jobs, machines)
                 if value > best:
                     best = value
@@ -210,14 +211,14 @@ cdef class Values:
                 n0 = d[at]
                 at += 1
                 for t in range(base, base + n0):
-                    read_corridor_job(d + at, vals, late, late_at, r, p, q, pin, pout, inside, t, base)
+                    read_corridor_job(d + at, vals, late, late_at, r, p, q, pin, pout, held, t)
                     at += 9
                 n1 = d[at]
                 at += 1
                 for t in range(base + n0, base + n0 + n1):
-                    read_corridor_job(d + at, vals, late, late_at, r, p, q, pin, pout, inside, t, base)
+                    read_corridor_job(d + at, vals, late, late_at, r, p, q, pin, pout, held, t)
                     at += 9
-                value = two_ways(r + base, p + base, q + base, inside, n0, n1, self.inf)
+                value = two_ways(r + base, p + base, q + base, held + base, n0, n1, self.inf)
                 if value > best:
                     best = value
                 at -= 9 * n1 + 1 + 9 * n0  # back to the jobs: each meets the other way's
@@ -235,7 +236,7 @@ cdef class Values:
                 hi = lo
                 while hi < n_rec and rec[RECORD * hi] == rec[RECORD * lo]:
                     hi += 1
-                value = chain(rec, lo, hi, clock(vals, rec[RECORD * lo]), r, p, q, pin, pout, gap, grown)
+                value = chain(rec, lo, hi, clock(vals, rec[RECORD * lo]), r, p, q, pin, pout, held, gap, grown)
                 if value > best:
                     best = value
                 lo = hi
@@ -284,7 +285,8 @@ cdef void sort_records(long long *rec, Py_ssize_t n) noexcept:
 
 
 cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, long long *r, long long *p,
-                     long long *q, long long *pin, long long *pout, long long gap, long long *grown) noexcept:
+                     long long *q, long long *pin, long long *pout, long long *held, long long gap,
+                     long long *grown) noexcept:
     """:func:`traffic.shared_bound.chain` of the records ``lo..hi-1`` of one car (clock value ``v``)."""
     cdef long long frontier[2 * (MAX_FRONTIER + 1)]
     cdef Py_ssize_t nf = 1, ng, f, i, j, k, m
@@ -302,6 +304,11 @@ cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, 
             start = a - v + frontier[2 * f]
             if head > start:
                 start = head
+            for j in range(x[5], x[5] + x[6]):  # one that holds it now goes first
+                if j != x[7] and held[j]:
+                    t = r[j] + p[j] + (gap if x[8] >= 0 and pout[j] == x[8] else 0)
+                    if t > start:
+                        start = t
             for k in range(-1, x[6]):
                 if k >= 0:
                     j = x[5] + k
@@ -353,10 +360,10 @@ cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, 
 
 cdef inline void read_corridor_job(const long long *job, tuple vals, long long *late, long long *late_at,
                                    long long *r, long long *p, long long *q, long long *pin, long long *pout,
-                                   char *inside, Py_ssize_t t, Py_ssize_t base):
+                                   long long *held, Py_ssize_t t):
     """Job ``t`` of a chain of stretches (:func:`read_job`), whether its car is in it, its points."""
     read_job(job, vals, late, late_at, r, p, q, t)
-    inside[t - base] = <char>job[6]
+    held[t] = job[6]
     pin[t] = job[7]
     pout[t] = job[8]
 

@@ -231,12 +231,12 @@ class SharedBound:
         out = []
         for channel, capacity, users in self.lanes:
             held = chans[channel]
-            jobs = [(x, a, b, tail) for p, symbol, j, x, a, b, tail in users
+            jobs = [(x, a, b, tail, symbol in held) for p, symbol, j, x, a, b, tail in users
                     if symbol in held or stage[p][0] <= j]
             if jobs:
                 out.append((capacity, 0, 0, tuple(jobs)))
         for proc, blocked, y, passes in self.points:
-            jobs = [(x, a, a + self.gap, tail) for p, i, x, a, tail in passes
+            jobs = [(x, a, a + self.gap, tail, False) for p, i, x, a, tail in passes
                     if stage[p][0] < i or (stage[p][0] == i and not stage[p][1])]
             if jobs:
                 out.append((1, self.gap if locs[proc] == blocked else 0, y, tuple(jobs)))
@@ -281,55 +281,56 @@ def value(structure: tuple, vals: tuple[int, ...]) -> int:
         return max(a - v, 0) + delay, b - max(a, v), tail
 
     best = 0
-    meets: dict[int, list[tuple[int, int, int, int, list[tuple[int, int, int, int, int]]]]] = {}
+    meets: dict[int, list[tuple[int, int, int, int, list[tuple[int, int, int, int, int, bool]]]]] = {}
     """car clock -> its jobs not started yet: (a, head, processing, total, the others' jobs there)."""
     for machines, floor, clock, jobs in resources:
-        rows = [row(*job) for job in jobs]
+        rows = [row(*job[:4]) for job in jobs]
         if floor:
             rows = [(max(r, floor - vals[clock]), p, q) for r, p, q in rows]
         best = max(best, one_machine(rows, machines))
         if machines == 1:
-            _meet(meets, jobs, rows, rows, vals)
+            _meet(meets, jobs, rows, jobs, rows, vals)
     for ways in corridors:
         rows = [[(*row(*job[:4]), job[4]) for job in jobs] for jobs in ways]
         best = max(best, two_ways(*rows))
         for k in (0, 1):
-            _meet(meets, ways[k], [r[:3] for r in rows[k]], [r[:3] for r in rows[1 - k]], vals, same=False,
-                  gap=gap, points=ways[1 - k])
+            _meet(meets, ways[k], rows[k], ways[1 - k], rows[1 - k], vals, gap=gap)
     for x, mine in meets.items():
         best = max(best, chain(sorted(mine, key=lambda job: job[0]), vals[x]))
     return best
 
 
-def _meet(meets: dict, jobs, rows, others, vals, same: bool = True, gap: int = 0, points=None) -> None:
-    """Each job of ``jobs`` not started yet, with the jobs of ``others`` (less itself when ``same``) that
-    its car meets there (:func:`chain`), each with the gap forced between the two when it goes before
-    and when it goes after: e where the one that leaves and the one that enters pass one point (a
-    chain's jobs with ``points``, the other way's: their entering and leaving point controllers)."""
-    for k, (x, a, b, tail, *more) in enumerate(jobs):
+def _meet(meets: dict, jobs, rows, theirs, their_rows, vals, gap: int = 0) -> None:
+    """Each job of ``jobs`` (their ``rows``) not started yet, with the jobs ``theirs`` (``their_rows``;
+    less itself when they are the same) that its car meets there (:func:`chain`): (r, p, q, the gap forced
+    between the two when that job goes before and when it goes after, whether its car holds the resource
+    now). The gap is e where one leaves a chain of stretches and the other enters it at one point (the
+    chains' jobs end with their entering and leaving point controllers)."""
+    for k, (x, a, b, tail, _, *mine) in enumerate(jobs):
         if a >= vals[x]:
-            pin, pout = more[1:] if points is not None else (-1, -1)
-            rest = [(*o, gap if pin >= 0 and points[m][6] == pin else 0,
-                     gap if pout >= 0 and points[m][5] == pout else 0) if points is not None else (*o, 0, 0)
-                    for m, o in enumerate(others) if not same or m != k]
+            pin, pout = mine or (-1, -1)
+            rest = [(*o[:3], gap if pin >= 0 and job[6] == pin else 0, gap if pout >= 0 and job[5] == pout else 0,
+                     job[4]) for m, (job, o) in enumerate(zip(theirs, their_rows, strict=True))
+                    if theirs is not jobs or m != k]
             if rest:
                 meets.setdefault(x, []).append((a, rows[k][0], rows[k][1], b + tail, rest))
 
 
-def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int, int, int]]]], v: int) -> int:
+def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int, int, int, bool]]]], v: int) -> int:
     """One car's route through the resources it still needs, in the order it reaches them (``(a, head,
-    processing, its total, the others' jobs there (r, p, q, gap if before it, gap if after it))``), against
-    the others' jobs there (module docstring, "One car's chain"): the least, over the ways it can be
-    ordered with them, of the goal time that the order forces."""
+    processing, its total, the others' jobs there (r, p, q, gap if before it, gap if after it, whether
+    it holds the resource now))``), against the others' jobs there (module docstring, "One car's
+    chain"): the least, over the ways it can be ordered with them (one that holds it now goes first), of
+    the goal time that the order forces."""
     frontier = [(0, 0)]  # (how late the car is, the goal time forced so far), none dominated
     total = jobs[0][3]
     for a, head, p, _, others in jobs:
         grown = []
         for late, cost in frontier:
-            start = max(head, a - v + late)
-            ends = {ro + po + before for ro, po, _, before, _ in others}
+            start = max(head, a - v + late, *(ro + po + before for ro, po, _, before, _, held in others if held))
+            ends = {ro + po + before for ro, po, _, before, _, _ in others}
             for t in sorted({start, *(end for end in ends if end > start)}):
-                after = max((t + p + later + po + qo for ro, po, qo, before, later in others
+                after = max((t + p + later + po + qo for ro, po, qo, before, later, _ in others
                              if ro + po + before > t), default=0)
                 grown.append((t - (a - v), max(cost, after)))
         grown.sort()
@@ -346,7 +347,8 @@ def encode(structure: tuple) -> bytes:
     """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots and of
     jobs, e, then
     per car (clock, conditions, per condition (a, terms, (clock, constant) per term)), per one-machine
-    resource (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot)),
+    resource (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot,
+    whether its car holds the resource now)),
     per chain of stretches and per direction (jobs, per job the same, whether its car is in it and the
     point controllers it passes entering and leaving it, or -1)."""
     gap, late_of, resources, corridors = structure
@@ -362,8 +364,8 @@ def encode(structure: tuple) -> bytes:
     out.append(len(resources))
     for machines, floor, clock, jobs in resources:
         out += [machines, floor, clock, len(jobs)]
-        for x, a, b, tail in jobs:
-            out += [x, a, b, tail, *slots.get(x, (0, 0))]
+        for x, a, b, tail, inside in jobs:
+            out += [x, a, b, tail, *slots.get(x, (0, 0)), int(inside)]
     out.append(len(corridors))
     for ways in corridors:
         for jobs in ways:
