@@ -1,46 +1,87 @@
-"""A lower bound over many cars at once: the lanes, points and two-way stretches that several cars
-still have to pass, each as a one-machine problem with heads and tails (issue 22, "stronger bounds for
-resources shared by many processes"; docs/traffic.md, "What limits the size").
+"""A lower bound over many cars at once: the lanes, points and chains of two-way stretches that several
+cars still have to pass, as one-machine problems with heads and tails, and each car's route through
+them against the cars it meets there (issue 22, "stronger bounds for resources shared by many
+processes"; docs/traffic.md, "What limits the size").
 
-Given to the plan search as an admissible bound (``swa.check(..., bound=)``, with the gridlock test,
-:func:`traffic.plan.find_plan`). Everything below is read off the compiled automaton
-(:mod:`traffic.compile`), not off the physical rules, so it holds for every run of the model.
+Given to the plan search as an admissible bound (``swa.check(..., bound=)``, with the gridlock test:
+:func:`traffic.plan.find_plan`), in the engine's scaled integer units. Every step below is read off
+the compiled automaton (:mod:`traffic.compile`), not off the physical rules, so it holds for every run
+of the model that reaches the goal (every car ``done``; the goal time is the latest arrival). A lower
+bound on the time still needed may be anything on a state from which no run reaches the goal.
 
 **Clocks.** A car's clock ``x`` runs at rate 0 or 1, never decreases, and the car makes its passage
-``i`` (entering leg ``i``, or its goal) exactly when ``x`` equals the passage's position ``a_i``
-(every edge of a passage is guarded ``x == a_i``, every edge out of ``on_`` ``x == end``). So from a
-state where ``x`` is below ``a_i``, the passage is at least ``a_i - x`` from now, the next passage at
-least ``a_j - a_i`` after it, and the goal (every car ``done``: the goal time is the largest of their
-arrivals) at least ``total - a_i`` after it.
+``i`` (entering leg ``i``; ``len(legs)``: its goal) exactly when ``x`` equals the passage's position
+``a_i`` (every edge of a passage is guarded ``x == a_i``, every edge out of ``on_`` ``x == end``). So
+a passage ahead is at least ``a_i - x`` from now, a later one at ``a_j`` at least ``a_j - a_i`` after
+it, and the car's arrival at least ``total - a_i`` after it. A car's *lateness* at ``a_i``, the time of
+its passage there less ``a_i - x``, never decreases along its route. While a controller keeps passage
+``i`` closed (:func:`traffic.compile.wait_conditions`, the declared wait bounds' conditions: a point
+``blocked``, held, a stretch with the other direction counted), the passage is no sooner than each of
+its terms ``c - y`` from now, so the car is at least that less ``a_i - x`` late from ``a_i`` on: every
+head below is raised by it.
 
-**Resources.** Each of the following lets its users through one at a time, each holding it for a time
-that its clock bounds from below:
+**Resources** (:meth:`SharedBound.structure`; a *job* is one car's use of one, with a head ``r``, the
+earliest start from now, a processing time ``p`` and a tail ``q``, the time its car still needs after
+it):
 
-* *a lane whose queue has fewer places than drivers* (``q_<piece>_<dir>``, capacity ``k``): a car is
-  in the queue from its entry passage (push) to its exit passage (pop), at least ``b - a`` (the piece's
-  length at nominal speed) apart; a push needs room, so at most ``k`` cars hold it at once. For
-  ``k = 1`` the holding intervals are disjoint (a car pushes only after the previous one popped);
+* *a lane whose queue has fewer places than drivers* (``q_<piece>_<dir>``, capacity ``k``): a car is in
+  the queue from its entry passage (push) to its exit passage (pop), at least ``b - a`` (the piece's
+  length at nominal speed) apart; a push needs room, so at most ``k`` cars hold it at once; for
+  ``k = 1`` the holding intervals are disjoint (a car pushes only after the previous one popped). Who
+  holds it is read off the queue itself;
 * *a controlled point* (``pt_<point>``): a ``pass_`` handshake moves it from ``free`` to ``blocked``,
-  which it leaves only when its clock ``y`` reaches e (``y`` runs there): two passages of the point are
-  at least e apart. A passage at ``a`` is a job ``[t, t + e]`` with tail ``total - a - e`` (the car
-  still drives ``total - a`` after ``t``); while the point is ``blocked`` no passage comes before
-  ``e - y`` from now;
-* *a two-way stretch*, per direction (:func:`_stretch_jobs`).
+  left only when its clock ``y`` reaches e (``y`` runs there): two passages are at least e apart. A
+  passage at ``a`` is a job ``[t, t + e]`` with tail ``total - a - e``; while the point is ``blocked``
+  no passage comes before ``e - y`` from now;
+* *a chain of two-way stretches* that cars drive one after the other (:func:`_corridors`): a car of
+  either direction holds it from the passage entering its first stretch (time 0 when it is counted
+  there from the start) to the passage leaving its last, at least ``b - a``, and the cars of the two
+  directions hold it at disjoint times. Within one stretch the counting controller keeps them apart
+  (a car enters only while no car of the other direction is counted). Across the node joining two
+  stretches of the chain: a car leaves one and enters the next in one passage, whose channel
+  operations (pop, the test of the other direction, push) are one step, so two cars of opposite
+  directions never swap stretches; while both are in the chain the one that entered later is held in
+  a stretch before the other's, and neither can pass the other, yet each must drive every stretch of
+  the chain: no run from there reaches the goal.
 
-**One machine** (Carlier 1982, as :func:`swa.bounds.resource_bound`): for jobs with heads ``r``
-(earliest start from now), processing ``p`` and tails ``q`` (time still needed after it) on one machine,
-for every set ``A`` the goal is at least ``min_A r + sum_A p + min_A q`` from now: the jobs of ``A``
-are processed in disjoint intervals after the smallest head, the last one ends no sooner than that
-plus their sum, and its own car still needs its tail (a negative tail only weakens the inequality).
-The maximum over the sets ``{r >= h, q >= t}`` is the maximum over every set (:func:`one_machine`).
-With ``k`` machines (a lane of ``k`` places) the jobs of ``A`` fill at most ``k`` intervals at once,
-so their sum is divided by ``k`` (rounded down).
+**One machine** (Carlier 1982, as :func:`swa.bounds.resource_bound`; :func:`one_machine`): the jobs of
+any set ``A`` are processed in disjoint intervals after the smallest head, so the last ends no sooner
+than ``min_A r + sum_A p`` and its car still needs its tail: the goal is at least ``min_A r + sum_A p +
+min_A q`` from now (a negative tail only weakens it). The maximum over the sets ``{r >= h, q >= t}`` is
+the maximum over every set. With ``k`` places the jobs fill at most ``k`` intervals at once: the sum
+is divided by ``k``, rounded down.
 
-**Where a car is** (:class:`SharedBound`). A car in ``at_<leg i>`` or driving the leg before it has
-made passages ``0..i-1`` and none after; a car in an urgent step ``go<i>..`` of passage ``i`` may
-have made some of its handshakes: its point jobs of that passage are left out (fewer jobs, a smaller
-bound). Who holds a lane is read off the queue itself (a car is in it from its push to its pop), so a
-car half-way through a passage is counted exactly.
+**Two ways** (:func:`two_ways`, per chain of stretches). Same-direction cars may share it; consider the
+car ``y`` that enters first and the car ``z`` that leaves last. Every car of the other direction than
+``y``'s enters after ``y`` has left (disjoint, and after ``y``'s entry), so no sooner than ``F``, the
+least ``r + p`` of ``y``'s direction (of those in it now, when some are: one of them entered first);
+``z`` enters after every car of the other direction has left. Whichever directions ``y`` and ``z``
+have, this bounds the goal from below; the bound is the least over the (at most four) cases, a case
+with ``y`` and ``z`` of one direction needing two cars of it.
+
+**One car's chain** (:func:`chain`). Take one car ``c`` and the jobs it has not started, in the order
+of its route, and at each the jobs of the others there (on a unary resource: lanes of one place,
+points, the other direction of a chain). In any run, at each one every other job ``j`` is before
+``c``'s (``c`` starts no sooner than ``r_j + p_j``, plus e where ``j`` leaves a chain and ``c`` enters
+it through one point: two ``pass_`` of a point) or after it (the goal is at least ``c``'s start plus
+``p_c``, that e again where ``c`` leaves where ``j`` enters, ``p_j`` and ``q_j``); a job whose car holds
+the resource now is before. For a start ``t`` of ``c``'s job (its head, its lateness, or the end of one
+of the others) let those ending later be after: the run's own start is one of these values or above,
+with at least its jobs after, so the least over ``t`` of what ``t`` forces is below the run's. ``c``'s
+lateness then only grows along its route, and the least over the orders (kept as the pairs (lateness,
+goal time forced) that no other pair beats, at most :data:`MAX_FRONTIER`, else one pair below them
+all) of the goal it forces, ``c``'s own arrival included, is a lower bound.
+
+**Where a car is** (:meth:`SharedBound.structure`). A car in ``at_<leg i>`` or driving the leg before
+it has made passages ``0..i-1`` and none after; in an urgent step ``go<i>..`` of passage ``i`` it may
+have made some of that passage's handshakes: its point jobs there are left out (fewer jobs, a smaller
+bound) and its lane and chain jobs are read off the queues and the passages it has made (a car that
+may just have left a chain is a job of length 0 there, which changes nothing above).
+
+The bound of a state is the largest of these values. Its structure (which jobs, whose lateness) depends
+on the locations and channels only: :class:`SharedBound` keeps it per (locations, channels), and the
+compiled :mod:`traffic._shared_bound` computes the values from it in the same steps as :func:`value`,
+the Python reference (``tests/test_shared_bound.py`` compares them on every state of searches).
 """
 
 from __future__ import annotations
