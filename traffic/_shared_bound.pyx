@@ -3,7 +3,7 @@
 on C arrays, the same values (``tests/test_shared_bound.py`` compares them on every state of searches).
 
 :class:`Values` keeps, per (locations, channels), the structure of the state as one flat array of 64-bit
-integers (:func:`traffic.shared_bound.encode`: the cars' closed passages, the one-machine resources and
+integers (:func:`encode`: the cars' closed passages, the one-machine resources and
 the chains of stretches with their jobs) and computes the bound from it and the state's clocks in the
 same steps as the Python reference: each car's lateness, each job's head, processing and tail, the
 one-machine values (:func:`traffic.shared_bound.one_machine`) and the two-way values
@@ -11,13 +11,31 @@ one-machine values (:func:`traffic.shared_bound.one_machine`) and the two-way va
 leave 64 bits; the Python reference runs then.
 """
 
-from libc.stdlib cimport free, malloc
+from cpython.bytes cimport PyBytes_FromStringAndSize
+from libc.stdlib cimport free, malloc, qsort
 
 DEF MAX_JOBS = 64
 DEF CLAMP = 2**60
-DEF MAX_FRONTIER = 16
+DEF MAX_FRONTIER = 8
 DEF RECORD = 10
 DEF GROWN = (MAX_FRONTIER + 1) * (MAX_JOBS + 1)
+
+
+cdef struct Key:
+    long long clock
+    long long a
+    Py_ssize_t index
+
+
+cdef int compare(const void *left, const void *right) noexcept nogil:
+    """Records by clock, then by position, then in the order they were made (a stable order)."""
+    cdef const Key *x = <const Key *>left
+    cdef const Key *y = <const Key *>right
+    if x.clock != y.clock:
+        return -1 if x.clock < y.clock else 1
+    if x.a != y.a:
+        return -1 if x.a < y.a else 1
+    return -1 if x.index < y.index else (1 if x.index > y.index else 0)
 
 
 cdef inline long long clock(tuple vals, long long i):
@@ -118,6 +136,97 @@ cdef long long two_ways(long long *r, long long *p, long long *q, long long *ins
     return 0 if best < 0 else best
 
 
+def encode(tuple structure, Py_ssize_t n_clocks):
+    """The structure of a state (:meth:`traffic.shared_bound.SharedBound.structure`) as the flat array of
+    64-bit integers that :class:`Values` reads: the number of lateness slots and of jobs, e, then per car
+    (clock, conditions, per condition (a, terms, (clock, constant) per term)), per one-machine resource
+    (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot, whether its
+    car holds the resource now)), per chain of stretches and per direction (jobs, per job the same and
+    the point controllers it passes entering and leaving it, or -1)."""
+    cdef tuple late_of = structure[1], resources = structure[2], corridors = structure[3]
+    cdef Py_ssize_t size = 6, n_slots = 0, n_jobs = 0, at = 0, x
+    cdef long long *out
+    cdef long long *first = <long long *>malloc(2 * (n_clocks + 1) * sizeof(long long))
+    if first == NULL:
+        raise MemoryError()
+    for x in range(2 * (n_clocks + 1)):
+        first[x] = 0
+    for x, conditions in late_of:
+        size += 2
+        for a, terms in conditions:
+            size += 2 + 2 * len(terms)
+    for resource in resources:
+        size += 4 + 7 * len(resource[3])
+        n_jobs += len(resource[3])
+    for ways in corridors:
+        for jobs in ways:
+            size += 1 + 9 * len(jobs)
+            n_jobs += len(jobs)
+    out = <long long *>malloc(size * sizeof(long long))
+    if out == NULL:
+        free(first)
+        raise MemoryError()
+    try:
+        out[1] = n_jobs
+        out[2] = structure[0]
+        out[3] = len(late_of)
+        at = 4
+        for x, conditions in late_of:
+            first[2 * x] = n_slots
+            first[2 * x + 1] = n_slots + len(conditions)
+            n_slots += len(conditions)
+            out[at] = x
+            out[at + 1] = len(conditions)
+            at += 2
+            for a, terms in conditions:
+                out[at] = a
+                out[at + 1] = len(terms)
+                at += 2
+                for clock, c in terms:
+                    out[at] = clock
+                    out[at + 1] = c
+                    at += 2
+        out[0] = n_slots
+        out[at] = len(resources)
+        at += 1
+        for machines, floor, clock, jobs in resources:
+            out[at] = machines
+            out[at + 1] = floor
+            out[at + 2] = clock
+            out[at + 3] = len(jobs)
+            at += 4
+            for x, a, b, tail, inside in jobs:
+                out[at] = x
+                out[at + 1] = a
+                out[at + 2] = b
+                out[at + 3] = tail
+                out[at + 4] = first[2 * x]
+                out[at + 5] = first[2 * x + 1]
+                out[at + 6] = 1 if inside else 0
+                at += 7
+        out[at] = len(corridors)
+        at += 1
+        for ways in corridors:
+            for jobs in ways:
+                out[at] = len(jobs)
+                at += 1
+                for x, a, b, tail, inside, pin, pout in jobs:
+                    out[at] = x
+                    out[at + 1] = a
+                    out[at + 2] = b
+                    out[at + 3] = tail
+                    out[at + 4] = first[2 * x]
+                    out[at + 5] = first[2 * x + 1]
+                    out[at + 6] = 1 if inside else 0
+                    out[at + 7] = pin
+                    out[at + 8] = pout
+                    at += 9
+        return PyBytes_FromStringAndSize(<char *>out, at * sizeof(long long))
+    finally:
+        free(out)
+        free(first)
+
+
 cdef class Values:
     """The bound of a :class:`traffic.shared_bound.SharedBound`, with its cache of encoded structures."""
 
@@ -150,7 +259,7 @@ cdef class Values:
         cdef long long gap = d[2]
         cdef Py_ssize_t n_rec = 0, lo, hi
         cdef long long *late = <long long *>malloc((2 * n_slots + (6 + RECORD) * n_all + 2 * GROWN + 1)
-                                                   * sizeof(long long))
+                                                   * sizeof(long long) + n_all * sizeof(Key))
         cdef long long *late_at = late + n_slots
         cdef long long *r = late_at + n_slots
         cdef long long *p = r + n_all
@@ -160,6 +269,7 @@ cdef class Values:
         cdef long long *pout = pin + n_all
         cdef long long *held = pout + n_all
         cdef long long *grown = held + n_all
+        cdef Key *keys = <Key *>(grown + 2 * GROWN + 1)
         cdef long long v, worst, a, best = 0, value, machines, floor, fclock
         cdef Py_ssize_t jobs
         if late == NULL:
@@ -230,13 +340,17 @@ cdef class Values:
                     n_rec = meet(rec, n_rec, d + at, vals, r, p, q, t, base, n0, -1, pin[t], pout[t])
                     at += 9
                 base += n0 + n1
-            sort_records(rec, n_rec)
+            for i in range(n_rec):
+                keys[i].clock = rec[RECORD * i]
+                keys[i].a = rec[RECORD * i + 1]
+                keys[i].index = i
+            qsort(keys, n_rec, sizeof(Key), compare)
             lo = 0
             while lo < n_rec:  # per car, its chain
                 hi = lo
-                while hi < n_rec and rec[RECORD * hi] == rec[RECORD * lo]:
+                while hi < n_rec and keys[hi].clock == keys[lo].clock:
                     hi += 1
-                value = chain(rec, lo, hi, clock(vals, rec[RECORD * lo]), r, p, q, pin, pout, held, gap, grown)
+                value = chain(rec, keys, lo, hi, clock(vals, keys[lo].clock), r, p, q, pin, pout, held, gap, grown)
                 if value > best:
                     best = value
                 lo = hi
@@ -267,87 +381,94 @@ cdef Py_ssize_t meet(long long *rec, Py_ssize_t n_rec, const long long *job, tup
     return n_rec + 1
 
 
-cdef void sort_records(long long *rec, Py_ssize_t n) noexcept:
-    """Stable sort of the records by clock, then by position (a)."""
-    cdef long long tmp[RECORD]
-    cdef Py_ssize_t i, j, k
-    for i in range(1, n):
-        for k in range(RECORD):
-            tmp[k] = rec[RECORD * i + k]
-        j = i
-        while j > 0 and (rec[RECORD * (j - 1)] > tmp[0]
-                         or (rec[RECORD * (j - 1)] == tmp[0] and rec[RECORD * (j - 1) + 1] > tmp[1])):
-            for k in range(RECORD):
-                rec[RECORD * j + k] = rec[RECORD * (j - 1) + k]
-            j -= 1
-        for k in range(RECORD):
-            rec[RECORD * j + k] = tmp[k]
+cdef Py_ssize_t keep(long long *pareto, Py_ssize_t n, long long late, long long cost) noexcept:
+    """``(late, cost)`` into ``pareto`` (by lateness, the costs strictly falling: the pairs no other pair
+    is below in both), ``n`` pairs; their number after."""
+    cdef Py_ssize_t i = 0, j, k
+    while i < n and pareto[2 * i] <= late:
+        if pareto[2 * i + 1] <= cost:
+            return n  # one as early and as cheap already
+        i += 1
+    j = i
+    while j < n and pareto[2 * j + 1] >= cost:
+        j += 1  # later and no cheaper: gone
+    if j == i:
+        for k in range(n, i, -1):
+            pareto[2 * k] = pareto[2 * k - 2]
+            pareto[2 * k + 1] = pareto[2 * k - 1]
+        n += 1
+    else:
+        for k in range(j, n):
+            pareto[2 * (k - j + i + 1)] = pareto[2 * k]
+            pareto[2 * (k - j + i + 1) + 1] = pareto[2 * k + 1]
+        n -= j - i - 1
+    pareto[2 * i] = late
+    pareto[2 * i + 1] = cost
+    return n
 
 
-cdef long long chain(long long *rec, Py_ssize_t lo, Py_ssize_t hi, long long v, long long *r, long long *p,
-                     long long *q, long long *pin, long long *pout, long long *held, long long gap,
+cdef long long chain(long long *rec, Key *keys, Py_ssize_t lo, Py_ssize_t hi, long long v, long long *r,
+                     long long *p, long long *q, long long *pin, long long *pout, long long *held, long long gap,
                      long long *grown) noexcept:
-    """:func:`traffic.shared_bound.chain` of the records ``lo..hi-1`` of one car (clock value ``v``)."""
+    """:func:`traffic.shared_bound.chain` of the records ``keys[lo..hi-1]`` of one car (clock value ``v``): the others
+    at each by their end (``r + p``, and e where they leave where the car enters), latest first, with the
+    most that one of them ending after a time adds after the car's job (``later + p + q``)."""
     cdef long long frontier[2 * (MAX_FRONTIER + 1)]
-    cdef Py_ssize_t nf = 1, ng, f, i, j, k, m
-    cdef long long a, head, pc, start, t, after, total = rec[RECORD * lo + 4], value, best, gl, gc
+    cdef long long ends[MAX_JOBS]
+    cdef Py_ssize_t ties[MAX_JOBS]
+    cdef long long most[MAX_JOBS + 1]
+    cdef Py_ssize_t nf = 1, ng, f, i, j, k, n, cnt
+    cdef long long a, head, pc, start, t, first, total = rec[RECORD * keys[lo].index + 4], value, best, e, w
     cdef const long long *x
     frontier[0] = 0
     frontier[1] = 0
     for i in range(lo, hi):
-        x = rec + RECORD * i
+        x = rec + RECORD * keys[i].index
         a = x[1]
         head = x[2]
         pc = x[3]
+        n = 0
+        first = head  # one that holds it now goes first
+        most[0] = 0
+        for j in range(x[5], x[5] + x[6]):
+            if j == x[7]:
+                continue
+            e = r[j] + p[j] + (gap if x[8] >= 0 and pout[j] == x[8] else 0)
+            w = (gap if x[9] >= 0 and pin[j] == x[9] else 0) + p[j] + q[j]
+            if held[j] and e > first:
+                first = e
+            k = n
+            while k > 0 and ends[k - 1] < e:
+                ends[k] = ends[k - 1]
+                most[k] = most[k - 1]
+                k -= 1
+            ends[k] = e
+            most[k] = w
+            n += 1
+        for k in range(n):  # most[k]: the largest w among the k + 1 latest ends; ties[k]: how many end later
+            if k > 0 and most[k - 1] > most[k]:
+                most[k] = most[k - 1]
+            ties[k] = ties[k - 1] if k > 0 and ends[k - 1] == ends[k] else k
         ng = 0
         for f in range(nf):
             start = a - v + frontier[2 * f]
-            if head > start:
-                start = head
-            for j in range(x[5], x[5] + x[6]):  # one that holds it now goes first
-                if j != x[7] and held[j]:
-                    t = r[j] + p[j] + (gap if x[8] >= 0 and pout[j] == x[8] else 0)
-                    if t > start:
-                        start = t
-            for k in range(-1, x[6]):
-                if k >= 0:
-                    j = x[5] + k
-                    t = r[j] + p[j] + (gap if x[8] >= 0 and pout[j] == x[8] else 0)
-                    if j == x[7] or t <= start:
-                        continue
-                else:
-                    t = start
-                after = 0
-                for m in range(x[5], x[5] + x[6]):
-                    if m == x[7] or r[m] + p[m] + (gap if x[8] >= 0 and pout[m] == x[8] else 0) <= t:
-                        continue
-                    value = t + pc + (gap if x[9] >= 0 and pin[m] == x[9] else 0) + p[m] + q[m]
-                    if value > after:
-                        after = value
-                grown[2 * ng] = t - (a - v)
-                grown[2 * ng + 1] = after if after > frontier[2 * f + 1] else frontier[2 * f + 1]
-                ng += 1
-        for j in range(1, ng):  # by (late, cost)
-            gl, gc = grown[2 * j], grown[2 * j + 1]
-            k = j
-            while k > 0 and (grown[2 * k - 2] > gl or (grown[2 * k - 2] == gl and grown[2 * k - 1] > gc)):
-                grown[2 * k] = grown[2 * k - 2]
-                grown[2 * k + 1] = grown[2 * k - 1]
-                k -= 1
-            grown[2 * k] = gl
-            grown[2 * k + 1] = gc
-        nf = 0
-        for j in range(ng):
-            if nf == 0 or grown[2 * j + 1] < frontier[2 * nf - 1]:
-                if nf > MAX_FRONTIER:  # one point below them all
-                    frontier[2 * nf - 1] = grown[2 * j + 1]
-                    continue
-                frontier[2 * nf] = grown[2 * j]
-                frontier[2 * nf + 1] = grown[2 * j + 1]
-                nf += 1
-        if nf > MAX_FRONTIER:
-            frontier[1] = frontier[2 * nf - 1]
-            nf = 1
+            if first > start:
+                start = first
+            cnt = 0
+            while cnt < n and ends[cnt] > start:
+                cnt += 1
+            for k in range(-1, cnt):  # the start itself, then each later end
+                t = start if k < 0 else ends[k]
+                j = cnt if k < 0 else ties[k]  # how many end after t
+                value = t + pc + most[j - 1] if j > 0 else 0
+                ng = keep(grown, ng, t - (a - v), value if value > frontier[2 * f + 1] else frontier[2 * f + 1])
+        nf = ng if ng <= MAX_FRONTIER else 1
+        if ng > MAX_FRONTIER:  # one pair below them all
+            frontier[0] = grown[0]
+            frontier[1] = grown[2 * ng - 1]
+        else:
+            for j in range(2 * ng):
+                frontier[j] = grown[j]
     best = CLAMP
     for f in range(nf):
         value = total - v + frontier[2 * f]

@@ -86,7 +86,6 @@ the Python reference (``tests/test_shared_bound.py`` compares them on every stat
 
 from __future__ import annotations
 
-from array import array
 from collections.abc import Callable
 
 from swa.bounds import INF
@@ -95,9 +94,9 @@ from traffic.compile import car_process, counted_from_start, point_process, queu
 from traffic.geometry import Geometry
 
 try:
-    from traffic._shared_bound import Values
+    from traffic._shared_bound import Values, encode
 except ImportError:  # a checkout that pip has not built: the Python bound runs
-    Values = None
+    Values = encode = None
 
 Job = tuple[int, int, int, int]
 """``(clock, a, b, tail)``: the car whose clock has index ``clock`` holds the resource from when its
@@ -113,7 +112,7 @@ LIMIT = 2**55
 MAX_JOBS = 64
 """Cars the compiled bound holds (jobs per resource)."""
 
-MAX_FRONTIER = 16
+MAX_FRONTIER = 8
 """Orders one car's chain keeps apart (:func:`chain`); beyond, one point below them all."""
 
 
@@ -251,7 +250,8 @@ class SharedBound:
         largest = max((abs(v) for row in at.values() for v in row), default=0)
         largest = max([largest, self.gap, *(abs(c) for *_, terms in self.waits for _, c in terms)])
         if compiled and Values is not None and largest < LIMIT and len(self.cars) <= MAX_JOBS:
-            self.bound = Values(lambda locs, chans: encode(self.structure(locs, chans)), CACHE_SIZE, LIMIT)
+            clocks = len(sem.clocks)
+            self.bound = Values(lambda locs, chans: encode(self.structure(locs, chans), clocks), CACHE_SIZE, LIMIT)
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
@@ -274,12 +274,12 @@ class SharedBound:
             held = chans[channel]
             jobs = [(x, a, b, tail, symbol in held) for p, symbol, j, x, a, b, tail in users
                     if symbol in held or stage[p][0] <= j]
-            if jobs:
+            if len(jobs) >= 2:  # one alone: its car's own bound, the declared ones
                 out.append((capacity, 0, 0, tuple(jobs)))
         for proc, blocked, y, passes in self.points:
             jobs = [(x, a, a + self.gap, tail, False) for p, i, x, a, tail in passes
                     if stage[p][0] < i or (stage[p][0] == i and not stage[p][1])]
-            if jobs:
+            if len(jobs) >= 2:
                 out.append((1, self.gap if locs[proc] == blocked else 0, y, tuple(jobs)))
         corridors = []
         for ways in self.corridors:
@@ -382,38 +382,6 @@ def chain(jobs: list[tuple[int, int, int, int, list[tuple[int, int, int, int, in
         if len(frontier) > MAX_FRONTIER:  # one point below them all: a smaller bound, as the compiled one
             frontier = [(frontier[0][0], frontier[-1][1])]
     return min(max(cost, total - v + late) for late, cost in frontier)
-
-
-def encode(structure: tuple) -> bytes:
-    """The structure as the compiled bound reads it: 64-bit integers, the number of lateness slots and of
-    jobs, e, then
-    per car (clock, conditions, per condition (a, terms, (clock, constant) per term)), per one-machine
-    resource (machines, floor, clock, jobs, per job (clock, a, b, tail, its car's first and last slot,
-    whether its car holds the resource now)),
-    per chain of stretches and per direction (jobs, per job the same, whether its car is in it and the
-    point controllers it passes entering and leaving it, or -1)."""
-    gap, late_of, resources, corridors = structure
-    jobs_in_all = sum(len(r[3]) for r in resources) + sum(len(jobs) for ways in corridors for jobs in ways)
-    out: list[int] = [0, jobs_in_all, gap, len(late_of)]
-    slots: dict[int, tuple[int, int]] = {}
-    for x, conditions in late_of:
-        slots[x] = (out[0], out[0] + len(conditions))
-        out[0] += len(conditions)
-        out += [x, len(conditions)]
-        for a, terms in conditions:
-            out += [a, len(terms), *(v for term in terms for v in term)]
-    out.append(len(resources))
-    for machines, floor, clock, jobs in resources:
-        out += [machines, floor, clock, len(jobs)]
-        for x, a, b, tail, inside in jobs:
-            out += [x, a, b, tail, *slots.get(x, (0, 0)), int(inside)]
-    out.append(len(corridors))
-    for ways in corridors:
-        for jobs in ways:
-            out.append(len(jobs))
-            for x, a, b, tail, inside, pin, pout in jobs:
-                out += [x, a, b, tail, *slots.get(x, (0, 0)), int(inside), pin, pout]
-    return array("q", out).tobytes()
 
 
 def _corridors(g: Geometry) -> list[tuple[list[tuple[str, int, int]], list[tuple[str, int, int]]]]:
