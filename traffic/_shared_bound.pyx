@@ -136,6 +136,19 @@ cdef long long two_ways(long long *r, long long *p, long long *q, long long *ins
     return 0 if best < 0 else best
 
 
+cdef void write_job(long long *out, tuple job, long long *first) except *:
+    """``(clock, a, b, tail, its car's first and last lateness slot, whether its car holds it now)`` of
+    a job ``(clock, a, b, tail, inside, ...)``."""
+    cdef Py_ssize_t x = job[0]
+    out[0] = x
+    out[1] = job[1]
+    out[2] = job[2]
+    out[3] = job[3]
+    out[4] = first[2 * x]
+    out[5] = first[2 * x + 1]
+    out[6] = 1 if job[4] else 0
+
+
 def encode(tuple structure, Py_ssize_t n_clocks):
     """The structure of a state (:meth:`traffic.shared_bound.SharedBound.structure`) as the flat array of
     64-bit integers that :class:`Values` reads: the number of lateness slots and of jobs, e, then per car
@@ -195,14 +208,8 @@ def encode(tuple structure, Py_ssize_t n_clocks):
             out[at + 2] = clock
             out[at + 3] = len(jobs)
             at += 4
-            for x, a, b, tail, inside in jobs:
-                out[at] = x
-                out[at + 1] = a
-                out[at + 2] = b
-                out[at + 3] = tail
-                out[at + 4] = first[2 * x]
-                out[at + 5] = first[2 * x + 1]
-                out[at + 6] = 1 if inside else 0
+            for job in jobs:
+                write_job(out + at, <tuple>job, first)
                 at += 7
         out[at] = len(corridors)
         at += 1
@@ -210,16 +217,10 @@ def encode(tuple structure, Py_ssize_t n_clocks):
             for jobs in ways:
                 out[at] = len(jobs)
                 at += 1
-                for x, a, b, tail, inside, pin, pout in jobs:
-                    out[at] = x
-                    out[at + 1] = a
-                    out[at + 2] = b
-                    out[at + 3] = tail
-                    out[at + 4] = first[2 * x]
-                    out[at + 5] = first[2 * x + 1]
-                    out[at + 6] = 1 if inside else 0
-                    out[at + 7] = pin
-                    out[at + 8] = pout
+                for job in jobs:
+                    write_job(out + at, <tuple>job, first)
+                    out[at + 7] = job[5]
+                    out[at + 8] = job[6]
                     at += 9
         return PyBytes_FromStringAndSize(<char *>out, at * sizeof(long long))
     finally:
