@@ -233,13 +233,15 @@ cdef class Values:
 
     cdef object structure
     cdef dict cache
-    cdef Py_ssize_t cache_size
+    cdef Py_ssize_t cache_size, cache_bytes, held_bytes
     cdef long long inf
 
-    def __cinit__(self, structure, Py_ssize_t cache_size, long long inf):
+    def __cinit__(self, structure, Py_ssize_t cache_size, Py_ssize_t cache_bytes, long long inf):
         self.structure = structure
         self.cache = {}
         self.cache_size = cache_size
+        self.cache_bytes = cache_bytes
+        self.held_bytes = 0
         self.inf = inf
 
     def __call__(self, tuple state):
@@ -249,9 +251,11 @@ cdef class Values:
         found = self.cache.get(key)
         if found is None:
             found = self.structure(locs, chans)
-            if len(self.cache) >= self.cache_size:
+            if len(self.cache) >= self.cache_size or self.held_bytes >= self.cache_bytes:
                 self.cache.clear()
+                self.held_bytes = 0
             self.cache[key] = found
+            self.held_bytes += len(<bytes>found)
         return self.value(<bytes>found, vals)
 
     cdef long long value(self, bytes encoded, tuple vals) except -1:

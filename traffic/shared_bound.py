@@ -105,6 +105,10 @@ clock reaches ``a`` (at once if past it) until it reaches ``b``, then still need
 CACHE_SIZE = 1 << 15
 """Structures kept per (locations, channels) (:class:`SharedBound`; emptied when full)."""
 
+CACHE_JOBS = 1 << 21
+"""Jobs those structures may hold together before the cache is emptied: a structure of the 24-car SUMO
+grid holds about 300 (some 19 KB compiled), so the compiled cache stays near 100 MB."""
+
 LIMIT = 2**55
 """The compiled bound runs only where every integer of the tables is below this (sums of up to
 :data:`MAX_JOBS` of them stay below 2**62)."""
@@ -242,7 +246,10 @@ class SharedBound:
                                frozenset(names[n] for n in states),
                                tuple((sem.clock_index[t.clock], sem.units(t.const)) for t in terms)))
         self.structures: dict[tuple, tuple] = {}
-        """(locations, channels) -> their structure (:meth:`structure`), at most :data:`CACHE_SIZE` of them."""
+        """(locations, channels) -> their structure (:meth:`structure`), at most :data:`CACHE_SIZE` of them
+        with at most :data:`CACHE_JOBS` jobs in all."""
+        self.jobs = 0
+        """The jobs of the structures kept."""
         self.bound: Callable[[State], float] = self
         """The bound for ``swa.check(..., bound=)``: the compiled one (:mod:`traffic._shared_bound`, the same
         values) where it is built and every integer of the tables is below 2**55 with at most 64 cars, else
@@ -251,7 +258,8 @@ class SharedBound:
         largest = max([largest, self.gap, *(abs(c) for *_, terms in self.waits for _, c in terms)])
         if compiled and Values is not None and largest < LIMIT and len(self.cars) <= MAX_JOBS:
             clocks = len(sem.clocks)
-            self.bound = Values(lambda locs, chans: encode(self.structure(locs, chans), clocks), CACHE_SIZE, LIMIT)
+            self.bound = Values(lambda locs, chans: encode(self.structure(locs, chans), clocks), CACHE_SIZE,
+                                CACHE_JOBS * 56, LIMIT)
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
@@ -259,9 +267,11 @@ class SharedBound:
         structure = self.structures.get(key)
         if structure is None:
             structure = self.structure(locs, chans)
-            if len(self.structures) >= CACHE_SIZE:
+            if len(self.structures) >= CACHE_SIZE or self.jobs >= CACHE_JOBS:
                 self.structures.clear()
+                self.jobs = 0
             self.structures[key] = structure
+            self.jobs += sum(len(r[3]) for r in structure[2]) + sum(len(w) for c in structure[3] for w in c)
         return value(structure, vals)
 
     def structure(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> tuple:
