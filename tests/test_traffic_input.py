@@ -19,6 +19,8 @@ from traffic.solve import to_json as solve_json
 from traffic.solve import to_text as solve_text
 
 MERGE = Path("models/traffic/merge.yaml").read_text()
+HARD = "tests/data/grid4x4_12.yaml"
+"""A plan search that runs to its limit (its file says why); grid.yaml served until the many-car bound."""
 COMMANDS = ("compile", "plan", "solve", "smt")
 LOCATED = re.compile(r"^\S+:\d+:\d+: error: ")
 
@@ -173,15 +175,15 @@ def test_limits_must_be_finite_and_positive(capsys, command, limit):
 
 
 def test_plan_keeps_the_best_plan_on_a_limit(capsys):
-    rc, out, _ = run(capsys, "plan", "models/traffic/paper.yaml", "--max-states", "300", "--json")
+    rc, out, _ = run(capsys, "plan", "models/traffic/column.yaml", "--max-states", "1200", "--json")
     doc = json.loads(out)
     assert rc == 3 and doc["status"] == "limit" and doc["proven_optimal"] is False
-    assert doc["optimal_time"] is not None and len(doc["cars"]) == 9
-    scenario = load("models/traffic/paper.yaml")
+    assert doc["optimal_time"] is not None and len(doc["cars"]) == 5
+    scenario = load("models/traffic/column.yaml")
     behind = {c: (p, "fwd" if f else "bwd") for c, (p, f) in subdivide(scenario).behind.items()}
     assert check_plan(doc, scenario.params.security_distance / scenario.params.nominal_speed, behind) == []
-    rc, out, _ = run(capsys, "plan", "models/traffic/paper.yaml", "--max-states", "300")
-    assert rc == 3 and "best plan found" in out and "NOT proven optimal" in out and "car 9: done at" in out
+    rc, out, _ = run(capsys, "plan", "models/traffic/column.yaml", "--max-states", "1200")
+    assert rc == 3 and "best plan found" in out and "NOT proven optimal" in out and "car 5: done at" in out
 
 
 def test_plan_limit_before_any_plan(capsys):
@@ -191,13 +193,13 @@ def test_plan_limit_before_any_plan(capsys):
 
 
 def test_solve_reports_the_best_plan_after_a_plan_timeout(capsys):
-    scenario = load("models/traffic/paper.yaml")
-    plan = find_plan(scenario, max_states=300)
+    scenario = load("models/traffic/column.yaml")
+    plan = find_plan(scenario, max_states=1200)  # found 26 by then, proven at 1,285 states
     solution = Solution("timeout", scenario, plan, None, (), (), 0.1, 0.0)
     text = solve_text(solution)
-    assert "best found, NOT proven optimal" in text and "car 9: done at" in text
+    assert "best found, NOT proven optimal" in text and "car 5: done at" in text
     doc = solve_json(solution)
-    assert doc["plan_proven_optimal"] is False and len(doc["plan"]["cars"]) == 9
+    assert doc["plan_proven_optimal"] is False and len(doc["plan"]["cars"]) == 5
     assert doc["plan_time"] == doc["plan"]["optimal_time"] is not None
     rc, out, _ = run(capsys, "solve", "models/traffic/paper.yaml", "--timeout", "0.05", "--json")
     assert rc == 3 and json.loads(out)["status"] == "timeout"
@@ -216,11 +218,11 @@ def test_internal_error_exits_70_never_1(capsys, monkeypatch):
 @pytest.mark.slow
 def test_plan_progress_lines_in_a_log(capsys, monkeypatch):
     monkeypatch.setenv("LAYERED_PROGRESS_SECONDS", "0")
-    rc, _, err = run(capsys, "plan", "models/traffic/grid.yaml", "--timeout", "1.2")  # swa reports every 0.5 s
+    rc, _, err = run(capsys, "plan", HARD, "--timeout", "1.2")  # swa reports every 0.5 s
     lines = err.splitlines()
     assert rc == 3 and "\r" not in err and len(lines) >= 2
-    assert all(re.fullmatch(r"traffic plan grid: \d+ states explored, \d+ stored, 0:0\d", ln) for ln in lines)
-    rc, _, err = run(capsys, "plan", "models/traffic/grid.yaml", "--timeout", "0.6", "--no-progress")
+    assert all(re.fullmatch(r"traffic plan grid4x4_12: \d+ states explored, \d+ stored, 0:0\d", ln) for ln in lines)
+    rc, _, err = run(capsys, "plan", HARD, "--timeout", "0.6", "--no-progress")
     assert rc == 3 and err == ""
 
 
@@ -250,7 +252,7 @@ def test_unsupported_scenario_exits_2_in_every_command(tmp_path, capsys):
 
 def test_smt_timeout_limits_the_plan_search(tmp_path, capsys):
     output = tmp_path / "grid.smt2"
-    rc, out, err = run(capsys, "smt", "models/traffic/grid.yaml", "--timeout", "0.3", "-o", str(output))
+    rc, out, err = run(capsys, "smt", HARD, "--timeout", "0.3", "-o", str(output))
     assert rc == 3 and out == "" and not output.exists()
     assert err == "no plan to refine: the plan search hit --timeout 0.3 s before proving an optimal plan; nothing" \
                   " written\n"
