@@ -245,6 +245,11 @@ class SharedBound:
             self.waits.append((procs[car_process(car)], i, sem.clock_index[f"{car_process(car)}.x"], at[car][i], pi,
                                frozenset(names[n] for n in states),
                                tuple((sem.clock_index[t.clock], sem.units(t.const)) for t in terms)))
+        self._progress = [(p, [2 * stage + half for stage, half in (where[k] for k in range(len(where)))])
+                          for p, _, where in self.cars]
+        """(car process, per location its progress: ``2 * (the first passage not made) + (1 if half made)``)."""
+        self._fast = self._tables()
+        """:attr:`lanes`, :attr:`points`, :attr:`corridors` and :attr:`waits` as :meth:`structure` reads them."""
         self.structures: dict[tuple, tuple] = {}
         """(locations, channels) -> their structure (:meth:`structure`), at most :data:`CACHE_SIZE` of them
         with at most :data:`CACHE_JOBS` jobs in all."""
@@ -277,33 +282,49 @@ class SharedBound:
     def structure(self, locs: tuple[int, ...], chans: tuple[tuple[int, ...], ...]) -> tuple:
         """(e; per car clock with closed passages ahead: (position, terms) by position; per resource with a
         job left: (machines, the clock value before which no job starts or 0, that clock, its jobs); per
-        chain of stretches with a car left each way: its jobs each way, each marked whether its car is in it)."""
-        stage = {p: where[locs[p]] for p, _, where in self.cars}
+        chain of stretches with a car left each way: its jobs each way, each marked whether its car is in it).
+        A car's progress is ``2 * (the first passage not made) + (1 if half made)`` (:meth:`_tables`)."""
+        lanes, points, ways_of, waits = self._fast
+        made = {p: where[locs[p]] for p, where in self._progress}
         out = []
-        for channel, capacity, users in self.lanes:
+        for channel, capacity, users in lanes:
             held = chans[channel]
-            jobs = [(x, a, b, tail, symbol in held) for p, symbol, j, x, a, b, tail in users
-                    if symbol in held or stage[p][0] <= j]
+            jobs = [inside if symbol in held else outside for p, symbol, limit, inside, outside in users
+                    if symbol in held or made[p] <= limit]
             if len(jobs) >= 2:  # one alone: its car's own bound, the declared ones
                 out.append((capacity, 0, 0, tuple(jobs)))
-        for proc, blocked, y, passes in self.points:
-            jobs = [(x, a, a + self.gap, tail, False) for p, i, x, a, tail in passes
-                    if stage[p][0] < i or (stage[p][0] == i and not stage[p][1])]
+        for proc, blocked, y, passes in points:
+            jobs = [job for p, limit, job in passes if made[p] <= limit]
             if len(jobs) >= 2:
                 out.append((1, self.gap if locs[proc] == blocked else 0, y, tuple(jobs)))
         corridors = []
-        for ways in self.corridors:
-            left = tuple(tuple((x, a, b, tail, enter < 0 or stage[p][0] > enter, pin, pout)
-                               for p, enter, leave, x, a, b, tail, pin, pout in way if stage[p][0] <= leave)
-                         for way in ways)
+        for ways in ways_of:
+            left = tuple(tuple((*job[:4], made[p] >= inside, *job[4:]) for p, inside, limit, job in way
+                               if made[p] <= limit) for way in ways)
             if all(left):
                 corridors.append(left)
         conditions: dict[int, list[tuple[int, tuple[tuple[int, int], ...]]]] = {}
-        for p, i, x, a, proc, closed, terms in self.waits:
-            if (stage[p][0] < i or stage[p] == (i, False)) and locs[proc] in closed:
+        for p, limit, x, a, proc, closed, terms in waits:
+            if made[p] <= limit and locs[proc] in closed:
                 conditions.setdefault(x, []).append((a, terms))
         late = tuple((x, tuple(sorted(mine))) for x, mine in conditions.items())
         return self.gap, late, tuple(out), tuple(corridors)
+
+    def _tables(self) -> tuple:
+        """The tables of :meth:`structure` with each condition on a car's stage as a limit on its progress
+        (``2 * stage + half``): a passage ``i`` not made, not even half: progress ``<= 2 i``; a lane's
+        entry ``j`` not fully made: ``<= 2 j + 1``; in a chain from its entry ``e`` on: ``>= 2 e + 2``."""
+        lanes = [(channel, capacity, tuple((p, symbol, 2 * j + 1, (x, a, b, tail, True), (x, a, b, tail, False))
+                                           for p, symbol, j, x, a, b, tail in users))
+                 for channel, capacity, users in self.lanes]
+        points = [(proc, blocked, y, tuple((p, 2 * i, (x, a, a + self.gap, tail, False))
+                                           for p, i, x, a, tail in passes))
+                  for proc, blocked, y, passes in self.points]
+        ways_of = [tuple(tuple((p, 2 * enter + 2 if enter >= 0 else -1, 2 * leave + 1, (x, a, b, tail, pin, pout))
+                               for p, enter, leave, x, a, b, tail, pin, pout in way) for way in ways)
+                   for ways in self.corridors]
+        waits = [(p, 2 * i, x, a, proc, closed, terms) for p, i, x, a, proc, closed, terms in self.waits]
+        return lanes, points, ways_of, waits
 
 
 def value(structure: tuple, vals: tuple[int, ...]) -> int:
