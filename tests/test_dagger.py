@@ -28,7 +28,7 @@ from learn.algo.config import Config
 from learn.algo.policy import load_torch_policy
 from learn.cli import build_parser, main
 from learn.cli.dagger import settings_of
-from learn.dagger import GRID, _prepare_out, failure_step, rollout, solver_state, states_to_label
+from learn.dagger import GRID, Settings, _prepare_out, failure_step, rollout, solver_state, states_to_label
 from learn.data.dataset_format import episode_path, load_dataset, read_episode, read_records
 from learn.data.workers import RAY_CONNECT_SECONDS
 from learn.mdp.dynamics import on_road
@@ -274,3 +274,20 @@ def test_a_ray_address_where_nothing_answers_exits_2_before_anything_is_written(
     assert time.monotonic() - began < RAY_CONNECT_SECONDS + 5
     assert f"learn dagger: error: Ray address 127.0.0.1:{port}: no Ray server answers" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_run_whose_training_config_predates_a_field_reopens_with_the_field_at_its_default(tmp_path):
+    """A config.json written before a Config field existed (here ``free_throttle``) is the same run;
+    one that set the field otherwise is not."""
+    train = Config(algo="bc", dataset=str(tmp_path / "data")).to_dict()
+    settings = Settings(str(tmp_path / "source"), 2, 10, (5,), 0, 1.0, "1/100", "first", 0, 4, 3_000_000, None, train)
+    for stored, ok in (({k: v for k, v in train.items() if k != "free_throttle"}, True), (train | {"free_throttle":
+                                                                                                  True}, False)):
+        out = tmp_path / f"run-{ok}"
+        out.mkdir()
+        (out / "config.json").write_text(json.dumps(settings.to_dict() | {"train": stored}))
+        if ok:
+            _prepare_out(out, settings)
+        else:
+            with pytest.raises(ValueError, match=r"other parameters \(train\)"):
+                _prepare_out(out, settings)
