@@ -69,6 +69,9 @@ def car_tasks(scenario: Scenario, plan: Plan | None) -> tuple[CarTask, ...]:
     network = subdivide(scenario)
     section_of = {p.name: p.section for p in network.pieces}
     plans = {} if plan is None else {c.id: c.events for c in plan.cars}
+    arrivals = {} if plan is None else {c.id: c.done for c in plan.cars}
+    """When each car reaches its goal: ``done``, after the cars ahead of it there, not the end of its
+    last piece (a car queued behind one standing at the goal node gets there later)."""
     tasks = []
     for index, car in enumerate(scenario.cars):
         legs = network.routes[car.id]
@@ -79,7 +82,7 @@ def car_tasks(scenario: Scenario, plan: Plan | None) -> tuple[CarTask, ...]:
         stretches = driven_stretches(scenario, car)
         entered = tuple(Fraction(0) if s.entry <= car.start else first_on[s.section] for s in stretches)
         timed = [(car.start + leg.offset, event.enter) for leg, event in zip(legs, events, strict=True)]
-        timed.append((car.goal, events[-1].leave))
+        timed.append((car.goal, arrivals.get(car.id, events[-1].leave)))
         departures = dict(timed)
         nodes = {node: at for s in stretches for node, at in ((s.entry_node, s.entry), (s.exit_node, s.exit))}
         passes = {node: (0, Fraction(0), index) if at < car.start else (2, Fraction(0), index) if at > car.goal
