@@ -351,7 +351,8 @@ cdef class _Frame:
 
 cdef class Search:
     """What the loops share: the reduced successors, the goal, the bound, the store, the limits,
-    and the incumbent (time ``best``, NO_BOUND while none, and its actions)."""
+    and the incumbent (time ``best``, NO_BOUND while none or the search's ``upper``, and its actions:
+    empty while no goal was reached)."""
 
     cdef object sem, successors, bound, store
     cdef ClockStore clocks   # the store, when a ClockStore (else None: a TimeStore)
@@ -362,7 +363,7 @@ cdef class Search:
     cdef long long best, nt
     cdef tuple best_actions
 
-    def __cinit__(self, sem, tuple goal, bound, limits, counters, store):
+    def __cinit__(self, sem, tuple goal, bound, limits, counters, store, long long upper):
         self.sem = sem
         self.successors = Reduction(sem).expand if isinstance(sem, Reduced) else sem.successors
         self.goal = Goal(goal)
@@ -371,7 +372,7 @@ cdef class Search:
         self.times = store if type(store) is TimeStore else None
         self.words = bound if type(bound) is Bound else None
         self.ticker = Ticker(limits, counters)
-        self.best, self.best_actions = NO_BOUND, ()
+        self.best, self.best_actions = upper, ()
 
     cdef long long judge(self, tuple item, long long t) except? -1:
         """One successor ``(action, state, delay)`` of a state at ``t``, as :func:`swa.search._promising`
@@ -430,7 +431,7 @@ cdef class Search:
         return 0
 
     cdef object found(self, bint complete, limit):
-        return Found(None if self.best == NO_BOUND else self.best, self.best_actions, complete, limit)
+        return Found(self.best if self.best_actions else None, self.best_actions, complete, limit)
 
     cdef long long dive(self, long long h0, int stage) except? -2:
         """:func:`swa.search._dive` number ``stage``: beam searches from the initial state, improving
@@ -578,19 +579,21 @@ cdef class Beam:
 ctypedef object (*Loop)(Search, tuple, long long, bint, long long)
 
 
-cdef object run(Loop loop, sem, tuple goal, bound, limits, counters, bint first, store, dive_after):
+cdef object run(Loop loop, sem, tuple goal, bound, limits, counters, bint first, store, dive_after, upper):
     """The search ``loop`` from the initial state (what :func:`dfs` and :func:`astar` share): a goal
     or an infinite bound there ends it at once; else ``s0`` is stored at time 0 and ``loop(search,
     s0, its bound, first, the explored count to dive at or -1)`` runs, with the cyclic garbage
     collector paused (states are tuples of ints: no cycles to collect, and its passes over the store
-    cost about 6 %), until it answers or a limit stops it (the incumbent, not complete)."""
-    cdef Search S = Search(sem, goal, bound, limits, counters, store)
+    cost about 6 %), until it answers or a limit stops it (the incumbent, not complete). ``upper``
+    (an int, or None): the incumbent's time before any goal is reached, as :func:`swa.search.dfs`'s."""
+    cdef Search S = Search(sem, goal, bound, limits, counters, store,
+                           NO_BOUND if upper is None or upper >= NO_BOUND else word(upper))
     cdef long long h0
     s0 = sem.initial()
     if S.goal.reached(<tuple>s0[0]):
         return Found(0, (), True, None)
     h0 = estimate(bound(s0))
-    if h0 == NO_BOUND:
+    if h0 == NO_BOUND or h0 >= S.best:
         return Found(None, (), True, None)
     store.add(s0, 0)
     S.ticker.stored = 1
@@ -607,9 +610,10 @@ cdef object run(Loop loop, sem, tuple goal, bound, limits, counters, bint first,
             gc.enable()
 
 
-def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
+def dfs(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None,
+        upper=None) -> Found:
     """:func:`swa.search.dfs` (the paper's branch-and-bound), compiled: the same search."""
-    return run(dfs_loop, sem, goal, bound, limits, counters, first, store, dive_after)
+    return run(dfs_loop, sem, goal, bound, limits, counters, first, store, dive_after, upper)
 
 
 cdef _Frame new_frame(list spare, object action):
@@ -785,9 +789,10 @@ cdef class Heap:
         return top
 
 
-def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None) -> Found:
+def astar(sem, tuple goal, bound, limits, counters, bint first=False, store=None, dive_after=None,
+          upper=None) -> Found:
     """:func:`swa.search.astar` (best first on time + bound), compiled: the same search."""
-    return run(astar_loop, sem, goal, bound, limits, counters, first, store, dive_after)
+    return run(astar_loop, sem, goal, bound, limits, counters, first, store, dive_after, upper)
 
 
 cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):

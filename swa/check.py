@@ -59,6 +59,8 @@ class Result:
     initial: Step
     stats: Stats
     limit: str | None = None
+    below: Fraction | None = None
+    """The search's ``below``: goals only before this time were searched for."""
 
     @property
     def exit_code(self) -> int:
@@ -85,6 +87,7 @@ def check(
     compiled: bool = True,
     clock: Callable[[], float] = time.perf_counter,
     bound: Bound | None = None,
+    below: Fraction | int | None = None,
 ) -> Result:
     """Is ``goal`` (default: the model's) reachable, and, with ``optimal``, how fast at best?
 
@@ -104,6 +107,10 @@ def check(
     ``bound``: one more admissible lower bound on the time still needed from a state (in the scaled
     units of :class:`swa.semantics.Semantics`; ``INF`` for a state from which the goal is unreachable,
     which the search then drops), trusted like a declared bound; dfs and astar use the largest.
+    ``below`` (with ``optimal``; a number > 0): only goals reached before that time are searched for,
+    as if a run of that time were known (:mod:`swa.search`, "Below a time"): status ``reached`` with
+    the optimum when it is below, ``unreachable`` (``reachable`` None, ``below`` in the result) when no
+    goal is reached before it.
     """
     goal = model.goal if goal is None else goal
     if not goal:
@@ -118,6 +125,8 @@ def check(
         raise ValueError(f"timeout must be a finite number of seconds >= 0, not {timeout!r}")
     if max_states is not None and not (isinstance(max_states, int) and max_states >= 1):
         raise ValueError(f"max_states must be an integer >= 1, not {max_states!r}")
+    if below is not None and not (optimal and isinstance(below, int | Fraction) and below > 0):
+        raise ValueError(f"below must be a positive exact time, with optimal, not {below!r}")
 
     def report(c: Counters, seconds: float) -> None:
         if progress is not None:
@@ -128,11 +137,11 @@ def check(
     overflow = sem.core.WordOverflow if sem.core else ()
     try:
         counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
-                                         clock_dominance, bound)
+                                         clock_dominance, bound, below)
     except overflow:  # a time past int64 in a compiled store: the exact engine, from the start
         sem = Semantics(model, compiled=False)
         counters, store, found = _search(sem, goal, algorithm, optimal, limits, use_automatic_bound, reduce,
-                                         clock_dominance, bound)
+                                         clock_dominance, bound, below)
     stats = Stats(algorithm, counters.explored, counters.stored, limits.elapsed(),
                   store.relation, deep_size(store.containers()) if measure_memory and len(store) else None)
     initial, trace = realize(model, found.actions if found.time is not None else ())
@@ -151,19 +160,20 @@ def check(
         model=model,
         goal=goal,
         status=status,
-        reachable=True if found.time is not None else (False if found.complete else None),
+        reachable=True if found.time is not None else (False if found.complete and below is None else None),
         optimal=optimal and found.complete and found.time is not None,
         time=None if found.time is None else sem.fraction(found.time),
         trace=trace,
         initial=initial,
         stats=stats,
         limit=found.limit,
+        below=None if below is None else Fraction(below),
     )
 
 
 def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal: bool, limits: Limits,
             use_automatic_bound: bool, reduce: bool, clock_dominance: bool,
-            extra: Bound | None) -> tuple[Counters, Store, Found]:
+            extra: Bound | None, below: Fraction | int | None) -> tuple[Counters, Store, Found]:
     """One run of ``algorithm`` on ``sem`` (the options as for :func:`check`; ``extra``: its ``bound``)."""
     cgoal = sem.compile_goal(goal)
     explore = Reduced(sem, cgoal) if reduce else sem
@@ -175,6 +185,7 @@ def _search(sem: Semantics, goal: tuple[GoalAtom, ...], algorithm: str, optimal:
     compiled = sem.core is not None and compiled_loops is not None and compiled_loops.runs(store)
     loops = compiled_loops if compiled else python_loops  # swa._search: the same search over compiled stores
     search = loops.dfs if algorithm == "dfs" else loops.astar
+    upper = None if below is None else math.ceil(Fraction(below) * sem.scale)  # integer times t < upper
     found = search(explore, cgoal, bound, limits, counters, first=not optimal, store=store,
-                   dive_after=DIVE_AFTER if use_automatic_bound else None)
+                   dive_after=DIVE_AFTER if use_automatic_bound else None, upper=upper)
     return counters, store, found

@@ -28,6 +28,12 @@ admissible, so a cut state has no goal below ``U``, and the search returns eithe
 found below ``U`` (the least, as without the dive) or ``U`` itself when none exists. The dive
 shares no store with the search: no dominance decision depends on it. It stops early once
 ``U`` meets the initial state's bound (then ``U`` is optimal, and the search proves it at once).
+
+**Below a time.** ``upper=U`` (scaled, for :func:`dfs` and :func:`astar`) starts the search with an
+incumbent of time ``U`` and no run: the same cuts as a goal found at ``U``, so the search returns
+the least goal time below ``U`` or, complete, none (no goal is reached before ``U``; the argument
+above, with ``U`` given instead of found). A caller that holds a run of time ``U`` from elsewhere
+(another model of the same system: :func:`traffic.plan.find_plan`) uses it to ask only for better.
 """
 
 from __future__ import annotations
@@ -64,14 +70,16 @@ class Found:
 
 @dataclass
 class Incumbent:
-    """The best goal found so far: its time (scaled; INF while none) and the actions to it."""
+    """The best goal found so far: its time (scaled; INF while none, or the search's ``upper``) and the
+    actions to it (empty while none)."""
 
     time: float = INF
     actions: tuple[Action, ...] = ()
 
     def found(self, complete: bool, limit: str | None) -> Found:
-        """The search's outcome with this incumbent as its best goal."""
-        return Found(None if self.time == INF else int(self.time), self.actions, complete, limit)
+        """The search's outcome with this incumbent as its best goal (none while no goal was reached:
+        ``time`` may then be a search's ``upper``)."""
+        return Found(int(self.time) if self.actions else None, self.actions, complete, limit)
 
 
 DIVE_WIDTHS = (1, 2, 4, 8, 16, 32, 64)
@@ -175,7 +183,7 @@ def bfs(sem: Semantics, goal, limits: Limits, c: Counters) -> Found:
 
 
 def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: bool = False,
-          store: Store | None = None, dive_after: int | None = None) -> Found:
+          store: Store | None = None, dive_after: int | None = None, upper: int | None = None) -> Found:
     """Best-first search on global time + an admissible bound (uniform cost when the bound is 0).
 
     States are re-opened when reached earlier than before, so an admissible (not necessarily
@@ -184,16 +192,17 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     max-of-remaining bounds create, this heads for a goal instead of widening the frontier.
     With ``first``, the search stops at the first goal state generated (not proven optimal).
     ``store`` holds the states met and decides dominance (default: by time, :mod:`swa.dominance`).
-    ``dive_after``: the explored states after which it dives, unless ``first`` (module docstring).
+    ``dive_after``: the explored states after which it dives, unless ``first`` (module docstring);
+    ``upper``: only goal times below it (module docstring, "Below a time").
     """
     is_goal = sem.goal_test(goal)
     s0 = sem.initial()
     if is_goal(s0[0]):
         return Found(0, (), True, None)
     h0 = bound(s0)
-    if h0 == INF:
+    incumbent = Incumbent(INF if upper is None else upper)
+    if h0 >= incumbent.time:
         return Found(None, (), True, None)
-    incumbent = Incumbent()
     dive_at, stage = None if first else dive_after, 0
     best = TimeStore() if store is None else store
     best.add(s0, 0)
@@ -230,7 +239,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
 
 
 def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: bool = False,
-        store: Store | None = None, dive_after: int | None = None) -> Found:
+        store: Store | None = None, dive_after: int | None = None, upper: int | None = None) -> Found:
     """The paper's depth-first branch-and-bound (appendix B, Algorithm "Time optimal reachability").
 
     ``explored`` holds each state with the earliest time it was explored at; a successor it
@@ -238,16 +247,17 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
     ``keepExploring`` is the admissible bound: a state whose time plus bound
     cannot beat the best solution so far is cut. Children are tried in order of time + bound,
     so good solutions come early and the cut bites sooner. With ``first``, the search stops at
-    the first goal state reached (not proven optimal). ``store`` and ``dive_after`` as for :func:`astar`.
+    the first goal state reached (not proven optimal). ``store``, ``dive_after`` and ``upper`` as for
+    :func:`astar`.
     """
     is_goal = sem.goal_test(goal)
     s0 = sem.initial()
     if is_goal(s0[0]):
         return Found(0, (), True, None)
     h0 = bound(s0)
-    if h0 == INF:
+    best = Incumbent(INF if upper is None else upper)
+    if h0 >= best.time:
         return Found(None, (), True, None)
-    best = Incumbent()
     dive_at, stage = None if first else dive_after, 0
     explored = TimeStore() if store is None else store
     explored.add(s0, 0)
