@@ -2,13 +2,13 @@
 passes the plan checker (motions included) and both prove the same optimum; tests/test_traffic_fuzz.py
 runs the same check on 200.
 
-    .venv/bin/python bench/plan_fuzz.py [--count 1000] [--seed 0] [--timeout 10] [--tight]
+    .venv/bin/python bench/plan_fuzz.py [--count 1000] [--seed 0] [--timeout 10] [--queues counting]
 
-``--tight``: the construction whose lanes count only the cars that stand (docs/traffic.md, "Tight
-queues"). Writes its table into docs/benchmarks.md between the plan-fuzz markers (plan-fuzz-tight
-with ``--tight``); exits 1 when any plan is rejected or the two searches disagree (the scenarios are
-listed).
-"""
+``--queues`` (default ``counting``): the construction searched, as ``traffic plan --queues``
+(docs/traffic.md, "Tight queues"): ``tight-only``, the one whose lanes count only the cars that
+stand; ``tight``, both (``traffic plan``'s default). Writes its table into docs/benchmarks.md between
+the plan-fuzz markers (plan-fuzz-tight for ``tight-only``, plan-fuzz-both for ``tight``); exits 1
+when any plan is rejected or the two searches disagree (the scenarios are listed)."""
 
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from markers import update_block
 from traffic_bench import cpu
 
 from traffic.geometry import GeometryError
-from traffic.plan import find_plan
+from traffic.plan import QUEUES, find_plan
 from traffic.random_networks import random_scenarios
 from traffic.realize import RealizeError
 from traffic.solve import plan_problems
@@ -35,11 +35,11 @@ START, END = "<!-- plan-fuzz:start -->", "<!-- plan-fuzz:end -->"
 ALGORITHMS = ("dfs", "astar")
 
 
-def outcome(scenario, algorithm: str, timeout: float, tight: bool) -> tuple[str, str | None, list[str], float]:
+def outcome(scenario, algorithm: str, timeout: float, queues: str) -> tuple[str, str | None, list[str], float]:
     """(status, optimum, plan checker's problems, seconds) of one plan search."""
     began = time.perf_counter()
     try:
-        plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, tight=tight)
+        plan = find_plan(scenario, algorithm=algorithm, timeout=timeout, queues=queues)
     except RealizeError as exc:
         return "undrivable", None, [str(exc)], time.perf_counter() - began
     seconds = time.perf_counter() - began
@@ -52,7 +52,8 @@ def main() -> int:
     parser.add_argument("--count", type=int, default=1000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--timeout", type=float, default=10)
-    parser.add_argument("--tight", action="store_true")
+    parser.add_argument("--queues", choices=QUEUES, default="counting",
+                        help="the construction: counting, tight-only, or tight (both, the second below the first)")
     args = parser.parse_args()
     tally = {"reached": 0, "unreachable": 0, "limit": 0, "unsupported": 0}
     rejected: dict[str, int] = dict.fromkeys(ALGORITHMS, 0)
@@ -61,7 +62,7 @@ def main() -> int:
     began = time.perf_counter()
     for scenario in random_scenarios(args.count, args.seed):
         try:
-            runs = {a: outcome(scenario, a, args.timeout, args.tight) for a in ALGORITHMS}
+            runs = {a: outcome(scenario, a, args.timeout, args.queues) for a in ALGORITHMS}
         except GeometryError:
             tally["unsupported"] += 1
             continue
@@ -75,7 +76,7 @@ def main() -> int:
             bad.append(f"{scenario.name}: dfs and astar disagree: {sorted(map(str, answers))}")
         tally["limit" if any(r[0] == "limit" for r in runs.values()) else runs["dfs"][0]] += 1
     total = time.perf_counter() - began
-    title = "tight queues, `--tight`" if args.tight else "issue 23"
+    title = "issue 23" if args.queues == "counting" else f"`--queues {args.queues}`"
     lines = [f"## Random small scenarios: every plan can be driven (`bench/plan_fuzz.py`, {title})", "",
              f"{datetime.date.today()}, {cpu()}, Python {platform.python_version()}, one core; {args.count}"
              f" scenarios of `traffic/random_networks.py` (seed {args.seed}: 3 to 5 nodes, 2 or 3 paths, 2 to 4"
@@ -88,7 +89,8 @@ def main() -> int:
              f" {statistics.median(seconds['dfs']):.4f} / {statistics.median(seconds['astar']):.4f} |"
              f" {max(seconds['dfs']):.2f} / {max(seconds['astar']):.2f} |", ""]
     print("\n".join(lines), *bad, sep="\n")
-    marks = (START.replace("fuzz", "fuzz-tight"), END.replace("fuzz", "fuzz-tight")) if args.tight else (START, END)
+    tag = {"counting": "fuzz", "tight-only": "fuzz-tight", "tight": "fuzz-both"}[args.queues]
+    marks = (START.replace("fuzz", tag), END.replace("fuzz", tag))
     update_block(DOC, *marks, "\n".join(lines))
     return 1 if bad else 0
 

@@ -8,7 +8,7 @@ time limit (``traffic.solve.solve(anytime=True, cpu_time=True)``: CPU seconds; t
 the best plan at its limit is refined (``traffic.refine.refine_anytime``) and validated), and a
 validated solution is driven in SUMO. One line per N.
 
-    python bench/traffic_grid_size.py [--cars 4 8 12 16 20 24] [--timeout 60] [--seed 1] [--tight]
+    python bench/traffic_grid_size.py [--cars 4 8 12 16 20 24] [--timeout 60] [--seed 1] [--queues tight]
                                       [--episode-steps 150]
 """
 
@@ -24,6 +24,7 @@ from pathlib import Path
 import sumo
 from sumo_grid_routes import routes_xml
 
+from traffic.plan import QUEUES
 from traffic.scenario_yaml import parse
 from traffic.solve import solve, to_json
 from traffic.sumo_import import import_sumo
@@ -43,7 +44,7 @@ def main() -> int:
     parser.add_argument("--cars", type=int, nargs="+", default=[4, 8, 12, 16, 20, 24])
     parser.add_argument("--timeout", type=float, default=60.0)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--tight", action="store_true")
+    parser.add_argument("--queues", choices=QUEUES, default="tight", help="as traffic solve --queues")
     parser.add_argument("--episode-steps", type=int, default=150,
                         help="the scenario's episode limit (the paper's 85 steps are for its network: routes here are"
                              " up to 180 m)")
@@ -57,7 +58,7 @@ def main() -> int:
             routes.write_text(routes_xml(4, 4, cars, args.seed))
             scenario = parse(import_sumo(net, routes, {"episode_steps": str(args.episode_steps)}), str(routes))
             began = time.process_time()
-            solution = solve(scenario, timeout=args.timeout, anytime=True, cpu_time=True, tight=args.tight)
+            solution = solve(scenario, timeout=args.timeout, anytime=True, cpu_time=True, queues=args.queues)
             cpu = time.process_time() - began
             doc = to_json(solution)
             incidents = "-"

@@ -115,23 +115,24 @@ def test_cli_timeout(capsys):
 
 
 def test_anytime_refines_the_best_plan_at_a_state_limit(tmp_path, capsys):
-    # column: dfs proves its optimum 26 after 1,285 states and has found it by 1,200; at --max-states
-    # 1200 the best plan is not proven optimal, and is checked, refined and validated all the same: exit
-    # 3. (four_way, before the many-car bound: 49 by 50 states, proven after 81; now its first plan is
-    # proven, after 28.)
+    # column, counting queues: dfs proves its optimum 26 after 1,285 states and has found it by 1,200; at
+    # --max-states 1200 the best plan is not proven optimal, and is checked, refined and validated all
+    # the same: exit 3. (four_way, before the many-car bound: 49 by 50 states, proven after 81; now its
+    # first plan is proven, after 28.)
     scenario = load("models/traffic/column.yaml")
-    full = solve(scenario)
-    best = solve(scenario, max_states=1200, anytime=True)
+    full = solve(scenario, queues="counting")
+    best = solve(scenario, max_states=1200, anytime=True, queues="counting")
     assert full.status == "solved" and full.plan.proven_optimal
     assert best.status == "timeout" and best.validated and not best.plan.proven_optimal
     assert best.plan.time == full.plan.time and validate(scenario, best.trajectory) == []
     assert best.exit_code == 3
-    plain = solve(scenario, max_states=1200)  # not anytime (learn's solver): the best plan stays unrefined
+    plain = solve(scenario, max_states=1200, queues="counting")  # not anytime (learn's solver): stays unrefined
     assert plain.status == "timeout" and plain.trajectory is None and not plain.validated
     assert main(["solve", "models/traffic/column.yaml", "--max-states", "1200", "--json", "--no-progress",
-                 "--plot", str(tmp_path / "best.png")]) == 3
+                 "--queues", "counting", "--plot", str(tmp_path / "best.png")]) == 3
     doc = json.loads(capsys.readouterr().out)
     assert doc["status"] == "timeout" and doc["valid"] is True and doc["plan_proven_optimal"] is False
     assert doc["steps"] == best.trajectory.steps and (tmp_path / "best.png").stat().st_size > 0
-    assert main(["solve", "models/traffic/column.yaml", "--max-states", "1200", "--no-progress"]) == 3
+    assert main(["solve", "models/traffic/column.yaml", "--max-states", "1200", "--no-progress", "--queues",
+                 "counting"]) == 3
     assert capsys.readouterr().out.startswith("timeout: the best plan found, refined: ")

@@ -21,10 +21,11 @@ from traffic.scenario import spacing_conflicts
 from traffic.scenario_yaml import load
 
 HAND = {"crossing": 43, "opposite": 53, "merge": 33, "single_lane": 53, "opposite_start": 53, "four_way": 49,
-        "column": 26, "queue": 23}
-"""Optima derived by hand in the files' header comments (issue 10: the last three, and no_passing)."""
-TIGHT = {"column": 20, "queue": 22}
-"""Optima with lanes that count only the cars that stand (``tight``), by hand in the files (issue 23)."""
+        "column": 20, "queue": 22}
+"""Optima derived by hand in the files' header comments (issue 10: four_way, and no_passing; issue 23:
+the tight queues of column and queue, the default)."""
+COUNTING = {"column": 26, "queue": 23}
+"""Optima with lanes that count every car on them (``queues="counting"``), by hand in the files."""
 UNREACHABLE = {"no_passing"}
 MEASURED = {"paper": Fraction("153.4264"), "grid": None}
 """paper: proven here (DFS, 2 s); grid: a stress scenario for the benchmarks (no plan within 20 s
@@ -50,17 +51,24 @@ def test_every_shipped_scenario_has_an_expected_answer():
     assert shipped == set(HAND) | UNREACHABLE | set(MEASURED)
 
 
-@pytest.mark.parametrize("name", sorted(TIGHT))
+@pytest.mark.parametrize("name", sorted(COUNTING))
 @pytest.mark.parametrize("algorithm", ["dfs", "astar"])
-def test_tight_queues_reach_the_hand_optima(name, algorithm):
+@pytest.mark.parametrize("queues", ["tight", "tight-only", "counting"])
+def test_tight_queues_reach_the_hand_optima(name, algorithm, queues):
     """column: five cars e apart drive at once, nobody waits (the lower bound); queue: a car really
-    queues behind one waiting for a crossing car, and the plan is not below the hand value."""
+    queues behind one waiting for a crossing car, and the plan is not below the hand value. Counting
+    every car on a lane makes a car wait in both."""
     scenario = load(f"models/traffic/{name}.yaml")
-    plan = find_plan(scenario, algorithm=algorithm, timeout=30, tight=True)
-    assert plan.proven_optimal and plan.time == TIGHT[name]
+    plan = find_plan(scenario, algorithm=algorithm, timeout=30, queues=queues)
+    assert plan.proven_optimal and plan.time == (COUNTING if queues == "counting" else HAND)[name]
     assert plan_problems(scenario, plan) == []
-    if name == "column":
+    if name == "column" and queues != "counting":
         assert all(car.waits == () for car in plan.cars)
+
+
+def test_unknown_queues_are_refused():
+    with pytest.raises(ValueError, match="unknown queues 'loose'"):
+        find_plan(load("models/traffic/column.yaml"), queues="loose")
 
 
 @pytest.mark.parametrize("name", sorted(UNREACHABLE))

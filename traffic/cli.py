@@ -31,7 +31,7 @@ from traffic.compile import CompileError, compile_scenario
 from traffic.geometry import GeometryError, analyse
 from traffic.network import subdivide
 from traffic.params import PARAM_NAMES
-from traffic.plan import find_plan, plan_problems
+from traffic.plan import QUEUES, find_plan, plan_problems
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
 from traffic.realize import RealizeError
@@ -44,8 +44,11 @@ SCENARIO_HELP = "scenario YAML (docs/traffic.md)"
 JSON_HELP = "print the JSON contract of docs/traffic.md"
 
 
-TIGHT_HELP = ("lanes count only the cars that stand or will stand on them: cars driving in a column never wait"
-              " (docs/traffic.md, \"Tight queues\"; more plans, a longer search)")
+TIGHT_HELP = ("the tight construction: lanes count only the cars that stand or will stand on them"
+              " (docs/traffic.md, \"Tight queues\")")
+QUEUES_HELP = ("how lanes count their cars: tight (default) plans with the counting construction, then searches"
+               " the tight one, where cars driving in a column never wait, for a faster plan; counting: the first"
+               " alone; tight-only: the second alone (docs/traffic.md, \"Tight queues\")")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -65,7 +68,7 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--max-states", type=positive_int,
                       help="states before giving up: exit 3 with the best plan found (default: none)")
     plan.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-    plan.add_argument("--tight", action="store_true", help=TIGHT_HELP)
+    plan.add_argument("--queues", choices=QUEUES, default="tight", help=QUEUES_HELP)
     solve_ = sub.add_parser("solve", help="plan, refine into speeds per time step, validate",
                             formatter_class=HelpFormatter)
     solve_.add_argument("scenario", help=SCENARIO_HELP)
@@ -80,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
                         help="states of the plan search; at the limit the best plan found is refined and validated,"
                              " exit 3 (default: none)")
     solve_.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
-    solve_.add_argument("--tight", action="store_true", help=TIGHT_HELP)
+    solve_.add_argument("--queues", choices=QUEUES, default="tight", help=QUEUES_HELP)
     smt = sub.add_parser("smt", help="write the refinement problem as SMT-LIB 2", formatter_class=HelpFormatter)
     smt.add_argument("scenario", help=SCENARIO_HELP)
     smt.add_argument("--horizon", type=positive_int, metavar="N",
@@ -206,7 +209,7 @@ def _plan(scenario: Scenario, args: argparse.Namespace) -> int:
     try:
         with line:
             plan = find_plan(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
-                             progress=show, tight=args.tight)
+                             progress=show, queues=args.queues)
     except RealizeError as exc:
         print(f"internal error: the plan cannot be driven: {exc}", file=sys.stderr)
         return 70
@@ -230,7 +233,7 @@ def _solve(scenario: Scenario, args: argparse.Namespace) -> int:
     with line:
         solution = solve(scenario, algorithm=args.algorithm, timeout=args.timeout, max_states=args.max_states,
                          progress=show, phase=lambda name: line.update(note=name, force=True), anytime=True,
-                         tight=args.tight)
+                         queues=args.queues)
     if solution.status == "invalid":
         print("internal error: a solution failed its independent check:", *solution.problems,
               sep="\n  ", file=sys.stderr)

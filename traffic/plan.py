@@ -75,23 +75,67 @@ that a plan is searched with: swa marks "no bound" with 2**61 and 2**62, so a la
 be read as infinite. A scenario beyond it is refused (:class:`ScenarioError`) rather than answered."""
 
 
+QUEUES = ("tight", "counting", "tight-only")
+"""How lanes count their cars (docs/traffic.md, "Tight queues"): ``counting``, every car on a lane up
+to its standing places; ``tight-only``, the tight construction alone (only the cars that stand or
+will stand); ``tight`` (the default), the counting construction's plan first and then the tight
+construction's search for a better one (:func:`find_plan`)."""
+
+
 def find_plan(
     scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
-    progress: Callable[[Stats], None] | None = None, cpu_time: bool = False, tight: bool = False,
+    progress: Callable[[Stats], None] | None = None, cpu_time: bool = False, queues: str = "tight",
 ) -> Plan:
     """The time-optimal plan of ``scenario`` with the paper's DFS (default) or A*. On a limit the plan
     is the best one found so far (``status`` ``limit``, not proven optimal), or none. ``timeout``:
     wall-clock seconds, or CPU seconds of the calling thread with ``cpu_time`` (``time.thread_time``:
-    the search's ``clock``, :class:`swa.search.Limits`). ``tight``: lanes count only the cars that
-    stand or will stand on them (docs/traffic.md, "Tight queues")."""
+    the search's ``clock``, :class:`swa.search.Limits`). ``queues``: one of :data:`QUEUES`.
+
+    With ``tight`` two searches run. The counting construction's, whose lanes are fewer and whose
+    many-car bound is stronger, gets at most half of ``timeout`` (all of ``max_states``) and usually
+    proves its optimum ``D`` fast; the tight construction's then searches only for plans below ``D``
+    (``swa.check(..., below=D)``) in what is left. Every plan of the counting construction is one of
+    the tight construction (a car counted at every entry: docs/traffic.md, "Tight queues"), so the
+    tight optimum is at most ``D``; when the second search proves that no plan is below ``D``, the
+    first plan is optimal for the tight construction (proven, even where the first search stopped at
+    its limit), else the better plan is kept. Both constructions are sound, so either plan can be
+    driven."""
+    if queues not in QUEUES:
+        raise ValueError(f"unknown queues {queues!r}; expected one of {', '.join(QUEUES)}")
     network = subdivide(scenario)
+    options = dict(algorithm=algorithm, progress=progress, cpu_time=cpu_time)
+    if queues != "tight":
+        return _search(scenario, network, queues == "tight-only", timeout=timeout, max_states=max_states, **options)
+    first = _search(scenario, network, False, timeout=None if timeout is None else timeout / 2, max_states=max_states,
+                    **options)
+    states_left = None if max_states is None else max_states - first.stats.states_explored
+    time_left = None if timeout is None else timeout - first.stats.seconds
+    if (states_left is not None and states_left < 1) or (time_left is not None and time_left <= 0):
+        return first
+    second = _search(scenario, network, True, timeout=time_left, max_states=states_left, below=first.time, **options)
+    stats = Stats(algorithm, first.stats.states_explored + second.stats.states_explored,
+                  first.stats.states_stored + second.stats.states_stored, first.stats.seconds + second.stats.seconds)
+    if second.time is not None:
+        return replace(second, stats=stats)  # below the first's: better, proven when complete
+    complete = second.status != "limit"
+    if first.time is None:  # neither has a plan: proven only when both searches were complete
+        status = "unreachable" if complete and first.status == "unreachable" else "limit"
+        return replace(first, status=status, stats=stats)
+    return replace(first, status="reached" if complete else "limit", proven_optimal=complete, stats=stats)
+
+
+def _search(scenario: Scenario, network: Network, tight: bool, *, algorithm: str, timeout: float | None,
+            max_states: int | None, progress: Callable[[Stats], None] | None, cpu_time: bool,
+            below: Fraction | None = None) -> Plan:
+    """One construction's plan (``tight``: lanes count only the cars that stand), or with ``below``
+    only a plan faster than that (none, status ``unreachable``, when the search proves there is none)."""
     geometry = analyse(scenario, network, tight)
     model = compile_scenario(scenario, network, geometry)
     sem = Semantics(model)
     _check_engine_range(scenario, sem)
     result = swa.check(model, optimal=True, algorithm=algorithm, timeout=timeout, max_states=max_states,
                        progress=progress, clock=time.thread_time if cpu_time else time.perf_counter,
-                       bound=combined(Gridlock(geometry, sem).bound, SharedBound(geometry, sem).bound))
+                       bound=combined(Gridlock(geometry, sem).bound, SharedBound(geometry, sem).bound), below=below)
     cars = plan_cars(network, result.trace) if result.time is not None else ()
     if cars:
         params = scenario.params

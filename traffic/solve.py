@@ -70,12 +70,12 @@ class Solution:
 def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None, max_states: int | None = None,
           margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
           phase: Callable[[str], None] | None = None, anytime: bool = False, cpu_time: bool = False,
-          tight: bool = False) -> Solution:
+          queues: str = "tight") -> Solution:
     """The pipeline: :func:`plan_and_refine` (same arguments), then the independent validator on
     the refined trajectory (status ``solved``, or ``timeout`` for the best plan of an anytime run, or
     ``invalid``)."""
     solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states, margin=margin,
-                               progress=progress, phase=phase, anytime=anytime, cpu_time=cpu_time, tight=tight)
+                               progress=progress, phase=phase, anytime=anytime, cpu_time=cpu_time, queues=queues)
     if solution.status != "refined":
         return solution
     if phase is not None:
@@ -91,7 +91,7 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
 def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
                     max_states: int | None = None, margin: Fraction = Fraction(0),
                     progress: Callable[[Stats], None] | None = None, phase: Callable[[str], None] | None = None,
-                    anytime: bool = False, cpu_time: bool = False, tight: bool = False) -> Solution:
+                    anytime: bool = False, cpu_time: bool = False, queues: str = "tight") -> Solution:
     """The pipeline up to the validator: the plan, its check, its refinement (status ``refined``
     when it has a trajectory, for a caller that validates the trajectory it keeps, e.g. one solved
     again: learn.data.solver). ``timeout`` (seconds) covers plan and refinement together:
@@ -100,11 +100,11 @@ def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: floa
     ``progress`` gets the plan search's statistics (``swa.check``), ``phase`` the name of each later
     phase as it starts. On a timeout in the plan search the solution keeps the best plan found
     (``plan.status`` ``limit``): unrefined, or with ``anytime`` refined (the module docstring).
-    ``tight``: the tight queues of :func:`traffic.plan.find_plan`."""
+    ``queues``: how lanes count their cars (:data:`traffic.plan.QUEUES`, :func:`traffic.plan.find_plan`)."""
     began, deadline = time.perf_counter(), Deadline.after(timeout, cpu_time)
     plan_timeout = timeout * PLAN_SHARE if anytime and timeout is not None else timeout
     plan = find_plan(scenario, algorithm=algorithm, timeout=plan_timeout, max_states=max_states, progress=progress,
-                     cpu_time=cpu_time, tight=tight)
+                     cpu_time=cpu_time, queues=queues)
     plan_s = time.perf_counter() - began
     problems = tuple(plan_problems(scenario, plan)) if plan.cars else ()
     if problems:

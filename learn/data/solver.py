@@ -95,7 +95,7 @@ def solve_state(state: InitialState, timeout: float, layout: Layout | None = Non
     layout = resolve_layout(layout)
     began, cpu_began = time.perf_counter(), time.thread_time()
     scenario = state.to_scenario(layout)
-    solution = plan_and_refine(scenario, timeout=timeout, margin=margin, cpu_time=True)
+    solution = plan_and_refine(scenario, timeout=timeout, margin=margin, cpu_time=True, queues="counting")
     if solution.status != "refined":
         return Outcome(solution.status, time.perf_counter() - began, None, _phase(solution),
                        time.thread_time() - cpu_began)

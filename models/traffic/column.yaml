@@ -6,11 +6,11 @@
 # Free flow: car k drives 20 - 3 (k - 1): cars 5, 4, 3, 2, 1 reach B at 8, 11, 14, 17, 20, e apart
 # (the passages of B are e apart), and at nominal speed the cars stay e apart on the lane at every
 # instant (rule 1 holds with equality): nobody needs to wait. The continuous-time lower bound is
-# car 1's free-flow time, 20, and it is reached. With `traffic plan --tight` (lanes count only the
-# cars that stand or will stand on them) the optimum is 20. Without it the last piece, 12 .. 20,
-# counts every car on it and has room for 2 standing cars: a third car may not get on it while
-# two are there, so two cars wait 3 at their starts: 26.
-# expect tight: 20; expect: 26
+# car 1's free-flow time, 20, and it is reached. With `traffic plan` (its default `--queues tight`:
+# lanes count only the cars that stand or will stand on them) the optimum is 20. With `--queues
+# counting` the last piece, 12 .. 20, counts every car on it and has room for 2 standing cars: a
+# third car may not get on it while two are there, so two cars wait 3 at their starts: 26.
+# expect: 20; expect counting: 26
 name: column
 params:
   security_distance: 3

@@ -10,11 +10,12 @@
 # and p2, and p2 cannot pass p1). Orders of X: q 6, p1 9, p2 12: done q 6 + 14 = 20, p1 9 + 10 =
 # 19, p2 12 + 10 = 22; p1 6, q 9, p2 12: q done 23; p1 6, p2 9, q 12: q done 26; q first and p2
 # before p1 is impossible. Optimum 22 (the lower bound, every car alone, is 20): p1 waits 3 for q
-# (standing e before X from 3 to 6) and p2 queues behind it (3 more): `traffic plan --tight`.
-# Without --tight the piece 3 .. 9 (p1's start to X) counts every car on it and has room for one
-# standing car: p2 cannot get on it before p1 has passed X. Then q first, p1 at 9, p2 on at 9 and
-# at X at 15: 25; p1 first at 6, p2 on at 6 and at X at 12, q at 9 (between them): q done 23.
-# expect tight: 22; expect: 23
+# (standing e before X from 3 to 6) and p2 queues behind it (3 more): `traffic plan` (its default
+# `--queues tight`). With `--queues counting` the piece 3 .. 9 (p1's start to X) counts every car on
+# it and has room for one standing car: p2 cannot get on it before p1 has passed X. Then q first, p1
+# at 9, p2 on at 9 and at X at 15: 25; p1 first at 6, p2 on at 6 and at X at 12, q at 9 (between
+# them): q done 23.
+# expect: 22; expect counting: 23
 name: queue
 params:
   security_distance: 3
