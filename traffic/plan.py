@@ -92,13 +92,13 @@ def find_plan(
     the search's ``clock``, :class:`swa.search.Limits`). ``queues``: one of :data:`QUEUES`.
 
     With ``tight`` two searches run. The counting construction's, whose lanes are fewer and whose
-    many-car bound is stronger, gets at most half of ``timeout`` (all of ``max_states``) and usually
-    proves its optimum ``D`` fast; the tight construction's then searches only for plans below ``D``
-    (``swa.check(..., below=D)``) in what is left. Every plan of the counting construction is one of
+    many-car bound is stronger, runs first within the limits and usually proves its optimum ``D``
+    fast; the tight construction's then searches only for plans below ``D`` (``swa.check(...,
+    below=D)``) in what is left of them (at a limit, the first search's best stays the answer, as
+    with ``counting`` alone). Every plan of the counting construction is one of
     the tight construction (a car counted at every entry: docs/traffic.md, "Tight queues"), so the
     tight optimum is at most ``D``; when the second search proves that no plan is below ``D``, the
-    first plan is optimal for the tight construction (proven, even where the first search stopped at
-    its limit), else the better plan is kept. Both constructions are sound, so either plan can be
+    first plan is optimal for the tight construction (proven), else the better plan is kept. Both constructions are sound, so either plan can be
     driven."""
     if queues not in QUEUES:
         raise ValueError(f"unknown queues {queues!r}; expected one of {', '.join(QUEUES)}")
@@ -106,21 +106,20 @@ def find_plan(
     options = dict(algorithm=algorithm, progress=progress, cpu_time=cpu_time)
     if queues != "tight":
         return _search(scenario, network, queues == "tight-only", timeout=timeout, max_states=max_states, **options)
-    first = _search(scenario, network, False, timeout=None if timeout is None else timeout / 2, max_states=max_states,
-                    **options)
+    first = _search(scenario, network, False, timeout=timeout, max_states=max_states, **options)
     states_left = None if max_states is None else max_states - first.stats.states_explored
     time_left = None if timeout is None else timeout - first.stats.seconds
-    if (states_left is not None and states_left < 1) or (time_left is not None and time_left <= 0):
+    if first.status == "limit" or (states_left is not None and states_left < 1) or (time_left is not None
+                                                                                      and time_left <= 0):
         return first
     second = _search(scenario, network, True, timeout=time_left, max_states=states_left, below=first.time, **options)
     stats = Stats(algorithm, first.stats.states_explored + second.stats.states_explored,
                   first.stats.states_stored + second.stats.states_stored, first.stats.seconds + second.stats.seconds)
     if second.time is not None:
         return replace(second, stats=stats)  # below the first's: better, proven when complete
-    complete = second.status != "limit"
-    if first.time is None:  # neither has a plan: proven only when both searches were complete
-        status = "unreachable" if complete and first.status == "unreachable" else "limit"
-        return replace(first, status=status, stats=stats)
+    complete = second.status != "limit"  # the first was complete: proven optimal, or no plan at all
+    if first.time is None:
+        return replace(first, status="unreachable" if complete else "limit", stats=stats)
     return replace(first, status="reached" if complete else "limit", proven_optimal=complete, stats=stats)
 
 
