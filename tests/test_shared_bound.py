@@ -8,6 +8,7 @@ import time
 from fractions import Fraction
 
 import pytest
+from traffic._shared_bound import encode
 
 import swa
 from swa.bounds import INF
@@ -27,9 +28,9 @@ HARD = random_instances(PAPER, 100, seed=0)
 """bench/traffic_bench.py's instances: 7, 13 and 83 were proven by neither search within 10 CPU s before."""
 
 
-def _built(scenario):
+def _built(scenario, tight: bool = False):
     network = subdivide(scenario)
-    geometry = analyse(scenario, network)
+    geometry = analyse(scenario, network, tight)
     model = compile_scenario(scenario, network, geometry)
     return geometry, model, Semantics(model)
 
@@ -88,10 +89,12 @@ def test_the_bound_of_the_running_example_at_the_start_is_its_optimum():
     assert sem.fraction(SharedBound(geometry, sem).bound(sem.initial())) == Fraction(191783, 1250)
 
 
-@pytest.mark.parametrize("name", ["paper", "opposite_start", pytest.param("grid", marks=pytest.mark.slow)])
-def test_the_compiled_bound_gives_the_python_values(name):
-    """traffic._shared_bound against the Python reference on every state a search bounds."""
-    geometry, model, sem = _built(load(f"models/traffic/{name}.yaml"))
+@pytest.mark.parametrize("name, tight", [("paper", False), ("opposite_start", False), ("queue", True),
+                                         pytest.param("grid", False, marks=pytest.mark.slow)])
+def test_the_compiled_bound_gives_the_python_values(name, tight):
+    """traffic._shared_bound against the Python reference on every state a search bounds: the values,
+    and the compiled structure's bytes those of the Python structure encoded."""
+    geometry, model, sem = _built(load(f"models/traffic/{name}.yaml"), tight)
     reference, compiled = SharedBound(geometry, sem, compiled=False), SharedBound(geometry, sem)
     assert compiled.bound is not compiled
     seen = []
@@ -99,6 +102,8 @@ def test_the_compiled_bound_gives_the_python_values(name):
     def bound(state):
         value = reference(state)
         assert compiled.bound(state) == value
+        locs, _, chans = state
+        assert compiled.encoder(locs, chans) == encode(reference.structure(locs, chans), len(sem.clocks))
         seen.append(value)
         return value
 

@@ -12,7 +12,7 @@ leave 64 bits; the Python reference runs then.
 """
 
 from cpython.bytes cimport PyBytes_FromStringAndSize
-from libc.stdlib cimport free, malloc, qsort
+from libc.stdlib cimport calloc, free, malloc, qsort
 
 DEF MAX_JOBS = 64
 DEF CLAMP = 2**60
@@ -507,3 +507,236 @@ cdef inline void read_job(const long long *job, tuple vals, long long *late, lon
     r[t] = (a - v if a > v else 0) + delay
     p[t] = job[2] - (a if a > v else v)
     q[t] = job[3]
+
+
+cdef long long *table(list rows, Py_ssize_t width) except NULL:
+    """``rows`` (tuples of ``width`` ints) as one C array, row after row (at least one element)."""
+    cdef long long *out = <long long *>malloc((len(rows) * width + 1) * sizeof(long long))
+    cdef Py_ssize_t i, j
+    if out == NULL:
+        raise MemoryError()
+    for i in range(len(rows)):
+        for j in range(width):
+            out[i * width + j] = rows[i][j]
+    return out
+
+
+cdef class Encoder:
+    """:meth:`traffic.shared_bound.SharedBound.structure` followed by :func:`encode`, compiled: the same
+    bytes from a state's locations and channels (``tests/test_shared_bound.py`` compares them on every
+    state of searches), read off C copies of the tables of :meth:`SharedBound._tables`."""
+
+    cdef Py_ssize_t n_cars, n_lanes, n_users, n_points, n_passes, n_corridors, n_waits, n_clocks, size
+    cdef long long gap
+    cdef long long *cars        # per car: process, offset of its progress per location
+    cdef long long *progress    # per car and location: 2 * (the first passage not made) + half made
+    cdef long long *made        # per process: its car's progress in the state being encoded
+    cdef long long *lanes       # per lane: channel, capacity, first user, users
+    cdef long long *users       # per user: process, symbol, limit, clock, a, b, tail
+    cdef long long *points      # per point: process, blocked location, clock, first pass, passes
+    cdef long long *passes      # per pass: process, limit, clock, a, b, tail
+    cdef long long *ways        # per corridor and direction: first job, jobs
+    cdef long long *jobs        # per corridor job: process, inside from, limit, clock, a, b, tail, in, out
+    cdef long long *waits       # per wait (by clock, position, terms): process, limit, clock, a, controller,
+                                # first closed location, closed locations, first term, terms
+    cdef long long *closed      # the closed locations of the waits
+    cdef long long *terms       # the terms of the waits: clock, constant
+    cdef long long *first       # per clock: its first and last lateness slot (reset after each state)
+    cdef long long *out
+
+    def __cinit__(self, tuple tables, list progress, long long gap, Py_ssize_t n_clocks, Py_ssize_t n_procs):
+        lanes, points, ways_of, waits = tables
+        cdef list rows = [], offsets = [], user_rows = [], lane_rows = [], pass_rows = [], point_rows = []
+        cdef list way_rows = [], job_rows = [], wait_rows = [], closed_rows = [], term_rows = []
+        self.gap, self.n_clocks = gap, n_clocks
+        for p, where in progress:
+            offsets.append((p, len(rows)))
+            rows.extend((v,) for v in where)
+        self.n_cars = len(offsets)
+        for channel, capacity, mine in lanes:
+            lane_rows.append((channel, capacity, len(user_rows), len(mine)))
+            user_rows.extend((p, symbol, limit, *inside[:4]) for p, symbol, limit, inside, _ in mine)
+        for proc, blocked, y, mine in points:
+            point_rows.append((proc, blocked, y, len(pass_rows), len(mine)))
+            pass_rows.extend((p, limit, *job[:4]) for p, limit, job in mine)
+        for both in ways_of:
+            for way in both:
+                way_rows.append((len(job_rows), len(way)))
+                job_rows.extend((p, inside, limit, *job) for p, inside, limit, job in way)
+        for p, limit, x, a, proc, shut, mine in sorted(waits, key=lambda w: (w[2], w[3], w[6])):
+            wait_rows.append((p, limit, x, a, proc, len(closed_rows), len(shut), len(term_rows), len(mine)))
+            closed_rows.extend((k,) for k in sorted(shut))
+            term_rows.extend(mine)
+        self.n_lanes, self.n_users, self.n_points, self.n_passes = len(lane_rows), len(user_rows), len(point_rows), \
+            len(pass_rows)
+        self.n_corridors, self.n_waits = len(ways_of), len(wait_rows)
+        self.cars = table(offsets, 2)
+        self.progress = table(rows, 1)
+        self.lanes, self.users = table(lane_rows, 4), table(user_rows, 7)
+        self.points, self.passes = table(point_rows, 5), table(pass_rows, 6)
+        self.ways, self.jobs = table(way_rows, 2), table(job_rows, 9)
+        self.waits, self.closed, self.terms = table(wait_rows, 9), table(closed_rows, 1), table(term_rows, 2)
+        self.made = <long long *>calloc(n_procs + 1, sizeof(long long))
+        self.first = <long long *>calloc(2 * (n_clocks + 1), sizeof(long long))
+        self.size = 6 + 2 * self.n_waits + 2 * len(wait_rows) + 2 * len(term_rows) + 4 * self.n_lanes \
+            + 7 * self.n_users + 4 * self.n_points + 7 * self.n_passes + 2 * self.n_corridors + 9 * len(job_rows)
+        self.out = <long long *>malloc(self.size * sizeof(long long))
+        if self.made == NULL or self.first == NULL or self.out == NULL:
+            raise MemoryError()
+
+    def __dealloc__(self):
+        free(self.cars)
+        free(self.progress)
+        free(self.made)
+        free(self.lanes)
+        free(self.users)
+        free(self.points)
+        free(self.passes)
+        free(self.ways)
+        free(self.jobs)
+        free(self.waits)
+        free(self.closed)
+        free(self.terms)
+        free(self.first)
+        free(self.out)
+
+    def __call__(self, tuple locs, tuple chans):
+        """The encoded structure of a state with these locations and channels."""
+        cdef long long *out = self.out
+        cdef long long *w
+        cdef long long *row
+        cdef Py_ssize_t i, j, k, at = 4, mark, count, n_slots = 0, n_jobs = 0, groups = 0, resources, corridors
+        cdef Py_ssize_t head = 0, x = -1, shut
+        cdef long long loc
+        cdef bint inside
+        cdef tuple held
+        for i in range(self.n_cars):
+            row = self.cars + 2 * i
+            self.made[row[0]] = self.progress[row[1] + <long long>locs[row[0]]]
+        for i in range(self.n_waits):  # by clock, then position and terms: the order structure() sorts them in
+            w = self.waits + 9 * i
+            if self.made[w[0]] > w[1]:
+                continue
+            loc = locs[w[4]]
+            shut = 0
+            for j in range(w[5], w[5] + w[6]):
+                if self.closed[j] == loc:
+                    shut = 1
+                    break
+            if not shut:
+                continue
+            if w[2] != x:  # a new car clock: its header
+                if x >= 0:
+                    self.first[2 * x + 1] = n_slots
+                x = w[2]
+                self.first[2 * x] = n_slots
+                out[at] = x
+                out[at + 1] = 0
+                head = at
+                at += 2
+                groups += 1
+            out[head + 1] += 1
+            n_slots += 1
+            out[at] = w[3]
+            out[at + 1] = w[8]
+            at += 2
+            for j in range(w[7], w[7] + w[8]):
+                out[at] = self.terms[2 * j]
+                out[at + 1] = self.terms[2 * j + 1]
+                at += 2
+        if x >= 0:
+            self.first[2 * x + 1] = n_slots
+        out[3] = groups
+        resources = at
+        at += 1
+        out[resources] = 0
+        for i in range(self.n_lanes):
+            row = self.lanes + 4 * i
+            held = <tuple>chans[row[0]]
+            mark = at
+            at += 4
+            count = 0
+            for j in range(row[2], row[2] + row[3]):
+                w = self.users + 7 * j
+                inside = False
+                for k in range(len(held)):
+                    if <long long>held[k] == w[1]:
+                        inside = True
+                        break
+                if inside or self.made[w[0]] <= w[2]:
+                    self.job(out + at, w + 3, inside)
+                    at += 7
+                    count += 1
+            if count >= 2:
+                out[mark] = row[1]
+                out[mark + 1] = 0
+                out[mark + 2] = 0
+                out[mark + 3] = count
+                out[resources] += 1
+                n_jobs += count
+            else:
+                at = mark
+        for i in range(self.n_points):
+            row = self.points + 5 * i
+            mark = at
+            at += 4
+            count = 0
+            for j in range(row[3], row[3] + row[4]):
+                w = self.passes + 6 * j
+                if self.made[w[0]] <= w[1]:
+                    self.job(out + at, w + 2, False)
+                    at += 7
+                    count += 1
+            if count >= 2:
+                out[mark] = 1
+                out[mark + 1] = self.gap if <long long>locs[row[0]] == row[1] else 0
+                out[mark + 2] = row[2]
+                out[mark + 3] = count
+                out[resources] += 1
+                n_jobs += count
+            else:
+                at = mark
+        corridors = at
+        at += 1
+        out[corridors] = 0
+        for i in range(self.n_corridors):
+            mark = at
+            for k in range(2):
+                row = self.ways + 2 * (2 * i + k)
+                head = at
+                at += 1
+                count = 0
+                for j in range(row[0], row[0] + row[1]):
+                    w = self.jobs + 9 * j
+                    if self.made[w[0]] <= w[2]:
+                        self.job(out + at, w + 3, self.made[w[0]] >= w[1])
+                        out[at + 7] = w[7]
+                        out[at + 8] = w[8]
+                        at += 9
+                        count += 1
+                out[head] = count
+                if count == 0:
+                    break
+            if count == 0:
+                at = mark
+            else:
+                out[corridors] += 1
+                n_jobs += out[mark] + count
+        out[0] = n_slots
+        out[1] = n_jobs
+        out[2] = self.gap
+        for i in range(self.n_waits):  # the slots of the next state start from nothing
+            x = self.waits[9 * i + 2]
+            self.first[2 * x] = 0
+            self.first[2 * x + 1] = 0
+        return PyBytes_FromStringAndSize(<char *>out, at * sizeof(long long))
+
+    cdef inline void job(self, long long *out, const long long *row, bint inside) noexcept:
+        """A job ``(clock, a, b, tail)`` at ``row`` as :func:`write_job` writes it."""
+        out[0] = row[0]
+        out[1] = row[1]
+        out[2] = row[2]
+        out[3] = row[3]
+        out[4] = self.first[2 * row[0]]
+        out[5] = self.first[2 * row[0] + 1]
+        out[6] = inside

@@ -95,11 +95,11 @@ def find_plan(
     many-car bound is stronger, runs first within the limits and usually proves its optimum ``D``
     fast; the tight construction's then searches only for plans below ``D`` (``swa.check(...,
     below=D)``) in what is left of them (at a limit, the first search's best stays the answer, as
-    with ``counting`` alone). Every plan of the counting construction is one of
-    the tight construction (a car counted at every entry: docs/traffic.md, "Tight queues"), so the
-    tight optimum is at most ``D``; when the second search proves that no plan is below ``D``, the
-    first plan is optimal for the tight construction (proven), else the better plan is kept. Both constructions are sound, so either plan can be
-    driven."""
+    with ``counting`` alone). Every plan of the counting construction is one of the tight
+    construction (a car counted at every entry: docs/traffic.md, "Tight queues"), so the tight
+    optimum is at most ``D``; when the second search proves that no plan is below ``D``, the first
+    plan is optimal for the tight construction (proven), else the better plan is kept. Both
+    constructions are sound, so either plan can be driven."""
     if queues not in QUEUES:
         raise ValueError(f"unknown queues {queues!r}; expected one of {', '.join(QUEUES)}")
     network = subdivide(scenario)

@@ -94,9 +94,9 @@ from traffic.compile import car_process, counted_from_start, point_process, queu
 from traffic.geometry import Geometry
 
 try:
-    from traffic._shared_bound import Values, encode
+    from traffic._shared_bound import Encoder, Values
 except ImportError:  # a checkout that pip has not built: the Python bound runs
-    Values = encode = None
+    Encoder = Values = None
 
 Job = tuple[int, int, int, int]
 """``(clock, a, b, tail)``: the car whose clock has index ``clock`` holds the resource from when its
@@ -262,9 +262,9 @@ class SharedBound:
         largest = max((abs(v) for row in at.values() for v in row), default=0)
         largest = max([largest, self.gap, *(abs(c) for *_, terms in self.waits for _, c in terms)])
         if compiled and Values is not None and largest < LIMIT and len(self.cars) <= MAX_JOBS:
-            clocks = len(sem.clocks)
-            self.bound = Values(lambda locs, chans: encode(self.structure(locs, chans), clocks), CACHE_SIZE,
-                                CACHE_JOBS * 56, LIMIT)
+            self.encoder = Encoder(self._fast, self._progress, self.gap, len(sem.clocks), len(model.processes))
+            """:meth:`structure` and its encoding (:func:`traffic._shared_bound.encode`), compiled."""
+            self.bound = Values(self.encoder, CACHE_SIZE, CACHE_JOBS * 56, LIMIT)
 
     def __call__(self, state: State) -> float:
         locs, vals, chans = state
@@ -307,7 +307,7 @@ class SharedBound:
         for p, limit, x, a, proc, closed, terms in waits:
             if made[p] <= limit and locs[proc] in closed:
                 conditions.setdefault(x, []).append((a, terms))
-        late = tuple((x, tuple(sorted(mine))) for x, mine in conditions.items())
+        late = tuple(sorted((x, tuple(sorted(mine))) for x, mine in conditions.items()))
         return self.gap, late, tuple(out), tuple(corridors)
 
     def _tables(self) -> tuple:
