@@ -3,8 +3,8 @@
 on C arrays, the same values (``tests/test_shared_bound.py`` compares them on every state of searches).
 
 :class:`Values` keeps, per (locations, channels), the structure of the state as one flat array of 64-bit
-integers (:func:`encode`: the cars' closed passages, the one-machine resources and
-the chains of stretches with their jobs) and computes the bound from it and the state's clocks in the
+integers (:func:`encode`: the cars' closed passages, the one-machine resources and the chains of
+stretches with their jobs; :class:`Encoder` builds the same bytes from the locations and channels) and computes the bound from it and the state's clocks in the
 same steps as the Python reference: each car's lateness, each job's head, processing and tail, the
 one-machine values (:func:`traffic.shared_bound.one_machine`) and the two-way values
 (:func:`traffic.shared_bound.two_ways`). The encoder refuses (OverflowError) integers whose sums could

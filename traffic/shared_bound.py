@@ -80,8 +80,10 @@ may just have left a chain is a job of length 0 there, which changes nothing abo
 
 The bound of a state is the largest of these values. Its structure (which jobs, whose lateness) depends
 on the locations and channels only: :class:`SharedBound` keeps it per (locations, channels), and the
-compiled :mod:`traffic._shared_bound` computes the values from it in the same steps as :func:`value`,
-the Python reference (``tests/test_shared_bound.py`` compares them on every state of searches).
+compiled :mod:`traffic._shared_bound` builds it (:class:`traffic._shared_bound.Encoder`, the bytes of
+:meth:`SharedBound.structure` encoded) and computes the values from it in the same steps as
+:func:`value`, the Python reference (``tests/test_shared_bound.py`` compares both on every state of
+searches).
 """
 
 from __future__ import annotations
