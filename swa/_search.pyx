@@ -718,16 +718,20 @@ cdef class Nodes:
 
 cdef struct Entry:
     long long f
-    long long neg_t
+    long long steps
+    long long t
     long long node
 
 
 cdef inline bint before(Entry *a, Entry *b) noexcept:
-    """The order of the heap entries ``(f, -time, node)`` (node ids are unique: a total order)."""
+    """The order of the heap entries ``(f, -steps, time, node)`` (:func:`swa.search.astar`'s; node ids
+    are unique: a total order)."""
     if a.f != b.f:
         return a.f < b.f
-    if a.neg_t != b.neg_t:
-        return a.neg_t < b.neg_t
+    if a.steps != b.steps:
+        return a.steps > b.steps
+    if a.t != b.t:
+        return a.t < b.t
     return a.node < b.node
 
 
@@ -748,7 +752,7 @@ cdef class Heap:
     def __dealloc__(self):
         free(self.entries)
 
-    cdef int push(self, long long f, long long neg_t, long long node, object state) except -1:
+    cdef int push(self, long long f, long long steps, long long t, long long node, object state) except -1:
         cdef Py_ssize_t i, up
         cdef Entry e
         if self.n == self.size:
@@ -756,7 +760,7 @@ cdef class Heap:
             self.entries = <Entry *>realloc(self.entries, self.size * sizeof(Entry))
             if self.entries == NULL:
                 raise MemoryError()
-        e.f, e.neg_t, e.node = f, neg_t, node
+        e.f, e.steps, e.t, e.node = f, steps, t, node
         i = self.n
         self.n += 1
         while i > 0:
@@ -802,7 +806,7 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
     cdef Entry top
     cdef Nodes nodes = Nodes()
     cdef Heap heap = Heap(packer_for(S.sem))
-    heap.push(h0, 0, nodes.push(-1, None), s0)
+    heap.push(h0, 0, 0, nodes.push(-1, None), s0)
     while heap.n:
         S.ticker.tick()
         if dive_at >= 0 and S.ticker.explored >= dive_at:
@@ -813,7 +817,7 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
         heap.states[top.node] = None
         if top.f >= S.best:
             break  # every estimate left is no better than the incumbent
-        t = -top.neg_t
+        t = top.t
         if not S.current(<tuple>s, t):
             continue
         if S.goal.reached(<tuple>(<tuple>s)[0]):
@@ -829,5 +833,5 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
             node = nodes.push(top.node, action)
             if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
                 return Found(nt, nodes.path(node), True, None)
-            heap.push(nt + h, -nt, node, nxt)
+            heap.push(nt + h, top.steps + (action is not None), nt, node, nxt)
     return S.found(True, None)

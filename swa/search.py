@@ -29,6 +29,22 @@ found below ``U`` (the least, as without the dive) or ``U`` itself when none exi
 shares no store with the search: no dominance decision depends on it. It stops early once
 ``U`` meets the initial state's bound (then ``U`` is optimal, and the search proves it at once).
 
+**A*'s order.** A* pops the least estimate (time + bound) first; among equal estimates the state
+with more discrete steps on its path from the initial state, then the one reached earlier, then the
+one pushed first. The step count heads for a goal on the plateaus of equal estimates that
+max-of-remaining bounds create (as a depth-first order would); the time then puts an earlier
+arrival at the same progress before a later one: only the earlier can dominate the later (time
+dominance and the clock relation of :mod:`swa.dominance` both need ``t <= t'``), so the successors
+of the earlier prune those of the later before they are expanded. (Ties by the later time first,
+the order this replaced, expanded the later arrivals first: random 6×6 seed 2 took 263,383
+explored states then, 104,020 now; docs/benchmarks.md.) **Soundness:** the
+order among equal estimates is no part of A*'s argument. A goal is popped (or the incumbent
+answered) only when no entry left has a smaller estimate; while a goal earlier than that exists,
+its run from the initial state keeps a state, or a stored state dominating one (whose optimum is
+no later), in the queue with an estimate no greater than its time (the bound is admissible). Which
+order the stored states came in changes which states are pruned, never that a pruned state has a
+stored one dominating it (:mod:`swa.dominance`, "Search").
+
 **Below a time.** ``upper=U`` (scaled, for :func:`dfs` and :func:`astar`) starts the search with an
 incumbent of time ``U`` and no run: the same cuts as a goal found at ``U``, so the search returns
 the least goal time below ``U`` or, complete, none (no goal is reached before ``U``; the argument
@@ -188,8 +204,9 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
 
     States are re-opened when reached earlier than before, so an admissible (not necessarily
     consistent) bound suffices: the first goal state popped is time-optimal. Ties on the
-    estimate go to the state with the larger time (deepest first): on the plateaus that
-    max-of-remaining bounds create, this heads for a goal instead of widening the frontier.
+    estimate go to the state with more discrete steps from the initial state (deepest first: on the
+    plateaus that max-of-remaining bounds create, this heads for a goal instead of widening the
+    frontier), then to the earlier time (module docstring, "A*'s order").
     With ``first``, the search stops at the first goal state generated (not proven optimal).
     ``store`` holds the states met and decides dominance (default: by time, :mod:`swa.dominance`).
     ``dive_after``: the explored states after which it dives, unless ``first`` (module docstring);
@@ -207,7 +224,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     best = TimeStore() if store is None else store
     best.add(s0, 0)
     nodes: list[tuple[int, Action]] = [(-1, None)]  # per pushed state: its parent's node and the action
-    heap: list[tuple[float, int, int, State]] = [(h0, 0, 0, s0)]  # (f, -time, node, state)
+    heap: list[tuple[float, int, int, int, State]] = [(h0, 0, 0, 0, s0)]  # (f, -steps, time, node, state)
     c.stored = 1
     try:
         while heap:
@@ -215,10 +232,9 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
             if dive_at is not None and c.explored >= dive_at:
                 dive_at = _dive(sem, is_goal, bound, h0, incumbent, limits, c, stage)
                 stage += 1
-            f, neg_t, node, s = heapq.heappop(heap)
+            f, neg_steps, t, node, s = heapq.heappop(heap)
             if f >= incumbent.time:
                 break  # every estimate left is no better than the incumbent
-            t = -neg_t
             if not best.current(s, t):
                 continue
             if is_goal(s[0]):
@@ -232,7 +248,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
                 nodes.append((node, action))
                 if first and h == 0 and is_goal(nxt[0]):
                     return Found(nt, _path(nodes, len(nodes) - 1), True, None)
-                heapq.heappush(heap, (nt + h, -nt, len(nodes) - 1, nxt))
+                heapq.heappush(heap, (nt + h, neg_steps - (action is not None), nt, len(nodes) - 1, nxt))
     except LimitReached as hit:
         return incumbent.found(False, hit.args[0])
     return incumbent.found(True, None)
