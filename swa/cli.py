@@ -18,7 +18,7 @@ from typing import Any
 
 from swa import report
 from swa.check import ALGORITHMS, OPTIMAL_ALGORITHMS, check
-from swa.cli_arguments import positive_int, positive_seconds
+from swa.cli_arguments import positive_int, positive_seconds, positive_time
 from swa.console import EXIT_BAD_INPUT, EXIT_LIMIT, Progress, run_main, write_text_atomic
 from swa.deadline import TimeUp, alarm
 from swa.errors import Diagnostic, ModelError
@@ -67,6 +67,8 @@ def cmd_jobshop(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace, read: Callable[[], tuple[Model, tuple[GoalAtom, ...]]]) -> int:
     """Read the model and its goal with ``read()``, check it as the options say and report."""
+    if args.below is not None and not args.optimal:
+        raise UsageError(f"swa {args.command}: error: --below needs --optimal")
     if args.optimal and args.algorithm not in (None, *OPTIMAL_ALGORITHMS):
         raise UsageError(f"swa {args.command}: error: --algorithm {args.algorithm} cannot prove optimality; with "
                          f"--optimal use one of: {', '.join(OPTIMAL_ALGORITHMS)}")
@@ -82,7 +84,7 @@ def _check(args: argparse.Namespace, read: Callable[[], tuple[Model, tuple[GoalA
             with line:
                 left = None if args.timeout is None else max(0.0, args.timeout - (time.perf_counter() - began))
                 result = check(model, goal, optimal=args.optimal, algorithm=args.algorithm, timeout=left,
-                               max_states=args.max_states,
+                               max_states=args.max_states, below=args.below,
                                progress=lambda stats: line.update(note=report.stats_line(stats, precision=1)))
     except TimeUp:
         return _unfinished(args, model, goal)
@@ -185,6 +187,9 @@ def _check_options(p: argparse.ArgumentParser) -> None:
                    help="stop after S seconds, reading the model included (exit 3)")
     p.add_argument("--max-states", type=positive_int, metavar="N",
                    help="stop after N stored states (exit 3)")
+    p.add_argument("--below", type=positive_time, metavar="T",
+                   help="with --optimal: search only for goals reached before time T (an exact number, e.g. 930 or"
+                        " 153.4 or 3/2): the optimum when it is below T (exit 0), else proved none before T (exit 1)")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -55,6 +55,14 @@ def exact_margin(text: str) -> Fraction:
     return value
 
 
+def positive_time(text: str) -> Fraction:
+    """An argparse type: an exact time above 0 (``--below``)."""
+    value = exact_number(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{text}: expected a time above 0")
+    return value
+
+
 def _float(text: str, expected: str) -> float:
     """``float(text)`` (``inf`` and ``nan`` included, for the caller's range check to refuse)."""
     try:

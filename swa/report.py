@@ -69,6 +69,7 @@ def to_json(result: Result) -> dict[str, Any]:
         "time": None if result.time is None else exact(result.time),
         "time_float": None if result.time is None else float(result.time),
         "limit": result.limit,
+        "below": None if result.below is None else exact(result.below),
         "initial": _state(result.initial),
         "trace": [_step(s) for s in result.trace],
         "stats": _stats(result.stats),
@@ -88,6 +89,7 @@ def unfinished_json(model: Model | None, goal: tuple[GoalAtom, ...] | None) -> d
         "time": None,
         "time_float": None,
         "limit": "timeout",
+        "below": None,
         "initial": None,
         "trace": [],
         "stats": None,
@@ -107,6 +109,8 @@ def verdict(result: Result) -> str:
     if result.status == "reached":
         how = "proven optimal" if result.optimal else "not proven optimal (the first goal found; see --optimal)"
         return f"REACHED at time {readable(result.time)}, {how}"
+    if result.status == "unreachable" and result.below is not None:
+        return f"UNREACHABLE BEFORE {readable(result.below)} (proved: no goal state is reached before that time)"
     if result.status == "unreachable":
         return "UNREACHABLE (proved: the state space was exhausted)"
     if result.time is not None:

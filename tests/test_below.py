@@ -7,15 +7,20 @@ find ``O`` itself, for dfs and astar, compiled and pure Python alike.
 
 from __future__ import annotations
 
+import json
 from fractions import Fraction
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
+from in_process import run_command
 from random_models import models, resource_models
 
-from swa import jobshop
+from swa import cli, jobshop
 from swa.check import check
 from swa.parser import load
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def _below_agrees(model) -> None:
@@ -67,3 +72,21 @@ def test_below_must_be_a_positive_exact_time(below):
 def test_below_needs_an_optimal_search():
     with pytest.raises(ValueError, match="with optimal"):
         check(load("models/jobshop/ft3.swa"), below=5)
+
+
+def test_swa_check_below_on_the_command_line():
+    """ft3's optimum is 11 (tests/golden): nothing before 11 is proved (exit 1), 11 is found below 23/2."""
+    none = run_command(cli.main, ["check", "models/jobshop/ft3.swa", "--optimal", "--below", "11", "--json"], ROOT)
+    doc = json.loads(none.stdout)
+    assert none.returncode == 1 and (doc["status"], doc["reachable"], doc["below"], doc["trace"]) == (
+        "unreachable", None, "11", [])
+    text = run_command(cli.main, ["check", "models/jobshop/ft3.swa", "--optimal", "--below", "11"], ROOT)
+    assert text.returncode == 1 and "UNREACHABLE BEFORE 11 (proved" in text.stdout
+    found = run_command(cli.main, ["check", "models/jobshop/ft3.swa", "--optimal", "--below", "23/2", "--json"], ROOT)
+    assert found.returncode == 0 and (json.loads(found.stdout)["time"], json.loads(found.stdout)["below"]) == (
+        "11", "23/2")
+    for argv, message in ((["--below", "11"], "--below needs --optimal"),
+                          (["--optimal", "--below", "0"], "expected a time above 0"),
+                          (["--optimal", "--below", "x"], "not a number")):
+        bad = run_command(cli.main, ["check", "models/jobshop/ft3.swa", *argv], ROOT)
+        assert bad.returncode == 2 and message in bad.stderr

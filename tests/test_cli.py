@@ -95,7 +95,7 @@ def test_json_contract_keys_and_values():
     done = swa("check", FT3, "--optimal", "--json")
     assert done.returncode == 0
     doc = json.loads(done.stdout)
-    assert set(doc) == {"model", "goal", "status", "reachable", "optimal", "time", "time_float", "limit",
+    assert set(doc) == {"model", "goal", "status", "reachable", "optimal", "time", "time_float", "limit", "below",
                         "initial", "trace", "stats"}
     assert doc["model"] == "ft3"
     assert doc["goal"] == "J1.done && J2.done && J3.done"
