@@ -19,14 +19,14 @@ from traffic.refine.terms import SLACK
 from traffic.scenario_yaml import load
 from traffic.validate import validate
 
-PLAIN = {  # sha256 (first 16 hex digits) and length of encode(...).script() before the slack option (commit 153f2c7)
-    ("crossing", 20, "tau", F(0), False): ("18e1bd09ad13260b", 28525),
-    ("crossing", 30, None, F(1, 100), False): ("a9c2be61c824b4b2", 65609),
-    ("crossing", 25, None, F(0), True): ("d1bd2e2983b44430", 77298),
-    # merge: rule 2 now binds a car in the step it reaches its goal node too (tests/regression/solve_goal_merge.yaml)
-    ("merge", 30, None, F(1, 100), False): ("50e647e85eb90a5e", 213912),
-    ("four_way", 20, "tau", F(0), False): ("e0ee238fbd980c0b", 72736),
-    ("opposite", 30, None, F(1, 100), False): ("48ade64e2c1512af", 58157),
+PLAIN = {  # sha256 (first 16 hex digits) and length of encode(...).script() without the slack option
+    # (rule 2's crossing step also accepts one car gap from the node since tests/regression/solve_stand_at_e.yaml)
+    ("crossing", 20, "tau", F(0), False): ("463b1fe656e09534", 32848),
+    ("crossing", 30, None, F(1, 100), False): ("416b6a778fda8f2b", 78256),
+    ("crossing", 25, None, F(0), True): ("d9c5d27d81ef3899", 90524),
+    ("merge", 30, None, F(1, 100), False): ("875d07d445fff49f", 263205),
+    ("four_way", 20, "tau", F(0), False): ("74475bfcaee5f551", 86476),
+    ("opposite", 30, None, F(1, 100), False): ("5750990d72caeea7", 69392),
 }
 
 

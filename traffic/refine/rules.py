@@ -13,16 +13,18 @@ rule is therefore written over whole steps:
   second gets on only once the first has left;
 * rule 2 (through a shared node): in a step where neither car crosses the node, the form of their
   distance through it (both coming, both gone, one each side) at both ends; in a step where one
-  crosses it, the first ``gap`` ahead of the second in node coordinates at both ends, which implies
-  every form at every instant (:func:`_node`).
+  crosses it, the first ``gap`` ahead of the second in node coordinates at both ends, or one of them
+  ``gap`` from the node on one side at both ends, either of which implies every form at every
+  instant (:func:`_node`).
 
 ``gap = security_distance + margin`` (:class:`traffic.refine.terms.Gap`). These are sufficient
 conditions: a trajectory that meets them is safe at every instant (the validator checks it
 exactly). They ask more than the rules only in a few steps: one in which a car crosses a node, or
-gets on a shared section, while the other is near it (the node-coordinate gap holds at both ends
-even where a weaker form would do), and the one in which a car reaches its goal (its position at
-the end of that step still counts). Constraints are written only for the steps where both cars can
-be there: from the first step the car can reach the place when accelerating as hard as allowed,
+gets on a shared section, while the other is near it (the node-coordinate gap, or one car's
+distance, holds at both ends even where a weaker form would do), and the one in which a car reaches
+its goal (its position at the end of that step still counts). Constraints are written only for the
+steps where both cars can be there: from the first step the car can reach the place when
+accelerating as hard as allowed,
 to the step by which approximate timing forces it to have passed (:class:`traffic.refine.bounds.Reach`).
 """
 
@@ -112,9 +114,13 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
     it (two sections coming in) ``-u_f - u_s >= gap``; both past it ``u_f + u_s >= gap``; ``f`` past and
     ``s`` before ``u_f - u_s >= gap``. In a step where neither car crosses the node the configuration
     holds for the whole step and the distance is linear in time: its two ends suffice. In a step
-    where one crosses, ``u_f - u_s >= gap`` is required at both ends; it is linear, so it holds at
-    every instant of the step, and it implies each of the three forms (``u_f - u_s <= u_f + u_s``
-    when ``u_s >= 0``, ``u_f - u_s <= -u_f - u_s`` when ``u_f <= 0``). Only the steps during which
+    where one crosses, ``u_f - u_s >= gap`` at both ends; it is linear, so it holds at every instant
+    of the step, and it implies each of the three forms (``u_f - u_s <= u_f + u_s`` when ``u_s >= 0``,
+    ``u_f - u_s <= -u_f - u_s`` when ``u_f <= 0``). Or, instead, one of the two cars at least ``gap``
+    from the node on one side at both ends (``u <= -gap`` at both, or ``u >= gap`` at both): linear,
+    so at every instant, and each form is at least that car's ``|u|``. Without this alternative a car
+    standing exactly e before the node (where plans make cars wait) could not let the other cross
+    it: ``tests/regression/solve_stand_at_e.yaml``. Only the steps during which
     both can be less than ``gap`` from the node get constraints: further away no rule can bind
     (in a slack encoding ``gap + slack``: the zone grows with the variable, :func:`_near`).
 
@@ -149,8 +155,12 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
         ends = (k, k + 1)
         first_ahead = [ahead(pf[j], ps[j], gap.base + nf - ns, tshift, gap.slack(j)) for j in ends]
         crossing = [f"(and {lt(p[k], n, tn)} {ge(p[k + 1], n, tn)})" for p, n, tn in ((pf, nf, tf), (ps, ns, ts))]
+        away = [f"(and {' '.join(at_least(side(j), tgap, gap.slack(j)) for j in ends)})"
+                for p, tn in ((pf, tf), (ps, ts)) for side in (lambda j, p=p, tn=tn: f"(- {tn} {p[j]})",
+                                                                lambda j, p=p, tn=tn: f"(- {p[j]} {tn})")]
+        either = f"(or (and {' '.join(first_ahead)}) {' '.join(away)})"
         cases = [
-            (f"(or {' '.join(crossing)})", first_ahead),
+            (f"(or {' '.join(crossing)})", [either]),
             (f"(and {lt(pf[k + 1], nf, tf)} {lt(ps[k + 1], ns, ts)})",
              [at_least(f"(- {near_sum(j)})", tgap, gap.slack(j)) for j in ends]),
             (f"(and {ge(pf[k], nf, tf)} {ge(ps[k], ns, ts)})",
