@@ -38,6 +38,40 @@ cdef int compare(const void *left, const void *right) noexcept nogil:
     return -1 if x.index < y.index else (1 if x.index > y.index else 0)
 
 
+DEF SMALL_CLOCKS = 1024
+
+
+cdef void sort_keys(Key *keys, Key *spare, Py_ssize_t n) noexcept:
+    """``keys`` in :func:`compare`'s order (by clock, position, index), in place: a counting sort by clock,
+    which keeps the records of one clock in index order, then a stable insertion sort by position within
+    each clock (a car has few records); ``qsort`` where a clock index is large. ``spare``: room for ``n``."""
+    cdef Py_ssize_t starts[SMALL_CLOCKS + 1]
+    cdef Py_ssize_t i, j, c, top = -1
+    cdef Key key
+    for i in range(n):
+        if keys[i].clock > top:
+            top = keys[i].clock
+    if top >= SMALL_CLOCKS:
+        qsort(keys, n, sizeof(Key), compare)
+        return
+    for c in range(top + 2):
+        starts[c] = 0
+    for i in range(n):
+        starts[keys[i].clock + 1] += 1
+    for c in range(top + 1):
+        starts[c + 1] += starts[c]
+    for i in range(n):
+        spare[starts[keys[i].clock]] = keys[i]
+        starts[keys[i].clock] += 1
+    for i in range(n):
+        key = spare[i]
+        j = i
+        while j > 0 and keys[j - 1].clock == key.clock and keys[j - 1].a > key.a:
+            keys[j] = keys[j - 1]
+            j -= 1
+        keys[j] = key
+
+
 cdef inline long long clock(tuple vals, long long i):
     """A clock's value; one capped above every constant stays above them (clamped below 2**60)."""
     v = vals[i]
@@ -264,7 +298,7 @@ cdef class Values:
         cdef long long gap = d[2]
         cdef Py_ssize_t n_rec = 0, lo, hi
         cdef long long *late = <long long *>malloc((2 * n_slots + (6 + RECORD) * n_all + 2 * GROWN + 1)
-                                                   * sizeof(long long) + n_all * sizeof(Key))
+                                                   * sizeof(long long) + 2 * n_all * sizeof(Key))
         cdef long long *late_at = late + n_slots
         cdef long long *r = late_at + n_slots
         cdef long long *p = r + n_all
@@ -349,7 +383,7 @@ cdef class Values:
                 keys[i].clock = rec[RECORD * i]
                 keys[i].a = rec[RECORD * i + 1]
                 keys[i].index = i
-            qsort(keys, n_rec, sizeof(Key), compare)
+            sort_keys(keys, keys + n_all, n_rec)
             lo = 0
             while lo < n_rec:  # per car, its chain
                 hi = lo
