@@ -31,7 +31,7 @@ from libc.stdlib cimport free, malloc, qsort, realloc
 from swa._core cimport NO_BOUND, Bound, ClockStore, Packer, TimeStore, as_word  # NO_BOUND: no incumbent yet, an infinite bound
 from swa._core import WordOverflow, packer_for
 from swa.reduction import Reduced
-from swa.search import Found, LimitReached, dive_widths
+from swa.search import Found, LimitReached, dive_diverse, dive_widths
 
 
 
@@ -438,10 +438,11 @@ cdef class Search:
         the incumbent; the explored count for the next dive, or -1 for none. A level's candidates are
         ranked in C (time + bound, time, then the order they were first met, as the stable sort of
         the Python dive ranks them), and each kept state is a node of a tree of parent indices
-        (:class:`Nodes`) instead of a tuple of the actions to it."""
+        (:class:`Nodes`) instead of a tuple of the actions to it; with :func:`swa.search.dive_diverse`,
+        the first of each location vector in that order."""
         cdef long long t, nt, f, h
-        cdef bint truncated
-        cdef Py_ssize_t width, i, n, slot, kept
+        cdef bint truncated, diverse = dive_diverse(stage)
+        cdef Py_ssize_t width, i, n, slot, kept, taken
         cdef Beam beam = Beam()
         cdef Nodes nodes
         cdef list level_states, level_nodes, states
@@ -496,14 +497,23 @@ cdef class Search:
                                     slot = <Py_ssize_t>known
                                 beam.set(slot, f, nt, level_nodes[i], action)
                     n = beam.rank()
-                    truncated = truncated or n > width
                     level_states, level_nodes = [], []
                     level_t = <long long *>realloc(level_t, (min(n, width) + 1) * sizeof(long long))
                     if level_t == NULL:
                         raise MemoryError()
-                    kept = 0
-                    for i in range(min(n, width)):
+                    kept = taken = 0
+                    met = set()  # with diverse: the location vectors of the candidates taken
+                    for i in range(n):
                         slot = beam.order[i].slot
+                        if diverse:
+                            locations = (<tuple>states[slot])[0]
+                            if locations in met:
+                                continue
+                            met.add(locations)
+                        if taken == width:
+                            truncated = True  # one candidate more than the width
+                            break
+                        taken += 1
                         if beam.order[i].f < self.best:
                             level_states.append(states[slot])
                             level_nodes.append(nodes.push(beam.parent[slot], beam.actions[slot]))

@@ -17,13 +17,20 @@ least time + bound (ties: least time), for a good goal fast (searches that end s
 pay for it). A search still running once it has explored twice the states it had when a dive
 ended dives again, one beam twice as wide as the last (128, 256, ...: :func:`dive_widths`), so
 the dives take about as many states as the search itself and a long run keeps improving its
-best; the dives stop once a beam did not have to drop a state (a wider one would keep the
-same) or the incumbent meets the initial bound. A dive's best goal becomes the *incumbent* ``U``
+best. These later beams are *diverse* (:func:`dive_diverse`): at each depth they keep only the best
+ranked state of each location vector, then the width's best of those, so a wide beam spreads over
+as many different discrete situations as it has room for instead of filling with one situation
+reached at slightly different clock values (ft10: the first 60 s find 944 instead of 1,017–1,020;
+docs/benchmarks.md, "Diverse dives"); the first dive is unchanged, so a search that ends before
+its second dive (every model of tests/golden/states/) explores what it did before. The dives
+stop once a beam did not have to drop a state (a wider one would keep the same) or the incumbent
+meets the initial bound. A dive's best goal becomes the *incumbent* ``U``
 (if better than the DFS's own): the DFS cuts every state with time + bound ``>= U`` (as it does
 for a goal it found itself), A* pushes no successor with time + bound ``>= U`` and, once the least estimate in its queue
 reaches ``U`` (or the queue runs dry), answers ``U``. **Soundness:** the dive only follows
 successors of the (reduced) transition system from the initial state, so ``U`` is the time of
-a real run (its actions are replayed by :mod:`swa.trace` like any other); the bound is
+a real run (its actions are replayed by :mod:`swa.trace` like any other: which states a beam
+keeps, diverse or not, decides only which runs it follows, never that they are runs); the bound is
 admissible, so a cut state has no goal below ``U``, and the search returns either a goal
 found below ``U`` (the least, as without the dive) or ``U`` itself when none exists. The dive
 shares no store with the search: no dominance decision depends on it. It stops early once
@@ -106,6 +113,25 @@ def dive_widths(stage: int) -> tuple[int, ...]:
     """The beam widths of dive number ``stage`` (0 first): :data:`DIVE_WIDTHS`, then one beam twice
     as wide as the last one before it (module docstring)."""
     return DIVE_WIDTHS if stage == 0 else (DIVE_WIDTHS[-1] << stage,)
+
+
+def dive_diverse(stage: int) -> bool:
+    """Whether the beams of dive number ``stage`` keep at most one state per location vector at each
+    depth (every dive after the first: module docstring)."""
+    return stage > 0
+
+
+def _first_per_locations(ranked: list) -> list:
+    """Of ``ranked`` (``(state, ...)`` items, best first), the first item of each location vector."""
+    met: set[tuple[int, ...]] = set()
+    out = []
+    for item in ranked:
+        locations = item[0][0]
+        if locations not in met:
+            met.add(locations)
+            out.append(item)
+    return out
+
 
 DIVE_AFTER = 10_000
 """The explored states after which :func:`swa.check.check`'s optimal searches dive (module docstring)."""
@@ -318,9 +344,11 @@ def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incu
     """Dive number ``stage`` (module docstring): beam searches of the widths :func:`dive_widths`
     from the initial state (whose bound is ``h0``), improving ``best``; each expanded state counts
     as explored. A state met again in a beam no earlier than before is dropped (each beam ends:
-    a state comes back only earlier), and so is one whose time + bound cannot beat ``best``.
-    Returns the explored count for the next dive, or None: no more dives (a beam never had to drop
-    a state for its width, so a wider one would run the same, or ``best`` meets ``h0``)."""
+    a state comes back only earlier), and so is one whose time + bound cannot beat ``best``. With
+    :func:`dive_diverse`, a depth keeps only the best ranked state of each location vector, then
+    the width's best of those. Returns the explored count for the next dive, or None: no more
+    dives (a beam never had to drop a state for its width, so a wider one would run the same, or
+    ``best`` meets ``h0``)."""
     s0 = sem.initial()
     for width in dive_widths(stage):
         if best.time <= h0:
@@ -348,6 +376,8 @@ def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incu
                     if f < best.time:
                         below[nxt] = (f, nt, actions + (action,))
             ranked = sorted(below.items(), key=lambda item: (item[1][0], item[1][1]))
+            if dive_diverse(stage):
+                ranked = _first_per_locations(ranked)
             truncated = truncated or len(ranked) > width
             level = [(f, nt, nxt, actions) for nxt, (f, nt, actions) in ranked[:width] if f < best.time]
         if not truncated:

@@ -260,6 +260,24 @@ def test_compiled_loops_dive_as_the_python_loops(algorithm):
     assert found[0][0].time is not None and found[0][1] > 40
 
 
+def test_compiled_loops_run_the_diverse_dives_as_the_python_loops():
+    """dfs with no bound on a 4 x 3 job shop, diving at once, runs a second dive (width 128, one
+    state per location vector at each depth, :func:`swa.search.dive_diverse`; it drops 826
+    candidates here) before it ends: both loops give the same optimum, actions and counts."""
+    shop = jobshop.jobshop_model(jobshop.random_jobshop(4, 3, seed=0), bounds=False)
+    found = []
+    for compiled, loops in ((True, _search), (False, search)):
+        sem = Semantics(shop, compiled=compiled)
+        goal = sem.compile_goal(shop.goal)
+        counters = search.Counters()
+        outcome = loops.dfs(Reduced(sem, goal), goal, lambda state: 0, search.Limits(None, None, None), counters,
+                            store=store_for(sem, goal), dive_after=0)
+        found.append((outcome, counters.explored, counters.stored))
+    assert found[0] == found[1]
+    assert found[0][0].complete and found[0][0].time == check(shop, optimal=True).time == 29
+    assert found[0][1] > 2 * found[0][2]  # the dives' expansions: more than twice the states stored
+
+
 def test_a_python_bound_runs_in_the_compiled_loops_and_a_float_one_on_the_python_engine():
     """``check(bound=...)`` (traffic's own bound): a callable on the state tuple, called by the
     compiled loops; one that answers a float (no int64) sends the search to the exact engine."""

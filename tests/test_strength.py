@@ -18,7 +18,7 @@ from swa.dominance import store_for
 from swa.jobshop import jobshop_model, random_jobshop
 from swa.reduction import Reduced
 from swa.resources import resources
-from swa.search import DIVE_WIDTHS, Counters, Limits, astar, dfs, dive_widths
+from swa.search import DIVE_WIDTHS, Counters, Limits, astar, dfs, dive_diverse, dive_widths
 from swa.semantics import Semantics
 from swa.trace import realize, replay
 
@@ -42,9 +42,10 @@ def test_strong_search_agrees_with_the_plain_reference(model):
         assert (strong.status, strong.time) == (plain.status, plain.time), algorithm
 
 
-def test_each_later_dive_is_one_beam_twice_as_wide_as_the_last():
+def test_each_later_dive_is_one_diverse_beam_twice_as_wide_as_the_last():
     assert dive_widths(0) == DIVE_WIDTHS == (1, 2, 4, 8, 16, 32, 64)
     assert [dive_widths(stage) for stage in (1, 2, 3)] == [(128,), (256,), (512,)]
+    assert not dive_diverse(0) and all(dive_diverse(stage) for stage in (1, 2, 3))
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
