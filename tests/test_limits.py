@@ -9,8 +9,6 @@ process in ``b`` (2^1000 states; one expansion has up to 1000 successors). The c
 
 from __future__ import annotations
 
-import contextlib
-import gc
 import json
 import subprocess
 import sys
@@ -64,18 +62,6 @@ def test_cli_timeout_holds_on_a_wide_model(tmp_path):
     assert wall <= TIMEOUT * 1.5 + 3.0, wall  # plus interpreter start-up and parsing the 1000 processes
 
 
-@contextlib.contextmanager
-def no_gc_callbacks():
-    """The command as a process runs it: without the gc callbacks that earlier tests installed in this
-    worker (hypothesis's), inside which Python would swallow the alarm's TimeUp."""
-    saved = gc.callbacks[:]
-    gc.callbacks.clear()
-    try:
-        yield
-    finally:
-        gc.callbacks[:] = saved
-
-
 def test_cli_timeout_bounds_reading_the_model(tmp_path):
     """--timeout counts reading and checking the model too (issue 22): a model that takes seconds to
     read is stopped after the limit (the alarm of swa/deadline.py), exit 3, nothing proven."""
@@ -83,16 +69,14 @@ def test_cli_timeout_bounds_reading_the_model(tmp_path):
     body = "clock x; location a initial; location b; edge a -> b { guard x >= 1; }"
     path.write_text("".join(f"process P{i} {{ {body} }}\n" for i in range(3000)) + "goal P0.b;\n")
     began = time.perf_counter()
-    with no_gc_callbacks():
-        done = run_command(swa_main, ["check", str(path), "--timeout", "0.05", "--json"], ROOT)
+    done = run_command(swa_main, ["check", str(path), "--timeout", "0.05", "--json"], ROOT)
     wall = time.perf_counter() - began
     assert done.returncode == 3, done.stderr
     doc = json.loads(done.stdout)
     assert (doc["status"], doc["limit"], doc["model"], doc["reachable"], doc["stats"]) == ("limit", "timeout", None,
                                                                                           None, None)
     assert wall <= 1.0, wall
-    with no_gc_callbacks():
-        done = run_command(swa_main, ["check", str(path), "--timeout", "0.05"], ROOT)
+    done = run_command(swa_main, ["check", str(path), "--timeout", "0.05"], ROOT)
     assert done.stdout == "LIMIT (timeout): 0.05 s ran out before reading the model ended, reachability unknown\n"
 
 
