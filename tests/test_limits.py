@@ -62,9 +62,13 @@ def test_cli_timeout_holds_on_a_wide_model(tmp_path):
     assert wall <= TIMEOUT * 1.5 + 3.0, wall  # plus interpreter start-up and parsing the 1000 processes
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_cli_timeout_bounds_reading_the_model(tmp_path):
     """--timeout counts reading and checking the model too (issue 22): a model that takes seconds to
-    read is stopped after the limit (the alarm of swa/deadline.py), exit 3, nothing proven."""
+    read is stopped after the limit (the alarm of swa/deadline.py), exit 3, nothing proven. A ring that
+    lands in a garbage-collector or weakref callback is swallowed by Python (pytest reports it as an
+    unraisable exception, here ignored) and rings again RETRY_SECONDS later: the wall-time assertion
+    is what checks that the command still stops in time."""
     path = tmp_path / "many.swa"
     body = "clock x; location a initial; location b; edge a -> b { guard x >= 1; }"
     path.write_text("".join(f"process P{i} {{ {body} }}\n" for i in range(3000)) + "goal P0.b;\n")
