@@ -112,9 +112,15 @@ def find_plan(
     if first.status == "limit" or (states_left is not None and states_left < 1) or (time_left is not None
                                                                                       and time_left <= 0):
         return first
+    def both(later: Stats) -> Stats:
+        """The statistics of the two searches together."""
+        return Stats(algorithm, first.stats.states_explored + later.states_explored,
+                     first.stats.states_stored + later.states_stored, first.stats.seconds + later.seconds)
+
+    if progress is not None:  # the second search's progress counts on from the first's
+        options["progress"] = lambda later: progress(both(later))
     second = _search(scenario, network, True, timeout=time_left, max_states=states_left, below=first.time, **options)
-    stats = Stats(algorithm, first.stats.states_explored + second.stats.states_explored,
-                  first.stats.states_stored + second.stats.states_stored, first.stats.seconds + second.stats.seconds)
+    stats = both(second.stats)
     if second.time is not None:
         return replace(second, stats=stats)  # below the first's: better, proven when complete
     complete = second.status != "limit"  # the first was complete: proven optimal, or no plan at all
