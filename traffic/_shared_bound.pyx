@@ -12,7 +12,7 @@ leave 64 bits; the Python reference runs then.
 """
 
 from cpython.bytes cimport PyBytes_FromStringAndSize
-from libc.stdlib cimport calloc, free, malloc, qsort
+from libc.stdlib cimport calloc, free, malloc
 
 DEF MAX_JOBS = 64
 DEF CLAMP = 2**60
@@ -27,33 +27,24 @@ cdef struct Key:
     Py_ssize_t index
 
 
-cdef int compare(const void *left, const void *right) noexcept nogil:
-    """Records by clock, then by position, then in the order they were made (a stable order)."""
-    cdef const Key *x = <const Key *>left
-    cdef const Key *y = <const Key *>right
-    if x.clock != y.clock:
-        return -1 if x.clock < y.clock else 1
-    if x.a != y.a:
-        return -1 if x.a < y.a else 1
-    return -1 if x.index < y.index else (1 if x.index > y.index else 0)
-
-
 DEF SMALL_CLOCKS = 1024
 
 
-cdef void sort_keys(Key *keys, Key *spare, Py_ssize_t n) noexcept:
-    """``keys`` in :func:`compare`'s order (by clock, position, index), in place: a counting sort by clock,
-    which keeps the records of one clock in index order, then a stable insertion sort by position within
-    each clock (a car has few records); ``qsort`` where a clock index is large. ``spare``: room for ``n``."""
-    cdef Py_ssize_t starts[SMALL_CLOCKS + 1]
+cdef int sort_keys(Key *keys, Key *spare, Py_ssize_t n) except -1:
+    """``keys`` by clock, then position, then index (the order they were made), in place: a counting sort
+    by clock, which keeps the records of one clock in index order, then a stable insertion sort by
+    position within each clock (a car has few records). ``spare``: room for ``n``."""
+    cdef Py_ssize_t small[SMALL_CLOCKS + 1]
+    cdef Py_ssize_t *starts = small
     cdef Py_ssize_t i, j, c, top = -1
     cdef Key key
     for i in range(n):
         if keys[i].clock > top:
             top = keys[i].clock
     if top >= SMALL_CLOCKS:
-        qsort(keys, n, sizeof(Key), compare)
-        return
+        starts = <Py_ssize_t *>malloc((top + 2) * sizeof(Py_ssize_t))
+        if starts == NULL:
+            raise MemoryError()
     for c in range(top + 2):
         starts[c] = 0
     for i in range(n):
@@ -63,6 +54,8 @@ cdef void sort_keys(Key *keys, Key *spare, Py_ssize_t n) noexcept:
     for i in range(n):
         spare[starts[keys[i].clock]] = keys[i]
         starts[keys[i].clock] += 1
+    if starts != small:
+        free(starts)
     for i in range(n):
         key = spare[i]
         j = i
@@ -70,6 +63,7 @@ cdef void sort_keys(Key *keys, Key *spare, Py_ssize_t n) noexcept:
             keys[j] = keys[j - 1]
             j -= 1
         keys[j] = key
+    return 0
 
 
 cdef inline long long clock(tuple vals, long long i):
