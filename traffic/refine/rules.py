@@ -155,9 +155,7 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
         ends = (k, k + 1)
         first_ahead = [ahead(pf[j], ps[j], gap.base + nf - ns, tshift, gap.slack(j)) for j in ends]
         crossing = [f"(and {lt(p[k], n, tn)} {ge(p[k + 1], n, tn)})" for p, n, tn in ((pf, nf, tf), (ps, ns, ts))]
-        away = [f"(and {' '.join(at_least(side(j), tgap, gap.slack(j)) for j in ends)})"
-                for p, tn in ((pf, tf), (ps, ts)) for side in (lambda j, p=p, tn=tn: f"(- {tn} {p[j]})",
-                                                                lambda j, p=p, tn=tn: f"(- {p[j]} {tn})")]
+        away = [_away(p, tn, ends, before, tgap, gap) for p, tn in ((pf, tf), (ps, ts)) for before in (True, False)]
         either = f"(or (and {' '.join(first_ahead)}) {' '.join(away)})"
         cases = [
             (f"(or {' '.join(crossing)})", [either]),
@@ -174,6 +172,14 @@ def _node(f: CarTask, s: CarTask, node: str, reach: dict[str, Reach], pos: dict[
             rule = implies([ge(ps[k + 1], ns, ts)], [ge(pf[k + 1], nf, tf)])
             out += [rule] if rule else []
     return out
+
+
+def _away(p: tuple[str, ...], node: str, ends: tuple[int, int], before: bool, tgap: str, gap: Gap) -> str:
+    """A car ``gap`` from a node (its path position ``node``, as text) on one side at both ends of a
+    step: before it (``u <= -gap``) or past it (``u >= gap``); :func:`_node`'s alternative in a crossing
+    step."""
+    terms = [f"(- {node} {p[j]})" if before else f"(- {p[j]} {node})" for j in ends]
+    return "(and " + " ".join(at_least(term, tgap, gap.slack(j)) for term, j in zip(terms, ends, strict=True)) + ")"
 
 
 def _zone(t: CarTask, n: Fraction, distance: Fraction) -> tuple[Fraction, Fraction]:
