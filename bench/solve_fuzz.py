@@ -5,8 +5,9 @@ A negative answer is exit 1, a proof. Two kinds are checked by what does not sha
 
 * *infeasible with a plan*: the plan checker accepted the plan, but its refinement has no trajectory.
   Listed: each such case has so far been a bug of the refinement (tests/regression/solve_*.yaml);
-* *no plan* (the automaton has none): the refinement with the crossing order left free and no plan
-  (``traffic.refine.free_order``, no automaton involved) looks for a trajectory within the episode
+* *no plan* (the automaton has none, and ``traffic solve``'s own refinement with the crossing order
+  left free found no trajectory in its time): the same refinement (``traffic.refine.free_order``, no
+  automaton involved) looks again, with this script's own limit, for a trajectory within the episode
   limit; one that the validator accepts would prove the answer wrong.
 
     .venv/bin/python bench/solve_fuzz.py [--count 200] [--seed 5] [--timeout 20] [--free-timeout 30]

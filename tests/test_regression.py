@@ -5,7 +5,9 @@ hand from the model's text; every algorithm must give it, through the API and th
 A scenario ``plan_*.yaml`` (issue 23: plans the automaton admitted that cannot be driven) has a
 ``# expect:`` line: both plan searches give that answer and the plan checker accepts their plans.
 A scenario ``solve_*.yaml`` (a solution that failed its validation) has ``# expect: solved N plan T``:
-``traffic solve`` gives a validated solution of N steps of the plan of time T.
+``traffic solve`` gives a validated solution of N steps of the plan of time T; ``# expect: solved plan
+none``: the automata have no plan and ``traffic solve`` gives a validated solution of the free crossing
+order (its steps are z3's choice, within the episode limit).
 """
 
 from __future__ import annotations
@@ -78,10 +80,15 @@ def test_regression_plans(path):
 
 @pytest.mark.parametrize("path", SOLVES, ids=lambda p: p.stem)
 def test_regression_solves(path):
-    expected = re.search(r"^# expect: (solved (\d+) plan (\S+)|infeasible)$", path.read_text(), re.MULTILINE)
+    expected = re.search(r"^# expect: (solved (\d+) plan (\S+)|solved plan none|infeasible)$", path.read_text(),
+                         re.MULTILINE)
     solution = solve(load_scenario(path), timeout=30)
     if expected.group(1) == "infeasible":
         assert (solution.status, solution.trajectory) == ("infeasible", None)
         return
     assert (solution.status, solution.problems) == ("solved", ())
+    if expected.group(1) == "solved plan none":
+        assert (solution.plan.status, solution.plan.cars) == ("unreachable", ())
+        assert solution.trajectory.steps <= solution.scenario.params.episode_steps
+        return
     assert (solution.trajectory.steps, solution.plan.time) == (int(expected.group(2)), Fraction(expected.group(3)))

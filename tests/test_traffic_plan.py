@@ -245,4 +245,5 @@ def test_two_cars_standing_just_before_one_node_have_no_plan(tmp_path, capsys):
     assert "not supported" in capsys.readouterr().err
     assert main(["compile", str(path)]) == 2
     assert main(["solve", str(path)]) == 2 and "not supported" in capsys.readouterr().err
-    assert main(["solve", "models/traffic/no_passing.yaml"]) == 1  # no plan: a proof
+    # no plan, and the free crossing order has no trajectory in the time given (the file proves none exists)
+    assert main(["solve", "models/traffic/no_passing.yaml", "--timeout", "2"]) == 1

@@ -1,9 +1,18 @@
 """End to end (paper, sections 4 and 5): compile, time-optimal plan, refinement, validation.
 
 What ``traffic solve`` runs (its command line: :mod:`traffic.cli`). Status ``solved`` (exit 0),
-``infeasible`` (exit 1: no refinement of the optimal plan within the episode limit), ``timeout``
-(exit 3), ``invalid`` (exit 70: the plan or the trajectory failed its independent checker, a bug).
-The JSON form is a documented contract (docs/traffic.md, "Solve JSON").
+``infeasible`` (exit 1: no refinement of the optimal plan within the episode limit, or no plan and
+no trajectory of the free crossing order either, below), ``timeout`` (exit 3), ``invalid`` (exit 70:
+the plan or the trajectory failed its independent checker, a bug). The JSON form is a documented
+contract (docs/traffic.md, "Solve JSON").
+
+*No plan* (the plan search proves that the automata have none): the abstraction is conservative
+(its point controllers let one car pass a point at a time, e apart, where rule 2 only asks the two
+cars' distances to sum to e; docs/traffic.md, "Semantics", point 8), so a safe motion may exist
+without a plan. :func:`solve` then runs the refinement with the crossing order left free
+(:func:`traffic.refine.free_order_trajectory`, no plan, every car at its goal by the episode limit)
+in the time left; a trajectory it finds is validated like any other and makes the status
+``solved`` (with no plan: ``plan_time`` null). Only when it finds none is the answer ``infeasible``.
 
 *Anytime* (``anytime=True``, what ``traffic solve --timeout`` does): the plan search gets at most
 :data:`PLAN_SHARE` of the time limit, and when it stops at the limit with a plan, that best plan (not
@@ -26,8 +35,10 @@ from swa.console import EXIT_INTERNAL, EXIT_LIMIT, EXIT_NEGATIVE, EXIT_OK
 from traffic.plan import Plan, find_plan, plan_problems
 from traffic.plan import to_json as plan_json
 from traffic.plan import to_text as plan_text
-from traffic.refine import Refinement, refine, refine_anytime
+from traffic.refine import Refinement, free_order_trajectory, refine, refine_anytime
+from traffic.refine.bounds import lower_bound
 from traffic.refine.deadline import Deadline
+from traffic.refine.tasks import car_tasks
 from traffic.scenario import Scenario
 from traffic.trajectory import Trajectory
 from traffic.validate import Violation, validate
@@ -71,11 +82,14 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
           margin: Fraction = Fraction(0), progress: Callable[[Stats], None] | None = None,
           phase: Callable[[str], None] | None = None, anytime: bool = False, cpu_time: bool = False,
           queues: str = "tight") -> Solution:
-    """The pipeline: :func:`plan_and_refine` (same arguments), then the independent validator on
-    the refined trajectory (status ``solved``, or ``timeout`` for the best plan of an anytime run, or
-    ``invalid``)."""
+    """The pipeline: :func:`plan_and_refine` (same arguments), with no plan the free crossing order
+    (module docstring), then the independent validator on the trajectory (status ``solved``, or
+    ``timeout`` for the best plan of an anytime run, or ``invalid``)."""
+    deadline = Deadline.after(timeout, cpu_time)
     solution = plan_and_refine(scenario, algorithm=algorithm, timeout=timeout, max_states=max_states, margin=margin,
                                progress=progress, phase=phase, anytime=anytime, cpu_time=cpu_time, queues=queues)
+    if solution.status == "infeasible" and solution.plan.status == "unreachable":
+        solution = _free_order(solution, deadline, phase)
     if solution.status != "refined":
         return solution
     if phase is not None:
@@ -83,9 +97,28 @@ def solve(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None =
     began = time.perf_counter()
     violations = tuple(validate(scenario, solution.trajectory))
     validate_s = time.perf_counter() - began
-    status = "invalid" if violations else "solved" if solution.plan.proven_optimal else "timeout"
+    status = "invalid" if violations else "timeout" if solution.plan.status == "limit" else "solved"
     return replace(solution, status=status, problems=tuple(map(str, violations)), violations=violations,
                    validate_seconds=validate_s)
+
+
+def _free_order(solution: Solution, deadline: Deadline | None, phase: Callable[[str], None] | None) -> Solution:
+    """A solution without a plan: the free crossing order's trajectory within the time left (status
+    ``refined``), or ``solution`` itself when z3 finds none (module docstring)."""
+    scenario = solution.scenario
+    left = None if deadline is None else deadline.left()
+    if left is not None and left <= 0:
+        return solution
+    if phase is not None:
+        phase("no plan; refining with the crossing order free")
+    began = time.perf_counter()
+    trajectory = free_order_trajectory(scenario, scenario.params.episode_steps, left,
+                                       cpu_time=deadline is not None and deadline.cpu)
+    if trajectory is None:
+        return solution
+    bound = lower_bound(car_tasks(scenario, None), scenario.params)
+    refinement = Refinement("solved", trajectory, None, bound, (), 0.0, time.perf_counter() - began)
+    return replace(solution, status="refined", refinement=refinement)
 
 
 def plan_and_refine(scenario: Scenario, *, algorithm: str = "dfs", timeout: float | None = None,
@@ -190,14 +223,18 @@ def to_text(solution: Solution) -> str:
     """A summary, then per step the position (and speed) of every car; exact values: ``--json``."""
     sc, ref, traj = solution.scenario, solution.refinement, solution.trajectory
     plan = "no plan" if solution.plan.time is None else f"plan time {_num(solution.plan.time)}"
+    if solution.plan.time is None and traj is not None:
+        plan = "no plan (the crossing order chosen by z3, docs/traffic.md)"
     if solution.plan.status == "limit" and solution.plan.time is not None:
         plan += " (best found, NOT proven optimal)"
     timing = f"{solution.plan_seconds:.2f} s plan"
     if ref is not None:
         tried = ", ".join(f"{a.horizon}:{a.result}" for a in ref.attempts)
-        timing += f", {ref.encode_seconds + ref.solve_seconds:.2f} s refinement (horizons {tried})"
+        timing += f", {ref.encode_seconds + ref.solve_seconds:.2f} s refinement " + (
+            f"(horizons {tried})" if tried else "(the free crossing order)")
     if not solution.validated:
-        what = {"infeasible": "no refinement of the optimal plan within the episode limit",
+        what = {"infeasible": "no refinement of the optimal plan within the episode limit" if solution.plan.cars
+                else "no plan, and no trajectory of the free crossing order within the episode limit",
                 "timeout": "time limit hit", "invalid": "INTERNAL ERROR: a check failed"}[solution.status]
         text = f"{solution.status}: {what}; {plan}; {timing}\n"
         if solution.plan.status == "limit" and solution.plan.cars:
