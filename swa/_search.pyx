@@ -31,7 +31,7 @@ from libc.stdlib cimport free, malloc, qsort, realloc
 from swa._core cimport NO_BOUND, Bound, ClockStore, Packer, TimeStore, as_word  # NO_BOUND: no incumbent yet, an infinite bound
 from swa._core import WordOverflow, packer_for
 from swa.reduction import Reduced
-from swa.search import Found, LimitReached, dive_diverse, dive_widths
+from swa.search import Found, Incumbent, LimitReached, dive_diverse, dive_improves, dive_widths, improver_for
 
 
 
@@ -108,6 +108,11 @@ cdef class Ticker:
     cdef void sync(self):
         self.counters.explored, self.counters.stored = self.explored, self.stored
         self.limits.calls, self.limits.next_progress = self.calls, self.next_progress
+
+    cdef void resume(self):
+        """Reads back what :meth:`sync` wrote, after Python code ticked the limits itself."""
+        self.explored, self.stored = self.counters.explored, self.counters.stored
+        self.calls, self.next_progress = self.limits.calls, self.limits.next_progress
 
 
 cdef class Goal:
@@ -354,7 +359,7 @@ cdef class Search:
     and the incumbent (time ``best``, NO_BOUND while none or the search's ``upper``, and its actions:
     empty while no goal was reached)."""
 
-    cdef object sem, successors, bound, store
+    cdef object sem, successors, bound, store, improver, goal_spec
     cdef ClockStore clocks   # the store, when a ClockStore (else None: a TimeStore)
     cdef TimeStore times     # the store, when a TimeStore
     cdef Bound words         # the bound, when the compiled combined bound (else None)
@@ -366,7 +371,7 @@ cdef class Search:
     def __cinit__(self, sem, tuple goal, bound, limits, counters, store, long long upper):
         self.sem = sem
         self.successors = Reduction(sem).expand if isinstance(sem, Reduced) else sem.successors
-        self.goal = Goal(goal)
+        self.goal, self.goal_spec, self.improver = Goal(goal), goal, None
         self.bound, self.store = bound, store
         self.clocks = store if type(store) is ClockStore else None
         self.times = store if type(store) is TimeStore else None
@@ -433,6 +438,20 @@ cdef class Search:
     cdef object found(self, bint complete, limit):
         return Found(self.best if self.best_actions else None, self.best_actions, complete, limit)
 
+    cdef int improve(self, long long budget) except -1:
+        """:func:`swa.search._dive`'s local search (:mod:`swa.improve`, the same Python object and
+        calls), on the incumbent, counted and limited by the ticker's counters and limits."""
+        if self.improver is None:
+            self.improver = improver_for(self.sem, self.sem.goal_test(self.goal_spec))
+        incumbent = Incumbent(self.best, self.best_actions)
+        self.ticker.sync()
+        try:
+            self.improver.run(incumbent, budget, self.ticker.limits, self.ticker.counters)
+        finally:
+            self.best, self.best_actions = incumbent.time, incumbent.actions
+            self.ticker.resume()
+        return 0
+
     cdef long long dive(self, long long h0, int stage) except? -2:
         """:func:`swa.search._dive` number ``stage``: beam searches from the initial state, improving
         the incumbent; the explored count for the next dive, or -1 for none. A level's candidates are
@@ -448,6 +467,7 @@ cdef class Search:
         cdef list level_states, level_nodes, states
         cdef long long *level_t = NULL
         cdef Packer packer = self.clocks.packer if self.clocks is not None else self.times.packer
+        cdef long long start = self.ticker.explored
         s0 = self.sem.initial()
         try:
             for width in dive_widths(stage):
@@ -521,6 +541,8 @@ cdef class Search:
                             kept += 1
                 if not truncated:
                     return -1
+            if self.best > h0 and dive_improves(stage):
+                self.improve(self.ticker.explored - start)
             return -1 if self.best <= h0 else 2 * self.ticker.explored
         finally:
             free(level_t)

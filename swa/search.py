@@ -69,6 +69,8 @@ from dataclasses import dataclass
 
 from swa.bounds import INF, Bound
 from swa.dominance import ClockStore, TimeStore
+from swa.improve import Improver
+from swa.reduction import Reduced
 from swa.semantics import Action, Semantics, State
 
 Store = TimeStore | ClockStore
@@ -119,6 +121,18 @@ def dive_diverse(stage: int) -> bool:
     """Whether the beams of dive number ``stage`` keep at most one state per location vector at each
     depth (every dive after the first: module docstring)."""
     return stage > 0
+
+
+def dive_improves(stage: int) -> bool:
+    """Whether dive number ``stage`` ends with the local search of :mod:`swa.improve` on the incumbent
+    (every dive after the first: module docstring)."""
+    return stage > 0
+
+
+def improver_for(sem: Semantics | Reduced, is_goal: Callable) -> Improver:
+    """The local search of :mod:`swa.improve` for a search over ``sem`` (the semantics, or its
+    reduction: the local search re-times runs in the full semantics) to ``is_goal``."""
+    return Improver(sem.sem if isinstance(sem, Reduced) else sem, is_goal)
 
 
 def _first_per_locations(ranked: list) -> list:
@@ -247,6 +261,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     if h0 >= incumbent.time:
         return Found(None, (), True, None)
     dive_at, stage = None if first else dive_after, 0
+    improver = None if dive_at is None else improver_for(sem, is_goal)
     best = TimeStore() if store is None else store
     best.add(s0, 0)
     nodes: list[tuple[int, Action]] = [(-1, None)]  # per pushed state: its parent's node and the action
@@ -256,7 +271,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
         while heap:
             limits.tick(c)
             if dive_at is not None and c.explored >= dive_at:
-                dive_at = _dive(sem, is_goal, bound, h0, incumbent, limits, c, stage)
+                dive_at = _dive(sem, is_goal, bound, h0, incumbent, limits, c, stage, improver)
                 stage += 1
             f, neg_steps, t, node, s = heapq.heappop(heap)
             if f >= incumbent.time:
@@ -301,6 +316,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
     if h0 >= best.time:
         return Found(None, (), True, None)
     dive_at, stage = None if first else dive_after, 0
+    improver = None if dive_at is None else improver_for(sem, is_goal)
     explored = TimeStore() if store is None else store
     explored.add(s0, 0)
     c.stored = 1
@@ -310,7 +326,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
         while stack:
             limits.tick(c)
             if dive_at is not None and c.explored >= dive_at:
-                dive_at = _dive(sem, is_goal, bound, h0, best, limits, c, stage)
+                dive_at = _dive(sem, is_goal, bound, h0, best, limits, c, stage, improver)
                 stage += 1
             frame = stack[-1]
             children = frame[2]
@@ -340,7 +356,7 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
 
 
 def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incumbent, limits: Limits,
-          c: Counters, stage: int) -> int | None:
+          c: Counters, stage: int, improver: Improver) -> int | None:
     """Dive number ``stage`` (module docstring): beam searches of the widths :func:`dive_widths`
     from the initial state (whose bound is ``h0``), improving ``best``; each expanded state counts
     as explored. A state met again in a beam no earlier than before is dropped (each beam ends:
@@ -348,8 +364,10 @@ def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incu
     :func:`dive_diverse`, a depth keeps only the best ranked state of each location vector, then
     the width's best of those. Returns the explored count for the next dive, or None: no more
     dives (a beam never had to drop a state for its width, so a wider one would run the same, or
-    ``best`` meets ``h0``)."""
+    ``best`` meets ``h0``). With :func:`dive_improves`, ``improver`` then searches for a better run
+    near ``best``'s, for as many successor computations as the dive's expansions."""
     s0 = sem.initial()
+    start = c.explored
     for width in dive_widths(stage):
         if best.time <= h0:
             return None
@@ -382,6 +400,8 @@ def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incu
             level = [(f, nt, nxt, actions) for nxt, (f, nt, actions) in ranked[:width] if f < best.time]
         if not truncated:
             return None  # a wider beam would keep the same states
+    if best.time > h0 and dive_improves(stage):
+        improver.run(best, c.explored - start, limits, c)
     return None if best.time <= h0 else 2 * c.explored
 
 

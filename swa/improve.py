@@ -1,0 +1,398 @@
+"""Local search on the incumbent's run: reorder its dependent transitions, re-time them in the semantics.
+
+The anytime part of the optimal searches (:mod:`swa.search`, the dives) finds runs to a goal; this
+module improves one the way job-shop heuristics improve a schedule (van Laarhoven, Aarts and
+Lenstra's swaps of adjacent critical operations; Nowicki and Smutnicki's tabu search), written for
+any network of stopwatch automata.
+
+**Runs as partial orders.** A run's discrete transitions (its actions without the delays) are
+ordered by *dependence*: two transitions are dependent when they move a common process, use a
+common channel, or touch a common *shared clock* (one that two or more processes reset, read or
+stop: they reset it, a guard or an invariant of theirs reads it, or they change whether it runs);
+other pairs commute. Each transition's predecessors are, per thing it touches, the last earlier
+transition that touches it too (:class:`Links`). :meth:`Improver.retime` re-times an order of
+transitions exactly, in the semantics itself: from the initial state, it fires a transition whose
+predecessors have all fired and which :meth:`~swa.semantics.Semantics.successors` offers now
+(the earliest in the order first), and when none is offered it takes the delay to the next event
+point; it stops at the first goal state. So every transition fires at the first event point where
+it is enabled after its predecessors: for a job shop, every operation as early as its job and its
+machine allow (a semi-active schedule). An order that cannot be replayed (nothing to fire and no
+delay, a cycle, a transition never enabled) or that reaches no goal before the time it has to
+beat is not a run, and is dropped.
+
+**Neighbours.** The *critical chain* of a re-timed run walks back from its last transition
+through the predecessor that bound each one's firing time: one that fired at the same instant
+(it enabled it), else the last to fire (a clock it reset made it wait). A link of the chain where
+``j`` enabled ``i`` through a process ``r`` (``i`` fired at the instant ``j`` did, both moving
+``r``) is a conflict resolved one way: when ``r``'s local run has a *segment* ``A`` ending with
+``j`` and a segment ``B`` starting with ``i`` that both start and end in the location ``r`` is in
+between (a machine's ``free -> busy -> free`` for one operation), the neighbour swaps them: ``B``
+with everything it depends on after ``A``'s start is moved before ``A`` (:func:`swap`; none when
+that would need ``A`` itself). On a job shop these are exactly the swaps of adjacent operations on
+one machine of a critical path. :class:`Improver` runs a tabu search over them (the best
+neighbour not tabu, or one better than the best run so far; the reverse of a move is tabu for
+:data:`TENURE` moves; back to the best run after :data:`STALL` moves without a better one) and
+passes every better run to the incumbent.
+
+**Soundness.** Every run it reports was produced by firing, one at a time, successors the
+semantics offered (:meth:`~swa.semantics.Semantics.successors`, the search's own) from the
+initial state to a goal state, with their delays: it is a run of the model, and its time is the
+sum of those delays, exact (integers of the semantics' scaled units). :func:`swa.check.check`
+realizes and replays it independently (:mod:`swa.trace`) as every trace. The local search only
+ever lowers the incumbent, the time of a real run: the exhaustive search it runs beside cuts a
+state when its time + an admissible bound reaches that time, so a cut state has no goal below a
+real run's time, and the search still answers the least goal time (or that no goal is below
+``upper``) exactly as without it. It shares no store with the search. Which neighbours it tries,
+the dependence relation included, decides only which runs it finds, never that they are runs.
+"""
+
+from __future__ import annotations
+
+import random
+from collections import deque
+from collections.abc import Callable
+
+from swa.semantics import Action, Semantics, State
+
+TENURE = 8
+"""Moves after which the reverse of a move is allowed again (Nowicki and Smutnicki use 8)."""
+
+STALL = 200
+"""Moves without a better run after which the tabu search goes back to the best run (:data:`KICK`)."""
+
+KICK = 3
+"""Random neighbours taken from the best run when the tabu search goes back to it."""
+
+
+class Links:
+    """What each discrete action of ``sem`` touches (:func:`touches`), computed once per action."""
+
+    def __init__(self, sem: Semantics) -> None:
+        self.sem = sem
+        n, channels = len(sem.processes), len(sem.channels)
+        users: list[set[int]] = [set() for _ in sem.clocks]
+        for p, edges in enumerate(sem.edges):
+            for e in edges:
+                for x, *_ in e.guard + e.resets:
+                    users[x].add(p)
+            for loc in range(len(sem.location_names[p])):
+                for x, _ in sem.invariant[p][loc]:
+                    users[x].add(p)
+                for x in sem.stopped[p][loc]:
+                    users[x].add(p)
+        self.shared = frozenset(x for x, who in enumerate(users) if len(who) > 1)
+        self.clock_base = n + channels
+        self.cache: dict[Action, tuple[int, ...]] = {}
+
+    def touches(self, action: Action) -> tuple[int, ...]:
+        """What ``action`` touches, as ints: its processes ``p``, its channels ``n + c``, its shared
+        clocks ``n + channels + x`` (module docstring)."""
+        out = self.cache.get(action)
+        if out is None:
+            sem, n = self.sem, len(self.sem.processes)
+            found = set()
+            for p, ei in action:
+                e, src = sem.edges[p][ei], sem.edge_source[p][ei]
+                found.add(p)
+                found.update(n + ch for ch, _, _ in e.ops)
+                clocks = {x for x, *_ in e.guard + e.resets}
+                clocks.update(x for x, _ in sem.invariant[p][src] + sem.invariant[p][e.target])
+                clocks.update(set(sem.stopped[p][src]) ^ set(sem.stopped[p][e.target]))
+                found.update(self.clock_base + x for x in clocks & self.shared)
+            out = self.cache[action] = tuple(sorted(found))
+        return out
+
+
+class Run:
+    """A re-timed run: its transitions in firing order (``actions``), per transition its firing time,
+    its predecessors ``(index, thing)`` (indices into ``actions``), the state after it and the length
+    of the path up to it; the whole path with its delays (``path``: what the search reports) and its
+    time."""
+
+    __slots__ = ("actions", "times", "preds", "states", "ends", "path", "time")
+
+    def __init__(self, actions, times, preds, states, ends, path, time) -> None:
+        self.actions: list[Action] = actions
+        self.times: list[int] = times
+        self.preds: list[list[tuple[int, int]]] = preds
+        self.states: list[State] = states
+        self.ends: list[int] = ends
+        self.path: tuple[Action, ...] = path
+        self.time: int = time
+
+
+class Improver:
+    """The tabu search of the module docstring on the runs of ``sem`` to ``is_goal``.
+
+    :meth:`run` continues it from the incumbent for a budget of successor computations (each one
+    counted as an explored state and a tick of the limits), and keeps its current run between calls
+    unless the incumbent changed elsewhere."""
+
+    def __init__(self, sem: Semantics, is_goal: Callable[[tuple[int, ...]], bool]) -> None:
+        self.sem = sem
+        self.is_goal = is_goal
+        self.links = Links(sem)
+        self.current: Run | None = None
+        self.best: Run | None = None
+        self.tabu: deque = deque(maxlen=TENURE)
+        self.stall = 0
+        self.random = random.Random(0)
+
+    def run(self, incumbent, budget: int, limits, c) -> None:
+        """Improve ``incumbent`` (:class:`swa.search.Incumbent`: time and actions, updated in place
+        with every better run) with at most about ``budget`` successor computations."""
+        if not incumbent.actions:
+            return
+        self.spent, self.budget, self.limits, self.c = 0, budget, limits, c
+        if self.best is None or incumbent.time < self.best.time:
+            start = self.retime([a for a in incumbent.actions if a is not None], incumbent.time + 1)
+            if start is None:
+                return
+            self.current = self.best = start
+            self.tabu.clear()
+            self.stall = 0
+            self._offer(incumbent, start)
+        while self.spent < self.budget:
+            self._step(incumbent)
+
+    def _offer(self, incumbent, run: Run) -> None:
+        if run.time < incumbent.time:
+            incumbent.time, incumbent.actions = run.time, run.path
+
+    def _step(self, incumbent) -> None:
+        """One move of the tabu search from the current run."""
+        current, best = self.current, self.best
+        chosen = chosen_key = None
+        for key, order in self.moves(current):
+            aspiring = key in self.tabu
+            cap = best.time if aspiring else (chosen.time if chosen is not None else None)
+            run = self.retime(order, cap, current)
+            if run is None:
+                continue
+            if aspiring and run.time >= best.time:
+                continue
+            if chosen is None or run.time < chosen.time:
+                chosen, chosen_key = run, key
+        if chosen is None:
+            if not self.moves_exist(best):
+                self.spent = self.budget  # a run with no neighbour: nothing to search
+            self._kick()
+            return
+        r, first_a, first_b = chosen_key
+        self.tabu.append((r, first_b, first_a))
+        self.current = chosen
+        if chosen.time < best.time:
+            self.best, self.stall = chosen, 0
+            self._offer(incumbent, chosen)
+        else:
+            self.stall += 1
+            if self.stall >= STALL:
+                self._kick()
+
+    def _kick(self) -> None:
+        """Back to the best run, moved by :data:`KICK` random neighbours (the generator's own seed:
+        the same moves on every engine), with a new tabu list."""
+        run = self.best
+        for _ in range(KICK):
+            options = list(self.moves(run))
+            if not options:
+                break
+            moved = self.retime(options[self.random.randrange(len(options))][1], None, run)
+            if moved is not None:
+                run = moved
+        self.current, self.stall = run, 0
+        self.tabu.clear()
+
+    def moves_exist(self, run: Run) -> bool:
+        return next(iter(self.moves(run)), None) is not None
+
+    def moves(self, run: Run):
+        """The neighbours of ``run`` (module docstring) as ``(key, order)``: ``key`` names the move
+        ``(process, first action of A, first action of B)``, ``order`` is the new order of
+        ``run``'s transitions (indices into ``run.actions``)."""
+        actions = run.actions
+        chains: dict[int, list[int]] = {}
+        at: dict[tuple[int, int], int] = {}  # (process, transition) -> its index in the process's chain
+        for i, action in enumerate(actions):
+            for p, _ in action:
+                chain = chains.setdefault(p, [])
+                at[p, i] = len(chain)
+                chain.append(i)
+        for j, i, r in self.conflicts(run):
+            swap_ab = self._segments(run, chains[r], at[r, j], at[r, i], r)
+            if swap_ab is None:
+                continue
+            a, b = swap_ab
+            order = swap(run, a, b, r, self.links)
+            if order is not None:
+                yield (r, actions[a[0]], actions[b[0]]), order
+
+    def _segments(self, run: Run, chain: list[int], kj: int, ki: int, r: int):
+        """The segments ``A`` (ending at ``chain[kj]``) and ``B`` (starting at ``chain[ki]``) of process
+        ``r``'s local run that start and end in the location between them, or None."""
+        sem = self.sem
+
+        def edge(k: int):
+            return next(ei for p, ei in run.actions[chain[k]] if p == r)
+
+        home = sem.edges[r][edge(kj)].target
+        k = kj
+        while sem.edge_source[r][edge(k)] != home:
+            k -= 1
+            if k < 0:
+                return None
+        m = ki
+        while sem.edges[r][edge(m)].target != home:
+            m += 1
+            if m == len(chain):
+                return None
+        return chain[k:kj + 1], chain[ki:m + 1]
+
+    def critical(self, run: Run) -> list[tuple[int, int, tuple[int, ...]]]:
+        """The critical chain of ``run`` (module docstring) from its end, as links ``(j, i, things)``:
+        ``j`` bound ``i``'s firing time, through the things both touch."""
+        times, preds = run.times, run.preds
+        out = []
+        i = len(run.actions) - 1
+        while i >= 0 and preds[i]:
+            same = [j for j, _ in preds[i] if times[j] == times[i]]
+            j = max(same) if same else max(j for j, _ in preds[i])
+            out.append((j, i, tuple(r for k, r in preds[i] if k == j)))
+            i = j
+        return out
+
+    def conflicts(self, run: Run) -> list[tuple[int, int, int]]:
+        """The links ``(j, i, process)`` of the critical chain where ``j`` enabled ``i`` through the
+        process, only the first and the last of each stretch of the chain through one process (its
+        *block*: Nowicki and Smutnicki's moves at the ends of the blocks)."""
+        n, times = len(self.sem.processes), run.times
+        chain = self.critical(run)
+        out = []
+        for r in sorted({r for _, _, things in chain for r in things if r < n}):
+            block: list[tuple[int, int, int]] = []
+            for j, i, things in chain + [(0, 0, ())]:
+                if r in things:
+                    if times[j] == times[i]:
+                        block.append((j, i, r))
+                    continue
+                out.extend(block[:1] + block[1:][-1:])
+                block = []
+        return out
+
+    def retime(self, actions: list[Action], cap: int | None, base: Run | None = None) -> Run | None:
+        """``actions`` (discrete transitions, in an order their dependences follow) re-timed (module
+        docstring), or None when they are no run to a goal before ``cap`` (None: no cap). With
+        ``base`` (a run whose transitions the order starts with), the replay starts from the state
+        of ``base`` after the last transition of the common start that every transition past it
+        waits for (:func:`_resume`): up to there both replays fire the same, so the run is the same."""
+        sem, touches = self.sem, self.links.touches
+        count = len(actions)
+        preds: list[list[tuple[int, int]]] = [[] for _ in range(count)]
+        after: list[list[int]] = [[] for _ in range(count)]
+        waiting = [0] * count
+        last: dict[int, int] = {}
+        for i, action in enumerate(actions):
+            for thing in touches(action):
+                j = last.get(thing)
+                if j is not None:
+                    preds[i].append((j, thing))
+                    after[j].append(i)
+                    waiting[i] += 1
+                last[thing] = i
+        start = -1 if base is None else _resume(actions, base, preds)
+        if start < 0:
+            state, t, path, times, states, ends = sem.initial(), 0, [], [], [], []
+        else:
+            state, t, path = base.states[start], base.times[start], list(base.path[:base.ends[start]])
+            times, states, ends = base.times[:start + 1], base.states[:start + 1], base.ends[:start + 1]
+        for i in range(start + 1):
+            for k in after[i]:
+                waiting[k] -= 1
+        fired = list(range(start + 1))
+        ready = {actions[i]: i for i in range(start + 1, count) if not waiting[i]}
+        limits, c, successors, is_goal = self.limits, self.c, sem.successors, self.is_goal
+        while True:
+            limits.tick(c)
+            c.explored += 1
+            self.spent += 1
+            pick = None
+            delayed = None
+            for action, nxt, d in successors(state):
+                if action is None:
+                    delayed = nxt, d
+                    continue
+                i = ready.get(action)
+                if i is not None and (pick is None or i < pick):
+                    pick, picked = i, nxt
+            if pick is not None:
+                state = picked
+                action = actions[pick]
+                del ready[action]
+                path.append(action)
+                fired.append(pick)
+                times.append(t)
+                states.append(state)
+                ends.append(len(path))
+                for k in after[pick]:
+                    waiting[k] -= 1
+                    if not waiting[k]:
+                        ready[actions[k]] = k
+                if is_goal(state[0]):
+                    break
+                continue
+            if not ready or delayed is None:
+                return None
+            state, d = delayed
+            t += d
+            if cap is not None and t >= cap:
+                return None
+            path.append(None)
+        position = {i: k for k, i in enumerate(fired)}
+        return Run([actions[i] for i in fired], times,
+                   [[(position[j], thing) for j, thing in preds[i] if j in position] for i in fired],
+                   states, ends, tuple(path), t)
+
+
+def _resume(actions: list[Action], base: Run, preds: list[list[tuple[int, int]]]) -> int:
+    """The last transition of ``base`` from whose state a replay of ``actions`` may start (-1: the
+    initial state). ``base``'s replay fired its transitions in their order; ``actions`` starts with
+    the same ``a`` of them, and each later one has the same predecessors as in ``base`` or, if it
+    moved, ones among those first ``a`` or moved too (:func:`swap`). Until every predecessor of some
+    later transition has fired, only the first ``a`` can fire, in the same states as in ``base``,
+    and the replay picks the same one (the earliest enabled in the order): so both replays agree up
+    to the least, over the later transitions waiting for none of them, of their last predecessor."""
+    a = 0
+    limit = min(len(actions), len(base.actions))
+    while a < limit and actions[a] == base.actions[a]:
+        a += 1
+    out = a - 1
+    for i in range(a, len(actions)):
+        if all(j < a for j, _ in preds[i]):
+            out = min(out, max((j for j, _ in preds[i]), default=-1))
+    return out
+
+
+def swap(run: Run, a: list[int], b: list[int], r: int, links: Links) -> list[Action] | None:
+    """``run``'s transitions with the segment ``b`` of process ``r`` (indices into ``run.actions``)
+    before the segment ``a`` (which precedes it), with every transition after ``a``'s start that
+    ``b`` depends on (module docstring); None when that includes a transition of ``a``."""
+    actions, touches = run.actions, links.touches
+    start, end = a[0], max(b)
+    in_a, in_b = set(a), set(b)
+    needed: set[int] = set()
+    moved: list[int] = []
+    for k in range(end, start - 1, -1):
+        things = touches(actions[k])
+        if k in in_b:
+            needed.update(things)
+            moved.append(k)
+        elif k in in_a:
+            if any(x != r and x in needed for x in things):
+                return None
+        elif any(x in needed for x in things):
+            needed.update(things)
+            moved.append(k)
+    moved.reverse()
+    chosen = set(moved)
+    return actions[:start] + [actions[k] for k in moved] + [actions[k] for k in range(start, len(actions))
+                                                             if k not in chosen]
