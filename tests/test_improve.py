@@ -35,6 +35,19 @@ def test_the_local_search_finds_a_better_run_that_replays_on_both_engines():
     assert steps[-1].time == 42 and all(steps[-1].locations[f"J{i}"] == "done" for i in range(1, 6))
 
 
+def _client(name: str, hold: int, idle: str, push: str) -> str:
+    """A client of the lock: it takes it from ``idle`` (a location body), holds it ``hold``, releases it."""
+    return f"""process {name} {{
+  clock x;
+  location idle initial {{ {idle} }}
+  location crit {{ invariant x <= {hold}; }}
+  location done {{ stop x; }}
+  edge idle -> crit {{ sync acq!; reset x := 0; }}
+  edge crit -> done {{ guard x >= {hold}; sync rel!; {push} reset x := 0; }}
+}}
+"""
+
+
 LOCKED = parse("""
 system locked;
 event acq, rel;
@@ -45,30 +58,8 @@ process Lock {
   edge free -> taken { sync acq?; }
   edge taken -> free { sync rel?; }
 }
-process P1 {
-  clock x;
-  location idle initial { stop x; }
-  location crit { invariant x <= 4; }
-  location done { stop x; }
-  edge idle -> crit { sync acq!; reset x := 0; }
-  edge crit -> done { guard x >= 4; sync rel!; push q(a); reset x := 0; }
-}
-process P2 {
-  clock x;
-  location idle initial { stop x; }
-  location crit { invariant x <= 1; }
-  location done { stop x; }
-  edge idle -> crit { sync acq!; reset x := 0; }
-  edge crit -> done { guard x >= 1; sync rel!; push q(b); reset x := 0; }
-}
-process P3 {
-  clock x;
-  location idle initial { invariant x <= 5; }
-  location crit { invariant x <= 2; }
-  location done { stop x; }
-  edge idle -> crit { sync acq!; reset x := 0; }
-  edge crit -> done { guard x >= 2; sync rel!; reset x := 0; }
-}
+""" + _client("P1", 4, "stop x;", "push q(a);") + _client("P2", 1, "stop x;", "push q(b);")
+               + _client("P3", 2, "invariant x <= 5;", "") + """
 process C {
   location start initial;
   location got;
