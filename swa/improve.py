@@ -24,15 +24,19 @@ beat is not a run, and is dropped.
 through the predecessor that bound each one's firing time: one that fired at the same instant
 (it enabled it), else the last to fire (a clock it reset made it wait). A link of the chain where
 ``j`` enabled ``i`` through a process ``r`` (``i`` fired at the instant ``j`` did, both moving
-``r``) is a conflict resolved one way: when ``r``'s local run has a *segment* ``A`` ending with
-``j`` and a segment ``B`` starting with ``i`` that both start and end in the location ``r`` is in
-between (a machine's ``free -> busy -> free`` for one operation), the neighbour swaps them: ``B``
-with everything it depends on after ``A``'s start is moved before ``A`` (:func:`swap`; none when
-that would need ``A`` itself). On a job shop these are exactly the swaps of adjacent operations on
-one machine of a critical path. :class:`Improver` runs a tabu search over them (the best
-neighbour not tabu, or one better than the best run so far; the reverse of a move is tabu for
-:data:`TENURE` moves; back to the best run after :data:`STALL` moves without a better one) and
-passes every better run to the incumbent.
+``r``) is a conflict resolved one way; the links of one stretch of the chain through ``r`` (its
+*block*) cut ``r``'s local run into *segments* ``S1 .. Sk`` that each start and end in one
+location (a machine's ``free -> busy -> free``: one operation each). A neighbour puts a segment of
+the block before all those before it, or after all those after it (:meth:`Improver.candidates`;
+for two segments, the swap of adjacent critical operations on one machine; the moves of
+Balas-Vazacopoulos and Zhang et al. at the block's ends): the segments ``B`` with everything they
+depend on after the start of ``A`` (the segments they pass) are moved before ``A`` (:func:`swap`;
+none when that would need ``A`` itself, a cycle). :class:`Improver` runs a tabu search over them
+(the best neighbour not tabu, or one better than the best run so far; the reverse of a move is
+tabu for :data:`TENURE` moves; after :data:`STALL` moves without a better run, or when every
+neighbour is tabu or no run, back to the best run moved by :data:`KICK` random neighbours, from a
+generator with a fixed seed: both engines take the same steps) and passes every better run to
+the incumbent.
 
 **Soundness.** Every run it reports was produced by firing, one at a time, successors the
 semantics offered (:meth:`~swa.semantics.Semantics.successors`, the search's own) from the
@@ -209,7 +213,15 @@ class Improver:
     def moves(self, run: Run):
         """The neighbours of ``run`` (module docstring) as ``(key, order)``: ``key`` names the move
         ``(process, first action of A, first action of B)``, ``order`` is the new order of
-        ``run``'s transitions (indices into ``run.actions``)."""
+        ``run``'s transitions."""
+        for r, a, b in self.candidates(run):
+            order = swap(run, a, b, r, self.links)
+            if order is not None:
+                yield (r, run.actions[a[0]], run.actions[b[0]]), order
+
+    def candidates(self, run: Run) -> list[tuple[int, list[int], list[int]]]:
+        """The moves from ``run`` as ``(process, A, B)``: put the segments ``B`` of the process before
+        the segments ``A`` just before them (indices into ``run.actions``)."""
         actions = run.actions
         chains: dict[int, list[int]] = {}
         at: dict[tuple[int, int], int] = {}  # (process, transition) -> its index in the process's chain
@@ -218,35 +230,49 @@ class Improver:
                 chain = chains.setdefault(p, [])
                 at[p, i] = len(chain)
                 chain.append(i)
-        for j, i, r in self.conflicts(run):
-            swap_ab = self._segments(run, chains[r], at[r, j], at[r, i], r)
-            if swap_ab is None:
+        tried = set()
+        out = []
+        for r, links in self.conflicts(run):
+            chain = chains[r]
+            cuts = [(at[r, j], at[r, i]) for j, i in links]
+            first = self._closed(run, chain, cuts[0][0], r, back=True)
+            last = self._closed(run, chain, cuts[-1][1], r, back=False)
+            if first is None or last is None:
                 continue
-            a, b = swap_ab
-            order = swap(run, a, b, r, self.links)
-            if order is not None:
-                yield (r, actions[a[0]], actions[b[0]]), order
+            bounds = [first] + [end for _, end in cuts] + [last + 1]
+            segments = [chain[bounds[m]:bounds[m + 1]] for m in range(len(bounds) - 1)]
+            k = len(segments)
+            pairs = [(0, m, m, m + 1) for m in range(1, k)] + [(m, m + 1, m + 1, k) for m in range(k - 1)]
+            for a0, a1, b0, b1 in pairs:
+                a = [x for seg in segments[a0:a1] for x in seg]
+                b = [x for seg in segments[b0:b1] for x in seg]
+                if (a[0], b[0], len(b)) not in tried:
+                    tried.add((a[0], b[0], len(b)))
+                    out.append((r, a, b))
+        return out
 
-    def _segments(self, run: Run, chain: list[int], kj: int, ki: int, r: int):
-        """The segments ``A`` (ending at ``chain[kj]``) and ``B`` (starting at ``chain[ki]``) of process
-        ``r``'s local run that start and end in the location between them, or None."""
+    def _closed(self, run: Run, chain: list[int], k: int, r: int, back: bool) -> int | None:
+        """From ``chain[k]`` (a transition of process ``r``), the index in ``chain`` where the segment
+        through it that returns to the location at its boundary begins (``back``: ``k`` ends it) or
+        ends (``k`` starts it); None when ``r`` does not return there."""
         sem = self.sem
 
-        def edge(k: int):
-            return next(ei for p, ei in run.actions[chain[k]] if p == r)
+        def edge(m: int):
+            return next(ei for p, ei in run.actions[chain[m]] if p == r)
 
-        home = sem.edges[r][edge(kj)].target
-        k = kj
-        while sem.edge_source[r][edge(k)] != home:
-            k -= 1
-            if k < 0:
+        if back:
+            home = sem.edges[r][edge(k)].target
+            while sem.edge_source[r][edge(k)] != home:
+                k -= 1
+                if k < 0:
+                    return None
+            return k
+        home = sem.edge_source[r][edge(k)]
+        while sem.edges[r][edge(k)].target != home:
+            k += 1
+            if k == len(chain):
                 return None
-        m = ki
-        while sem.edges[r][edge(m)].target != home:
-            m += 1
-            if m == len(chain):
-                return None
-        return chain[k:kj + 1], chain[ki:m + 1]
+        return k
 
     def critical(self, run: Run) -> list[tuple[int, int, tuple[int, ...]]]:
         """The critical chain of ``run`` (module docstring) from its end, as links ``(j, i, things)``:
@@ -261,21 +287,22 @@ class Improver:
             i = j
         return out
 
-    def conflicts(self, run: Run) -> list[tuple[int, int, int]]:
-        """The links ``(j, i, process)`` of the critical chain where ``j`` enabled ``i`` through the
-        process, only the first and the last of each stretch of the chain through one process (its
-        *block*: Nowicki and Smutnicki's moves at the ends of the blocks)."""
+    def conflicts(self, run: Run) -> list[tuple[int, list[tuple[int, int]]]]:
+        """The *blocks* of the critical chain: per stretch of it through one process ``r``, the links
+        ``(j, i)`` (in the order of the run) where ``j`` enabled ``i`` through ``r``: the boundaries
+        between the segments of ``r``'s local run that the chain passes (a machine's operations)."""
         n, times = len(self.sem.processes), run.times
-        chain = self.critical(run)
+        chain = self.critical(run)[::-1]
         out = []
         for r in sorted({r for _, _, things in chain for r in things if r < n}):
-            block: list[tuple[int, int, int]] = []
+            block: list[tuple[int, int]] = []
             for j, i, things in chain + [(0, 0, ())]:
                 if r in things:
                     if times[j] == times[i]:
-                        block.append((j, i, r))
+                        block.append((j, i))
                     continue
-                out.extend(block[:1] + block[1:][-1:])
+                if block:
+                    out.append((r, block))
                 block = []
         return out
 

@@ -22,17 +22,17 @@ def _improve(model, compiled: bool, budget: int) -> tuple[int, int, tuple]:
 
 
 def test_the_local_search_finds_a_better_run_that_replays_on_both_engines():
-    """5 x 4 job shop (seed 0, optimum 42): the first schedule found takes 56; swapping operations of
-    its critical chain gives 42, a run the independent replay accepts ending at 42; both engines
+    """5 x 4 job shop (seed 3, optimum 39): the first schedule found takes 48; moving operations of
+    its critical chain gives 39, a run the independent replay accepts ending at 39; both engines
     take the same steps."""
-    shop = jobshop.jobshop_model(jobshop.random_jobshop(5, 4, seed=0), bounds=False)
+    shop = jobshop.jobshop_model(jobshop.random_jobshop(5, 4, seed=3), bounds=False)
     fast, pure = _improve(shop, True, 3000), _improve(shop, False, 3000)
     assert fast == pure
     first, best, actions = fast
-    assert (first, best) == (56, 42)
+    assert (first, best) == (48, 39)
     _, steps = realize(shop, actions)
     replay(shop, steps)
-    assert steps[-1].time == 42 and all(steps[-1].locations[f"J{i}"] == "done" for i in range(1, 6))
+    assert steps[-1].time == 39 and all(steps[-1].locations[f"J{i}"] == "done" for i in range(1, 6))
 
 
 def _client(name: str, hold: int, idle: str, push: str) -> str:
