@@ -54,9 +54,13 @@ from __future__ import annotations
 
 import random
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 from swa.semantics import Action, Semantics, State
+
+if TYPE_CHECKING:  # swa.search imports this module
+    from swa.search import Counters, Incumbent, Limits
 
 TENURE = 8
 """Moves after which the reverse of a move is allowed again (Nowicki and Smutnicki use 8)."""
@@ -142,7 +146,7 @@ class Improver:
         self.stall = 0
         self.random = random.Random(0)
 
-    def run(self, incumbent, budget: int, limits, c) -> None:
+    def run(self, incumbent: Incumbent, budget: int, limits: Limits, c: Counters) -> None:
         """Improve ``incumbent`` (:class:`swa.search.Incumbent`: time and actions, updated in place
         with every better run) with at most about ``budget`` successor computations."""
         if not incumbent.actions:
@@ -159,11 +163,12 @@ class Improver:
         while self.spent < self.budget:
             self._step(incumbent)
 
-    def _offer(self, incumbent, run: Run) -> None:
+    def _offer(self, incumbent: Incumbent, run: Run) -> None:
+        """Passes ``run`` to the incumbent when it is better."""
         if run.time < incumbent.time:
             incumbent.time, incumbent.actions = run.time, run.path
 
-    def _step(self, incumbent) -> None:
+    def _step(self, incumbent: Incumbent) -> None:
         """One move of the tabu search from the current run."""
         current, best = self.current, self.best
         chosen = chosen_key = None
@@ -208,9 +213,10 @@ class Improver:
         self.tabu.clear()
 
     def moves_exist(self, run: Run) -> bool:
+        """Whether ``run`` has a neighbour."""
         return next(iter(self.moves(run)), None) is not None
 
-    def moves(self, run: Run):
+    def moves(self, run: Run) -> Iterator[tuple[tuple[int, Action, Action], list[Action]]]:
         """The neighbours of ``run`` (module docstring) as ``(key, order)``: ``key`` names the move
         ``(process, first action of A, first action of B)``, ``order`` is the new order of
         ``run``'s transitions."""
