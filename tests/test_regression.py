@@ -78,7 +78,8 @@ def test_regression_plans(path):
         assert plan_problems(scenario, plan) == [], algorithm
 
 
-@pytest.mark.parametrize("path", SOLVES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if "plan none" in p.read_text() else p
+                                  for p in SOLVES], ids=lambda p: p.stem)  # z3's free order: seconds
 def test_regression_solves(path):
     expected = re.search(r"^# expect: (solved (\d+) plan (\S+)|solved plan none|infeasible)$", path.read_text(),
                          re.MULTILINE)
