@@ -4,6 +4,11 @@ This proves an installed (non-editable) package finds its grammar. The build run
 of the sources so the repository is not touched. Offline, the fresh venv gets its one runtime
 dependency (lark) through a ``.pth`` line naming the development environment's folder holding
 lark; the test checks that ``swa`` itself is imported from the fresh venv, not the repository.
+
+The five extensions are compiled by the same build backend from the same sources, but through a
+compiler wrapper that appends ``-O0 -g0`` (the last ``-O`` wins over the packaging's ``-O2``): this
+test checks what the wheel holds and that it runs, not its speed, and optimising the Cython modules
+cost 60 of its 72 seconds (``-O0``: about 8).
 """
 
 from __future__ import annotations
@@ -40,8 +45,11 @@ def test_installed_wheel_checks_a_model(tmp_path):
             shutil.copytree(ROOT / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         else:
             shutil.copy2(ROOT / name, src / name)
+    compiler = tmp_path / "cc-O0"
+    compiler.write_text(f'#!/bin/sh\nexec {sysconfig.get_config_var("CC")} "$@" -O0 -g0\n')
+    compiler.chmod(0o755)
     run(sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", tmp_path / "dist", src,
-        cwd=tmp_path)
+        cwd=tmp_path, env={**os.environ, "CC": str(compiler)})
     (wheel,) = (tmp_path / "dist").glob("*.whl")
     with zipfile.ZipFile(wheel) as archive:  # every module, subpackages included (pyproject lists them)
         shipped = set(archive.namelist())
