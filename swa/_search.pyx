@@ -867,3 +867,57 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
                 return Found(nt, nodes.path(node), True, None)
             heap.push(nt + h, top.steps + (action is not None), nt, node, nxt)
     return S.found(True, None)
+
+
+MISSING = -2
+"""What :func:`makespan` answers when an action of the order has no code yet (:class:`swa.improve.Links`)."""
+
+
+def makespan(list order, dict codes, object cap, long long things, long long clocks,
+             const long long[:] t_off, const long long[:] t_of, const long long[:] l_off,
+             const long long[:] l_x, const long long[:] l_c, const long long[:] r_off,
+             const long long[:] r_x, const long long[:] r_v):
+    """:meth:`swa.improve.Improver.makespan` in ``int64``: the same pass over ``order`` (each action's
+    code in ``codes``; per code its touched things ``t_of[t_off[k]:t_off[k + 1]]``, its lower bounds
+    ``(l_x, l_c)`` and resets ``(r_x, r_v)`` likewise), the same answer (None when a firing time
+    reaches ``cap``), :data:`MISSING` when an action has no code, WordOverflow past ``int64``."""
+    cdef Py_ssize_t n = len(order), i, k, m
+    cdef long long t, u, end = 0, limit = 0, x
+    cdef bint capped = cap is not None
+    if capped:
+        limit = word(cap)
+    cdef long long *fire = <long long *>malloc((things + clocks + 1) * sizeof(long long))
+    if fire == NULL:
+        raise MemoryError()
+    cdef long long *origin = fire + things
+    try:
+        for k in range(things + clocks):
+            fire[k] = 0
+        for i in range(n):
+            found = codes.get(order[i])
+            if found is None:
+                return MISSING
+            k = <long long>found
+            t = 0
+            for m in range(t_off[k], t_off[k + 1]):
+                u = fire[t_of[m]]
+                if u > t:
+                    t = u
+            for m in range(l_off[k], l_off[k + 1]):
+                u = plus(origin[l_x[m]], l_c[m])
+                if u > t:
+                    t = u
+            if capped and t >= limit:
+                return None
+            for m in range(t_off[k], t_off[k + 1]):
+                fire[t_of[m]] = t
+            for m in range(r_off[k], r_off[k + 1]):
+                x = t - r_v[m]
+                if (r_v[m] > 0 and x > t) or (r_v[m] < 0 and x < t) or x == NO_BOUND:
+                    raise WordOverflow(t)
+                origin[r_x[m]] = x
+            if t > end:
+                end = t
+        return end
+    finally:
+        free(fire)

@@ -31,12 +31,32 @@ the block before all those before it, or after all those after it (:meth:`Improv
 for two segments, the swap of adjacent critical operations on one machine; the moves of
 Balas-Vazacopoulos and Zhang et al. at the block's ends): the segments ``B`` with everything they
 depend on after the start of ``A`` (the segments they pass) are moved before ``A`` (:func:`swap`;
-none when that would need ``A`` itself, a cycle). :class:`Improver` runs a tabu search over them
-(the best neighbour not tabu, or one better than the best run so far; the reverse of a move is
-tabu for :data:`TENURE` moves; after :data:`STALL` moves without a better run, or when every
-neighbour is tabu or no run, back to the best run moved by :data:`KICK` random neighbours, from a
-generator with a fixed seed: both engines take the same steps) and passes every better run to
-the incumbent.
+none when that would need ``A`` itself, a cycle; only processes whose edges form a cycle have
+segments). :class:`Improver` runs a tabu search over them (the best neighbour not tabu, or one
+better than the best run so far; a move that puts the segments ``B`` before the segments ``A``
+makes it tabu for :data:`TENURE` moves to put any segment of ``A`` before any of ``B`` again, the
+attribute of Nowicki and Smutnicki's tabu list, so a move is not undone by another move of the
+same segments). After :data:`STALL` moves without a better run it jumps back as their TSAB does
+(:meth:`Improver._jump`): to the latest of the last :data:`ELITE` best runs that has a neighbour
+not yet taken, by the best of those, with the tabu list it had then; with none left, or when
+every neighbour is tabu or no run, back to the best run moved by :data:`KICK` random neighbours,
+from a generator with a fixed seed (both engines take the same steps). It passes every better run
+to the incumbent.
+
+**Estimates first.** Replaying an order in the semantics costs one successor computation per
+step (about 19 µs on ft10's 200 transitions: 4 ms an order). So the tabu search walks on
+*estimates* instead (:meth:`Improver.estimate`): each transition fires at the latest of its
+predecessors' firing times and, per lower bound ``x >= c`` (or ``x == c``) of its guards, the time
+the clock ``x`` reaches ``c`` counted from the transition that last reset it earlier in the order
+(from 0 at time 0 when none did), as if every clock ran; a pass over the order, the firing order
+being by time, then position. Where the clocks behave so (a job shop's: each operation's clock runs
+from its start to its end, no invariant is the only reason to wait, no channel content decides)
+this is the time the semantics gives; it is used only after it gave exactly the replay's run on
+the incumbent's run, and a run better than the incumbent goes to it only after its replay in the
+semantics gave the same time (:meth:`Improver._offer`): at the first disagreement the search
+re-times every later order in the semantics, as without estimates (a stopwatch, an invariant, a
+channel, a goal before the last transition). An estimate counts one successor computation per
+:data:`ESTIMATE_STEPS` transitions (about as much work), against the budget and as explored states.
 
 **Soundness.** Every run it reports was produced by firing, one at a time, successors the
 semantics offered (:meth:`~swa.semantics.Semantics.successors`, the search's own) from the
@@ -53,6 +73,7 @@ the dependence relation included, decides only which runs it finds, never that t
 from __future__ import annotations
 
 import random
+from array import array
 from collections import deque
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
@@ -62,14 +83,28 @@ from swa.semantics import Action, Semantics, State
 if TYPE_CHECKING:  # swa.search imports this module
     from swa.search import Counters, Incumbent, Limits
 
-TENURE = 8
-"""Moves after which the reverse of a move is allowed again (Nowicki and Smutnicki use 8)."""
+TENURE = 10
+"""Moves after which the reverse of a move is allowed again (Nowicki and Smutnicki use 8; on ft10
+from the first depth-first schedule, 90-150 CPU s of the local search alone, never going back:
+937 with 10, 947 with 14, 944 with 8 to 14 drawn for each move)."""
 
-STALL = 200
-"""Moves without a better run after which the tabu search goes back to the best run (:data:`KICK`)."""
+ELITE = 5
+"""Best runs kept, with their neighbours not taken, for the back jump (Nowicki and Smutnicki: 5)."""
+
+STALL = 2000
+"""Moves without a better run after which the tabu search jumps back (:meth:`Improver._jump`). On ft10
+from the first depth-first schedule, 90-120 CPU s of the local search alone (tenure 10): 936
+jumping back after 2,000 moves, 937 never going back, 984 going back to the best run moved by
+random neighbours after 200 (the rule before)."""
 
 KICK = 3
 """Random neighbours taken from the best run when the tabu search goes back to it."""
+
+ESTIMATE_STEPS = 16
+"""Transitions of an order that one :meth:`Improver.estimate` or :meth:`Improver.makespan` counts as one
+successor computation: so a unit of the budget costs what a replayed step does (ft10 from its 938
+run: about 125,000 units per CPU second either way, 508 moves of the tabu search per CPU second
+against 38 with replays)."""
 
 
 class Links:
@@ -91,6 +126,52 @@ class Links:
         self.shared = frozenset(x for x, who in enumerate(users) if len(who) > 1)
         self.clock_base = n + channels
         self.cache: dict[Action, tuple[int, ...]] = {}
+        self.timing_cache: dict[Action, tuple] = {}
+        self.touched_cache: dict[Action, frozenset[int]] = {}
+        self.codes: dict[Action, int] = {}
+        """Per action met by :meth:`timing`, its code: its row of :attr:`tables`."""
+        self.tables: tuple[array, ...] | None = tuple(array("q", [0] if k in (0, 2, 5) else []) for k in range(8))
+        """:meth:`timing` as ``int64`` arrays for the compiled :func:`swa._search.makespan`: offsets and
+        things, offsets, clocks and bounds of the lower bounds, offsets, clocks and values of the resets
+        (None once a constant is past ``int64``: then the makespans are computed in Python)."""
+
+    def timing(self, action: Action) -> tuple[tuple[int, ...], tuple[tuple[int, int], ...], tuple]:
+        """What ``action`` touches (:meth:`touches`), the lower bounds ``(x, c)`` of its guards
+        (``c > 0``) and its resets ``(x, value)``, in the semantics' scaled units (module docstring,
+        "Estimates first")."""
+        out = self.timing_cache.get(action)
+        if out is None:
+            edges = [self.sem.edges[p][ei] for p, ei in action]
+            out = self.timing_cache[action] = (
+                self.touches(action),
+                tuple((x, low) for e in edges for x, low, _ in e.guard if low > 0),
+                tuple(r for e in edges for r in e.resets))
+            if self.tables is not None:
+                try:
+                    self._code(action, *out)
+                except OverflowError:  # a constant past int64: no compiled makespan for this model
+                    self.tables = None
+        return out
+
+    def _code(self, action: Action, things: tuple[int, ...], lows: tuple, resets: tuple) -> None:
+        """Gives ``action`` its code and its rows of :attr:`tables` (OverflowError past ``int64``)."""
+        rows = [(things, ()), (tuple(x for x, _ in lows), tuple(c for _, c in lows)),
+                (tuple(x for x, _ in resets), tuple(v for _, v in resets))]
+        for values in rows:
+            array("q", values[1])  # OverflowError before any table changes
+        self.codes[action] = len(self.codes)
+        for off, (first, second) in zip((0, 2, 5), rows, strict=True):
+            self.tables[off].append(self.tables[off][-1] + len(first))
+            self.tables[off + 1].extend(first)
+            if off:
+                self.tables[off + 2].extend(second)
+
+    def touched(self, action: Action) -> frozenset[int]:
+        """:meth:`touches` as a set."""
+        out = self.touched_cache.get(action)
+        if out is None:
+            out = self.touched_cache[action] = frozenset(self.touches(action))
+        return out
 
     def touches(self, action: Action) -> tuple[int, ...]:
         """What ``action`` touches, as ints: its processes ``p``, its channels ``n + c``, its shared
@@ -115,7 +196,7 @@ class Run:
     """A re-timed run: its transitions in firing order (``actions``), per transition its firing time,
     its predecessors ``(index, thing)`` (indices into ``actions``), the state after it and the length
     of the path up to it; the whole path with its delays (``path``: what the search reports) and its
-    time."""
+    time. An estimate (:meth:`Improver.estimate`) has no states, ends nor path (None)."""
 
     __slots__ = ("actions", "times", "preds", "states", "ends", "path", "time")
 
@@ -142,9 +223,21 @@ class Improver:
         self.links = Links(sem)
         self.current: Run | None = None
         self.best: Run | None = None
-        self.tabu: deque = deque(maxlen=TENURE)
+        self.tabu: deque = deque()  # (the move after which it ends, its arcs)
+        self.moves_made = 0
+        self.elite: list[tuple[Run, deque, int, list]] = []  # (run, its tabu list, moves then, neighbours left)
+        self.fresh = True  # the current run is a new best: keep its neighbours in the elite
         self.stall = 0
         self.random = random.Random(0)
+        self.estimates: bool | None = None  # None: not yet compared with a replay (module docstring)
+        self.cyclic = [_cyclic(sem, p) for p in range(len(sem.processes))]
+        try:  # imported here: swa._search imports swa.search, which imports this module
+            from swa._core import WordOverflow
+            from swa._search import MISSING, makespan
+        except ImportError:  # not built: the same makespans in Python
+            self.compiled = None
+        else:
+            self.compiled, self.compiled_overflow, self.missing = makespan, WordOverflow, MISSING
 
     def run(self, incumbent: Incumbent, budget: int, limits: Limits, c: Counters) -> None:
         """Improve ``incumbent`` (:class:`swa.search.Incumbent`: time and actions, updated in place
@@ -153,50 +246,114 @@ class Improver:
             return
         self.spent, self.budget, self.limits, self.c = 0, budget, limits, c
         if self.best is None or incumbent.time < self.best.time:
-            start = self.retime([a for a in incumbent.actions if a is not None], incumbent.time + 1)
+            start = self.replay([a for a in incumbent.actions if a is not None], incumbent.time + 1)
             if start is None:
                 return
-            self.current = self.best = start
-            self.tabu.clear()
-            self.stall = 0
             self._offer(incumbent, start)
+            if self.estimates is None:
+                guess = self.estimate(start.actions, None)
+                self.estimates = guess is not None and (guess.time, guess.actions) == (start.time, start.actions)
+            self.current = self.best = self.estimate(start.actions, None) if self.estimates else start
+            self.tabu.clear()
+            self.elite, self.fresh = [], True
+            self.stall = 0
         while self.spent < self.budget:
             self._step(incumbent)
 
     def _offer(self, incumbent: Incumbent, run: Run) -> None:
-        """Passes ``run`` to the incumbent when it is better."""
-        if run.time < incumbent.time:
-            incumbent.time, incumbent.actions = run.time, run.path
+        """Passes ``run`` to the incumbent when it is better; an estimate only after its replay in the
+        semantics gave its time (else estimates end here: module docstring)."""
+        if run.time >= incumbent.time:
+            return
+        if run.path is None:
+            real = self.replay(run.actions, None)
+            if real is None or real.time != run.time:
+                self.estimates, self.best, self.spent = False, None, self.budget  # from the incumbent, next time
+                return
+            run = real
+        incumbent.time, incumbent.actions = run.time, run.path
 
     def _step(self, incumbent: Incumbent) -> None:
-        """One move of the tabu search from the current run."""
+        """One move of the tabu search from the current run (neighbours timed by :meth:`makespan`
+        while estimates hold, the chosen one estimated in full)."""
         current, best = self.current, self.best
-        chosen = chosen_key = None
+        while self.tabu and self.tabu[0][0] <= self.moves_made:
+            self.tabu.popleft()
+        arcs = set().union(*(a for _, a in self.tabu))
+        chosen = chosen_key = chosen_order = chosen_time = None
+        others = [] if self.fresh else None  # the best run's neighbours, for a jump back (ELITE)
         for key, order in self.moves(current):
-            aspiring = key in self.tabu
-            cap = best.time if aspiring else (chosen.time if chosen is not None else None)
-            run = self.retime(order, cap, current)
-            if run is None:
+            if others is not None:
+                others.append((key, order))
+            r, before, after = key
+            aspiring = any((r, b, a) in arcs for a in before for b in after)
+            cap = best.time if aspiring else chosen_time
+            if self.estimates:
+                run, time = None, self.makespan(order, cap)
+            else:
+                run = self.replay(order, cap, current)
+                time = None if run is None else run.time
+            if time is None or (aspiring and time >= best.time):
                 continue
-            if aspiring and run.time >= best.time:
-                continue
-            if chosen is None or run.time < chosen.time:
-                chosen, chosen_key = run, key
+            if chosen_time is None or time < chosen_time:
+                chosen, chosen_key, chosen_order, chosen_time = run, key, order, time
+        if chosen_order is not None and chosen is None:
+            chosen = self.estimate(chosen_order, None)
         if chosen is None:
             if not self.moves_exist(best):
                 self.spent = self.budget  # a run with no neighbour: nothing to search
             self._kick()
             return
-        r, first_a, first_b = chosen_key
-        self.tabu.append((r, first_b, first_a))
+        if others is not None:
+            self.elite.append((current, deque(self.tabu), self.moves_made,
+                               [(key, order) for key, order in others if key != chosen_key]))
+            del self.elite[:-ELITE]
+            self.fresh = False
+        self._make(chosen_key)
         self.current = chosen
         if chosen.time < best.time:
-            self.best, self.stall = chosen, 0
+            self.best, self.stall, self.fresh = chosen, 0, True
             self._offer(incumbent, chosen)
         else:
             self.stall += 1
             if self.stall >= STALL:
-                self._kick()
+                self._jump()
+
+    def _make(self, key: tuple) -> None:
+        """Counts the move ``key`` and makes its reverse tabu (module docstring) for :data:`TENURE` moves."""
+        r, before, after = key
+        self.moves_made += 1
+        self.tabu.append((self.moves_made + TENURE, frozenset((r, a, b) for a in before for b in after)))
+
+    def _jump(self) -> None:
+        """Nowicki and Smutnicki's back jump: to the latest of the :data:`ELITE` best runs that still
+        has a neighbour not taken from it, moved by the best of those, with the tabu list it had then;
+        when none is left, :meth:`_kick`."""
+        while self.elite:
+            run, tabu, made, others = self.elite[-1]
+            timed = []
+            for key, order in others:
+                if self.estimates:
+                    time = self.makespan(order, None)
+                else:
+                    time = getattr(self.replay(order, None, run), "time", None)
+                if time is not None:
+                    timed.append((time, key, order))
+            if not timed:
+                self.elite.pop()
+                continue
+            _, key, order = min(timed, key=lambda item: item[0])
+            others[:] = [(k, o) for _, k, o in timed if k != key]
+            if not others:
+                self.elite.pop()
+            moved = self.retime(order, None, run)
+            if moved is None:
+                continue
+            self.tabu, self.moves_made = deque(tabu), made
+            self._make(key)
+            self.current, self.stall = moved, 0
+            return
+        self._kick()
 
     def _kick(self) -> None:
         """Back to the best run, moved by :data:`KICK` random neighbours (the generator's own seed:
@@ -216,18 +373,20 @@ class Improver:
         """Whether ``run`` has a neighbour."""
         return next(iter(self.moves(run)), None) is not None
 
-    def moves(self, run: Run) -> Iterator[tuple[tuple[int, Action, Action], list[Action]]]:
+    def moves(self, run: Run) -> Iterator[tuple[tuple[int, tuple[Action, ...], tuple[Action, ...]], list[Action]]]:
         """The neighbours of ``run`` (module docstring) as ``(key, order)``: ``key`` names the move
-        ``(process, first action of A, first action of B)``, ``order`` is the new order of
-        ``run``'s transitions."""
-        for r, a, b in self.candidates(run):
+        ``(process, first actions of A's segments, first actions of B's)``, ``order`` is the new
+        order of ``run``'s transitions."""
+        actions = run.actions
+        for r, a, b, a_starts, b_starts in self.candidates(run):
             order = swap(run, a, b, r, self.links)
             if order is not None:
-                yield (r, run.actions[a[0]], run.actions[b[0]]), order
+                yield (r, tuple(actions[i] for i in a_starts), tuple(actions[i] for i in b_starts)), order
 
-    def candidates(self, run: Run) -> list[tuple[int, list[int], list[int]]]:
-        """The moves from ``run`` as ``(process, A, B)``: put the segments ``B`` of the process before
-        the segments ``A`` just before them (indices into ``run.actions``)."""
+    def candidates(self, run: Run) -> list[tuple[int, list[int], list[int], list[int], list[int]]]:
+        """The moves from ``run`` as ``(process, A, B, starts of A's segments, starts of B's)``: put the
+        segments ``B`` of the process before the segments ``A`` just before them (indices into
+        ``run.actions``)."""
         actions = run.actions
         chains: dict[int, list[int]] = {}
         at: dict[tuple[int, int], int] = {}  # (process, transition) -> its index in the process's chain
@@ -239,6 +398,8 @@ class Improver:
         tried = set()
         out = []
         for r, links in self.conflicts(run):
+            if not self.cyclic[r]:
+                continue  # no segment of its local run returns to a location
             chain = chains[r]
             cuts = [(at[r, j], at[r, i]) for j, i in links]
             first = self._closed(run, chain, cuts[0][0], r, back=True)
@@ -254,7 +415,7 @@ class Improver:
                 b = [x for seg in segments[b0:b1] for x in seg]
                 if (a[0], b[0], len(b)) not in tried:
                     tried.add((a[0], b[0], len(b)))
-                    out.append((r, a, b))
+                    out.append((r, a, b, [seg[0] for seg in segments[a0:a1]], [seg[0] for seg in segments[b0:b1]]))
         return out
 
     def _closed(self, run: Run, chain: list[int], k: int, r: int, back: bool) -> int | None:
@@ -313,8 +474,96 @@ class Improver:
         return out
 
     def retime(self, actions: list[Action], cap: int | None, base: Run | None = None) -> Run | None:
-        """``actions`` (discrete transitions, in an order their dependences follow) re-timed (module
-        docstring), or None when they are no run to a goal before ``cap`` (None: no cap). With
+        """``actions`` estimated (:meth:`estimate`) while estimates hold, else replayed (:meth:`replay`)."""
+        return self.estimate(actions, cap) if self.estimates else self.replay(actions, cap, base)
+
+    def makespan(self, actions: list[Action], cap: int | None) -> int | None:
+        """The time of :meth:`estimate`'s run of ``actions`` (None when it reaches ``cap``), without
+        the run: the same pass, no predecessors kept; compiled (:func:`swa._search.makespan`, the
+        same answer) where it is built and no time leaves ``int64``."""
+        count = len(actions)
+        self.limits.tick(self.c)
+        units = 1 + count // ESTIMATE_STEPS
+        self.c.explored += units
+        self.spent += units
+        links = self.links
+        while self.compiled is not None and links.tables is not None:
+            try:
+                out = self.compiled(actions, links.codes, cap, links.clock_base, len(self.sem.clocks), *links.tables)
+            except self.compiled_overflow:
+                self.compiled = None
+                break
+            if out != self.missing:
+                return out
+            for action in actions:
+                links.timing(action)
+        cache, timing = links.timing_cache, links.timing
+        origin = [0] * len(self.sem.clocks)
+        fire: dict[int, int] = {}  # per thing, the firing time of the last transition touching it
+        end = 0
+        for action in actions:
+            things, lows, resets = cache.get(action) or timing(action)
+            t = 0
+            for thing in things:
+                u = fire.get(thing, 0)
+                if u > t:
+                    t = u
+            for x, low in lows:
+                if origin[x] + low > t:
+                    t = origin[x] + low
+            if cap is not None and t >= cap:
+                return None
+            for thing in things:
+                fire[thing] = t
+            for x, value in resets:
+                origin[x] = t - value
+            if t > end:
+                end = t
+        return end
+
+    def estimate(self, actions: list[Action], cap: int | None) -> Run | None:
+        """The estimated run of ``actions`` (module docstring, "Estimates first"), or None when its
+        time reaches ``cap``; a run with no states nor path."""
+        cache, timing = self.links.timing_cache, self.links.timing
+        count = len(actions)
+        self.limits.tick(self.c)
+        units = 1 + count // ESTIMATE_STEPS
+        self.c.explored += units
+        self.spent += units
+        preds: list[list[tuple[int, int]]] = [[] for _ in range(count)]
+        times = [0] * count
+        origin = [0] * len(self.sem.clocks)  # a clock's value at time t is t - origin[x]
+        last: dict[int, int] = {}
+        end = 0
+        for i, action in enumerate(actions):
+            t = 0
+            mine = preds[i]
+            things, lows, resets = cache.get(action) or timing(action)
+            for thing in things:
+                j = last.get(thing)
+                if j is not None:
+                    mine.append((j, thing))
+                    if times[j] > t:
+                        t = times[j]
+                last[thing] = i
+            for x, low in lows:
+                if origin[x] + low > t:
+                    t = origin[x] + low
+            if cap is not None and t >= cap:
+                return None
+            times[i] = t
+            for x, value in resets:
+                origin[x] = t - value
+            if t > end:
+                end = t
+        fired = sorted(range(count), key=lambda i: (times[i], i))
+        position = {i: k for k, i in enumerate(fired)}
+        return Run([actions[i] for i in fired], [times[i] for i in fired],
+                   [[(position[j], thing) for j, thing in preds[i]] for i in fired], None, None, None, end)
+
+    def replay(self, actions: list[Action], cap: int | None, base: Run | None = None) -> Run | None:
+        """``actions`` (discrete transitions, in an order their dependences follow) re-timed in the
+        semantics (module docstring), or None when they are no run to a goal before ``cap`` (None: no cap). With
         ``base`` (a run whose transitions the order starts with), the replay starts from the state
         of ``base`` after the last transition of the common start that every transition past it
         waits for (:func:`_resume`): up to there both replays fire the same, so the run is the same."""
@@ -386,6 +635,26 @@ class Improver:
                    states, ends, tuple(path), t)
 
 
+def _cyclic(sem: Semantics, p: int) -> bool:
+    """Whether process ``p``'s edges form a cycle (else none of its local runs returns to a location):
+    whether removing locations with no incoming edge, one by one, leaves some (Kahn)."""
+    into = [0] * len(sem.location_names[p])
+    succ: list[list[int]] = [[] for _ in into]
+    for ei, e in enumerate(sem.edges[p]):
+        succ[sem.edge_source[p][ei]].append(e.target)
+        into[e.target] += 1
+    free = [v for v, k in enumerate(into) if not k]
+    removed = 0
+    while free:
+        v = free.pop()
+        removed += 1
+        for w in succ[v]:
+            into[w] -= 1
+            if not into[w]:
+                free.append(w)
+    return removed < len(into)
+
+
 def _resume(actions: list[Action], base: Run, preds: list[list[tuple[int, int]]]) -> int:
     """The last transition of ``base`` from whose state a replay of ``actions`` may start (-1: the
     initial state). ``base``'s replay fired its transitions in their order; ``actions`` starts with
@@ -409,21 +678,22 @@ def swap(run: Run, a: list[int], b: list[int], r: int, links: Links) -> list[Act
     """``run``'s transitions with the segment ``b`` of process ``r`` (indices into ``run.actions``)
     before the segment ``a`` (which precedes it), with every transition after ``a``'s start that
     ``b`` depends on (module docstring); None when that includes a transition of ``a``."""
-    actions, touches = run.actions, links.touches
+    actions, touched = run.actions, links.touched
     start, end = a[0], max(b)
     in_a, in_b = set(a), set(b)
     needed: set[int] = set()
     moved: list[int] = []
+    alone = {r}
     for k in range(end, start - 1, -1):
-        things = touches(actions[k])
+        things = touched(actions[k])
         if k in in_b:
-            needed.update(things)
+            needed |= things
             moved.append(k)
         elif k in in_a:
-            if any(x != r and x in needed for x in things):
+            if not needed & things <= alone:  # it touches something needed besides r
                 return None
-        elif any(x in needed for x in things):
-            needed.update(things)
+        elif not needed.isdisjoint(things):
+            needed |= things
             moved.append(k)
     moved.reverse()
     chosen = set(moved)

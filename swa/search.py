@@ -39,11 +39,13 @@ shares no store with the search: no dominance decision depends on it. It stops e
 **Local search.** Every dive after the first (:func:`dive_improves`) ends with the local search of
 :mod:`swa.improve` on the incumbent's run, for as many successor computations as the dive's
 expansions (counted as explored states): it reorders dependent transitions on the run's critical
-chain and re-times each order in the semantics, a tabu search that keeps its place between dives
-(ft10: 938 instead of 944 in 60 s; docs/benchmarks.md, "Local search on the incumbent's run").
-**Soundness:** it lowers ``U`` only to the time of a run it fired step by step in the semantics
-(its module docstring), so the argument above holds as for a dive's goal; a search that ends
-before its second dive (every model of tests/golden/states/) explores what it did before.
+chain and times each order (by an estimate while the estimates agree with the semantics, else by
+a replay in the semantics), a tabu search that keeps its place between dives (ft10: 938 instead
+of 944 in 60 s; docs/benchmarks.md, "Local search on the incumbent's run" and "Estimates, tabu
+arcs and the back jump"). **Soundness:** it lowers ``U`` only to the time of a run it fired step
+by step in the semantics (its module docstring), so the argument above holds as for a dive's
+goal; a search that ends before its second dive (every model of tests/golden/states/) explores
+what it did before.
 
 **A*'s order.** A* pops the least estimate (time + bound) first; among equal estimates the state
 with more discrete steps on its path from the initial state, then the one reached earlier, then the

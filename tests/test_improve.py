@@ -21,18 +21,28 @@ def _improve(model, compiled: bool, budget: int) -> tuple[int, int, tuple]:
     return first.time, incumbent.time, incumbent.actions
 
 
+def _replayed(model, budget: int) -> tuple[int, int, list, tuple]:
+    """:func:`_improve` on both engines, which must agree, and the improved path realized and
+    replayed by the independent checker (swa.trace), ending at the reported time: the first time,
+    the improved one, the replayed steps and the improved path."""
+    fast, pure = _improve(model, True, budget), _improve(model, False, budget)
+    assert fast == pure
+    first, best, actions = fast
+    assert best <= first
+    _, steps = realize(model, actions)
+    replay(model, steps)
+    assert steps[-1].time == Semantics(model).fraction(best)
+    return first, best, steps, actions
+
+
 def test_the_local_search_finds_a_better_run_that_replays_on_both_engines():
     """5 x 4 job shop (seed 3, optimum 39): the first schedule found takes 48; moving operations of
     its critical chain gives 39, a run the independent replay accepts ending at 39; both engines
     take the same steps."""
     shop = jobshop.jobshop_model(jobshop.random_jobshop(5, 4, seed=3), bounds=False)
-    fast, pure = _improve(shop, True, 3000), _improve(shop, False, 3000)
-    assert fast == pure
-    first, best, actions = fast
+    first, best, steps, _ = _replayed(shop, 3000)
     assert (first, best) == (48, 39)
-    _, steps = realize(shop, actions)
-    replay(shop, steps)
-    assert steps[-1].time == 39 and all(steps[-1].locations[f"J{i}"] == "done" for i in range(1, 6))
+    assert all(steps[-1].locations[f"J{i}"] == "done" for i in range(1, 6))
 
 
 def _client(name: str, hold: int, idle: str, push: str) -> str:
@@ -78,13 +88,8 @@ def test_reorderings_that_are_no_run_are_skipped():
     """On LOCKED, some neighbours of the first run need a transition that depends on the moved
     segment (the channel orders the releases) or cannot be replayed: they are dropped, and what the
     local search reports is a run that replays, the same on both engines."""
-    fast, pure = _improve(LOCKED, True, 200), _improve(LOCKED, False, 200)
-    assert fast == pure
-    first, best, actions = fast
-    assert best <= first
-    _, steps = realize(LOCKED, actions)
-    replay(LOCKED, steps)
-    assert steps[-1].time == best and steps[-1].locations["C"] == "done"
+    _, _, steps, actions = _replayed(LOCKED, 200)
+    assert steps[-1].locations["C"] == "done"
     sem = Semantics(LOCKED)
     improver = Improver(sem, sem.goal_test(sem.compile_goal(LOCKED.goal)))
     improver.spent, improver.budget = 0, 200
@@ -101,3 +106,75 @@ def test_reorderings_that_are_no_run_are_skipped():
         order = swap(run, a, b, 0, improver.links)
         outcomes.append(None if order is None else improver.retime(order, None))
     assert None in outcomes
+
+
+def _walk(model, steps: int, seed: int):
+    """An improver on ``model`` with no budget limit, and ``steps`` random neighbours from the first
+    goal of a depth-first search: each one's order."""
+    import random
+
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    limits, counters = search.Limits(None, None, None), search.Counters()
+    first = search.dfs(sem, goal, lambda state: 0, limits, counters, first=True)
+    improver = Improver(sem, sem.goal_test(goal))
+    improver.spent, improver.budget, improver.limits, improver.c = 0, 10**12, limits, counters
+    run = improver.replay([a for a in first.actions if a is not None], None)
+    rng, orders = random.Random(seed), []
+    for _ in range(steps):
+        options = list(improver.moves(run))
+        order = options[rng.randrange(len(options))][1]
+        orders.append(order)
+        run = improver.replay(order, None) or run
+    return improver, orders
+
+
+def test_estimates_of_job_shop_orders_are_their_replays():
+    """On a job shop every estimate is the replay: the same transitions, firing times and makespan;
+    the compiled makespan (where built) and the Python one agree, with and without a cap."""
+    shop = jobshop.jobshop_model(jobshop.random_jobshop(6, 5, seed=4), bounds=False)
+    improver, orders = _walk(shop, 60, seed=1)
+    compiled = improver.compiled
+    for order in orders:
+        guess, real = improver.estimate(order, None), improver.replay(order, None)
+        assert (guess.actions, guess.times, guess.time) == (real.actions, real.times, real.time)
+        for cap in (None, real.time, real.time + 1):
+            improver.compiled = None
+            python = improver.makespan(order, cap)
+            improver.compiled = compiled
+            assert improver.makespan(order, cap) == python == (real.time if cap is None or real.time < cap else None)
+
+
+def test_where_estimates_are_wrong_only_replayed_runs_are_reported():
+    """A preemptive job shop (stopwatches: a job's clock stops while it waits): estimates that count
+    every clock as running disagree with some replays. Whatever the local search decides, what it
+    reports replays in the independent checker at its time, the same on both engines."""
+    model = parse(open("models/jobshop/preemptive.swa").read())
+    _replayed(model, 3000)
+    improver, orders = _walk(model, 40, seed=2)
+    times = [(improver.estimate(order, None), improver.replay(order, None)) for order in orders]
+    assert any(real is None or guess.time != real.time for guess, real in times)
+
+
+def test_jumps_back_to_elite_runs_and_reports_only_real_runs(monkeypatch):
+    """With a short stall (5 moves), the tabu search jumps back to its elite runs often; it still
+    reports only runs that replay, no worse than its start, the same on both engines."""
+    import swa.improve as improve
+
+    monkeypatch.setattr(improve, "STALL", 5)
+    jumps = []
+    real_jump = Improver._jump
+    monkeypatch.setattr(Improver, "_jump", lambda self: (jumps.append(len(self.elite)), real_jump(self)))
+    shop = jobshop.jobshop_model(jobshop.random_jobshop(8, 5, seed=6), bounds=False)
+    first, best, _, _ = _replayed(shop, 20000)
+    assert best < first and any(jumps)
+
+
+def test_constants_past_int64_take_the_exact_python_makespans():
+    """Durations of 2**70 time units: no compiled makespan (its tables are int64), the same steps in
+    exact integers: the same schedule as with durations of 1 unit, scaled, on both engines."""
+    jobs = jobshop.random_jobshop(5, 4, seed=3)
+    small = _improve(jobshop.jobshop_model(jobs, bounds=False), True, 3000)
+    big = [[(m, d * 2**70) for m, d in job] for job in jobs]
+    first, best, _, _ = _replayed(jobshop.jobshop_model(big, bounds=False), 3000)
+    assert (first, best) == (small[0] * 2**70, small[1] * 2**70) == (48 * 2**70, 39 * 2**70)
