@@ -879,7 +879,8 @@ def makespan(list order, dict codes, object cap, long long things, long long clo
              const long long[:] r_x, const long long[:] r_v):
     """:meth:`swa.improve.Improver.makespan` in ``int64``: the same pass over ``order`` (each action's
     code in ``codes``; per code its touched things ``t_of[t_off[k]:t_off[k + 1]]``, its lower bounds
-    ``(l_x, l_c)`` and resets ``(r_x, r_v)`` likewise), the same answer (None when a firing time
+    ``(l_x, l_c)`` and resets ``(r_x, r_v)`` likewise; ``things`` is the number of things, shared
+    clocks included, ``clocks`` that of clocks), the same answer (None when a firing time
     reaches ``cap``), :data:`MISSING` when an action has no code, WordOverflow past ``int64``."""
     cdef Py_ssize_t n = len(order), i, k, m
     cdef long long t, u, end = 0, limit = 0, x

@@ -489,7 +489,8 @@ class Improver:
         links = self.links
         while self.compiled is not None and links.tables is not None:
             try:
-                out = self.compiled(actions, links.codes, cap, links.clock_base, len(self.sem.clocks), *links.tables)
+                clocks = len(self.sem.clocks)
+                out = self.compiled(actions, links.codes, cap, links.clock_base + clocks, clocks, *links.tables)
             except self.compiled_overflow:
                 self.compiled = None
                 break

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import random_models
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
 from swa import jobshop, search
 from swa.improve import Improver, swap
 from swa.parser import parse
@@ -178,3 +182,60 @@ def test_constants_past_int64_take_the_exact_python_makespans():
     big = [[(m, d * 2**70) for m, d in job] for job in jobs]
     first, best, _, _ = _replayed(jobshop.jobshop_model(big, bounds=False), 3000)
     assert (first, best) == (small[0] * 2**70, small[1] * 2**70) == (48 * 2**70, 39 * 2**70)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@given(random_models.models(), st.randoms(use_true_random=False))
+def test_compiled_makespans_are_the_python_ones_on_random_models(model, rng):
+    """Random networks (shared clocks, handshakes, channels): the compiled makespan of any order of
+    a run's transitions, capped or not, is the Python one, and the estimate's time (None once a
+    firing time reaches the cap)."""
+    sem = Semantics(model)
+    goal = sem.compile_goal(model.goal)
+    limits, counters = search.Limits(None, None, None), search.Counters()
+    first = search.dfs(sem, goal, lambda state: 0, limits, counters, first=True)
+    improver = Improver(sem, sem.goal_test(goal))
+    improver.spent, improver.budget, improver.limits, improver.c = 0, 10**12, limits, counters
+    actions = [a for a in first.actions if a is not None]
+    compiled = improver.compiled
+    for _ in range(5):
+        rng.shuffle(actions)
+        whole = improver.estimate(actions, None).time
+        for cap in (None, whole, whole + 1, 1):
+            improver.compiled = None
+            python = improver.makespan(actions, cap)
+            improver.compiled = compiled
+            reached = cap is not None and whole >= cap and actions  # a firing time reaches the cap
+            assert improver.makespan(actions, cap) == python == (None if reached else whole)
+
+
+SHARED = parse("""
+system shared;
+clock g;
+process A {
+  location a0 initial;
+  location a1;
+  location a2;
+  edge a0 -> a1 { guard g >= 2; }
+  edge a1 -> a2 { guard g >= 5; }
+}
+process B {
+  location b0 initial;
+  location b1;
+  edge b0 -> b1 { guard g >= 1; }
+}
+goal A.a2 && B.b1;
+""")
+"""A clock ``g`` that two processes read and nobody resets: reading it is no reset."""
+
+
+def test_reading_a_shared_clock_does_not_restart_it():
+    """B fires at 1 reading ``g``; A's edges still wait for ``g`` to reach 2 and 5 from time 0 (the
+    compiled makespan once counted the read as a reset: 3 and 6)."""
+    sem = Semantics(SHARED)
+    improver = Improver(sem, sem.goal_test(sem.compile_goal(SHARED.goal)))
+    improver.spent, improver.budget = 0, 10**6
+    improver.limits, improver.c = search.Limits(None, None, None), search.Counters()
+    b, a1, a2 = ((1, 0),), ((0, 0),), ((0, 1),)
+    assert improver.estimate([b, a1, a2], None).times == [1, 2, 5]
+    assert improver.makespan([b, a1, a2], None) == 5 == improver.replay([b, a1, a2], None).time
