@@ -112,18 +112,25 @@ def test_reorderings_that_are_no_run_are_skipped():
     assert None in outcomes
 
 
-def _walk(model, steps: int, seed: int):
-    """An improver on ``model`` with no budget limit, and ``steps`` random neighbours from the first
-    goal of a depth-first search: each one's order."""
-    import random
-
+def _unlimited(model) -> tuple[Improver, list]:
+    """An improver on ``model`` with no budget limit, and the discrete transitions of the first goal
+    of a depth-first search with no bound."""
     sem = Semantics(model)
     goal = sem.compile_goal(model.goal)
     limits, counters = search.Limits(None, None, None), search.Counters()
     first = search.dfs(sem, goal, lambda state: 0, limits, counters, first=True)
     improver = Improver(sem, sem.goal_test(goal))
     improver.spent, improver.budget, improver.limits, improver.c = 0, 10**12, limits, counters
-    run = improver.replay([a for a in first.actions if a is not None], None)
+    return improver, [a for a in first.actions if a is not None]
+
+
+def _walk(model, steps: int, seed: int):
+    """An improver on ``model`` with no budget limit, and ``steps`` random neighbours from the first
+    goal of a depth-first search: each one's order."""
+    import random
+
+    improver, actions = _unlimited(model)
+    run = improver.replay(actions, None)
     rng, orders = random.Random(seed), []
     for _ in range(steps):
         options = list(improver.moves(run))
@@ -190,13 +197,7 @@ def test_compiled_makespans_are_the_python_ones_on_random_models(model, rng):
     """Random networks (shared clocks, handshakes, channels): the compiled makespan of any order of
     a run's transitions, capped or not, is the Python one, and the estimate's time (None once a
     firing time reaches the cap)."""
-    sem = Semantics(model)
-    goal = sem.compile_goal(model.goal)
-    limits, counters = search.Limits(None, None, None), search.Counters()
-    first = search.dfs(sem, goal, lambda state: 0, limits, counters, first=True)
-    improver = Improver(sem, sem.goal_test(goal))
-    improver.spent, improver.budget, improver.limits, improver.c = 0, 10**12, limits, counters
-    actions = [a for a in first.actions if a is not None]
+    improver, actions = _unlimited(model)
     compiled = improver.compiled
     for _ in range(5):
         rng.shuffle(actions)
