@@ -36,12 +36,10 @@ segments). :class:`Improver` runs a tabu search over them (the best neighbour no
 better than the best run so far; a move that puts the segments ``B`` before the segments ``A``
 makes it tabu for :data:`TENURE` moves to put any segment of ``A`` before any of ``B`` again, the
 attribute of Nowicki and Smutnicki's tabu list, so a move is not undone by another move of the
-same segments). After :data:`STALL` moves without a better run it jumps back as their TSAB does
-(:meth:`Improver._jump`): to the latest of the last :data:`ELITE` best runs that has a neighbour
-not yet taken, by the best of those, with the tabu list it had then; with none left, or when
-every neighbour is tabu or no run, back to the best run moved by :data:`KICK` random neighbours,
-from a generator with a fixed seed (both engines take the same steps). It passes every better run
-to the incumbent.
+same segments). After :data:`STALL` moves without a better run, or when every neighbour is tabu
+or no run, it goes back to the best run moved by :data:`KICK` random neighbours, with a new tabu
+list (an iterated tabu search; the generator has a fixed seed, so both engines take the same
+steps). It passes every better run to the incumbent.
 
 **Estimates first.** Replaying an order in the semantics costs one successor computation per
 step (about 19 µs on ft10's 200 transitions: 4 ms an order). So the tabu search walks on
@@ -88,17 +86,16 @@ TENURE = 10
 from the first depth-first schedule, 90-150 CPU s of the local search alone, never going back:
 937 with 10, 947 with 14, 944 with 8 to 14 drawn for each move)."""
 
-ELITE = 5
-"""Best runs kept, with their neighbours not taken, for the back jump (Nowicki and Smutnicki: 5)."""
+STALL = 3000
+"""Moves without a better run after which the tabu search goes back to the best run, moved by
+:data:`KICK` random neighbours."""
 
-STALL = 2000
-"""Moves without a better run after which the tabu search jumps back (:meth:`Improver._jump`). On ft10
-from the first depth-first schedule, 90-120 CPU s of the local search alone (tenure 10): 936
-jumping back after 2,000 moves, 937 never going back, 984 going back to the best run moved by
-random neighbours after 200 (the rule before)."""
-
-KICK = 3
-"""Random neighbours taken from the best run when the tabu search goes back to it."""
+KICK = 15
+"""Random neighbours taken from the best run when the tabu search goes back to it. On ft10, from the
+938 run its search has after 2.5 CPU s, 120 CPU s of the local search alone (tenure 10, after
+3,000 moves): 930, 934 and 938 with three seeds of the generator, 938 with 10, 20 or 30 random
+neighbours (after 3,000, 5,000 or 1,000 moves); in 60 CPU s, 938 with Nowicki and Smutnicki's back
+jump to elite runs instead (after 500 or 2,000 moves, 5 or 20 of them)."""
 
 ESTIMATE_STEPS = 16
 """Transitions of an order that one :meth:`Improver.estimate` or :meth:`Improver.makespan` counts as one
@@ -225,8 +222,6 @@ class Improver:
         self.best: Run | None = None
         self.tabu: deque = deque()  # (the move after which it ends, its arcs)
         self.moves_made = 0
-        self.elite: list[tuple[Run, deque, int, list]] = []  # (run, its tabu list, moves then, neighbours left)
-        self.fresh = True  # the current run is a new best: keep its neighbours in the elite
         self.stall = 0
         self.random = random.Random(0)
         self.estimates: bool | None = None  # None: not yet compared with a replay (module docstring)
@@ -255,7 +250,6 @@ class Improver:
                 self.estimates = guess is not None and (guess.time, guess.actions) == (start.time, start.actions)
             self.current = self.best = self.estimate(start.actions, None) if self.estimates else start
             self.tabu.clear()
-            self.elite, self.fresh = [], True
             self.stall = 0
         while self.spent < self.budget:
             self._step(incumbent)
@@ -281,10 +275,7 @@ class Improver:
             self.tabu.popleft()
         arcs = set().union(*(a for _, a in self.tabu))
         chosen = chosen_key = chosen_order = chosen_time = None
-        others = [] if self.fresh else None  # the best run's neighbours, for a jump back (ELITE)
         for key, order in self.moves(current):
-            if others is not None:
-                others.append((key, order))
             r, before, after = key
             aspiring = any((r, b, a) in arcs for a in before for b in after)
             cap = best.time if aspiring else chosen_time
@@ -304,56 +295,21 @@ class Improver:
                 self.spent = self.budget  # a run with no neighbour: nothing to search
             self._kick()
             return
-        if others is not None:
-            self.elite.append((current, deque(self.tabu), self.moves_made,
-                               [(key, order) for key, order in others if key != chosen_key]))
-            del self.elite[:-ELITE]
-            self.fresh = False
         self._make(chosen_key)
         self.current = chosen
         if chosen.time < best.time:
-            self.best, self.stall, self.fresh = chosen, 0, True
+            self.best, self.stall = chosen, 0
             self._offer(incumbent, chosen)
         else:
             self.stall += 1
             if self.stall >= STALL:
-                self._jump()
+                self._kick()
 
     def _make(self, key: tuple) -> None:
         """Counts the move ``key`` and makes its reverse tabu (module docstring) for :data:`TENURE` moves."""
         r, before, after = key
         self.moves_made += 1
         self.tabu.append((self.moves_made + TENURE, frozenset((r, a, b) for a in before for b in after)))
-
-    def _jump(self) -> None:
-        """Nowicki and Smutnicki's back jump: to the latest of the :data:`ELITE` best runs that still
-        has a neighbour not taken from it, moved by the best of those, with the tabu list it had then;
-        when none is left, :meth:`_kick`."""
-        while self.elite:
-            run, tabu, made, others = self.elite[-1]
-            timed = []
-            for key, order in others:
-                if self.estimates:
-                    time = self.makespan(order, None)
-                else:
-                    time = getattr(self.replay(order, None, run), "time", None)
-                if time is not None:
-                    timed.append((time, key, order))
-            if not timed:
-                self.elite.pop()
-                continue
-            _, key, order = min(timed, key=lambda item: item[0])
-            others[:] = [(k, o) for _, k, o in timed if k != key]
-            if not others:
-                self.elite.pop()
-            moved = self.retime(order, None, run)
-            if moved is None:
-                continue
-            self.tabu, self.moves_made = deque(tabu), made
-            self._make(key)
-            self.current, self.stall = moved, 0
-            return
-        self._kick()
 
     def _kick(self) -> None:
         """Back to the best run, moved by :data:`KICK` random neighbours (the generator's own seed:

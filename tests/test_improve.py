@@ -167,18 +167,18 @@ def test_where_estimates_are_wrong_only_replayed_runs_are_reported():
     assert any(real is None or guess.time != real.time for guess, real in times)
 
 
-def test_jumps_back_to_elite_runs_and_reports_only_real_runs(monkeypatch):
-    """With a short stall (5 moves), the tabu search jumps back to its elite runs often; it still
-    reports only runs that replay, no worse than its start, the same on both engines."""
+def test_goes_back_to_kicked_best_runs_and_reports_only_real_runs(monkeypatch):
+    """With a short stall (20 moves), the tabu search goes back to its best run moved by random
+    neighbours often; it still reports only runs that replay, the same on both engines."""
     import swa.improve as improve
 
-    monkeypatch.setattr(improve, "STALL", 5)
-    jumps = []
-    real_jump = Improver._jump
-    monkeypatch.setattr(Improver, "_jump", lambda self: (jumps.append(len(self.elite)), real_jump(self)))
+    monkeypatch.setattr(improve, "STALL", 20)
+    kicks = []
+    real_kick = Improver._kick
+    monkeypatch.setattr(Improver, "_kick", lambda self: (kicks.append(self.best.time), real_kick(self)))
     shop = jobshop.jobshop_model(jobshop.random_jobshop(8, 5, seed=6), bounds=False)
     first, best, _, _ = _replayed(shop, 20000)
-    assert best < first and any(jumps)
+    assert best < first and len(kicks) >= 10
 
 
 def test_constants_past_int64_take_the_exact_python_makespans():
