@@ -220,8 +220,7 @@ class Improver:
         self.links = Links(sem)
         self.current: Run | None = None
         self.best: Run | None = None
-        self.tabu: deque = deque()  # (the move after which it ends, its arcs)
-        self.moves_made = 0
+        self.tabu: deque[frozenset] = deque(maxlen=TENURE)  # the arcs of the last moves
         self.stall = 0
         self.random = random.Random(0)
         self.estimates: bool | None = None  # None: not yet compared with a replay (module docstring)
@@ -245,10 +244,10 @@ class Improver:
             if start is None:
                 return
             self._offer(incumbent, start)
+            guess = None if self.estimates is False else self.estimate(start.actions, None)
             if self.estimates is None:
-                guess = self.estimate(start.actions, None)
                 self.estimates = guess is not None and (guess.time, guess.actions) == (start.time, start.actions)
-            self.current = self.best = self.estimate(start.actions, None) if self.estimates else start
+            self.current = self.best = guess if self.estimates else start
             self.tabu.clear()
             self.stall = 0
         while self.spent < self.budget:
@@ -271,9 +270,7 @@ class Improver:
         """One move of the tabu search from the current run (neighbours timed by :meth:`makespan`
         while estimates hold, the chosen one estimated in full)."""
         current, best = self.current, self.best
-        while self.tabu and self.tabu[0][0] <= self.moves_made:
-            self.tabu.popleft()
-        arcs = set().union(*(a for _, a in self.tabu))
+        arcs = set().union(*self.tabu)
         chosen = chosen_key = chosen_order = chosen_time = None
         for key, order in self.moves(current):
             r, before, after = key
@@ -306,10 +303,9 @@ class Improver:
                 self._kick()
 
     def _make(self, key: tuple) -> None:
-        """Counts the move ``key`` and makes its reverse tabu (module docstring) for :data:`TENURE` moves."""
+        """Makes the reverse of the move ``key`` tabu (module docstring) for :data:`TENURE` moves."""
         r, before, after = key
-        self.moves_made += 1
-        self.tabu.append((self.moves_made + TENURE, frozenset((r, a, b) for a in before for b in after)))
+        self.tabu.append(frozenset((r, a, b) for a in before for b in after))
 
     def _kick(self) -> None:
         """Back to the best run, moved by :data:`KICK` random neighbours (the generator's own seed:
@@ -434,14 +430,10 @@ class Improver:
         return self.estimate(actions, cap) if self.estimates else self.replay(actions, cap, base)
 
     def makespan(self, actions: list[Action], cap: int | None) -> int | None:
-        """The time of :meth:`estimate`'s run of ``actions`` (None when it reaches ``cap``), without
-        the run: the same pass, no predecessors kept; compiled (:func:`swa._search.makespan`, the
-        same answer) where it is built and no time leaves ``int64``."""
-        count = len(actions)
-        self.limits.tick(self.c)
-        units = 1 + count // ESTIMATE_STEPS
-        self.c.explored += units
-        self.spent += units
+        """The time of :meth:`estimate`'s run of ``actions`` (None when it reaches ``cap``): compiled
+        (:func:`swa._search.makespan`, the same pass without the run) where it is built and no time
+        leaves ``int64``, else the estimate's own pass."""
+        self._charge(len(actions))
         links = self.links
         while self.compiled is not None and links.tables is not None:
             try:
@@ -454,39 +446,27 @@ class Improver:
                 return out
             for action in actions:
                 links.timing(action)
-        cache, timing = links.timing_cache, links.timing
-        origin = [0] * len(self.sem.clocks)
-        fire: dict[int, int] = {}  # per thing, the firing time of the last transition touching it
-        end = 0
-        for action in actions:
-            things, lows, resets = cache.get(action) or timing(action)
-            t = 0
-            for thing in things:
-                u = fire.get(thing, 0)
-                if u > t:
-                    t = u
-            for x, low in lows:
-                if origin[x] + low > t:
-                    t = origin[x] + low
-            if cap is not None and t >= cap:
-                return None
-            for thing in things:
-                fire[thing] = t
-            for x, value in resets:
-                origin[x] = t - value
-            if t > end:
-                end = t
-        return end
+        run = self._estimated(actions, cap)
+        return None if run is None else run.time
 
     def estimate(self, actions: list[Action], cap: int | None) -> Run | None:
         """The estimated run of ``actions`` (module docstring, "Estimates first"), or None when its
         time reaches ``cap``; a run with no states nor path."""
-        cache, timing = self.links.timing_cache, self.links.timing
-        count = len(actions)
+        self._charge(len(actions))
+        return self._estimated(actions, cap)
+
+    def _charge(self, count: int) -> None:
+        """One estimate of ``count`` transitions against the limits, the budget and the explored
+        states (:data:`ESTIMATE_STEPS`)."""
         self.limits.tick(self.c)
         units = 1 + count // ESTIMATE_STEPS
         self.c.explored += units
         self.spent += units
+
+    def _estimated(self, actions: list[Action], cap: int | None) -> Run | None:
+        """:meth:`estimate` without its charge."""
+        cache, timing = self.links.timing_cache, self.links.timing
+        count = len(actions)
         preds: list[list[tuple[int, int]]] = [[] for _ in range(count)]
         times = [0] * count
         origin = [0] * len(self.sem.clocks)  # a clock's value at time t is t - origin[x]

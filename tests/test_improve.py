@@ -94,10 +94,7 @@ def test_reorderings_that_are_no_run_are_skipped():
     local search reports is a run that replays, the same on both engines."""
     _, _, steps, actions = _replayed(LOCKED, 200)
     assert steps[-1].locations["C"] == "done"
-    sem = Semantics(LOCKED)
-    improver = Improver(sem, sem.goal_test(sem.compile_goal(LOCKED.goal)))
-    improver.spent, improver.budget = 0, 200
-    improver.limits, improver.c = search.Limits(None, None, None), search.Counters()
+    improver, _ = _unlimited(LOCKED)
     run = improver.retime([a for a in actions if a is not None], None)
     chains = {}
     for i, action in enumerate(run.actions):
@@ -233,10 +230,7 @@ goal A.a2 && B.b1;
 def test_reading_a_shared_clock_does_not_restart_it():
     """B fires at 1 reading ``g``; A's edges still wait for ``g`` to reach 2 and 5 from time 0 (the
     compiled makespan once counted the read as a reset: 3 and 6)."""
-    sem = Semantics(SHARED)
-    improver = Improver(sem, sem.goal_test(sem.compile_goal(SHARED.goal)))
-    improver.spent, improver.budget = 0, 10**6
-    improver.limits, improver.c = search.Limits(None, None, None), search.Counters()
+    improver, _ = _unlimited(SHARED)
     b, a1, a2 = ((1, 0),), ((0, 0),), ((0, 1),)
     assert improver.estimate([b, a1, a2], None).times == [1, 2, 5]
     assert improver.makespan([b, a1, a2], None) == 5 == improver.replay([b, a1, a2], None).time
