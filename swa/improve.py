@@ -56,6 +56,18 @@ re-times every later order in the semantics, as without estimates (a stopwatch, 
 channel, a goal before the last transition). An estimate counts one successor computation per
 :data:`ESTIMATE_STEPS` transitions (about as much work), against the budget and as explored states.
 
+**The compiled walk.** Where it is built (:mod:`swa._improve`), the estimates, their makespans and
+the neighbours are computed in C on arrays of the actions' *codes* (:class:`Links`), the same
+values in the same order: the tabu search takes the same steps as with this module's methods,
+which stay its reference and its fallback (tests/test_improve.py compares both on random job shops
+and random networks). It runs only where no time of any order of the start run's transitions can
+leave ``int64`` (:meth:`swa._improve.Walk.bounded`); its estimates cost about 20 times less (ft10:
+9 µs for 200 transitions), and count one unit per :data:`COMPILED_STEPS` transitions.
+
+**Budget.** :meth:`Improver.run` gets the dive's expansions and a :data:`SHARE`-th of the successor
+computations counted since it last ran, so the local search has about a quarter of a long run's
+time, whatever the dives' schedule.
+
 **Soundness.** Every run it reports was produced by firing, one at a time, successors the
 semantics offered (:meth:`~swa.semantics.Semantics.successors`, the search's own) from the
 initial state to a goal state, with their delays: it is a run of the model, and its time is the
@@ -103,6 +115,16 @@ successor computation: so a unit of the budget costs what a replayed step does (
 run: about 125,000 units per CPU second either way, 508 moves of the tabu search per CPU second
 against 38 with replays)."""
 
+SHARE = 3
+"""Of the successor computations counted since the local search last ran (the exhaustive search's
+and the dives'), it gets 1/SHARE more, so about a quarter of a long run (ft10 in 30 CPU s: without
+it, 1 CPU s of local search)."""
+
+COMPILED_STEPS = 400
+"""Transitions of the compiled walk's estimates counted as one successor computation: about its cost
+(ft10, 30 CPU s of `swa check --optimal`: 9 µs a compiled estimate of its 200 transitions, 21 µs an
+expansion of the compiled depth-first search)."""
+
 
 class Links:
     """What each discrete action of ``sem`` touches (:func:`touches`), computed once per action."""
@@ -127,10 +149,13 @@ class Links:
         self.touched_cache: dict[Action, frozenset[int]] = {}
         self.codes: dict[Action, int] = {}
         """Per action met by :meth:`timing`, its code: its row of :attr:`tables`."""
-        self.tables: tuple[array, ...] | None = tuple(array("q", [0] if k in (0, 2, 5) else []) for k in range(8))
-        """:meth:`timing` as ``int64`` arrays for the compiled :func:`swa._search.makespan`: offsets and
-        things, offsets, clocks and bounds of the lower bounds, offsets, clocks and values of the resets
-        (None once a constant is past ``int64``: then the makespans are computed in Python)."""
+        self.actions: list[Action] = []
+        """The action of each code."""
+        self.tables: tuple[array, ...] | None = tuple(array("q", [0] if k in (0, 2, 5, 8) else []) for k in range(12))
+        """:meth:`timing` as ``int64`` arrays for the compiled walk (:class:`swa._improve.Walk`): offsets
+        and things; offsets, clocks and bounds of the lower bounds; offsets, clocks and values of the
+        resets; offsets, processes, sources and targets of the moves (None once a constant is past
+        ``int64``: then the walk is the Python one)."""
 
     def timing(self, action: Action) -> tuple[tuple[int, ...], tuple[tuple[int, int], ...], tuple]:
         """What ``action`` touches (:meth:`touches`), the lower bounds ``(x, c)`` of its guards
@@ -146,22 +171,24 @@ class Links:
             if self.tables is not None:
                 try:
                     self._code(action, *out)
-                except OverflowError:  # a constant past int64: no compiled makespan for this model
+                except OverflowError:  # a constant past int64: no compiled walk for this model
                     self.tables = None
         return out
 
     def _code(self, action: Action, things: tuple[int, ...], lows: tuple, resets: tuple) -> None:
         """Gives ``action`` its code and its rows of :attr:`tables` (OverflowError past ``int64``)."""
-        rows = [(things, ()), (tuple(x for x, _ in lows), tuple(c for _, c in lows)),
-                (tuple(x for x, _ in resets), tuple(v for _, v in resets))]
-        for values in rows:
-            array("q", values[1])  # OverflowError before any table changes
-        self.codes[action] = len(self.codes)
-        for off, (first, second) in zip((0, 2, 5), rows, strict=True):
-            self.tables[off].append(self.tables[off][-1] + len(first))
-            self.tables[off + 1].extend(first)
-            if off:
-                self.tables[off + 2].extend(second)
+        sem = self.sem
+        rows = [[things], [[x for x, _ in lows], [c for _, c in lows]],
+                [[x for x, _ in resets], [v for _, v in resets]],
+                [[p for p, _ in action], [sem.edge_source[p][ei] for p, ei in action],
+                 [sem.edges[p][ei].target for p, ei in action]]]
+        arrays = [[array("q", column) for column in row] for row in rows]  # OverflowError before any table changes
+        self.codes[action] = len(self.actions)
+        self.actions.append(action)
+        for off, row in zip((0, 2, 5, 8), arrays, strict=True):
+            self.tables[off].append(self.tables[off][-1] + len(row[0]))
+            for k, column in enumerate(row):
+                self.tables[off + 1 + k].extend(column)
 
     def touched(self, action: Action) -> frozenset[int]:
         """:meth:`touches` as a set."""
@@ -225,28 +252,43 @@ class Improver:
         self.random = random.Random(0)
         self.estimates: bool | None = None  # None: not yet compared with a replay (module docstring)
         self.cyclic = [_cyclic(sem, p) for p in range(len(sem.processes))]
-        try:  # imported here: swa._search imports swa.search, which imports this module
-            from swa._core import WordOverflow
-            from swa._search import MISSING, makespan
-        except ImportError:  # not built: the same makespans in Python
-            self.compiled = None
+        self.ended = 0  # the explored count when the last call of run ended
+        self.carry = 0  # estimated transitions not yet charged (:meth:`_charge`)
+        self.fast = False
+        """Whether the walk from the current start runs compiled (:meth:`_compiled`): then orders are
+        arrays of codes and runs :class:`swa._improve.CRun`."""
+        try:  # imported here: swa._improve is built with swa._search, which imports this module
+            from swa._improve import Walk
+        except ImportError:  # not built: the same walk in Python
+            self.walk = None
         else:
-            self.compiled, self.compiled_overflow, self.missing = makespan, WordOverflow, MISSING
+            self.walk = Walk(len(sem.processes), self.links.clock_base + len(sem.clocks), len(sem.clocks),
+                             self.cyclic, self.links.actions)
 
     def run(self, incumbent: Incumbent, budget: int, limits: Limits, c: Counters) -> None:
         """Improve ``incumbent`` (:class:`swa.search.Incumbent`: time and actions, updated in place
-        with every better run) with at most about ``budget`` successor computations."""
+        with every better run) with at most about ``budget`` successor computations, plus
+        1/:data:`SHARE` of those counted in ``c`` since the last call ended."""
         if not incumbent.actions:
             return
-        self.spent, self.budget, self.limits, self.c = 0, budget, limits, c
+        self.spent, self.budget, self.limits, self.c = 0, budget + (c.explored - self.ended) // SHARE, limits, c
+        try:
+            self._run(incumbent)
+        finally:
+            self.ended = c.explored
+
+    def _run(self, incumbent: Incumbent) -> None:
+        """:meth:`run` with its budget set."""
         if self.best is None or incumbent.time < self.best.time:
             start = self.replay([a for a in incumbent.actions if a is not None], incumbent.time + 1)
             if start is None:
                 return
             self._offer(incumbent, start)
-            guess = None if self.estimates is False else self.estimate(start.actions, None)
+            self.fast = self.estimates is not False and self._compiled(start.actions)
+            guess = None if self.estimates is False else self.estimate(self._order(start.actions), None)
             if self.estimates is None:
                 self.estimates = guess is not None and (guess.time, guess.actions) == (start.time, start.actions)
+            self.fast = self.fast and self.estimates
             self.current = self.best = guess if self.estimates else start
             self.tabu.clear()
             self.stall = 0
@@ -328,7 +370,10 @@ class Improver:
     def moves(self, run: Run) -> Iterator[tuple[tuple[int, tuple[Action, ...], tuple[Action, ...]], list[Action]]]:
         """The neighbours of ``run`` (module docstring) as ``(key, order)``: ``key`` names the move
         ``(process, first actions of A's segments, first actions of B's)``, ``order`` is the new
-        order of ``run``'s transitions."""
+        order of ``run``'s transitions (compiled: actions as codes, :attr:`fast`)."""
+        if self.fast:
+            yield from self.walk.moves(run)
+            return
         actions = run.actions
         for r, a, b, a_starts, b_starts in self.candidates(run):
             order = swap(run, a, b, r, self.links)
@@ -430,22 +475,10 @@ class Improver:
         return self.estimate(actions, cap) if self.estimates else self.replay(actions, cap, base)
 
     def makespan(self, actions: list[Action], cap: int | None) -> int | None:
-        """The time of :meth:`estimate`'s run of ``actions`` (None when it reaches ``cap``): compiled
-        (:func:`swa._search.makespan`, the same pass without the run) where it is built and no time
-        leaves ``int64``, else the estimate's own pass."""
+        """The time of :meth:`estimate`'s run of ``actions`` (None when it reaches ``cap``)."""
         self._charge(len(actions))
-        links = self.links
-        while self.compiled is not None and links.tables is not None:
-            try:
-                clocks = len(self.sem.clocks)
-                out = self.compiled(actions, links.codes, cap, links.clock_base + clocks, clocks, *links.tables)
-            except self.compiled_overflow:
-                self.compiled = None
-                break
-            if out != self.missing:
-                return out
-            for action in actions:
-                links.timing(action)
+        if self.fast:
+            return self.walk.makespan(actions, cap)
         run = self._estimated(actions, cap)
         return None if run is None else run.time
 
@@ -453,13 +486,31 @@ class Improver:
         """The estimated run of ``actions`` (module docstring, "Estimates first"), or None when its
         time reaches ``cap``; a run with no states nor path."""
         self._charge(len(actions))
-        return self._estimated(actions, cap)
+        return self.walk.estimate(actions, cap) if self.fast else self._estimated(actions, cap)
+
+    def _compiled(self, actions: list[Action]) -> bool:
+        """Whether the walk from the run of ``actions`` can run compiled: built, every constant in
+        ``int64`` and no time of any order of them past it (:meth:`swa._improve.Walk.bounded`)."""
+        links = self.links
+        if self.walk is None:
+            return False
+        for action in actions:
+            links.timing(action)
+        if links.tables is None:
+            return False
+        self.walk.load(links.tables)
+        return self.walk.bounded(array("q", [links.codes[a] for a in actions]))
+
+    def _order(self, actions: list[Action]) -> list[Action] | array:
+        """``actions`` as the walk's orders are (:attr:`fast`: an array of their codes)."""
+        return array("q", [self.links.codes[a] for a in actions]) if self.fast else actions
 
     def _charge(self, count: int) -> None:
         """One estimate of ``count`` transitions against the limits, the budget and the explored
-        states (:data:`ESTIMATE_STEPS`)."""
+        states: one unit per :data:`ESTIMATE_STEPS` transitions (:data:`COMPILED_STEPS` compiled),
+        the rest carried to the next estimate."""
         self.limits.tick(self.c)
-        units = 1 + count // ESTIMATE_STEPS
+        units, self.carry = divmod(self.carry + count + 1, COMPILED_STEPS if self.fast else ESTIMATE_STEPS)
         self.c.explored += units
         self.spent += units
 

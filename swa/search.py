@@ -38,14 +38,14 @@ shares no store with the search: no dominance decision depends on it. It stops e
 
 **Local search.** Every dive after the first (:func:`dive_improves`) ends with the local search of
 :mod:`swa.improve` on the incumbent's run, for as many successor computations as the dive's
-expansions (counted as explored states): it reorders dependent transitions on the run's critical
-chain and times each order (by an estimate while the estimates agree with the semantics, else by
-a replay in the semantics), a tabu search that keeps its place between dives (ft10: 938 instead
-of 944 in 60 s; docs/benchmarks.md, "Local search on the incumbent's run" and "Estimates, tabu
-arcs and kicks"). **Soundness:** it lowers ``U`` only to the time of a run it fired step
-by step in the semantics (its module docstring), so the argument above holds as for a dive's
-goal; a search that ends before its second dive (every model of tests/golden/states/) explores
-what it did before.
+expansions and a third of those since it last ran (counted as explored states): it reorders
+dependent transitions on the run's critical chain and times each order (by an estimate while the
+estimates agree with the semantics, else by a replay in the semantics), a tabu search that keeps
+its place between dives (ft10: 938 instead of 944 in 60 s; docs/benchmarks.md, "Local search on the
+incumbent's run" and "Estimates, tabu arcs and kicks"). **Soundness:** it lowers ``U`` only to the
+time of a run it fired step by step in the semantics (its module docstring), so the argument above
+holds as for a dive's goal; a search that ends before its second dive (every model of
+tests/golden/states/) explores what it did before.
 
 **A*'s order.** A* pops the least estimate (time + bound) first; among equal estimates the state
 with more discrete steps on its path from the initial state, then the one reached earlier, then the
@@ -376,7 +376,8 @@ def _dive(sem: Semantics, is_goal: Callable, bound: Bound, h0: float, best: Incu
     the width's best of those. Returns the explored count for the next dive, or None: no more
     dives (a beam never had to drop a state for its width, so a wider one would run the same, or
     ``best`` meets ``h0``). With :func:`dive_improves`, ``improver`` then searches for a better run
-    near ``best``'s, for as many successor computations as the dive's expansions."""
+    near ``best``'s, for as many successor computations as the dive's expansions (and its share,
+    :meth:`swa.improve.Improver.run`)."""
     s0 = sem.initial()
     start = c.explored
     for width in dive_widths(stage):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import random_models
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -123,7 +124,7 @@ def _unlimited(model) -> tuple[Improver, list]:
 
 def _walk(model, steps: int, seed: int):
     """An improver on ``model`` with no budget limit, and ``steps`` random neighbours from the first
-    goal of a depth-first search: each one's order."""
+    goal of a depth-first search (fewer where a run has none): each one's order."""
     import random
 
     improver, actions = _unlimited(model)
@@ -131,26 +132,113 @@ def _walk(model, steps: int, seed: int):
     rng, orders = random.Random(seed), []
     for _ in range(steps):
         options = list(improver.moves(run))
+        if not options:
+            break
         order = options[rng.randrange(len(options))][1]
         orders.append(order)
         run = improver.replay(order, None) or run
     return improver, orders
 
 
+def _compiled(improver: Improver, actions: list):
+    """``actions`` as an order of the compiled walk (:class:`swa._improve.Walk`: their codes), with the
+    walk loaded; None where it is not built."""
+    from array import array
+
+    if improver.walk is None:
+        return None
+    links = improver.links
+    for action in actions:
+        links.timing(action)
+    improver.walk.load(links.tables)
+    return array("q", [links.codes[a] for a in actions])
+
+
+def _as_actions(improver: Improver, moves: list) -> list:
+    """The compiled walk's neighbours with codes read back as actions."""
+    of = improver.links.actions
+    return [((r, tuple(of[k] for k in a), tuple(of[k] for k in b)), [of[k] for k in order])
+            for (r, a, b), order in moves]
+
+
+def _same_walk(improver: Improver, actions: list, caps) -> None:
+    """The compiled walk's estimate, makespans (capped by each of ``caps``: a function of the
+    estimate's time) and neighbours of the order ``actions`` are the Python ones."""
+    codes = _compiled(improver, actions)
+    python = improver.estimate(actions, None)
+    if codes is None:
+        return
+    fast = improver.walk.estimate(codes, None)
+    assert (fast.actions, fast.times, fast.time) == (python.actions, python.times, python.time)
+    assert [[(fast.preds[m], fast.things[m]) for m in range(fast.offsets[i], fast.offsets[i + 1])]
+            for i in range(len(fast.codes))] == python.preds
+    for cap in caps(python.time):
+        expected = improver.makespan(actions, cap)
+        assert improver.walk.makespan(codes, cap) == expected
+        capped = improver.walk.estimate(codes, cap)
+        assert (None if capped is None else capped.time) == expected
+    assert _as_actions(improver, improver.walk.moves(fast)) == list(improver.moves(python))
+
+
 def test_estimates_of_job_shop_orders_are_their_replays():
     """On a job shop every estimate is the replay: the same transitions, firing times and makespan;
-    the compiled makespan (where built) and the Python one agree, with and without a cap."""
+    the compiled walk (where built) gives the Python walk's estimates, makespans with and without a
+    cap, and neighbours."""
     shop = jobshop.jobshop_model(jobshop.random_jobshop(6, 5, seed=4), bounds=False)
     improver, orders = _walk(shop, 60, seed=1)
-    compiled = improver.compiled
     for order in orders:
         guess, real = improver.estimate(order, None), improver.replay(order, None)
         assert (guess.actions, guess.times, guess.time) == (real.actions, real.times, real.time)
-        for cap in (None, real.time, real.time + 1):
-            improver.compiled = None
-            python = improver.makespan(order, cap)
-            improver.compiled = compiled
-            assert improver.makespan(order, cap) == python == (real.time if cap is None or real.time < cap else None)
+        assert improver.makespan(order, None) == real.time
+        _same_walk(improver, order, lambda t: (None, t, t + 1, t - 1, 0))
+
+
+def test_the_compiled_walk_is_the_python_one_on_locks_and_shops():
+    """LOCKED (handshakes, a channel, a lock's cycle), the preemptive job shop (stopwatches) and
+    random job shops of 3-8 jobs on 2-5 machines: along random walks, the compiled walk's estimates,
+    makespans and neighbours are the Python walk's."""
+    pytest.importorskip("swa._improve")
+    shops = [jobshop.jobshop_model(jobshop.random_jobshop(3 + seed % 6, 2 + seed % 4, seed=seed), bounds=False)
+             for seed in range(10)]
+    preemptive = parse(open("models/jobshop/preemptive.swa").read())
+    neighbours = 0
+    for model in [LOCKED, preemptive, *shops]:
+        improver, orders = _walk(model, 15, seed=3)
+        for order in orders:
+            _same_walk(improver, order, lambda t: (None, t, t + 1, 1))
+            neighbours += len(list(improver.moves(improver.estimate(order, None))))
+    assert neighbours > 1000
+
+
+def _steps(model, compiled: bool, steps: int) -> list:
+    """The first ``steps`` moves of the tabu search from the first goal of a depth-first search
+    with no bound, on the compiled walk or the Python one: the current run's time and transitions
+    after each."""
+    improver, actions = _unlimited(model)
+    if not compiled:
+        improver.walk = None
+    incumbent = search.Incumbent(improver.replay(actions, None).time, tuple(actions))
+    improver.run(incumbent, 0, improver.limits, improver.c)  # its start, no move
+    assert improver.fast == compiled
+    out = []
+    for _ in range(steps):
+        improver._step(incumbent)
+        out.append((improver.current.time, improver.current.actions))
+    return out + [incumbent.time]
+
+
+def test_the_compiled_walk_takes_the_python_walks_steps(monkeypatch):
+    """Random job shops, kicks every 30 moves without a better run: the compiled walk and the Python
+    walk make the same moves, the same kicks (one seeded generator), the same runs."""
+    import swa.improve as improve
+
+    monkeypatch.setattr(improve, "STALL", 30)
+    pytest.importorskip("swa._improve")  # built by make: else only the Python walk
+    for jobs, machines, seed in ((6, 4, 1), (8, 5, 2), (10, 5, 3)):
+        shop = jobshop.jobshop_model(jobshop.random_jobshop(jobs, machines, seed=seed), bounds=False)
+        fast, pure = _steps(shop, True, 150), _steps(shop, False, 150)
+        assert fast == pure
+        assert fast[-1] < fast[0][0]
 
 
 def test_where_estimates_are_wrong_only_replayed_runs_are_reported():
@@ -178,6 +266,23 @@ def test_goes_back_to_kicked_best_runs_and_reports_only_real_runs(monkeypatch):
     assert best < first and len(kicks) >= 10
 
 
+def test_the_local_search_gets_a_third_of_what_was_counted_since_it_last_ran():
+    """With no budget of its own, after 3,000 successor computations of a search, the local search
+    spends 1,000 more (SHARE = 3; every move's estimates charged), then nothing when called again
+    at once."""
+    import swa.improve as improve
+
+    shop = jobshop.jobshop_model(jobshop.random_jobshop(8, 5, seed=6), bounds=False)
+    improver, actions = _unlimited(shop)
+    incumbent = search.Incumbent(improver.replay(actions, None).time, tuple(actions))
+    counters = search.Counters(explored=3000)
+    improver.run(incumbent, 0, improver.limits, counters)
+    assert improve.SHARE == 3 and 1000 <= counters.explored - 3000 < 1100
+    spent = counters.explored
+    improver.run(incumbent, 0, improver.limits, counters)
+    assert counters.explored == spent
+
+
 def test_constants_past_int64_take_the_exact_python_makespans():
     """Durations of 2**70 time units: no compiled makespan (its tables are int64), the same steps in
     exact integers: the same schedule as with durations of 1 unit, scaled, on both engines."""
@@ -190,21 +295,14 @@ def test_constants_past_int64_take_the_exact_python_makespans():
 
 @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 @given(random_models.models(), st.randoms(use_true_random=False))
-def test_compiled_makespans_are_the_python_ones_on_random_models(model, rng):
-    """Random networks (shared clocks, handshakes, channels): the compiled makespan of any order of
-    a run's transitions, capped or not, is the Python one, and the estimate's time (None once a
-    firing time reaches the cap)."""
+def test_the_compiled_walk_is_the_python_one_on_random_models(model, rng):
+    """Random networks (shared clocks, handshakes, channels): for any order of a run's transitions,
+    the compiled walk's estimate, makespans (capped or not: None once a firing time reaches the cap)
+    and neighbours are the Python walk's."""
     improver, actions = _unlimited(model)
-    compiled = improver.compiled
     for _ in range(5):
         rng.shuffle(actions)
-        whole = improver.estimate(actions, None).time
-        for cap in (None, whole, whole + 1, 1):
-            improver.compiled = None
-            python = improver.makespan(actions, cap)
-            improver.compiled = compiled
-            reached = cap is not None and whole >= cap and actions  # a firing time reaches the cap
-            assert improver.makespan(actions, cap) == python == (None if reached else whole)
+        _same_walk(improver, actions, lambda t: (None, t, t + 1, 1))
 
 
 SHARED = parse("""
@@ -234,3 +332,6 @@ def test_reading_a_shared_clock_does_not_restart_it():
     b, a1, a2 = ((1, 0),), ((0, 0),), ((0, 1),)
     assert improver.estimate([b, a1, a2], None).times == [1, 2, 5]
     assert improver.makespan([b, a1, a2], None) == 5 == improver.replay([b, a1, a2], None).time
+    codes = _compiled(improver, [b, a1, a2])
+    if codes is not None:
+        assert improver.walk.estimate(codes, None).times == [1, 2, 5]
