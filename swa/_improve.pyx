@@ -150,41 +150,43 @@ cdef class Walk:
     def makespan(self, array order, object cap):
         """:meth:`swa.improve.Improver.makespan` of ``order`` (codes): the time of :meth:`estimate`'s
         run, or None when a firing time reaches ``cap``."""
-        cdef Py_ssize_t n = len(order), i, k, m
-        cdef long long t, u, end = 0, limit = 0
-        cdef long long *codes = order.data.as_longlongs
-        cdef bint capped = cap is not None
-        if capped:
-            limit = self.cap_word(cap)
         cdef long long *fire = <long long *>malloc((self.nthings + self.clocks + 1) * sizeof(long long))
         if fire == NULL:
             raise MemoryError()
-        cdef long long *origin = fire + self.nthings
         try:
-            for k in range(self.nthings + self.clocks):
-                fire[k] = 0
-            for i in range(n):
-                k = codes[i]
-                t = 0
-                for m in range(self.t_off[k], self.t_off[k + 1]):
-                    u = fire[self.t_of[m]]
-                    if u > t:
-                        t = u
-                for m in range(self.l_off[k], self.l_off[k + 1]):
-                    u = origin[self.l_x[m]] + self.l_c[m]
-                    if u > t:
-                        t = u
-                if capped and t >= limit:
-                    return None
-                for m in range(self.t_off[k], self.t_off[k + 1]):
-                    fire[self.t_of[m]] = t
-                for m in range(self.r_off[k], self.r_off[k + 1]):
-                    origin[self.r_x[m]] = t - self.r_v[m]
-                if t > end:
-                    end = t
-            return end
+            end = self.span(order.data.as_longlongs, len(order), cap is not None,
+                            self.cap_word(cap) if cap is not None else 0, fire)
+            return None if end < 0 else end
         finally:
             free(fire)
+
+    cdef long long span(self, long long *codes, Py_ssize_t n, bint capped, long long limit, long long *fire) noexcept:
+        """:meth:`makespan` of ``codes[:n]``, -1 for None; ``fire``: room for the things and clocks."""
+        cdef Py_ssize_t i, k, m
+        cdef long long t, u, end = 0
+        cdef long long *origin = fire + self.nthings
+        for k in range(self.nthings + self.clocks):
+            fire[k] = 0
+        for i in range(n):
+            k = codes[i]
+            t = 0
+            for m in range(self.t_off[k], self.t_off[k + 1]):
+                u = fire[self.t_of[m]]
+                if u > t:
+                    t = u
+            for m in range(self.l_off[k], self.l_off[k + 1]):
+                u = origin[self.l_x[m]] + self.l_c[m]
+                if u > t:
+                    t = u
+            if capped and t >= limit:
+                return -1
+            for m in range(self.t_off[k], self.t_off[k + 1]):
+                fire[self.t_of[m]] = t
+            for m in range(self.r_off[k], self.r_off[k + 1]):
+                origin[self.r_x[m]] = t - self.r_v[m]
+            if t > end:
+                end = t
+        return end
 
     def estimate(self, array order, object cap):
         """:meth:`swa.improve.Improver.estimate` of ``order`` (codes): a :class:`CRun`, or None when a
@@ -267,9 +269,20 @@ cdef class Walk:
     def moves(self, CRun run) -> list:
         """:meth:`swa.improve.Improver.moves` of ``run``: ``(key, order)`` per neighbour, ``key`` =
         ``(process, codes of A's segment starts, codes of B's)``, ``order`` an array of codes."""
+        return self.neighbours(run, False, None, 0)
+
+    def step(self, CRun run, set arcs, object best):
+        """The choice of a move of :meth:`swa.improve.Improver._step` from ``run``, with the tabu
+        ``arcs`` (of codes) and the best run's time ``best``: the best neighbour by makespan that is
+        not tabu or is better than ``best`` (the first of equal ones), as ``(key, order, count)``,
+        with ``count`` the makespans computed (``key`` and ``order`` None when there is none)."""
+        return self.neighbours(run, True, arcs, self.cap_word(best))
+
+    cdef object neighbours(self, CRun run, bint choose, set arcs, long long best):
+        """:meth:`moves` (``choose`` False) or :meth:`step` (True)."""
         cdef Py_ssize_t n = len(run.codes), npreds = len(run.preds), nmoves = 0, i
         if n == 0:
-            return []
+            return (None, None, 0) if choose else []
         cdef long long *codes = run.codes.data.as_longlongs
         cdef long long *times = run.firing.data.as_longlongs
         cdef long long *off = run.offsets.data.as_longlongs
@@ -296,6 +309,21 @@ cdef class Walk:
         cdef long long *picked = moved + n           # the positions a swap moves, from the last
         cdef long long *tried = picked + n           # (a[0], b[0], len(b)) of each candidate so far
         cdef long long *needed = tried + 3 * (2 * npreds + 1)  # per thing: the stamp of the last swap that needs it
+        cdef long long *scratch = NULL  # choose: a neighbour's order, the chosen one's, the makespan's room
+        cdef long long *kept
+        cdef long long *fire
+        cdef long long time, chosen = -1, cap
+        cdef Py_ssize_t count = 0
+        cdef bint aspiring
+        cdef long long *target
+        cdef array order
+        chosen_key = None
+        if choose:
+            scratch = <long long *>malloc((2 * n + self.nthings + self.clocks + 1) * sizeof(long long))
+            if scratch == NULL:
+                free(buf)
+                raise MemoryError()
+            kept, fire = scratch + n, scratch + 2 * n
         cdef Py_ssize_t links = 0, j, m, l, r, k, q, nb, ntried = 0, stamp = 0, s, seg
         cdef Py_ssize_t first, last, a0, a1, b0, b1, a_first, b_first, b_len, size
         cdef long long *mine
@@ -383,21 +411,52 @@ cdef class Walk:
                             tried[3 * ntried], tried[3 * ntried + 1], tried[3 * ntried + 2] = a_first, b_first, b_len
                             ntried += 1
                             stamp += 1
-                            order = self.swap(codes, n, mine, bounds[a0], bounds[a1], bounds[b0], bounds[b1], r, stamp,
-                                              in_a, in_b, moved, picked, needed)
-                            if order is not None:
-                                before, after = [], []
-                                for s in range(a0, a1):
-                                    before.append(codes[mine[<Py_ssize_t>bounds[s]]])
-                                for s in range(b0, b1):
-                                    after.append(codes[mine[<Py_ssize_t>bounds[s]]])
+                            if choose:
+                                target = scratch
+                            else:
+                                order = words(n)
+                                target = order.data.as_longlongs
+                            if not self.swap(codes, n, mine, bounds[a0], bounds[a1], bounds[b0], bounds[b1], r, stamp,
+                                             in_a, in_b, moved, picked, needed, target):
+                                continue
+                            before, after = [], []
+                            for s in range(a0, a1):
+                                before.append(codes[mine[<Py_ssize_t>bounds[s]]])
+                            for s in range(b0, b1):
+                                after.append(codes[mine[<Py_ssize_t>bounds[s]]])
+                            if not choose:
                                 out.append(((r, tuple(before), tuple(after)), order))
+                                continue
+                            # Improver._step's choice: tabu moves only below the best run's time
+                            aspiring = False
+                            if arcs:
+                                for x in before:
+                                    for y in after:
+                                        if (r, y, x) in arcs:
+                                            aspiring = True
+                            cap = best if aspiring else chosen
+                            count += 1
+                            time = self.span(scratch, n, aspiring or chosen >= 0, cap, fire)
+                            if time < 0 or (aspiring and time >= best):
+                                continue
+                            if chosen < 0 or time < chosen:
+                                chosen, chosen_key = time, (r, tuple(before), tuple(after))
+                                for k in range(n):
+                                    kept[k] = scratch[k]
                     nb = 0
-            return out
+            if not choose:
+                return out
+            if chosen_key is None:
+                return None, None, count
+            order = words(n)
+            for k in range(n):
+                order.data.as_longlongs[k] = kept[k]
+            return chosen_key, order, count
         finally:
             free(buf)
+            free(scratch)
 
-    cdef Py_ssize_t at(self, long long *chain, Py_ssize_t size, long long position):
+    cdef Py_ssize_t at(self, long long *chain, Py_ssize_t size, long long position) noexcept:
         """The index of ``position`` in a process's positions ``chain[:size]`` (ascending; it is there)."""
         cdef Py_ssize_t a = 0, b = size - 1, c
         while a < b:
@@ -408,7 +467,7 @@ cdef class Walk:
                 b = c
         return a
 
-    cdef inline Py_ssize_t move_of(self, long long code, Py_ssize_t r):
+    cdef inline Py_ssize_t move_of(self, long long code, Py_ssize_t r) noexcept:
         """The row of ``code``'s move of process ``r`` in the moves table."""
         cdef Py_ssize_t m
         for m in range(self.m_off[code], self.m_off[code + 1]):
@@ -416,7 +475,7 @@ cdef class Walk:
                 return m
         return -1
 
-    cdef Py_ssize_t closed(self, long long *codes, long long *chain, Py_ssize_t size, Py_ssize_t k, Py_ssize_t r, bint back):
+    cdef Py_ssize_t closed(self, long long *codes, long long *chain, Py_ssize_t size, Py_ssize_t k, Py_ssize_t r, bint back) noexcept:
         """:meth:`swa.improve.Improver._closed` (-1 for None)."""
         cdef long long home
         if back:
@@ -433,11 +492,11 @@ cdef class Walk:
                 return -1
         return k
 
-    cdef object swap(self, long long *codes, Py_ssize_t n, long long *chain, Py_ssize_t a0, Py_ssize_t a1,
-                     Py_ssize_t b0, Py_ssize_t b1, Py_ssize_t r, long long stamp, long long *in_a,
-                     long long *in_b, long long *moved, long long *picked, long long *needed):
+    cdef bint swap(self, long long *codes, Py_ssize_t n, long long *chain, Py_ssize_t a0, Py_ssize_t a1,
+                   Py_ssize_t b0, Py_ssize_t b1, Py_ssize_t r, long long stamp, long long *in_a,
+                   long long *in_b, long long *moved, long long *picked, long long *needed, long long *o) noexcept:
         """:func:`swa.improve.swap` of the segments ``chain[a0:a1]`` and ``chain[b0:b1]`` of process ``r``
-        (positions), or None."""
+        (positions) into ``o``; False for None."""
         cdef Py_ssize_t start = chain[a0], end = chain[b0], k, m, count = 0, w
         cdef long long code
         cdef bint hit
@@ -458,7 +517,7 @@ cdef class Walk:
             elif in_a[k] == stamp:
                 for m in range(self.t_off[code], self.t_off[code + 1]):
                     if needed[self.t_of[m]] == stamp and self.t_of[m] != r:
-                        return None
+                        return False
             else:
                 hit = False
                 for m in range(self.t_off[code], self.t_off[code + 1]):
@@ -471,8 +530,6 @@ cdef class Walk:
                     moved[k] = stamp
                     picked[count] = k
                     count += 1
-        cdef array order = words(n)
-        cdef long long *o = order.data.as_longlongs
         for k in range(start):
             o[k] = codes[k]
         w = start
@@ -483,4 +540,4 @@ cdef class Walk:
             if moved[k] != stamp:
                 o[w] = codes[k]
                 w += 1
-        return order
+        return True

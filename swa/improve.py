@@ -61,12 +61,14 @@ the neighbours are computed in C on arrays of the actions' *codes* (:class:`Link
 values in the same order: the tabu search takes the same steps as with this module's methods,
 which stay its reference and its fallback (tests/test_improve.py compares both on random job shops
 and random networks). It runs only where no time of any order of the start run's transitions can
-leave ``int64`` (:meth:`swa._improve.Walk.bounded`); its estimates cost about 20 times less (ft10:
-9 µs for 200 transitions), and count one unit per :data:`COMPILED_STEPS` transitions.
+leave ``int64`` (:meth:`swa._improve.Walk.bounded`). It chooses each move in C too
+(:meth:`swa._improve.Walk.step`: the makespans of all neighbours, the tabu test and the aspiration
+of :meth:`Improver._choose`), so an estimate costs about 5 µs instead of 100 (ft10's 200
+transitions), and counts as :data:`COMPILED_STEPS` says.
 
 **Budget.** :meth:`Improver.run` gets the dive's expansions and a :data:`SHARE`-th of the successor
-computations counted since it last ran, so the local search has about a quarter of a long run's
-time, whatever the dives' schedule.
+computations counted since it last ran, so the local search keeps a share of a long run's time
+whatever the dives' schedule (about a sixth on ft10).
 
 **Soundness.** Every run it reports was produced by firing, one at a time, successors the
 semantics offered (:meth:`~swa.semantics.Semantics.successors`, the search's own) from the
@@ -115,15 +117,17 @@ successor computation: so a unit of the budget costs what a replayed step does (
 run: about 125,000 units per CPU second either way, 508 moves of the tabu search per CPU second
 against 38 with replays)."""
 
-SHARE = 3
+SHARE = 2
 """Of the successor computations counted since the local search last ran (the exhaustive search's
-and the dives'), it gets 1/SHARE more, so about a quarter of a long run (ft10 in 30 CPU s: without
-it, 1 CPU s of local search)."""
+and the dives'), it gets 1/SHARE more (ft10, 30 CPU s of `swa check --optimal`: 5.2 CPU s of
+local search; 1.0 with the dives' expansions alone)."""
 
-COMPILED_STEPS = 400
-"""Transitions of the compiled walk's estimates counted as one successor computation: about its cost
-(ft10, 30 CPU s of `swa check --optimal`: 9 µs a compiled estimate of its 200 transitions, 21 µs an
-expansion of the compiled depth-first search)."""
+COMPILED_FIXED = 250
+COMPILED_STEPS = 750
+"""An estimate of the compiled walk of ``n`` transitions counts as ``(n + COMPILED_FIXED) /
+COMPILED_STEPS`` successor computations: a unit is about 10 µs of the walk (4.5, 5.5 and 7.5 µs an
+estimate on job shops of 72, 200 and 300 transitions), about an expansion of the compiled search
+on 6 × 6 job shops, half of one on ft10."""
 
 
 class Links:
@@ -313,20 +317,11 @@ class Improver:
         while estimates hold, the chosen one estimated in full)."""
         current, best = self.current, self.best
         arcs = set().union(*self.tabu)
-        chosen = chosen_key = chosen_order = chosen_time = None
-        for key, order in self.moves(current):
-            r, before, after = key
-            aspiring = any((r, b, a) in arcs for a in before for b in after)
-            cap = best.time if aspiring else chosen_time
-            if self.estimates:
-                run, time = None, self.makespan(order, cap)
-            else:
-                run = self.replay(order, cap, current)
-                time = None if run is None else run.time
-            if time is None or (aspiring and time >= best.time):
-                continue
-            if chosen_time is None or time < chosen_time:
-                chosen, chosen_key, chosen_order, chosen_time = run, key, order, time
+        if self.fast:  # the same choice in C (swa._improve.Walk.step), its makespans charged at once
+            chosen, (chosen_key, chosen_order, count) = None, self.walk.step(current, arcs, best.time)
+            self._charge(len(current.codes), count)
+        else:
+            chosen, chosen_key, chosen_order = self._choose(current, best, arcs)
         if chosen_order is not None and chosen is None:
             chosen = self.estimate(chosen_order, None)
         if chosen is None:
@@ -343,6 +338,26 @@ class Improver:
             self.stall += 1
             if self.stall >= STALL:
                 self._kick()
+
+    def _choose(self, current: Run, best: Run, arcs: set) -> tuple[Run | None, tuple | None, list[Action] | None]:
+        """The move of :meth:`_step` from ``current``: the neighbour with the least time (the first of
+        equal ones) among those whose move is not tabu (``arcs``), or is but gives a run better than
+        ``best``; as its run (None when estimated: only its time is known), key and order."""
+        chosen = chosen_key = chosen_order = chosen_time = None
+        for key, order in self.moves(current):
+            r, before, after = key
+            aspiring = any((r, b, a) in arcs for a in before for b in after)
+            cap = best.time if aspiring else chosen_time
+            if self.estimates:
+                run, time = None, self.makespan(order, cap)
+            else:
+                run = self.replay(order, cap, current)
+                time = None if run is None else run.time
+            if time is None or (aspiring and time >= best.time):
+                continue
+            if chosen_time is None or time < chosen_time:
+                chosen, chosen_key, chosen_order, chosen_time = run, key, order, time
+        return chosen, chosen_key, chosen_order
 
     def _make(self, key: tuple) -> None:
         """Makes the reverse of the move ``key`` tabu (module docstring) for :data:`TENURE` moves."""
@@ -505,12 +520,18 @@ class Improver:
         """``actions`` as the walk's orders are (:attr:`fast`: an array of their codes)."""
         return array("q", [self.links.codes[a] for a in actions]) if self.fast else actions
 
-    def _charge(self, count: int) -> None:
-        """One estimate of ``count`` transitions against the limits, the budget and the explored
-        states: one unit per :data:`ESTIMATE_STEPS` transitions (:data:`COMPILED_STEPS` compiled),
-        the rest carried to the next estimate."""
-        self.limits.tick(self.c)
-        units, self.carry = divmod(self.carry + count + 1, COMPILED_STEPS if self.fast else ESTIMATE_STEPS)
+    def _charge(self, count: int, times: int = 1) -> None:
+        """``times`` estimates of ``count`` transitions against the limits (a tick per
+        :attr:`~swa.search.Limits.CLOCK_EVERY` of them, at least one) and against the budget and
+        the explored states: :data:`ESTIMATE_STEPS` transitions a unit (compiled: each estimate
+        :data:`COMPILED_FIXED` more, :data:`COMPILED_STEPS` a unit), the rest carried to the next."""
+        every = self.limits.CLOCK_EVERY
+        for _ in range(max(1, (times + every - 1) // every)):
+            self.limits.tick(self.c)
+        if self.fast:
+            units, self.carry = divmod(self.carry + times * (count + COMPILED_FIXED), COMPILED_STEPS)
+        else:
+            units, self.carry = divmod(self.carry + times * (count + 1), ESTIMATE_STEPS)
         self.c.explored += units
         self.spent += units
 

@@ -38,7 +38,7 @@ shares no store with the search: no dominance decision depends on it. It stops e
 
 **Local search.** Every dive after the first (:func:`dive_improves`) ends with the local search of
 :mod:`swa.improve` on the incumbent's run, for as many successor computations as the dive's
-expansions and a third of those since it last ran (counted as explored states): it reorders
+expansions and half of those since it last ran (counted as explored states): it reorders
 dependent transitions on the run's critical chain and times each order (by an estimate while the
 estimates agree with the semantics, else by a replay in the semantics), a tabu search that keeps
 its place between dives (ft10: 938 instead of 944 in 60 s; docs/benchmarks.md, "Local search on the

@@ -266,9 +266,9 @@ def test_goes_back_to_kicked_best_runs_and_reports_only_real_runs(monkeypatch):
     assert best < first and len(kicks) >= 10
 
 
-def test_the_local_search_gets_a_third_of_what_was_counted_since_it_last_ran():
+def test_the_local_search_gets_a_share_of_what_was_counted_since_it_last_ran():
     """With no budget of its own, after 3,000 successor computations of a search, the local search
-    spends 1,000 more (SHARE = 3; every move's estimates charged), then nothing when called again
+    spends 1,500 more (SHARE = 2; every move's estimates charged), then nothing when called again
     at once."""
     import swa.improve as improve
 
@@ -277,7 +277,7 @@ def test_the_local_search_gets_a_third_of_what_was_counted_since_it_last_ran():
     incumbent = search.Incumbent(improver.replay(actions, None).time, tuple(actions))
     counters = search.Counters(explored=3000)
     improver.run(incumbent, 0, improver.limits, counters)
-    assert improve.SHARE == 3 and 1000 <= counters.explored - 3000 < 1100
+    assert improve.SHARE == 2 and 1500 <= counters.explored - 3000 < 1600
     spent = counters.explored
     improver.run(incumbent, 0, improver.limits, counters)
     assert counters.explored == spent

@@ -5,7 +5,7 @@ of the sources so the repository is not touched. Offline, the fresh venv gets it
 dependency (lark) through a ``.pth`` line naming the development environment's folder holding
 lark; the test checks that ``swa`` itself is imported from the fresh venv, not the repository.
 
-The five extensions are compiled by the same build backend from the same sources, but through a
+The six extensions are compiled by the same build backend from the same sources, but through a
 compiler wrapper that appends ``-O0 -g0`` (the last ``-O`` wins over the packaging's ``-O2``): this
 test checks what the wheel holds and that it runs, not its speed, and optimising the Cython modules
 cost 60 of its 72 seconds (``-O0``: about 8).
@@ -56,6 +56,9 @@ def test_installed_wheel_checks_a_model(tmp_path):
     sources = {p.relative_to(ROOT).as_posix() for package in ("swa", "traffic", "learn")
                for p in (ROOT / package).rglob("*.py")}
     assert sources - shipped == set()
+    compiled = {name.split(".")[0] for name in shipped if name.endswith(".so")}
+    assert compiled == {p.relative_to(ROOT).with_suffix("").as_posix() for package in ("swa", "traffic", "learn")
+                        for p in (ROOT / package).rglob("*.pyx")}  # every extension, built
     assert {"swa/grammars/swa.lark", "swa/grammars/swa_lalr.json"} <= shipped  # the grammar and its tables
 
     venv = tmp_path / "venv"
