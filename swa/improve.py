@@ -112,10 +112,8 @@ neighbours (after 3,000, 5,000 or 1,000 moves); in 60 CPU s, 938 with Nowicki an
 jump to elite runs instead (after 500 or 2,000 moves, 5 or 20 of them)."""
 
 ESTIMATE_STEPS = 16
-"""Transitions of an order that one :meth:`Improver.estimate` or :meth:`Improver.makespan` counts as one
-successor computation: so a unit of the budget costs what a replayed step does (ft10 from its 938
-run: about 125,000 units per CPU second either way, 508 moves of the tabu search per CPU second
-against 38 with replays)."""
+"""Transitions of an order that one estimate of the Python walk counts as one successor computation,
+about what a replayed step costs."""
 
 SHARE = 2
 """Of the successor computations counted since the local search last ran (the exhaustive search's

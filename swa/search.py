@@ -41,8 +41,8 @@ shares no store with the search: no dominance decision depends on it. It stops e
 expansions and half of those since it last ran (counted as explored states): it reorders
 dependent transitions on the run's critical chain and times each order (by an estimate while the
 estimates agree with the semantics, else by a replay in the semantics), a tabu search that keeps
-its place between dives (ft10: 938 instead of 944 in 60 s; docs/benchmarks.md, "Local search on the
-incumbent's run" and "Estimates, tabu arcs and kicks"). **Soundness:** it lowers ``U`` only to the
+its place between dives (ft10: 930 within 161-208 CPU s, 938 before its compiled walk; docs/benchmarks.md,
+"Local search on the incumbent's run" to "The compiled walk and its share"). **Soundness:** it lowers ``U`` only to the
 time of a run it fired step by step in the semantics (its module docstring), so the argument above
 holds as for a dive's goal; a search that ends before its second dive (every model of
 tests/golden/states/) explores what it did before.

@@ -132,6 +132,7 @@ def test_bad_margin_exits_2(tmp_path, capsys):
         assert exit_.value.code == 2 and "exponent" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_dataset_of_another_scenario_has_its_widths(tmp_path, capsys):
     # The crossing (2 cars): observations of 50 numbers, 2 actions; verified in its own env by default
     # (config.json names the scenario), refused with exit 2 against the paper's.

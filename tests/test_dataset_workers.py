@@ -59,6 +59,7 @@ def burn_task(index: int, seed: int, seconds: float) -> dict:
             "arrays": None}
 
 
+@pytest.mark.slow
 def test_a_waiting_worker_is_killed_by_the_wall_clock_backstop(monkeypatch):
     monkeypatch.setattr(workers, "GRACE_SECONDS", 0.2)
     monkeypatch.setattr(workers, "WALL_FACTOR", 1.0)

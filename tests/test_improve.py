@@ -293,6 +293,7 @@ def test_constants_past_int64_take_the_exact_python_makespans():
     assert (first, best) == (small[0] * 2**70, small[1] * 2**70) == (48 * 2**70, 39 * 2**70)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 @given(random_models.models(), st.randoms(use_true_random=False))
 def test_the_compiled_walk_is_the_python_one_on_random_models(model, rng):

@@ -111,6 +111,7 @@ def test_the_verdicts_on_candidates_are_the_definitions():
         assert np.array_equal(clear[:, c].astype(bool), cleared) and 0 < cleared.sum() < len(cleared)
 
 
+@pytest.mark.slow
 def test_the_decisions_follow_the_documented_rule():
     cars, proposed = decision_states(21)
     for liveness in (True, False):
