@@ -286,8 +286,9 @@ class Improver:
             if start is None:
                 return
             self._offer(incumbent, start)
-            self.fast = self.estimates is not False and self._compiled(start.actions)
-            guess = None if self.estimates is False else self.estimate(self._order(start.actions), None)
+            codes = None if self.estimates is False else self._compiled(start.actions)
+            self.fast = codes is not None
+            guess = None if self.estimates is False else self.estimate(start.actions if codes is None else codes, None)
             if self.estimates is None:
                 self.estimates = guess is not None and (guess.time, guess.actions) == (start.time, start.actions)
             self.fast = self.fast and self.estimates
@@ -501,22 +502,20 @@ class Improver:
         self._charge(len(actions))
         return self.walk.estimate(actions, cap) if self.fast else self._estimated(actions, cap)
 
-    def _compiled(self, actions: list[Action]) -> bool:
-        """Whether the walk from the run of ``actions`` can run compiled: built, every constant in
-        ``int64`` and no time of any order of them past it (:meth:`swa._improve.Walk.bounded`)."""
+    def _compiled(self, actions: list[Action]) -> array | None:
+        """The codes of ``actions`` where the walk from their run can run compiled (built, every
+        constant in ``int64`` and no time of any order of them past it:
+        :meth:`swa._improve.Walk.bounded`), else None."""
         links = self.links
         if self.walk is None:
-            return False
+            return None
         for action in actions:
             links.timing(action)
         if links.tables is None:
-            return False
+            return None
         self.walk.load(links.tables)
-        return self.walk.bounded(array("q", [links.codes[a] for a in actions]))
-
-    def _order(self, actions: list[Action]) -> list[Action] | array:
-        """``actions`` as the walk's orders are (:attr:`fast`: an array of their codes)."""
-        return array("q", [self.links.codes[a] for a in actions]) if self.fast else actions
+        codes = array("q", [links.codes[a] for a in actions])
+        return codes if self.walk.bounded(codes) else None
 
     def _charge(self, count: int, times: int = 1) -> None:
         """``times`` estimates of ``count`` transitions against the limits (a tick per
