@@ -60,7 +60,8 @@ FT06: list[Job] = [
 
 
 def jobshop_model(jobs: list[Job], preemptive: bool = False, name: str = "jobshop", bounds: bool = True) -> Model:
-    """The stopwatch-automata model of a job-shop instance (durations: positive integers)."""
+    """The stopwatch-automata model of a job-shop instance (durations: non-negative integers; an
+    operation of duration 0 takes and releases its machine at one instant, so it needs it free then)."""
     machines = sorted({m for job in jobs for m, _ in job})
     events = tuple(f"{kind}_M{m + 1}" for m in machines for kind in ("take", "release"))
     processes = [_job_process(f"J{i + 1}", job, preemptive) for i, job in enumerate(jobs)]
@@ -186,11 +187,9 @@ def parse_jobshop(text: str, filename: str = "<string>") -> list[Job]:
                        f"expected {n_machines} 'machine duration' pairs (the header's machines), "
                        f"found {len(values)} numbers")
         job = []
-        for (machine, machine_at), (duration, duration_at) in zip(values[::2], values[1::2], strict=True):
+        for (machine, machine_at), (duration, _) in zip(values[::2], values[1::2], strict=True):
             if machine >= n_machines:
                 raise fail(line, machine_at, f"machine {machine} out of range: machines are 0 .. {n_machines - 1}")
-            if duration < 1:
-                raise fail(line, duration_at, f"duration {duration}: durations are positive integers")
             job.append((machine, duration))
         jobs.append(job)
     return jobs

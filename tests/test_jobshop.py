@@ -4,13 +4,19 @@
   of an ordering is the longest path of the precedence graph (job order + machine order); the
   optimum is the shortest of those over the acyclic orderings;
 * preemptive: a breadth-first search over unit time slots, where in each slot every machine
-  processes one unit of at most one job whose current operation is on that machine.
+  processes one unit of at most one job whose current operation is on that machine; an operation
+  of duration 0 is done the instant its job reaches it (every instant is an integer there, where
+  whoever holds its machine may hand it over and take it back).
+
+Operations of duration 0 (OR-Library's orb07 has one) count as any other in the non-preemptive
+enumeration: such an operation still needs its machine free at the instant it is done.
 """
 
 from __future__ import annotations
 
 import itertools
 import json
+import random
 from pathlib import Path
 
 import pytest
@@ -60,6 +66,7 @@ def brute_force_makespan(jobs) -> int:
 
 def brute_force_preemptive(jobs) -> int:
     """Optimal makespan when operations may be interrupted at integer instants."""
+    jobs = [[(m, d) for m, d in job if d] for job in jobs]
     level = {tuple((0, 0) for _ in jobs)}  # per job: (current operation, units of it done)
     t = 0
     while not any(all(k == len(jobs[j]) for j, (k, _) in enumerate(s)) for s in level):
@@ -106,6 +113,38 @@ def test_random_instances_match_brute_force(seed):
     for algorithm in ("dfs", "astar"):
         result = check(jobshop_model(jobs), optimal=True, algorithm=algorithm)
         assert (result.optimal, result.time) == (True, expected), (jobs, algorithm)
+
+
+def with_zeros(seed: int, n_jobs: int, n_machines: int) -> list:
+    """A random instance where about a third of the operations take no time, one at least."""
+    rng = random.Random(seed)
+    jobs = [[(m, rng.choice((0, 0, 1, 2, 3, 5))) for m in rng.sample(range(n_machines), n_machines)]
+            for _ in range(n_jobs)]
+    job, k = rng.randrange(n_jobs), rng.randrange(n_machines)
+    jobs[job][k] = (jobs[job][k][0], 0)
+    return jobs
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_operations_of_duration_zero_match_brute_force(seed):
+    jobs = with_zeros(seed, 3, 3)
+    assert any(d == 0 for job in jobs for _, d in job)
+    expected = brute_force_makespan(jobs)
+    for algorithm, compiled in itertools.product(("dfs", "astar"), (True, False)):
+        result = check(jobshop_model(jobs), optimal=True, algorithm=algorithm, compiled=compiled)
+        assert (result.optimal, result.time) == (True, expected), (jobs, algorithm, compiled)
+    preemptive = check(jobshop_model(jobs, preemptive=True), optimal=True)
+    assert (preemptive.optimal, preemptive.time) == (True, brute_force_preemptive(jobs)), jobs
+
+
+def test_a_zero_duration_needs_its_machine_free():
+    """Job 2's operation of duration 0 on machine 0 (after 1 on machine 1) cannot happen while job 1
+    holds machine 0: either job 1 waits for it (job 1 on machine 0 from 1 to 5) or it waits for job 1
+    (job 2 ends at 7). Were it free, the optimum would be 4 (job 1 from 0 to 4)."""
+    jobs = [[(0, 4)], [(1, 1), (0, 0), (1, 3)]]
+    assert brute_force_makespan(jobs) == 5
+    for algorithm in ("dfs", "astar"):
+        assert check(jobshop_model(jobs), optimal=True, algorithm=algorithm).time == 5
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -207,7 +246,6 @@ def test_swa_jobshop_prints_the_model_in_the_swa_language(tmp_path):
     ("1 2\n0 1 1 x\n", "2:7", "expected a non-negative integer, found 'x'"),
     ("1 2\n0 1 -1 1\n", "2:5", "expected a non-negative integer, found '-1'"),
     ("1 2\n0 1 2 3\n", "2:5", "machine 2 out of range: machines are 0 .. 1"),
-    ("1 2\n0 1 1 0\n", "2:7", "duration 0: durations are positive integers"),
     ("1 2\n0 1 1\n", "2:6", "expected 2 'machine duration' pairs"),
     ("0 2\n", "1:1", "the instance needs at least one job and one machine"),
 ])
