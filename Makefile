@@ -4,6 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+BYTECODE := $(VENV)/.bytecode
+SOURCES := $(wildcard swa/*.py traffic/*.py traffic/*/*.py learn/*.py learn/*/*.py)
 
 .PHONY: demo test check lint bench clean
 
@@ -17,7 +19,14 @@ $(STAMP): pyproject.toml constraints.txt learn/mdp/_shield_core.pyx swa/_core.py
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
-demo: $(STAMP)
+# The modules' bytecode, written once as an installed wheel has it: an editable install has none, and
+# where PYTHONDONTWRITEBYTECODE is set every start compiles every module again (docs/benchmarks.md,
+# "Parsing and start-up"). A stale file is harmless: Python checks each against its source.
+$(BYTECODE): $(STAMP) $(SOURCES)
+	$(BIN)/python -m compileall -q swa traffic learn >/dev/null
+	touch $(BYTECODE)
+
+demo: $(BYTECODE)
 	$(BIN)/swa check models/jobshop/ft3.swa --optimal
 	$(BIN)/traffic solve models/traffic/paper.yaml --plot plan.png
 	$(BIN)/learn dataset --instances 4 --out data/demo --timeout 10 --seed 3 --margin 1
@@ -27,15 +36,15 @@ demo: $(STAMP)
 		--out runs/demo --no-progress
 	$(BIN)/learn eval runs/demo --episodes 20
 
-test: $(STAMP)
+test: $(BYTECODE)
 	$(BIN)/ruff check .
 	$(PYTEST)
 
-check: $(STAMP)
+check: $(BYTECODE)
 	$(BIN)/ruff check .
 	$(PYTEST) -m "not slow"
 
-bench: $(STAMP)
+bench: $(BYTECODE)
 	$(BIN)/python bench/swa_bench.py
 
 clean:
