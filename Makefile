@@ -4,10 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-BYTECODE := $(VENV)/.bytecode
-SOURCES := $(wildcard swa/*.py traffic/*.py traffic/*/*.py learn/*.py learn/*/*.py)
 
-.PHONY: demo test check lint bench clean
+.PHONY: demo test check lint bench clean bytecode
 
 # pytest-xdist workers: one per core; `make test JOBS=0` runs the tests in this process (docs/testing.md).
 JOBS ?= auto
@@ -19,14 +17,13 @@ $(STAMP): pyproject.toml constraints.txt learn/mdp/_shield_core.pyx swa/_core.py
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
-# The modules' bytecode, written once as an installed wheel has it: an editable install has none, and
-# where PYTHONDONTWRITEBYTECODE is set every start compiles every module again (docs/benchmarks.md,
-# "Parsing and start-up"). A stale file is harmless: Python checks each against its source.
-$(BYTECODE): $(STAMP) $(SOURCES)
+# The modules' bytecode, as an installed wheel has it: an editable install has none, and where
+# PYTHONDONTWRITEBYTECODE is set every start compiled every module again (docs/benchmarks.md, "Parsing
+# and start-up"). Only changed sources are compiled again (0.07 s when none is).
+bytecode: $(STAMP)
 	$(BIN)/python -m compileall -q swa traffic learn >/dev/null
-	touch $(BYTECODE)
 
-demo: $(BYTECODE)
+demo: bytecode
 	$(BIN)/swa check models/jobshop/ft3.swa --optimal
 	$(BIN)/traffic solve models/traffic/paper.yaml --plot plan.png
 	$(BIN)/learn dataset --instances 4 --out data/demo --timeout 10 --seed 3 --margin 1
@@ -36,15 +33,15 @@ demo: $(BYTECODE)
 		--out runs/demo --no-progress
 	$(BIN)/learn eval runs/demo --episodes 20
 
-test: $(BYTECODE)
+test: bytecode
 	$(BIN)/ruff check .
 	$(PYTEST)
 
-check: $(BYTECODE)
+check: bytecode
 	$(BIN)/ruff check .
 	$(PYTEST) -m "not slow"
 
-bench: $(BYTECODE)
+bench: bytecode
 	$(BIN)/python bench/swa_bench.py
 
 clean:
