@@ -11,9 +11,11 @@ wall time: run it on a quiet machine; it needs the ``bench`` extra). Every answe
 the published numbers: a proven optimum other than the published optimum, or a schedule below a
 published lower bound, is marked ``WRONG`` (the exit status is then 1). Rows go to ``--out`` as
 JSON lines, one per instance and algorithm; a rerun skips the rows already there, so a killed
-sweep goes on where it stopped. The Markdown table for docs/benchmarks.md is printed at the end.
+sweep goes on where it stopped, and more ``--algorithm`` columns can be added later. The Markdown
+table for docs/benchmarks.md (one line per instance, a column group per algorithm) is printed at
+the end.
 
-    python bench/jsplib_sweep.py JSPLIB_DIR [--timeout S] [--algorithm dfs|astar|cp-sat] [--max-ops N]
+    python bench/jsplib_sweep.py JSPLIB_DIR [--timeout S] [--algorithm dfs|astar|cp-sat ...] [--max-ops N]
                                 [--match REGEX] [--workers K] [--out FILE]
 """
 
@@ -86,17 +88,28 @@ def run(entry: dict, folder: Path, algorithm: str, timeout: float) -> dict:
     return row | {"verdict": verdict(row, row["optimum"], row["lower"])}
 
 
-def table(rows: list[dict], timeout: float) -> str:
+def table(rows: dict, entries: list[dict], algorithms: list[str], timeout: float) -> str:
+    """One line per instance: the published number, then per algorithm its best, status, explored
+    states (CP-SAT: branches) and CPU seconds, and the first algorithm's verdict (or which were wrong)."""
+    head = "| instance | jobs × machines | published |" + "".join(
+        f" {a}: best | status | explored | CPU s |" for a in algorithms) + f" {algorithms[0]}'s verdict |"
     lines = [f"Measured {datetime.date.today().isoformat()} on {platform.platform()}, CPU: {cpu_name()}, "
-             f"Python {platform.python_version()}, limit {timeout:g} CPU s per run (`python bench/jsplib_sweep.py`).",
-             "", "| instance | size | algorithm | published | found | status | explored | CPU s | verdict |",
-             "|---|---|---|---:|---:|---|---:|---:|---|"]
-    for r in rows:
-        published = r["optimum"] if r["optimum"] is not None else f"≥ {r['lower']}"
-        explored = "" if r["explored"] is None else f"{r['explored']:,}"
-        cpu = "" if r["cpu"] is None else f"{r['cpu']:.1f}"
-        lines.append(f"| {r['instance']} | {r['size']} | {r['algorithm']} | {published} | {r['makespan'] or ''} | "
-                     f"{r['status']} | {explored} | {cpu} | {r['verdict']} |")
+             f"Python {platform.python_version()}, limit {timeout:g} s per run (`python bench/jsplib_sweep.py`).",
+             "", head, "|---|---|---:|" + "---:|---|---:|---:|" * len(algorithms) + "---|"]
+    for e in entries:
+        first = rows[e["name"], algorithms[0]]
+        published = first["optimum"] if first["optimum"] is not None else f"≥ {first['lower']}"
+        cells, verdicts = [], []
+        for a in algorithms:
+            r = rows[e["name"], a]
+            status = "proven" if r["status"] == "optimal" else r["status"]
+            explored = "" if r["explored"] is None else f"{r['explored']:,}"
+            cpu = "" if r["cpu"] is None else f"{r['cpu']:.1f}"
+            cells.append(f" {r['makespan'] if r['makespan'] is not None else '–'} | {status} | {explored} | {cpu} |")
+            verdicts.append(r["verdict"].replace(" (of the lower bound)", " of the bound"))
+        wrong = [a for a, v in zip(algorithms, verdicts, strict=True) if v == "WRONG"]
+        verdict = f"WRONG ({', '.join(wrong)})" if wrong else verdicts[0]
+        lines.append(f"| {e['name']} | {e['jobs']} × {e['machines']} | {published} |{''.join(cells)} {verdict} |")
     return "\n".join(lines)
 
 
@@ -104,12 +117,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("jsplib", type=Path, help="a JSPLIB checkout: instances.json and instances/")
     parser.add_argument("--timeout", type=float, default=20.0, help="CPU seconds per run (default 20)")
-    parser.add_argument("--algorithm", choices=("dfs", "astar", "cp-sat"), default="dfs")
+    parser.add_argument("--algorithm", choices=("dfs", "astar", "cp-sat"), action="append",
+                        help="repeatable, one table column group each (default: dfs)")
     parser.add_argument("--max-ops", type=int, default=300, help="largest jobs x machines (default 300)")
     parser.add_argument("--match", default=".", help="only the instances whose name matches this regex")
     parser.add_argument("--workers", type=int, default=1, help="runs at once (default 1; one core each)")
     parser.add_argument("--out", type=Path, default=Path("jsplib-sweep.jsonl"), help="rows, JSON lines (resumed)")
     args = parser.parse_args()
+    algorithms = args.algorithm or ["dfs"]
     entries = [e for e in json.loads((args.jsplib / "instances.json").read_text())
                if e["jobs"] * e["machines"] <= args.max_ops and re.search(args.match, e["name"])]
     done = {}
@@ -117,16 +132,18 @@ def main() -> None:
         for line in args.out.read_text().splitlines():
             row = json.loads(line)
             done[row["instance"], row["algorithm"]] = row
-    todo = [e for e in entries if (e["name"], args.algorithm) not in done]
-    with ThreadPoolExecutor(args.workers) as pool, args.out.open("a") as out:
-        for row in pool.map(lambda e: run(e, args.jsplib, args.algorithm, args.timeout), todo):
-            done[row["instance"], row["algorithm"]] = row
-            out.write(json.dumps(row) + "\n")
-            out.flush()
-            print(f"{row['instance']}: {row['makespan']} {row['status']} ({row['verdict']})", file=sys.stderr)
-    rows = [done[e["name"], args.algorithm] for e in entries]
-    print(table(rows, args.timeout))
-    sys.exit(1 if any(r["verdict"] == "WRONG" for r in rows) else 0)
+    for algorithm in algorithms:
+        todo = [e for e in entries if (e["name"], algorithm) not in done]
+        with ThreadPoolExecutor(args.workers) as pool, args.out.open("a") as out:
+            for row in pool.map(lambda e, a=algorithm: run(e, args.jsplib, a, args.timeout), todo):
+                done[row["instance"], row["algorithm"]] = row
+                out.write(json.dumps(row) + "\n")
+                out.flush()
+                print(f"{row['instance']} {algorithm}: {row['makespan']} {row['status']} ({row['verdict']})",
+                      file=sys.stderr)
+    print(table(done, entries, algorithms, args.timeout))
+    wrong = [k for k in done if k[1] in algorithms and done[k]["verdict"] == "WRONG"]
+    sys.exit(1 if wrong else 0)
 
 
 if __name__ == "__main__":
