@@ -366,6 +366,7 @@ cdef class Search:
     cdef Goal goal
     cdef Ticker ticker
     cdef long long best, nt
+    cdef long long lower     # at a limit: the loop's least pending estimate (swa.search, "Lower bounds")
     cdef tuple best_actions
 
     def __cinit__(self, sem, tuple goal, bound, limits, counters, store, long long upper):
@@ -377,7 +378,7 @@ cdef class Search:
         self.times = store if type(store) is TimeStore else None
         self.words = bound if type(bound) is Bound else None
         self.ticker = Ticker(limits, counters)
-        self.best, self.best_actions = upper, ()
+        self.best, self.best_actions, self.lower = upper, (), NO_BOUND
 
     cdef long long judge(self, tuple item, long long t) except? -1:
         """One successor ``(action, state, delay)`` of a state at ``t``, as :func:`swa.search._promising`
@@ -436,7 +437,8 @@ cdef class Search:
         return 0
 
     cdef object found(self, bint complete, limit):
-        return Found(self.best if self.best_actions else None, self.best_actions, complete, limit)
+        low = None if limit is None or self.lower == NO_BOUND else min(self.lower, self.best)
+        return Found(self.best if self.best_actions else None, self.best_actions, complete, limit, low)
 
     cdef int improve(self, long long budget) except -1:
         """:func:`swa.search._dive`'s local search (:mod:`swa.improve`, the same Python object and
@@ -670,47 +672,57 @@ cdef inline void drop_frame(list stack, list spare) noexcept:
 
 
 cdef object dfs_loop(Search S, tuple s0, long long h0, bint first, long long dive_at):
-    cdef long long nt
+    cdef long long nt, f = h0  # f: the estimate of the child being explored
     cdef int stage = 0
     cdef _Frame frame, fr
     cdef Children children
     cdef Py_ssize_t k, i
     cdef list stack = [], spare = []  # spare: popped frames, reused (no allocation per explored state)
-    frame = new_frame(spare, None)
-    S.promising(s0, 0, frame.children)
-    frame.children.order()
-    stack.append(frame)
-    while stack:
-        S.ticker.tick()
-        if dive_at >= 0 and S.ticker.explored >= dive_at:
-            dive_at = S.dive(h0, stage)
-            stage += 1
-        frame = <_Frame>stack[len(stack) - 1]
-        children = frame.children
-        if frame.next >= children.n:
-            drop_frame(stack, spare)
-            continue
-        k = children.rank[frame.next]
-        frame.next += 1
-        nt = children.nt[k]
-        if nt + children.h[k] >= S.best:
-            drop_frame(stack, spare)  # children are sorted by f: none of the rest can do better
-            continue
-        action, nxt = children.actions[k], children.states[k]
-        if S.goal.reached(<tuple>(<tuple>nxt)[0]):
-            S.best = nt
-            S.best_actions = tuple([(<_Frame>stack[i]).action for i in range(1, len(stack))]) + (action,)
-            if first:
-                break
-            continue
-        if S.covers(<tuple>nxt, nt, action is not None):
-            continue
-        S.add(<tuple>nxt, nt, action is not None)
-        S.ticker.explored += 1
-        fr = new_frame(spare, action)
-        S.promising(nxt, nt, fr.children)
-        fr.children.order()
-        stack.append(fr)
+    try:
+        frame = new_frame(spare, None)
+        S.promising(s0, 0, frame.children)
+        frame.children.order()
+        stack.append(frame)
+        while stack:
+            S.ticker.tick()
+            if dive_at >= 0 and S.ticker.explored >= dive_at:
+                dive_at = S.dive(h0, stage)
+                stage += 1
+            frame = <_Frame>stack[len(stack) - 1]
+            children = frame.children
+            if frame.next >= children.n:
+                drop_frame(stack, spare)
+                continue
+            k = children.rank[frame.next]
+            frame.next += 1
+            nt = children.nt[k]
+            f = nt + children.h[k]
+            if f >= S.best:
+                drop_frame(stack, spare)  # children are sorted by f: none of the rest can do better
+                continue
+            action, nxt = children.actions[k], children.states[k]
+            if S.goal.reached(<tuple>(<tuple>nxt)[0]):
+                S.best = nt
+                S.best_actions = tuple([(<_Frame>stack[i]).action for i in range(1, len(stack))]) + (action,)
+                if first:
+                    break
+                continue
+            if S.covers(<tuple>nxt, nt, action is not None):
+                continue
+            S.add(<tuple>nxt, nt, action is not None)
+            S.ticker.explored += 1
+            fr = new_frame(spare, action)
+            S.promising(nxt, nt, fr.children)
+            fr.children.order()
+            stack.append(fr)
+    except LimitReached:  # the child being explored and each frame's next child (swa.search, "Lower bounds")
+        for frame in stack:
+            children = frame.children
+            if frame.next < children.n:
+                k = children.rank[frame.next]
+                f = min(f, children.nt[k] + children.h[k])
+        S.lower = f
+        raise
     return S.found(True, None)
 
 
@@ -839,31 +851,36 @@ cdef object astar_loop(Search S, tuple s0, long long h0, bint first, long long d
     cdef Nodes nodes = Nodes()
     cdef Heap heap = Heap(packer_for(S.sem))
     heap.push(h0, 0, 0, nodes.push(-1, None), s0)
-    while heap.n:
-        S.ticker.tick()
-        if dive_at >= 0 and S.ticker.explored >= dive_at:
-            dive_at = S.dive(h0, stage)
-            stage += 1
-        top = heap.pop()
-        s = heap.packer.state_of(<bytes>heap.states[top.node])
-        heap.states[top.node] = None
-        if top.f >= S.best:
-            break  # every estimate left is no better than the incumbent
-        t = top.t
-        if not S.current(<tuple>s, t):
-            continue
-        if S.goal.reached(<tuple>(<tuple>s)[0]):
-            return Found(t, nodes.path(top.node), True, None)
-        S.ticker.explored += 1
-        for item in S.successors(s):  # _promising, each successor pushed before the next is made
-            h = S.judge(<tuple>item, t)
-            nt = S.nt
-            if h == NO_BOUND or nt + h >= S.best:
+    top.f = h0
+    try:
+        while heap.n:
+            S.ticker.tick()
+            if dive_at >= 0 and S.ticker.explored >= dive_at:
+                dive_at = S.dive(h0, stage)
+                stage += 1
+            top = heap.pop()
+            s = heap.packer.state_of(<bytes>heap.states[top.node])
+            heap.states[top.node] = None
+            if top.f >= S.best:
+                break  # every estimate left is no better than the incumbent
+            t = top.t
+            if not S.current(<tuple>s, t):
                 continue
-            action, nxt = (<tuple>item)[0], (<tuple>item)[1]
-            S.add(<tuple>nxt, nt, action is not None)
-            node = nodes.push(top.node, action)
-            if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
-                return Found(nt, nodes.path(node), True, None)
-            heap.push(nt + h, top.steps + (action is not None), nt, node, nxt)
+            if S.goal.reached(<tuple>(<tuple>s)[0]):
+                return Found(t, nodes.path(top.node), True, None)
+            S.ticker.explored += 1
+            for item in S.successors(s):  # _promising, each successor pushed before the next is made
+                h = S.judge(<tuple>item, t)
+                nt = S.nt
+                if h == NO_BOUND or nt + h >= S.best:
+                    continue
+                action, nxt = (<tuple>item)[0], (<tuple>item)[1]
+                S.add(<tuple>nxt, nt, action is not None)
+                node = nodes.push(top.node, action)
+                if first and h == 0 and S.goal.reached(<tuple>(<tuple>nxt)[0]):
+                    return Found(nt, nodes.path(node), True, None)
+                heap.push(nt + h, top.steps + (action is not None), nt, node, nxt)
+    except LimitReached:  # the last estimate popped and the frontier's least (swa.search, "Lower bounds")
+        S.lower = min(top.f, heap.entries[0].f) if heap.n else top.f
+        raise
     return S.found(True, None)

@@ -61,6 +61,9 @@ class Result:
     limit: str | None = None
     below: Fraction | None = None
     """The search's ``below``: goals only before this time were searched for."""
+    lower_bound: Fraction | None = None
+    """With ``optimal``, when a limit stopped the search (no ``below``): no goal is reached before this
+    time (:mod:`swa.search`, "Lower bounds at a limit"); else None."""
 
     @property
     def exit_code(self) -> int:
@@ -168,6 +171,7 @@ def check(
         stats=stats,
         limit=found.limit,
         below=None if below is None else Fraction(below),
+        lower_bound=sem.fraction(found.lower) if optimal and found.lower is not None and below is None else None,
     )
 
 

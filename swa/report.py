@@ -70,6 +70,7 @@ def to_json(result: Result) -> dict[str, Any]:
         "time_float": None if result.time is None else float(result.time),
         "limit": result.limit,
         "below": None if result.below is None else exact(result.below),
+        "lower_bound": None if result.lower_bound is None else exact(result.lower_bound),
         "initial": _state(result.initial),
         "trace": [_step(s) for s in result.trace],
         "stats": _stats(result.stats),
@@ -90,6 +91,7 @@ def unfinished_json(model: Model | None, goal: tuple[GoalAtom, ...] | None) -> d
         "time_float": None,
         "limit": "timeout",
         "below": None,
+        "lower_bound": None,
         "initial": None,
         "trace": [],
         "stats": None,
@@ -113,9 +115,10 @@ def verdict(result: Result) -> str:
         return f"UNREACHABLE BEFORE {readable(result.below)} (proved: no goal state is reached before that time)"
     if result.status == "unreachable":
         return "UNREACHABLE (proved: the state space was exhausted)"
+    lower = "" if result.lower_bound is None else f"; no goal before {readable(result.lower_bound)} (proved)"
     if result.time is not None:
-        return f"LIMIT ({result.limit}): best time found {readable(result.time)}, not proven optimal"
-    return f"LIMIT ({result.limit}): no goal state found, reachability unknown"
+        return f"LIMIT ({result.limit}): best time found {readable(result.time)}, not proven optimal{lower}"
+    return f"LIMIT ({result.limit}): no goal state found, reachability unknown{lower}"
 
 
 def _move(step: Step) -> str:

@@ -68,6 +68,21 @@ incumbent of time ``U`` and no run: the same cuts as a goal found at ``U``, so t
 the least goal time below ``U`` or, complete, none (no goal is reached before ``U``; the argument
 above, with ``U`` given instead of found). A caller that holds a run of time ``U`` from elsewhere
 (another model of the same system: :func:`traffic.plan.find_plan`) uses it to ask only for better.
+
+**Lower bounds at a limit.** A search stopped by a limit reports ``Found.lower``: no goal is reached
+before it (nor before ``time``, where smaller, or ``upper``). The least goal time ``T`` (below the
+incumbent) is reached by a run whose states the search has not all finished with: take the first
+state ``u`` of such a run that was not fully expanded (states cut as covered lead, by the
+dominance's definition, to a run of that time from the covering state, which is then taken
+instead; states cut by the bound have time + bound at least the incumbent). ``u`` is A*'s
+frontier (the heap) or the state being expanded, DFS's child being explored or a child still
+pending in a frame of the stack, and since the bound is admissible its estimate (time + bound) is
+at most ``T``. So the least estimate over those, and the incumbent, bound ``T`` from below:
+A* reports the least of the last estimate it popped and the heap's least; DFS the least of the
+child it explores and the next child of each frame (children are sorted by estimate). It is the
+quantity A* compares with the incumbent to stop, so it grows towards the optimum as A* runs; DFS's
+is often the bound of the initial state for a long time. The dives and the local search only
+lower the incumbent.
 """
 
 from __future__ import annotations
@@ -102,6 +117,9 @@ class Found:
     complete: bool
     """True when the search space was exhausted (so ``time`` is proven optimal / unreachability proven)."""
     limit: str | None
+    lower: int | None = None
+    """With a limit: a lower bound on the least goal time (scaled; module docstring, "Lower bounds at a
+    limit"): none is below it, nor below ``time`` where that is smaller. None without a limit."""
 
 
 @dataclass
@@ -112,10 +130,11 @@ class Incumbent:
     time: float = INF
     actions: tuple[Action, ...] = ()
 
-    def found(self, complete: bool, limit: str | None) -> Found:
+    def found(self, complete: bool, limit: str | None, lower: float | None = None) -> Found:
         """The search's outcome with this incumbent as its best goal (none while no goal was reached:
-        ``time`` may then be a search's ``upper``)."""
-        return Found(int(self.time) if self.actions else None, self.actions, complete, limit)
+        ``time`` may then be a search's ``upper``); ``lower``, with a limit: the search's lower bound."""
+        low = None if limit is None or lower is None else int(min(lower, self.time))
+        return Found(int(self.time) if self.actions else None, self.actions, complete, limit, low)
 
 
 DIVE_WIDTHS = (1, 2, 4, 8, 16, 32, 64)
@@ -278,6 +297,7 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
     nodes: list[tuple[int, Action]] = [(-1, None)]  # per pushed state: its parent's node and the action
     heap: list[tuple[float, int, int, int, State]] = [(h0, 0, 0, 0, s0)]  # (f, -steps, time, node, state)
     c.stored = 1
+    f = h0
     try:
         while heap:
             limits.tick(c)
@@ -301,8 +321,8 @@ def astar(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first
                 if first and h == 0 and is_goal(nxt[0]):
                     return Found(nt, _path(nodes, len(nodes) - 1), True, None)
                 heapq.heappush(heap, (nt + h, neg_steps - (action is not None), nt, len(nodes) - 1, nxt))
-    except LimitReached as hit:
-        return incumbent.found(False, hit.args[0])
+    except LimitReached as hit:  # the last popped state and the frontier bound the rest: "Lower bounds"
+        return incumbent.found(False, hit.args[0], min(f, heap[0][0]) if heap else f)
     return incumbent.found(True, None)
 
 
@@ -332,8 +352,10 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
     explored.add(s0, 0)
     c.stored = 1
     # stack frames: [state, time, children, next index, action that led here]
+    stack: list[list] = []
+    f = h0  # the estimate of the child being explored
     try:
-        stack: list[list] = [[s0, 0, _ordered(sem, is_goal, s0, 0, bound, explored, limits, c), 0, None]]
+        stack.append([s0, 0, _ordered(sem, is_goal, s0, 0, bound, explored, limits, c), 0, None])
         while stack:
             limits.tick(c)
             if dive_at is not None and c.explored >= dive_at:
@@ -361,8 +383,9 @@ def dfs(sem: Semantics, goal, bound: Bound, limits: Limits, c: Counters, first: 
             c.stored = len(explored)
             c.explored += 1
             stack.append([nxt, nt, _ordered(sem, is_goal, nxt, nt, bound, explored, limits, c), 0, action])
-    except LimitReached as hit:
-        return best.found(False, hit.args[0])
+    except LimitReached as hit:  # the child being explored and the stack's next children: "Lower bounds"
+        pending = [fr[2][fr[3]][0] for fr in stack if fr[3] < len(fr[2])]
+        return best.found(False, hit.args[0], min([f, *pending]))
     return best.found(True, None)
 
 

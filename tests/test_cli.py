@@ -96,7 +96,7 @@ def test_json_contract_keys_and_values():
     assert done.returncode == 0
     doc = json.loads(done.stdout)
     assert set(doc) == {"model", "goal", "status", "reachable", "optimal", "time", "time_float", "limit", "below",
-                        "initial", "trace", "stats"}
+                        "lower_bound", "initial", "trace", "stats"}
     assert doc["model"] == "ft3"
     assert doc["goal"] == "J1.done && J2.done && J3.done"
     assert (doc["status"], doc["reachable"], doc["optimal"], doc["limit"]) == ("reached", True, True, None)
