@@ -50,7 +50,7 @@ print(json.dumps({"status": "optimal" if result.optimal else result.status,
 CP_SAT = """
 import json, sys, time
 sys.path.insert(0, sys.argv[4])
-from ortools.sat.python import cp_model
+from ortools.sat.python import cp_model  # imported before the clock starts: the solve alone is timed
 from bench.jobshop_bench import run_cpsat
 from swa.jobshop import read_jobshop
 began = time.process_time()
@@ -60,9 +60,10 @@ print(json.dumps({"status": out["status"], "makespan": None if out["makespan"] i
 """
 
 
-def verdict(row: dict, optimum: int | None, lower: int | None) -> str:
-    """``WRONG`` when the answer contradicts the published numbers, else how it compares."""
-    span = row["makespan"]
+def verdict(row: dict) -> str:
+    """``WRONG`` when the answer contradicts the published numbers (the row's ``optimum`` or
+    ``lower``), else how it compares."""
+    span, optimum, lower = row["makespan"], row["optimum"], row["lower"]
     if span is None:
         return "no schedule"
     if row["status"] == "optimal" and optimum is not None and span != optimum:
@@ -85,7 +86,7 @@ def run(entry: dict, folder: Path, algorithm: str, timeout: float) -> dict:
         return row | {"status": "error", "makespan": None, "explored": None, "cpu": None,
                       "verdict": f"exit {done.returncode}: {done.stderr.strip().splitlines()[-1:]}"}
     row |= json.loads(done.stdout.splitlines()[-1])
-    return row | {"verdict": verdict(row, row["optimum"], row["lower"])}
+    return row | {"verdict": verdict(row)}
 
 
 def table(rows: dict, entries: list[dict], algorithms: list[str], timeout: float) -> str:
