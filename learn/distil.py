@@ -6,17 +6,18 @@ is safe *without* it, by imitating the shielded rule on the states the network i
 (Ross, Gordon and Bagnell's DAgger, 2011). The expert is a function of the state, so every visited
 state gets a label at the cost of a few shield decisions, not a solver call:
 
-* **The expert** (:func:`expert_action`): the rule's action (full throttle: +1 for every car)
-  through the shield, braking early: a car that the shield would brake within the next
-  ``margin`` steps of the shielded rule brakes now (its proposal becomes -1), and the proposal
-  goes through the shield once more. The action is always the shield's decision, so the expert
-  keeps the shield's guarantee (docs/shield.md: from a recoverable initial state it never
-  collides, from a live one it never deadlocks); braking early leaves a learner that brakes up to
-  ``margin`` steps late still ahead of the shield's last moment.
+* **The expert** (:func:`expert_action`): the rule's action (full throttle: +1 for every car, or
+  the network of a policy file that ``rule`` names) through the shield, braking early: a car that
+  the shield would brake within the next ``margin`` steps of the shielded rule brakes now (its
+  proposal becomes -1), and the proposal goes through the shield once more. The action is always
+  the shield's decision, so the expert keeps the shield's guarantee (docs/shield.md: from a
+  recoverable initial state it never collides, from a live one it never deadlocks); braking early
+  leaves a learner that brakes up to ``margin`` steps late still ahead of the shield's last moment.
 * **Round 0**: the expert plays ``episodes`` initial states; **round r >= 1**: the bare network of
   round r-1 plays ``episodes`` fresh ones (deterministic, no shield: the states it really reaches,
   collisions included). Every visited state of a car on the road is labelled by the expert.
-* **Training**: the aggregate of every round's labelled states; the network (the paper's actor,
+* **Training**: the aggregate of every round's labelled states (with ``symmetric``, each extended by
+  the layout's car symmetries, ``learn.mdp.symmetry``, as ``learn train``'s BC does); the network (the paper's actor,
   ``learn.algo.td3.Actor``: tanh of an MLP, 3 x 256) continues from the previous round for
   ``updates`` Adam steps. The loss of one car's action a = tanh(z) against the label y is the
   Bernoulli cross-entropy of p = (y + 1) / 2 against sigmoid(2 z) (``learn.algo.bc.bc_loss``), minimised
@@ -47,6 +48,7 @@ import io
 import json
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -57,6 +59,7 @@ import torch
 from learn.algo.bc import bc_loss
 from learn.algo.config import Config
 from learn.algo.evaluate import run_episodes, summarize
+from learn.algo.export import NumpyPolicy, torch_actor
 from learn.algo.policy import POLICY_FILE, load_torch_policy, policy_state, save_torch_atomic
 from learn.algo.rules import rule_policy
 from learn.algo.td3 import Actor, Normalizer
@@ -66,11 +69,12 @@ from learn.mdp.dynamics import Cars, move
 from learn.mdp.features import observation
 from learn.mdp.layout import Layout, resolve_layout
 from learn.mdp.shield import Shield
+from learn.mdp.symmetry import car_symmetries, permute_actions, permute_cars
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
 from swa.console import write_bytes_atomic
 
 RULES = ("full-throttle", "half")
-"""The rules the expert can shield (``learn.algo.rules``)."""
+"""The rules the expert can shield (``learn.algo.rules``); a policy file (``.npz``) is the other kind."""
 
 
 @dataclass(frozen=True)
@@ -83,6 +87,7 @@ class DistilConfig:
     updates: int = 6000
     """Adam steps of training per round."""
     rule: str = "full-throttle"
+    """One of :data:`RULES`, or the path of a policy written by ``learn export`` (its network proposes)."""
     margin: int = 2
     """Steps of look-ahead of the expert's early braking (0: the shielded rule itself)."""
     brake_weight: float = 5.0
@@ -90,6 +95,10 @@ class DistilConfig:
     """Weight of the states of the ``failure_steps`` last steps before a collision of the network's
     rollouts (where it went wrong), on top of ``brake_weight`` (1: none)."""
     failure_steps: int = 6
+    symmetric: bool = False
+    """Extend every round's labelled states by the layout's car symmetries (``learn.mdp.symmetry``)."""
+    start: str | None = None
+    """A policy file (``learn export``) whose network round 0 continues, instead of a fresh one."""
     features: bool = True
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -110,8 +119,8 @@ class DistilConfig:
                     for name in ("rounds", "episodes", "updates", "batch_size", "eval_episodes", "torch_threads",
                                  "failure_steps")
                     if not (isinstance(getattr(self, name), int) and getattr(self, name) > 0)]
-        if self.rule not in RULES:
-            problems.append(f"rule must be one of {', '.join(RULES)}, not {self.rule!r}")
+        if self.rule not in RULES and not str(self.rule).endswith(".npz"):
+            problems.append(f"rule must be one of {', '.join(RULES)} or a policy file (.npz), not {self.rule!r}")
         if not (isinstance(self.margin, int) and 0 <= self.margin <= 20):
             problems.append(f"margin must be a whole number of steps from 0 to 20, got {self.margin!r}")
         for name in ("brake_weight", "failure_weight", "learning_rate", "norm_min_std"):
@@ -135,27 +144,43 @@ class DistilConfig:
 # --- the expert ------------------------------------------------------------------------------------
 
 
-def expert_action(layout: Layout, shield: Shield, cars: Cars, proposal: np.ndarray, margin: int) -> np.ndarray:
-    """The shield's decision on ``proposal`` (the rule's actions, a batch of states), braking early:
-    the cars the shield brakes (action < 0) at this step or at any of the next ``margin`` steps of
-    the shielded rule propose -1 instead, until no new car joins them (at most ``layout.n_cars``
-    times); the result is the shield's decision on that proposal, so it is safe wherever the
-    shield's decisions are."""
-    proposal = np.asarray(proposal, np.float32)
+def expert_action(layout: Layout, shield: Shield, cars: Cars, propose: Callable[[Cars], np.ndarray],
+                  margin: int) -> np.ndarray:
+    """The shield's decision on ``propose(cars)`` (the rule's actions on a batch of states), braking
+    early: the cars the shield brakes (replacing the proposal by an action < 0) at this step or at
+    any of the next ``margin`` steps of the shielded rule propose -1 instead, until no new car joins
+    them (at most ``layout.n_cars`` times); the result is the shield's decision on that proposal, so
+    it is safe wherever the shield's decisions are. ``margin`` 0 is the shield's decision on the
+    proposal itself."""
+    proposal = np.asarray(propose(cars), np.float32)
     current = proposal
     for _ in range(layout.n_cars):
         chosen = shield.filter(cars, current).action
-        braked, ahead = chosen < 0, cars
+        braked, ahead = (chosen < 0) & (chosen != proposal), cars
         action = chosen
         for _ in range(margin):
             ahead = move(layout, ahead, action)
-            action = shield.filter(ahead, proposal).action
-            braked |= action < 0
+            wanted = np.asarray(propose(ahead), np.float32)
+            action = shield.filter(ahead, wanted).action
+            braked |= (action < 0) & (action != wanted)
         early = np.where(braked, np.float32(-1), proposal)
         if np.array_equal(early, current):
             return chosen
         current = np.minimum(current, early)
     return shield.filter(cars, current).action
+
+
+def proposer(rule: str, layout: Layout) -> Callable[[Cars], np.ndarray]:
+    """The expert's rule as a function of a batch of states: a constant rule of :data:`RULES`, or the
+    network of the policy file ``rule`` on its own observations (with or without its features)."""
+    if rule in RULES:
+        constant = rule_policy(rule, layout.n_cars, 0)
+        return lambda cars: constant(np.asarray(cars.position))
+    policy = NumpyPolicy(rule)
+    if (policy.obs_dim, policy.act_dim) != (layout.obs_size + 5 * layout.n_cars * policy.features, layout.n_cars):
+        raise ValueError(f"{rule}: a policy for {policy.obs_dim} observations and {policy.act_dim} actions, "
+                         f"not for this scenario's")
+    return lambda cars: policy.act(observation(layout, cars, policy.features))
 
 
 # --- rollouts --------------------------------------------------------------------------------------
@@ -170,14 +195,14 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
     ``outcome`` per episode (0 success, 1 collision, 2 stall)."""
     env = LayeredTrafficVectorEnv(len(seeds), scenario=config.scenario)
     layout, shield = env.layout, Shield(env.layout)
-    rule = rule_policy(config.rule, layout.n_cars, 0)
-    obs, _ = env.reset(seed=list(seeds))
+    propose = proposer(config.rule, layout)
+    env.reset(seed=list(seeds))
     running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
     kept: list[tuple[np.ndarray, ...]] = []
     rows, step = np.arange(len(seeds)), 0
     while running.any():
         cars = env.cars
-        label = expert_action(layout, shield, cars, rule(obs), config.margin)
+        label = expert_action(layout, shield, cars, propose, config.margin)
         kept.append(tuple(np.asarray(f)[running] for f in cars) + (label[running], rows[running],
                                                                      np.full(running.sum(), step)))
         step += 1
@@ -186,7 +211,7 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
         else:
             with torch.no_grad():
                 action = policy(torch.as_tensor(observation(layout, cars, config.features))).numpy()
-        obs, _, terminated, truncated, info = env.step(action)
+        _, _, terminated, truncated, info = env.step(action)
         outcome[running & info["success"]] = 0
         outcome[running & info["collision"]] = 1
         running &= ~(terminated | truncated)
@@ -225,13 +250,17 @@ def _save_states(path: Path, states: dict[str, np.ndarray]) -> None:
 
 
 def _labelled(path: Path, layout: Layout, config: DistilConfig) -> tuple[np.ndarray, ...]:
-    """Observations, labels and weights of the labelled car components of one round's ``states.npz``."""
+    """Observations, labels and weights of the labelled car components of one round's ``states.npz``
+    (with ``config.symmetric``, those of every image under the car symmetries, the originals first)."""
     states = np.load(path)
     cars = Cars(*(states[f] for f in ("position", "speed", "present", "finished")))
     label, near = states["label"], states["to_collision"]
     weight = (cars.present & ~cars.finished) * np.where(label < 0, config.brake_weight, 1.0)
     weight *= np.where((near >= 0) & (near < config.failure_steps), config.failure_weight, 1.0)[:, None]
-    return tuple(np.asarray(a, np.float32) for a in (observation(layout, cars, config.features), label, weight))
+    perms = car_symmetries(layout) if config.symmetric else (tuple(range(layout.n_cars)),)
+    images = [(observation(layout, permute_cars(cars, p), config.features), permute_actions(label, p),
+               permute_actions(weight, p)) for p in perms]
+    return tuple(np.concatenate(a).astype(np.float32) for a in zip(*images, strict=True))
 
 
 def _say(progress: bool, text: str) -> None:
@@ -246,6 +275,7 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
                   " with its own (see its config.json) or use another --out")
     layout = resolve_layout(config.scenario)
+    start = None if config.start is None else _start_actor(config, layout)
     actor: Actor | None = None
     labelled: list[tuple[np.ndarray, ...]] = []
     """Each round's (observations, labels, weights), computed once, when a round first trains."""
@@ -259,10 +289,11 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
             labelled += [_labelled(out / f"round-{k:03d}" / "states.npz", layout, config)
                          for k in range(len(labelled), r + 1)]
             obs, label, weight = (torch.as_tensor(np.concatenate(a)) for a in zip(*labelled, strict=True))
-            if actor is None:  # round 0: a fresh network, normalised by round 0's observations
+            if actor is None:  # round 0: a fresh network, normalised by round 0's observations, or the start's
                 torch.manual_seed(config.seed)
                 std = np.maximum(obs.numpy().std(0), config.norm_min_std)
-                actor = Actor(obs.shape[1], layout.n_cars, config.hidden, Normalizer(obs.numpy().mean(0), std))
+                actor = start if start is not None else Actor(obs.shape[1], layout.n_cars, config.hidden,
+                                                              Normalizer(obs.numpy().mean(0), std))
             optimizer = torch.optim.Adam(actor.parameters(), lr=config.learning_rate)
             if r > 0:
                 optimizer.load_state_dict(torch.load(out / f"round-{r - 1:03d}" / "train.pt")["optimizer"])
@@ -286,6 +317,18 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     summary = {"out": str(out), "rounds": rows}
     atomic_write_json(out / "summary.json", summary)
     return summary
+
+
+def _start_actor(config: DistilConfig, layout: Layout) -> Actor:
+    """The network of ``config.start``, checked to be the one this run would train."""
+    policy = NumpyPolicy(config.start)
+    obs_dim, n_cars = layout.obs_size + 5 * layout.n_cars * config.features, layout.n_cars
+    hidden = tuple(w.shape[1] for w, _ in policy.weights[:-1])
+    if (policy.obs_dim, policy.act_dim, hidden) != (obs_dim, n_cars, config.hidden):
+        raise ValueError(f"{config.start}: a network of {policy.obs_dim} inputs, layers {list(hidden)} and "
+                         f"{policy.act_dim} outputs; this run trains {obs_dim} inputs (features "
+                         f"{'on' if config.features else 'off'}), layers {list(config.hidden)} and {n_cars} outputs")
+    return torch_actor(policy)
 
 
 def _outcomes(outcome: np.ndarray) -> dict[str, int]:

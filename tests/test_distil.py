@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -10,10 +11,15 @@ import torch
 from learn_data import learn, tiny_config
 
 from learn.algo.bc import bc_loss
+from learn.algo.export import NumpyPolicy, torch_actor
 from learn.algo.train import Trainer
-from learn.distil import DistilConfig, collect, expert_action
+from learn.distil import DistilConfig, _labelled, _save_states, collect, expert_action, proposer
+from learn.mdp.dynamics import Cars
+from learn.mdp.features import observation
+from learn.mdp.layout import resolve_layout
 from learn.mdp.shield import Shield
 from learn.mdp.shield_reference import recoverable
+from learn.mdp.symmetry import car_symmetries, permute_actions, permute_cars
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
 
 SEEDS = list(range(300, 312))
@@ -25,7 +31,8 @@ def test_the_expert_keeps_the_shields_guarantee_and_margin_zero_is_the_shielded_
     env.reset(seed=SEEDS)
     start_ok = recoverable(env.layout, env.cars)
     shield, ones = Shield(env.layout), np.ones((len(SEEDS), env.layout.n_cars), np.float32)
-    assert np.array_equal(expert_action(env.layout, shield, env.cars, ones, 0), shield.filter(env.cars, ones).action)
+    assert np.array_equal(expert_action(env.layout, shield, env.cars, lambda cars: ones, 0),
+                          shield.filter(env.cars, ones).action)
     states = collect(DistilConfig(margin=3), SEEDS, None)
     assert not (states["outcome"] == 1)[start_ok].any()  # no collision from a recoverable initial state
     road = states["present"] & ~states["finished"]
@@ -80,3 +87,65 @@ def test_a_tiny_run_resumes_to_the_same_policy_and_exports(tmp_path, capsys):
     assert rc == 0
     rc, stdout, _ = learn(capsys, "eval", str(tmp_path / "p.npz"), "--episodes", "2", "--json")
     assert rc == 0 and json.loads(stdout)["policy"]["episodes"] == 2
+
+
+COORDINATION = "models/policies/coordination.npz"
+
+
+def test_a_policy_file_as_the_rule_proposes_its_networks_actions():
+    env = LayeredTrafficVectorEnv(5, scenario="coordination")
+    env.reset(seed=list(range(40, 45)))
+    policy = NumpyPolicy(COORDINATION)
+    propose = proposer(COORDINATION, env.layout)
+    assert np.array_equal(propose(env.cars), policy.act(observation(env.layout, env.cars, policy.features)))
+    shield = Shield(env.layout)
+    assert np.array_equal(expert_action(env.layout, shield, env.cars, propose, 0),
+                          shield.filter(env.cars, propose(env.cars)).action)
+    asked = []
+    expert_action(env.layout, shield, env.cars, lambda cars: asked.append(cars) or propose(cars), 2)
+    assert len(asked) >= 3 and not np.array_equal(asked[1].position, env.cars.position)  # the look-ahead's states
+    with pytest.raises(ValueError, match="observations"):
+        proposer(COORDINATION, resolve_layout(None))  # a four-car policy on the paper's nine cars
+    with pytest.raises(ValueError, match="rule must be"):
+        DistilConfig(rule="models/policies/coordination.txt")
+
+
+def test_symmetric_labels_are_every_image_of_the_states(tmp_path):
+    config = DistilConfig(margin=0, scenario="coordination", features=False, rule=COORDINATION)
+    layout = resolve_layout("coordination")
+    states = collect(config, [7, 8], None)
+    _save_states(tmp_path / "s.npz", states)
+    plain = _labelled(tmp_path / "s.npz", layout, config)
+    images = _labelled(tmp_path / "s.npz", layout, dataclasses.replace(config, symmetric=True))
+    perms = car_symmetries(layout)
+    n = len(plain[0])
+    assert len(perms) > 1 and len(images[0]) == n * len(perms)
+    for a, b in zip(plain, images, strict=True):
+        assert np.array_equal(a, b[:n])  # the originals first
+    k = len(perms) - 1
+    cars = permute_cars(Cars(*(states[f] for f in ("position", "speed", "present", "finished"))), perms[k])
+    assert np.array_equal(images[0][k * n:], observation(layout, cars, False).astype(np.float32))
+    assert np.array_equal(images[1][k * n:], permute_actions(states["label"], perms[k]).astype(np.float32))
+
+
+def test_an_exported_network_comes_back_as_the_same_actor():
+    policy = NumpyPolicy(COORDINATION)
+    obs = np.random.default_rng(0).uniform(-1, 1, (50, policy.obs_dim)).astype(np.float32)
+    with torch.no_grad():
+        again = torch_actor(policy)(torch.as_tensor(obs)).numpy()
+    assert np.allclose(again, policy.act(obs), atol=1e-5)
+
+
+@pytest.mark.slow
+def test_a_run_can_shield_and_continue_a_shipped_policy(tmp_path, capsys):
+    base = ("--distribution", "coordination", "distil", "--rule", COORDINATION, "--start", COORDINATION,
+            "--margin", "0", "--rounds", "1", "--episodes", "3", "--updates", "2", "--eval-episodes", "2",
+            "--no-progress")
+    rc, _, err = learn(capsys, *base, "--out", str(tmp_path / "features"))
+    assert rc == 2 and "40 inputs" in err and "60 inputs (features on)" in err  # the shipped one reads none
+    rc, stdout, _ = learn(capsys, *base, "--no-features", "--symmetric", "--out", str(tmp_path / "d"))
+    assert rc == 0 and json.loads(stdout)["rounds"][0]["outcomes"]["success"] >= 0
+    config = json.loads((tmp_path / "d" / "config.json").read_text())
+    assert config["start"] == config["rule"] and config["rule"].endswith("coordination.npz") and config["symmetric"]
+    rc, _, err = learn(capsys, *base[:4], "fast", "--out", str(tmp_path / "x"))
+    assert rc == 2 and "policy file ending in .npz" in err

@@ -87,3 +87,19 @@ def export_policy(run: Path, output: Path) -> None:
     data = io.BytesIO()
     np.savez(data, **arrays)
     write_bytes_atomic(output, data.getvalue(), parents=True)
+
+
+def torch_actor(policy: NumpyPolicy):
+    """The ``learn.algo.td3.Actor`` whose export is ``policy`` (the inverse of :func:`export_policy`):
+    the same normaliser and layers, to continue training an exported network (``learn distil --start``)."""
+    import torch
+
+    from learn.algo.td3 import Actor, Normalizer
+
+    hidden = tuple(w.shape[1] for w, _ in policy.weights[:-1])
+    actor = Actor(policy.obs_dim, policy.act_dim, hidden, Normalizer(policy.mean, policy.std))
+    with torch.no_grad():
+        for layer, (w, b) in zip([m for m in actor.net if hasattr(m, "weight")], policy.weights, strict=True):
+            layer.weight.copy_(torch.as_tensor(w.T))
+            layer.bias.copy_(torch.as_tensor(b))
+    return actor
