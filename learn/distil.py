@@ -13,6 +13,9 @@ state gets a label at the cost of a few shield decisions, not a solver call:
   the shield's decision, so the expert keeps the shield's guarantee (docs/shield.md: from a
   recoverable initial state it never collides, from a live one it never deadlocks); braking early
   leaves a learner that brakes up to ``margin`` steps late still ahead of the shield's last moment.
+  With ``buffer`` d > 0 the expert decides with the shield of a security distance e + d wherever
+  that shield keeps its decision, and with the env's shield elsewhere (:func:`buffered_expert`):
+  a learner's small errors then have d of room before a rule is broken.
 * **Round 0**: the expert plays ``episodes`` initial states; **round r >= 1**: the bare network of
   round r-1 plays ``episodes`` fresh ones (deterministic, no shield: the states it really reaches,
   collisions included). Every visited state of a car on the road is labelled by the expert.
@@ -99,6 +102,8 @@ class DistilConfig:
     """Extend every round's labelled states by the layout's car symmetries (``learn.mdp.symmetry``)."""
     start: str | None = None
     """A policy file (``learn export``) whose network round 0 continues, instead of a fresh one."""
+    buffer: float = 0.0
+    """Extra security distance of the expert's shield (:func:`buffered_expert`; 0: the env's own)."""
     features: bool = True
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -123,6 +128,8 @@ class DistilConfig:
             problems.append(f"rule must be one of {', '.join(RULES)} or a policy file (.npz), not {self.rule!r}")
         if not (isinstance(self.margin, int) and 0 <= self.margin <= 20):
             problems.append(f"margin must be a whole number of steps from 0 to 20, got {self.margin!r}")
+        if not 0 <= self.buffer < float("inf"):
+            problems.append(f"buffer must be a finite distance >= 0, got {self.buffer!r}")
         for name in ("brake_weight", "failure_weight", "learning_rate", "norm_min_std"):
             if not 0 < getattr(self, name) < float("inf"):
                 problems.append(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
@@ -170,6 +177,25 @@ def expert_action(layout: Layout, shield: Shield, cars: Cars, propose: Callable[
     return shield.filter(cars, current).action
 
 
+def buffered_expert(layout: Layout, wide: Shield | None, shield: Shield, cars: Cars,
+                    propose: Callable[[Cars], np.ndarray], margin: int) -> np.ndarray:
+    """:func:`expert_action` through ``wide``, the shield of ``layout`` with a larger security
+    distance, where ``wide`` keeps its own decision (the next state is safe and live at the larger
+    distance), and through ``shield`` (the env's) elsewhere; ``wide`` None: ``shield`` alone.
+
+    Safe and live at a distance e' >= e implies safe and live at e (every gap of the braking
+    continuation is >= e' >= e; a car's drive that passes a standing car at e also does at e', so
+    the "waits for" relation at e is part of the one at e' and has no cycle if that one has none),
+    so the env's shield keeps every such decision and the expert keeps its guarantee; a network
+    imitating it has e' - e of room for its errors before the real rules are broken."""
+    label = expert_action(layout, shield, cars, propose, margin)
+    if wide is None:
+        return label
+    roomy = expert_action(layout, wide, cars, propose, margin)
+    kept = ~wide.filter(cars, roomy).overridden
+    return np.where(kept[:, None], roomy, label).astype(np.float32)
+
+
 def proposer(rule: str, layout: Layout) -> Callable[[Cars], np.ndarray]:
     """The expert's rule as a function of a batch of states: a constant rule of :data:`RULES`, or the
     network of the policy file ``rule`` on its own observations (with or without its features)."""
@@ -195,6 +221,8 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
     ``outcome`` per episode (0 success, 1 collision, 2 stall)."""
     env = LayeredTrafficVectorEnv(len(seeds), scenario=config.scenario)
     layout, shield = env.layout, Shield(env.layout)
+    wide = (Shield(dataclasses.replace(layout, security_distance=layout.security_distance + config.buffer))
+            if config.buffer > 0 else None)
     propose = proposer(config.rule, layout)
     env.reset(seed=list(seeds))
     running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
@@ -202,7 +230,7 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
     rows, step = np.arange(len(seeds)), 0
     while running.any():
         cars = env.cars
-        label = expert_action(layout, shield, cars, propose, config.margin)
+        label = buffered_expert(layout, wide, shield, cars, propose, config.margin)
         kept.append(tuple(np.asarray(f)[running] for f in cars) + (label[running], rows[running],
                                                                      np.full(running.sum(), step)))
         step += 1

@@ -89,6 +89,14 @@ def positive_number(text: str) -> float:
     return value
 
 
+def nonnegative_number(text: str) -> float:
+    """An argparse type: a finite number of at least 0."""
+    value = _float(text, "a finite number of at least 0")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text}: expected a finite number of at least 0")
+    return value
+
+
 def rate(text: str) -> float:
     """An argparse type: a rate in [0, 1] (0.7 for 70%)."""
     value = _float(text, "a rate in [0, 1]")

@@ -13,12 +13,12 @@ from learn_data import learn, tiny_config
 from learn.algo.bc import bc_loss
 from learn.algo.export import NumpyPolicy, torch_actor
 from learn.algo.train import Trainer
-from learn.distil import DistilConfig, _labelled, _save_states, collect, expert_action, proposer
+from learn.distil import DistilConfig, _labelled, _save_states, buffered_expert, collect, expert_action, proposer
 from learn.mdp.dynamics import Cars
 from learn.mdp.features import observation
 from learn.mdp.layout import resolve_layout
 from learn.mdp.shield import Shield
-from learn.mdp.shield_reference import recoverable
+from learn.mdp.shield_reference import live, recoverable
 from learn.mdp.symmetry import car_symmetries, permute_actions, permute_cars
 from learn.mdp.vector_env import LayeredTrafficVectorEnv
 
@@ -149,3 +149,28 @@ def test_a_run_can_shield_and_continue_a_shipped_policy(tmp_path, capsys):
     assert config["start"] == config["rule"] and config["rule"].endswith("coordination.npz") and config["symmetric"]
     rc, _, err = learn(capsys, *base[:4], "fast", "--out", str(tmp_path / "x"))
     assert rc == 2 and "policy file ending in .npz" in err
+    rc, _, err = learn(capsys, *base, "--buffer=-0.5", "--out", str(tmp_path / "y"))
+    assert rc == 2 and "at least 0" in err
+
+
+@pytest.mark.slow
+def test_the_buffered_expert_is_a_decision_the_envs_shield_keeps():
+    env = LayeredTrafficVectorEnv(len(SEEDS))
+    env.reset(seed=SEEDS)
+    layout, shield = env.layout, Shield(env.layout)
+    wide = Shield(dataclasses.replace(layout, security_distance=layout.security_distance + 1.0))
+    propose, start_live, roomy = proposer("full-throttle", layout), live(layout, env.cars), 0
+    start_ok = recoverable(layout, env.cars)
+    assert np.array_equal(buffered_expert(layout, None, shield, env.cars, propose, 2),
+                          expert_action(layout, shield, env.cars, propose, 2))
+    for _ in range(40):
+        label = buffered_expert(layout, wide, shield, env.cars, propose, 2)
+        kept = ~shield.filter(env.cars, label).overridden
+        assert kept[start_live].all()  # from a live state every label is live at the env's distance
+        roomy += (~wide.filter(env.cars, label).overridden).sum()
+        env.step(label)
+    assert roomy > 0 and start_live.sum() >= 8
+    states = collect(DistilConfig(margin=2, buffer=1.0), SEEDS, None)
+    assert not (states["outcome"] == 1)[start_ok].any()  # the expert's episodes: no collision from those
+    with pytest.raises(ValueError, match="buffer"):
+        DistilConfig(buffer=-1.0)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from learn.distil import RULES, DistilConfig, run_rounds
 from learn.mdp.distributions import absolute
-from swa.cli_arguments import nonnegative_int, positive_int, positive_number, seed_number
+from swa.cli_arguments import nonnegative_int, nonnegative_number, positive_int, positive_number, seed_number
 from traffic.scenario import ScenarioError
 
 _DEFAULT = DistilConfig()
@@ -48,6 +48,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         f" (default {_DEFAULT.rule})")
     p.add_argument("--margin", type=nonnegative_int, default=_DEFAULT.margin,
                    help="steps of look-ahead of the expert's early braking (0: the shielded rule itself)")
+    p.add_argument("--buffer", type=nonnegative_number, default=_DEFAULT.buffer,
+                   help="extra security distance of the expert's shield, where that shield keeps its decision "
+                        "(the env's shield elsewhere; default 0)")
     p.add_argument("--learning-rate", type=positive_number, default=_DEFAULT.learning_rate,
                    help=f"Adam's learning rate (default {_DEFAULT.learning_rate:g}; lower it to fine-tune --start)")
     p.add_argument("--brake-weight", type=positive_number, default=_DEFAULT.brake_weight,
@@ -77,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         config = DistilConfig(rounds=args.rounds, episodes=args.episodes, updates=args.updates, rule=args.rule,
                               margin=args.margin, learning_rate=args.learning_rate, brake_weight=args.brake_weight,
                               failure_weight=args.failure_weight, failure_steps=args.failure_steps,
-                              symmetric=args.symmetric, start=args.start, features=args.features,
+                              symmetric=args.symmetric, start=args.start, buffer=args.buffer, features=args.features,
                               seed=args.seed, eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                               scenario=absolute(args.scenario), torch_threads=args.threads)
         summary = run_rounds(Path(args.out), config, not args.no_progress)
