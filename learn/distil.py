@@ -69,7 +69,7 @@ from learn.algo.td3 import Actor, Normalizer
 from learn.dagger import rollout_seed
 from learn.data.dataset_format import atomic_write_json, reopen_config
 from learn.mdp.dynamics import Cars, move
-from learn.mdp.features import observation
+from learn.mdp.features import obs_size, observation
 from learn.mdp.layout import Layout, resolve_layout
 from learn.mdp.shield import Shield
 from learn.mdp.symmetry import car_symmetries, permute_actions, permute_cars
@@ -203,7 +203,7 @@ def proposer(rule: str, layout: Layout) -> Callable[[Cars], np.ndarray]:
         constant = rule_policy(rule, layout.n_cars, 0)
         return lambda cars: constant(np.asarray(cars.position))
     policy = NumpyPolicy(rule)
-    if (policy.obs_dim, policy.act_dim) != (layout.obs_size + 5 * layout.n_cars * policy.features, layout.n_cars):
+    if (policy.obs_dim, policy.act_dim) != (obs_size(layout, policy.features), layout.n_cars):
         raise ValueError(f"{rule}: a policy for {policy.obs_dim} observations and {policy.act_dim} actions, "
                          f"not for this scenario's")
     return lambda cars: policy.act(observation(layout, cars, policy.features))
@@ -350,8 +350,7 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
 def _start_actor(config: DistilConfig, layout: Layout) -> Actor:
     """The network of ``config.start``, checked to be the one this run would train."""
     policy = NumpyPolicy(config.start)
-    obs_dim, n_cars = layout.obs_size + 5 * layout.n_cars * config.features, layout.n_cars
-    hidden = tuple(w.shape[1] for w, _ in policy.weights[:-1])
+    obs_dim, n_cars, hidden = obs_size(layout, config.features), layout.n_cars, policy.hidden
     if (policy.obs_dim, policy.act_dim, hidden) != (obs_dim, n_cars, config.hidden):
         raise ValueError(f"{config.start}: a network of {policy.obs_dim} inputs, layers {list(hidden)} and "
                          f"{policy.act_dim} outputs; this run trains {obs_dim} inputs (features "

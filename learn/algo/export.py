@@ -61,6 +61,11 @@ class NumpyPolicy:
         return self.mean.shape[0]
 
     @property
+    def hidden(self) -> tuple[int, ...]:
+        """The widths of the hidden layers."""
+        return tuple(w.shape[1] for w, _ in self.weights[:-1])
+
+    @property
     def act_dim(self) -> int:
         return self.weights[-1][0].shape[1]
 
@@ -96,8 +101,7 @@ def torch_actor(policy: NumpyPolicy):
 
     from learn.algo.td3 import Actor, Normalizer
 
-    hidden = tuple(w.shape[1] for w, _ in policy.weights[:-1])
-    actor = Actor(policy.obs_dim, policy.act_dim, hidden, Normalizer(policy.mean, policy.std))
+    actor = Actor(policy.obs_dim, policy.act_dim, policy.hidden, Normalizer(policy.mean, policy.std))
     with torch.no_grad():
         for layer, (w, b) in zip([m for m in actor.net if hasattr(m, "weight")], policy.weights, strict=True):
             layer.weight.copy_(torch.as_tensor(w.T))
