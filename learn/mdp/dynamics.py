@@ -84,6 +84,14 @@ def on_road(cars: Cars) -> np.ndarray:
     return cars.present & ~cars.finished
 
 
+def flat_arrays(cars: Cars, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The compiled cores' view of a batch of states: (B, n) C-contiguous position and speed
+    (float64), present and finished (uint8)."""
+    position, speed = (np.ascontiguousarray(np.reshape(f, (-1, n)), np.float64) for f in cars[:2])
+    present, finished = (np.ascontiguousarray(np.reshape(f, (-1, n)), np.bool_).view(np.uint8) for f in cars[2:])
+    return position, speed, present, finished
+
+
 def _leg(offsets: np.ndarray, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Leg index (into a (n, K) table of leg starts, +inf pads) and distance driven in it, per car
     (half-open: a car exactly at a node is on the leg it is about to drive)."""

@@ -17,13 +17,17 @@ Per car, :data:`PER_CAR` = 5 numbers, all zero for a car off the road (absent or
 
 A gap g is reported as clip(g, -c, c) / c with c = :data:`GAP_SCALE` x the security distance (1: no
 car related within c); rule 3 (opposite directions on one section) is the gap 0.
+
+:func:`observation` (a state's observation, features included) runs compiled where
+``learn/mdp/_observe_core.pyx`` is built: the same float operations as :func:`learn.mdp.dynamics.observe`
+then :func:`augment`, bit for bit (tests/test_observe_core.py).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from learn.mdp.dynamics import Cars, observe, pair_gaps
+from learn.mdp.dynamics import Cars, flat_arrays, observe, pair_gaps
 from learn.mdp.layout import Layout
 
 PER_CAR = 5
@@ -67,31 +71,38 @@ def _slots(layout: Layout, obs: np.ndarray) -> np.ndarray:
     return obs[..., : layout.obs_size].reshape(obs.shape[:-1] + (layout.n_pieces, layout.slots, 5))
 
 
-def _match(layout: Layout, slots: np.ndarray) -> np.ndarray:
-    """(..., n, P, S): car i sits in piece p, slot s."""
-    filled = slots[..., 4] == 1.0
-    code = np.asarray(layout.car_code)[:, None, None, :]  # (n, 1, 1, 2)
-    return filled[..., None, :, :] & (slots[..., None, :, :, 2:4] == code).all(-1)
+def _filled(layout: Layout, slots: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The filled slots of a flat batch (m, pieces * slots, 5) whose code is a car's: (state, slot, car)
+    index arrays, and the (m, n) mask of the cars found."""
+    state, slot = np.nonzero(slots[..., 4] == 1.0)
+    same = (slots[state, slot, None, 2:4] == np.asarray(layout.car_code, dtype=slots.dtype)).all(-1)  # (k, n)
+    known = same.any(-1)
+    state, slot, car = state[known], slot[known], same[known].argmax(-1)
+    road = np.zeros((slots.shape[0], layout.n_cars), dtype=bool)
+    road[state, car] = True
+    return state, slot, car, road
 
 
 def road_mask(layout: Layout, obs: np.ndarray) -> np.ndarray:
     """(..., n) bool: the cars on the road (present and unfinished) in an observation; exact."""
-    return _match(layout, _slots(layout, obs)).any((-2, -1))
+    slots = _slots(layout, obs)
+    flat = slots.reshape((-1, layout.n_pieces * layout.slots, 5))
+    return _filled(layout, flat)[3].reshape(slots.shape[:-3] + (layout.n_cars,))
 
 
 def decode(layout: Layout, obs: np.ndarray) -> Cars:
     """The cars on the road of an observation (positions and speeds up to float32 rounding); cars off
     the road come out absent, at position 0 with speed 0."""
     slots = _slots(layout, obs)
-    match = _match(layout, slots)
-    road = match.any((-2, -1))
-    piece = match.any(-1).argmax(-1)  # (..., n)
-    frac = np.where(match, slots[..., None, :, :, 0], 0).sum((-2, -1), dtype=np.float64)
-    speed = np.where(match, slots[..., None, :, :, 1], 0).sum((-2, -1), dtype=np.float64) * layout.max_speed
-    offset = np.take_along_axis(np.broadcast_to(_piece_offset(layout), road.shape + (layout.n_pieces,)),
-                                piece[..., None], -1)[..., 0]
-    position = np.where(road, offset + frac * layout.piece_lengths[piece], 0.0)
-    return Cars(position, np.where(road, speed, 0.0), road, np.zeros_like(road))
+    flat = slots.reshape((-1, layout.n_pieces * layout.slots, 5))
+    state, slot, car, road = _filled(layout, flat)
+    piece = slot // layout.slots
+    position, speed = np.zeros(road.shape), np.zeros(road.shape)
+    position[state, car] = (_piece_offset(layout)[car, piece]
+                            + flat[state, slot, 0].astype(np.float64) * layout.piece_lengths[piece])
+    speed[state, car] = flat[state, slot, 1].astype(np.float64) * layout.max_speed
+    shape = slots.shape[:-3] + (layout.n_cars,)
+    return Cars(position.reshape(shape), speed.reshape(shape), road.reshape(shape), np.zeros(shape, dtype=bool))
 
 
 def car_features(layout: Layout, cars: Cars) -> np.ndarray:
@@ -101,20 +112,50 @@ def car_features(layout: Layout, cars: Cars) -> np.ndarray:
     a, b = layout.pairs
     member = np.zeros((layout.n_cars, len(a)), dtype=bool)
     member[a, np.arange(len(a))] = member[b, np.arange(len(a))] = True
+    steps = np.asarray(LOOKAHEAD, dtype=np.float64).reshape((-1,) + (1,) * cars.position.ndim)
+    position = cars.position + steps * layout.time_step * cars.speed  # (lookahead, ..., n)
+    ahead = Cars(position, np.broadcast_to(cars.speed, position.shape),
+                 np.broadcast_to(cars.present, position.shape), cars.finished | (position >= layout.goal))
+    gaps = np.where(member, pair_gaps(layout, ahead)[..., None, :], np.inf).min(-1, initial=np.inf)
+    gaps = np.where(road, np.clip(gaps, -scale, scale) / scale, 0.0)
     columns = [road.astype(np.float64), np.where(road, (layout.goal - cars.position) / layout.goal.max(), 0.0)]
-    for k in LOOKAHEAD:
-        position = cars.position + k * layout.time_step * cars.speed
-        ahead = Cars(position, cars.speed, cars.present, cars.finished | (position >= layout.goal))
-        gaps = np.where(member, pair_gaps(layout, ahead)[..., None, :], np.inf).min(-1, initial=np.inf)
-        columns.append(np.where(road, np.clip(gaps, -scale, scale) / scale, 0.0))
-    return np.stack(columns, -1).astype(np.float32).reshape(road.shape[:-1] + (layout.n_cars * PER_CAR,))
+    return np.stack(columns + list(gaps), -1).astype(np.float32).reshape(road.shape[:-1] + (layout.n_cars * PER_CAR,))
 
 
 def observation(layout: Layout, cars: Cars, features: bool) -> np.ndarray:
     """What a policy sees of ``cars``: the 720-number observation, followed by the per-car features
-    if ``features``."""
-    obs = observe(layout, cars)
-    return augment(layout, obs) if features else obs
+    if ``features``. Computed by the compiled core (``learn.mdp._observe_core``: the same numbers
+    as ``observe`` then :func:`augment`, bit for bit) where it is built, by those two elsewhere."""
+    core = _compiled_core(layout)
+    if core is None:
+        obs = observe(layout, cars)
+        return augment(layout, obs) if features else obs
+    arrays = flat_arrays(cars, layout.n_cars)
+    out = np.empty((len(arrays[0]), obs_size(layout, features)), np.float32)
+    core.observe(*arrays, features, out)
+    return out.reshape(np.shape(cars.position)[:-1] + (out.shape[-1],))
+
+
+_CORES: dict[int, tuple[Layout, object]] = {}
+
+
+def _compiled_core(layout: Layout):
+    """The compiled observation of ``layout`` (cached per layout), or None where it is not built."""
+    cached = _CORES.get(id(layout))
+    if cached is not None and cached[0] is layout:
+        return cached[1]
+    try:
+        from learn.mdp._observe_core import Core
+    except ImportError:
+        return None
+    a, b = layout.pairs
+    core = Core(layout.leg_offset, layout.leg_piece, layout.piece_lengths, _piece_offset(layout),
+                np.ascontiguousarray(layout.car_code, np.float32), layout.goal, layout.section_offset,
+                np.ascontiguousarray(layout.rules), np.asarray(a, np.int64), np.asarray(b, np.int64),
+                float(layout.max_speed), float(layout.time_step), GAP_SCALE * layout.security_distance,
+                int(layout.slots), np.asarray(LOOKAHEAD, np.float64))
+    _CORES[id(layout)] = (layout, core)
+    return core
 
 
 def augment(layout: Layout, obs: np.ndarray) -> np.ndarray:

@@ -39,7 +39,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from learn.mdp.dynamics import Cars
+from learn.mdp.dynamics import Cars, flat_arrays
 from learn.mdp.features import observation
 from learn.mdp.layout import Layout
 from learn.mdp.shield_reference import NumpyCore, brake_horizon
@@ -91,8 +91,7 @@ class Shield:
     def filter(self, cars: Cars, action: np.ndarray) -> Decision:
         n = self.layout.n_cars
         batch = np.shape(cars.position)[:-1]
-        position, speed = (np.ascontiguousarray(np.reshape(f, (-1, n)), np.float64) for f in cars[:2])
-        present, finished = (np.ascontiguousarray(np.reshape(f, (-1, n)), np.bool_).view(np.uint8) for f in cars[2:])
+        position, speed, present, finished = flat_arrays(cars, n)
         proposed = np.ascontiguousarray(np.reshape(action, (-1, n)), np.float32)
         chosen = np.empty_like(proposed)
         overridden, safe, live_ = (np.zeros(len(proposed), np.uint8) for _ in range(3))
