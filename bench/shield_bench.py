@@ -95,7 +95,7 @@ def outcomes(policy, episodes: int, scenario: str | None) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--policy", action="append", default=[], help="an exported policy .npz (repeatable)")
-    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--episodes", type=int, default=200, help="held-out episodes of the outcomes (0: latency only)")
     parser.add_argument("--latency-episodes", type=int, default=20)
     parser.add_argument("--distribution", help="a distribution of learn.mdp.distributions (default: the paper's)")
     args = parser.parse_args()
@@ -107,7 +107,8 @@ def main() -> None:
               "date": time.strftime("%Y-%m-%d"), "load_before": os.getloadavg(), "policies": {}}
     for name, policy in policies.items():
         report["policies"][name] = {"latency": latency(policy, args.latency_episodes, args.distribution),
-                                    "outcomes": outcomes(policy, args.episodes, args.distribution)}
+                                    "outcomes": outcomes(policy, args.episodes, args.distribution)
+                                    if args.episodes > 0 else None}
     report["load_after"] = os.getloadavg()
     print(json.dumps(report, indent=2))
 
