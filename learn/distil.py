@@ -305,8 +305,10 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     layout = resolve_layout(config.scenario)
     start = None if config.start is None else _start_actor(config, layout)
     actor: Actor | None = None
-    labelled: list[tuple[np.ndarray, ...]] = []
-    """Each round's (observations, labels, weights), computed once, when a round first trains."""
+    labelled: tuple[np.ndarray, ...] = ()
+    """The (observations, labels, weights) of rounds 0 .. ``labelled_rounds`` - 1 end to end, each
+    round's computed once, when a round first trains (one copy: the tensors trained on share it)."""
+    labelled_rounds = 0
     rows = []
     for r in range(config.rounds):
         began, here = time.process_time(), out / f"round-{r:03d}"
@@ -314,9 +316,12 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
             seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
             _save_states(here / "states.npz", collect(config, seeds, actor))
         if not (here / "train.pt").exists():
-            labelled += [_labelled(out / f"round-{k:03d}" / "states.npz", layout, config)
-                         for k in range(len(labelled), r + 1)]
-            obs, label, weight = (torch.as_tensor(np.concatenate(a)) for a in zip(*labelled, strict=True))
+            for k in range(labelled_rounds, r + 1):
+                new = _labelled(out / f"round-{k:03d}" / "states.npz", layout, config)
+                obs = label = weight = None  # the previous round's views of the aggregate
+                labelled = tuple(np.concatenate(a) for a in zip(labelled, new, strict=True)) if labelled else new
+            labelled_rounds = r + 1
+            obs, label, weight = (torch.as_tensor(a) for a in labelled)
             if actor is None:  # round 0: a fresh network, normalised by round 0's observations, or the start's
                 torch.manual_seed(config.seed)
                 std = np.maximum(obs.numpy().std(0), config.norm_min_std)
