@@ -104,6 +104,9 @@ class DistilConfig:
     """A policy file (``learn export``) whose network round 0 continues, instead of a fresh one."""
     buffer: float = 0.0
     """Extra security distance of the expert's shield (:func:`buffered_expert`; 0: the env's own)."""
+    reuse: str | None = None
+    """Another ``learn distil`` run directory: each round k it has takes its visited states
+    (``round-k/states.npz``) instead of rolling out, relabelled by this run's expert."""
     features: bool = True
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
     hidden: tuple[int, ...] = (256, 256, 256)
@@ -196,6 +199,16 @@ def buffered_expert(layout: Layout, wide: Shield | None, shield: Shield, cars: C
     return np.where(kept[:, None], roomy, label).astype(np.float32)
 
 
+def labeller(config: DistilConfig, layout: Layout) -> Callable[[Cars], np.ndarray]:
+    """The run's expert (:func:`buffered_expert` of its rule, margin and buffer) on a batch of states;
+    each state's label depends on that state alone."""
+    shield = Shield(layout)
+    wide = (Shield(dataclasses.replace(layout, security_distance=layout.security_distance + config.buffer))
+            if config.buffer > 0 else None)
+    propose = proposer(config.rule, layout)
+    return lambda cars: buffered_expert(layout, wide, shield, cars, propose, config.margin)
+
+
 def proposer(rule: str, layout: Layout) -> Callable[[Cars], np.ndarray]:
     """The expert's rule as a function of a batch of states: a constant rule of :data:`RULES`, or the
     network of the policy file ``rule`` on its own observations (with or without its features)."""
@@ -220,19 +233,18 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
     the step that collided, 0 for that step's state; -1 in an episode without collision), and
     ``outcome`` per episode (0 success, 1 collision, 2 stall)."""
     env = LayeredTrafficVectorEnv(len(seeds), scenario=config.scenario)
-    layout, shield = env.layout, Shield(env.layout)
-    wide = (Shield(dataclasses.replace(layout, security_distance=layout.security_distance + config.buffer))
-            if config.buffer > 0 else None)
-    propose = proposer(config.rule, layout)
+    layout = env.layout
+    expert = labeller(config, layout)
     env.reset(seed=list(seeds))
     running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
     kept: list[tuple[np.ndarray, ...]] = []
     rows, step = np.arange(len(seeds)), 0
     while running.any():
         cars = env.cars
-        label = buffered_expert(layout, wide, shield, cars, propose, config.margin)
-        kept.append(tuple(np.asarray(f)[running] for f in cars) + (label[running], rows[running],
-                                                                     np.full(running.sum(), step)))
+        now = Cars(*(np.asarray(f)[running] for f in cars))
+        label = np.zeros((len(seeds), layout.n_cars), np.float32)  # the finished episodes' actions: unused
+        label[running] = expert(now)
+        kept.append(tuple(now) + (label[running], rows[running], np.full(running.sum(), step)))
         step += 1
         if policy is None:
             action = label
@@ -277,6 +289,36 @@ def _save_states(path: Path, states: dict[str, np.ndarray]) -> None:
     write_bytes_atomic(path, data.getvalue(), parents=True)
 
 
+def relabelled(states: dict[str, np.ndarray], config: DistilConfig, layout: Layout,
+               chunk: int = 8192) -> dict[str, np.ndarray]:
+    """Another run's visited ``states`` with this run's expert's labels (``config.reuse``)."""
+    expert = labeller(config, layout)
+    cars = Cars(*(states[f] for f in ("position", "speed", "present", "finished")))
+    label = [expert(Cars(*(f[i:i + chunk] for f in cars))) for i in range(0, len(cars.position), chunk)]
+    return states | {"label": np.concatenate(label).astype(np.float32)}
+
+
+def _reused(config: DistilConfig, r: int) -> Path | None:
+    """``config.reuse``'s states of round ``r``, where that run has them."""
+    path = None if config.reuse is None else Path(config.reuse) / f"round-{r:03d}" / "states.npz"
+    return path if path is not None and path.exists() else None
+
+
+def _check_reuse(config: DistilConfig) -> None:
+    if config.reuse is None:
+        return
+    source = Path(config.reuse)
+    if _reused(config, 0) is None:
+        raise ValueError(f"{source}: not a learn distil run with visited states (no round-000/states.npz)")
+    try:
+        scenario = json.loads((source / "config.json").read_text()).get("scenario")
+    except (OSError, ValueError, AttributeError) as e:
+        raise ValueError(f"{source / 'config.json'}: unreadable ({e}); a learn distil run has one") from None
+    if scenario != config.scenario:
+        raise ValueError(f"{source}: a run of scenario {scenario or 'the paper'}'s, this one is of "
+                         f"{config.scenario or 'the paper'}'s")
+
+
 def _labelled(path: Path, layout: Layout, config: DistilConfig) -> tuple[np.ndarray, ...]:
     """Observations, labels and weights of the labelled car components of one round's ``states.npz``
     (with ``config.symmetric``, those of every image under the car symmetries, the originals first)."""
@@ -303,6 +345,7 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
                   " with its own (see its config.json) or use another --out")
     layout = resolve_layout(config.scenario)
+    _check_reuse(config)
     start = None if config.start is None else _start_actor(config, layout)
     actor: Actor | None = None
     labelled: tuple[np.ndarray, ...] = ()
@@ -313,8 +356,12 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     for r in range(config.rounds):
         began, here = time.process_time(), out / f"round-{r:03d}"
         if not (here / "states.npz").exists():
-            seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
-            _save_states(here / "states.npz", collect(config, seeds, actor))
+            source = _reused(config, r)
+            if source is not None:
+                _save_states(here / "states.npz", relabelled(dict(np.load(source)), config, layout))
+            else:
+                seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
+                _save_states(here / "states.npz", collect(config, seeds, actor))
         if not (here / "train.pt").exists():
             for k in range(labelled_rounds, r + 1):
                 new = _labelled(out / f"round-{k:03d}" / "states.npz", layout, config)

@@ -174,3 +174,33 @@ def test_the_buffered_expert_is_a_decision_the_envs_shield_keeps():
     assert not (states["outcome"] == 1)[start_ok].any()  # the expert's episodes: no collision from those
     with pytest.raises(ValueError, match="buffer"):
         DistilConfig(buffer=-1.0)
+
+
+@pytest.mark.slow
+def test_a_run_reuses_another_runs_states_relabelled_by_its_own_expert(tmp_path, capsys):
+    """``--reuse``: the source's states as this run's rounds, labels from this run's expert; with the
+    source's own expert the labels come back bit for bit (each state's label depends on it alone,
+    not on the batch it was labelled in); later rounds roll out."""
+    small = ("distil", "--episodes", "3", "--updates", "4", "--eval-episodes", "2", "--no-progress")
+    rc, _, _ = learn(capsys, *small, "--rounds", "2", "--buffer", "1", "--out", str(tmp_path / "src"))
+    assert rc == 0
+    rc, _, _ = learn(capsys, *small, "--rounds", "2", "--buffer", "1", "--reuse", str(tmp_path / "src"),
+                     "--out", str(tmp_path / "same"))
+    assert rc == 0
+    for r in ("round-000", "round-001"):
+        src, same = (np.load(tmp_path / run / r / "states.npz") for run in ("src", "same"))
+        assert all(np.array_equal(src[k], same[k]) for k in src.files)
+    rc, _, _ = learn(capsys, *small, "--rounds", "3", "--buffer", "3", "--reuse", str(tmp_path / "src"),
+                     "--out", str(tmp_path / "wide"))
+    assert rc == 0
+    src, wide = (np.load(tmp_path / run / "round-000" / "states.npz") for run in ("src", "wide"))
+    assert all(np.array_equal(src[k], wide[k]) for k in src.files if k != "label")
+    assert not np.array_equal(src["label"], wide["label"])  # another expert's labels on the same states
+    assert json.loads((tmp_path / "wide" / "config.json").read_text())["reuse"] == str(tmp_path / "src")
+    rolled = np.load(tmp_path / "wide" / "round-002" / "states.npz")  # past the source's rounds: rolled out
+    assert len(np.unique(rolled["episode"])) == 3
+    rc, _, err = learn(capsys, *small, "--rounds", "1", "--reuse", str(tmp_path / "none"), "--out", str(tmp_path / "x"))
+    assert rc == 2 and "no round-000/states.npz" in err
+    rc, _, err = learn(capsys, "--distribution", "coordination", *small, "--rounds", "1", "--reuse",
+                       str(tmp_path / "src"), "--out", str(tmp_path / "y"))
+    assert rc == 2 and "scenario" in err

@@ -61,6 +61,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="how many steps before a collision --failure-weight covers")
     p.add_argument("--start", metavar="POLICY.npz", type=_policy_file,
                    help="continue the network of this policy file (learn export) in round 0, instead of a fresh one")
+    p.add_argument("--reuse", metavar="RUN", type=lambda text: str(Path(text).resolve()),
+                   help="another learn distil run: each of its rounds' visited states replaces this run's rollouts of "
+                        "that round, relabelled by this run's expert")
     p.add_argument("--symmetric", action="store_true",
                    help="extend the labelled states by the layout's car symmetries (as `learn train`'s BC)")
     p.add_argument("--no-features", dest="features", action="store_false",
@@ -80,7 +83,8 @@ def run(args: argparse.Namespace) -> int:
         config = DistilConfig(rounds=args.rounds, episodes=args.episodes, updates=args.updates, rule=args.rule,
                               margin=args.margin, learning_rate=args.learning_rate, brake_weight=args.brake_weight,
                               failure_weight=args.failure_weight, failure_steps=args.failure_steps,
-                              symmetric=args.symmetric, start=args.start, buffer=args.buffer, features=args.features,
+                              symmetric=args.symmetric, start=args.start, buffer=args.buffer, reuse=args.reuse,
+                              features=args.features,
                               seed=args.seed, eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                               scenario=absolute(args.scenario), torch_threads=args.threads)
         summary = run_rounds(Path(args.out), config, not args.no_progress)
