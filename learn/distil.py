@@ -266,14 +266,17 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
 # --- training --------------------------------------------------------------------------------------
 
 
-def train_round(actor: Actor, optimizer: torch.optim.Optimizer, obs: torch.Tensor, label: torch.Tensor,
-                weight: torch.Tensor, config: DistilConfig, round_: int) -> float:
-    """``config.updates`` Adam steps on uniform batches of the aggregate; the last batch's loss."""
+def train_round(actor: Actor, optimizer: torch.optim.Optimizer, cars: Cars, label: torch.Tensor,
+                weight: torch.Tensor, config: DistilConfig, round_: int, layout: Layout) -> float:
+    """``config.updates`` Adam steps on uniform batches of the aggregate (the states ``cars``, their
+    observations computed batch by batch); the last batch's loss."""
     generator = torch.Generator().manual_seed(config.seed * 1_000_003 + round_)
     loss = torch.zeros(())
     for _ in range(config.updates):
-        batch = torch.randint(0, len(obs), (config.batch_size,), generator=generator)
-        loss = bc_loss(actor.net(actor.normalizer(obs[batch])), label[batch], weight[batch])
+        batch = torch.randint(0, len(label), (config.batch_size,), generator=generator)
+        rows = batch.numpy()
+        obs = torch.as_tensor(observation(layout, Cars(*(f[rows] for f in cars)), config.features))
+        loss = bc_loss(actor.net(actor.normalizer(obs)), label[batch], weight[batch])
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -320,17 +323,20 @@ def _check_reuse(config: DistilConfig) -> None:
 
 
 def _labelled(path: Path, layout: Layout, config: DistilConfig) -> tuple[np.ndarray, ...]:
-    """Observations, labels and weights of the labelled car components of one round's ``states.npz``
-    (with ``config.symmetric``, those of every image under the car symmetries, the originals first)."""
+    """The states (position, speed, present, finished), labels and weights of the labelled car
+    components of one round's ``states.npz`` (with ``config.symmetric``, those of every image under
+    the car symmetries, the originals first). The states, not their observations: a few hundred
+    bytes each instead of 4 per observation number (3 KB with the features); ``train_round``
+    observes each batch."""
     states = np.load(path)
     cars = Cars(*(states[f] for f in ("position", "speed", "present", "finished")))
     label, near = states["label"], states["to_collision"]
     weight = (cars.present & ~cars.finished) * np.where(label < 0, config.brake_weight, 1.0)
     weight *= np.where((near >= 0) & (near < config.failure_steps), config.failure_weight, 1.0)[:, None]
     perms = car_symmetries(layout) if config.symmetric else (tuple(range(layout.n_cars)),)
-    images = [(observation(layout, permute_cars(cars, p), config.features), permute_actions(label, p),
-               permute_actions(weight, p)) for p in perms]
-    return tuple(np.concatenate(a).astype(np.float32) for a in zip(*images, strict=True))
+    images = [tuple(permute_cars(cars, p)) + (permute_actions(label, p).astype(np.float32),
+                                              permute_actions(weight, p).astype(np.float32)) for p in perms]
+    return tuple(np.concatenate(a) for a in zip(*images, strict=True))
 
 
 def _say(progress: bool, text: str) -> None:
@@ -349,8 +355,8 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     start = None if config.start is None else _start_actor(config, layout)
     actor: Actor | None = None
     labelled: tuple[np.ndarray, ...] = ()
-    """The (observations, labels, weights) of rounds 0 .. ``labelled_rounds`` - 1 end to end, each
-    round's computed once, when a round first trains (one copy: the tensors trained on share it)."""
+    """The (states, labels, weights) of rounds 0 .. ``labelled_rounds`` - 1 end to end, each round's
+    computed once, when a round first trains (one copy: the tensors trained on share it)."""
     labelled_rounds = 0
     rows = []
     for r in range(config.rounds):
@@ -365,23 +371,26 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
         if not (here / "train.pt").exists():
             for k in range(labelled_rounds, r + 1):
                 new = _labelled(out / f"round-{k:03d}" / "states.npz", layout, config)
-                obs = label = weight = None  # the previous round's views of the aggregate
                 labelled = tuple(np.concatenate(a) for a in zip(labelled, new, strict=True)) if labelled else new
             labelled_rounds = r + 1
-            obs, label, weight = (torch.as_tensor(a) for a in labelled)
+            cars, (label, weight) = Cars(*labelled[:4]), (torch.as_tensor(a) for a in labelled[4:])
             if actor is None:  # round 0: a fresh network, normalised by round 0's observations, or the start's
                 torch.manual_seed(config.seed)
-                std = np.maximum(obs.numpy().std(0), config.norm_min_std)
-                actor = start if start is not None else Actor(obs.shape[1], layout.n_cars, config.hidden,
-                                                              Normalizer(obs.numpy().mean(0), std))
+                if start is not None:
+                    actor = start
+                else:
+                    obs = observation(layout, cars, config.features)
+                    std = np.maximum(obs.std(0), config.norm_min_std)
+                    actor = Actor(obs.shape[1], layout.n_cars, config.hidden, Normalizer(obs.mean(0), std))
+                    del obs
             optimizer = torch.optim.Adam(actor.parameters(), lr=config.learning_rate)
             if r > 0:
                 optimizer.load_state_dict(torch.load(out / f"round-{r - 1:03d}" / "train.pt")["optimizer"])
-            _say(progress, f"round {r}: training {config.updates} updates on {len(obs)} states")
-            loss = train_round(actor, optimizer, obs, label, weight, config, r)
+            _say(progress, f"round {r}: training {config.updates} updates on {len(label)} states")
+            loss = train_round(actor, optimizer, cars, label, weight, config, r, layout)
             save_torch_atomic(policy_state(actor, config.policy_config(), (r + 1) * config.updates),
                               here / POLICY_FILE)
-            save_torch_atomic({"optimizer": optimizer.state_dict(), "loss": loss, "states": len(obs)},
+            save_torch_atomic({"optimizer": optimizer.state_dict(), "loss": loss, "states": len(label)},
                               here / "train.pt")
         policy, _ = load_torch_policy(here)
         actor = policy.actor

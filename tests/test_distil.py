@@ -124,8 +124,9 @@ def test_symmetric_labels_are_every_image_of_the_states(tmp_path):
         assert np.array_equal(a, b[:n])  # the originals first
     k = len(perms) - 1
     cars = permute_cars(Cars(*(states[f] for f in ("position", "speed", "present", "finished"))), perms[k])
-    assert np.array_equal(images[0][k * n:], observation(layout, cars, False).astype(np.float32))
-    assert np.array_equal(images[1][k * n:], permute_actions(states["label"], perms[k]).astype(np.float32))
+    for got, expected in zip(images[:4], cars, strict=True):
+        assert np.array_equal(got[k * n:], expected)
+    assert np.array_equal(images[4][k * n:], permute_actions(states["label"], perms[k]).astype(np.float32))
 
 
 def test_an_exported_network_comes_back_as_the_same_actor():
