@@ -307,6 +307,17 @@ def _reused(config: DistilConfig, r: int) -> Path | None:
     return path if path is not None and path.exists() else None
 
 
+EXPERT_FIELDS = ("rule", "margin", "buffer", "scenario")
+"""What a label depends on besides the state (:func:`labeller`)."""
+
+
+def _same_expert(config: DistilConfig) -> bool:
+    """``config.reuse`` was labelled by this run's expert: its labels are this run's, bit for bit
+    (each state's label depends on that state alone), so they are kept instead of recomputed."""
+    source = json.loads((Path(config.reuse) / "config.json").read_text())
+    return all(source.get(name) == getattr(config, name) for name in EXPERT_FIELDS)
+
+
 def _check_reuse(config: DistilConfig) -> None:
     if config.reuse is None:
         return
@@ -364,7 +375,9 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
         if not (here / "states.npz").exists():
             source = _reused(config, r)
             if source is not None:
-                _save_states(here / "states.npz", relabelled(dict(np.load(source)), config, layout))
+                states = dict(np.load(source))
+                _save_states(here / "states.npz",
+                             states if _same_expert(config) else relabelled(states, config, layout))
             else:
                 seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
                 _save_states(here / "states.npz", collect(config, seeds, actor))

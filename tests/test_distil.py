@@ -13,7 +13,16 @@ from learn_data import learn, tiny_config
 from learn.algo.bc import bc_loss
 from learn.algo.export import NumpyPolicy, torch_actor
 from learn.algo.train import Trainer
-from learn.distil import DistilConfig, _labelled, _save_states, buffered_expert, collect, expert_action, proposer
+from learn.distil import (
+    DistilConfig,
+    _labelled,
+    _save_states,
+    buffered_expert,
+    collect,
+    expert_action,
+    proposer,
+    relabelled,
+)
 from learn.mdp.dynamics import Cars
 from learn.mdp.features import observation
 from learn.mdp.layout import resolve_layout
@@ -179,9 +188,9 @@ def test_the_buffered_expert_is_a_decision_the_envs_shield_keeps():
 
 @pytest.mark.slow
 def test_a_run_reuses_another_runs_states_relabelled_by_its_own_expert(tmp_path, capsys):
-    """``--reuse``: the source's states as this run's rounds, labels from this run's expert; with the
-    source's own expert the labels come back bit for bit (each state's label depends on it alone,
-    not on the batch it was labelled in); later rounds roll out."""
+    """``--reuse``: the source's states as this run's rounds, labels from this run's expert (with the
+    source's own expert, its labels kept: relabelling gives them back bit for bit, each state's
+    label depending on that state alone, not on the batch it was labelled in); later rounds roll out."""
     small = ("distil", "--episodes", "3", "--updates", "4", "--eval-episodes", "2", "--no-progress")
     rc, _, _ = learn(capsys, *small, "--rounds", "2", "--buffer", "1", "--out", str(tmp_path / "src"))
     assert rc == 0
@@ -191,6 +200,8 @@ def test_a_run_reuses_another_runs_states_relabelled_by_its_own_expert(tmp_path,
     for r in ("round-000", "round-001"):
         src, same = (np.load(tmp_path / run / r / "states.npz") for run in ("src", "same"))
         assert all(np.array_equal(src[k], same[k]) for k in src.files)
+        again = relabelled(dict(src), DistilConfig(buffer=1.0), resolve_layout(None), chunk=37)
+        assert np.array_equal(again["label"], src["label"])
     rc, _, _ = learn(capsys, *small, "--rounds", "3", "--buffer", "3", "--reuse", str(tmp_path / "src"),
                      "--out", str(tmp_path / "wide"))
     assert rc == 0
