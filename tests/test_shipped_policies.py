@@ -18,7 +18,7 @@ POLICIES = Path(__file__).resolve().parent.parent / "models" / "policies"
 
 
 def test_shipped_policies_load_and_act():
-    for name, features in (("best.npz", False), ("td3bc-paper.npz", False)):
+    for name, features in (("best.npz", False), ("td3bc-paper.npz", False), ("distilled.npz", True)):
         policy = NumpyPolicy(POLICIES / name)
         assert (policy.features, policy.obs_dim, policy.act_dim) == (features, 765 if features else 720, 9)
         env = wrapped(gym.make("LayeredTraffic-v0"), features=policy.features)
