@@ -18,7 +18,8 @@ state gets a label at the cost of a few shield decisions, not a solver call:
   a learner's small errors then have d of room before a rule is broken.
 * **Round 0**: the expert plays ``episodes`` initial states; **round r >= 1**: the bare network of
   round r-1 plays ``episodes`` fresh ones (deterministic, no shield: the states it really reaches,
-  collisions included). Every visited state of a car on the road is labelled by the expert.
+  collisions included). Every visited state of a car on the road is labelled by the expert. With
+  ``reuse``, the rounds that another run has take its visited states instead (relabelled).
 * **Training**: the aggregate of every round's labelled states (with ``symmetric``, each extended by
   the layout's car symmetries, ``learn.mdp.symmetry``, as ``learn train``'s BC does); the network (the paper's actor,
   ``learn.algo.td3.Actor``: tanh of an MLP, 3 x 256) continues from the previous round for
@@ -106,7 +107,8 @@ class DistilConfig:
     """Extra security distance of the expert's shield (:func:`buffered_expert`; 0: the env's own)."""
     reuse: str | None = None
     """Another ``learn distil`` run directory: each round k it has takes its visited states
-    (``round-k/states.npz``) instead of rolling out, relabelled by this run's expert."""
+    (``round-k/states.npz``) instead of rolling out, relabelled by this run's expert (its labels
+    kept where its expert is this run's, :data:`EXPERT_FIELDS`)."""
     features: bool = True
     """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
     hidden: tuple[int, ...] = (256, 256, 256)
