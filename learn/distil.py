@@ -202,8 +202,10 @@ def buffered_expert(layout: Layout, wide: Shield | None, shield: Shield, cars: C
 
 
 def labeller(config: DistilConfig, layout: Layout) -> Callable[[Cars], np.ndarray]:
-    """The run's expert (:func:`buffered_expert` of its rule, margin and buffer) on a batch of states;
-    each state's label depends on that state alone."""
+    """The run's expert (:func:`buffered_expert` of its rule, margin and buffer) on a batch of states.
+    With a constant rule each state's label depends on that state alone; a policy file's network
+    proposes through BLAS sums whose rounding depends on the batch (a last bit of a proposal can
+    differ, and where the shield's decision is at its boundary, a label)."""
     shield = Shield(layout)
     wide = (Shield(dataclasses.replace(layout, security_distance=layout.security_distance + config.buffer))
             if config.buffer > 0 else None)
@@ -241,11 +243,15 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
     running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
     kept: list[tuple[np.ndarray, ...]] = []
     rows, step = np.arange(len(seeds)), 0
+    constant = config.rule in RULES
     while running.any():
         cars = env.cars
         now = Cars(*(np.asarray(f)[running] for f in cars))
-        label = np.zeros((len(seeds), layout.n_cars), np.float32)  # the finished episodes' actions: unused
-        label[running] = expert(now)
+        if constant:  # a function of each state alone: the running episodes' states only
+            label = np.zeros((len(seeds), layout.n_cars), np.float32)  # the finished episodes' actions: unused
+            label[running] = expert(now)
+        else:  # a network's proposals round by their batch (BLAS sums): the whole batch, as it always was
+            label = expert(cars)
         kept.append(tuple(now) + (label[running], rows[running], np.full(running.sum(), step)))
         step += 1
         if policy is None:
@@ -314,8 +320,9 @@ EXPERT_FIELDS = ("rule", "margin", "buffer", "scenario")
 
 
 def _same_expert(config: DistilConfig) -> bool:
-    """``config.reuse`` was labelled by this run's expert: its labels are this run's, bit for bit
-    (each state's label depends on that state alone), so they are kept instead of recomputed."""
+    """``config.reuse`` was labelled by this run's expert: its labels are kept instead of recomputed
+    (for a constant rule they are this run's bit for bit, each state's label depending on that state
+    alone; :func:`labeller`)."""
     source = json.loads((Path(config.reuse) / "config.json").read_text())
     return all(source.get(name) == getattr(config, name) for name in EXPERT_FIELDS)
 
