@@ -157,33 +157,48 @@ class DistilConfig:
 
 
 def expert_action(layout: Layout, shield: Shield, cars: Cars, propose: Callable[[Cars], np.ndarray],
-                  margin: int) -> np.ndarray:
+                  margin: int, rowwise: bool = False) -> np.ndarray:
     """The shield's decision on ``propose(cars)`` (the rule's actions on a batch of states), braking
     early: the cars the shield brakes (replacing the proposal by an action < 0) at this step or at
     any of the next ``margin`` steps of the shielded rule propose -1 instead, until no new car joins
     them (at most ``layout.n_cars`` times); the result is the shield's decision on that proposal, so
     it is safe wherever the shield's decisions are. ``margin`` 0 is the shield's decision on the
-    proposal itself."""
+    proposal itself.
+
+    A state whose braking cars are settled keeps its decision however long the others iterate (its
+    proposal, and so its decision, stays the same), so with ``rowwise`` (``propose`` a function of
+    each state alone, a constant rule) each iteration goes on with the unsettled states only: the
+    same decisions for far fewer shield calls. Without it the batch iterates as one (a network's
+    proposals round by their batch)."""
     proposal = np.asarray(propose(cars), np.float32)
-    current = proposal
+    current, result = proposal, np.empty_like(proposal)
+    todo = np.arange(len(proposal))  # the states (rows) not settled yet
     for _ in range(layout.n_cars):
-        chosen = shield.filter(cars, current).action
-        braked, ahead = (chosen < 0) & (chosen != proposal), cars
+        here = Cars(*(np.asarray(f)[todo] for f in cars))
+        chosen = shield.filter(here, current[todo]).action
+        braked, ahead = (chosen < 0) & (chosen != proposal[todo]), here
         action = chosen
         for _ in range(margin):
             ahead = move(layout, ahead, action)
             wanted = np.asarray(propose(ahead), np.float32)
             action = shield.filter(ahead, wanted).action
             braked |= (action < 0) & (action != wanted)
-        early = np.where(braked, np.float32(-1), proposal)
-        if np.array_equal(early, current):
-            return chosen
-        current = np.minimum(current, early)
-    return shield.filter(cars, current).action
+        early = np.where(braked, np.float32(-1), proposal[todo])
+        settled = (early == current[todo]).all(-1) if rowwise else np.full(len(todo), np.array_equal(
+            early, current[todo]))
+        result[todo[settled]] = chosen[settled]
+        current = current.copy()
+        current[todo] = np.minimum(current[todo], early)
+        todo = todo[~settled]
+        if not len(todo):
+            return result
+    here = Cars(*(np.asarray(f)[todo] for f in cars))
+    result[todo] = shield.filter(here, current[todo]).action
+    return result
 
 
 def buffered_expert(layout: Layout, wide: Shield | None, shield: Shield, cars: Cars,
-                    propose: Callable[[Cars], np.ndarray], margin: int) -> np.ndarray:
+                    propose: Callable[[Cars], np.ndarray], margin: int, rowwise: bool = False) -> np.ndarray:
     """:func:`expert_action` through ``wide``, the shield of ``layout`` with a larger security
     distance, where ``wide`` keeps its own decision (the next state is safe and live at the larger
     distance), and through ``shield`` (the env's) elsewhere; ``wide`` None: ``shield`` alone.
@@ -193,10 +208,10 @@ def buffered_expert(layout: Layout, wide: Shield | None, shield: Shield, cars: C
     the "waits for" relation at e is part of the one at e' and has no cycle if that one has none),
     so the env's shield keeps every such decision and the expert keeps its guarantee; a network
     imitating it has e' - e of room for its errors before the real rules are broken."""
-    label = expert_action(layout, shield, cars, propose, margin)
+    label = expert_action(layout, shield, cars, propose, margin, rowwise)
     if wide is None:
         return label
-    roomy = expert_action(layout, wide, cars, propose, margin)
+    roomy = expert_action(layout, wide, cars, propose, margin, rowwise)
     kept = ~wide.filter(cars, roomy).overridden
     return np.where(kept[:, None], roomy, label).astype(np.float32)
 
@@ -210,7 +225,8 @@ def labeller(config: DistilConfig, layout: Layout) -> Callable[[Cars], np.ndarra
     wide = (Shield(dataclasses.replace(layout, security_distance=layout.security_distance + config.buffer))
             if config.buffer > 0 else None)
     propose = proposer(config.rule, layout)
-    return lambda cars: buffered_expert(layout, wide, shield, cars, propose, config.margin)
+    rowwise = config.rule in RULES
+    return lambda cars: buffered_expert(layout, wide, shield, cars, propose, config.margin, rowwise)
 
 
 def proposer(rule: str, layout: Layout) -> Callable[[Cars], np.ndarray]:
