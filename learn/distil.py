@@ -143,6 +143,14 @@ class DistilConfig:
         if problems:
             raise ValueError("; ".join(problems))
 
+    @property
+    def labels_per_state(self) -> bool:
+        """Each state's label is a function of that state alone: a constant rule. A policy file's
+        network proposes through BLAS sums whose rounding depends on the batch (a last bit of a
+        proposal can differ, and where the shield's decision is at its boundary, a label), so its
+        batches are labelled whole, as they always were, to keep runs reproducible."""
+        return self.rule in RULES
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self) | {"hidden": list(self.hidden), "command": "learn distil"}
 
@@ -167,11 +175,10 @@ def expert_action(layout: Layout, shield: Shield, cars: Cars, propose: Callable[
 
     A state whose braking cars are settled keeps its decision however long the others iterate (its
     proposal, and so its decision, stays the same), so with ``rowwise`` (``propose`` a function of
-    each state alone, a constant rule) each iteration goes on with the unsettled states only: the
-    same decisions for far fewer shield calls. Without it the batch iterates as one (a network's
-    proposals round by their batch)."""
+    each state alone: ``DistilConfig.labels_per_state``) each iteration goes on with the unsettled
+    states only: the same decisions for fewer shield calls. Without it the batch iterates as one."""
     proposal = np.asarray(propose(cars), np.float32)
-    current, result = proposal, np.empty_like(proposal)
+    current, result = proposal.copy(), np.empty_like(proposal)
     todo = np.arange(len(proposal))  # the states (rows) not settled yet
     for _ in range(layout.n_cars):
         here = Cars(*(np.asarray(f)[todo] for f in cars))
@@ -187,7 +194,6 @@ def expert_action(layout: Layout, shield: Shield, cars: Cars, propose: Callable[
         settled = (early == current[todo]).all(-1) if rowwise else np.full(len(todo), np.array_equal(
             early, current[todo]))
         result[todo[settled]] = chosen[settled]
-        current = current.copy()
         current[todo] = np.minimum(current[todo], early)
         todo = todo[~settled]
         if not len(todo):
@@ -217,16 +223,13 @@ def buffered_expert(layout: Layout, wide: Shield | None, shield: Shield, cars: C
 
 
 def labeller(config: DistilConfig, layout: Layout) -> Callable[[Cars], np.ndarray]:
-    """The run's expert (:func:`buffered_expert` of its rule, margin and buffer) on a batch of states.
-    With a constant rule each state's label depends on that state alone; a policy file's network
-    proposes through BLAS sums whose rounding depends on the batch (a last bit of a proposal can
-    differ, and where the shield's decision is at its boundary, a label)."""
+    """The run's expert (:func:`buffered_expert` of its rule, margin and buffer) on a batch of states
+    (a function of each state alone where ``config.labels_per_state``)."""
     shield = Shield(layout)
     wide = (Shield(dataclasses.replace(layout, security_distance=layout.security_distance + config.buffer))
             if config.buffer > 0 else None)
     propose = proposer(config.rule, layout)
-    rowwise = config.rule in RULES
-    return lambda cars: buffered_expert(layout, wide, shield, cars, propose, config.margin, rowwise)
+    return lambda cars: buffered_expert(layout, wide, shield, cars, propose, config.margin, config.labels_per_state)
 
 
 def proposer(rule: str, layout: Layout) -> Callable[[Cars], np.ndarray]:
@@ -259,14 +262,13 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
     running, outcome = np.ones(len(seeds), bool), np.full(len(seeds), 2, np.int8)
     kept: list[tuple[np.ndarray, ...]] = []
     rows, step = np.arange(len(seeds)), 0
-    constant = config.rule in RULES
     while running.any():
         cars = env.cars
         now = Cars(*(np.asarray(f)[running] for f in cars))
-        if constant:  # a function of each state alone: the running episodes' states only
+        if config.labels_per_state:  # the running episodes' states only
             label = np.zeros((len(seeds), layout.n_cars), np.float32)  # the finished episodes' actions: unused
             label[running] = expert(now)
-        else:  # a network's proposals round by their batch (BLAS sums): the whole batch, as it always was
+        else:
             label = expert(cars)
         kept.append(tuple(now) + (label[running], rows[running], np.full(running.sum(), step)))
         step += 1
@@ -335,27 +337,22 @@ EXPERT_FIELDS = ("rule", "margin", "buffer", "scenario")
 """What a label depends on besides the state (:func:`labeller`)."""
 
 
-def _same_expert(config: DistilConfig) -> bool:
-    """``config.reuse`` was labelled by this run's expert: its labels are kept instead of recomputed
-    (for a constant rule they are this run's bit for bit, each state's label depending on that state
-    alone; :func:`labeller`)."""
-    source = json.loads((Path(config.reuse) / "config.json").read_text())
-    return all(source.get(name) == getattr(config, name) for name in EXPERT_FIELDS)
-
-
-def _check_reuse(config: DistilConfig) -> None:
-    if config.reuse is None:
-        return
+def _check_reuse(config: DistilConfig) -> bool:
+    """``config.reuse`` checked to be a run of the same distribution with visited states; whether it
+    was labelled by this run's expert (:data:`EXPERT_FIELDS`), whose labels are then kept instead of
+    recomputed (bit for bit this run's where ``config.labels_per_state``)."""
     source = Path(config.reuse)
     if _reused(config, 0) is None:
         raise ValueError(f"{source}: not a learn distil run with visited states (no round-000/states.npz)")
     try:
-        scenario = json.loads((source / "config.json").read_text()).get("scenario")
+        theirs = json.loads((source / "config.json").read_text())
+        scenario = theirs.get("scenario")
     except (OSError, ValueError, AttributeError) as e:
         raise ValueError(f"{source / 'config.json'}: unreadable ({e}); a learn distil run has one") from None
     if scenario != config.scenario:
         raise ValueError(f"{source}: a run of scenario {scenario or 'the paper'}'s, this one is of "
                          f"{config.scenario or 'the paper'}'s")
+    return all(theirs.get(name) == getattr(config, name) for name in EXPERT_FIELDS)
 
 
 def _labelled(path: Path, layout: Layout, config: DistilConfig) -> tuple[np.ndarray, ...]:
@@ -387,7 +384,7 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
                   " with its own (see its config.json) or use another --out")
     layout = resolve_layout(config.scenario)
-    _check_reuse(config)
+    keep_labels = config.reuse is not None and _check_reuse(config)
     start = None if config.start is None else _start_actor(config, layout)
     actor: Actor | None = None
     labelled: tuple[np.ndarray, ...] = ()
@@ -401,8 +398,7 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
             source = _reused(config, r)
             if source is not None:
                 states = dict(np.load(source))
-                _save_states(here / "states.npz",
-                             states if _same_expert(config) else relabelled(states, config, layout))
+                _save_states(here / "states.npz", states if keep_labels else relabelled(states, config, layout))
             else:
                 seeds = [rollout_seed(config.seed, r, i) for i in range(config.episodes)]
                 _save_states(here / "states.npz", collect(config, seeds, actor))

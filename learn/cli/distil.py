@@ -63,7 +63,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="continue the network of this policy file (learn export) in round 0, instead of a fresh one")
     p.add_argument("--reuse", metavar="RUN", type=lambda text: str(Path(text).resolve()),
                    help="another learn distil run: each of its rounds' visited states replaces this run's rollouts of "
-                        "that round, relabelled by this run's expert")
+                        "that round, relabelled by this run's expert where the two experts differ")
     p.add_argument("--symmetric", action="store_true",
                    help="extend the labelled states by the layout's car symmetries (as `learn train`'s BC)")
     p.add_argument("--no-features", dest="features", action="store_false",

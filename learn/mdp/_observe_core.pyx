@@ -29,21 +29,26 @@ cdef class Core:
     cdef long[::1] piece, slot
     cdef unsigned char[::1] road
 
-    def __init__(self, leg_offset, leg_piece, piece_length, piece_offset, code, goal, section_offset, rules,
-                 first, second, double vmax, double dt, double scale, int slots, lookahead):
+    def __init__(self, layout, piece_offset, double scale, lookahead):
+        """``layout``'s tables (``learn.mdp.layout.Layout``), ``piece_offset`` (``features._piece_offset``),
+        the gap scale and the look-ahead steps of the features."""
         import numpy as np
 
-        self.leg_offset, self.leg_piece, self.piece_length = leg_offset, leg_piece, piece_length
-        self.piece_offset, self.code, self.goal = piece_offset, code, goal
-        self.section_offset, self.rules, self.first, self.second = section_offset, rules, first, second
+        first, second = layout.pairs
+        self.leg_offset, self.leg_piece = layout.leg_offset, np.ascontiguousarray(layout.leg_piece, np.int64)
+        self.piece_length, self.piece_offset = layout.piece_lengths, piece_offset
+        self.code, self.goal = np.ascontiguousarray(layout.car_code, np.float32), layout.goal
+        self.section_offset, self.rules = layout.section_offset, np.ascontiguousarray(layout.rules)
+        self.first, self.second = np.asarray(first, np.int64), np.asarray(second, np.int64)
         self.lookahead = lookahead
-        self.n, self.legs = leg_offset.shape[0], leg_offset.shape[1]
-        self.pieces, self.slots = piece_length.shape[0], slots
-        self.sections, self.width, self.pairs = section_offset.shape[1], rules.shape[1], first.shape[0]
-        if not np.isinf(np.asarray(section_offset)[:, self.width:]).all():
+        self.n, self.legs = self.leg_offset.shape[0], self.leg_offset.shape[1]
+        self.pieces, self.slots = self.piece_length.shape[0], int(layout.slots)
+        self.sections, self.width, self.pairs = self.section_offset.shape[1], self.rules.shape[1], self.first.shape[0]
+        if not np.isinf(layout.section_offset[:, self.width:]).all():
             raise ValueError("section offsets beyond the rules' width must be +inf pads")
-        self.size = self.pieces * slots * 5
-        self.vmax, self.dt, self.scale, self.goal_max = vmax, dt, scale, float(np.max(goal))
+        self.size = self.pieces * self.slots * 5
+        self.vmax, self.dt, self.scale = float(layout.max_speed), float(layout.time_step), scale
+        self.goal_max = float(np.max(layout.goal))
         self.rel, self.quotient, self.pos, self.spd, self.ahead = (np.zeros(self.n) for _ in range(5))
         self.piece, self.slot = np.zeros(self.n, np.int64), np.zeros(self.n, np.int64)
         self.road = np.zeros(self.n, np.uint8)

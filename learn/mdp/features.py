@@ -25,6 +25,10 @@ then :func:`augment`, bit for bit (tests/test_observe_core.py).
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
+from typing import TypeVar
+
 import numpy as np
 
 from learn.mdp.dynamics import Cars, flat_arrays, observe, pair_gaps
@@ -34,6 +38,7 @@ PER_CAR = 5
 GAP_SCALE = 4.0
 LOOKAHEAD = (0, 1, 2)
 """Steps ahead (at the current speeds) of the gap features."""
+T = TypeVar("T")
 
 
 def obs_size(layout: Layout, features: bool) -> int:
@@ -41,14 +46,24 @@ def obs_size(layout: Layout, features: bool) -> int:
     return layout.obs_size + (PER_CAR * layout.n_cars if features else 0)
 
 
-_OFFSETS: dict[int, tuple[Layout, np.ndarray]] = {}
+_PER_LAYOUT: dict[tuple[str, int], tuple[Layout, object]] = {}
 
 
+def _per_layout(build: Callable[[Layout], T]) -> Callable[[Layout], T]:
+    """``build`` cached per layout object (layouts are frozen; the entry keeps its layout alive, so its
+    id is not reused)."""
+    def cached(layout: Layout) -> T:
+        key = (build.__name__, id(layout))
+        entry = _PER_LAYOUT.get(key)
+        if entry is None or entry[0] is not layout:
+            entry = _PER_LAYOUT[key] = (layout, build(layout))
+        return entry[1]
+    return functools.wraps(build)(cached)
+
+
+@_per_layout
 def _piece_offset(layout: Layout) -> np.ndarray:
     """(n, P): where piece p starts on car i's route (NaN if the route does not pass it); cached per layout."""
-    cached = _OFFSETS.get(id(layout))
-    if cached is not None and cached[0] is layout:
-        return cached[1]
     table = np.full((layout.n_cars, layout.n_pieces), np.nan)
     for car, (pieces, offsets) in enumerate(zip(layout.leg_piece, layout.leg_offset, strict=True)):
         for piece, offset in zip(pieces, offsets, strict=True):
@@ -60,7 +75,6 @@ def _piece_offset(layout: Layout) -> np.ndarray:
             table[car, piece] = offset
     if len({tuple(code) for code in layout.car_code}) != layout.n_cars:
         raise ValueError("two cars share an identifier code: the observation does not tell them apart")
-    _OFFSETS[id(layout)] = (layout, table)
     return table
 
 
@@ -136,26 +150,14 @@ def observation(layout: Layout, cars: Cars, features: bool) -> np.ndarray:
     return out.reshape(np.shape(cars.position)[:-1] + (out.shape[-1],))
 
 
-_CORES: dict[int, tuple[Layout, object]] = {}
-
-
+@_per_layout
 def _compiled_core(layout: Layout):
     """The compiled observation of ``layout`` (cached per layout), or None where it is not built."""
-    cached = _CORES.get(id(layout))
-    if cached is not None and cached[0] is layout:
-        return cached[1]
     try:
         from learn.mdp._observe_core import Core
     except ImportError:
         return None
-    a, b = layout.pairs
-    core = Core(layout.leg_offset, layout.leg_piece, layout.piece_lengths, _piece_offset(layout),
-                np.ascontiguousarray(layout.car_code, np.float32), layout.goal, layout.section_offset,
-                np.ascontiguousarray(layout.rules), np.asarray(a, np.int64), np.asarray(b, np.int64),
-                float(layout.max_speed), float(layout.time_step), GAP_SCALE * layout.security_distance,
-                int(layout.slots), np.asarray(LOOKAHEAD, np.float64))
-    _CORES[id(layout)] = (layout, core)
-    return core
+    return Core(layout, _piece_offset(layout), GAP_SCALE * layout.security_distance, np.asarray(LOOKAHEAD, float))
 
 
 def augment(layout: Layout, obs: np.ndarray) -> np.ndarray:
