@@ -11,7 +11,7 @@ STAMP := $(VENV)/.installed
 JOBS ?= auto
 PYTEST := $(BIN)/python -m pytest -n $(JOBS) --dist loadgroup
 
-$(STAMP): pyproject.toml constraints.txt learn/mdp/_observe_core.pyx learn/mdp/_shield_core.pyx swa/_core.pyx swa/_core.pxd swa/_improve.pyx swa/_search.pyx traffic/_deadlock.pyx traffic/_shared_bound.pyx
+$(STAMP): pyproject.toml constraints.txt learn/mdp/_observe_core.pyx learn/mdp/_pairwise_core.pyx learn/mdp/_shield_core.pyx swa/_core.pyx swa/_core.pxd swa/_improve.pyx swa/_search.pyx traffic/_deadlock.pyx traffic/_shared_bound.pyx
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q -c constraints.txt setuptools wheel
 	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'

@@ -22,7 +22,8 @@ state gets a label at the cost of a few shield decisions, not a solver call:
   ``reuse``, the rounds that another run has take its visited states instead (relabelled).
 * **Training**: the aggregate of every round's labelled states (with ``symmetric``, each extended by
   the layout's car symmetries, ``learn.mdp.symmetry``, as ``learn train``'s BC does); the network (the paper's actor,
-  ``learn.algo.td3.Actor``: tanh of an MLP, 3 x 256) continues from the previous round for
+  ``learn.algo.td3.Actor``: tanh of an MLP, 3 x 256; or with ``network`` ``pairwise`` the per-car
+  network with shared weights, ``learn.algo.pairwise``) continues from the previous round for
   ``updates`` Adam steps. The loss of one car's action a = tanh(z) against the label y is the
   Bernoulli cross-entropy of p = (y + 1) / 2 against sigmoid(2 z) (``learn.algo.bc.bc_loss``), minimised
   exactly at tanh(z) = y for any y in [-1, 1], without the vanishing gradient of a squared error
@@ -64,6 +65,7 @@ from learn.algo.bc import bc_loss
 from learn.algo.config import Config
 from learn.algo.evaluate import run_episodes, summarize
 from learn.algo.export import NumpyPolicy, torch_actor
+from learn.algo.pairwise import PairwiseActor
 from learn.algo.policy import POLICY_FILE, load_torch_policy, policy_state, save_torch_atomic
 from learn.algo.rules import rule_policy
 from learn.algo.td3 import Actor, Normalizer
@@ -79,11 +81,14 @@ from swa.console import write_bytes_atomic
 
 RULES = ("full-throttle", "half")
 """The rules the expert can shield (``learn.algo.rules``); a policy file (``.npz``) is the other kind."""
+NETWORKS = ("mlp", "pairwise")
+ADDED = {"network": "mlp", "edge_hidden": [64, 64], "head_hidden": [128, 128]}
+"""Parameters added since the first runs, as those runs had them (their config.json lacks them)."""
 
 
 @dataclass(frozen=True)
 class DistilConfig:
-    """Every parameter of a ``learn distil`` run (ours; the network is the paper's actor, appendix E)."""
+    """Every parameter of a ``learn distil`` run (ours; the MLP is the paper's actor, appendix E)."""
 
     rounds: int = 8
     episodes: int = 2000
@@ -110,8 +115,15 @@ class DistilConfig:
     (``round-k/states.npz``) instead of rolling out, relabelled by this run's expert (its labels
     kept where its expert is this run's, :data:`EXPERT_FIELDS`)."""
     features: bool = True
-    """Observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
+    """The MLP's observations with the per-car features of ``learn.mdp.features`` (765 numbers)."""
+    network: str = "mlp"
+    """``mlp``: the paper's actor on the observation; ``pairwise``: the per-car network with shared
+    weights (``learn.algo.pairwise``; it reads the 720 numbers, never the features)."""
     hidden: tuple[int, ...] = (256, 256, 256)
+    """The MLP's hidden layers."""
+    edge_hidden: tuple[int, ...] = (64, 64)
+    head_hidden: tuple[int, ...] = (128, 128)
+    """The per-car network's edge and head layers."""
     learning_rate: float = 1e-3
     batch_size: int = 256
     norm_min_std: float = 0.1
@@ -124,7 +136,8 @@ class DistilConfig:
     torch_threads: int = 1
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        for name in ("hidden", "edge_hidden", "head_hidden"):
+            object.__setattr__(self, name, tuple(int(h) for h in getattr(self, name)))
         problems = [f"{name} must be a positive whole number, got {getattr(self, name)!r}"
                     for name in ("rounds", "episodes", "updates", "batch_size", "eval_episodes", "torch_threads",
                                  "failure_steps")
@@ -138,8 +151,11 @@ class DistilConfig:
         for name in ("brake_weight", "failure_weight", "learning_rate", "norm_min_std"):
             if not 0 < getattr(self, name) < float("inf"):
                 problems.append(f"{name} must be a finite number > 0, got {getattr(self, name)!r}")
-        if not self.hidden or min(self.hidden) <= 0:
-            problems.append(f"hidden must be positive layer sizes, got {self.hidden!r}")
+        for name in ("hidden", "edge_hidden", "head_hidden"):
+            if not getattr(self, name) or min(getattr(self, name)) <= 0:
+                problems.append(f"{name} must be positive layer sizes, got {getattr(self, name)!r}")
+        if self.network not in NETWORKS:
+            problems.append(f"network must be one of {', '.join(NETWORKS)}, not {self.network!r}")
         if problems:
             raise ValueError("; ".join(problems))
 
@@ -151,13 +167,20 @@ class DistilConfig:
         batches are labelled whole, as they always were, to keep runs reproducible."""
         return self.rule in RULES
 
+    @property
+    def observes_features(self) -> bool:
+        """The network's observations carry the per-car features (the MLP's, with ``features``)."""
+        return self.features and self.network == "mlp"
+
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self) | {"hidden": list(self.hidden), "command": "learn distil"}
+        return dataclasses.asdict(self) | {name: list(getattr(self, name)) for name in
+                                           ("hidden", "edge_hidden", "head_hidden")} | {"command": "learn distil"}
 
     def policy_config(self) -> Config:
         """The ``learn.algo.config.Config`` its policy files carry (algo ``distil``: not a Trainer's run)."""
-        return Config(algo="distil", steps=self.rounds * self.updates, seed=self.seed, hidden=self.hidden,
-                      features=self.features, scenario=self.scenario, eval_seed=self.eval_seed,
+        return Config(algo="distil", steps=self.rounds * self.updates, seed=self.seed,
+                      hidden=self.head_hidden if self.network == "pairwise" else self.hidden,
+                      features=self.observes_features, scenario=self.scenario, eval_seed=self.eval_seed,
                       torch_threads=self.torch_threads)
 
 
@@ -276,7 +299,7 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
             action = label
         else:
             with torch.no_grad():
-                action = policy(torch.as_tensor(observation(layout, cars, config.features))).numpy()
+                action = policy(torch.as_tensor(observation(layout, cars, config.observes_features))).numpy()
         _, _, terminated, truncated, info = env.step(action)
         outcome[running & info["success"]] = 0
         outcome[running & info["collision"]] = 1
@@ -292,7 +315,7 @@ def collect(config: DistilConfig, seeds: list[int], policy: Actor | None) -> dic
 # --- training --------------------------------------------------------------------------------------
 
 
-def train_round(actor: Actor, optimizer: torch.optim.Optimizer, cars: Cars, label: torch.Tensor,
+def train_round(actor: Actor | PairwiseActor, optimizer: torch.optim.Optimizer, cars: Cars, label: torch.Tensor,
                 weight: torch.Tensor, config: DistilConfig, round_: int, layout: Layout) -> float:
     """``config.updates`` Adam steps on uniform batches of the aggregate (the states ``cars``, their
     observations computed batch by batch); the last batch's loss."""
@@ -301,8 +324,8 @@ def train_round(actor: Actor, optimizer: torch.optim.Optimizer, cars: Cars, labe
     for _ in range(config.updates):
         batch = torch.randint(0, len(label), (config.batch_size,), generator=generator)
         rows = batch.numpy()
-        obs = torch.as_tensor(observation(layout, Cars(*(f[rows] for f in cars)), config.features))
-        loss = bc_loss(actor.net(actor.normalizer(obs)), label[batch], weight[batch])
+        obs = torch.as_tensor(observation(layout, Cars(*(f[rows] for f in cars)), config.observes_features))
+        loss = bc_loss(actor.logits(obs), label[batch], weight[batch])
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -382,11 +405,11 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     torch.set_num_threads(config.torch_threads)
     out = out.resolve()
     reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
-                  " with its own (see its config.json) or use another --out")
+                  " with its own (see its config.json) or use another --out", lambda old: ADDED | old)
     layout = resolve_layout(config.scenario)
     keep_labels = config.reuse is not None and _check_reuse(config)
     start = None if config.start is None else _start_actor(config, layout)
-    actor: Actor | None = None
+    actor: Actor | PairwiseActor | None = None
     labelled: tuple[np.ndarray, ...] = ()
     """The (states, labels, weights) of rounds 0 .. ``labelled_rounds`` - 1 end to end, each round's
     computed once, when a round first trains (one copy: the tensors trained on share it)."""
@@ -412,6 +435,8 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
                 torch.manual_seed(config.seed)
                 if start is not None:
                     actor = start
+                elif config.network == "pairwise":
+                    actor = PairwiseActor(layout, config.edge_hidden, config.head_hidden)
                 else:
                     obs = observation(layout, cars, config.features)
                     std = np.maximum(obs.std(0), config.norm_min_std)
@@ -442,9 +467,17 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     return summary
 
 
-def _start_actor(config: DistilConfig, layout: Layout) -> Actor:
+def _start_actor(config: DistilConfig, layout: Layout) -> Actor | PairwiseActor:
     """The network of ``config.start``, checked to be the one this run would train."""
     policy = NumpyPolicy(config.start)
+    if config.network == "pairwise" or policy.network == "pairwise":
+        theirs = (policy.network, policy.edge_hidden, policy.hidden, policy.obs_dim, policy.act_dim)
+        ours = (config.network, config.edge_hidden, config.head_hidden, layout.obs_size, layout.n_cars)
+        if theirs != ours:
+            raise ValueError(f"{config.start}: a {policy.network} network of edge layers {list(theirs[1])}, head "
+                             f"layers {list(theirs[2])}, {theirs[3]} inputs and {theirs[4]} outputs; this run trains a"
+                             f" {ours[0]} network of {list(ours[1])}, {list(ours[2])}, {ours[3]} and {ours[4]}")
+        return torch_actor(policy)
     obs_dim, n_cars, hidden = obs_size(layout, config.features), layout.n_cars, policy.hidden
     if (policy.obs_dim, policy.act_dim, hidden) != (obs_dim, n_cars, config.hidden):
         raise ValueError(f"{config.start}: a network of {policy.obs_dim} inputs, layers {list(hidden)} and "
@@ -461,5 +494,5 @@ def _evaluate(act, config: DistilConfig) -> dict[str, Any]:
     """The policy ``act`` (observations -> actions) bare and behind the shield on the evaluation states."""
     return {name: dataclasses.asdict(summarize(run_episodes(act, config.eval_seed, config.eval_episodes,
                                                             config.scenario, shield=shield,
-                                                            features=config.features)))
+                                                            features=config.observes_features)))
             for name, shield in (("bare", False), ("shield", True))}

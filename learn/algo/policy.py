@@ -15,7 +15,9 @@ import numpy as np
 import torch
 
 from learn.algo.config import Config
+from learn.algo.pairwise import PairwiseActor
 from learn.algo.td3 import Actor, Normalizer
+from learn.mdp.layout import resolve_layout
 from swa.console import write_bytes_atomic
 
 POLICY_FILE = "policy.pt"
@@ -36,10 +38,13 @@ class TorchPolicy:
         return self.actor(torch.as_tensor(np.asarray(obs, dtype=np.float32))).numpy()
 
 
-def policy_state(actor: Actor, config: Config, step: int) -> dict:
-    net = actor.net
-    return {"config": config.to_dict(), "step": step, "obs_dim": net[0].in_features, "act_dim": net[-1].out_features,
-            "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
+def policy_state(actor: Actor | PairwiseActor, config: Config, step: int) -> dict:
+    state = {"config": config.to_dict(), "step": step,
+             "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
+    if isinstance(actor, PairwiseActor):
+        return state | {"network": "pairwise", "edge_hidden": list(actor.edge_hidden),
+                        "obs_dim": actor.layout.obs_size, "act_dim": actor.layout.n_cars}
+    return state | {"obs_dim": actor.net[0].in_features, "act_dim": actor.net[-1].out_features}
 
 
 def save_torch_atomic(obj, path: Path) -> None:
@@ -57,7 +62,10 @@ def load_torch_policy(run: Path) -> tuple[TorchPolicy, Config]:
         state = torch.load(path, map_location="cpu", weights_only=True)
         config = Config.from_dict(state["config"])
         obs_dim, act_dim = int(state["obs_dim"]), int(state["act_dim"])
-        actor = Actor(obs_dim, act_dim, config.hidden, Normalizer(np.zeros(obs_dim), np.ones(obs_dim)))
+        if state.get("network", "mlp") == "pairwise":
+            actor = PairwiseActor(resolve_layout(config.scenario), tuple(state["edge_hidden"]), config.hidden)
+        else:
+            actor = Actor(obs_dim, act_dim, config.hidden, Normalizer(np.zeros(obs_dim), np.ones(obs_dim)))
         actor.load_state_dict(state["actor"])
     except (OSError, RuntimeError, KeyError, ValueError, TypeError, EOFError, struct.error,
             pickle.UnpicklingError) as e:

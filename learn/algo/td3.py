@@ -52,8 +52,12 @@ class Actor(nn.Module):
         self.normalizer = normalizer
         self.net = mlp([obs_dim, *hidden, act_dim])
 
+    def logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """The outputs before the tanh."""
+        return self.net(self.normalizer(obs))
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(self.normalizer(obs)))
+        return torch.tanh(self.logits(obs))
 
 
 class Critic(nn.Module):

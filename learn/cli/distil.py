@@ -9,7 +9,7 @@ import json
 import sys
 from pathlib import Path
 
-from learn.distil import RULES, DistilConfig, run_rounds
+from learn.distil import NETWORKS, RULES, DistilConfig, run_rounds
 from learn.mdp.distributions import absolute
 from swa.cli_arguments import nonnegative_int, nonnegative_number, positive_int, positive_number, seed_number
 from traffic.scenario import ScenarioError
@@ -68,6 +68,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="extend the labelled states by the layout's car symmetries (as `learn train`'s BC)")
     p.add_argument("--no-features", dest="features", action="store_false",
                    help="the paper's 720-number observation, without the per-car features")
+    p.add_argument("--network", choices=NETWORKS, default=_DEFAULT.network,
+                   help="mlp: the paper's actor; pairwise: one network with shared weights decides each car from its "
+                        "own numbers and those of its pairs (reads the 720 numbers; default mlp)")
     p.add_argument("--seed", type=seed_number, default=_DEFAULT.seed, help="seed of the rollouts and the training")
     p.add_argument("--eval-episodes", type=positive_int, default=_DEFAULT.eval_episodes,
                    help="evaluation states after each round")
@@ -84,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
                               margin=args.margin, learning_rate=args.learning_rate, brake_weight=args.brake_weight,
                               failure_weight=args.failure_weight, failure_steps=args.failure_steps,
                               symmetric=args.symmetric, start=args.start, buffer=args.buffer, reuse=args.reuse,
-                              features=args.features,
+                              features=args.features, network=args.network,
                               seed=args.seed, eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                               scenario=absolute(args.scenario), torch_threads=args.threads)
         summary = run_rounds(Path(args.out), config, not args.no_progress)

@@ -120,18 +120,21 @@ def min_gap(layout: Layout, cars: Cars) -> np.ndarray:
     return pair_gaps(layout, cars).min(-1, initial=np.inf)
 
 
-def pair_gaps(layout: Layout, cars: Cars) -> np.ndarray:
+def pair_gaps(layout: Layout, cars: Cars, other: Cars | None = None) -> np.ndarray:
     """The distance of each pair of cars ``layout.pairs`` under the rules of section 2, now, shape
-    (..., pairs): ``inf`` where the two are not both on the road or no rule relates them."""
+    (..., pairs): ``inf`` where the two are not both on the road or no rule relates them. With
+    ``other``, the second car of each pair (j of i < j) is taken from ``other`` instead of ``cars``
+    (the gap between two continuations of the same state, ``learn.mdp.pairwise``)."""
     a, b = layout.pairs
+    other = cars if other is None else other
     width = layout.rules.shape[1]
     leg, rel = _leg(layout.section_offset, cars.position)
-    rows = layout.rules.reshape(-1, 4)[np.arange(len(a)) * width * width + leg[..., a] * width + leg[..., b]]
-    rows = np.moveaxis(rows, -1, 0)
-    gap = _rule_gap(rows, rel[..., a], rel[..., b])
+    leg_b, rel_b = (leg, rel) if other is cars else _leg(layout.section_offset, other.position)
+    index = np.arange(len(a)) * width * width + leg[..., a] * width + leg_b[..., b]
+    rows = [column[index] for column in layout.rule_columns]
+    gap = _rule_gap(rows, rel[..., a], rel_b[..., b])
     gap = np.where(rows[3] > 0, np.abs(gap), gap)
-    road = on_road(cars)
-    return np.where(road[..., a] & road[..., b], gap, np.inf)
+    return np.where(on_road(cars)[..., a] & on_road(other)[..., b], gap, np.inf)
 
 
 def crosses(layout: Layout, cars: Cars) -> np.ndarray:

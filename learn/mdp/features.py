@@ -53,7 +53,7 @@ def _per_layout(build: Callable[[Layout], T]) -> Callable[[Layout], T]:
     """``build`` cached per layout object (layouts are frozen; the entry keeps its layout alive, so its
     id is not reused)."""
     def cached(layout: Layout) -> T:
-        key = (build.__name__, id(layout))
+        key = (f"{build.__module__}.{build.__qualname__}", id(layout))
         entry = _PER_LAYOUT.get(key)
         if entry is None or entry[0] is not layout:
             entry = _PER_LAYOUT[key] = (layout, build(layout))

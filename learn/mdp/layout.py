@@ -110,6 +110,11 @@ class Layout:
         return np.triu_indices(self.n_cars, 1)
 
     @functools.cached_property
+    def rule_columns(self) -> np.ndarray:
+        """(4, P * S * S) ``rules`` flattened, one contiguous row per field (const, ci, cj, same)."""
+        return np.ascontiguousarray(self.rules.reshape(-1, 4).T)
+
+    @functools.cached_property
     def window_pairs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For every pair of cars and every two of their ``step_sections`` windows of one step: the
         flat (car * step_sections + window) index of each side and the pair's row in ``rules``."""
