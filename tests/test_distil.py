@@ -14,6 +14,7 @@ from learn.algo.bc import bc_loss
 from learn.algo.export import NumpyPolicy, torch_actor
 from learn.algo.train import Trainer
 from learn.distil import (
+    ADDED,
     DistilConfig,
     _labelled,
     _save_states,
@@ -86,6 +87,8 @@ def test_a_tiny_run_resumes_to_the_same_policy_and_exports(tmp_path, capsys):
     first = torch.load(out / "round-001" / "policy.pt")["actor"]
     for name in ("train.pt", "policy.pt", "eval.json"):
         (out / "round-001" / name).unlink()
+    written = json.loads((out / "config.json").read_text())  # a run from before --network continues
+    (out / "config.json").write_text(json.dumps({k: v for k, v in written.items() if k not in ADDED}))
     rc, stdout, _ = learn(capsys, *argv)
     assert rc == 0 and json.loads(stdout)["rounds"][1]["bare"] == summary["rounds"][1]["bare"]
     again = torch.load(out / "round-001" / "policy.pt")["actor"]

@@ -18,6 +18,7 @@ from learn.algo.pairwise import PairwiseActor
 from learn.algo.policy import load_torch_policy
 from learn.mdp import features as F
 from learn.mdp import pairwise as W
+from learn.mdp.clearing import passes
 from learn.mdp.dynamics import Cars, move, observe, on_road, pair_gaps
 from learn.mdp.env import LayeredTrafficEnv
 from learn.mdp.features import GAP_SCALE, decode
@@ -62,10 +63,17 @@ def direct(layout, cars: Cars) -> tuple[np.ndarray, np.ndarray]:
                 every += along
             full = continued(layout, cars, [1.0] * max(W.FULL))
             gaps += [gap(full[k - 1], full[k - 1]) for k in W.FULL]
-            related = np.isfinite(gaps + every).any()
+            end = continued(layout, cars, [-1.0] + brake)[-1]
+            t = layout.ordered_pairs
+            ij, ji = (int(np.nonzero((t.mover == x) & (t.stander == y))[0][0]) for x, y in ((i, j), (j, i)))
+            still = bool(on_road(end)[i] and on_road(end)[j])
+            now, later = passes(layout, cars.position, cars.position), passes(layout, end.position, end.position)
+            waits = [now[ij], now[ji], later[ij] and still, later[ji] and still]
+            related = np.isfinite(gaps + every).any() or any(waits)
             clip = lambda g, s: np.clip(g, -s, s) / s  # noqa: E731
             pair[i, j] = [related, cars.speed[j] / layout.max_speed, (layout.goal[j] - cars.position[j]) / longest,
-                          i < j, clip(gaps[0], scale), clip(gaps[0], 4 * scale)] + [clip(g, scale) for g in gaps[1:]]
+                          i < j, clip(gaps[0], scale), clip(gaps[0], 4 * scale)] + [
+                              clip(g, scale) for g in gaps[1:]] + waits
     return own.astype(np.float32), pair.astype(np.float32)
 
 
@@ -78,7 +86,7 @@ def test_the_inputs_are_the_gaps_of_the_continuations_pair_by_pair(scenario):
     for s in rng.choice(len(cars.position), 12, replace=False):
         expected = direct(layout, Cars(*(f[s] for f in cars)))
         assert np.array_equal(own[s], expected[0]) and np.array_equal(pair[s], expected[1])
-    assert pair[..., 0].any() and (pair[..., 6:] < 1).any()  # related pairs that come within the scale
+    assert pair[..., 0].any() and (pair[..., 6:16] < 1).any() and pair[..., 16:].any()  # gaps within the scale, waits
 
 
 @pytest.mark.parametrize("scenario", [None, "coordination"])

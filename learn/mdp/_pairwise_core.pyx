@@ -8,7 +8,14 @@ continuations, ``pair_gaps`` for their gaps), so the numbers are the same bit fo
 tests/test_pairwise.py checks them against the numpy definitions.
 """
 
-from libc.math cimport INFINITY, fabs
+from libc.math cimport INFINITY, NAN, fabs
+
+
+cdef inline double _least(double a, double b) noexcept:
+    """``np.minimum``: NaN if either is."""
+    if a != a or b != b:
+        return NAN
+    return a if a < b else b
 
 
 cdef class Core:
@@ -16,7 +23,12 @@ cdef class Core:
 
     cdef int n, pieces, slots, sections, width, pairs, size, horizon, combos, fulls, rows, columns
     cdef int own_size, pair_size
-    cdef double vmax, dt, up, down, scale, goal_max
+    cdef double vmax, dt, up, down, scale, goal_max, security
+    # the ordered pairs (a, b) then (b, a) of ``Layout.ordered_pairs``, for ``clearing.passes``
+    cdef const double[:, :, ::1] o_const, o_mover, o_stander, o_same
+    cdef const double[:, ::1] o_start, o_length, o_offset
+    cdef const long[::1] o_first, o_second
+    cdef unsigned char[:, ::1] waits  # (2 * pairs, 2): now, where the braking continuation ends
     cdef const double[:, ::1] piece_offset, section_offset
     cdef const double[::1] piece_length, goal
     cdef const float[:, ::1] code
@@ -53,7 +65,7 @@ cdef class Core:
         self.rows = 1 + 2 * (horizon + 1) + self.fulls
         self.columns = 1 + 2 * self.combos * (horizon + 1) + self.fulls
         self.own_size, self.pair_size = own_size, pair_size
-        if pair_size != 6 + 2 * self.combos + self.fulls or own_size != 4:
+        if pair_size != 10 + 2 * self.combos + self.fulls or own_size != 4:
             raise ValueError("inputs: row sizes that do not fit the combinations and steps")
         self.vmax, self.dt, self.scale = float(layout.max_speed), float(layout.time_step), scale
         self.up, self.down = float(layout.speed_step_up), float(layout.speed_step_down)
@@ -61,6 +73,16 @@ cdef class Core:
         self.pos, self.spd = np.zeros((self.rows, self.n)), np.zeros((self.rows, self.n))
         self.road = np.zeros((self.rows, self.n), np.uint8)
         self.gaps = np.zeros((self.pairs, self.columns))
+        t = layout.ordered_pairs
+        self.o_const, self.o_mover, self.o_stander, self.o_same = (np.ascontiguousarray(x, np.float64) for x in (
+            t.const, t.c_mover, t.c_stander, t.same))
+        self.o_start, self.o_length = np.ascontiguousarray(t.start), np.ascontiguousarray(t.length)
+        self.o_offset = np.ascontiguousarray(t.stander_offset)
+        self.o_first, self.o_second = np.asarray(t.mover, np.int64), np.asarray(t.stander, np.int64)
+        if not (np.array_equal(t.mover[:self.pairs], first) and np.array_equal(t.stander[:self.pairs], second)):
+            raise ValueError("ordered pairs: expected the pairs i < j first, then swapped")
+        self.security = float(layout.security_distance)
+        self.waits = np.zeros((2 * self.pairs, 2), np.uint8)
 
     def inputs(self, const float[:, ::1] obs, float[:, ::1] own, float[:, ::1] pair):
         """Row i of ``own`` (n * 4) and ``pair`` (n * n * PAIR): the inputs of observation i."""
@@ -72,6 +94,7 @@ cdef class Core:
             self._decode(obs[i])
             self._continue()
             self._gaps()
+            self._waits()
             self._write(own[i], pair[i])
 
     cdef void _decode(self, const float[::1] obs) noexcept:
@@ -153,6 +176,44 @@ cdef class Core:
             for m in range(self.fulls):
                 self.gaps[p, 1 + 2 * looks + m] = self._gap(p, 2 * self.horizon + 3 + m, 2 * self.horizon + 3 + m)
 
+    cdef void _waits(self) noexcept:
+        """``clearing.passes`` of every ordered pair now and where the braking continuation ends
+        (there only where both stand on the road)."""
+        cdef int d, end = self._row(-1.0, self.horizon + 1), mover, stander
+        for d in range(2 * self.pairs):
+            mover, stander = self.o_first[d], self.o_second[d]
+            self.waits[d, 0] = self._passes(d, self.pos[0, mover], self.pos[0, stander])
+            self.waits[d, 1] = (self.road[end, mover] and self.road[end, stander]
+                                and self._passes(d, self.pos[end, mover], self.pos[end, stander]))
+
+    cdef bint _passes(self, int d, double x, double y) noexcept:
+        """``clearing.passes`` of ordered pair ``d``: its mover driving from ``x`` to its goal
+        breaks a rule with its stander standing at ``y``."""
+        cdef int k, s, leg = -1, width = self.o_start.shape[1]
+        cdef double rel, lo, hi, fixed, c, g_lo, g_hi, low
+        for k in range(self.o_offset.shape[1]):
+            if y >= self.o_offset[d, k]:
+                leg += 1
+        if leg > width - 1:
+            leg = width - 1
+        rel = y - self.o_offset[d, leg]
+        for s in range(width):
+            lo = x - self.o_start[d, s]
+            if lo < 0.0:
+                lo = 0.0
+            hi = self.o_length[d, s]
+            fixed = self.o_const[d, s, leg] + self.o_stander[d, s, leg] * rel
+            c = self.o_mover[d, s, leg]
+            g_lo = fixed + c * lo
+            g_hi = fixed + c * hi
+            if self.o_same[d, s, leg] > 0:
+                low = 0.0 if g_lo * g_hi < 0 else _least(fabs(g_lo), fabs(g_hi))
+            else:
+                low = _least(g_lo, g_hi)
+            if lo < hi and low < self.security:
+                return True
+        return False
+
     cdef double _gap(self, int p, int row_a, int row_b) noexcept:
         """The gap of pair ``p`` with its first car in continuation ``row_a``, its second in ``row_b``."""
         cdef int a = self.first[p], b = self.second[p], la, lb
@@ -183,7 +244,7 @@ cdef class Core:
 
     cdef void _write(self, float[::1] own, float[::1] pair) noexcept:
         """``pairwise_inputs``'s rows from the decoded state and the gaps."""
-        cdef int car, p, side, i, j, c, k, m, base, start, related, h = self.horizon + 1
+        cdef int car, p, side, i, j, c, k, m, base, start, related, mine, theirs, h = self.horizon + 1
         cdef int looks = self.combos * h
         cdef double goal_max = self.goal_max, least
         for car in range(self.n):
@@ -198,7 +259,8 @@ cdef class Core:
         for i in range(self.n * self.n * self.pair_size):
             pair[i] = 0.0
         for p in range(self.pairs):
-            related = 0
+            related = (self.waits[p, 0] or self.waits[p, 1] or self.waits[self.pairs + p, 0]
+                       or self.waits[self.pairs + p, 1])
             for c in range(self.columns):
                 if fabs(self.gaps[p, c]) != INFINITY and self.gaps[p, c] == self.gaps[p, c]:
                     related = 1
@@ -225,3 +287,9 @@ cdef class Core:
                     pair[base + 7 + 2 * c] = self._scaled(least, self.scale)
                 for m in range(self.fulls):
                     pair[base + 6 + 2 * self.combos + m] = self._scaled(self.gaps[p, 1 + 2 * looks + m], self.scale)
+                mine, theirs = p + side * self.pairs, p + (1 - side) * self.pairs  # i waits for j, j for i
+                base += 6 + 2 * self.combos + self.fulls
+                pair[base] = self.waits[mine, 0]
+                pair[base + 1] = self.waits[theirs, 0]
+                pair[base + 2] = self.waits[mine, 1]
+                pair[base + 3] = self.waits[theirs, 1]

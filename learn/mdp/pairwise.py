@@ -24,6 +24,13 @@ Per ordered pair (i, j), j != i, :data:`PAIR` numbers (all 0 unless both are on 
        -1, for ``brake_horizon`` steps: they stand), each scaled as 4
     8-13  the same for i braking (-1) and j at +1, i at +1 and j braking, both braking (:data:`COMBOS`)
     14-15 their gap after 2 and 3 steps both at full throttle (:data:`FULL`)
+    16  i waits for j: i's drive from where it is to its goal breaks a rule with j standing where
+        it is (``learn.mdp.clearing.passes``: the shield's liveness relation), 1 or 0
+    17  j waits for i, the same
+    18-19 the same two where the braking continuation of both ends (where they would stand)
+
+A pair is related where one of the gaps is finite or one waits for the other, so the network also
+sees the cars its route will meet further on.
 
 so the network sees directly what each of the two can do to the other: 7 is the pair's part of the
 shield's question (is the state after this step recoverable?), and which of them must yield is the
@@ -34,6 +41,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from learn.mdp.clearing import passes
 from learn.mdp.dynamics import Cars, move, on_road, pair_gaps
 from learn.mdp.features import GAP_SCALE, _per_layout, _piece_offset, decode
 from learn.mdp.layout import Layout
@@ -44,7 +52,7 @@ COMBOS = ((1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0))
 """(action of i, action of j) of this step, before the braking continuation."""
 FULL = (2, 3)
 """Steps ahead of the gaps at full throttle."""
-PAIR = 6 + 2 * len(COMBOS) + len(FULL)
+PAIR = 6 + 2 * len(COMBOS) + len(FULL) + 4
 
 
 def _scaled(gap: np.ndarray, scale: float) -> np.ndarray:
@@ -99,12 +107,21 @@ def pairwise_inputs(layout: Layout, cars: Cars) -> tuple[np.ndarray, np.ndarray]
     first, second = _gap_rows(layout)
     gaps = pair_gaps(layout, Cars(*(f[first] for f in futures)), Cars(*(f[second] for f in futures)))
     gaps = np.moveaxis(gaps, 0, -1)  # (..., pairs, gaps)
-    related = np.isfinite(gaps).any(-1)
+    # passes (..., D) for the ordered pairs (a, b) then (b, a), now and where both stand after braking
+    end = Cars(*(f[_row(layout, -1.0, brake_horizon(layout) + 1)] for f in futures))
+    mover, stander = layout.ordered_pairs.mover, layout.ordered_pairs.stander
+    still = on_road(end)[..., mover] & on_road(end)[..., stander]  # both stand on the road (not finished)
+    waits = np.stack([passes(layout, cars.position, cars.position),
+                      passes(layout, end.position, end.position) & still], -1)
+    count = len(layout.pairs[0])
+    related = np.isfinite(gaps).any(-1) | waits[..., :count, :].any(-1) | waits[..., count:, :].any(-1)
     h, c = brake_horizon(layout) + 1, len(COMBOS)
     now, full = gaps[..., :1], gaps[..., 1 + 2 * c * h:]
     a, b = layout.pairs
     pair = np.zeros(road.shape[:-1] + (n, n, PAIR))
     for side, (one, other) in enumerate(((a, b), (b, a))):
+        mine = waits[..., side * count:(side + 1) * count, :]  # one waits for other
+        theirs = waits[..., (1 - side) * count:(2 - side) * count, :]
         looks = gaps[..., 1 + side * c * h: 1 + (side + 1) * c * h].reshape(gaps.shape[:-1] + (c, h))
         ahead = np.stack([looks[..., 0], looks.min(-1)], -1).reshape(gaps.shape[:-1] + (2 * c,))
         both = road[..., one] & road[..., other]
@@ -112,7 +129,8 @@ def pairwise_inputs(layout: Layout, cars: Cars) -> tuple[np.ndarray, np.ndarray]
                                             (layout.goal[other] - cars.position[..., other]) / longest,
                                             np.broadcast_to(one < other, both.shape)], -1),
                                   _scaled(now, scale), _scaled(now, 4 * scale), _scaled(ahead, scale),
-                                  _scaled(full, scale)], -1)
+                                  _scaled(full, scale), mine[..., :1], theirs[..., :1], mine[..., 1:],
+                                  theirs[..., 1:]], -1)
         pair[..., one, other, :] = np.where(both[..., None], columns, 0.0)
     return own.astype(np.float32), pair.astype(np.float32)
 
