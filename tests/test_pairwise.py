@@ -146,6 +146,13 @@ def test_a_tiny_pairwise_run_exports_the_same_network_and_continues(tmp_path, ca
         again = torch_actor(exported)(torch.as_tensor(obs)).numpy()
     assert np.allclose(exported.act(obs), torch_out, atol=1e-5) and np.array_equal(again, torch_out)
     assert exported.act(obs[5]).shape == (4,)
+    with np.load(tmp_path / "p.npz") as z:
+        arrays = dict(z)
+    np.savez(tmp_path / "misfit.npz", **(arrays | {"eb0": arrays["eb0"][:3]}))
+    np.savez(tmp_path / "kind.npz", **(arrays | {"network": np.array("transformer")}))
+    for name, message in (("misfit", "layer e0/eb0 does not fit"), ("kind", "expected mlp or pairwise")):
+        rc, _, err = learn(capsys, "eval", str(tmp_path / f"{name}.npz"), "--episodes", "1")
+        assert rc == 2 and message in err, err
     rc, stdout, _ = learn(capsys, "--distribution", "coordination", "eval", str(tmp_path / "p.npz"), "--episodes",
                           "2", "--shield", "--json")
     assert rc == 0 and json.loads(stdout)["policy"]["episodes"] == 2

@@ -42,6 +42,8 @@ class NumpyPolicy:
         try:
             with np.load(path, allow_pickle=False) as npz:
                 self.network = str(npz["network"]) if "network" in npz.files else "mlp"
+                if self.network not in ("mlp", "pairwise"):
+                    raise NumpyPolicyError(f"{path}: a network of kind {self.network!r}; expected mlp or pairwise")
                 self.meta = json.loads(str(npz["meta"])) if "meta" in npz.files else {}
                 self.features = bool(npz["features"]) if "features" in npz.files else False
                 if self.network == "pairwise":
@@ -57,11 +59,9 @@ class NumpyPolicy:
         if self.network == "pairwise":
             self._pairwise(path)
             return
-        if self.network != "mlp":
-            raise NumpyPolicyError(f"{path}: a network of kind {self.network!r}; expected mlp or pairwise")
         shapes = [self.mean.shape, self.std.shape] + [a.shape for layer in self.weights for a in layer]
         width = self.mean.shape[0] if self.mean.ndim == 1 else -1
-        _check_layers(path, self.weights, width, "w", shapes)
+        _check_layers(path, self.weights, width, ("w", "b"), shapes)
         if not self.weights or self.std.shape != self.mean.shape:
             raise NumpyPolicyError(f"{path}: expected mean, std, w0, b0, ... (arrays {shapes})")
 
@@ -72,8 +72,8 @@ class NumpyPolicy:
         shapes = [a.shape for layer in self.edge + self.head for a in layer]
         if not self.edge or not self.head:
             raise NumpyPolicyError(f"{path}: expected e0, eb0, ... and h0, hb0, ... (arrays {shapes})")
-        _check_layers(path, self.edge, 2 * OWN + PAIR, "e", shapes)
-        _check_layers(path, self.head, OWN + 2 * self.edge[-1][0].shape[1], "h", shapes)
+        _check_layers(path, self.edge, 2 * OWN + PAIR, ("e", "eb"), shapes)
+        _check_layers(path, self.head, OWN + 2 * self.edge[-1][0].shape[1], ("h", "hb"), shapes)
         if self.head[-1][0].shape[1] != 1 or self.features:
             raise NumpyPolicyError(f"{path}: a per-car network has one output per car and reads no features")
         scenario = self.meta.get("config", {}).get("scenario")
@@ -121,10 +121,10 @@ def _layers(npz, weight: str, bias: str) -> list[tuple[np.ndarray, np.ndarray]]:
     return [(npz[f"{weight}{k}"], npz[f"{bias}{k}"]) for k in range(count)]
 
 
-def _check_layers(path, layers: list, width: int, name: str, shapes: list) -> None:
+def _check_layers(path, layers: list, width: int, names: tuple[str, str], shapes: list) -> None:
     for k, (w, b) in enumerate(layers):
         if w.ndim != 2 or b.shape != (w.shape[1],) or w.shape[0] != width:
-            raise NumpyPolicyError(f"{path}: layer {name}{k} does not fit (array shapes {shapes})")
+            raise NumpyPolicyError(f"{path}: layer {names[0]}{k}/{names[1]}{k} does not fit (array shapes {shapes})")
         width = w.shape[1]
 
 
