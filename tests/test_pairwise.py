@@ -161,3 +161,14 @@ def test_a_tiny_pairwise_run_exports_the_same_network_and_continues(tmp_path, ca
     rc, _, err = learn(capsys, *argv[:4], str(tmp_path / "f"), *argv[5:-3], "--start", str(tmp_path / "p.npz"),
                        "--no-progress")
     assert rc == 2 and "a pairwise network" in err and "this run trains a mlp network" in err
+
+
+def test_the_shipped_per_car_network_runs_on_the_papers_cars():
+    policy = NumpyPolicy("models/policies/pairwise.npz")
+    layout = resolve_layout(None)
+    assert policy.network == "pairwise" and (policy.obs_dim, policy.act_dim) == (layout.obs_size, layout.n_cars)
+    obs = observe(layout, random_states(layout, 20, np.random.default_rng(4)))
+    action = policy.act(obs)
+    assert action.shape == (20, layout.n_cars) and np.abs(action).max() <= 1
+    with torch.no_grad():
+        assert np.allclose(torch_actor(policy)(torch.as_tensor(obs)).numpy(), action, atol=1e-5)
