@@ -82,8 +82,8 @@ from swa.console import write_bytes_atomic
 RULES = ("full-throttle", "half")
 """The rules the expert can shield (``learn.algo.rules``); a policy file (``.npz``) is the other kind."""
 NETWORKS = ("mlp", "pairwise")
-ADDED = {"network": "mlp", "edge_hidden": [64, 64], "head_hidden": [128, 128]}
-"""Parameters added since the first runs, as those runs had them (their config.json lacks them)."""
+ADDED = ("network", "edge_hidden", "head_hidden")
+"""Parameters added since the first runs (their config.json lacks them: they ran the defaults)."""
 
 
 @dataclass(frozen=True)
@@ -182,6 +182,9 @@ class DistilConfig:
                       hidden=self.head_hidden if self.network == "pairwise" else self.hidden,
                       features=self.observes_features, scenario=self.scenario, eval_seed=self.eval_seed,
                       torch_threads=self.torch_threads)
+
+
+_DEFAULTS = DistilConfig().to_dict()
 
 
 # --- the expert ------------------------------------------------------------------------------------
@@ -405,7 +408,8 @@ def run_rounds(out: Path, config: DistilConfig, progress: bool = True) -> dict[s
     torch.set_num_threads(config.torch_threads)
     out = out.resolve()
     reopen_config(out, config.to_dict(), "rounds", "{out}: a distil run with other parameters ({fields}); rerun it"
-                  " with its own (see its config.json) or use another --out", lambda old: ADDED | old)
+                  " with its own (see its config.json) or use another --out",
+                  lambda old: {name: _DEFAULTS[name] for name in ADDED} | old)
     layout = resolve_layout(config.scenario)
     keep_labels = config.reuse is not None and _check_reuse(config)
     start = None if config.start is None else _start_actor(config, layout)

@@ -29,12 +29,10 @@ Per ordered pair (i, j), j != i, :data:`PAIR` numbers (all 0 unless both are on 
     17  j waits for i, the same
     18-19 the same two where the braking continuation of both ends (where they would stand)
 
-A pair is related where one of the gaps is finite or one waits for the other, so the network also
-sees the cars its route will meet further on.
-
-so the network sees directly what each of the two can do to the other: 7 is the pair's part of the
+So the network sees directly what each of the two can do to the other: 7 is the pair's part of the
 shield's question (is the state after this step recoverable?), and which of them must yield is the
-order of 9 and 11.
+order of 9 and 11. A pair is related where one of the gaps is finite or one waits for the other, so
+the network also sees the cars its route will meet further on.
 """
 
 from __future__ import annotations
